@@ -1,0 +1,87 @@
+cmake_minimum_required(VERSION 3.25)
+project(spreadsim VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(SPREADSIM_NATIVE "Compile Release builds for the host's instruction set (-march=native)" ON)
+option(SPREADSIM_BUILD_TESTS "Build the test suite" ON)
+option(SPREADSIM_BUILD_BENCHMARKS "Build the benchmarks" ON)
+option(SPREADSIM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+# Every dependency is a Debian package; a missing one names its apt package.
+macro(spreadsim_require pkg apt)
+  find_package(${pkg} ${ARGN} QUIET)
+  if(NOT ${pkg}_FOUND)
+    message(FATAL_ERROR "spreadsim needs ${pkg}: install it with `apt-get install ${apt}`")
+  endif()
+endmacro()
+spreadsim_require(TBB libtbb-dev CONFIG)
+spreadsim_require(Eigen3 libeigen3-dev CONFIG)
+spreadsim_require(HDF5 libhdf5-dev COMPONENTS C)
+spreadsim_require(CLI11 libcli11-dev CONFIG)
+spreadsim_require(tomlplusplus libtomlplusplus-dev CONFIG)
+if(SPREADSIM_BUILD_TESTS)
+  spreadsim_require(GTest libgtest-dev)
+endif()
+
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+if(SPREADSIM_NATIVE AND CMAKE_BUILD_TYPE STREQUAL "Release")
+  add_compile_options(-march=native)
+endif()
+# No -ffast-math: results must be bitwise reproducible and NaN checks must work.
+add_compile_options($<$<CONFIG:Release>:-fno-math-errno>)
+if(SPREADSIM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# kernels/: header-only pure functions (no TBB, no I/O).
+add_library(spreadsim_kernels INTERFACE)
+target_include_directories(spreadsim_kernels INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+
+# runtime/: device, storage, cells, neighbours, history, scene, stages, I/O.
+file(GLOB_RECURSE SPREADSIM_RUNTIME_SOURCES CONFIGURE_DEPENDS runtime/*.cpp)
+list(FILTER SPREADSIM_RUNTIME_SOURCES EXCLUDE REGEX "runtime/capi/")
+add_library(spreadsim_runtime STATIC ${SPREADSIM_RUNTIME_SOURCES})
+set_target_properties(spreadsim_runtime PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_include_directories(spreadsim_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
+target_link_libraries(spreadsim_runtime PUBLIC spreadsim_kernels Eigen3::Eigen
+  PRIVATE TBB::tbb tomlplusplus::tomlplusplus ${HDF5_C_LIBRARIES})
+target_compile_definitions(spreadsim_runtime PUBLIC SPREADSIM_VERSION="${PROJECT_VERSION}"
+  SPREADSIM_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+
+# tools/: the CLI.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tools/spreadsim_cli.cpp)
+  add_executable(spreadsim tools/spreadsim_cli.cpp)
+  target_link_libraries(spreadsim PRIVATE spreadsim_runtime CLI11::CLI11)
+endif()
+
+if(SPREADSIM_BUILD_BENCHMARKS)
+  file(GLOB SPREADSIM_BENCH_SOURCES CONFIGURE_DEPENDS benchmarks/bench_*.cpp)
+  foreach(src ${SPREADSIM_BENCH_SOURCES})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE spreadsim_runtime CLI11::CLI11)
+  endforeach()
+endif()
+
+if(SPREADSIM_BUILD_TESTS)
+  enable_testing()
+  include(GoogleTest)
+  # One executable per test file: tests/<tier>/test_<area>.cpp. The tier is a ctest label;
+  # "validation" is the long tier, left out of the default run (ctest -LE validation).
+  file(GLOB_RECURSE SPREADSIM_TEST_SOURCES CONFIGURE_DEPENDS tests/*/test_*.cpp)
+  foreach(src ${SPREADSIM_TEST_SOURCES})
+    get_filename_component(name ${src} NAME_WE)
+    get_filename_component(dir ${src} DIRECTORY)
+    get_filename_component(tier ${dir} NAME)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE spreadsim_runtime GTest::gtest GTest::gtest_main)
+    gtest_discover_tests(${name} PROPERTIES LABELS ${tier} DISCOVERY_TIMEOUT 60)
+  endforeach()
+endif()
