@@ -1,0 +1,300 @@
+#include "runtime/powder.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+#include "kernels/random/rng.hpp"
+
+namespace spreadsim {
+namespace {
+
+double normal_cdf(double z) { return 0.5 * std::erfc(-z / std::sqrt(2.0)); }
+
+[[noreturn]] void invalid(const std::string& what) { throw std::invalid_argument("powder: " + what); }
+
+void check_bounds(double radius_min_m, double radius_max_m) {
+  if (!std::isfinite(radius_min_m) || !std::isfinite(radius_max_m)) invalid("radius bounds must be finite");
+  if (radius_min_m <= 0.0) invalid("radius_min must be > 0, got " + std::to_string(radius_min_m));
+  if (radius_min_m > radius_max_m)
+    invalid("radius_min (" + std::to_string(radius_min_m) + ") > radius_max (" + std::to_string(radius_max_m) + ")");
+}
+
+void check_distribution(double radius_median_m, double sigma_ln) {
+  if (!std::isfinite(radius_median_m) || radius_median_m <= 0.0) invalid("radius_median must be finite and > 0");
+  if (!std::isfinite(sigma_ln) || sigma_ln < 0.0) invalid("sigma_ln must be finite and >= 0");
+}
+
+// Probability mass of [r_min, r_max] under the unclamped lognormal.
+double in_range_probability(double mu, double sigma, double r_min, double r_max) {
+  if (sigma == 0.0) return (std::exp(mu) >= r_min && std::exp(mu) <= r_max) ? 1.0 : 0.0;
+  return normal_cdf((std::log(r_max) - mu) / sigma) - normal_cdf((std::log(r_min) - mu) / sigma);
+}
+
+}  // namespace
+
+void validate_powder(const PowderSpec& spec) {
+  check_distribution(spec.radius_median_m, spec.sigma_ln);
+  check_bounds(spec.radius_min_m, spec.radius_max_m);
+  if (spec.resample_out_of_range &&
+      in_range_probability(std::log(spec.radius_median_m), spec.sigma_ln, spec.radius_min_m, spec.radius_max_m) <
+          1e-9)
+    invalid("resampling: [radius_min, radius_max] holds almost none of the distribution");
+  if (spec.fit_d10_d50_d90_m) {
+    const auto& d = *spec.fit_d10_d50_d90_m;
+    for (double v : d)
+      if (!std::isfinite(v) || v <= 0.0) invalid("fit D10/D50/D90 must be finite and > 0");
+    if (!(d[0] < d[1] && d[1] < d[2])) invalid("fit D10/D50/D90 must be strictly increasing");
+  }
+}
+
+PowderSpec resolve_powder(const PowderSpec& spec) {
+  validate_powder(spec);
+  if (!spec.fit_d10_d50_d90_m) return spec;
+  const LognormalFit fit = fit_lognormal_to_d10_d50_d90(*spec.fit_d10_d50_d90_m, spec.radius_min_m,
+                                                        spec.radius_max_m, spec.resample_out_of_range);
+  PowderSpec out = spec;
+  out.radius_median_m = fit.radius_median_m;
+  out.sigma_ln = fit.sigma_ln;
+  out.fit_d10_d50_d90_m.reset();
+  validate_powder(out);
+  return out;
+}
+
+std::vector<double> generate_radii(std::uint64_t seed, std::int64_t count, const PowderSpec& spec_in) {
+  if (count < 0) invalid("particle count must be >= 0, got " + std::to_string(count));
+  const PowderSpec spec = resolve_powder(spec_in);
+  std::vector<double> radii(static_cast<std::size_t>(count));
+  Rng rng(seed, RngStream::PowderRadii);
+  for (auto& r : radii) {
+    double x = spec.radius_median_m * std::exp(spec.sigma_ln * rng.standard_normal());
+    if (spec.resample_out_of_range) {
+      // Terminates: validate_powder guarantees an in-range probability >= 1e-9.
+      while (x < spec.radius_min_m || x > spec.radius_max_m)
+        x = spec.radius_median_m * std::exp(spec.sigma_ln * rng.standard_normal());
+    } else {
+      x = std::clamp(x, spec.radius_min_m, spec.radius_max_m);
+    }
+    r = x;
+  }
+  return radii;
+}
+
+std::array<double, 3> volume_weighted_d10_d50_d90(std::span<const double> radii) {
+  if (radii.empty()) invalid("volume_weighted_d10_d50_d90 of an empty sample");
+  std::vector<double> sorted(radii.begin(), radii.end());
+  for (double r : sorted)
+    if (!std::isfinite(r) || r < 0.0) invalid("radii must be finite and >= 0");
+  std::sort(sorted.begin(), sorted.end());
+  std::vector<double> cumulative(sorted.size());
+  double sum = 0.0;
+  for (std::size_t i = 0; i < sorted.size(); ++i) {
+    sum += sorted[i] * sorted[i] * sorted[i];
+    cumulative[i] = sum;
+  }
+  if (sum <= 0.0) invalid("radii are all zero");
+  std::array<double, 3> d{};
+  const double q[3] = {0.1, 0.5, 0.9};
+  for (int k = 0; k < 3; ++k) {
+    const auto it = std::lower_bound(cumulative.begin(), cumulative.end(), q[k] * sum);
+    const auto idx = std::min<std::size_t>(static_cast<std::size_t>(it - cumulative.begin()), sorted.size() - 1);
+    d[k] = 2.0 * sorted[idx];
+  }
+  return d;
+}
+
+std::array<double, 3> lognormal_volume_d10_d50_d90(double radius_median_m, double sigma_ln, double radius_min_m,
+                                                   double radius_max_m, bool resample_out_of_range) {
+  check_distribution(radius_median_m, sigma_ln);
+  check_bounds(radius_min_m, radius_max_m);
+  const double mu = std::log(radius_median_m);
+  const double s = sigma_ln;
+  if (s == 0.0 || radius_min_m == radius_max_m) {
+    const double d = 2.0 * std::clamp(radius_median_m, radius_min_m, radius_max_m);
+    return {d, d, d};
+  }
+  const double a = radius_min_m, b = radius_max_m;
+  const double za = (std::log(a) - mu) / s, zb = (std::log(b) - mu) / s;
+  // Work in units of r_med^3 (the moment factor exp(3 mu) cancels) to keep magnitudes O(1).
+  const double m3 = std::exp(4.5 * s * s);
+  const double phi_a3 = normal_cdf(za - 3.0 * s), phi_b3 = normal_cdf(zb - 3.0 * s);
+  const double ra = a / radius_median_m, rb = b / radius_median_m;
+  const double mass_a = resample_out_of_range ? 0.0 : ra * ra * ra * normal_cdf(za);
+  const double mass_b = resample_out_of_range ? 0.0 : rb * rb * rb * (1.0 - normal_cdf(zb));
+  const double continuous = m3 * (phi_b3 - phi_a3);
+  const double total = mass_a + continuous + mass_b;
+  if (!(total > 0.0)) invalid("the distribution has no volume in [radius_min, radius_max]");
+  std::array<double, 3> d{};
+  const double q[3] = {0.1, 0.5, 0.9};
+  for (int k = 0; k < 3; ++k) {
+    const double target = q[k] * total;
+    double r;
+    if (target <= mass_a) {
+      r = a;
+    } else if (target >= mass_a + continuous) {
+      r = b;
+    } else {
+      const double p = (target - mass_a) / m3 + phi_a3;  // Phi(z_x - 3 s) = p
+      r = std::clamp(std::exp(mu + s * (normal_quantile(p) + 3.0 * s)), a, b);
+    }
+    d[k] = 2.0 * r;
+  }
+  return d;
+}
+
+LognormalFit fit_lognormal_to_d10_d50_d90(const std::array<double, 3>& target, double radius_min_m,
+                                          double radius_max_m, bool resample_out_of_range) {
+  check_bounds(radius_min_m, radius_max_m);
+  for (double v : target)
+    if (!std::isfinite(v) || v <= 0.0) invalid("fit D10/D50/D90 must be finite and > 0");
+  if (!(target[0] < target[1] && target[1] < target[2])) invalid("fit D10/D50/D90 must be strictly increasing");
+
+  // Parameters p = (ln r_med, ln sigma): sigma stays positive without constraints.
+  auto residuals = [&](const std::array<double, 2>& p) {
+    const auto d = lognormal_volume_d10_d50_d90(std::exp(p[0]), std::exp(p[1]), radius_min_m, radius_max_m,
+                                                resample_out_of_range);
+    return std::array<double, 3>{d[0] / target[0] - 1.0, d[1] / target[1] - 1.0, d[2] / target[2] - 1.0};
+  };
+  auto cost = [](const std::array<double, 3>& r) { return r[0] * r[0] + r[1] * r[1] + r[2] * r[2]; };
+
+  const double z90 = normal_quantile(0.9);
+  const double sigma0 = std::max(std::log(target[2] / target[0]) / (2.0 * z90), 1e-3);
+  std::array<double, 2> p = {std::log(0.5 * target[1]) - 3.0 * sigma0 * sigma0, std::log(sigma0)};
+  auto r = residuals(p);
+  double c = cost(r);
+  double lambda = 1e-3;
+  LognormalFit fit;
+  for (int it = 0; it < 200; ++it) {
+    fit.iterations = it + 1;
+    double jac[3][2];
+    for (int j = 0; j < 2; ++j) {
+      const double h = 1e-6;
+      auto pp = p, pm = p;
+      pp[j] += h;
+      pm[j] -= h;
+      const auto rp = residuals(pp), rm = residuals(pm);
+      for (int i = 0; i < 3; ++i) jac[i][j] = (rp[i] - rm[i]) / (2.0 * h);
+    }
+    double jtj[2][2] = {{0, 0}, {0, 0}}, jtr[2] = {0, 0};
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 2; ++j) {
+        jtr[j] += jac[i][j] * r[i];
+        for (int k = 0; k < 2; ++k) jtj[j][k] += jac[i][j] * jac[i][k];
+      }
+    const double gradient_norm = std::hypot(jtr[0], jtr[1]);
+    if (c < 1e-28 || gradient_norm < 1e-14) {
+      fit.converged = true;  // exact fit, or a stationary point of the least-squares cost
+      break;
+    }
+    bool accepted = false;
+    double step_norm = 0.0;
+    for (int attempt = 0; attempt < 40 && !accepted; ++attempt) {
+      const double a00 = jtj[0][0] * (1.0 + lambda) + 1e-30, a11 = jtj[1][1] * (1.0 + lambda) + 1e-30;
+      const double a01 = jtj[0][1], det = a00 * a11 - a01 * a01;
+      if (det != 0.0 && std::isfinite(det)) {
+        const double dp0 = -(a11 * jtr[0] - a01 * jtr[1]) / det, dp1 = -(a00 * jtr[1] - a01 * jtr[0]) / det;
+        const std::array<double, 2> trial = {p[0] + dp0, p[1] + dp1};
+        const auto rt = residuals(trial);
+        const double ct = cost(rt);
+        if (std::isfinite(ct) && ct <= c) {
+          accepted = true;
+          step_norm = std::hypot(dp0, dp1);
+          p = trial;
+          r = rt;
+          c = ct;
+          lambda = std::max(lambda * 0.3, 1e-12);
+          break;
+        }
+      }
+      lambda *= 10.0;
+    }
+    // No downhill step at any damping, or a vanishing step: a (local) minimum.
+    if (!accepted || step_norm < 1e-13) {
+      fit.converged = true;
+      break;
+    }
+  }
+  fit.radius_median_m = std::exp(p[0]);
+  fit.sigma_ln = std::exp(p[1]);
+  fit.d10_d50_d90_m = lognormal_volume_d10_d50_d90(fit.radius_median_m, fit.sigma_ln, radius_min_m,
+                                                   radius_max_m, resample_out_of_range);
+  fit.rms_relative_error = std::sqrt(c / 3.0);
+  return fit;
+}
+
+std::vector<Vec3> allocate_on_grid(std::uint64_t seed, std::span<const double> radii, Vec3 box_min, Vec3 box_max,
+                                   double clearance_fraction) {
+  if (!is_finite(box_min) || !is_finite(box_max)) invalid("allocate_on_grid: box corners must be finite");
+  if (!(box_max.x > box_min.x && box_max.y > box_min.y && box_max.z > box_min.z))
+    invalid("allocate_on_grid: box_max must exceed box_min on every axis");
+  if (!std::isfinite(clearance_fraction) || clearance_fraction <= 0.0)
+    invalid("allocate_on_grid: clearance_fraction must be > 0");
+  if (radii.empty()) return {};
+  double r_max = 0.0;
+  for (double r : radii) {
+    if (!std::isfinite(r) || r <= 0.0) invalid("allocate_on_grid: radii must be finite and > 0");
+    r_max = std::max(r_max, r);
+  }
+  const double d_max = 2.0 * r_max;
+  const double h = d_max * (1.0 + clearance_fraction);
+  const double margin = 0.25 * (h - d_max);
+  const Vec3 extent = box_max - box_min;
+  auto sites_along = [h](double length) { return static_cast<std::int64_t>(std::floor(length / h)); };
+  const std::int64_t nx = sites_along(extent.x), ny = sites_along(extent.y), nz = sites_along(extent.z);
+  const double capacity = static_cast<double>(nx) * static_cast<double>(ny) * static_cast<double>(nz);
+  const auto n = static_cast<std::int64_t>(radii.size());
+  if (capacity < static_cast<double>(n)) {
+    std::ostringstream msg;
+    msg << "allocate_on_grid: " << n << " particles do not fit on the " << static_cast<std::int64_t>(capacity)
+        << " grid sites (" << nx << " x " << ny << " x " << nz << ") of spacing " << h << " m (largest diameter "
+        << d_max << " m) in the box of " << extent.x << " x " << extent.y << " x " << extent.z << " m";
+    if (nx > 0 && ny > 0)
+      msg << "; they need " << (n + nx * ny - 1) / (nx * ny) << " layers, i.e. a box height of at least "
+          << static_cast<double>((n + nx * ny - 1) / (nx * ny)) * h << " m";
+    throw std::invalid_argument("powder: " + msg.str());
+  }
+  const std::int64_t per_layer = nx * ny;
+  const std::int64_t full_layers = n / per_layer, top_count = n % per_layer;
+
+  // Sites: the full layers in order, then a seeded random subset of the top layer.
+  std::vector<std::int64_t> sites(static_cast<std::size_t>(n));
+  std::iota(sites.begin(), sites.begin() + full_layers * per_layer, std::int64_t{0});
+  Rng shuffle_rng(seed, RngStream::GridShuffle);
+  if (top_count > 0) {
+    std::vector<std::int64_t> top(static_cast<std::size_t>(per_layer));
+    std::iota(top.begin(), top.end(), full_layers * per_layer);
+    // Partial Fisher-Yates: the first top_count entries become a uniform random subset.
+    for (std::int64_t i = 0; i < top_count; ++i) {
+      const auto j = i + static_cast<std::int64_t>(shuffle_rng.uniform_index(static_cast<std::uint64_t>(per_layer - i)));
+      std::swap(top[static_cast<std::size_t>(i)], top[static_cast<std::size_t>(j)]);
+    }
+    std::copy(top.begin(), top.begin() + top_count, sites.begin() + full_layers * per_layer);
+  }
+  // Random assignment of particles to sites (Fisher-Yates over the site list).
+  for (std::int64_t i = n - 1; i > 0; --i) {
+    const auto j = static_cast<std::int64_t>(shuffle_rng.uniform_index(static_cast<std::uint64_t>(i + 1)));
+    std::swap(sites[static_cast<std::size_t>(i)], sites[static_cast<std::size_t>(j)]);
+  }
+
+  // Centre the grid in x and y; fill from the bottom in z.
+  const Vec3 origin = {box_min.x + 0.5 * (extent.x - static_cast<double>(nx) * h) + 0.5 * h,
+                       box_min.y + 0.5 * (extent.y - static_cast<double>(ny) * h) + 0.5 * h, box_min.z + 0.5 * h};
+  Rng jitter_rng(seed, RngStream::GridJitter);
+  std::vector<Vec3> positions(radii.size());
+  for (std::size_t i = 0; i < radii.size(); ++i) {
+    const std::int64_t site = sites[i];
+    const std::int64_t iz = site / per_layer, iy = (site % per_layer) / nx, ix = site % nx;
+    const double amplitude = std::max(0.0, 0.5 * h - radii[i] - margin);
+    const double jx = jitter_rng.uniform(-amplitude, amplitude);
+    const double jy = jitter_rng.uniform(-amplitude, amplitude);
+    const double jz = jitter_rng.uniform(-amplitude, amplitude);
+    positions[i] = {origin.x + static_cast<double>(ix) * h + jx, origin.y + static_cast<double>(iy) * h + jy,
+                    origin.z + static_cast<double>(iz) * h + jz};
+  }
+  return positions;
+}
+
+}  // namespace spreadsim
