@@ -1,0 +1,117 @@
+// One contact, particle-particle or particle-wall: normal, then tangential, then rolling, then adhesion
+// (physics.md section 0, steps 4-5). The law set is chosen at compile time (Features), once per scene,
+// so a scene without adhesion never runs the adhesion term.
+#pragma once
+#include "kernels/laws/adhesion.hpp"
+#include "kernels/laws/contact_params.hpp"
+#include "kernels/laws/history_spring.hpp"
+#include "kernels/laws/normal.hpp"
+#include "kernels/math/vec3.hpp"
+
+namespace spreadsim {
+
+// Which terms a scene uses (decided once at set-up).
+struct Features {
+  bool tangential = true;
+  bool rolling = true;
+  bool adhesion = true;
+  friend constexpr bool operator==(Features, Features) = default;
+};
+
+// History of one contact (per particle pair, or per particle and wall body).
+struct ContactHistory {
+  SpringHistory tangential;
+  SpringHistory rolling;
+};
+
+// Geometry and kinematics of a contact seen from particle i.
+struct ContactKinematics {
+  Vec3 n;           // unit normal from i's centre towards the other body
+  double gap;       // < 0: overlap
+  Vec3 lever_i;     // contact point relative to i's centre
+  Vec3 v_rel;       // velocity of i minus velocity of the other body, at the contact point
+  Vec3 w_rel;       // w_i - w_j (against a wall: w_i)
+  double r_roll;    // rolling radius
+  double m_eff;     // effective mass
+  double r_adhesion;  // effective radius for the pull-off force
+};
+
+// Forces on particle i. `contact`: normal + tangential force; `tangential`: its tangential part (for moments);
+// `rolling_moment`: the rolling resistance moment on i; `adhesion`: attractive force on i (along n).
+struct ContactForces {
+  Vec3 contact{};
+  Vec3 tangential{};
+  Vec3 rolling_moment{};
+  Vec3 adhesion{};
+  double normal = 0.0;  // F_n (<= 0 with tension cut-off)
+};
+
+template <bool kTangential, bool kRolling, bool kAdhesion>
+inline ContactForces contact_forces(const ContactParams& p, const ContactKinematics& c, ContactHistory& h,
+                                    double dt) {
+  ContactForces out;
+  if (c.gap < 0.0) {
+    const double d_n = p.damping_sqrt_kn * std::sqrt(c.m_eff);
+    const double v_n = dot(c.v_rel, c.n);
+    const double f_n = normal_force(p, c.gap, v_n, d_n);
+    out.normal = f_n;
+    out.contact = f_n * c.n;
+    const double limit = -f_n;  // mu |F_n| with F_n <= 0; adhesion is not part of the Coulomb test
+    if constexpr (kTangential) {
+      if (p.mu > 0.0) {
+        const Vec3 v_t = c.v_rel - v_n * c.n;
+        const Vec3 f_t = history_spring_force(h.tangential, c.n, v_t, dt, p.k_t, d_n, p.mu * std::abs(limit));
+        out.tangential = f_t;
+        out.contact += f_t;
+      }
+    }
+    if constexpr (kRolling) {
+      if (p.mu_r > 0.0) {
+        const Vec3 v_r = c.r_roll * cross(c.n, c.w_rel);
+        const Vec3 f_r = history_spring_force(h.rolling, c.n, v_r, dt, p.k_r, d_n, p.mu_r * std::abs(limit));
+        out.rolling_moment = c.r_roll * cross(f_r, c.n);
+      }
+    }
+  } else {
+    h = ContactHistory{};  // the contact is open: history restarts from zero
+  }
+  if constexpr (kAdhesion) {
+    if (p.g_cut > 0.0) out.adhesion = adhesion_force(p, c.gap, c.r_adhesion) * c.n;
+  }
+  return out;
+}
+
+// Particle-particle kinematics. d = x_j - x_i (minimum image), dist = |d| > 0.
+inline ContactKinematics pair_kinematics(Vec3 d, double dist, double r_i, double r_j, Vec3 v_i, Vec3 v_j, Vec3 w_i,
+                                         Vec3 w_j, double inv_m_i, double inv_m_j) {
+  ContactKinematics c;
+  c.n = (1.0 / dist) * d;
+  c.gap = dist - r_i - r_j;
+  const double a_i = r_i + 0.5 * c.gap, a_j = r_j + 0.5 * c.gap;
+  c.lever_i = a_i * c.n;
+  const Vec3 lever_j = -a_j * c.n;
+  c.v_rel = (v_i + cross(w_i, c.lever_i)) - (v_j + cross(w_j, lever_j));
+  c.w_rel = w_i - w_j;
+  c.r_roll = a_i * a_j / (r_i + r_j + c.gap);
+  c.m_eff = 1.0 / (inv_m_i + inv_m_j);
+  c.r_adhesion = r_i * r_j / (r_i + r_j);
+  return c;
+}
+
+// Particle-wall kinematics. n: unit vector from the particle centre to the closest wall point, gap = distance
+// minus r_i (a centre inside the wall gives gap < -r_i), v_wall: the wall's velocity at the contact point.
+inline ContactKinematics wall_kinematics(Vec3 n, double gap, double r_i, Vec3 v_i, Vec3 w_i, Vec3 v_wall,
+                                         double inv_m_i) {
+  ContactKinematics c;
+  c.n = n;
+  c.gap = gap;
+  c.lever_i = (r_i + c.gap) * c.n;
+  c.v_rel = v_i + cross(w_i, c.lever_i) - v_wall;
+  c.w_rel = w_i;
+  c.r_roll = r_i + c.gap;
+  c.m_eff = 1.0 / inv_m_i;
+  c.r_adhesion = r_i;
+  return c;
+}
+
+}  // namespace spreadsim

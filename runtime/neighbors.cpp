@@ -1,0 +1,199 @@
+#include "runtime/neighbors.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "kernels/binning/cells.hpp"
+
+namespace spreadsim {
+
+namespace {
+double axis(Vec3 v, int a) { return a == 0 ? v.x : (a == 1 ? v.y : v.z); }
+}  // namespace
+
+double PeriodicBox::min_image(double d, int a) const {
+  if (!periodic[a]) return d;
+  const double L = axis(length, a);
+  return minimum_image(d, L, 1.0 / L);
+}
+
+void CellList::bin(Device& dev, std::span<const Vec3> x, std::span<const double> radius, const PeriodicBox& box,
+                   double extra_reach) {
+  const std::size_t n = x.size();
+  struct Bounds {
+    Vec3 lo{std::numeric_limits<double>::max(), std::numeric_limits<double>::max(),
+            std::numeric_limits<double>::max()};
+    Vec3 hi{-std::numeric_limits<double>::max(), -std::numeric_limits<double>::max(),
+            -std::numeric_limits<double>::max()};
+    double r_sum = 0.0;
+  };
+  const Bounds b = dev.reduce("cells.bounds", n, Bounds{}, [&](std::size_t i) {
+    Bounds o;
+    o.lo = o.hi = x[i];
+    o.r_sum = radius[i];
+    return o;
+  }, [](Bounds a, const Bounds& c) {
+    a.lo = {std::min(a.lo.x, c.lo.x), std::min(a.lo.y, c.lo.y), std::min(a.lo.z, c.lo.z)};
+    a.hi = {std::max(a.hi.x, c.hi.x), std::max(a.hi.y, c.hi.y), std::max(a.hi.z, c.hi.z)};
+    a.r_sum += c.r_sum;
+    return a;
+  });
+  const double r_mean = n ? b.r_sum / static_cast<double>(n) : 1.0;
+  double cell = r_mean + 0.5 * extra_reach;
+  // Keep the dense cell arrays bounded (16 cells a particle): a sparse spreading domain gets larger cells.
+  const double max_cells = 16.0 * static_cast<double>(n) + 4096.0;
+  for (int attempt = 0; attempt < 64; ++attempt) {
+    double total = 1.0;
+    for (int a = 0; a < 3; ++a) {
+      double extent = box.periodic[a] ? axis(box.length, a) : (n ? axis(b.hi, a) - axis(b.lo, a) : 0.0);
+      total *= std::max(1.0, std::floor(extent / cell) + (box.periodic[a] ? 0.0 : 1.0));
+    }
+    if (total <= max_cells) break;
+    cell *= 1.25;
+  }
+  for (int a = 0; a < 3; ++a) {
+    if (box.periodic[a]) {
+      const double L = axis(box.length, a);
+      n_[a] = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(L / cell)));
+      inv_cell_[a] = static_cast<double>(n_[a]) / L;
+    } else {
+      const double extent = n ? axis(b.hi, a) - axis(b.lo, a) : 0.0;
+      n_[a] = static_cast<std::int64_t>(std::floor(extent / cell)) + 1;
+      inv_cell_[a] = 1.0 / cell;
+    }
+  }
+  lo_ = {box.periodic[0] ? box.lo.x : b.lo.x, box.periodic[1] ? box.lo.y : b.lo.y,
+         box.periodic[2] ? box.lo.z : b.lo.z};
+  const std::uint64_t cells = static_cast<std::uint64_t>(n_[0] * n_[1] * n_[2]);
+  keys_.resize(n);
+  order_.resize(n);
+  dev.launch("cells.key", n, [&](std::size_t i) {
+    const std::int64_t cx = cell_coordinate(x[i].x, lo_.x, inv_cell_[0], n_[0]);
+    const std::int64_t cy = cell_coordinate(x[i].y, lo_.y, inv_cell_[1], n_[1]);
+    const std::int64_t cz = cell_coordinate(x[i].z, lo_.z, inv_cell_[2], n_[2]);
+    keys_[i] = static_cast<std::uint64_t>((cz * n_[1] + cy) * n_[0] + cx);
+    order_[i] = static_cast<std::uint32_t>(i);
+  }, 2048);
+  int bits = 1;
+  while (bits < 64 && (std::uint64_t{1} << bits) < cells) ++bits;
+  dev.sort_pairs(keys_, order_, bits);
+  cell_start_.assign(cells, 0);
+  cell_end_.assign(cells, 0);
+  dev.launch("cells.bounds_of_cells", n, [&](std::size_t k) {
+    const std::uint64_t key = keys_[k];
+    if (k == 0 || keys_[k - 1] != key) cell_start_[key] = static_cast<std::uint32_t>(k);
+    if (k + 1 == n || keys_[k + 1] != key) cell_end_[key] = static_cast<std::uint32_t>(k + 1);
+  }, 4096);
+}
+
+void CellList::mark_reordered() {
+  for (std::size_t k = 0; k < order_.size(); ++k) order_[k] = static_cast<std::uint32_t>(k);
+}
+
+void CellList::build_pairs(Device& dev, std::span<const Vec3> x, std::span<const double> radius,
+                           std::span<const std::uint64_t> id, const PeriodicBox& box, double extra_reach,
+                           PairList& out) {
+  const std::size_t n = x.size();
+  const std::array<double, 3> period{box.length.x, box.length.y, box.length.z};
+  const std::array<double, 3> inv_period{box.periodic[0] ? 1.0 / box.length.x : 0.0,
+                                         box.periodic[1] ? 1.0 / box.length.y : 0.0,
+                                         box.periodic[2] ? 1.0 / box.length.z : 0.0};
+  // visit(i, f): f(j) for every j owned by i within reach.
+  auto visit = [&](std::size_t i, auto&& f) {
+    const Vec3 xi = x[i];
+    const double ri = radius[i];
+    const std::uint64_t idi = id[i];
+    const double reach = 2.0 * ri + extra_reach;
+    const std::array<double, 3> p{xi.x, xi.y, xi.z};
+    const std::array<double, 3> lo{lo_.x, lo_.y, lo_.z};
+    std::array<std::int64_t, 3> c0, c1;
+    std::array<bool, 3> all;
+    for (int a = 0; a < 3; ++a) {
+      const std::int64_t c = cell_coordinate(p[a], lo[a], inv_cell_[a], n_[a]);
+      const auto s = static_cast<std::int64_t>(std::ceil(reach * inv_cell_[a]));
+      all[a] = box.periodic[a] && 2 * s + 1 >= n_[a];
+      if (all[a]) {
+        c0[a] = 0;
+        c1[a] = n_[a] - 1;
+      } else if (box.periodic[a]) {
+        c0[a] = c - s;
+        c1[a] = c + s;
+      } else {
+        c0[a] = std::max<std::int64_t>(0, c - s);
+        c1[a] = std::min<std::int64_t>(n_[a] - 1, c + s);
+      }
+    }
+    auto wrap = [&](std::int64_t c, int a) {
+      if (!box.periodic[a] || all[a]) return c;
+      return c < 0 ? c + n_[a] : (c >= n_[a] ? c - n_[a] : c);
+    };
+    for (std::int64_t cz = c0[2]; cz <= c1[2]; ++cz) {
+      const std::int64_t wz = wrap(cz, 2);
+      for (std::int64_t cy = c0[1]; cy <= c1[1]; ++cy) {
+        const std::int64_t row = (wz * n_[1] + wrap(cy, 1)) * n_[0];
+        for (std::int64_t cx = c0[0]; cx <= c1[0]; ++cx) {
+          const std::uint64_t cell = static_cast<std::uint64_t>(row + wrap(cx, 0));
+          for (std::uint32_t k = cell_start_[cell], e = cell_end_[cell]; k < e; ++k) {
+            const std::uint32_t j = order_[k];
+            const double rj = radius[j];
+            if (rj > ri || (rj == ri && id[j] <= idi)) continue;  // owned by j (or j == i)
+            double dx = x[j].x - xi.x, dy = x[j].y - xi.y, dz = x[j].z - xi.z;
+            if (box.periodic[0]) dx -= period[0] * std::nearbyint(dx * inv_period[0]);
+            if (box.periodic[1]) dy -= period[1] * std::nearbyint(dy * inv_period[1]);
+            if (box.periodic[2]) dz -= period[2] * std::nearbyint(dz * inv_period[2]);
+            const double cut = ri + rj + extra_reach;
+            if (dx * dx + dy * dy + dz * dz < cut * cut) f(j);
+          }
+        }
+      }
+    }
+  };
+  out.row_start.assign(n + 1, 0);
+  scratch_.assign(n, 0);
+  dev.launch("pairs.count", n, [&](std::size_t i) {
+    std::uint32_t c = 0;
+    visit(i, [&](std::uint32_t) { ++c; });
+    scratch_[i] = c;
+  }, 64);
+  const std::uint64_t total = dev.exclusive_scan(scratch_, std::span(out.row_start).first(n));
+  out.row_start[n] = static_cast<std::uint32_t>(total);
+  out.other.resize(total);
+  // Reverse rows: a stable sort of (non-owner, owner id) keys. Rows and reverse rows are both in stable-id
+  // order, so the force sums do not depend on how the particles are indexed (reordering is invisible).
+  std::vector<std::uint64_t> rev_keys(total);
+  out.rev_pair.resize(total);
+  dev.launch("pairs.fill", n, [&](std::size_t i) {
+    const std::uint32_t begin = out.row_start[i];
+    std::uint32_t k = begin;
+    visit(i, [&](std::uint32_t j) { out.other[k++] = j; });
+    for (std::uint32_t a = begin + 1; a < k; ++a) {  // insertion sort by id: rows are short
+      const std::uint32_t j = out.other[a];
+      std::uint32_t b = a;
+      for (; b > begin && id[out.other[b - 1]] > id[j]; --b) out.other[b] = out.other[b - 1];
+      out.other[b] = j;
+    }
+    for (std::uint32_t a = begin; a < k; ++a) {
+      rev_keys[a] = (std::uint64_t{out.other[a]} << 32) | (id[i] & 0xffffffffu);
+      out.rev_pair[a] = a;
+    }
+  }, 64);
+  int bits = 32;
+  while (bits < 64 && (std::uint64_t{1} << (bits - 32)) < n) ++bits;
+  dev.sort_pairs(rev_keys, out.rev_pair, bits);
+  out.rev_start.assign(n + 1, 0);
+  // rev_start[j] = first sorted position with key >= j: fill from the run boundaries.
+  dev.launch("pairs.reverse_rows", total, [&](std::size_t k) {
+    const std::uint64_t key = rev_keys[k] >> 32;
+    const std::uint64_t prev = k == 0 ? std::uint64_t(-1) : rev_keys[k - 1] >> 32;
+    if (k == 0 || prev != key) {
+      const std::uint64_t from = k == 0 ? 0 : prev + 1;
+      for (std::uint64_t j = from; j <= key; ++j) out.rev_start[j] = static_cast<std::uint32_t>(k);
+    }
+  }, 4096);
+  const std::uint64_t last = total ? (rev_keys[total - 1] >> 32) + 1 : 0;
+  for (std::uint64_t j = last; j <= n; ++j) out.rev_start[j] = static_cast<std::uint32_t>(total);
+}
+
+}  // namespace spreadsim

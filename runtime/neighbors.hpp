@@ -1,0 +1,63 @@
+// Sorted cell lists and Verlet pair lists, GPU style: a cell key per particle, a stable radix sort,
+// exact-size cells found from the sorted keys (no fixed per-cell capacity), then a count / scan / fill pass
+// over each particle's stencil. Deterministic: the list depends only on the positions and their order.
+//
+// Pair ownership (a half list without races): the pair {i, j} belongs to the larger particle (ties: the
+// smaller stable id). A particle therefore searches only for partners no larger than itself, within
+// 2 r_i + extra_reach, so the wide size distribution (20 to 88 um) costs a large stencil only for the few
+// large particles. Cell size: r_mean + extra_reach / 2, so a mean particle's reach (2 r + extra) spans two
+// cells and its stencil is 5 x 5 x 5 small cells (about 3.7x the volume of its reach sphere, against 27 cells
+// of size 2 r_max + extra, about 40x, for the textbook choice).
+#pragma once
+#include <array>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "kernels/math/vec3.hpp"
+#include "runtime/device.hpp"
+
+namespace spreadsim {
+
+struct PeriodicBox {
+  std::array<bool, 3> periodic{false, false, false};
+  Vec3 lo{};      // lower corner of the periodic axes
+  Vec3 length{};  // period of the periodic axes
+  double min_image(double d, int axis) const;
+};
+
+// The half pair list in owner rows, and for every particle the pairs where it is the non-owner.
+struct PairList {
+  std::vector<std::uint32_t> row_start;  // [N + 1]: pairs owned by i are row_start[i] .. row_start[i+1]
+  std::vector<std::uint32_t> other;      // [pairs]: the non-owner j of each pair
+  std::vector<std::uint32_t> rev_start;  // [N + 1]: rev_pair[rev_start[j] ..] are the pairs where j is non-owner
+  std::vector<std::uint32_t> rev_pair;   // [pairs]: pair indices, increasing within each j
+  std::size_t pairs() const { return other.size(); }
+};
+
+class CellList {
+ public:
+  // Bins the (wrapped) positions; afterwards order() is the permutation of particle indices in cell order.
+  void bin(Device& dev, std::span<const Vec3> x, std::span<const double> radius, const PeriodicBox& box,
+           double extra_reach);
+  const std::vector<std::uint32_t>& order() const { return order_; }
+  // After the particles were permuted into cell order: the cells hold 0..N-1 in sequence.
+  void mark_reordered();
+  // Builds the pair list over the binned particles.
+  void build_pairs(Device& dev, std::span<const Vec3> x, std::span<const double> radius,
+                   std::span<const std::uint64_t> id, const PeriodicBox& box, double extra_reach, PairList& out);
+  double cell_size(int axis) const { return 1.0 / inv_cell_[axis]; }
+  std::size_t cell_count() const { return cell_start_.size(); }
+
+ private:
+  std::array<std::int64_t, 3> n_{};
+  std::array<double, 3> inv_cell_{};
+  Vec3 lo_{};
+  std::vector<std::uint64_t> keys_;
+  std::vector<std::uint32_t> order_;       // particle index at each sorted position
+  std::vector<std::uint32_t> cell_start_;  // sorted positions [cell_start, cell_end) of each cell
+  std::vector<std::uint32_t> cell_end_;
+  std::vector<std::uint32_t> scratch_;
+};
+
+}  // namespace spreadsim

@@ -1,0 +1,475 @@
+#include "runtime/system.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <sstream>
+
+#include "kernels/binning/cells.hpp"
+#include "kernels/integrate/verlet.hpp"
+
+namespace spreadsim {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+template <class T>
+void permute(std::vector<T>& v, const std::vector<std::uint32_t>& order, std::vector<T>& tmp, Device& dev) {
+  tmp.resize(v.size());
+  dev.launch("reorder.permute", v.size(), [&](std::size_t k) { tmp[k] = v[order[k]]; }, 4096);
+  v.swap(tmp);
+}
+
+std::uint64_t pair_key(std::uint64_t a, std::uint64_t b) {
+  return a < b ? (a << 32) | b : (b << 32) | a;
+}
+
+// Faults found inside kernels: the smallest offending stable id (deterministic whatever the threads).
+struct FaultFlags {
+  static void record(std::atomic<std::uint64_t>& slot, std::uint64_t id) {
+    std::uint64_t cur = slot.load(std::memory_order_relaxed);
+    while (id < cur && !slot.compare_exchange_weak(cur, id, std::memory_order_relaxed)) {
+    }
+  }
+};
+
+}  // namespace
+
+std::vector<ContactParams> single_material_table(const ContactParams& p) { return {p}; }
+
+System::System(Device& device, SystemModel model, ParticleStore particles, std::vector<WallBody> walls)
+    : dev_(device), model_(std::move(model)), p_(std::move(particles)), walls_(std::move(walls)) {
+  const std::size_t m = static_cast<std::size_t>(model_.material_count);
+  if (model_.material_count < 1 || model_.pair_params.size() != m * m)
+    throw std::invalid_argument("System: pair parameter table must hold material_count^2 entries");
+  if (!(model_.dt_s > 0.0) || !std::isfinite(model_.dt_s))
+    throw std::invalid_argument("System: time step must be > 0");
+  if (!(model_.skin_m >= 0.0)) throw std::invalid_argument("System: neighbour skin must be >= 0");
+  double r_max = 0.0;
+  for (std::size_t i = 0; i < p_.size(); ++i) {
+    r_max = std::max(r_max, p_.radius[i]);
+    if (p_.material[i] >= m) throw std::invalid_argument("System: particle material index out of range");
+    if (p_.id[i] >= (std::uint64_t{1} << 32)) throw std::invalid_argument("System: particle ids must be < 2^32");
+  }
+  for (const auto& w : walls_)
+    if (w.params.size() != m) throw std::invalid_argument("System: wall '" + w.name + "' lacks material parameters");
+  const double reach = 2.0 * r_max + model_.adhesion_reach_m + model_.skin_m;
+  const std::array<double, 3> L{model_.box.length.x, model_.box.length.y, model_.box.length.z};
+  for (int a = 0; a < 3; ++a) {
+    if (model_.box.periodic[a] && !(L[a] > 2.0 * reach)) {
+      std::ostringstream os;
+      os << "System: periodic length " << L[a] << " m along axis " << "xyz"[a]
+         << " must exceed twice the neighbour reach (2 x " << reach << " m = 2 r_max + adhesion cut-off + skin)";
+      throw std::invalid_argument(os.str());
+    }
+  }
+  const Features f = model_.features;
+  const int code = (f.tangential ? 4 : 0) | (f.rolling ? 2 : 0) | (f.adhesion ? 1 : 0);
+  // Dispatch once: the eight law combinations are compiled, the scene picks one.
+  static constexpr PairFn pair_table[8] = {
+      &System::pair_forces<false, false, false>, &System::pair_forces<false, false, true>,
+      &System::pair_forces<false, true, false>,  &System::pair_forces<false, true, true>,
+      &System::pair_forces<true, false, false>,  &System::pair_forces<true, false, true>,
+      &System::pair_forces<true, true, false>,   &System::pair_forces<true, true, true>};
+  static constexpr WallFn wall_table[8] = {
+      &System::wall_forces_and_gather<false, false, false>, &System::wall_forces_and_gather<false, false, true>,
+      &System::wall_forces_and_gather<false, true, false>,  &System::wall_forces_and_gather<false, true, true>,
+      &System::wall_forces_and_gather<true, false, false>,  &System::wall_forces_and_gather<true, false, true>,
+      &System::wall_forces_and_gather<true, true, false>,   &System::wall_forces_and_gather<true, true, true>};
+  pair_fn_ = pair_table[code];
+  wall_fn_ = wall_table[code];
+  wall_hist_.assign(p_.size() * walls_.size(), ContactHistory{});
+  wall_active_.assign(p_.size() * walls_.size(), 0);
+  wall_loads_.assign(walls_.size(), WallLoad{});
+  for (auto& w : walls_) w.update_pose(time_);
+  rebuild();
+  compute_forces(false);
+}
+
+void System::run(std::uint64_t steps) {
+  for (std::uint64_t s = 0; s < steps; ++s) step();
+}
+
+void System::step() {
+  const double dt = model_.dt_s, half = 0.5 * dt;
+  auto t0 = Clock::now();
+  const std::size_t n = p_.size();
+  const Vec3 g = model_.gravity;
+  const double max_d2 = dev_.reduce("integrate.kick_drift", n, 0.0, [&](std::size_t i) {
+    half_kick(p_.velocity[i], p_.angular_velocity[i], p_.force[i], p_.torque[i], g, p_.inv_mass[i],
+              p_.inv_inertia[i], half);
+    drift(p_.position[i], p_.velocity[i], dt);
+    return norm2(p_.position[i] - x_at_rebuild_[i]);
+  }, [](double a, double b) { return std::max(a, b); });
+  time_ += dt;
+  ++steps_;
+  for (auto& w : walls_) w.update_pose(time_);
+  timers_.integrate += seconds_since(t0);
+  const double half_skin = 0.5 * model_.skin_m;
+  if (need_rebuild_ || !(max_d2 <= half_skin * half_skin)) rebuild();
+  compute_forces(true);
+}
+
+void System::compute_forces(bool update_history) {
+  std::vector<ContactHistory> saved_pairs, saved_walls;
+  std::vector<std::uint8_t> saved_pair_active, saved_wall_active;
+  if (!update_history) {
+    saved_pairs = pair_hist_;
+    saved_walls = wall_hist_;
+    saved_pair_active = pair_active_;
+    saved_wall_active = wall_active_;
+  }
+  auto t0 = Clock::now();
+  (this->*pair_fn_)();
+  timers_.pair_forces += seconds_since(t0);
+  t0 = Clock::now();
+  (this->*wall_fn_)(update_history);
+  timers_.wall_forces_gather += seconds_since(t0);
+  if (!update_history) {
+    pair_hist_ = std::move(saved_pairs);
+    wall_hist_ = std::move(saved_walls);
+    pair_active_ = std::move(saved_pair_active);
+    wall_active_ = std::move(saved_wall_active);
+  }
+}
+
+template <bool kT, bool kR, bool kA>
+void System::pair_forces() {
+  const double dt = model_.dt_s;
+  const PeriodicBox& box = model_.box;
+  const double Lx = box.length.x, Ly = box.length.y, Lz = box.length.z;
+  const double iLx = box.periodic[0] ? 1.0 / Lx : 0.0, iLy = box.periodic[1] ? 1.0 / Ly : 0.0,
+               iLz = box.periodic[2] ? 1.0 / Lz : 0.0;
+  const bool px = box.periodic[0], py = box.periodic[1], pz = box.periodic[2];
+  const double reach = kA ? model_.adhesion_reach_m : 0.0;
+  const std::size_t m = static_cast<std::size_t>(model_.material_count);
+  const ContactParams* table = model_.pair_params.data();
+  const Vec3* x = p_.position.data();
+  const Vec3* v = p_.velocity.data();
+  const Vec3* w = p_.angular_velocity.data();
+  const double* r = p_.radius.data();
+  const double* im = p_.inv_mass.data();
+  const std::uint32_t* mat = p_.material.data();
+  const std::uint32_t* other = pairs_.other.data();
+  ContactHistory* hist = pair_hist_.data();
+  std::uint8_t* active = pair_active_.data();
+  Vec3* pf = pair_force_.data();
+  Vec3* pto = pair_torque_owner_.data();
+  Vec3* ptn = pair_torque_other_.data();
+  const double max_overlap = model_.max_overlap_fraction;
+  std::atomic<std::uint64_t> overlap_id{UINT64_MAX};
+  dev_.launch("contacts.pairs", p_.size(), [&](std::size_t i) {
+    const Vec3 xi = x[i];
+    const double ri = r[i];
+    for (std::uint32_t k = pairs_.row_start[i], e = pairs_.row_start[i + 1]; k < e; ++k) {
+      const std::uint32_t j = other[k];
+      Vec3 d = x[j] - xi;
+      if (px) d.x -= Lx * std::nearbyint(d.x * iLx);
+      if (py) d.y -= Ly * std::nearbyint(d.y * iLy);
+      if (pz) d.z -= Lz * std::nearbyint(d.z * iLz);
+      const double rj = r[j];
+      const double cut = ri + rj + reach;
+      const double dist2 = norm2(d);
+      if (dist2 >= cut * cut) {
+        if (active[k]) {
+          hist[k] = ContactHistory{};
+          active[k] = 0;
+        }
+        pf[k] = pto[k] = ptn[k] = Vec3{};
+        continue;
+      }
+      double dist = std::sqrt(dist2);
+      if (!(dist > 0.0)) {  // coincident centres: push apart along +z rather than divide by zero
+        d = {0.0, 0.0, std::numeric_limits<double>::min()};
+        dist = std::numeric_limits<double>::min();
+      }
+      const ContactParams& prm = table[mat[i] * m + mat[j]];
+      const ContactKinematics c = pair_kinematics(d, dist, ri, rj, v[i], v[j], w[i], w[j], im[i], im[j]);
+      const ContactForces f = contact_forces<kT, kR, kA>(prm, c, hist[k], dt);
+      active[k] = c.gap < 0.0;
+      if (-c.gap > max_overlap * rj) FaultFlags::record(overlap_id, std::min(p_.id[i], p_.id[j]));
+      pf[k] = f.contact + f.adhesion;
+      const double a_j = rj + 0.5 * c.gap;
+      pto[k] = cross(c.lever_i, f.tangential) + f.rolling_moment;
+      ptn[k] = cross(a_j * c.n, f.tangential) - f.rolling_moment;
+    }
+  }, 128);
+  const std::uint64_t bad = overlap_id.load();
+  if (bad != UINT64_MAX) {
+    std::ostringstream os;
+    os << "step " << steps_ << ", t = " << time_ << " s: particle id " << bad
+       << ": overlap deeper than " << max_overlap
+       << " of the smaller radius; likely cause: time step too large for the contact stiffness, "
+          "or velocities far beyond the scene's";
+    throw NumericalFailure(os.str());
+  }
+}
+
+template <bool kT, bool kR, bool kA>
+void System::wall_forces_and_gather(bool second_kick) {
+  const std::size_t n = p_.size();
+  const std::size_t nw = walls_.size();
+  const double dt = model_.dt_s, half = 0.5 * dt;
+  const Vec3 g = model_.gravity;
+  const double reach = kA ? model_.adhesion_reach_m : 0.0;
+  const std::size_t chunk = Device::kReduceChunk;
+  const std::size_t chunks = (n + chunk - 1) / chunk;
+  chunk_loads_.assign(chunks * nw, WallLoad{});
+  const Vec3* pf = pair_force_.data();
+  const Vec3* pto = pair_torque_owner_.data();
+  const Vec3* ptn = pair_torque_other_.data();
+  std::atomic<std::uint64_t> nan_id{UINT64_MAX};
+  dev_.launch("contacts.walls_gather_kick", chunks, [&](std::size_t c) {
+    WallLoad* loads = chunk_loads_.data() + c * nw;
+    for (std::size_t i = c * chunk, e = std::min(n, (c + 1) * chunk); i < e; ++i) {
+      Vec3 F{}, T{};
+      for (std::uint32_t k = pairs_.row_start[i], ke = pairs_.row_start[i + 1]; k < ke; ++k) {
+        F += pf[k];
+        T += pto[k];
+      }
+      for (std::uint32_t q = pairs_.rev_start[i], qe = pairs_.rev_start[i + 1]; q < qe; ++q) {
+        const std::uint32_t k = pairs_.rev_pair[q];
+        F -= pf[k];
+        T += ptn[k];
+      }
+      const Vec3 xi = p_.position[i];
+      const double ri = p_.radius[i];
+      for (std::size_t b = 0; b < nw; ++b) {
+        const WallBody& body = walls_[b];
+        const std::size_t slot = i * nw + b;
+        const double margin = ri + reach;
+        int hits = 0;
+        WallHit hit[4];
+        if (xi.x >= body.bound_x_lo - margin && xi.x <= body.bound_x_hi + margin &&
+            xi.z >= body.bound_z_lo - margin && xi.z <= body.bound_z_hi + margin)
+          hits = wall_hits(body, xi, ri, reach, hit);
+        bool touching = false;
+        for (int h = 0; h < hits; ++h) {
+          // History belongs to (particle, body): the first (closest) contact carries it.
+          ContactHistory scratch{};
+          ContactHistory& hist = h == 0 ? wall_hist_[slot] : scratch;
+          const ContactParams& prm = body.params[p_.material[i]];
+          const ContactKinematics kin =
+              wall_kinematics(hit[h].normal, hit[h].gap, ri, p_.velocity[i], p_.angular_velocity[i],
+                              body.point_velocity(hit[h].point), p_.inv_mass[i]);
+          const ContactForces f = contact_forces<kT, kR, kA>(prm, kin, hist, dt);
+          touching = touching || kin.gap < 0.0;
+          const Vec3 on_particle = f.contact + f.adhesion;
+          F += on_particle;
+          T += cross(kin.lever_i, f.tangential) + f.rolling_moment;
+          loads[b].force -= on_particle;
+          loads[b].torque -= cross(hit[h].point - body.centre, on_particle);
+        }
+        if (!touching && wall_active_[slot]) wall_hist_[slot] = ContactHistory{};
+        wall_active_[slot] = touching;
+      }
+      p_.force[i] = F;
+      p_.torque[i] = T;
+      if (!is_finite(F) || !is_finite(T) || !is_finite(xi)) FaultFlags::record(nan_id, p_.id[i]);
+      if (second_kick)
+        half_kick(p_.velocity[i], p_.angular_velocity[i], F, T, g, p_.inv_mass[i], p_.inv_inertia[i], half);
+    }
+  }, 1);
+  for (std::size_t b = 0; b < nw; ++b) {
+    WallLoad sum{};
+    for (std::size_t c = 0; c < chunks; ++c) {
+      sum.force += chunk_loads_[c * nw + b].force;
+      sum.torque += chunk_loads_[c * nw + b].torque;
+    }
+    wall_loads_[b] = sum;
+  }
+  const std::uint64_t bad = nan_id.load();
+  if (bad != UINT64_MAX) {
+    std::ostringstream os;
+    os << "step " << steps_ << ", t = " << time_ << " s: particle id " << bad
+       << ": NaN or Inf in position, force or torque; likely cause: time step too large for the contact "
+          "stiffness (or the adhesion force gradient)";
+    throw NumericalFailure(os.str());
+  }
+}
+
+void System::rebuild() {
+  auto t0 = Clock::now();
+  const std::size_t nw = walls_.size();
+  // 1. Remember the active pair histories by stable-id key.
+  std::vector<std::uint64_t> old_keys;
+  std::vector<std::uint32_t> old_index;
+  {
+    for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
+      for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k)
+        if (pair_active_[k]) {
+          old_keys.push_back(pair_key(p_.id[i], p_.id[pairs_.other[k]]));
+          old_index.push_back(k);
+        }
+    dev_.sort_pairs(old_keys, old_index);
+  }
+  std::vector<ContactHistory> old_hist;
+  old_hist.swap(pair_hist_);
+  timers_.history_merge += seconds_since(t0);
+  t0 = Clock::now();
+  // 2. Remove particles that left the domain (counted, never silently lost).
+  {
+    const Vec3 lo = model_.keep_lo, hi = model_.keep_hi;
+    auto outside = [&](const Vec3& x) {
+      return !(x.x >= lo.x && x.x <= hi.x && x.y >= lo.y && x.y <= hi.y && x.z >= lo.z && x.z <= hi.z);
+    };
+    std::size_t out_count = 0;
+    for (const Vec3& x : p_.position) out_count += outside(x);
+    if (out_count) {
+      std::vector<std::uint32_t> keep;
+      keep.reserve(p_.size() - out_count);
+      for (std::size_t i = 0; i < p_.size(); ++i) {
+        if (outside(p_.position[i])) {
+          ++removed_;
+          removed_mass_ += 1.0 / p_.inv_mass[i];
+        } else {
+          keep.push_back(static_cast<std::uint32_t>(i));
+        }
+      }
+      p_.for_each_field([&](const char*, auto& field) {
+        std::remove_reference_t<decltype(field)> kept(keep.size());
+        for (std::size_t k = 0; k < keep.size(); ++k) kept[k] = field[keep[k]];
+        field.swap(kept);
+      });
+      std::vector<ContactHistory> wh(keep.size() * nw);
+      std::vector<std::uint8_t> wa(keep.size() * nw);
+      for (std::size_t k = 0; k < keep.size(); ++k)
+        for (std::size_t b = 0; b < nw; ++b) {
+          wh[k * nw + b] = wall_hist_[keep[k] * nw + b];
+          wa[k * nw + b] = wall_active_[keep[k] * nw + b];
+        }
+      wall_hist_.swap(wh);
+      wall_active_.swap(wa);
+    }
+  }
+  const std::size_t n = p_.size();
+  // 3. Wrap periodic axes.
+  const PeriodicBox& box = model_.box;
+  dev_.launch("rebuild.wrap", n, [&](std::size_t i) {
+    Vec3& x = p_.position[i];
+    if (box.periodic[0]) x.x = wrap_periodic(x.x, box.lo.x, box.length.x);
+    if (box.periodic[1]) x.y = wrap_periodic(x.y, box.lo.y, box.length.y);
+    if (box.periodic[2]) x.z = wrap_periodic(x.z, box.lo.z, box.length.z);
+  }, 4096);
+  const double extra = model_.adhesion_reach_m + model_.skin_m;
+  cells_.bin(dev_, p_.position, p_.radius, box, extra);
+  timers_.binning += seconds_since(t0);
+  t0 = Clock::now();
+  // 4. Reorder into cell order every reorder_every rebuilds; everything keyed to particles follows.
+  if (model_.reorder_every > 0 && rebuilds_ % static_cast<std::uint64_t>(model_.reorder_every) == 0) {
+    const auto& order = cells_.order();
+    p_.for_each_field([&](const char*, auto& field) {
+      std::remove_reference_t<decltype(field)> tmp;
+      permute(field, order, tmp, dev_);
+    });
+    if (nw) {
+      std::vector<ContactHistory> wh(n * nw);
+      std::vector<std::uint8_t> wa(n * nw);
+      dev_.launch("reorder.wall_history", n, [&](std::size_t k) {
+        for (std::size_t b = 0; b < nw; ++b) {
+          wh[k * nw + b] = wall_hist_[order[k] * nw + b];
+          wa[k * nw + b] = wall_active_[order[k] * nw + b];
+        }
+      }, 2048);
+      wall_hist_.swap(wh);
+      wall_active_.swap(wa);
+    }
+    cells_.mark_reordered();
+  }
+  timers_.sort_reorder += seconds_since(t0);
+  t0 = Clock::now();
+  cells_.build_pairs(dev_, p_.position, p_.radius, p_.id, box, extra, pairs_);
+  timers_.neighbor_build += seconds_since(t0);
+  t0 = Clock::now();
+  // 5. Carry the histories over: each new pair looks its key up in the sorted old keys (a merge by
+  //    binary search; ownership depends only on radius and id, so a pair keeps its orientation).
+  const std::size_t np = pairs_.pairs();
+  pair_hist_.assign(np, ContactHistory{});
+  pair_active_.assign(np, 0);
+  if (!old_keys.empty()) {
+    dev_.launch("rebuild.history_merge", n, [&](std::size_t i) {
+      for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
+        const std::uint64_t key = pair_key(p_.id[i], p_.id[pairs_.other[k]]);
+        auto it = std::lower_bound(old_keys.begin(), old_keys.end(), key);
+        if (it != old_keys.end() && *it == key) {
+          pair_hist_[k] = old_hist[old_index[it - old_keys.begin()]];
+          pair_active_[k] = 1;
+        }
+      }
+    }, 256);
+  }
+  pair_force_.resize(np);
+  pair_torque_owner_.resize(np);
+  pair_torque_other_.resize(np);
+  x_at_rebuild_ = p_.position;
+  ++rebuilds_;
+  need_rebuild_ = false;
+  timers_.history_merge += seconds_since(t0);
+}
+
+std::size_t System::contact_count() const {
+  std::size_t c = 0;
+  for (auto a : pair_active_) c += a;
+  return c;
+}
+
+double System::kinetic_energy_j() const {
+  return dev_.reduce("diag.kinetic_energy", p_.size(), 0.0, [&](std::size_t i) {
+    const double m = 1.0 / p_.inv_mass[i], I = 1.0 / p_.inv_inertia[i];
+    return 0.5 * m * norm2(p_.velocity[i]) + 0.5 * I * norm2(p_.angular_velocity[i]);
+  }, [](double a, double b) { return a + b; });
+}
+
+double System::max_overlap_fraction() const {
+  double worst = 0.0;
+  for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
+    for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
+      const std::uint32_t j = pairs_.other[k];
+      Vec3 d = p_.position[j] - p_.position[i];
+      d = {model_.box.min_image(d.x, 0), model_.box.min_image(d.y, 1), model_.box.min_image(d.z, 2)};
+      const double overlap = p_.radius[i] + p_.radius[j] - norm(d);
+      worst = std::max(worst, overlap / std::min(p_.radius[i], p_.radius[j]));
+    }
+  return worst;
+}
+
+const ContactHistory* System::pair_history(std::uint64_t a, std::uint64_t b) const {
+  const std::uint64_t key = pair_key(a, b);
+  for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
+    for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k)
+      if (pair_active_[k] && pair_key(p_.id[i], p_.id[pairs_.other[k]]) == key) return &pair_hist_[k];
+  return nullptr;
+}
+
+std::uint64_t System::state_hash() const {
+  std::vector<std::uint32_t> by_id(p_.size());
+  for (std::size_t i = 0; i < by_id.size(); ++i) by_id[i] = static_cast<std::uint32_t>(i);
+  std::sort(by_id.begin(), by_id.end(), [&](auto a, auto b) { return p_.id[a] < p_.id[b]; });
+  std::uint64_t h = 1469598103934665603ull;
+  auto mix = [&](const void* data, std::size_t bytes) {
+    const auto* c = static_cast<const unsigned char*>(data);
+    for (std::size_t k = 0; k < bytes; ++k) h = (h ^ c[k]) * 1099511628211ull;
+  };
+  p_.for_each_field([&](const char*, const auto& field) {
+    for (std::uint32_t i : by_id) mix(&field[i], sizeof(field[i]));
+  });
+  // Contact history, as (key, spring vectors) sorted by key.
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> active;
+  for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
+    for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k)
+      if (pair_active_[k]) active.push_back({pair_key(p_.id[i], p_.id[pairs_.other[k]]), k});
+  std::sort(active.begin(), active.end());
+  for (auto [key, k] : active) {
+    mix(&key, sizeof key);
+    mix(&pair_hist_[k].tangential.spring, sizeof(Vec3));
+    mix(&pair_hist_[k].rolling.spring, sizeof(Vec3));
+  }
+  mix(&time_, sizeof time_);
+  return h;
+}
+
+}  // namespace spreadsim

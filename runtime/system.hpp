@@ -1,0 +1,125 @@
+// The DEM system: model (immutable scene-derived parameters) and state (particles, pair list with contact
+// history, wall history, time), advanced by velocity Verlet on the device. Forces accumulate per particle in a
+// fixed order (owner rows, then reverse rows, then walls), so the state is bitwise identical for any thread count.
+#pragma once
+#include <array>
+#include <chrono>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "kernels/laws/contact.hpp"
+#include "runtime/device.hpp"
+#include "runtime/neighbors.hpp"
+#include "runtime/particles.hpp"
+#include "runtime/walls.hpp"
+
+namespace spreadsim {
+
+// Immutable parameters of a run.
+struct SystemModel {
+  double dt_s = 5e-7;
+  Vec3 gravity{0.0, 0.0, -9.81};
+  PeriodicBox box;
+  double skin_m = 8.1e-6;
+  int reorder_every = 1;        // reorder particles into cell order every N rebuilds (0: never)
+  int material_count = 1;
+  std::vector<ContactParams> pair_params;  // [material_count^2], symmetric
+  Features features;            // laws compiled into the pair and wall loops
+  double adhesion_reach_m = 0.0;  // largest adhesion cut-off gap of any pair or wall (0 without adhesion)
+  // Removal: particles beyond these bounds are removed at the next rebuild and counted.
+  Vec3 keep_lo{-1e300, -1e300, -1e300};
+  Vec3 keep_hi{1e300, 1e300, 1e300};
+  double max_overlap_fraction = 0.5;  // guard: overlap / smaller radius beyond this is a numerical failure
+};
+
+// A numerical failure found by a guard; the runner turns it into exit status 3.
+struct NumericalFailure : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Wall-clock seconds per stage of the step (for the benchmark breakdown).
+struct KernelTimers {
+  double integrate = 0.0, binning = 0.0, sort_reorder = 0.0, neighbor_build = 0.0, history_merge = 0.0,
+         pair_forces = 0.0, wall_forces_gather = 0.0;
+  double total() const {
+    return integrate + binning + sort_reorder + neighbor_build + history_merge + pair_forces + wall_forces_gather;
+  }
+};
+
+struct WallLoad {
+  Vec3 force{};   // total force exerted by the particles on the body [N]
+  Vec3 torque{};  // about the body's centre [N m]
+};
+
+class System {
+ public:
+  // Validates the model against the particles (periodic lengths vs the neighbour reach, ids < 2^32).
+  System(Device& device, SystemModel model, ParticleStore particles, std::vector<WallBody> walls);
+
+  void step();
+  void run(std::uint64_t steps);
+
+  double time_s() const { return time_; }
+  std::uint64_t steps_done() const { return steps_; }
+  const SystemModel& model() const { return model_; }
+  const ParticleStore& particles() const { return p_; }
+  ParticleStore& mutable_particles() { return p_; }  // callers must call invalidate_neighbors() after moving
+  const std::vector<WallBody>& walls() const { return walls_; }
+  std::vector<WallBody>& mutable_walls() { return walls_; }
+  const std::vector<WallLoad>& wall_loads() const { return wall_loads_; }
+  const KernelTimers& timers() const { return timers_; }
+  std::uint64_t rebuilds() const { return rebuilds_; }
+  std::size_t pair_count() const { return pairs_.pairs(); }
+  std::size_t contact_count() const;  // overlapping particle pairs
+  std::uint64_t removed_count() const { return removed_; }
+  double removed_mass_kg() const { return removed_mass_; }
+  double kinetic_energy_j() const;
+  double max_overlap_fraction() const;
+  // FNV-1a hash of every particle field and the contact history, in stable-id order.
+  std::uint64_t state_hash() const;
+  void invalidate_neighbors() { need_rebuild_ = true; }
+  void set_time(double t) { time_ = t; }
+  void set_gravity(Vec3 g) { model_.gravity = g; }
+  void set_reorder_every(int n) { model_.reorder_every = n; }
+
+  // Pair history access for tests: the history of the pair of stable ids (a, b), or nullptr.
+  const ContactHistory* pair_history(std::uint64_t id_a, std::uint64_t id_b) const;
+
+ private:
+  void rebuild();
+  void compute_forces(bool update_history);
+  template <bool kT, bool kR, bool kA>
+  void pair_forces();
+  template <bool kT, bool kR, bool kA>
+  void wall_forces_and_gather(bool second_kick);
+
+  Device& dev_;
+  SystemModel model_;
+  ParticleStore p_;
+  std::vector<WallBody> walls_;
+  CellList cells_;
+  PairList pairs_;
+  std::vector<ContactHistory> pair_hist_;   // [pairs] in pair-list order
+  std::vector<std::uint8_t> pair_active_;   // [pairs] 1: the pair touched in the last evaluation
+  std::vector<Vec3> pair_force_, pair_torque_owner_, pair_torque_other_;  // [pairs], on the owner / non-owner
+  std::vector<ContactHistory> wall_hist_;   // [N x walls]
+  std::vector<std::uint8_t> wall_active_;   // [N x walls]
+  std::vector<Vec3> x_at_rebuild_;
+  std::vector<WallLoad> wall_loads_;
+  std::vector<WallLoad> chunk_loads_;       // [chunks x walls]
+  double time_ = 0.0;
+  std::uint64_t steps_ = 0, rebuilds_ = 0, removed_ = 0;
+  double removed_mass_ = 0.0;
+  bool need_rebuild_ = true;
+  KernelTimers timers_;
+  using PairFn = void (System::*)();
+  using WallFn = void (System::*)(bool);
+  PairFn pair_fn_ = nullptr;
+  WallFn wall_fn_ = nullptr;
+};
+
+// Pair-parameter table of a single material.
+std::vector<ContactParams> single_material_table(const ContactParams& p);
+
+}  // namespace spreadsim
