@@ -1,0 +1,280 @@
+// Particle-wall contact geometry for prisms extruded along the periodic y axis (physics.md section 5).
+// Everything here works in a body's own frame, in the x-z plane (a prism is the same in every y-slice):
+// the runtime maps the particle centre into the body frame (to_body), calls one of the *_contacts functions and
+// maps the result back (to_world). Pure, allocation-free, noexcept.
+//
+// Contact convention (the same for every primitive):
+//   point_m : the closest surface point x_c (body frame)
+//   normal  : unit n from the particle centre towards x_c. The normal force on the particle is F_n n with F_n < 0
+//             (repulsive), so the particle is pushed along -n, out of the wall. Lever arm r_iw = (r + g) n = x_c - x_i.
+//   gap_m   : g = (signed distance of the centre from the surface) - r, negative when overlapping. A centre inside
+//             a closed body has a negative signed distance, so g < -r there and n = -(outward normal of the
+//             nearest face): deep penetration pushes out along that face's normal, never NaN.
+// Polygons: vertices counter-clockwise (xz.hpp); segment s joins vertex s and vertex s+1 (mod n when closed).
+// A closed polygon is a solid body (one-sided faces, an inside); an open chain (closed = false, e.g. a single
+// segment) is a two-sided thin wall with no inside.
+#pragma once
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <span>
+
+#include "kernels/walls/xz.hpp"
+
+namespace spreadsim::walls {
+
+enum class Feature : std::uint8_t {
+  Face,    // interior of a segment (a face of the prism)
+  Vertex,  // end of a segment (an edge of the prism)
+  Inside,  // centre inside a closed polygon: pushed out along the nearest face's normal
+};
+
+struct Contact {
+  XZ point_m;           // closest surface point, body frame
+  XZ normal;            // unit, from the particle centre towards point_m
+  double gap_m = 0.0;   // signed distance minus radius (< 0: overlap)
+  int element = -1;     // Face, Inside: segment index; Vertex: vertex index
+  Feature feature = Feature::Face;
+};
+
+inline constexpr int kMaxWallContacts = 4;
+
+// At most kMaxWallContacts distinct touching points of one (particle, body) pair.
+struct Contacts {
+  std::array<Contact, kMaxWallContacts> items{};
+  int count = 0;
+  bool truncated = false;  // more candidates than fit: the ones with the smallest gaps were kept
+};
+
+namespace detail {
+
+inline void push_deepest(Contacts& out, const Contact& c) noexcept {
+  if (out.count < kMaxWallContacts) {
+    out.items[out.count++] = c;
+    return;
+  }
+  out.truncated = true;
+  int worst = 0;
+  for (int k = 1; k < kMaxWallContacts; ++k)
+    if (out.items[k].gap_m > out.items[worst].gap_m) worst = k;
+  if (c.gap_m < out.items[worst].gap_m) out.items[worst] = c;
+}
+
+inline XZ unit_outward(XZ a, XZ b) noexcept {
+  const XZ m = right_normal(b - a);
+  const double l = norm(m);
+  return l > 0.0 ? (1.0 / l) * m : XZ{0.0, -1.0};  // a zero-length segment: any fixed direction
+}
+
+}  // namespace detail
+
+// Closest point of the segment [a, b] to p. t is the segment parameter, clamped to [0, 1]; a clamped end returns the
+// vertex exactly (bit-identical for both segments that share it, which the duplicate test relies on).
+struct SegmentPoint {
+  XZ point;
+  double t = 0.0;
+};
+
+inline SegmentPoint closest_on_segment(XZ a, XZ b, XZ p) noexcept {
+  const XZ e = b - a;
+  const double l2 = norm2(e);
+  const double t = l2 > 0.0 ? dot(p - a, e) / l2 : 0.0;
+  if (t <= 0.0) return {a, 0.0};
+  if (t >= 1.0) return {b, 1.0};
+  return {a + t * e, t};
+}
+
+// Even-odd point-in-polygon test (half-open rule, so a point is never counted on both sides of a shared edge).
+inline bool inside_polygon(std::span<const XZ> v, XZ p) noexcept {
+  bool inside = false;
+  const std::size_t n = v.size();
+  for (std::size_t i = 0, j = n - 1; i < n; j = i++) {
+    const XZ a = v[j], b = v[i];
+    if ((a.z > p.z) != (b.z > p.z)) {
+      const double x_cross = a.x + (p.z - a.z) * (b.x - a.x) / (b.z - a.z);
+      if (p.x < x_cross) inside = !inside;
+    }
+  }
+  return inside;
+}
+
+// Contacts of a sphere (centre c in the body frame, radius r) with a polygon prism. Reports every distinct touching
+// point with gap < max_gap_m (0: contacts only; g_cut: also the adhesion range). The rule of physics.md section 5:
+//  - each segment gives its closest point, a Face (interior) or a Vertex (clamped end);
+//  - a Vertex is dropped if it lies within the contact circle (radius sqrt(r^2 - (r + g)^2)) of a Face contact, or
+//    if it is an end of a segment that reports a Face: the same surface, already counted. (For g < 0 both tests
+//    agree; the second also keeps an adhesion-range sphere next to a vertex from counting the surface twice, so the
+//    summed force stays continuous when the closest point moves from a face through the vertex to the next face.)
+//  - a vertex reported by both of its segments is kept once;
+//  - closed polygon, centre outside: faces seen from behind (centre behind the face's line) and vertices behind both
+//    of their faces are not distinct touching points and are skipped;
+//  - closed polygon, centre inside: one Inside contact with the nearest segment (lowest index on ties).
+inline Contacts polygon_contacts(std::span<const XZ> v, bool closed, XZ c, double r,
+                                 double max_gap_m = 0.0) noexcept {
+  Contacts out;
+  const int n = static_cast<int>(v.size());
+  if (n < 2 || (closed && n < 3)) return out;
+  const int n_seg = closed ? n : n - 1;
+  auto vid = [&](int i) { return closed ? (i % n + n) % n : i; };
+
+  if (closed && inside_polygon(v, c)) {
+    int best = 0;
+    double best_d2 = 0.0;
+    XZ best_p;
+    for (int s = 0; s < n_seg; ++s) {
+      const SegmentPoint sp = closest_on_segment(v[s], v[vid(s + 1)], c);
+      const double d2 = norm2(sp.point - c);
+      if (s == 0 || d2 < best_d2) {
+        best = s;
+        best_d2 = d2;
+        best_p = sp.point;
+      }
+    }
+    const XZ m = detail::unit_outward(v[best], v[vid(best + 1)]);
+    out.items[0] = {best_p, -m, -std::sqrt(best_d2) - r, best, Feature::Inside};
+    out.count = 1;
+    return out;
+  }
+
+  // Candidates: at most one per segment within reach. A particle touches few segments; overflow only sets the flag.
+  const double eps = 1e-9 * r;  // rounding tolerance of the side tests, far below any physical length
+  constexpr int kMaxCandidates = 16;
+  std::array<Contact, kMaxCandidates> cand{};
+  int n_cand = 0;
+  bool overflow = false;
+  for (int s = 0; s < n_seg; ++s) {
+    const XZ a = v[s], b = v[vid(s + 1)];
+    const SegmentPoint sp = closest_on_segment(a, b, c);
+    const XZ m = detail::unit_outward(a, b);
+    Contact k;
+    if (sp.t > 0.0 && sp.t < 1.0) {
+      // Face: the exact perpendicular distance; n is the face normal, towards the face from the centre's side.
+      // A closed body's centre is outside here: a face seen from behind (beyond rounding) is skipped, one a hair
+      // behind (a centre on the face, rounded either way) counts as in front.
+      double side = dot(c - a, m);
+      if (closed) {
+        if (side < -eps) continue;
+        side = std::max(side, 0.0);
+      }
+      const double dist = side >= 0.0 ? side : -side;
+      if (dist - r >= max_gap_m) continue;
+      k = {sp.point, side >= 0.0 ? -m : m, dist - r, s, Feature::Face};
+    } else {
+      const int iv = sp.t <= 0.0 ? s : vid(s + 1);
+      const XZ d = sp.point - c;
+      const double dist = norm(d);
+      if (dist - r >= max_gap_m) continue;
+      // The neighbour segments of vertex iv (for the back test and a centre sitting exactly on the vertex).
+      const bool has_prev = closed || iv > 0, has_next = closed || iv < n - 1;
+      const XZ m_prev = has_prev ? detail::unit_outward(v[vid(iv - 1)], v[iv]) : m;
+      const XZ m_next = has_next ? detail::unit_outward(v[iv], v[vid(iv + 1)]) : m;
+      if (closed && dot(c - sp.point, m_prev) < -eps && dot(c - sp.point, m_next) < -eps) continue;
+      XZ nrm;
+      if (dist > 1e-9 * r) {
+        nrm = (1.0 / dist) * d;
+      } else {  // centre on the vertex: push out along the bisector of the two faces
+        const XZ bis = m_prev + m_next;
+        const double lb = norm(bis);
+        nrm = lb > 0.0 ? (-1.0 / lb) * bis : -m;
+      }
+      k = {sp.point, nrm, dist - r, iv, Feature::Vertex};
+    }
+    if (n_cand < kMaxCandidates) {
+      cand[n_cand++] = k;
+    } else {
+      overflow = true;
+    }
+  }
+
+  for (int i = 0; i < n_cand; ++i) {
+    const Contact& k = cand[i];
+    if (k.feature == Feature::Vertex) {
+      bool drop = false;
+      for (int j = 0; j < n_cand && !drop; ++j) {
+        const Contact& f = cand[j];
+        if (f.feature == Feature::Face) {
+          if (k.element == f.element || k.element == vid(f.element + 1)) drop = true;
+          const double a2 = r * r - (r + f.gap_m) * (r + f.gap_m);  // contact circle radius^2 (> 0 iff overlap)
+          if (f.gap_m < 0.0 && norm2(k.point_m - f.point_m) < a2) drop = true;
+        } else if (j < i && f.element == k.element) {
+          drop = true;  // the shared vertex, already reported by the previous segment
+        }
+      }
+      if (drop) continue;
+    }
+    detail::push_deepest(out, k);
+  }
+  out.truncated = out.truncated || overflow;
+  return out;
+}
+
+// A single two-sided segment [a, b] (a thin wall).
+inline Contacts segment_contacts(XZ a, XZ b, XZ c, double r, double max_gap_m = 0.0) noexcept {
+  const std::array<XZ, 2> v{a, b};
+  return polygon_contacts(std::span<const XZ>(v), false, c, r, max_gap_m);
+}
+
+// An exact cylinder of radius R about the body origin (the exact roller). Inside it pushes out radially; a centre
+// exactly on the axis is pushed down (-z), a fixed choice.
+inline Contacts cylinder_contacts(double cylinder_radius_m, XZ c, double r, double max_gap_m = 0.0) noexcept {
+  Contacts out;
+  const double d = norm(c);
+  const XZ u = d > 0.0 ? (1.0 / d) * c : XZ{0.0, -1.0};  // outward surface normal below the centre
+  const double g = d - cylinder_radius_m - r;
+  if (g >= max_gap_m) return out;
+  out.items[0] = {cylinder_radius_m * u, -u, g, 0, Feature::Face};
+  out.count = 1;
+  return out;
+}
+
+// A one-sided half-plane: the solid lies behind the line through p0 with outward normal m (the substrate:
+// p0 = (0, z_substrate), m = (0, 1)). A centre below the surface is pushed back out along m.
+inline Contacts halfplane_contacts(XZ p0, XZ outward_normal, XZ c, double r, double max_gap_m = 0.0) noexcept {
+  Contacts out;
+  const double l = norm(outward_normal);
+  const XZ m = l > 0.0 ? (1.0 / l) * outward_normal : XZ{0.0, 1.0};
+  const double s = dot(c - p0, m);
+  const double g = s - r;
+  if (g >= max_gap_m) return out;
+  out.items[0] = {c - s * m, -m, g, 0, Feature::Face};
+  out.count = 1;
+  return out;
+}
+
+// One wall shape, as the runtime stores it; shape_contacts dispatches on the kind (one wall loop for all shapes).
+enum class ShapeKind : std::uint8_t { Polygon, Cylinder, HalfPlane };
+
+struct ShapeView {
+  ShapeKind kind = ShapeKind::Polygon;
+  std::span<const XZ> vertices;  // Polygon: counter-clockwise, body frame
+  bool closed = true;            // Polygon: solid body (true) or open two-sided chain (false)
+  double radius_m = 0.0;         // Cylinder radius
+  XZ plane_point;                // HalfPlane
+  XZ plane_normal{0.0, 1.0};     // HalfPlane: outward
+  double bound_radius_m = 0.0;   // Polygon: radius of a circle about bound_centre holding all vertices (0: none)
+  XZ bound_centre;
+};
+
+inline Contacts shape_contacts(const ShapeView& s, XZ c, double r, double max_gap_m = 0.0) noexcept {
+  switch (s.kind) {
+    case ShapeKind::Cylinder: return cylinder_contacts(s.radius_m, c, r, max_gap_m);
+    case ShapeKind::HalfPlane: return halfplane_contacts(s.plane_point, s.plane_normal, c, r, max_gap_m);
+    case ShapeKind::Polygon: break;
+  }
+  // Cheap reject: the whole polygon lies within the bounding circle, so a sphere out of its reach touches nothing.
+  if (s.bound_radius_m > 0.0 && norm(c - s.bound_centre) - s.bound_radius_m - r >= max_gap_m) return {};
+  return polygon_contacts(s.vertices, s.closed, c, r, max_gap_m);
+}
+
+// Frames: a body point p maps to the world as x = C + rotate_y(p, alpha); C is the body origin in the world.
+inline XZ to_body(XZ x_world, XZ centre_world, double alpha_rad) noexcept {
+  return rotate_y(x_world - centre_world, -alpha_rad);
+}
+inline Contact to_world(const Contact& k, XZ centre_world, double alpha_rad) noexcept {
+  Contact w = k;
+  w.point_m = centre_world + rotate_y(k.point_m, alpha_rad);
+  w.normal = rotate_y(k.normal, alpha_rad);
+  return w;
+}
+
+}  // namespace spreadsim::walls
