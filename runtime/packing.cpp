@@ -1,0 +1,245 @@
+#include "runtime/packing.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "kernels/metrics/sphere_box_volume.hpp"
+#include "kernels/metrics/voxel_column.hpp"
+
+namespace spreadsim {
+namespace {
+
+// A sphere image overlapping a bin, in the bin list (coordinates already shifted by the periodic image).
+struct BinSphere {
+  double x, y, z, r;
+};
+
+[[noreturn]] void fail(const std::string& what) { throw std::invalid_argument("evaluate_packing: " + what); }
+
+// n such that n * unit == length to 1e-9 relative; throws otherwise.
+int integer_ratio(double length, double unit, const char* what) {
+  const double q = length / unit;
+  const double n = std::round(q);
+  if (n < 1.0 || std::abs(q - n) > 1e-9 * std::max(1.0, q))
+    fail(std::string(what) + " (" + std::to_string(length) + " m / " + std::to_string(unit) +
+         " m = " + std::to_string(q) + ")");
+  if (n > 1e7) fail(std::string(what) + ": too many divisions (" + std::to_string(q) + ")");
+  return static_cast<int>(n);
+}
+
+void validate(const PackingOptions& o) {
+  auto finite = [](double v) { return std::isfinite(v); };
+  if (!(o.bin_size_m > 0.0) || !finite(o.bin_size_m)) fail("bin_size_m must be positive and finite");
+  if (!(o.window_length_m > 0.0) || !finite(o.window_length_m)) fail("window_length_m must be positive");
+  if (!(o.width_y_m > 0.0) || !finite(o.width_y_m)) fail("width_y_m must be positive");
+  if (!finite(o.window_x0_m) || !finite(o.y0_m) || !finite(o.substrate_z_m))
+    fail("window_x0_m, y0_m and substrate_z_m must be finite");
+  if (o.period_x_m && (!(*o.period_x_m > 0.0) || !finite(*o.period_x_m))) fail("period_x_m must be positive");
+  if (o.max_height_m && (!(*o.max_height_m > 0.0) || std::isnan(*o.max_height_m)))
+    fail("max_height_m must be positive");
+  if (o.method == PackingOptions::Method::Voxel) {
+    if (!(o.voxel_size_m > 0.0) || !finite(o.voxel_size_m)) fail("voxel_size_m must be positive and finite");
+    if (o.voxel_size_m > o.bin_size_m * (1.0 + 1e-12)) fail("voxel_size_m is larger than bin_size_m");
+  }
+}
+
+// Images k * period of an interval [lo, hi] that overlap [w0, w1): k in [k0, k1].
+void image_range(double lo, double hi, double w0, double w1, double period, long& k0, long& k1) {
+  k0 = static_cast<long>(std::floor((w0 - hi) / period));
+  k1 = static_cast<long>(std::ceil((w1 - lo) / period));
+}
+
+}  // namespace
+
+PackingField evaluate_packing(Device& device, std::span<const double> x, std::span<const double> y,
+                              std::span<const double> z, std::span<const double> radius,
+                              const PackingOptions& o) {
+  validate(o);
+  const std::size_t n = x.size();
+  if (y.size() != n || z.size() != n || radius.size() != n) fail("x, y, z and radius differ in length");
+  for (std::size_t p = 0; p < n; ++p) {
+    if (!(radius[p] > 0.0) || !std::isfinite(radius[p]))
+      fail("radius of particle " + std::to_string(p) + " is not positive and finite");
+    if (!std::isfinite(x[p]) || !std::isfinite(y[p]) || !std::isfinite(z[p]))
+      fail("position of particle " + std::to_string(p) + " is not finite");
+  }
+  const bool voxel = o.method == PackingOptions::Method::Voxel;
+  const double b = o.bin_size_m;
+  const int nx = integer_ratio(o.window_length_m, b, "window_length_m is not an integer multiple of bin_size_m");
+  const int ny = integer_ratio(o.width_y_m, b, "width_y_m is not an integer multiple of bin_size_m");
+  const int m = voxel ? integer_ratio(b, o.voxel_size_m, "bin_size_m is not an integer multiple of voxel_size_m") : 0;
+  const double dv = voxel ? b / m : 0.0;  // the voxel edge used: exactly bin / m
+  const double x0 = o.window_x0_m, x1 = x0 + o.window_length_m, y0 = o.y0_m, wy = o.width_y_m;
+  const double z0 = o.substrate_z_m;
+  const std::size_t nbins = static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny);
+
+  auto kept = [&](std::size_t p) {
+    return !o.max_height_m || z[p] - radius[p] - z0 <= *o.max_height_m;
+  };
+
+  // Bucket sphere images by bin (count, scan, scatter; serial, in particle order, so bin lists are in a fixed
+  // order whatever the thread count).
+  auto for_each_image_bin = [&](std::size_t p, auto&& emit) {
+    const double r = radius[p];
+    long kx0 = 0, kx1 = 0, ky0, ky1;
+    if (o.period_x_m) image_range(x[p] - r, x[p] + r, x0, x1, *o.period_x_m, kx0, kx1);
+    image_range(y[p] - r, y[p] + r, y0, y0 + wy, wy, ky0, ky1);
+    for (long kx = kx0; kx <= kx1; ++kx) {
+      const double xi = x[p] + (o.period_x_m ? kx * *o.period_x_m : 0.0);
+      const long ix0 = std::max(0L, static_cast<long>(std::floor((xi - r - x0) / b)));
+      const long ix1 = std::min(static_cast<long>(nx) - 1, static_cast<long>(std::floor((xi + r - x0) / b)));
+      for (long ky = ky0; ky <= ky1; ++ky) {
+        const double yi = y[p] + ky * wy;
+        const long iy0 = std::max(0L, static_cast<long>(std::floor((yi - r - y0) / b)));
+        const long iy1 = std::min(static_cast<long>(ny) - 1, static_cast<long>(std::floor((yi + r - y0) / b)));
+        for (long iy = iy0; iy <= iy1; ++iy)
+          for (long ix = ix0; ix <= ix1; ++ix)
+            emit(static_cast<std::size_t>(iy) * nx + static_cast<std::size_t>(ix), BinSphere{xi, yi, z[p], r});
+      }
+    }
+  };
+  std::vector<std::uint32_t> start(nbins + 1, 0);
+  for (std::size_t p = 0; p < n; ++p)
+    if (kept(p)) for_each_image_bin(p, [&](std::size_t bin, const BinSphere&) { ++start[bin + 1]; });
+  for (std::size_t i = 0; i < nbins; ++i) start[i + 1] += start[i];
+  std::vector<BinSphere> list(start[nbins]);
+  {
+    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    for (std::size_t p = 0; p < n; ++p)
+      if (kept(p)) for_each_image_bin(p, [&](std::size_t bin, const BinSphere& s) { list[fill[bin]++] = s; });
+  }
+
+  PackingField f;
+  f.nx = nx;
+  f.ny = ny;
+  f.x_centre_m.resize(nbins);
+  f.y_centre_m.resize(nbins);
+  f.packing_fraction.assign(nbins, 0.0);
+  f.layer_height_m.assign(nbins, 0.0);
+  f.effective_depth_m.assign(nbins, 0.0);
+  f.mean_diameter_m.assign(nbins, std::numeric_limits<double>::quiet_NaN());
+  f.solid_volume_m3.assign(nbins, 0.0);
+  const double area = b * b;
+
+  device.launch("packing.bins", nbins, [&](std::size_t bin) {
+    const std::size_t ix = bin % nx, iy = bin / nx;
+    const double bx0 = x0 + static_cast<double>(ix) * b, by0 = y0 + static_cast<double>(iy) * b;
+    f.x_centre_m[bin] = bx0 + 0.5 * b;
+    f.y_centre_m[bin] = by0 + 0.5 * b;
+    const std::span<const BinSphere> s(list.data() + start[bin], start[bin + 1] - start[bin]);
+    if (s.empty()) return;
+    double volume = 0.0, height = 0.0, wsum = 0.0, wd = 0.0;
+    if (!voxel) {
+      double top = -INFINITY;
+      for (const BinSphere& e : s) {
+        const double v = metrics::sphere_box_volume(e.x, e.y, e.z, e.r, bx0, bx0 + b, by0, by0 + b, z0, INFINITY);
+        volume += v;
+        wsum += v;
+        wd += v * 2.0 * e.r;
+        top = std::max(top, metrics::sphere_top_over_rect(e.x, e.y, e.z, e.r, bx0, bx0 + b, by0, by0 + b));
+      }
+      height = volume > 0.0 ? std::max(0.0, top - z0) : 0.0;
+    } else {
+      // Row by row of voxel columns: first the spheres that reach the row (with their squared half-chord in
+      // the row's x-z plane), then per column the chord intervals of those spheres.
+      std::vector<std::int64_t> own(s.size(), 0);  // voxels inside each sphere (for the mean diameter)
+      std::vector<std::uint32_t> row;
+      std::vector<double> row_r2;
+      std::vector<metrics::VoxelRange> ranges;
+      row.reserve(s.size());
+      row_r2.reserve(s.size());
+      ranges.reserve(s.size());
+      std::int64_t solid = 0;
+      std::int32_t top = -1;
+      for (int j = 0; j < m; ++j) {
+        const double yc = by0 + (j + 0.5) * dv;
+        row.clear();
+        row_r2.clear();
+        for (std::size_t e = 0; e < s.size(); ++e) {
+          const double dy = yc - s[e].y, r2 = s[e].r * s[e].r - dy * dy;
+          if (r2 > 0.0) {
+            row.push_back(static_cast<std::uint32_t>(e));
+            row_r2.push_back(r2);
+          }
+        }
+        if (row.empty()) continue;
+        for (int i = 0; i < m; ++i) {
+          const double xc = bx0 + (i + 0.5) * dv;
+          ranges.clear();
+          for (std::size_t k = 0; k < row.size(); ++k) {
+            const BinSphere& e = s[row[k]];
+            const double dx = xc - e.x;
+            const metrics::VoxelRange vr = metrics::sphere_column_range(e.z, row_r2[k], dx * dx, z0, dv);
+            if (vr.hi < vr.lo) continue;
+            own[row[k]] += vr.hi - vr.lo + 1;
+            ranges.push_back(vr);
+          }
+          if (ranges.empty()) continue;
+          const metrics::ColumnCount c = metrics::union_count(ranges);
+          solid += c.solid;
+          top = std::max(top, c.top);
+        }
+      }
+      const double dv3 = dv * dv * dv;
+      volume = static_cast<double>(solid) * dv3;
+      height = (top + 1) * dv;
+      for (std::size_t e = 0; e < s.size(); ++e) {
+        const double v = static_cast<double>(own[e]) * dv3;
+        wsum += v;
+        wd += v * 2.0 * s[e].r;
+      }
+    }
+    f.solid_volume_m3[bin] = volume;
+    f.effective_depth_m[bin] = volume / area;
+    f.layer_height_m[bin] = height;
+    if (wsum > 0.0) f.mean_diameter_m[bin] = wd / wsum;
+  }, 1);
+
+  // Summaries, serially in bin order.
+  const double inv = 1.0 / static_cast<double>(nbins);
+  double hsum = 0.0, dsum = 0.0;
+  std::size_t empty = 0;
+  for (std::size_t i = 0; i < nbins; ++i) {
+    hsum += f.layer_height_m[i];
+    dsum += f.effective_depth_m[i];
+    if (!(f.solid_volume_m3[i] > 0.0)) ++empty;
+  }
+  const double hmean = hsum * inv;
+  f.mean_layer_height_m = hmean;
+  f.mean_effective_depth_m = dsum * inv;
+  f.empty_bin_fraction = static_cast<double>(empty) * inv;
+  double sa = 0.0, sq = 0.0, psum = 0.0;
+  for (std::size_t i = 0; i < nbins; ++i) {
+    const double dh = f.layer_height_m[i] - hmean;
+    sa += std::abs(dh);
+    sq += dh * dh;
+    f.packing_fraction[i] = hmean > 0.0 ? f.solid_volume_m3[i] / (area * hmean) : 0.0;
+    psum += f.packing_fraction[i];
+  }
+  f.roughness_sa_m = sa * inv;
+  f.roughness_sq_m = std::sqrt(sq * inv);
+  f.layer_height_std_m = f.roughness_sq_m;
+  f.packing_fraction_mean = psum * inv;
+  double pvar = 0.0;
+  for (std::size_t i = 0; i < nbins; ++i) {
+    const double d = f.packing_fraction[i] - f.packing_fraction_mean;
+    pvar += d * d;
+  }
+  f.packing_fraction_std = std::sqrt(pvar * inv);
+
+  int inside = 0;
+  for (std::size_t p = 0; p < n; ++p) {
+    if (!kept(p)) continue;
+    double xp = x[p];
+    if (o.period_x_m) xp = x0 + (xp - x0) - *o.period_x_m * std::floor((xp - x0) / *o.period_x_m);
+    if (xp >= x0 && xp < x1) ++inside;
+  }
+  f.particles_in_window = inside;
+  return f;
+}
+
+}  // namespace spreadsim
