@@ -14,7 +14,7 @@ namespace spreadsim {
 
 //  X(type, member, output name, unit / meaning)
 #define SPREADSIM_PARTICLE_FIELDS(X)                                               \
-  X(Vec3, position, "position", "m; centre, periodic dims unwrapped between rebuilds") \
+  X(Vec3, position, "position", "m; centre, wrapped into the periodic box") \
   X(Vec3, velocity, "velocity", "m/s")                                              \
   X(Vec3, angular_velocity, "angular_velocity", "rad/s")                            \
   X(Vec3, force, "force", "N; contact + adhesion, no gravity")                     \

@@ -99,11 +99,19 @@ void System::step() {
   auto t0 = Clock::now();
   const std::size_t n = p_.size();
   const Vec3 g = model_.gravity;
+  // Positions are wrapped into the periodic box at every drift (not only at rebuilds), so a trajectory does
+  // not depend on when the neighbour list happened to be rebuilt.
+  const PeriodicBox& box = model_.box;
   const double max_d2 = dev_.reduce("integrate.kick_drift", n, 0.0, [&](std::size_t i) {
     half_kick(p_.velocity[i], p_.angular_velocity[i], p_.force[i], p_.torque[i], g, p_.inv_mass[i],
               p_.inv_inertia[i], half);
-    drift(p_.position[i], p_.velocity[i], dt);
-    return norm2(p_.position[i] - x_at_rebuild_[i]);
+    Vec3& x = p_.position[i];
+    drift(x, p_.velocity[i], dt);
+    if (box.periodic[0]) x.x = wrap_periodic(x.x, box.lo.x, box.length.x);
+    if (box.periodic[1]) x.y = wrap_periodic(x.y, box.lo.y, box.length.y);
+    if (box.periodic[2]) x.z = wrap_periodic(x.z, box.lo.z, box.length.z);
+    const Vec3 d = x - x_at_rebuild_[i];
+    return norm2(Vec3{box.min_image(d.x, 0), box.min_image(d.y, 1), box.min_image(d.z, 2)});
   }, [](double a, double b) { return std::max(a, b); });
   time_ += dt;
   ++steps_;

@@ -92,7 +92,9 @@ inline ContactKinematics pair_kinematics(Vec3 d, double dist, double r_i, double
   const Vec3 lever_j = -a_j * c.n;
   c.v_rel = (v_i + cross(w_i, c.lever_i)) - (v_j + cross(w_j, lever_j));
   c.w_rel = w_i - w_j;
-  c.r_roll = a_i * a_j / (r_i + r_j + c.gap);
+  // a_i + a_j = dist; for a sphere deep inside another one arm turns negative: no rolling resistance then.
+  const double ai = a_i > 0.0 ? a_i : 0.0, aj = a_j > 0.0 ? a_j : 0.0;
+  c.r_roll = ai * aj > 0.0 ? ai * aj / (ai + aj) : 0.0;
   c.m_eff = 1.0 / (inv_m_i + inv_m_j);
   c.r_adhesion = r_i * r_j / (r_i + r_j);
   return c;

@@ -1,0 +1,129 @@
+// Contact history survives neighbour rebuilds, particle reordering and periodic wraps; the state is bitwise
+// identical for any thread count. These are the most common bugs of DEM codes, so each has its own test.
+#include <gtest/gtest.h>
+
+#include "../support/dem_fixture.hpp"
+
+using namespace spreadsim;
+using namespace spreadsim::testing;
+
+namespace {
+
+// A cohesive, frictional powder falling onto a floor in a periodic box: many contacts that open and close.
+System make_bed(Device& dev, int reorder_every, double skin = 2e-6) {
+  LawSettings s;
+  s.gamma = 0.64e-3;
+  SystemModel model = make_model(s, 5e-7);
+  model.gravity = {0, 0, -9.81};
+  model.reorder_every = reorder_every;
+  model.skin_m = skin;
+  const double L = 0.5e-3;
+  model.box.periodic = {true, true, false};
+  model.box.length = {L, L, 0};
+  ParticleStore p;
+  std::uint64_t state = 99;
+  auto rnd = [&] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) * 0x1.0p-53;
+  };
+  const double spacing = 2.1 * 22e-6;
+  const int n_side = static_cast<int>(L / spacing);
+  std::uint64_t id = 1;
+  for (int k = 0; k < 5; ++k)
+    for (int j = 0; j < n_side; ++j)
+      for (int i = 0; i < n_side; ++i) {
+        const double r = 10e-6 + 12e-6 * rnd();
+        add_particle(p, sphere(id++, {(i + 0.5) * spacing, (j + 0.5) * spacing, (k + 0.6) * spacing}, r,
+                               {0.4 * (rnd() - 0.5), 0.4 * (rnd() - 0.5), -0.2 * rnd()}));
+      }
+  return System(dev, model, std::move(p), {floor_wall(s)});
+}
+
+}  // namespace
+
+TEST(Determinism, BitwiseIdenticalForOneToFourThreads) {
+  std::uint64_t reference = 0;
+  for (int threads : {1, 2, 3, 4}) {
+    Device dev(threads);
+    System sys = make_bed(dev, 1);
+    sys.run(1500);
+    if (threads == 1) {
+      reference = sys.state_hash();
+      EXPECT_GT(sys.contact_count(), sys.particles().size() / 2) << "the scene must have contacts";
+      EXPECT_GT(sys.rebuilds(), 3u);
+    } else {
+      EXPECT_EQ(sys.state_hash(), reference) << threads << " threads";
+    }
+  }
+}
+
+TEST(History, SurvivesReordering) {
+  // Reordering permutes every particle array and the wall history; with rows in stable-id order the
+  // trajectory must be bitwise the same as without reordering.
+  Device dev(2);
+  System a = make_bed(dev, 1), b = make_bed(dev, 0);
+  a.run(1500);
+  b.run(1500);
+  ASSERT_GT(a.rebuilds(), 3u);
+  EXPECT_EQ(a.state_hash(), b.state_hash());
+  // and the particle order really differs
+  bool differs = false;
+  for (std::size_t i = 0; i < a.particles().size(); ++i) differs |= a.particles().id[i] != b.particles().id[i];
+  EXPECT_TRUE(differs);
+}
+
+TEST(History, SurvivesRebuilds) {
+  // A rebuild at every step, or a much larger skin (fewer rebuilds), must give the same trajectory bitwise:
+  // the history is carried over by id and pairs beyond contact contribute nothing.
+  Device dev(2);
+  System every = make_bed(dev, 1), normal = make_bed(dev, 1), wide = make_bed(dev, 1, 8e-6);
+  for (int i = 0; i < 1500; ++i) {
+    every.invalidate_neighbors();
+    every.step();
+    normal.step();
+    wide.step();
+  }
+  EXPECT_EQ(every.rebuilds(), 1501u);
+  EXPECT_LT(wide.rebuilds(), normal.rebuilds());
+  EXPECT_EQ(every.state_hash(), normal.state_hash());
+  EXPECT_EQ(wide.state_hash(), normal.state_hash());
+}
+
+TEST(History, SurvivesPeriodicWrap) {
+  // Two particles in sticking contact slide together across the periodic x boundary. The same pair far from
+  // the boundary is the reference: the tangential spring must match (a reset at the wrap would zero it).
+  LawSettings s;
+  s.mu = 0.8;
+  s.mu_r = 0.07;
+  s.gamma = 0.64e-3;  // adhesion keeps the pair together
+  auto run = [&](double x0, bool check_wrap) {
+    SystemModel model = make_model(s, 1e-7);
+    model.box.periodic = {true, false, false};
+    model.box.length = {1e-3, 0, 0};
+    model.skin_m = 1e-6;
+    ParticleStore p;
+    const double r = 15e-6;
+    // overlapping slightly, pressed together by opposite z velocities, moving in +x, with relative spin
+    add_particle(p, sphere(1, {x0, 0, 0}, r, {0.1, 0, 0.001}, {0, 100, 0}));
+    const double dz = std::sqrt((2 * r - 1e-7) * (2 * r - 1e-7) - 0.09 * r * r);  // 0.1 um overlap
+    add_particle(p, sphere(2, {x0 + 0.3 * r, 0, dz}, r, {0.1, 0, -0.001}, {0, -100, 0}));
+    Device dev(1);
+    System sys(dev, model, std::move(p), {});
+    bool wrapped = false;
+    for (int i = 0; i < 3000; ++i) {
+      sys.step();
+      for (std::size_t k = 0; k < 2; ++k) wrapped |= sys.particles().position[k].x < x0 - 1e-4;
+    }
+    if (check_wrap) EXPECT_TRUE(wrapped) << "the pair did not cross the boundary";
+    const ContactHistory* h = sys.pair_history(1, 2);
+    EXPECT_NE(h, nullptr);
+    return h ? *h : ContactHistory{};
+  };
+  const ContactHistory near_boundary = run(1e-3 - 10e-6, true);
+  const ContactHistory reference = run(0.3e-3, false);
+  ASSERT_GT(norm(reference.tangential.spring), 0.0);
+  const Vec3 dt = near_boundary.tangential.spring - reference.tangential.spring;
+  const Vec3 dr = near_boundary.rolling.spring - reference.rolling.spring;
+  EXPECT_LT(norm(dt), 1e-6 * norm(reference.tangential.spring));
+  EXPECT_LT(norm(dr), 1e-6 * norm(reference.rolling.spring) + 1e-30);
+}
