@@ -1,0 +1,507 @@
+#include "runtime/io/h5file.hpp"
+
+#include <fcntl.h>
+#include <hdf5.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <stdexcept>
+#include <type_traits>
+#include <utility>
+
+namespace spreadsim {
+namespace {
+
+static_assert(std::is_same_v<hid_t, std::int64_t>, "HDF5 >= 1.10 with 64-bit hid_t expected");
+
+// Silences HDF5's automatic error printing for the duration of one call and restores the previous handler:
+// our exceptions carry the message instead. (HDF5 keeps the handler per thread in thread-safe builds.)
+class ErrorSilencer {
+ public:
+  ErrorSilencer() {
+    H5Eget_auto2(H5E_DEFAULT, &func_, &data_);
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  }
+  ~ErrorSilencer() { H5Eset_auto2(H5E_DEFAULT, func_, data_); }
+  ErrorSilencer(const ErrorSilencer&) = delete;
+  ErrorSilencer& operator=(const ErrorSilencer&) = delete;
+
+ private:
+  H5E_auto2_t func_ = nullptr;
+  void* data_ = nullptr;
+};
+
+herr_t collect_error(unsigned n, const H5E_error2_t* err, void* client) {
+  auto* out = static_cast<std::string*>(client);
+  if (err->desc && *err->desc) {
+    if (!out->empty()) *out += "; ";
+    *out += err->desc;
+  }
+  return n < 3 ? 0 : 1;  // the innermost few messages are enough
+}
+
+[[noreturn]] void fail(const std::string& what) {
+  std::string detail;
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_DOWNWARD, collect_error, &detail);
+  H5Eclear2(H5E_DEFAULT);
+  throw std::runtime_error("hdf5: " + what + (detail.empty() ? "" : " (" + detail + ")"));
+}
+
+// Closes an HDF5 handle of any kind at scope exit.
+class Handle {
+ public:
+  explicit Handle(hid_t id = -1) : id_(id) {}
+  ~Handle() {
+    if (id_ >= 0) H5Idec_ref(id_);
+  }
+  Handle(const Handle&) = delete;
+  Handle& operator=(const Handle&) = delete;
+  hid_t get() const { return id_; }
+  operator hid_t() const { return id_; }
+
+ private:
+  hid_t id_;
+};
+
+hid_t checked(hid_t id, const std::string& what) {
+  if (id < 0) fail(what);
+  return id;
+}
+void checked_status(herr_t status, const std::string& what) {
+  if (status < 0) fail(what);
+}
+
+void require_absolute(const std::string& p) {
+  if (p.empty() || p[0] != '/') throw std::invalid_argument("hdf5: object paths must be absolute, got '" + p + "'");
+}
+
+// True when every component of the absolute path exists (H5Lexists needs its parents to exist).
+bool path_exists(hid_t file, const std::string& p) {
+  require_absolute(p);
+  if (p == "/") return true;
+  std::size_t pos = 0;
+  while (pos != std::string::npos) {
+    pos = p.find('/', pos + 1);
+    const std::string prefix = p.substr(0, pos);
+    if (prefix.size() > 1 && prefix.back() != '/') {
+      const htri_t e = H5Lexists(file, prefix.c_str(), H5P_DEFAULT);
+      if (e <= 0) {
+        H5Eclear2(H5E_DEFAULT);
+        return false;
+      }
+    }
+  }
+  return true;
+}
+
+std::string parent_of(const std::string& p) {
+  const auto slash = p.find_last_of('/');
+  return slash == 0 ? "/" : p.substr(0, slash);
+}
+
+void make_groups(hid_t file, const std::string& group_path) {
+  require_absolute(group_path);
+  std::size_t pos = 0;
+  while (pos != std::string::npos) {
+    pos = group_path.find('/', pos + 1);
+    const std::string prefix = group_path.substr(0, pos);
+    if (prefix.size() <= 1 || prefix.back() == '/') continue;
+    if (!path_exists(file, prefix)) {
+      Handle g(checked(H5Gcreate2(file, prefix.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                       "cannot create group " + prefix));
+    }
+  }
+}
+
+template <class T>
+struct H5Types;
+template <>
+struct H5Types<double> {
+  static hid_t memory() { return H5T_NATIVE_DOUBLE; }
+  static hid_t file() { return H5T_IEEE_F64LE; }
+};
+template <>
+struct H5Types<std::int64_t> {
+  static hid_t memory() { return H5T_NATIVE_INT64; }
+  static hid_t file() { return H5T_STD_I64LE; }
+};
+template <>
+struct H5Types<std::uint64_t> {
+  static hid_t memory() { return H5T_NATIVE_UINT64; }
+  static hid_t file() { return H5T_STD_U64LE; }
+};
+
+template <class T>
+void write_dataset_impl(hid_t file, const std::string& path, std::span<const T> data,
+                        const std::vector<std::size_t>& shape_in, const H5WriteOptions& options) {
+  require_absolute(path);
+  std::vector<hsize_t> dims;
+  if (shape_in.empty())
+    dims.push_back(data.size());
+  else
+    dims.assign(shape_in.begin(), shape_in.end());
+  hsize_t total = 1;
+  for (hsize_t d : dims) total *= d;
+  if (total != data.size())
+    throw std::invalid_argument("hdf5: dataset " + path + ": shape holds " + std::to_string(total) +
+                                " values but " + std::to_string(data.size()) + " were given");
+  if (options.gzip_level < 0 || options.gzip_level > 9)
+    throw std::invalid_argument("hdf5: gzip level must be in 0..9");
+  make_groups(file, parent_of(path));
+  if (path_exists(file, path)) checked_status(H5Ldelete(file, path.c_str(), H5P_DEFAULT), "cannot replace " + path);
+
+  Handle space(checked(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), "dataspace"));
+  Handle dcpl(checked(H5Pcreate(H5P_DATASET_CREATE), "property list"));
+  const bool chunked = (options.chunk_rows > 0 || options.gzip_level > 0) && total > 0;
+  if (chunked) {
+    std::vector<hsize_t> chunk = dims;
+    const hsize_t row = total / dims[0];
+    hsize_t rows = options.chunk_rows > 0 ? options.chunk_rows : std::max<hsize_t>(1, 65536 / std::max<hsize_t>(row, 1));
+    chunk[0] = std::min(rows, dims[0]);
+    checked_status(H5Pset_chunk(dcpl, static_cast<int>(chunk.size()), chunk.data()), "chunking of " + path);
+    if (options.gzip_level > 0) {
+      if (H5Zfilter_avail(H5Z_FILTER_DEFLATE) <= 0) throw std::runtime_error("hdf5: deflate filter not available");
+      checked_status(H5Pset_shuffle(dcpl), "shuffle filter");
+      checked_status(H5Pset_deflate(dcpl, static_cast<unsigned>(options.gzip_level)), "deflate filter");
+    }
+  }
+  Handle dset(checked(H5Dcreate2(file, path.c_str(), H5Types<T>::file(), space, H5P_DEFAULT, dcpl, H5P_DEFAULT),
+                      "cannot create dataset " + path));
+  static const T dummy{};
+  checked_status(H5Dwrite(dset, H5Types<T>::memory(), H5S_ALL, H5S_ALL, H5P_DEFAULT,
+                          data.empty() ? &dummy : data.data()),
+                 "cannot write dataset " + path);
+}
+
+template <class T>
+std::vector<T> read_dataset_impl(hid_t file, const std::string& path) {
+  if (!path_exists(file, path)) throw std::runtime_error("hdf5: no dataset " + path);
+  Handle dset(checked(H5Dopen2(file, path.c_str(), H5P_DEFAULT), "cannot open dataset " + path));
+  Handle space(checked(H5Dget_space(dset), "dataspace of " + path));
+  const hssize_t n = H5Sget_simple_extent_npoints(space);
+  if (n < 0) fail("extent of " + path);
+  std::vector<T> out(static_cast<std::size_t>(n));
+  if (n > 0)
+    checked_status(H5Dread(dset, H5Types<T>::memory(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()),
+                   "cannot read dataset " + path);
+  return out;
+}
+
+// Opens an object for attributes; with create_missing a missing path is created as a group.
+hid_t open_object(hid_t file, const std::string& path, bool create_missing) {
+  if (!path_exists(file, path)) {
+    if (!create_missing) throw std::runtime_error("hdf5: no object " + path);
+    make_groups(file, path);
+  }
+  return checked(H5Oopen(file, path.c_str(), H5P_DEFAULT), "cannot open " + path);
+}
+
+template <class T>
+void write_scalar_attribute(hid_t file, const std::string& obj_path, const std::string& name, hid_t file_type,
+                            hid_t mem_type, const T* value) {
+  Handle obj(open_object(file, obj_path, true));
+  if (H5Aexists(obj, name.c_str()) > 0) checked_status(H5Adelete(obj, name.c_str()), "cannot replace attribute");
+  Handle space(checked(H5Screate(H5S_SCALAR), "scalar dataspace"));
+  Handle attr(checked(H5Acreate2(obj, name.c_str(), file_type, space, H5P_DEFAULT, H5P_DEFAULT),
+                      "cannot create attribute " + name + " on " + obj_path));
+  checked_status(H5Awrite(attr, mem_type, value), "cannot write attribute " + name + " on " + obj_path);
+}
+
+
+void fsync_path(const std::string& p, bool directory) {
+  const int fd = ::open(p.c_str(), directory ? O_RDONLY | O_DIRECTORY : O_RDONLY);
+  if (fd < 0) {
+    if (directory) return;  // best effort for the directory
+    throw std::runtime_error("cannot open " + p + " for fsync: " + std::strerror(errno));
+  }
+  const int rc = ::fsync(fd);
+  ::close(fd);
+  if (rc != 0 && !directory) throw std::runtime_error("fsync of " + p + " failed: " + std::strerror(errno));
+}
+
+}  // namespace
+
+// ---- H5File ----
+
+H5File H5File::create(const std::string& path) {
+  ErrorSilencer quiet;
+  const std::string tmp = path + ".tmp";
+  Handle fapl(checked(H5Pcreate(H5P_FILE_ACCESS), "file access properties"));
+  checked_status(H5Pset_fclose_degree(fapl, H5F_CLOSE_STRONG), "close degree");
+  const hid_t id = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
+  if (id < 0) fail("cannot create " + tmp);
+  return H5File(path, id);
+}
+
+H5File::H5File(H5File&& other) noexcept
+    : path_(std::move(other.path_)), file_id_(std::exchange(other.file_id_, -1)), committed_(other.committed_) {}
+
+H5File& H5File::operator=(H5File&& other) noexcept {
+  if (this != &other) {
+    close_and_discard();
+    path_ = std::move(other.path_);
+    file_id_ = std::exchange(other.file_id_, -1);
+    committed_ = other.committed_;
+  }
+  return *this;
+}
+
+H5File::~H5File() { close_and_discard(); }
+
+void H5File::close_and_discard() noexcept {
+  if (file_id_ < 0) return;
+  {
+    ErrorSilencer quiet;
+    H5Fclose(file_id_);
+    H5Eclear2(H5E_DEFAULT);
+  }
+  file_id_ = -1;
+  std::error_code ec;
+  std::filesystem::remove(temporary_path(), ec);
+}
+
+std::int64_t H5File::require_open() const {
+  if (file_id_ < 0)
+    throw std::logic_error("H5File " + path_ + ": " + (committed_ ? "already committed" : "not open"));
+  return file_id_;
+}
+
+void H5File::create_group(const std::string& group_path) {
+  ErrorSilencer quiet;
+  make_groups(require_open(), group_path);
+}
+
+bool H5File::exists(const std::string& object_path) const {
+  ErrorSilencer quiet;
+  return path_exists(require_open(), object_path);
+}
+
+void H5File::write_dataset(const std::string& p, std::span<const double> data, const std::vector<std::size_t>& shape,
+                           const H5WriteOptions& options) {
+  ErrorSilencer quiet;
+  write_dataset_impl(require_open(), p, data, shape, options);
+}
+void H5File::write_dataset(const std::string& p, std::span<const std::int64_t> data,
+                           const std::vector<std::size_t>& shape, const H5WriteOptions& options) {
+  ErrorSilencer quiet;
+  write_dataset_impl(require_open(), p, data, shape, options);
+}
+void H5File::write_dataset(const std::string& p, std::span<const std::uint64_t> data,
+                           const std::vector<std::size_t>& shape, const H5WriteOptions& options) {
+  ErrorSilencer quiet;
+  write_dataset_impl(require_open(), p, data, shape, options);
+}
+
+void H5File::write_dataset_vec3(const std::string& p, std::span<const Vec3> data, const H5WriteOptions& options) {
+  std::vector<double> flat;
+  flat.reserve(3 * data.size());
+  for (const Vec3& v : data) {
+    flat.push_back(v.x);
+    flat.push_back(v.y);
+    flat.push_back(v.z);
+  }
+  write_dataset(p, std::span<const double>(flat), {data.size(), 3}, options);
+}
+
+void H5File::write_attribute_double(const std::string& obj, const std::string& name, double value) {
+  ErrorSilencer quiet;
+  write_scalar_attribute(require_open(), obj, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &value);
+}
+
+void H5File::write_attribute_int64(const std::string& obj, const std::string& name, std::int64_t value) {
+  ErrorSilencer quiet;
+  write_scalar_attribute(require_open(), obj, name, H5T_STD_I64LE, H5T_NATIVE_INT64, &value);
+}
+
+void H5File::write_attribute_string(const std::string& obj, const std::string& name, const std::string& value) {
+  ErrorSilencer quiet;
+  Handle type(checked(H5Tcopy(H5T_C_S1), "string type"));
+  checked_status(H5Tset_size(type, H5T_VARIABLE), "string size");
+  checked_status(H5Tset_cset(type, H5T_CSET_UTF8), "string charset");
+  const char* c = value.c_str();
+  write_scalar_attribute(require_open(), obj, name, type.get(), type.get(), &c);
+}
+
+void H5File::commit() {
+  const hid_t id = require_open();
+  const std::string tmp = temporary_path();
+  {
+    ErrorSilencer quiet;
+    checked_status(H5Fflush(id, H5F_SCOPE_GLOBAL), "cannot flush " + tmp);
+    file_id_ = -1;
+    if (H5Fclose(id) < 0) {
+      std::error_code ec;
+      std::filesystem::remove(tmp, ec);
+      fail("cannot close " + tmp);
+    }
+  }
+  fsync_path(tmp, false);
+  if (std::rename(tmp.c_str(), path_.c_str()) != 0) {
+    const std::string err = std::strerror(errno);
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);
+    throw std::runtime_error("cannot rename " + tmp + " to " + path_ + ": " + err);
+  }
+  const auto dir = std::filesystem::path(path_).parent_path();
+  fsync_path(dir.empty() ? "." : dir.string(), true);
+  committed_ = true;
+}
+
+// ---- H5Reader ----
+
+H5Reader::H5Reader(const std::string& path) : path_(path) {
+  ErrorSilencer quiet;
+  Handle fapl(checked(H5Pcreate(H5P_FILE_ACCESS), "file access properties"));
+  checked_status(H5Pset_fclose_degree(fapl, H5F_CLOSE_STRONG), "close degree");
+  file_id_ = H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl);
+  if (file_id_ < 0) fail("cannot open " + path);
+}
+
+H5Reader::H5Reader(H5Reader&& other) noexcept
+    : path_(std::move(other.path_)), file_id_(std::exchange(other.file_id_, -1)) {}
+
+H5Reader& H5Reader::operator=(H5Reader&& other) noexcept {
+  if (this != &other) {
+    if (file_id_ >= 0) H5Fclose(file_id_);
+    path_ = std::move(other.path_);
+    file_id_ = std::exchange(other.file_id_, -1);
+  }
+  return *this;
+}
+
+H5Reader::~H5Reader() {
+  if (file_id_ >= 0) {
+    ErrorSilencer quiet;
+    H5Fclose(file_id_);
+  }
+}
+
+bool H5Reader::exists(const std::string& p) const {
+  ErrorSilencer quiet;
+  return path_exists(file_id_, p);
+}
+
+bool H5Reader::is_group(const std::string& p) const {
+  ErrorSilencer quiet;
+  if (!path_exists(file_id_, p)) return false;
+  H5O_info_t info;
+  checked_status(H5Oget_info_by_name(file_id_, p.c_str(), &info, H5P_DEFAULT), "info of " + p);
+  return info.type == H5O_TYPE_GROUP;
+}
+
+std::vector<std::string> H5Reader::list_group(const std::string& p) const {
+  ErrorSilencer quiet;
+  if (!path_exists(file_id_, p)) throw std::runtime_error("hdf5: no group " + p + " in " + path_);
+  Handle g(checked(H5Gopen2(file_id_, p.c_str(), H5P_DEFAULT), "cannot open group " + p));
+  H5G_info_t info;
+  checked_status(H5Gget_info(g, &info), "group info of " + p);
+  std::vector<std::string> names;
+  for (hsize_t i = 0; i < info.nlinks; ++i) {
+    const ssize_t len = H5Lget_name_by_idx(g, ".", H5_INDEX_NAME, H5_ITER_INC, i, nullptr, 0, H5P_DEFAULT);
+    if (len < 0) fail("member names of " + p);
+    std::string name(static_cast<std::size_t>(len) + 1, '\0');
+    H5Lget_name_by_idx(g, ".", H5_INDEX_NAME, H5_ITER_INC, i, name.data(), name.size(), H5P_DEFAULT);
+    name.resize(static_cast<std::size_t>(len));
+    names.push_back(std::move(name));
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+std::vector<std::size_t> H5Reader::dataset_shape(const std::string& p) const {
+  ErrorSilencer quiet;
+  if (!path_exists(file_id_, p)) throw std::runtime_error("hdf5: no dataset " + p + " in " + path_);
+  Handle dset(checked(H5Dopen2(file_id_, p.c_str(), H5P_DEFAULT), "cannot open dataset " + p));
+  Handle space(checked(H5Dget_space(dset), "dataspace of " + p));
+  const int rank = H5Sget_simple_extent_ndims(space);
+  if (rank < 0) fail("rank of " + p);
+  std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
+  H5Sget_simple_extent_dims(space, dims.data(), nullptr);
+  return {dims.begin(), dims.end()};
+}
+
+std::vector<double> H5Reader::read_dataset_double(const std::string& p) const {
+  ErrorSilencer quiet;
+  return read_dataset_impl<double>(file_id_, p);
+}
+std::vector<std::int64_t> H5Reader::read_dataset_int64(const std::string& p) const {
+  ErrorSilencer quiet;
+  return read_dataset_impl<std::int64_t>(file_id_, p);
+}
+std::vector<std::uint64_t> H5Reader::read_dataset_uint64(const std::string& p) const {
+  ErrorSilencer quiet;
+  return read_dataset_impl<std::uint64_t>(file_id_, p);
+}
+
+bool H5Reader::has_attribute(const std::string& obj, const std::string& name) const {
+  ErrorSilencer quiet;
+  if (!path_exists(file_id_, obj)) return false;
+  const htri_t e = H5Aexists_by_name(file_id_, obj.c_str(), name.c_str(), H5P_DEFAULT);
+  return e > 0;
+}
+
+namespace {
+hid_t open_attribute(hid_t file, const std::string& obj, const std::string& name) {
+  if (!path_exists(file, obj)) throw std::runtime_error("hdf5: no object " + obj);
+  if (H5Aexists_by_name(file, obj.c_str(), name.c_str(), H5P_DEFAULT) <= 0)
+    throw std::runtime_error("hdf5: no attribute " + name + " on " + obj);
+  return checked(H5Aopen_by_name(file, obj.c_str(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT),
+                 "cannot open attribute " + name + " on " + obj);
+}
+}  // namespace
+
+double H5Reader::read_attribute_double(const std::string& obj, const std::string& name) const {
+  ErrorSilencer quiet;
+  Handle attr(open_attribute(file_id_, obj, name));
+  double v = 0.0;
+  checked_status(H5Aread(attr, H5T_NATIVE_DOUBLE, &v), "cannot read attribute " + name);
+  return v;
+}
+
+std::int64_t H5Reader::read_attribute_int64(const std::string& obj, const std::string& name) const {
+  ErrorSilencer quiet;
+  Handle attr(open_attribute(file_id_, obj, name));
+  std::int64_t v = 0;
+  checked_status(H5Aread(attr, H5T_NATIVE_INT64, &v), "cannot read attribute " + name);
+  return v;
+}
+
+std::string H5Reader::read_attribute_string(const std::string& obj, const std::string& name) const {
+  ErrorSilencer quiet;
+  Handle attr(open_attribute(file_id_, obj, name));
+  Handle type(checked(H5Aget_type(attr), "attribute type"));
+  if (H5Tget_class(type) != H5T_STRING) throw std::runtime_error("hdf5: attribute " + name + " is not a string");
+  if (H5Tis_variable_str(type) > 0) {
+    Handle mem(checked(H5Tcopy(H5T_C_S1), "string type"));
+    H5Tset_size(mem, H5T_VARIABLE);
+    H5Tset_cset(mem, H5Tget_cset(type));
+    char* c = nullptr;
+    checked_status(H5Aread(attr, mem, &c), "cannot read attribute " + name);
+    std::string out = c ? c : "";
+    H5free_memory(c);
+    return out;
+  }
+  const std::size_t size = H5Tget_size(type);
+  Handle mem(checked(H5Tcopy(H5T_C_S1), "string type"));
+  H5Tset_size(mem, size);
+  std::string out(size, '\0');
+  checked_status(H5Aread(attr, mem, out.data()), "cannot read attribute " + name);
+  out.resize(std::strlen(out.c_str()));
+  return out;
+}
+
+std::vector<double> read_dataset_double(const std::string& file_path, const std::string& dataset_path) {
+  return H5Reader(file_path).read_dataset_double(dataset_path);
+}
+std::vector<std::int64_t> read_dataset_int64(const std::string& file_path, const std::string& dataset_path) {
+  return H5Reader(file_path).read_dataset_int64(dataset_path);
+}
+std::vector<std::uint64_t> read_dataset_uint64(const std::string& file_path, const std::string& dataset_path) {
+  return H5Reader(file_path).read_dataset_uint64(dataset_path);
+}
+
+}  // namespace spreadsim
