@@ -26,7 +26,8 @@
 //    the bin holds no solid.
 //  - Result is identical (bitwise) for any thread count of the Device.
 // Invalid options throw std::invalid_argument with the reason: non-positive or non-finite bin, voxel, length or
-// width; voxel larger than the bin; bin not an integer multiple of the voxel (voxel method only); window length
+// width; (voxel method only: the exact method ignores voxel_size_m) voxel larger than the bin, bin not an
+// integer multiple of the voxel; window length
 // or width not an integer multiple of the bin (no partial bins are made: choose the window to fit); non-positive
 // period_x or max_height; span lengths that differ; a non-positive or non-finite radius or coordinate.
 #pragma once
