@@ -85,6 +85,17 @@ inline ShapeView polygon_view(std::span<const XZ> v, bool closed) noexcept {
   return s;
 }
 
+// The faceted roller: v from roller_polygon / fill_regular_polygon (keep it alive), R = D/2. Visits only the few
+// facets near the particle (regular_polygon_contacts).
+inline ShapeView roller_view(std::span<const XZ> v, double circumradius_m) noexcept {
+  ShapeView s;
+  s.kind = ShapeKind::RegularPolygon;
+  s.vertices = v;
+  s.closed = true;
+  s.radius_m = circumradius_m;
+  return s;
+}
+
 inline ShapeView cylinder_view(double radius_m) noexcept {
   ShapeView s;
   s.kind = ShapeKind::Cylinder;

@@ -16,7 +16,9 @@
 #pragma once
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
+#include <numbers>
 #include <span>
 
 #include "kernels/walls/xz.hpp"
@@ -98,42 +100,43 @@ inline bool inside_polygon(std::span<const XZ> v, XZ p) noexcept {
   return inside;
 }
 
-// Contacts of a sphere (centre c in the body frame, radius r) with a polygon prism. Reports every distinct touching
-// point with gap < max_gap_m (0: contacts only; g_cut: also the adhesion range). The rule of physics.md section 5:
-//  - each segment gives its closest point, a Face (interior) or a Vertex (clamped end);
-//  - a Vertex is dropped if it lies within the contact circle (radius sqrt(r^2 - (r + g)^2)) of a Face contact, or
-//    if it is an end of a segment that reports a Face: the same surface, already counted. (For g < 0 both tests
-//    agree; the second also keeps an adhesion-range sphere next to a vertex from counting the surface twice, so the
-//    summed force stays continuous when the closest point moves from a face through the vertex to the next face.)
-//  - a vertex reported by both of its segments is kept once;
-//  - closed polygon, centre outside: faces seen from behind (centre behind the face's line) and vertices behind both
-//    of their faces are not distinct touching points and are skipped;
-//  - closed polygon, centre inside: one Inside contact with the nearest segment (lowest index on ties).
-inline Contacts polygon_contacts(std::span<const XZ> v, bool closed, XZ c, double r,
-                                 double max_gap_m = 0.0) noexcept {
+// The Inside contact of a centre inside the closed polygon v (caller has checked): the nearest segment.
+inline Contact polygon_inside_contact(std::span<const XZ> v, XZ c, double r) noexcept {
+  const int n = static_cast<int>(v.size());
+  int best = 0;
+  double best_d2 = 0.0;
+  XZ best_p;
+  for (int s = 0; s < n; ++s) {
+    const SegmentPoint sp = closest_on_segment(v[s], v[(s + 1) % n], c);
+    const double d2 = norm2(sp.point - c);
+    if (s == 0 || d2 < best_d2) {
+      best = s;
+      best_d2 = d2;
+      best_p = sp.point;
+    }
+  }
+  const XZ m = detail::unit_outward(v[best], v[(best + 1) % n]);
+  return {best_p, -m, -std::sqrt(best_d2) - r, best, Feature::Inside};
+}
+
+// The outside part of polygon_contacts, over the segments first, first + 1, ..., first + count - 1 only (mod the
+// segment count for a closed polygon, clipped for an open chain). For a caller that knows the centre is outside a
+// closed polygon and which segments can be within reach (regular_polygon_contacts); the answer equals
+// polygon_contacts' when the window holds every segment within reach.
+inline Contacts polygon_contacts_window(std::span<const XZ> v, bool closed, XZ c, double r, double max_gap_m,
+                                        int first, int count) noexcept {
   Contacts out;
   const int n = static_cast<int>(v.size());
   if (n < 2 || (closed && n < 3)) return out;
   const int n_seg = closed ? n : n - 1;
   auto vid = [&](int i) { return closed ? (i % n + n) % n : i; };
-
-  if (closed && inside_polygon(v, c)) {
-    int best = 0;
-    double best_d2 = 0.0;
-    XZ best_p;
-    for (int s = 0; s < n_seg; ++s) {
-      const SegmentPoint sp = closest_on_segment(v[s], v[vid(s + 1)], c);
-      const double d2 = norm2(sp.point - c);
-      if (s == 0 || d2 < best_d2) {
-        best = s;
-        best_d2 = d2;
-        best_p = sp.point;
-      }
+  if (count > n_seg) count = n_seg;
+  if (!closed) {  // an open chain does not wrap
+    if (first < 0) {
+      count += first;
+      first = 0;
     }
-    const XZ m = detail::unit_outward(v[best], v[vid(best + 1)]);
-    out.items[0] = {best_p, -m, -std::sqrt(best_d2) - r, best, Feature::Inside};
-    out.count = 1;
-    return out;
+    if (first + count > n_seg) count = n_seg - first;
   }
 
   // Candidates: at most one per segment within reach. A particle touches few segments; overflow only sets the flag.
@@ -142,7 +145,8 @@ inline Contacts polygon_contacts(std::span<const XZ> v, bool closed, XZ c, doubl
   std::array<Contact, kMaxCandidates> cand{};
   int n_cand = 0;
   bool overflow = false;
-  for (int s = 0; s < n_seg; ++s) {
+  for (int i_seg = 0; i_seg < count; ++i_seg) {
+    const int s = closed ? ((first + i_seg) % n_seg + n_seg) % n_seg : first + i_seg;
     const XZ a = v[s], b = v[vid(s + 1)];
     const SegmentPoint sp = closest_on_segment(a, b, c);
     const XZ m = detail::unit_outward(a, b);
@@ -208,6 +212,58 @@ inline Contacts polygon_contacts(std::span<const XZ> v, bool closed, XZ c, doubl
   return out;
 }
 
+// Contacts of a sphere (centre c in the body frame, radius r) with a polygon prism. Reports every distinct touching
+// point with gap < max_gap_m (0: contacts only; g_cut: also the adhesion range). The rule of physics.md section 5:
+//  - each segment gives its closest point, a Face (interior) or a Vertex (clamped end);
+//  - a Vertex is dropped if it lies within the contact circle (radius sqrt(r^2 - (r + g)^2)) of a Face contact, or
+//    if it is an end of a segment that reports a Face: the same surface, already counted. (For g < 0 both tests
+//    agree; the second also keeps an adhesion-range sphere next to a vertex from counting the surface twice, so the
+//    summed force stays continuous when the closest point moves from a face through the vertex to the next face.)
+//  - a vertex reported by both of its segments is kept once;
+//  - closed polygon, centre outside: faces seen from behind (centre behind the face's line) and vertices behind both
+//    of their faces are not distinct touching points and are skipped;
+//  - closed polygon, centre inside: one Inside contact with the nearest segment (lowest index on ties).
+inline Contacts polygon_contacts(std::span<const XZ> v, bool closed, XZ c, double r,
+                                 double max_gap_m = 0.0) noexcept {
+  const int n = static_cast<int>(v.size());
+  if (n < 2 || (closed && n < 3)) return {};
+  if (closed && inside_polygon(v, c)) {
+    const Contact k = polygon_inside_contact(v, c, r);
+    // A centre on the boundary (within rounding; the crossing test may call it either way) takes the outside path,
+    // so it is pushed out along the face normal or a vertex's bisector whichever way it rounded.
+    if (k.gap_m + r < -1e-9 * r) {
+      Contacts out;
+      out.items[0] = k;
+      out.count = 1;
+      return out;
+    }
+  }
+  return polygon_contacts_window(v, closed, c, r, max_gap_m, 0, closed ? n : n - 1);
+}
+
+// A regular N-gon as built by fill_regular_polygon (builders.hpp: vertex k at polar angle -pi/2 + 2 pi k/N on the
+// circle of radius circumradius_m about the body origin). The same answer as polygon_contacts, but it visits only the
+// few segments whose sector can hold a point within reach, instead of all N (125 for the roller). Falls back to
+// polygon_contacts for a centre behind its nearest face (inside: deep penetration) or a sphere as large as the polygon.
+inline Contacts regular_polygon_contacts(std::span<const XZ> v, double circumradius_m, XZ c, double r,
+                                         double max_gap_m = 0.0) noexcept {
+  const int n = static_cast<int>(v.size());
+  if (n < 3) return {};
+  const double d = norm(c);
+  const double reach = r + max_gap_m;
+  if (d - circumradius_m >= reach) return {};  // every polygon point is at least d - R away
+  if (reach <= 0.0 || reach >= d) return polygon_contacts(v, true, c, r, max_gap_m);
+  const double ext = 2.0 * std::numbers::pi / n;
+  int k0 = static_cast<int>(std::floor((std::atan2(c.z, c.x) + 0.5 * std::numbers::pi) / ext));
+  k0 = (k0 % n + n) % n;  // the segment whose sector holds the centre (give or take one, by rounding)
+  if (dot(c - v[k0], detail::unit_outward(v[k0], v[(k0 + 1) % n])) < 0.0)
+    return polygon_contacts(v, true, c, r, max_gap_m);
+  // Points within reach of c lie within asin(reach/d) of its polar angle; one segment extra for rounding.
+  const int w = static_cast<int>(std::ceil(std::asin(reach / d) / ext)) + 1;
+  if (2 * w + 1 >= n) return polygon_contacts(v, true, c, r, max_gap_m);
+  return polygon_contacts_window(v, true, c, r, max_gap_m, k0 - w, 2 * w + 1);
+}
+
 // A single two-sided segment [a, b] (a thin wall).
 inline Contacts segment_contacts(XZ a, XZ b, XZ c, double r, double max_gap_m = 0.0) noexcept {
   const std::array<XZ, 2> v{a, b};
@@ -242,13 +298,13 @@ inline Contacts halfplane_contacts(XZ p0, XZ outward_normal, XZ c, double r, dou
 }
 
 // One wall shape, as the runtime stores it; shape_contacts dispatches on the kind (one wall loop for all shapes).
-enum class ShapeKind : std::uint8_t { Polygon, Cylinder, HalfPlane };
+enum class ShapeKind : std::uint8_t { Polygon, RegularPolygon, Cylinder, HalfPlane };
 
 struct ShapeView {
   ShapeKind kind = ShapeKind::Polygon;
   std::span<const XZ> vertices;  // Polygon: counter-clockwise, body frame
   bool closed = true;            // Polygon: solid body (true) or open two-sided chain (false)
-  double radius_m = 0.0;         // Cylinder radius
+  double radius_m = 0.0;         // Cylinder radius; RegularPolygon circumradius (vertices: fill_regular_polygon)
   XZ plane_point;                // HalfPlane
   XZ plane_normal{0.0, 1.0};     // HalfPlane: outward
   double bound_radius_m = 0.0;   // Polygon: radius of a circle about bound_centre holding all vertices (0: none)
@@ -257,6 +313,7 @@ struct ShapeView {
 
 inline Contacts shape_contacts(const ShapeView& s, XZ c, double r, double max_gap_m = 0.0) noexcept {
   switch (s.kind) {
+    case ShapeKind::RegularPolygon: return regular_polygon_contacts(s.vertices, s.radius_m, c, r, max_gap_m);
     case ShapeKind::Cylinder: return cylinder_contacts(s.radius_m, c, r, max_gap_m);
     case ShapeKind::HalfPlane: return halfplane_contacts(s.plane_point, s.plane_normal, c, r, max_gap_m);
     case ShapeKind::Polygon: break;

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <random>
 #include <algorithm>
 #include <cstdio>
 #include <vector>
@@ -247,6 +248,14 @@ TEST(Roller, ParticleExactlyOnAVertexAndOnAFace) {
   EXPECT_DOUBLE_EQ(k.items[0].gap_m, -r);
   EXPECT_NEAR(k.items[0].normal.x, 0.0, 1e-15);  // bisector of the two faces: pushed straight down
   EXPECT_NEAR(k.items[0].normal.z, 1.0, 1e-15);
+  for (int i = 0; i < 125; ++i) {  // every vertex, whichever way the inside test rounds: pushed out radially
+    const Contacts kv = polygon_contacts(v, true, v[i], r);
+    ASSERT_EQ(kv.count, 1) << i;
+    EXPECT_EQ(kv.items[0].feature, Feature::Vertex) << i;
+    EXPECT_NEAR(kv.items[0].gap_m, -r, 1e-18) << i;
+    EXPECT_NEAR(kv.items[0].normal.x, -v[i].x / 5e-3, 1e-12) << i;
+    EXPECT_NEAR(kv.items[0].normal.z, -v[i].z / 5e-3, 1e-12) << i;
+  }
   k = polygon_contacts(v, true, 0.5 * (v[3] + v[4]), r);
   ASSERT_EQ(k.count, 1);
   EXPECT_TRUE(finite(k.items[0]));
@@ -339,6 +348,43 @@ TEST(Roller, SlidingInTheAdhesionRangeCountsTheSurfaceOnce) {
   EXPECT_EQ(s.max_count, 1);
   EXPECT_LE(s.max_gap_step, rho * dphi * (1.0 + 1e-6));
   EXPECT_LE(s.max_normal_step, dphi * rho / (rho - R) * 1.001);
+}
+
+// The windowed roller routine visits a few facets but must give exactly the full routine's contacts.
+TEST(Roller, RegularPolygonWindowEqualsFullSearch) {
+  const double D = 10e-3, R = 0.5 * D;
+  const std::vector<XZ> v = roller_polygon(D, 125);
+  const ShapeView view = roller_view(v, R);
+  std::mt19937_64 rng(12345);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  auto by_element = [](Contacts k) {
+    for (int i = 1; i < k.count && i < kMaxWallContacts; ++i)
+      for (int j = i; j > 0 && k.items[j].element < k.items[j - 1].element; --j) std::swap(k.items[j], k.items[j - 1]);
+    return k;
+  };
+  int n_contacts = 0, n_inside = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const double r = 10e-6 + 34e-6 * u01(rng);
+    const double rho = R - 60e-6 + 130e-6 * u01(rng);
+    const double phi = 2.0 * kPi * u01(rng);
+    XZ c{rho * std::cos(phi), rho * std::sin(phi)};
+    if (i % 100 == 0) c = v[(i / 100) % 125];  // exactly on vertices too
+    const double max_gap = (i % 2) ? 0.135e-6 : 0.0;
+    const Contacts a = by_element(polygon_contacts(v, true, c, r, max_gap));
+    const Contacts b = by_element(shape_contacts(view, c, r, max_gap));
+    ASSERT_EQ(a.count, b.count) << i;
+    for (int j = 0; j < a.count; ++j) {
+      EXPECT_EQ(a.items[j].element, b.items[j].element);
+      EXPECT_EQ(a.items[j].feature, b.items[j].feature);
+      EXPECT_EQ(a.items[j].gap_m, b.items[j].gap_m);
+      EXPECT_EQ(a.items[j].normal.x, b.items[j].normal.x);
+      EXPECT_EQ(a.items[j].normal.z, b.items[j].normal.z);
+      n_inside += a.items[j].feature == Feature::Inside;
+    }
+    n_contacts += a.count;
+  }
+  EXPECT_GT(n_contacts, 5000);  // the sample really exercises contacts, inside ones included
+  EXPECT_GT(n_inside, 1000);
 }
 
 TEST(Roller, RotatedRollerFramesAgree) {
