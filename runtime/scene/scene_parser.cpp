@@ -1,6 +1,8 @@
 #include "runtime/scene/scene_parser.hpp"
 
 #include <algorithm>
+#include <array>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -176,7 +178,7 @@ class Reader {
       v = f->get();
     } else if (const auto* s = n.as_string()) {
       try {
-        if (require_unit && Quantity(parse_quantity(s->get())).dimension == dim::dimensionless)
+        if (require_unit && parse_quantity(s->get()).dimension == dim::dimensionless)
           r.ctx_.fail_at(r.loc(&n), key_label, "give a unit, e.g. \"500 rpm\"", describe_dimension(d));
         v = parse_quantity(s->get(), d);
       } catch (const UnitError& e) {

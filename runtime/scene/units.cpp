@@ -158,6 +158,7 @@ class UnitParser {
       const std::size_t start = pos_;
       while (pos_ < s_.size() && s_[pos_] >= '0' && s_[pos_] <= '9') ++pos_;
       if (start == pos_) fail("'^' must be followed by an integer power");
+      if (pos_ - start > 2) fail("power too large");
       p = std::stoi(std::string(s_.substr(start, pos_ - start)));
       if (neg) p = -p;
     } else if (at("\xC2\xB2")) {  // ²

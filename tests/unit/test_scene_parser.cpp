@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <numbers>
+#include <sstream>
 #include <string>
 
 #include "runtime/scene/scene_parser.hpp"
@@ -227,6 +228,24 @@ TEST(SceneParser, ReadsFiles) {
   EXPECT_EQ(parse_scene_file(path, {"geometry.width_y=2 mm"}).powder->count, 12);
   std::remove(path.c_str());
   EXPECT_THROW(parse_scene_file("/nonexistent/scene.toml"), SceneError);
+}
+
+TEST(SceneParser, ReadmeExampleParses) {
+  std::ifstream in(std::string(SPREADSIM_SOURCE_DIR) + "/scenes/README.md");
+  ASSERT_TRUE(in) << "scenes/README.md not found";
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string md = ss.str();
+  const std::size_t begin = md.find("```toml\n");
+  ASSERT_NE(begin, std::string::npos);
+  const std::size_t end = md.find("```", begin + 8);
+  const SceneSpec s = parse_scene_string(md.substr(begin + 8, end - begin - 8), "README.md",
+                                         {"tool.roller.motion.oscillation.amplitude=\"10 deg\""});
+  ASSERT_EQ(s.tools.size(), 1u);
+  expect_rel(s.tools[0].motion.oscillation_amplitude_rad, 10.0 * kPi / 180.0);
+  // f = omega_eq / (2 pi A) = (500 x 2 pi / 60) / (2 pi x 10 pi / 180) = 47.746 Hz.
+  expect_rel(s.tools[0].motion.oscillation_frequency_hz, (500.0 / 60.0) / (10.0 * kPi / 180.0));
+  expect_rel(s.tools[0].surface.friction, 0.8);
 }
 
 // ---- bad input: each case must throw a SceneError whose message contains every listed substring ------------

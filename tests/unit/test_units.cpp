@@ -113,6 +113,7 @@ TEST(Units, Rejections) {
   EXPECT_NE(error_of("3 (m/s", dim::velocity).find("missing ')'"), std::string::npos);
   EXPECT_NE(error_of("3 m s", dim::length).find("unexpected"), std::string::npos);
   EXPECT_THROW(parse_quantity("1.2.3 m", dim::length), UnitError);
+  EXPECT_THROW(parse_quantity("1 m^99999999999", dim::length), UnitError);
 }
 
 TEST(Units, DescribeDimension) {
