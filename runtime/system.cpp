@@ -150,44 +150,44 @@ void System::pair_forces() {
   const double dt = model_.dt_s;
   const PeriodicBox& box = model_.box;
   const double Lx = box.length.x, Ly = box.length.y, Lz = box.length.z;
-  const double iLx = box.periodic[0] ? 1.0 / Lx : 0.0, iLy = box.periodic[1] ? 1.0 / Ly : 0.0,
-               iLz = box.periodic[2] ? 1.0 / Lz : 0.0;
+  const double hLx = 0.5 * Lx, hLy = 0.5 * Ly, hLz = 0.5 * Lz;
   const bool px = box.periodic[0], py = box.periodic[1], pz = box.periodic[2];
   const double reach = kA ? model_.adhesion_reach_m : 0.0;
   const std::size_t m = static_cast<std::size_t>(model_.material_count);
-  const ContactParams* table = model_.pair_params.data();
-  const Vec3* x = p_.position.data();
-  const Vec3* v = p_.velocity.data();
-  const Vec3* w = p_.angular_velocity.data();
-  const double* r = p_.radius.data();
-  const double* im = p_.inv_mass.data();
-  const std::uint32_t* mat = p_.material.data();
-  const std::uint32_t* other = pairs_.other.data();
-  ContactHistory* hist = pair_hist_.data();
-  std::uint8_t* active = pair_active_.data();
-  Vec3* pf = pair_force_.data();
-  Vec3* pto = pair_torque_owner_.data();
-  Vec3* ptn = pair_torque_other_.data();
+  // Local restrict pointers: the compiler may keep them in registers across the history and output stores.
+  const ContactParams* __restrict table = model_.pair_params.data();
+  const Vec3* __restrict x = p_.position.data();
+  const Vec3* __restrict v = p_.velocity.data();
+  const Vec3* __restrict w = p_.angular_velocity.data();
+  const double* __restrict r = p_.radius.data();
+  const double* __restrict im = p_.inv_mass.data();
+  const std::uint32_t* __restrict mat = p_.material.data();
+  const std::uint64_t* __restrict ids = p_.id.data();
+  const std::uint32_t* __restrict row = pairs_.row_start.data();
+  const std::uint32_t* __restrict other = pairs_.other.data();
+  ContactHistory* __restrict hist = pair_hist_.data();
+  std::uint8_t* __restrict state = pair_active_.data();
+  PairOutput* __restrict out = pair_out_.data();
   const double max_overlap = model_.max_overlap_fraction;
   std::atomic<std::uint64_t> overlap_id{UINT64_MAX};
   dev_.launch("contacts.pairs", p_.size(), [&](std::size_t i) {
     const Vec3 xi = x[i];
     const double ri = r[i];
-    for (std::uint32_t k = pairs_.row_start[i], e = pairs_.row_start[i + 1]; k < e; ++k) {
+    for (std::uint32_t k = row[i], e = row[i + 1]; k < e; ++k) {
       const std::uint32_t j = other[k];
       Vec3 d = x[j] - xi;
-      if (px) d.x -= Lx * std::nearbyint(d.x * iLx);
-      if (py) d.y -= Ly * std::nearbyint(d.y * iLy);
-      if (pz) d.z -= Lz * std::nearbyint(d.z * iLz);
+      // minimum image (positions are wrapped, so one correction suffices)
+      if (px) d.x = d.x > hLx ? d.x - Lx : (d.x < -hLx ? d.x + Lx : d.x);
+      if (py) d.y = d.y > hLy ? d.y - Ly : (d.y < -hLy ? d.y + Ly : d.y);
+      if (pz) d.z = d.z > hLz ? d.z - Lz : (d.z < -hLz ? d.z + Lz : d.z);
       const double rj = r[j];
       const double cut = ri + rj + reach;
       const double dist2 = norm2(d);
       if (dist2 >= cut * cut) {
-        if (active[k]) {
+        if (state[k]) {  // the pair just separated: history restarts, outputs no longer read
           hist[k] = ContactHistory{};
-          active[k] = 0;
+          state[k] = 0;
         }
-        pf[k] = pto[k] = ptn[k] = Vec3{};
         continue;
       }
       double dist = std::sqrt(dist2);
@@ -198,12 +198,13 @@ void System::pair_forces() {
       const ContactParams& prm = table[mat[i] * m + mat[j]];
       const ContactKinematics c = pair_kinematics(d, dist, ri, rj, v[i], v[j], w[i], w[j], im[i], im[j]);
       const ContactForces f = contact_forces<kT, kR, kA>(prm, c, hist[k], dt);
-      active[k] = c.gap < 0.0;
-      if (-c.gap > max_overlap * rj) FaultFlags::record(overlap_id, std::min(p_.id[i], p_.id[j]));
-      pf[k] = f.contact + f.adhesion;
+      state[k] = kPairInteracting | (c.gap < 0.0 ? kPairInContact : 0);
+      if (-c.gap > max_overlap * rj) FaultFlags::record(overlap_id, std::min(ids[i], ids[j]));
+      PairOutput& o = out[k];
+      o.force = f.contact + f.adhesion;
       const double a_j = rj + 0.5 * c.gap;
-      pto[k] = cross(c.lever_i, f.tangential) + f.rolling_moment;
-      ptn[k] = cross(a_j * c.n, f.tangential) - f.rolling_moment;
+      o.torque_owner = cross(c.lever_i, f.tangential) + f.rolling_moment;
+      o.torque_other = cross(a_j * c.n, f.tangential) - f.rolling_moment;
     }
   }, 128);
   const std::uint64_t bad = overlap_id.load();
@@ -227,22 +228,26 @@ void System::wall_forces_and_gather(bool second_kick) {
   const std::size_t chunk = Device::kReduceChunk;
   const std::size_t chunks = (n + chunk - 1) / chunk;
   chunk_loads_.assign(chunks * nw, WallLoad{});
-  const Vec3* pf = pair_force_.data();
-  const Vec3* pto = pair_torque_owner_.data();
-  const Vec3* ptn = pair_torque_other_.data();
+  const PairOutput* __restrict out = pair_out_.data();
+  const std::uint8_t* __restrict state = pair_active_.data();
+  const std::uint32_t* __restrict row = pairs_.row_start.data();
+  const std::uint32_t* __restrict rev_row = pairs_.rev_start.data();
+  const std::uint32_t* __restrict rev_pair = pairs_.rev_pair.data();
   std::atomic<std::uint64_t> nan_id{UINT64_MAX};
   dev_.launch("contacts.walls_gather_kick", chunks, [&](std::size_t c) {
     WallLoad* loads = chunk_loads_.data() + c * nw;
     for (std::size_t i = c * chunk, e = std::min(n, (c + 1) * chunk); i < e; ++i) {
       Vec3 F{}, T{};
-      for (std::uint32_t k = pairs_.row_start[i], ke = pairs_.row_start[i + 1]; k < ke; ++k) {
-        F += pf[k];
-        T += pto[k];
+      for (std::uint32_t k = row[i], ke = row[i + 1]; k < ke; ++k) {
+        if (!(state[k] & kPairInteracting)) continue;
+        F += out[k].force;
+        T += out[k].torque_owner;
       }
-      for (std::uint32_t q = pairs_.rev_start[i], qe = pairs_.rev_start[i + 1]; q < qe; ++q) {
-        const std::uint32_t k = pairs_.rev_pair[q];
-        F -= pf[k];
-        T += ptn[k];
+      for (std::uint32_t q = rev_row[i], qe = rev_row[i + 1]; q < qe; ++q) {
+        const std::uint32_t k = rev_pair[q];
+        if (!(state[k] & kPairInteracting)) continue;
+        F -= out[k].force;
+        T += out[k].torque_other;
       }
       const Vec3 xi = p_.position[i];
       const double ri = p_.radius[i];
@@ -309,7 +314,7 @@ void System::rebuild() {
   {
     for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
       for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k)
-        if (pair_active_[k]) {
+        if (pair_active_[k] & kPairInContact) {
           old_keys.push_back(pair_key(p_.id[i], p_.id[pairs_.other[k]]));
           old_index.push_back(k);
         }
@@ -405,14 +410,12 @@ void System::rebuild() {
         auto it = std::lower_bound(old_keys.begin(), old_keys.end(), key);
         if (it != old_keys.end() && *it == key) {
           pair_hist_[k] = old_hist[old_index[it - old_keys.begin()]];
-          pair_active_[k] = 1;
+          pair_active_[k] = kPairInContact;
         }
       }
     }, 256);
   }
-  pair_force_.resize(np);
-  pair_torque_owner_.resize(np);
-  pair_torque_other_.resize(np);
+  pair_out_.resize(np);
   x_at_rebuild_ = p_.position;
   ++rebuilds_;
   need_rebuild_ = false;
@@ -421,7 +424,7 @@ void System::rebuild() {
 
 std::size_t System::contact_count() const {
   std::size_t c = 0;
-  for (auto a : pair_active_) c += a;
+  for (auto a : pair_active_) c += (a & kPairInContact) != 0;
   return c;
 }
 
@@ -449,7 +452,8 @@ const ContactHistory* System::pair_history(std::uint64_t a, std::uint64_t b) con
   const std::uint64_t key = pair_key(a, b);
   for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
     for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k)
-      if (pair_active_[k] && pair_key(p_.id[i], p_.id[pairs_.other[k]]) == key) return &pair_hist_[k];
+      if ((pair_active_[k] & kPairInContact) && pair_key(p_.id[i], p_.id[pairs_.other[k]]) == key)
+        return &pair_hist_[k];
   return nullptr;
 }
 
@@ -469,7 +473,7 @@ std::uint64_t System::state_hash() const {
   std::vector<std::pair<std::uint64_t, std::uint32_t>> active;
   for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
     for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k)
-      if (pair_active_[k]) active.push_back({pair_key(p_.id[i], p_.id[pairs_.other[k]]), k});
+      if (pair_active_[k] & kPairInContact) active.push_back({pair_key(p_.id[i], p_.id[pairs_.other[k]]), k});
   std::sort(active.begin(), active.end());
   for (auto [key, k] : active) {
     mix(&key, sizeof key);

@@ -101,8 +101,15 @@ class System {
   CellList cells_;
   PairList pairs_;
   std::vector<ContactHistory> pair_hist_;   // [pairs] in pair-list order
-  std::vector<std::uint8_t> pair_active_;   // [pairs] 1: the pair touched in the last evaluation
-  std::vector<Vec3> pair_force_, pair_torque_owner_, pair_torque_other_;  // [pairs], on the owner / non-owner
+  // [pairs] kPairInteracting: pair_out_ holds this step's forces; kPairInContact: overlapping (history kept)
+  std::vector<std::uint8_t> pair_active_;
+  static constexpr std::uint8_t kPairInteracting = 1, kPairInContact = 2;
+  struct PairOutput {
+    Vec3 force;         // on the owner (the non-owner gets -force)
+    Vec3 torque_owner;  // moments on the owner and on the non-owner
+    Vec3 torque_other;
+  };
+  std::vector<PairOutput> pair_out_;        // [pairs]
   std::vector<ContactHistory> wall_hist_;   // [N x walls]
   std::vector<std::uint8_t> wall_active_;   // [N x walls]
   std::vector<Vec3> x_at_rebuild_;
