@@ -1,0 +1,317 @@
+// The spreadsim CLI end to end: the built binary is run as a child process (SPREADSIM_BIN, or `spreadsim` next to
+// this test executable) on tiny scenes in tests/integration/data. Checked: the files and markers a run leaves,
+// exit codes, "bad input writes nothing", sweep products, resumption and job-array cases, and clean stops by
+// walltime and by SIGTERM. The numbers asserted are analytic (fixed step counts, particle mass, a resting layer).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "tools/cli_json_read.hpp"
+
+namespace fs = std::filesystem;
+using spreadsim::cli::FlatJson;
+using spreadsim::cli::parse_flat_json;
+using spreadsim::cli::read_flat_json_file;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+std::string quote(const std::string& s) {  // for sh
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+std::string binary() {
+  if (const char* env = std::getenv("SPREADSIM_BIN"); env != nullptr && *env != '\0') return env;
+  return (fs::read_symlink("/proc/self/exe").parent_path() / "spreadsim").string();
+}
+
+std::string data(const std::string& name) { return std::string(SPREADSIM_SOURCE_DIR) + "/tests/integration/data/" + name; }
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::vector<std::string> lines_of(const std::string& s) {
+  std::vector<std::string> out;
+  std::istringstream in(s);
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty()) out.push_back(line);
+  return out;
+}
+
+struct Result {
+  int code = -1;
+  std::string output;  // stdout and stderr
+};
+
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    bin_ = binary();
+    ASSERT_TRUE(fs::exists(bin_)) << "spreadsim binary not found at " << bin_
+                                  << " (build the `spreadsim` target or set SPREADSIM_BIN)";
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    tmp_ = fs::temp_directory_path() / ("spreadsim_cli_" + std::to_string(::getpid()) + "_" + info->name());
+    fs::remove_all(tmp_);
+    fs::create_directories(tmp_);
+  }
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(tmp_, ec);
+  }
+
+  // Runs `spreadsim ARGS` in the temporary directory.
+  Result cli(const std::string& args) const {
+    const std::string cmd = "cd " + quote(tmp_.string()) + " && " + quote(bin_) + " " + args + " 2>&1";
+    Result r;
+    FILE* p = ::popen(cmd.c_str(), "r");
+    if (p == nullptr) return r;
+    char buf[4096];
+    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) r.output.append(buf, n);
+    const int st = ::pclose(p);
+    r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    return r;
+  }
+
+  fs::path path(const std::string& rel) const { return tmp_ / rel; }
+
+  std::string bin_;
+  fs::path tmp_;
+};
+
+// ---- run ----
+
+TEST_F(CliTest, RunWritesResultSummaryAndCompleteMarker) {
+  const Result r = cli("run " + quote(data("tiny.toml")) + " --out run --threads 1 --status st.jsonl");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(path("run/result.h5")));
+  EXPECT_TRUE(fs::exists(path("run/COMPLETE")));
+  EXPECT_FALSE(fs::exists(path("run/INCOMPLETE")));
+
+  const FlatJson s = read_flat_json_file(path("run/summary.json").string());
+  EXPECT_EQ(s.boolean("complete"), true);
+  EXPECT_EQ(s.cell("steps"), "2000");  // stages.fixed_steps of tiny.toml, exactly
+  EXPECT_EQ(s.cell("particles"), "6");
+  // Six spheres of r = 20 um resting on the floor, none on another (their x-y spacing is 100 um): the layer is one
+  // diameter high (to within a 5 um voxel), and the mean packing fraction is the solid volume over box area x H.
+  const double r_m = 20e-6, h = s.number("mean_layer_height_m").value_or(NAN);
+  EXPECT_NEAR(h, 2 * r_m, 5e-6);
+  const double phi = 6 * 4.0 / 3.0 * kPi * r_m * r_m * r_m / (0.4e-3 * 0.4e-3 * 2 * r_m);
+  EXPECT_NEAR(s.number("packing_fraction_mean").value_or(NAN), phi, 0.1 * phi);
+
+  EXPECT_NE(r.output.find("packing fraction: mean"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("mean layer height"), std::string::npos);
+  EXPECT_NE(r.output.find("particle-steps/s"), std::string::npos);
+
+  // Status lines: progress objects, then one "finished" line carrying the summary.
+  const std::vector<std::string> lines = lines_of(slurp(path("st.jsonl")));
+  ASSERT_GE(lines.size(), 2u);
+  for (std::size_t i = 0; i + 1 < lines.size(); ++i) {
+    const FlatJson p = parse_flat_json(lines[i]);
+    EXPECT_EQ(p.string("event"), "progress");
+    for (const char* k : {"stage", "time_s", "steps", "fraction", "eta_s", "particle_steps_per_s", "particles"})
+      EXPECT_NE(p.find(k), nullptr) << k << " in " << lines[i];
+  }
+  const FlatJson fin = parse_flat_json(lines.back());
+  EXPECT_EQ(fin.string("event"), "finished");
+  EXPECT_EQ(fin.boolean("complete"), true);
+  EXPECT_EQ(fin.cell("steps"), "2000");
+}
+
+TEST_F(CliTest, CheckPrintsTimeStepTermsAndEstimate) {
+  const Result r = cli("check " + quote(data("tiny.toml")) + " --threads 1");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("particles: 6"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("time step: critical"), std::string::npos);
+  EXPECT_NE(r.output.find("contact terms: normal"), std::string::npos);
+  EXPECT_NE(r.output.find("walls: substrate"), std::string::npos);
+  EXPECT_NE(r.output.find("cohesion number"), std::string::npos);
+  EXPECT_NE(r.output.find("estimated steps: 2000"), std::string::npos);
+  EXPECT_NE(r.output.find("estimate"), std::string::npos);
+  // The smallest mass is that of one r = 20 um sphere of 4430 kg/m^3.
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(r.output, m, std::regex("m_min: ([0-9.eE+-]+) kg"))) << r.output;
+  const double m_min = 4430.0 * 4.0 / 3.0 * kPi * 20e-6 * 20e-6 * 20e-6;
+  EXPECT_NEAR(std::stod(m[1]), m_min, 1e-3 * m_min);
+  // The chosen step with dt_safety = 0.5 is half the critical one.
+  const Result half = cli("check " + quote(data("tiny.toml")) + " --set numerics.dt_safety=0.5");
+  ASSERT_EQ(half.code, 0) << half.output;
+  EXPECT_NE(half.output.find("(0.5 x critical)"), std::string::npos) << half.output;
+}
+
+TEST_F(CliTest, BadInputExitsTwoAndWritesNothing) {
+  struct Case {
+    std::string args, expect;
+  };
+  const std::vector<Case> cases = {
+      {"run " + quote(data("bad_syntax.toml")), "bad_syntax.toml:6:9: error"},  // file:line:col
+      {"run " + quote(data("unknown_key.toml")), "unknown_key.toml:6:1: error: geometry.box_length"},
+      {"run " + quote(data("tiny.toml")) + " --set geometry.nope=3", "override 'geometry.nope=3': error"},
+      {"run " + quote(data("tiny.toml")) + " --set garbage", "override 'garbage'"},
+      {"run " + quote(data("no_such_scene.toml")), "no such scene file"},
+      {"run " + quote(data("tiny.toml")) + " --walltime 1:xx", "--walltime"},
+      {"run " + quote(data("tiny.toml")) + " --no-such-option", "--no-such-option"},
+      {"check " + quote(data("unknown_key.toml")), "geometry.box_length"},
+      {"sweep " + quote(data("tiny.toml")) + " --grid stages.fixed_steps=1,oops", "case 1: override"},
+      {"sweep " + quote(data("tiny.toml")) + " --grid stages.fixed_steps=", "empty value"},
+  };
+  for (const Case& c : cases) {
+    const bool writes = c.args.rfind("check", 0) != 0;  // run and sweep take --out
+    const Result r = cli(c.args + (writes ? " --out bad" : ""));
+    EXPECT_EQ(r.code, 2) << c.args << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.expect), std::string::npos) << c.args << "\n" << r.output;
+    EXPECT_FALSE(fs::exists(path("bad"))) << c.args;
+    EXPECT_FALSE(fs::exists(path("out"))) << c.args;
+  }
+  EXPECT_EQ(cli("").code, 2);  // no subcommand
+  const Result v = cli("--version");
+  EXPECT_EQ(v.code, 0);
+  EXPECT_NE(v.output.find("spreadsim " SPREADSIM_VERSION), std::string::npos) << v.output;
+}
+
+TEST_F(CliTest, DefaultOutputDirectoryIsOutSceneName) {
+  const Result r = cli("run " + quote(data("tiny.toml")) + " --threads 1 --quiet --set stages.fixed_steps=10");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(path("out/tiny/COMPLETE")));
+}
+
+// ---- sweep ----
+
+const std::string kGrid = " --grid stages.fixed_steps=100,200 --grid numerics.dt_safety=0.5,1";
+
+TEST_F(CliTest, SweepRunsTheProductWritesTableAndResumes) {
+  const Result r = cli("sweep " + quote(data("tiny.toml")) + kGrid + " --out sw --threads 1 --quiet");
+  ASSERT_EQ(r.code, 0) << r.output;
+  ASSERT_TRUE(fs::exists(path("sw/cases.json")));
+  const std::vector<std::string> rows = lines_of(slurp(path("sw/sweep.csv")));
+  ASSERT_EQ(rows.size(), 5u) << slurp(path("sw/sweep.csv"));
+  EXPECT_EQ(rows[0],
+            "case,stages.fixed_steps,numerics.dt_safety,packing_fraction_mean,packing_fraction_std,"
+            "mean_layer_height_m,wall_time_s,particle_steps_per_s,steps,complete");
+  // First grid slowest; each case ran exactly its fixed_steps.
+  const char* const expect_prefix[] = {"0,100,0.5,", "1,100,1,", "2,200,0.5,", "3,200,1,"};
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_EQ(rows[k + 1].rfind(expect_prefix[k], 0), 0u) << rows[k + 1];
+    const std::string steps = k < 2 ? ",100,true" : ",200,true";
+    EXPECT_EQ(rows[k + 1].substr(rows[k + 1].size() - steps.size()), steps) << rows[k + 1];
+    EXPECT_TRUE(fs::exists(path("sw/case_" + std::to_string(k) + "/COMPLETE")));
+  }
+  const FlatJson c2 = read_flat_json_file(path("sw/case_2/summary.json").string());
+  EXPECT_EQ(c2.cell("steps"), "200");
+
+  // Rerun after un-completing case 3: cases 0..2 are skipped (their summaries untouched), case 3 runs again.
+  std::vector<fs::file_time_type> before;
+  for (int k = 0; k < 3; ++k) before.push_back(fs::last_write_time(path("sw/case_" + std::to_string(k) + "/summary.json")));
+  fs::remove(path("sw/case_3/COMPLETE"));
+  const Result again = cli("sweep " + quote(data("tiny.toml")) + kGrid + " --out sw --threads 1 --quiet");
+  ASSERT_EQ(again.code, 0) << again.output;
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NE(again.output.find("case " + std::to_string(k) + ": complete, skipped"), std::string::npos)
+        << again.output;
+    EXPECT_EQ(fs::last_write_time(path("sw/case_" + std::to_string(k) + "/summary.json")), before[k]);
+  }
+  EXPECT_NE(again.output.find("case 3 of 4"), std::string::npos) << again.output;
+  EXPECT_TRUE(fs::exists(path("sw/case_3/COMPLETE")));
+  EXPECT_EQ(lines_of(slurp(path("sw/sweep.csv"))).size(), 5u);
+}
+
+TEST_F(CliTest, SweepListAndSingleCase) {
+  const Result list = cli("sweep " + quote(data("tiny.toml")) + kGrid + " --out sw --list");
+  ASSERT_EQ(list.code, 0) << list.output;
+  EXPECT_NE(list.output.find("4 cases"), std::string::npos) << list.output;
+  EXPECT_NE(list.output.find("case 0: stages.fixed_steps=100 numerics.dt_safety=0.5"), std::string::npos);
+  EXPECT_NE(list.output.find("case 3: stages.fixed_steps=200 numerics.dt_safety=1"), std::string::npos);
+  EXPECT_FALSE(fs::exists(path("sw")));  // listing runs nothing
+
+  const Result one = cli("sweep " + quote(data("tiny.toml")) + kGrid + " --out sw --case 2 --threads 1 --quiet");
+  ASSERT_EQ(one.code, 0) << one.output;
+  EXPECT_TRUE(fs::exists(path("sw/case_2/COMPLETE")));
+  for (int k : {0, 1, 3}) EXPECT_FALSE(fs::exists(path("sw/case_" + std::to_string(k))));
+  EXPECT_FALSE(fs::exists(path("sw/sweep.csv")));  // not every case is complete yet
+  EXPECT_EQ(read_flat_json_file(path("sw/case_2/summary.json").string()).cell("steps"), "200");
+
+  // The last job-array case to finish writes the table.
+  for (int k : {0, 1, 3})
+    ASSERT_EQ(cli("sweep " + quote(data("tiny.toml")) + kGrid + " --out sw --threads 1 -q --case " + std::to_string(k)).code, 0);
+  EXPECT_EQ(lines_of(slurp(path("sw/sweep.csv"))).size(), 5u);
+
+  const Result out_of_range = cli("sweep " + quote(data("tiny.toml")) + kGrid + " --out sw --case 4");
+  EXPECT_EQ(out_of_range.code, 2) << out_of_range.output;
+  EXPECT_FALSE(fs::exists(path("sw/case_4")));
+}
+
+// ---- clean stops ----
+
+const std::string kLong = " --set stages.fixed_steps=1000000000 --threads 1 --quiet";
+
+void expect_incomplete(const fs::path& dir, const std::string& reason) {
+  EXPECT_FALSE(fs::exists(dir / "COMPLETE"));
+  ASSERT_TRUE(fs::exists(dir / "INCOMPLETE"));
+  EXPECT_EQ(slurp(dir / "INCOMPLETE"), reason + "\n");
+  EXPECT_TRUE(fs::exists(dir / "result.h5"));
+  const FlatJson s = read_flat_json_file((dir / "summary.json").string());
+  EXPECT_EQ(s.boolean("complete"), false);
+  EXPECT_EQ(s.string("stop_reason"), reason);
+  EXPECT_GT(s.number("steps").value_or(0), 0);
+  EXPECT_LT(s.number("steps").value_or(1e18), 1e9);
+}
+
+TEST_F(CliTest, WalltimeStopsCleanlyAndMarksIncomplete) {
+  const Result r = cli("run " + quote(data("tiny.toml")) + kLong + " --walltime 0:00:01 --out wt --status st.jsonl");
+  EXPECT_EQ(r.code, 4) << r.output;
+  expect_incomplete(path("wt"), "walltime");
+  const std::vector<std::string> lines = lines_of(slurp(path("st.jsonl")));
+  ASSERT_FALSE(lines.empty());
+  const FlatJson fin = parse_flat_json(lines.back());
+  EXPECT_EQ(fin.string("event"), "finished");
+  EXPECT_EQ(fin.boolean("complete"), false);
+}
+
+TEST_F(CliTest, SigtermStopsCleanlyAndMarksIncomplete) {
+  // Started in the background, sent SIGTERM after a second; the exit status lands in rc.txt.
+  const std::string cmd = "cd " + quote(tmp_.string()) + " && (" + quote(bin_) + " run " + quote(data("tiny.toml")) +
+                          kLong + " --out sg > log.txt 2>&1 & pid=$!; sleep 1; kill -TERM $pid; wait $pid; "
+                          "echo $? > rc.txt)";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  EXPECT_EQ(slurp(path("rc.txt")), "4\n") << slurp(path("log.txt"));
+  expect_incomplete(path("sg"), "signal");
+}
+
+// ---- the summary reader (tools/cli_json_read.hpp) ----
+
+TEST(CliJsonReader, ParsesFlatObjectsKeepingRawNumbers) {
+  const FlatJson j = parse_flat_json(
+      "{\n  \"a\": 0.1, \"n\": 18446744073709551615, \"s\": \"x\\\"y\\u00e9\\n\", \"t\": true, \"f\": false,\n"
+      "  \"z\": null, \"arr\": [1, null, 2.5e-3], \"e\": -1e-300 }\n");
+  EXPECT_EQ(j.number("a"), 0.1);
+  EXPECT_EQ(j.cell("n"), "18446744073709551615");  // exact, not via double
+  EXPECT_EQ(j.string("s"), "x\"y\xc3\xa9\n");
+  EXPECT_EQ(j.boolean("t"), true);
+  EXPECT_EQ(j.boolean("f"), false);
+  EXPECT_EQ(j.cell("z"), "");
+  EXPECT_EQ(j.find("arr")->raw, "[1, null, 2.5e-3]");
+  EXPECT_EQ(j.number("e"), -1e-300);
+  EXPECT_EQ(j.find("missing"), nullptr);
+  EXPECT_EQ(parse_flat_json("{}").entries.size(), 0u);
+  EXPECT_THROW(parse_flat_json("{\"a\": 1} x"), std::runtime_error);
+  EXPECT_THROW(parse_flat_json("{\"a\": }"), std::runtime_error);
+  EXPECT_THROW(parse_flat_json("{\"a\": \"open"), std::runtime_error);
+}
+
+}  // namespace

@@ -1,0 +1,118 @@
+// Sweep helpers of the spreadsim CLI: --grid parsing, the Cartesian product of the grids, CSV cells, and a
+// concurrency-safe atomic file write (job-array cases may finish at the same moment and all write sweep.csv).
+#pragma once
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace spreadsim::cli {
+
+struct Grid {
+  std::string key;
+  std::vector<std::string> values;  // as written, each a TOML value or bare text (the override's VALUE)
+};
+
+inline std::string trim(std::string_view s) {
+  std::size_t b = 0, e = s.size();
+  while (b < e && (s[b] == ' ' || s[b] == '\t')) ++b;
+  while (e > b && (s[e - 1] == ' ' || s[e - 1] == '\t')) --e;
+  return std::string(s.substr(b, e - b));
+}
+
+// "key=v1,v2,..." -> Grid. Throws std::invalid_argument on a missing '=', an empty key or an empty value.
+inline Grid parse_grid(std::string_view text) {
+  const std::size_t eq = text.find('=');
+  if (eq == std::string_view::npos)
+    throw std::invalid_argument("--grid '" + std::string(text) + "': expected KEY=V1,V2,...");
+  Grid g;
+  g.key = trim(text.substr(0, eq));
+  if (g.key.empty()) throw std::invalid_argument("--grid '" + std::string(text) + "': empty key");
+  std::string_view rest = text.substr(eq + 1);
+  for (;;) {
+    const std::size_t comma = rest.find(',');
+    std::string v = trim(rest.substr(0, comma));
+    if (v.empty()) throw std::invalid_argument("--grid '" + std::string(text) + "': empty value");
+    g.values.push_back(std::move(v));
+    if (comma == std::string_view::npos) break;
+    rest = rest.substr(comma + 1);
+  }
+  return g;
+}
+
+// Case k of the product (first grid varies slowest): the index of each grid's value.
+inline std::vector<std::size_t> case_indices(const std::vector<Grid>& grids, std::size_t k) {
+  std::vector<std::size_t> idx(grids.size(), 0);
+  for (std::size_t g = grids.size(); g-- > 0;) {
+    idx[g] = k % grids[g].values.size();
+    k /= grids[g].values.size();
+  }
+  return idx;
+}
+
+inline std::size_t case_count(const std::vector<Grid>& grids) {
+  std::size_t n = 1;
+  for (const Grid& g : grids) n *= g.values.size();
+  return n;
+}
+
+// The grid's overrides of case k ("key=value"), in grid order.
+inline std::vector<std::string> case_overrides(const std::vector<Grid>& grids, std::size_t k) {
+  const std::vector<std::size_t> idx = case_indices(grids, k);
+  std::vector<std::string> out;
+  for (std::size_t g = 0; g < grids.size(); ++g) out.push_back(grids[g].key + "=" + grids[g].values[idx[g]]);
+  return out;
+}
+
+// A TOML string value "..." or '...' loses its quotes for display and CSV ("-250 rpm" -> -250 rpm).
+inline std::string unquote(const std::string& v) {
+  if (v.size() >= 2 && (v.front() == '"' || v.front() == '\'') && v.back() == v.front())
+    return v.substr(1, v.size() - 2);
+  return v;
+}
+
+// RFC 4180 cell: quoted when it holds a comma, a quote or a line break.
+inline std::string csv_cell(const std::string& v) {
+  if (v.find_first_of(",\"\r\n") == std::string::npos) return v;
+  std::string out = "\"";
+  for (char c : v) {
+    if (c == '"') out += '"';
+    out += c;
+  }
+  return out + "\"";
+}
+
+// Like write_file_atomic, but the temporary file is PATH.tmp.<pid>, so concurrent writers of one PATH do not
+// trample each other's temporary file (the last rename wins, and each rename is of a complete file).
+inline void write_file_atomic_shared(const std::string& path, std::string_view contents) {
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw std::runtime_error("cannot write " + tmp + ": " + std::strerror(errno));
+  std::size_t done = 0;
+  while (done < contents.size()) {
+    const ssize_t w = ::write(fd, contents.data() + done, contents.size() - done);
+    if (w < 0 && errno == EINTR) continue;
+    if (w < 0) {
+      const int err = errno;
+      ::close(fd);
+      ::unlink(tmp.c_str());
+      throw std::runtime_error("cannot write " + tmp + ": " + std::strerror(err));
+    }
+    done += static_cast<std::size_t>(w);
+  }
+  ::fsync(fd);
+  ::close(fd);
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int err = errno;
+    ::unlink(tmp.c_str());
+    throw std::runtime_error("cannot rename " + tmp + " to " + path + ": " + std::strerror(err));
+  }
+}
+
+}  // namespace spreadsim::cli

@@ -1,0 +1,649 @@
+// spreadsim: the command-line front end. `run` a scene, `check` it (derived quantities, no run), `sweep` a
+// Cartesian grid of overrides over it (resumable, one case per job-array task with --case).
+//
+// Exit codes: 0 success; 1 other error; 2 bad input (scene, override, option); 3 numerical failure (the result is
+// still written, marked incomplete); 4 the run ended incomplete (walltime, SIGTERM/SIGINT; result written, marked
+// incomplete). Bad input writes nothing: the scene is parsed and the model built before DIR is created.
+#include <signal.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "runtime/io/atomic_file.hpp"
+#include "runtime/io/json.hpp"
+#include "runtime/scene/scene_parser.hpp"
+#include "runtime/simulation.hpp"
+#include "runtime/system.hpp"
+#include "tools/cli_json_read.hpp"
+#include "tools/cli_sweep.hpp"
+
+namespace fs = std::filesystem;
+using namespace spreadsim;
+using namespace spreadsim::cli;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+constexpr int kExitOk = 0;
+constexpr int kExitOther = 1;
+constexpr int kExitBadInput = 2;
+constexpr int kExitNumerical = 3;
+constexpr int kExitIncomplete = 4;
+
+// `check`'s run-time estimate: an assumed throughput, not a measurement.
+constexpr double kParticleStepsPerSecondPerThread = 3e6;
+
+const Clock::time_point g_start = Clock::now();
+
+// Set by SIGTERM/SIGINT; the progress callback sees it and stops the run at the next step boundary. A second
+// signal while the first is pending kills the process the default way (an impatient Ctrl-C).
+std::atomic<int> g_signal{0};
+static_assert(std::atomic<int>::is_always_lock_free);
+
+extern "C" void on_stop_signal(int sig) {
+  if (g_signal.exchange(sig) != 0) {
+    ::signal(sig, SIG_DFL);
+    ::raise(sig);
+  }
+}
+
+void install_stop_handlers() {
+  struct sigaction sa {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = 0;
+  sigaction(SIGTERM, &sa, nullptr);
+  sigaction(SIGINT, &sa, nullptr);
+}
+
+// ---- formatting ----
+
+std::string fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+std::string fmt_hms(double s) {
+  if (!std::isfinite(s) || s < 0) return "--:--:--";
+  const auto t = static_cast<long long>(std::llround(s));
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%lld:%02lld:%02lld", t / 3600, (t / 60) % 60, t % 60);
+  return buf;
+}
+
+std::string fmt_seconds(double s) {  // a duration for people: "0.42 s", "12.3 s", "1:02:03"
+  if (!std::isfinite(s)) return "n/a";
+  if (s < 60) return fmt("%.3g s", s);
+  return fmt_hms(s) + " (" + fmt("%.0f s", s) + ")";
+}
+
+std::string fmt_sim_time(double s) {  // simulated time: s, ms or us
+  if (!std::isfinite(s)) return "n/a";
+  if (s >= 1.0) return fmt("%.4f s", s);
+  if (s >= 1e-3) return fmt("%.3f ms", s * 1e3);
+  return fmt("%.3f us", s * 1e6);
+}
+
+std::string fmt_length(double m) {
+  if (!std::isfinite(m)) return "n/a";
+  if (std::abs(m) >= 1e-3) return fmt("%.4g mm", m * 1e3);
+  return fmt("%.4g um", m * 1e6);
+}
+
+std::string join(const std::vector<std::string>& v, const char* sep) {
+  std::string out;
+  for (std::size_t i = 0; i < v.size(); ++i) out += (i ? sep : "") + v[i];
+  return out;
+}
+
+// ---- progress ----
+
+class ProgressPrinter {
+ public:
+  ProgressPrinter(bool quiet, std::string prefix)
+      : quiet_(quiet), tty_(::isatty(STDERR_FILENO) == 1), prefix_(std::move(prefix)) {}
+  bool tty() const { return tty_; }
+
+  void update(const Progress& p) {
+    if (quiet_) return;
+    const auto now = Clock::now();
+    const double pct = 100.0 * std::clamp(p.overall_fraction, 0.0, 1.0);
+    if (tty_) {
+      constexpr int kBar = 20;
+      const int filled = static_cast<int>(pct / 100.0 * kBar);
+      std::string bar(static_cast<std::size_t>(filled), '#');
+      bar.resize(kBar, '.');
+      std::fprintf(stderr, "\r%s[%s] %5.1f%% %-12s t = %s  ETA %s  %.3g p-steps/s\033[K", prefix_.c_str(),
+                   bar.c_str(), pct, stage_name(p.stage), fmt_sim_time(p.time_s).c_str(), fmt_hms(p.eta_s).c_str(),
+                   p.particle_steps_per_s);
+      std::fflush(stderr);
+      drawn_ = true;
+    } else if (!printed_ || now - last_ >= std::chrono::seconds(10)) {
+      // Plain lines for logs: one every ~10 s.
+      std::fprintf(stderr, "%sprogress: %5.1f %% | stage %s | t = %s | %llu steps | ETA %s | %.3g particle-steps/s\n",
+                   prefix_.c_str(), pct, stage_name(p.stage), fmt_sim_time(p.time_s).c_str(),
+                   static_cast<unsigned long long>(p.steps), fmt_hms(p.eta_s).c_str(), p.particle_steps_per_s);
+      std::fflush(stderr);
+      printed_ = true;
+      last_ = now;
+    }
+  }
+  void finish() {
+    if (tty_ && drawn_) std::fputc('\n', stderr);
+    drawn_ = false;
+  }
+
+ private:
+  bool quiet_, tty_;
+  std::string prefix_;
+  bool drawn_ = false, printed_ = false;
+  Clock::time_point last_{};
+};
+
+// ---- one run ----
+
+struct RunOptions {
+  int threads = 0;
+  std::string status_file;
+  std::optional<Clock::time_point> deadline;
+  bool quiet = false;
+  std::optional<std::size_t> case_index;  // set by sweep: tagged onto status lines and messages
+};
+
+struct RunOutcome {
+  int exit_code = kExitOk;
+  bool complete = false;
+  bool stop_requested = false;  // walltime or signal: a sweep stops after this case
+};
+
+bool stop_pending(const RunOptions& o, std::string* reason) {
+  if (g_signal.load() != 0) {
+    *reason = "signal";
+    return true;
+  }
+  if (o.deadline && Clock::now() >= *o.deadline) {
+    *reason = "walltime";
+    return true;
+  }
+  return false;
+}
+
+void remove_quietly(const fs::path& p) {
+  std::error_code ec;
+  fs::remove(p, ec);
+}
+
+void print_result_summary(const std::string& dir, const FlatJson& s) {
+  auto num = [&](const char* k) { return s.number(k).value_or(std::nan("")); };
+  const bool complete = s.boolean("complete").value_or(false);
+  std::printf("result: %s (%s)\n", dir.c_str(),
+              complete ? "complete" : ("incomplete: " + s.string("stop_reason").value_or("?")).c_str());
+  std::printf("  packing fraction: mean %.4f, std %.4f\n", num("packing_fraction_mean"), num("packing_fraction_std"));
+  std::printf("  mean layer height: %s\n", fmt_length(num("mean_layer_height_m")).c_str());
+  std::printf("  wall time: %s\n", fmt_seconds(num("wall_time_s")).c_str());
+  std::printf("  particle-steps/s: %.3g (%s steps)\n", num("particle_steps_per_s"), s.cell("steps").c_str());
+  std::fflush(stdout);
+}
+
+// Builds the model, runs it into DIR and writes the result and the marker. The scene is already parsed.
+RunOutcome run_case(SceneSpec spec, const std::string& dir, const RunOptions& opt) {
+  const std::string tag = opt.case_index ? "case " + std::to_string(*opt.case_index) + ": " : "";
+  std::unique_ptr<Simulation> sim;
+  try {
+    sim = std::make_unique<Simulation>(std::move(spec), opt.threads);
+  } catch (const SceneError& e) {
+    std::fprintf(stderr, "%s%s\n", tag.c_str(), e.what());
+    return {kExitBadInput};
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "%serror: %s\n", tag.c_str(), e.what());
+    return {kExitBadInput};
+  } catch (const NumericalFailure& e) {
+    std::fprintf(stderr, "%snumerical failure: %s\n", tag.c_str(), e.what());
+    return {kExitNumerical};
+  }
+
+  // The input is good: from here on DIR exists. INCOMPLETE stays until the run has finished and its result is
+  // written, so a killed process never leaves a stale COMPLETE.
+  fs::create_directories(dir);
+  const fs::path complete_marker = fs::path(dir) / "COMPLETE";
+  const fs::path incomplete_marker = fs::path(dir) / "INCOMPLETE";
+  remove_quietly(complete_marker);
+  write_file_atomic(incomplete_marker.string(), "running\n");
+
+  std::ofstream status;
+  if (!opt.status_file.empty()) {
+    status.open(opt.status_file, std::ios::app);
+    if (!status) throw std::runtime_error("cannot open the status file " + opt.status_file);
+  }
+
+  const SceneInfo& info = sim->info();
+  if (!opt.quiet) {
+    std::printf("%srunning '%s': %zu particles, dt = %.4g s, about %.3g steps -> %s\n", tag.c_str(),
+                sim->spec().name.c_str(), info.particles, info.dt_s, info.estimated_steps, dir.c_str());
+    std::fflush(stdout);
+  }
+
+  ProgressPrinter printer(opt.quiet, tag);
+  std::string stop_reason;
+  const auto callback = [&](const Progress& p) -> bool {
+    printer.update(p);
+    if (status) {
+      JsonObject line;
+      line.set("event", "progress");
+      if (opt.case_index) line.set("case", *opt.case_index);
+      line.set("stage", stage_name(p.stage));
+      line.set("time_s", p.time_s);
+      line.set("steps", p.steps);
+      line.set("fraction", p.overall_fraction);
+      line.set("stage_fraction", p.stage_fraction);
+      line.set("eta_s", p.eta_s);
+      line.set("particle_steps_per_s", p.particle_steps_per_s);
+      line.set("particles", p.particles);
+      line.set("kinetic_energy_j", p.kinetic_energy_j);
+      line.set("wall_s", std::chrono::duration<double>(Clock::now() - g_start).count());
+      status << line.str(false) << '\n' << std::flush;
+    }
+    return !stop_pending(opt, &stop_reason);
+  };
+
+  int code = kExitOk;
+  std::string failure;
+  if (!stop_pending(opt, &stop_reason)) {  // a signal may have come while the model was built
+    try {
+      sim->run(callback, printer.tty() ? 0.5 : 1.0);
+    } catch (const NumericalFailure& e) {
+      failure = e.what();
+    }
+  }
+  printer.finish();
+  if (!failure.empty()) {
+    std::fprintf(stderr, "%snumerical failure: %s\n", tag.c_str(), failure.c_str());
+    sim->mark_stopped("numerical failure: " + failure);
+    code = kExitNumerical;
+  } else if (!stop_reason.empty()) {
+    sim->mark_stopped(stop_reason);
+    std::fprintf(stderr, "%sstopped (%s) at t = %s; writing the incomplete result\n", tag.c_str(),
+                 stop_reason.c_str(), fmt_sim_time(sim->system().time_s()).c_str());
+  }
+
+  bool written = true;
+  try {
+    sim->write_result(dir);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%serror: cannot write the result to %s: %s\n", tag.c_str(), dir.c_str(), e.what());
+    written = false;
+  }
+
+  const RunStatus& st = sim->status();
+  RunOutcome out;
+  out.stop_requested = !stop_reason.empty();
+  out.complete = written && code == kExitOk && st.complete;
+  if (out.complete) {
+    write_file_atomic(complete_marker.string(), "complete\n");
+    remove_quietly(incomplete_marker);
+  } else {
+    std::string reason = !written ? "result not written" : st.stop_reason.empty() ? "incomplete" : st.stop_reason;
+    write_file_atomic(incomplete_marker.string(), reason + "\n");
+  }
+  if (code == kExitOk) code = !written ? kExitOther : out.complete ? kExitOk : kExitIncomplete;
+  out.exit_code = code;
+
+  FlatJson summary;
+  bool have_summary = false;
+  if (written) {
+    try {
+      summary = read_flat_json_file((fs::path(dir) / "summary.json").string());
+      have_summary = true;
+      print_result_summary(dir, summary);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "%swarning: %s\n", tag.c_str(), e.what());
+    }
+  }
+  if (status) {
+    // {"event":"finished", ...the summary's values, copied as written}
+    std::string line = "{\"event\":\"finished\"";
+    if (opt.case_index) line += ",\"case\":" + std::to_string(*opt.case_index);
+    line += ",\"exit_code\":" + std::to_string(code) + ",\"result_dir\":" + json_escape(dir);
+    if (!have_summary) line += ",\"complete\":false";
+    for (const auto& [k, v] : summary.entries) line += "," + json_escape(k) + ":" + v.raw;
+    status << line << "}\n" << std::flush;
+  }
+  return out;
+}
+
+// ---- input ----
+
+// Parses the scene; prints the error and returns nullopt on bad input. Nothing is written.
+std::optional<SceneSpec> load_scene(const std::string& path, const std::vector<std::string>& overrides,
+                                    const std::string& tag = "") {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) {
+    std::fprintf(stderr, "%s%s: error: no such scene file\n", tag.c_str(), path.c_str());
+    return std::nullopt;
+  }
+  try {
+    return parse_scene_file(path, overrides);
+  } catch (const SceneError& e) {
+    std::fprintf(stderr, "%s%s\n", tag.c_str(), e.what());
+  } catch (const std::exception& e) {  // anything the parser throws is about the input
+    std::fprintf(stderr, "%s%s: error: %s\n", tag.c_str(), path.c_str(), e.what());
+  }
+  return std::nullopt;
+}
+
+std::optional<Clock::time_point> parse_walltime(const std::string& text) {
+  // H:MM:SS, M:SS or S (seconds may have a fraction).
+  std::vector<double> parts;
+  std::size_t pos = 0;
+  for (;;) {
+    const std::size_t colon = text.find(':', pos);
+    const std::string piece = text.substr(pos, colon == std::string::npos ? std::string::npos : colon - pos);
+    char* end = nullptr;
+    const double v = std::strtod(piece.c_str(), &end);
+    if (piece.empty() || end != piece.c_str() + piece.size() || !std::isfinite(v) || v < 0)
+      throw std::invalid_argument("--walltime '" + text + "': expected H:MM:SS");
+    parts.push_back(v);
+    if (colon == std::string::npos) break;
+    pos = colon + 1;
+  }
+  if (parts.size() > 3) throw std::invalid_argument("--walltime '" + text + "': expected H:MM:SS");
+  double s = 0;
+  for (double p : parts) s = s * 60 + p;
+  return g_start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
+}
+
+std::string default_out_dir(const SceneSpec& spec) { return (fs::path("out") / spec.name).string(); }
+
+// ---- commands ----
+
+struct CommonArgs {
+  std::string scene;
+  std::vector<std::string> sets;
+  std::string out;
+  int threads = 0;
+  std::string status_file;
+  std::string walltime;
+  bool quiet = false;
+};
+
+int cmd_run(const CommonArgs& a) {
+  RunOptions opt;
+  opt.threads = a.threads;
+  opt.status_file = a.status_file;
+  opt.quiet = a.quiet;
+  try {
+    if (!a.walltime.empty()) opt.deadline = parse_walltime(a.walltime);
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return kExitBadInput;
+  }
+  std::optional<SceneSpec> spec = load_scene(a.scene, a.sets);
+  if (!spec) return kExitBadInput;
+  const std::string dir = a.out.empty() ? default_out_dir(*spec) : a.out;
+  install_stop_handlers();
+  return run_case(std::move(*spec), dir, opt).exit_code;
+}
+
+int cmd_check(const CommonArgs& a) {
+  std::optional<SceneSpec> spec = load_scene(a.scene, a.sets);
+  if (!spec) return kExitBadInput;
+  std::unique_ptr<Simulation> sim;
+  try {
+    sim = std::make_unique<Simulation>(std::move(*spec), a.threads);
+  } catch (const SceneError& e) {
+    std::fprintf(stderr, "%s\n", e.what());
+    return kExitBadInput;
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "%s: error: %s\n", a.scene.c_str(), e.what());
+    return kExitBadInput;
+  } catch (const NumericalFailure& e) {
+    std::fprintf(stderr, "%s: numerical failure at set-up: %s\n", a.scene.c_str(), e.what());
+    return kExitNumerical;
+  }
+  const SceneInfo& in = sim->info();
+  const int threads = a.threads > 0 ? a.threads : std::max(1u, std::thread::hardware_concurrency());
+  const double est_s = static_cast<double>(in.particles) * in.estimated_steps /
+                       (kParticleStepsPerSecondPerThread * threads);
+  std::printf("scene '%s' (%s): valid\n", sim->spec().name.c_str(), a.scene.c_str());
+  std::printf("  particles: %zu\n", in.particles);
+  std::printf("  time step: critical %.4g s, chosen %.4g s (%.3g x critical)\n", in.dt_critical_s, in.dt_s,
+              in.dt_critical_s > 0 ? in.dt_s / in.dt_critical_s : std::nan(""));
+  std::printf("  k_max: %.4g N/m, m_min: %.4g kg, max adhesion stiffness: %.4g N/m\n", in.k_max_n_m, in.m_min_kg,
+              in.adhesion_stiffness_max_n_m);
+  std::printf("  cohesion number: %.4g\n", in.cohesion_number);
+  std::printf("  adhesion cut-off gap: %s\n", fmt_length(in.adhesion_cutoff_gap_m).c_str());
+  std::printf("  contact terms: %s\n", in.terms.empty() ? "none" : join(in.terms, ", ").c_str());
+  std::printf("  walls: %s\n", in.walls.empty() ? "none" : join(in.walls, ", ").c_str());
+  std::printf("  estimated simulated time: %s\n", fmt_sim_time(in.estimated_simulated_time_s).c_str());
+  std::printf("  estimated steps: %.4g\n", in.estimated_steps);
+  std::printf("  estimated run time: %s on %d thread%s (an estimate: particles x steps / (%.0e particle-steps/s "
+              "per thread x threads), not a measurement)\n",
+              fmt_seconds(est_s).c_str(), threads, threads == 1 ? "" : "s", kParticleStepsPerSecondPerThread);
+  return kExitOk;
+}
+
+struct SweepArgs {
+  CommonArgs common;
+  std::vector<std::string> grid_texts;
+  long long case_index = -1;  // -1: all
+  bool case_given = false;
+  bool list = false;
+};
+
+std::string case_dir_name(std::size_t k) { return "case_" + std::to_string(k); }
+
+std::string cases_json(const std::string& scene, const std::vector<std::string>& sets,
+                       const std::vector<Grid>& grids) {
+  auto arr = [](const std::vector<std::string>& v) {
+    std::string s = "[";
+    for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + json_escape(v[i]);
+    return s + "]";
+  };
+  std::string out = "{\n  \"scene\": " + json_escape(scene) + ",\n  \"set\": " + arr(sets) + ",\n  \"grids\": [";
+  for (std::size_t g = 0; g < grids.size(); ++g)
+    out += std::string(g ? "," : "") + "\n    {\"key\": " + json_escape(grids[g].key) +
+           ", \"values\": " + arr(grids[g].values) + "}";
+  out += "\n  ],\n  \"cases\": [";
+  const std::size_t n = case_count(grids);
+  for (std::size_t k = 0; k < n; ++k) {
+    std::vector<std::string> all = sets;
+    for (std::string& o : case_overrides(grids, k)) all.push_back(std::move(o));
+    out += std::string(k ? "," : "") + "\n    {\"case\": " + std::to_string(k) + ", \"dir\": " +
+           json_escape(case_dir_name(k)) + ", \"overrides\": " + arr(all) + "}";
+  }
+  return out + "\n  ]\n}\n";
+}
+
+// One row per complete case (its COMPLETE marker and summary.json), columns as documented in cmd_sweep.
+void write_sweep_csv(const fs::path& dir, const std::vector<Grid>& grids) {
+  static const char* const kColumns[] = {"packing_fraction_mean", "packing_fraction_std", "mean_layer_height_m",
+                                         "wall_time_s", "particle_steps_per_s", "steps", "complete"};
+  std::string csv = "case";
+  for (const Grid& g : grids) csv += "," + csv_cell(g.key);
+  for (const char* c : kColumns) csv += std::string(",") + c;
+  csv += "\n";
+  std::size_t rows = 0;
+  const std::size_t n = case_count(grids);
+  for (std::size_t k = 0; k < n; ++k) {
+    const fs::path cdir = dir / case_dir_name(k);
+    if (!fs::exists(cdir / "COMPLETE")) continue;
+    FlatJson s;
+    try {
+      s = read_flat_json_file((cdir / "summary.json").string());
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "warning: case %zu left out of sweep.csv: %s\n", k, e.what());
+      continue;
+    }
+    const std::vector<std::size_t> idx = case_indices(grids, k);
+    std::string row = std::to_string(k);
+    for (std::size_t g = 0; g < grids.size(); ++g) row += "," + csv_cell(unquote(grids[g].values[idx[g]]));
+    for (const char* c : kColumns) row += "," + csv_cell(s.cell(c));
+    csv += row + "\n";
+    ++rows;
+  }
+  write_file_atomic_shared((dir / "sweep.csv").string(), csv);
+  std::printf("sweep table: %s (%zu of %zu cases)\n", (dir / "sweep.csv").c_str(), rows, n);
+}
+
+int cmd_sweep(const SweepArgs& a) {
+  const CommonArgs& c = a.common;
+  std::vector<Grid> grids;
+  try {
+    for (const std::string& t : a.grid_texts) {
+      grids.push_back(parse_grid(t));
+      for (std::size_t g = 0; g + 1 < grids.size(); ++g)
+        if (grids[g].key == grids.back().key)
+          throw std::invalid_argument("--grid: key '" + grids.back().key + "' given twice");
+    }
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return kExitBadInput;
+  }
+  const std::size_t n = case_count(grids);
+  if (a.case_given && (a.case_index < 0 || static_cast<std::size_t>(a.case_index) >= n)) {
+    std::fprintf(stderr, "error: --case %lld is out of range: the sweep has %zu cases (0 to %zu)\n", a.case_index,
+                 n, n - 1);
+    return kExitBadInput;
+  }
+  if (a.list) {
+    std::printf("%zu cases", n);
+    if (!c.sets.empty()) std::printf(" (each with --set %s first)", join(c.sets, " --set ").c_str());
+    std::printf("\n");
+    for (std::size_t k = 0; k < n; ++k) std::printf("case %zu: %s\n", k, join(case_overrides(grids, k), " ").c_str());
+    return kExitOk;
+  }
+
+  RunOptions opt;
+  opt.threads = c.threads;
+  opt.status_file = c.status_file;
+  opt.quiet = c.quiet;
+  try {
+    if (!c.walltime.empty()) opt.deadline = parse_walltime(c.walltime);
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return kExitBadInput;
+  }
+
+  // Every case must parse before anything is written (a bad grid value is bad input for the whole sweep).
+  std::optional<SceneSpec> base = load_scene(c.scene, c.sets);
+  if (!base) return kExitBadInput;
+  std::vector<SceneSpec> specs;
+  for (std::size_t k = 0; k < n; ++k) {
+    std::vector<std::string> all = c.sets;
+    for (std::string& o : case_overrides(grids, k)) all.push_back(std::move(o));
+    std::optional<SceneSpec> s = load_scene(c.scene, all, "case " + std::to_string(k) + ": ");
+    if (!s) return kExitBadInput;
+    specs.push_back(std::move(*s));
+  }
+
+  const fs::path dir = c.out.empty() ? fs::path(default_out_dir(*base)) : fs::path(c.out);
+  fs::create_directories(dir);
+  write_file_atomic_shared((dir / "cases.json").string(), cases_json(c.scene, c.sets, grids));
+  install_stop_handlers();
+
+  int code = kExitOk;
+  const std::size_t first = a.case_given ? static_cast<std::size_t>(a.case_index) : 0;
+  const std::size_t last = a.case_given ? first + 1 : n;
+  for (std::size_t k = first; k < last; ++k) {
+    const fs::path cdir = dir / case_dir_name(k);
+    if (fs::exists(cdir / "COMPLETE")) {
+      std::printf("case %zu: complete, skipped (%s)\n", k, cdir.c_str());
+      continue;
+    }
+    std::string reason;
+    if (stop_pending(opt, &reason)) {
+      std::fprintf(stderr, "sweep stopped (%s) before case %zu\n", reason.c_str(), k);
+      code = kExitIncomplete;
+      break;
+    }
+    std::printf("case %zu of %zu: %s\n", k, n, join(case_overrides(grids, k), " ").c_str());
+    opt.case_index = k;
+    const RunOutcome r = run_case(std::move(specs[k]), cdir.string(), opt);
+    if (code == kExitOk) code = r.exit_code;
+    if (r.stop_requested) break;
+  }
+
+  bool all_complete = true;
+  for (std::size_t k = 0; k < n && all_complete; ++k) all_complete = fs::exists(dir / case_dir_name(k) / "COMPLETE");
+  if (!a.case_given || all_complete) write_sweep_csv(dir, grids);
+  return code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"spreadsim: DEM simulation of powder spreading for metal additive manufacturing.\n"
+               "Exit codes: 0 success, 1 other error, 2 bad input, 3 numerical failure, 4 run incomplete "
+               "(walltime or signal)."};
+  app.set_version_flag("--version", std::string("spreadsim ") + SPREADSIM_VERSION);
+  app.require_subcommand(1);
+
+  CommonArgs run_args, check_args;
+  SweepArgs sweep_args;
+  auto add_scene = [](CLI::App* sub, CommonArgs& a) {
+    sub->add_option("scene", a.scene, "scene file (TOML, see scenes/README.md)")->required();
+    sub->add_option("--set", a.sets, "override KEY=VALUE (repeatable, applied in order)")
+        ->allow_extra_args(false)
+        ->type_name("KEY=VALUE");
+    sub->add_option("--threads", a.threads, "worker threads (0: all cores)")->check(CLI::NonNegativeNumber);
+  };
+  auto add_run_opts = [](CLI::App* sub, CommonArgs& a, const char* out_help) {
+    sub->add_option("--out", a.out, out_help)->type_name("DIR");
+    sub->add_option("--status", a.status_file, "append JSON progress lines to FILE")->type_name("FILE");
+    sub->add_option("--walltime", a.walltime, "stop cleanly after this wall time (H:MM:SS), result incomplete")
+        ->type_name("H:MM:SS");
+    sub->add_flag("--quiet,-q", a.quiet, "no progress output");
+  };
+
+  CLI::App* run = app.add_subcommand("run", "run a scene; writes DIR/result.h5, DIR/summary.json and "
+                                            "DIR/COMPLETE (or DIR/INCOMPLETE with the reason)");
+  add_scene(run, run_args);
+  add_run_opts(run, run_args, "output directory (default: out/<scene name>)");
+
+  CLI::App* check = app.add_subcommand("check", "validate a scene and print its derived quantities");
+  add_scene(check, check_args);
+
+  CLI::App* sweep = app.add_subcommand("sweep", "run the Cartesian product of --grid values (resumable)");
+  add_scene(sweep, sweep_args.common);
+  add_run_opts(sweep, sweep_args.common, "sweep directory, cases in DIR/case_<k> (default: out/<scene name>)");
+  sweep->add_option("--grid", sweep_args.grid_texts, "KEY=V1,V2,... (repeatable; the first varies slowest)")
+      ->allow_extra_args(false)
+      ->required()
+      ->type_name("KEY=V1,V2,...");
+  CLI::Option* case_opt = sweep->add_option("--case", sweep_args.case_index, "run only case K (0-based)")
+                              ->type_name("K");
+  sweep->add_flag("--list", sweep_args.list, "print the cases without running");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);  // prints help, the version or the error
+    return rc == 0 ? kExitOk : kExitBadInput;
+  }
+  sweep_args.case_given = case_opt->count() > 0;
+
+  try {
+    if (run->parsed()) return cmd_run(run_args);
+    if (check->parsed()) return cmd_check(check_args);
+    if (sweep->parsed()) return cmd_sweep(sweep_args);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return kExitOther;
+  }
+  return kExitOther;
+}
