@@ -293,6 +293,19 @@ TEST_F(CliTest, SigtermStopsCleanlyAndMarksIncomplete) {
   expect_incomplete(path("sg"), "signal");
 }
 
+TEST_F(CliTest, NumericalFailureExitsThreeAndWritesIncompleteResult) {
+  // collision.toml: two particles closing at 60 um per step overlap by more than half a radius at step 3.
+  const Result r = cli("run " + quote(data("collision.toml")) + " --out nf --threads 1 --quiet");
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("numerical failure"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(path("nf/COMPLETE")));
+  EXPECT_EQ(slurp(path("nf/INCOMPLETE")).rfind("numerical failure", 0), 0u);
+  const FlatJson s = read_flat_json_file(path("nf/summary.json").string());
+  EXPECT_EQ(s.boolean("complete"), false);
+  EXPECT_EQ(s.string("stop_reason").value_or("").rfind("numerical failure", 0), 0u);
+  EXPECT_EQ(s.cell("steps"), "3");
+}
+
 // ---- the summary reader (tools/cli_json_read.hpp) ----
 
 TEST(CliJsonReader, ParsesFlatObjectsKeepingRawNumbers) {
