@@ -1,0 +1,412 @@
+/* C consumer of the installed spreadsim C API (built by tests/capi/consumer against an install prefix).
+ * Exit status 0 when every check passes; each failed check prints a line.
+ * Checks: free fall of untouched particles (v_z = g t), particle read-back (count, finite, ids unique, radii in
+ * the scene's range, no particle below the floor by more than the overlap guard), packing fraction in (0, 1),
+ * overrides, progress callback and cancellation, tool queries, result file, misuse patterns, and two simulations
+ * run in two threads giving the same bits as run one after the other and at another thread count. */
+#include <spreadsim/spreadsim.h>
+
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+static int failures = 0;
+
+#define CHECK(cond)                                                              \
+  do {                                                                           \
+    if (!(cond)) {                                                               \
+      fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #cond);   \
+      ++failures;                                                                \
+    }                                                                            \
+  } while (0)
+
+#define CHECK_STATUS(call, expected)                                                                      \
+  do {                                                                                                    \
+    spreadsim_status s_ = (call);                                                                         \
+    if (s_ != (expected)) {                                                                               \
+      fprintf(stderr, "%s:%d: %s gave %s, expected %s (%s)\n", __FILE__, __LINE__, #call,                 \
+              spreadsim_status_name(s_), spreadsim_status_name(expected), spreadsim_last_error());        \
+      ++failures;                                                                                         \
+    }                                                                                                     \
+  } while (0)
+
+#define CHECK_OK(call) CHECK_STATUS(call, SPREADSIM_OK)
+
+/* A few hundred particles falling onto the floor of a periodic 0.5 mm x 0.5 mm box; a blade parked far above
+ * them (no contact) gives the tool queries something to report. */
+static const char* kScene =
+    "[scene]\n"
+    "name = \"capi_floor\"\n"
+    "seed = 7\n"
+    "[powder]\n"
+    "count = 200\n"
+    "radius_min = \"10 um\"\n"
+    "radius_max = \"20 um\"\n"
+    "[geometry]\n"
+    "floor_only = true\n"
+    "box_x = \"0.5 mm\"\n"
+    "width_y = \"0.5 mm\"\n"
+    "[packing]\n"
+    "bin_size = \"100 um\"\n"
+    "voxel_size = \"5 um\"\n"
+    "[stages]\n"
+    "fixed_steps = 1500\n"
+    "[[tool]]\n"
+    "kind = \"blade\"\n"
+    "gap = \"3 mm\"\n"
+    "thickness = \"0.1 mm\"\n"
+    "height = \"1 mm\"\n"
+    "[tool.motion]\n"
+    "velocity = 0\n";
+
+static const double kRadiusMin = 10e-6, kRadiusMax = 20e-6, kGravity = 9.81;
+
+static spreadsim_sim* make(int threads) {
+  spreadsim_sim* sim = NULL;
+  spreadsim_status s = spreadsim_create_from_string(kScene, "capi_floor", NULL, 0, threads, &sim);
+  if (s != SPREADSIM_OK) {
+    fprintf(stderr, "create failed: %s: %s\n", spreadsim_status_name(s), spreadsim_last_error());
+    ++failures;
+    return NULL;
+  }
+  return sim;
+}
+
+static double* positions_of(spreadsim_sim* sim, size_t* n) {
+  size_t needed = 0;
+  CHECK_OK(spreadsim_particle_count(sim, n));
+  double* xyz = (double*)malloc(sizeof(double) * 3 * (*n + 1));
+  CHECK_OK(spreadsim_get_positions(sim, xyz, 3 * *n, &needed));
+  CHECK(needed == 3 * *n);
+  return xyz;
+}
+
+static int compare_u64(const void* a, const void* b) {
+  uint64_t x = *(const uint64_t*)a, y = *(const uint64_t*)b;
+  return x < y ? -1 : x > y;
+}
+
+static void test_version(void) {
+  CHECK(spreadsim_version_number() == SPREADSIM_VERSION_NUMBER);
+  CHECK(strcmp(spreadsim_version(), SPREADSIM_VERSION_STRING) == 0);
+}
+
+/* Particles start on a grid with gaps: until a particle touches something it falls freely, v = (0, 0, -g t). */
+static void test_free_fall(void) {
+  spreadsim_sim* sim = make(2);
+  if (!sim) return;
+  double t = 0, dt = 0;
+  uint64_t steps = 0;
+  CHECK_OK(spreadsim_advance_steps(sim, 20));
+  CHECK_OK(spreadsim_get_time(sim, &t, &steps, &dt));
+  CHECK(steps == 20);
+  CHECK(dt > 0 && fabs(t - 20 * dt) <= 1e-12 * t);
+  size_t n = 0;
+  double* x = positions_of(sim, &n);
+  double* v = (double*)malloc(sizeof(double) * 3 * n);
+  CHECK_OK(spreadsim_get_velocities(sim, v, 3 * n, NULL));
+  double* r = (double*)malloc(sizeof(double) * n);
+  CHECK_OK(spreadsim_get_radii(sim, r, n, NULL));
+  size_t airborne = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (x[3 * i + 2] - r[i] < 1e-6) continue; /* within reach of the floor (adhesion reach ~0.1 um) */
+    ++airborne;
+    CHECK(v[3 * i + 0] == 0.0 && v[3 * i + 1] == 0.0);
+    CHECK(fabs(v[3 * i + 2] + kGravity * t) <= 1e-9 * kGravity * t);
+  }
+  CHECK(airborne > n / 2);
+  free(x);
+  free(v);
+  free(r);
+  CHECK_OK(spreadsim_destroy(sim));
+}
+
+/* Runs the scene to the end with a progress callback; reads everything back. */
+typedef struct {
+  int calls;
+  int stop_at; /* stop on this call (0: never) */
+  double last_time_s;
+} progress_state;
+
+static int on_progress(void* user, const spreadsim_progress* p) {
+  progress_state* st = (progress_state*)user;
+  ++st->calls;
+  st->last_time_s = p->time_s;
+  return st->stop_at != 0 && st->calls >= st->stop_at;
+}
+
+static void test_run_and_read_back(void) {
+  spreadsim_sim* sim = make(0);
+  if (!sim) return;
+  progress_state st = {0, 0, 0.0};
+  CHECK_OK(spreadsim_set_progress_callback(sim, on_progress, &st, 0.0));
+  CHECK_OK(spreadsim_run(sim));
+  int done = 0;
+  CHECK_OK(spreadsim_is_done(sim, &done));
+  CHECK(done == 1);
+  CHECK(st.calls >= 1);
+  spreadsim_stage stage;
+  const char* stage_name = NULL;
+  CHECK_OK(spreadsim_get_stage(sim, &stage, &stage_name));
+  CHECK(stage == SPREADSIM_STAGE_DONE && stage_name != NULL);
+  uint64_t steps = 0;
+  CHECK_OK(spreadsim_get_time(sim, NULL, &steps, NULL));
+  CHECK(steps == 1500);
+  char reason[64];
+  CHECK_OK(spreadsim_get_stop_reason(sim, reason, sizeof reason, NULL));
+  CHECK(strcmp(reason, "complete") == 0);
+
+  size_t n = 0;
+  double* x = positions_of(sim, &n);
+  CHECK(n == 200); /* nothing leaves a periodic box with a floor */
+  double* v = (double*)malloc(sizeof(double) * 3 * n);
+  double* r = (double*)malloc(sizeof(double) * n);
+  uint64_t* ids = (uint64_t*)malloc(sizeof(uint64_t) * n);
+  CHECK_OK(spreadsim_get_velocities(sim, v, 3 * n, NULL));
+  CHECK_OK(spreadsim_get_radii(sim, r, n, NULL));
+  CHECK_OK(spreadsim_get_ids(sim, ids, n, NULL));
+  for (size_t i = 0; i < n; ++i) {
+    for (int k = 0; k < 3; ++k) CHECK(isfinite(x[3 * i + k]) && isfinite(v[3 * i + k]));
+    CHECK(r[i] >= kRadiusMin * (1 - 1e-12) && r[i] <= kRadiusMax * (1 + 1e-12));
+    CHECK(x[3 * i + 0] >= 0 && x[3 * i + 0] <= 0.5e-3 && x[3 * i + 1] >= 0 && x[3 * i + 1] <= 0.5e-3);
+    CHECK(x[3 * i + 2] > 0.5 * r[i]); /* the overlap guard allows at most half a radius */
+    if (i > 0) CHECK(ids[i] > ids[i - 1]); /* ascending, hence unique */
+  }
+  qsort(ids, n, sizeof ids[0], compare_u64);
+  for (size_t i = 1; i < n; ++i) CHECK(ids[i] != ids[i - 1]);
+
+  spreadsim_packing_summary ps;
+  CHECK_OK(spreadsim_packing_summary_get(sim, &ps));
+  CHECK(ps.nx == 5 && ps.ny == 5);
+  CHECK(ps.packing_fraction_mean > 0 && ps.packing_fraction_mean < 1);
+  CHECK(ps.mean_layer_height_m > 0 && ps.mean_layer_height_m < 1e-3);
+  CHECK(ps.particles_in_window == (int)n);
+  size_t needed = 0;
+  CHECK_STATUS(spreadsim_packing_field(sim, SPREADSIM_FIELD_PACKING_FRACTION, NULL, 0, &needed),
+               SPREADSIM_ERR_BUFFER_TOO_SMALL);
+  CHECK(needed == 25);
+  double phi[25], h[25], mean = 0;
+  CHECK_OK(spreadsim_packing_field(sim, SPREADSIM_FIELD_PACKING_FRACTION, phi, 25, NULL));
+  CHECK_OK(spreadsim_packing_field(sim, SPREADSIM_FIELD_LAYER_HEIGHT, h, 25, NULL));
+  for (int b = 0; b < 25; ++b) {
+    CHECK(isfinite(phi[b]) && phi[b] >= 0 && isfinite(h[b]) && h[b] >= 0);
+    mean += phi[b] / 25;
+  }
+  CHECK(fabs(mean - ps.packing_fraction_mean) <= 1e-12);
+
+  size_t tools = 0;
+  CHECK_OK(spreadsim_tool_count(sim, &tools));
+  CHECK(tools == 1);
+  char name[32];
+  CHECK_OK(spreadsim_tool_name(sim, 0, name, sizeof name, &needed));
+  CHECK(strcmp(name, "blade") == 0 && needed == 6);
+  CHECK_STATUS(spreadsim_tool_name(sim, 0, name, 3, &needed), SPREADSIM_ERR_BUFFER_TOO_SMALL);
+  double f[3] = {1, 1, 1}, m[3] = {1, 1, 1}, ts = -1;
+  CHECK_OK(spreadsim_tool_last_load(sim, 0, f, m, &ts));
+  CHECK(isfinite(ts) && ts >= 0);
+  CHECK(f[0] == 0 && f[1] == 0 && f[2] == 0 && m[0] == 0 && m[1] == 0 && m[2] == 0); /* nothing touches it */
+  CHECK_STATUS(spreadsim_tool_last_load(sim, 1, f, m, &ts), SPREADSIM_ERR_BAD_INPUT);
+
+  char dir[] = "/tmp/spreadsim_capi_XXXXXX";
+  CHECK(mkdtemp(dir) != NULL);
+  CHECK_OK(spreadsim_write_result(sim, dir));
+  char path[256];
+  snprintf(path, sizeof path, "%s/result.h5", dir);
+  FILE* file = fopen(path, "rb");
+  CHECK(file != NULL);
+  if (file) {
+    char magic[8] = {0};
+    CHECK(fread(magic, 1, 8, file) == 8 && memcmp(magic, "\211HDF\r\n\032\n", 8) == 0);
+    fclose(file);
+  }
+  remove(path);
+  snprintf(path, sizeof path, "%s/summary.json", dir);
+  remove(path);
+  rmdir(dir);
+
+  free(x);
+  free(v);
+  free(r);
+  free(ids);
+  CHECK_OK(spreadsim_destroy(sim));
+}
+
+static void test_cancel_and_overrides(void) {
+  const char* overrides[] = {"powder.count=150", "stages.fixed_steps=400"};
+  spreadsim_sim* sim = NULL;
+  CHECK_OK(spreadsim_create_from_string(kScene, NULL, overrides, 2, 1, &sim));
+  if (!sim) return;
+  size_t n = 0;
+  CHECK_OK(spreadsim_particle_count(sim, &n));
+  CHECK(n == 150);
+  CHECK_OK(spreadsim_set_override(sim, "powder.count=120"));
+  CHECK_OK(spreadsim_particle_count(sim, &n));
+  CHECK(n == 120);
+  /* A bad override is refused and not kept. */
+  CHECK_STATUS(spreadsim_set_override(sim, "powder.no_such_key=1"), SPREADSIM_ERR_BAD_INPUT);
+  CHECK(strstr(spreadsim_last_error(), "no_such_key") != NULL);
+  CHECK(strstr(spreadsim_sim_last_error(sim), "no_such_key") != NULL);
+  CHECK_STATUS(spreadsim_set_override(sim, "powder.count=-5"), SPREADSIM_ERR_BAD_INPUT);
+  CHECK_OK(spreadsim_particle_count(sim, &n));
+  CHECK(n == 120);
+  CHECK(strcmp(spreadsim_last_error(), "") == 0); /* cleared by the successful call */
+  CHECK(strcmp(spreadsim_sim_last_error(sim), "") == 0);
+  CHECK_OK(spreadsim_set_threads(sim, 2));
+  CHECK_STATUS(spreadsim_set_threads(sim, -1), SPREADSIM_ERR_BAD_INPUT);
+
+  progress_state st = {0, 1, 0.0};
+  CHECK_OK(spreadsim_set_progress_callback(sim, on_progress, &st, 0.0));
+  CHECK_STATUS(spreadsim_set_progress_callback(sim, on_progress, &st, -1.0), SPREADSIM_ERR_BAD_INPUT);
+  CHECK_OK(spreadsim_run(sim));
+  int done = 1;
+  uint64_t steps = 0;
+  CHECK_OK(spreadsim_is_done(sim, &done));
+  CHECK_OK(spreadsim_get_time(sim, NULL, &steps, NULL));
+  CHECK(st.calls == 1 && done == 0 && steps > 0 && steps < 400);
+  char reason[64];
+  CHECK_OK(spreadsim_get_stop_reason(sim, reason, sizeof reason, NULL));
+  CHECK(strcmp(reason, "stopped") == 0);
+  /* Too late to reconfigure. */
+  CHECK_STATUS(spreadsim_set_override(sim, "powder.count=10"), SPREADSIM_ERR_STATE);
+  CHECK_STATUS(spreadsim_set_threads(sim, 1), SPREADSIM_ERR_STATE);
+  /* Continue by time and then to the end without a callback. */
+  double t0 = 0, t1 = 0, dt = 0;
+  CHECK_OK(spreadsim_get_time(sim, &t0, NULL, &dt));
+  CHECK_OK(spreadsim_advance_time(sim, 10 * dt));
+  CHECK_OK(spreadsim_get_time(sim, &t1, NULL, NULL));
+  CHECK(fabs(t1 - t0 - 10 * dt) < 0.5 * dt);
+  CHECK_STATUS(spreadsim_advance_time(sim, -1.0), SPREADSIM_ERR_BAD_INPUT);
+  CHECK_STATUS(spreadsim_advance_time(sim, NAN), SPREADSIM_ERR_BAD_INPUT);
+  CHECK_OK(spreadsim_set_progress_callback(sim, NULL, NULL, 1.0));
+  CHECK_OK(spreadsim_run(sim));
+  CHECK_OK(spreadsim_is_done(sim, &done));
+  CHECK_OK(spreadsim_get_time(sim, NULL, &steps, NULL));
+  CHECK(done == 1 && steps == 400);
+  CHECK_OK(spreadsim_advance_steps(sim, 5)); /* done: nothing happens */
+  CHECK_OK(spreadsim_get_time(sim, NULL, &steps, NULL));
+  CHECK(steps == 400);
+  CHECK_OK(spreadsim_destroy(sim));
+}
+
+static void test_misuse(void) {
+  spreadsim_sim* sim = (spreadsim_sim*)1;
+  /* Bad scenes: the message names the key. */
+  CHECK_STATUS(spreadsim_create_from_string("[geometry]\nfloor_only = 3\n", "bad", NULL, 0, 1, &sim),
+               SPREADSIM_ERR_BAD_INPUT);
+  CHECK(sim == NULL);
+  CHECK(strstr(spreadsim_last_error(), "floor_only") != NULL);
+  CHECK_STATUS(spreadsim_create_from_string("[geometry\n", "bad", NULL, 0, 1, &sim), SPREADSIM_ERR_BAD_INPUT);
+  CHECK(strstr(spreadsim_last_error(), "error") != NULL);
+  CHECK_STATUS(spreadsim_create_from_file("/nonexistent/scene.toml", NULL, 0, 1, &sim), SPREADSIM_ERR_BAD_INPUT);
+  CHECK(strstr(spreadsim_last_error(), "/nonexistent/scene.toml") != NULL);
+  CHECK_STATUS(spreadsim_create_from_string(kScene, NULL, NULL, 1, 1, &sim), SPREADSIM_ERR_NULL);
+  CHECK_STATUS(spreadsim_create_from_string(kScene, NULL, NULL, 0, -2, &sim), SPREADSIM_ERR_BAD_INPUT);
+  /* NULL arguments. */
+  CHECK_STATUS(spreadsim_create_from_string(NULL, NULL, NULL, 0, 1, &sim), SPREADSIM_ERR_NULL);
+  CHECK(strlen(spreadsim_last_error()) > 0);
+  CHECK_STATUS(spreadsim_create_from_string(kScene, NULL, NULL, 0, 1, NULL), SPREADSIM_ERR_NULL);
+  CHECK_STATUS(spreadsim_run(NULL), SPREADSIM_ERR_NULL);
+  CHECK_STATUS(spreadsim_destroy(NULL), SPREADSIM_ERR_NULL);
+  CHECK(strlen(spreadsim_sim_last_error(NULL)) > 0);
+  /* A handle that was never issued is refused without being dereferenced. */
+  spreadsim_sim* fake = (spreadsim_sim*)(uintptr_t)0x1000;
+  size_t n = 0;
+  CHECK_STATUS(spreadsim_particle_count(fake, &n), SPREADSIM_ERR_INVALID_HANDLE);
+  CHECK(strstr(spreadsim_last_error(), "not live") != NULL);
+  CHECK_STATUS(spreadsim_destroy(fake), SPREADSIM_ERR_INVALID_HANDLE);
+
+  sim = make(1);
+  if (!sim) return;
+  CHECK_STATUS(spreadsim_particle_count(sim, NULL), SPREADSIM_ERR_NULL);
+  CHECK(strlen(spreadsim_sim_last_error(sim)) > 0);
+  CHECK_STATUS(spreadsim_get_time(sim, NULL, NULL, NULL), SPREADSIM_ERR_NULL);
+  CHECK_STATUS(spreadsim_set_override(sim, NULL), SPREADSIM_ERR_NULL);
+  CHECK_STATUS(spreadsim_write_result(sim, NULL), SPREADSIM_ERR_NULL);
+  CHECK_STATUS(spreadsim_packing_field(sim, (spreadsim_field)9, NULL, 0, NULL), SPREADSIM_ERR_BAD_INPUT);
+  /* Short buffers: nothing copied, `needed` reported. */
+  CHECK_OK(spreadsim_particle_count(sim, &n));
+  double small[6] = {-1, -1, -1, -1, -1, -1};
+  size_t needed = 0;
+  CHECK_STATUS(spreadsim_get_positions(sim, small, 6, &needed), SPREADSIM_ERR_BUFFER_TOO_SMALL);
+  CHECK(needed == 3 * n && small[0] == -1);
+  CHECK(strstr(spreadsim_last_error(), "capacity") != NULL);
+  CHECK_STATUS(spreadsim_get_radii(sim, NULL, 0, &needed), SPREADSIM_ERR_BUFFER_TOO_SMALL);
+  CHECK(needed == n);
+  CHECK_STATUS(spreadsim_get_ids(sim, NULL, n, NULL), SPREADSIM_ERR_NULL);
+  CHECK_STATUS(spreadsim_tool_name(sim, 3, NULL, 0, NULL), SPREADSIM_ERR_BAD_INPUT);
+  /* A destroyed handle is detected, also by a second destroy. */
+  CHECK_OK(spreadsim_destroy(sim));
+  CHECK_STATUS(spreadsim_particle_count(sim, &n), SPREADSIM_ERR_INVALID_HANDLE);
+  CHECK_STATUS(spreadsim_destroy(sim), SPREADSIM_ERR_INVALID_HANDLE);
+  CHECK(strstr(spreadsim_sim_last_error(sim), "not live") != NULL);
+}
+
+/* Two simulations in two threads against the same two one after the other (and at other thread counts). */
+typedef struct {
+  int threads;
+  double* xyz;
+  size_t n;
+  int ok;
+} job;
+
+static void* run_job(void* arg) {
+  job* j = (job*)arg;
+  j->ok = 0;
+  spreadsim_sim* sim = NULL;
+  if (spreadsim_create_from_string(kScene, NULL, NULL, 0, j->threads, &sim) != SPREADSIM_OK) return NULL;
+  if (spreadsim_set_override(sim, "stages.fixed_steps=600") != SPREADSIM_OK) return NULL;
+  if (spreadsim_run(sim) != SPREADSIM_OK) return NULL;
+  if (spreadsim_particle_count(sim, &j->n) != SPREADSIM_OK) return NULL;
+  j->xyz = (double*)malloc(sizeof(double) * 3 * j->n);
+  if (spreadsim_get_positions(sim, j->xyz, 3 * j->n, NULL) != SPREADSIM_OK) return NULL;
+  j->ok = spreadsim_destroy(sim) == SPREADSIM_OK;
+  return NULL;
+}
+
+static void test_threads(void) {
+  job par[2] = {{1, NULL, 0, 0}, {2, NULL, 0, 0}};
+  job seq[2] = {{2, NULL, 0, 0}, {1, NULL, 0, 0}};
+  pthread_t th[2];
+  for (int k = 0; k < 2; ++k) CHECK(pthread_create(&th[k], NULL, run_job, &par[k]) == 0);
+  for (int k = 0; k < 2; ++k) CHECK(pthread_join(th[k], NULL) == 0);
+  for (int k = 0; k < 2; ++k) run_job(&seq[k]);
+  for (int k = 0; k < 2; ++k) CHECK(par[k].ok && seq[k].ok);
+  if (par[0].ok && par[1].ok && seq[0].ok && seq[1].ok) {
+    CHECK(par[0].n == 200 && par[1].n == 200 && seq[0].n == 200 && seq[1].n == 200);
+    const size_t bytes = sizeof(double) * 3 * 200;
+    CHECK(memcmp(par[0].xyz, seq[1].xyz, bytes) == 0); /* same thread count, parallel vs alone */
+    CHECK(memcmp(par[1].xyz, seq[0].xyz, bytes) == 0);
+    CHECK(memcmp(par[0].xyz, par[1].xyz, bytes) == 0); /* 1 vs 2 threads */
+    /* The particles have moved: the comparison is not of the initial grid. */
+    spreadsim_sim* fresh = make(1);
+    if (fresh) {
+      size_t n0 = 0;
+      double* x0 = positions_of(fresh, &n0);
+      CHECK(n0 == 200 && memcmp(x0, par[0].xyz, bytes) != 0);
+      free(x0);
+      spreadsim_destroy(fresh);
+    }
+  }
+  for (int k = 0; k < 2; ++k) {
+    free(par[k].xyz);
+    free(seq[k].xyz);
+  }
+}
+
+int main(void) {
+  test_version();
+  test_misuse();
+  test_free_fall();
+  test_run_and_read_back();
+  test_cancel_and_overrides();
+  test_threads();
+  if (failures) {
+    fprintf(stderr, "test_capi: %d check(s) failed\n", failures);
+    return 1;
+  }
+  printf("test_capi: all checks passed (spreadsim %s)\n", spreadsim_version());
+  return 0;
+}
