@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -55,6 +56,7 @@ System::System(Device& device, SystemModel model, ParticleStore particles, std::
     if (p_.material[i] >= m) throw std::invalid_argument("System: particle material index out of range");
     if (p_.id[i] >= (std::uint64_t{1} << 32)) throw std::invalid_argument("System: particle ids must be < 2^32");
   }
+  if (walls_.size() > 32) throw std::invalid_argument("System: at most 32 wall bodies");
   for (const auto& w : walls_)
     if (w.params.size() != m) throw std::invalid_argument("System: wall '" + w.name + "' lacks material parameters");
   const double reach = 2.0 * r_max + model_.adhesion_reach_m + model_.skin_m;
@@ -115,10 +117,15 @@ void System::step() {
   }, [](double a, double b) { return std::max(a, b); });
   time_ += dt;
   ++steps_;
-  for (auto& w : walls_) w.update_pose(time_);
+  // A wall that moved half a skin since the last rebuild invalidates the per-particle wall candidates.
+  double wall_d2 = 0.0;
+  for (std::size_t b = 0; b < walls_.size(); ++b) {
+    walls_[b].update_pose(time_);
+    wall_d2 = std::max(wall_d2, norm2(walls_[b].centre - wall_centre_at_rebuild_[b]));
+  }
   timers_.integrate += seconds_since(t0);
   const double half_skin = 0.5 * model_.skin_m;
-  if (need_rebuild_ || !(max_d2 <= half_skin * half_skin)) rebuild();
+  if (need_rebuild_ || !(max_d2 <= half_skin * half_skin) || !(wall_d2 <= half_skin * half_skin)) rebuild();
   compute_forces(true);
 }
 
@@ -251,15 +258,12 @@ void System::wall_forces_and_gather(bool second_kick) {
       }
       const Vec3 xi = p_.position[i];
       const double ri = p_.radius[i];
-      for (std::size_t b = 0; b < nw; ++b) {
+      for (std::uint32_t mask = wall_mask_[i]; mask != 0; mask &= mask - 1) {
+        const std::size_t b = static_cast<std::size_t>(std::countr_zero(mask));
         const WallBody& body = walls_[b];
         const std::size_t slot = i * nw + b;
-        const double margin = ri + reach;
-        int hits = 0;
         WallHit hit[4];
-        if (xi.x >= body.bound_x_lo - margin && xi.x <= body.bound_x_hi + margin &&
-            xi.z >= body.bound_z_lo - margin && xi.z <= body.bound_z_hi + margin)
-          hits = wall_hits(body, xi, ri, reach, hit);
+        const int hits = wall_hits(body, xi, ri, reach, hit);
         bool touching = false;
         for (int h = 0; h < hits; ++h) {
           // History belongs to (particle, body): the first (closest) contact carries it.
@@ -279,6 +283,14 @@ void System::wall_forces_and_gather(bool second_kick) {
         }
         if (!touching && wall_active_[slot]) wall_hist_[slot] = ContactHistory{};
         wall_active_[slot] = touching;
+      }
+      // bodies that are no longer candidates: their contact has opened
+      for (std::uint32_t gone = wall_mask_prev_[i]; gone != 0; gone &= gone - 1) {
+        const std::size_t b = static_cast<std::size_t>(std::countr_zero(gone));
+        if (!(wall_mask_[i] >> b & 1u) && wall_active_[i * nw + b]) {
+          wall_hist_[i * nw + b] = ContactHistory{};
+          wall_active_[i * nw + b] = 0;
+        }
       }
       p_.force[i] = F;
       p_.torque[i] = T;
@@ -416,6 +428,29 @@ void System::rebuild() {
     }, 256);
   }
   pair_out_.resize(np);
+  // Wall candidates: the bodies whose box, grown by the particle's reach and a skin, holds the particle.
+  // Valid until a particle or a wall has moved half a skin (both trigger a rebuild).
+  wall_mask_prev_.assign(n, 0);
+  wall_mask_.assign(n, 0);
+  {
+    const double reach = model_.adhesion_reach_m + model_.skin_m;
+    dev_.launch("rebuild.wall_candidates", n, [&](std::size_t i) {
+      const Vec3 x = p_.position[i];
+      const double margin = p_.radius[i] + reach;
+      std::uint32_t mask = 0, prev = 0;
+      for (std::size_t b = 0; b < nw; ++b) {
+        const WallBody& w = walls_[b];
+        if (w.enabled && x.x >= w.bound_x_lo - margin && x.x <= w.bound_x_hi + margin &&
+            x.z >= w.bound_z_lo - margin && x.z <= w.bound_z_hi + margin)
+          mask |= 1u << b;
+        if (wall_active_[i * nw + b]) prev |= 1u << b;
+      }
+      wall_mask_[i] = mask;
+      wall_mask_prev_[i] = prev & ~mask;
+    }, 1024);
+  }
+  wall_centre_at_rebuild_.resize(nw);
+  for (std::size_t b = 0; b < nw; ++b) wall_centre_at_rebuild_[b] = walls_[b].centre;
   x_at_rebuild_ = p_.position;
   ++rebuilds_;
   need_rebuild_ = false;

@@ -113,6 +113,9 @@ class System {
   std::vector<ContactHistory> wall_hist_;   // [N x walls]
   std::vector<std::uint8_t> wall_active_;   // [N x walls]
   std::vector<Vec3> x_at_rebuild_;
+  std::vector<std::uint32_t> wall_mask_;       // [N] candidate bodies of each particle (bit b = walls_[b])
+  std::vector<std::uint32_t> wall_mask_prev_;  // [N] bodies touched before the rebuild that are no candidates now
+  std::vector<Vec3> wall_centre_at_rebuild_;
   std::vector<WallLoad> wall_loads_;
   std::vector<WallLoad> chunk_loads_;       // [chunks x walls]
   double time_ = 0.0;

@@ -1,29 +1,46 @@
 // Walls and tools as rigid bodies that particles touch through the same contact laws as particle pairs
-// (physics.md section 5). A body has a shape in its own frame, a prescribed motion, and contact parameters
-// per particle material (its own friction, rolling friction and surface energy).
+// (physics.md section 5). A body has a prism shape (a polygon, a regular polygon, an exact cylinder, or a
+// flat floor) in its own x-z frame, a prescribed motion, and contact parameters per particle material.
+// The geometry is in kernels/walls/ (pure functions); this file holds the body state and the dispatch.
 #pragma once
 #include <string>
 #include <vector>
 
 #include "kernels/laws/contact_params.hpp"
 #include "kernels/math/vec3.hpp"
+#include "kernels/walls/builders.hpp"
+#include "kernels/walls/kinematics.hpp"
+#include "kernels/walls/prism.hpp"
 
 namespace spreadsim {
 
 enum class WallShape {
-  PlaneZ,    // the half-space z < plane_z (a floor facing +z), optionally limited to x in [x_min, x_max]
+  PlaneZ,          // the half-space below z = plane_z (a floor facing +z) for x in [x_min, x_max]
+  Polygon,         // a closed polygon (solid body) or an open chain (two-sided thin wall)
+  RegularPolygon,  // the faceted roller (vertices from walls::roller_polygon), circumradius radius_m
+  Cylinder,        // an exact cylinder of radius radius_m
 };
+
+enum class WallMotionKind { Static, Tool, Piston };
 
 struct WallBody {
   std::string name;
   WallShape shape = WallShape::PlaneZ;
   double plane_z = 0.0;
   double x_min = -1e300, x_max = 1e300;  // PlaneZ extent in x
-  Vec3 centre0{};                        // body origin at t = 0 (world)
+  std::vector<walls::XZ> vertices;       // Polygon / RegularPolygon, body frame, counter-clockwise
+  bool closed = true;
+  double radius_m = 0.0;
+  Vec3 centre0{};                        // body origin at rest (world)
+  WallMotionKind motion_kind = WallMotionKind::Static;
+  walls::Motion motion;                  // Tool: times relative to motion_start_s
+  walls::PistonMotion piston;            // Piston: times relative to motion_start_s
+  double motion_start_s = 1e300;         // the body rests at centre0 until then (armed by the stage runner)
+  bool enabled = true;                   // disabled bodies (fill walls after the fill) touch nothing
   std::vector<ContactParams> params;     // [material] contact parameters against this body
   bool adhesive = false;                 // any material adheres to it
 
-  // Pose at the current time (set by update_pose).
+  // Pose at the current time (update_pose).
   Vec3 centre{};
   double angle = 0.0;
   Vec3 velocity{};
@@ -32,16 +49,23 @@ struct WallBody {
 
   void update_pose(double t);
   // Velocity of the body's material point at world position p.
-  Vec3 point_velocity(Vec3 p) const { return velocity + cross(Vec3{0.0, omega, 0.0}, p - centre); }
+  Vec3 point_velocity(Vec3 p) const { return walls::contact_point_velocity(velocity, omega, centre, p); }
+
+ private:
+  walls::ShapeView view_;
+  double bound_radius_ = 0.0;  // circle about the body origin holding the shape
+  void refresh_view();
+  friend int wall_hits(const WallBody&, Vec3, double, double, struct WallHit*);
 };
 
 struct WallHit {
-  Vec3 normal;   // unit vector from the particle centre towards the wall
-  double gap;    // distance to the surface minus the radius (< 0: overlap)
-  Vec3 point;    // contact point on the surface (world)
+  Vec3 normal;  // unit vector from the particle centre towards the wall
+  double gap;   // distance to the surface minus the radius (< 0: overlap)
+  Vec3 point;   // contact point on the surface (world)
 };
 
 // Contacts of a sphere (centre x, radius r) with a body, within the extra reach (adhesion); at most 4.
+// The first hit is the deepest-first order of the geometry kernel (it carries the body's contact history).
 int wall_hits(const WallBody& body, Vec3 x, double r, double reach, WallHit* out);
 
 }  // namespace spreadsim

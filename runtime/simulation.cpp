@@ -1,0 +1,691 @@
+#include "runtime/simulation.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <numbers>
+#include <sstream>
+
+#include "runtime/io/h5file.hpp"
+#include "runtime/io/json.hpp"
+#include "runtime/io/xdmf.hpp"
+#include "runtime/powder.hpp"
+#include "runtime/scene/scene_parser.hpp"
+
+namespace spreadsim {
+
+const char* stage_name(Stage s) {
+  switch (s) {
+    case Stage::Fill: return "fill";
+    case Stage::Settle: return "settle";
+    case Stage::Piston: return "piston";
+    case Stage::Spread: return "spread";
+    case Stage::FinalSettle: return "final_settle";
+    case Stage::FixedSteps: return "fixed_steps";
+    case Stage::Done: return "done";
+  }
+  return "?";
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+constexpr double kPi = std::numbers::pi;
+constexpr double kWallThickness = 1e-3;  // solid walls are boxes this thick behind their surface
+constexpr int kCheckEvery = 100;         // steps between stage-condition checks (kinetic energy is a reduction)
+
+// Combination rules for a pair of materials (physics.md has one powder material; these are spreadsim's
+// documented reading for mixtures): springs in series (harmonic mean) for k_n, arithmetic means for nu, e, mu,
+// mu_r, geometric means (Berthelot) for gamma and A.
+ContactParams pair_params(const MaterialSpec& a, const MaterialSpec& b, double g_cut, bool tension_cutoff) {
+  const double k = 2.0 * a.stiffness_n_per_m * b.stiffness_n_per_m / (a.stiffness_n_per_m + b.stiffness_n_per_m);
+  return make_contact_params(k, 0.5 * (a.poisson_ratio + b.poisson_ratio), 0.5 * (a.restitution + b.restitution),
+                             0.5 * (a.friction + b.friction), 0.5 * (a.rolling_friction + b.rolling_friction),
+                             std::sqrt(std::max(0.0, a.surface_energy_j_m2) * std::max(0.0, b.surface_energy_j_m2)),
+                             std::sqrt(a.hamaker_j * b.hamaker_j), g_cut, tension_cutoff);
+}
+
+// A wall surface against a particle material: the material's stiffness and Poisson ratio, the surface's
+// friction, rolling friction, surface energy and (optionally) restitution; R = r_i in the adhesion law.
+ContactParams wall_params(const MaterialSpec& m, const SurfaceSpec& s, double g_cut, bool tension_cutoff) {
+  return make_contact_params(m.stiffness_n_per_m, m.poisson_ratio, s.restitution.value_or(m.restitution), s.friction,
+                             s.rolling_friction, s.surface_energy_j_m2, m.hamaker_j, g_cut, tension_cutoff);
+}
+
+double particle_mass(double r, double rho) { return rho * 4.0 / 3.0 * kPi * r * r * r; }
+
+}  // namespace
+
+struct Simulation::Impl {
+  SceneSpec spec;
+  SceneInfo info;
+  mutable Device device;  // evaluation runs parallel loops on a const simulation
+  std::unique_ptr<System> sys;
+  Stage stage = Stage::Settle;
+  double stage_start_s = 0.0;
+  std::uint64_t stage_start_step = 0;
+  std::vector<ToolSeries> series;
+  std::vector<std::size_t> tool_bodies;     // indices of the tools among the walls
+  std::vector<std::size_t> fill_bodies;     // containment walls used during the fill only
+  std::size_t piston_body = SIZE_MAX;
+  double next_sample_s = 0.0;
+  double next_snapshot_s = 0.0;
+  struct Snapshot {
+    double time_s;
+    std::vector<Vec3> position, velocity;
+    std::vector<double> radius;
+    std::vector<std::int64_t> id;
+  };
+  std::vector<Snapshot> snapshots;
+  RunStatus status;
+  double wall_time_s = 0.0;
+  bool spreading_scene = false;
+  double window_end_x = 0.0;
+  bool pile_checked = false;
+
+  explicit Impl(SceneSpec s, int threads) : spec(std::move(s)), device(threads) { build(); }
+
+  const ToolSpec* tool_spec(std::size_t body) const {
+    for (std::size_t k = 0; k < tool_bodies.size(); ++k)
+      if (tool_bodies[k] == body) return &spec.tools[k];
+    return nullptr;
+  }
+
+  void build();
+  void enter(Stage s);
+  bool stage_finished();
+  void sample();
+  void step_once();
+  double estimate_total_time() const;
+};
+
+void Simulation::Impl::build() {
+  const NumericsSpec& num = spec.numerics;
+  if (spec.materials.empty()) throw std::invalid_argument("scene has no material");
+  std::vector<std::string> names;
+  for (const auto& m : spec.materials) names.push_back(m.name);
+  auto material_index = [&](const std::string& n) {
+    auto it = std::find(names.begin(), names.end(), n);
+    if (it == names.end()) throw std::invalid_argument("unknown material '" + n + "'");
+    return static_cast<std::uint32_t>(it - names.begin());
+  };
+  spreading_scene = !spec.geometry.floor_only;
+
+  // Particles: generated powder, then explicit ones.
+  std::vector<double> radii;
+  std::uint32_t powder_material = 0;
+  PowderSpec powder;
+  if (spec.powder && spec.powder->count > 0) {
+    powder = resolve_powder(*spec.powder);
+    powder_material = material_index(powder.material);
+    radii = generate_radii(spec.seed, powder.count, powder);
+  }
+  const double r_med = spec.powder ? powder.radius_median_m
+                                   : (spec.particles.empty() ? 13.4968e-6 : spec.particles.front().radius_m);
+  const double g_cut = num.adhesion_cutoff_gap_m.value_or(0.01 * r_med);
+  info.adhesion_cutoff_gap_m = g_cut;
+
+  const GeometrySpec& geo = spec.geometry;
+  ParticleStore store;
+  std::uint64_t next_id = 1;
+  if (!radii.empty()) {
+    double r_max = 0.0;
+    for (double r : radii) r_max = std::max(r_max, r);
+    Vec3 lo, hi;
+    if (spreading_scene) {
+      const double spacing = 2.0 * r_max * 1.05;
+      const double per_layer = std::floor(geo.reservoir_length_m / spacing) * std::floor(geo.width_y_m / spacing);
+      if (per_layer < 1) throw std::invalid_argument("reservoir too small for the largest particle");
+      const double layers = std::ceil(static_cast<double>(radii.size()) / per_layer);
+      const double piston_top = geo.substrate_z_m - geo.reservoir_depth_m;
+      lo = {geo.reservoir_x0_m, 0.0, piston_top};
+      hi = {geo.reservoir_x0_m + geo.reservoir_length_m, geo.width_y_m, piston_top + (layers + 1.0) * spacing};
+    } else {
+      const double spacing = 2.0 * r_max * 1.05;
+      const double per_layer = std::floor(geo.box_x_m / spacing) * std::floor(geo.width_y_m / spacing);
+      const double layers = std::ceil(static_cast<double>(radii.size()) / std::max(1.0, per_layer));
+      lo = {0.0, 0.0, geo.substrate_z_m};
+      hi = {geo.box_x_m, geo.width_y_m, geo.substrate_z_m + (layers + 1.0) * spacing};
+    }
+    const std::vector<Vec3> at = allocate_on_grid(spec.seed, radii, lo, hi);
+    for (std::size_t i = 0; i < radii.size(); ++i) {
+      ParticleInit p;
+      p.id = next_id++;
+      p.position = at[i];
+      p.radius = radii[i];
+      p.material = powder_material;
+      p.density = spec.materials[powder_material].density_kg_m3;
+      add_particle(store, p);
+    }
+  }
+  for (const ExplicitParticle& e : spec.particles) {
+    ParticleInit p;
+    p.id = next_id++;
+    p.position = {e.position_m[0], e.position_m[1], e.position_m[2]};
+    p.velocity = {e.velocity_m_s[0], e.velocity_m_s[1], e.velocity_m_s[2]};
+    p.angular_velocity = {e.angular_velocity_rad_s[0], e.angular_velocity_rad_s[1], e.angular_velocity_rad_s[2]};
+    p.radius = e.radius_m;
+    p.material = material_index(e.material);
+    p.density = spec.materials[p.material].density_kg_m3;
+    add_particle(store, p);
+  }
+
+  // Material pair table.
+  SystemModel model;
+  const std::size_t nm = spec.materials.size();
+  model.material_count = static_cast<int>(nm);
+  model.pair_params.resize(nm * nm);
+  for (std::size_t a = 0; a < nm; ++a)
+    for (std::size_t b = 0; b < nm; ++b)
+      model.pair_params[a * nm + b] = pair_params(spec.materials[a], spec.materials[b], g_cut, num.tension_cutoff);
+
+  // Walls and tools.
+  std::vector<WallBody> bodies;
+  auto make_body = [&](const std::string& name, const SurfaceSpec& surface) {
+    WallBody w;
+    w.name = name;
+    for (const auto& m : spec.materials) w.params.push_back(wall_params(m, surface, g_cut, num.tension_cutoff));
+    for (const auto& p : w.params) w.adhesive = w.adhesive || p.adhesive();
+    return w;
+  };
+  auto box_body = [&](const std::string& name, const SurfaceSpec& surface, walls::XZ lo, walls::XZ hi) {
+    WallBody w = make_body(name, surface);
+    w.shape = WallShape::Polygon;
+    w.centre0 = {0.5 * (lo.x + hi.x), 0.0, 0.5 * (lo.z + hi.z)};
+    const walls::XZ c{w.centre0.x, w.centre0.z};
+    w.vertices = walls::box_polygon(lo - c, hi - c);
+    return w;
+  };
+  double domain_x_lo = 0.0, domain_x_hi = geo.box_x_m;
+  if (!spreading_scene) {
+    WallBody floor = make_body("substrate", geo.substrate);
+    floor.shape = WallShape::PlaneZ;
+    floor.plane_z = geo.substrate_z_m;
+    bodies.push_back(floor);
+    model.box.periodic = {true, true, false};
+    model.box.length = {geo.box_x_m, geo.width_y_m, 0.0};
+  } else {
+    const double x0 = geo.reservoir_x0_m, x1 = geo.reservoir_x0_m + geo.reservoir_length_m;
+    const double z_sub = geo.substrate_z_m, z_rim = geo.reservoir_top_z_m;
+    const double piston_top = z_sub - geo.reservoir_depth_m;
+    const double bottom = piston_top - kWallThickness;
+    // The substrate block also forms the reservoir's front wall (x = x1 = 0 by default, the bed's start).
+    bodies.push_back(box_body("substrate", geo.substrate, {x1, bottom - kWallThickness}, {geo.bed_length_m, z_sub}));
+    bodies.push_back(box_body("reservoir_rear_wall", geo.walls, {x0 - kWallThickness, bottom - kWallThickness},
+                              {x0, z_rim}));
+    WallBody piston = box_body("piston", geo.substrate, {x0, bottom}, {x1, piston_top});
+    piston.motion_kind = WallMotionKind::Piston;
+    piston.piston.speed = spec.stages.piston_speed_m_s;
+    piston.piston.stroke_m = spec.stages.piston_stroke_m >= 0.0 ? spec.stages.piston_stroke_m : z_sub - piston_top;
+    piston_body = bodies.size();
+    bodies.push_back(piston);
+    // Containment above the rim while the powder falls from its grid (removed before the piston rises).
+    double fill_top = z_rim;
+    for (const Vec3& x : store.position) fill_top = std::max(fill_top, x.z + 50e-6);
+    fill_bodies.push_back(bodies.size());
+    bodies.push_back(box_body("fill_rear", geo.walls, {x0 - kWallThickness, z_rim}, {x0, fill_top}));
+    fill_bodies.push_back(bodies.size());
+    bodies.push_back(box_body("fill_front", geo.walls, {x1, z_sub}, {x1 + kWallThickness, fill_top}));
+    model.box.periodic = {false, true, false};
+    model.box.length = {0.0, geo.width_y_m, 0.0};
+    domain_x_lo = x0 - kWallThickness;
+    domain_x_hi = geo.bed_length_m;
+    window_end_x = spec.packing.window_start_m + spec.packing.window_length_m;
+  }
+  for (const ToolSpec& t : spec.tools) {
+    WallBody w = make_body(t.name, t.surface);
+    w.motion_kind = WallMotionKind::Tool;
+    w.motion = walls::motion_from_spec(t.motion);
+    if (t.kind == ToolKind::Blade) {
+      w.shape = WallShape::Polygon;
+      w.vertices = walls::blade_polygon(t.thickness_m, t.height_m);
+      w.centre0 = {t.start_x_m, 0.0, geo.substrate_z_m + t.gap_m};
+      domain_x_lo = std::min(domain_x_lo, t.start_x_m - t.thickness_m);
+    } else if (t.kind == ToolKind::Roller) {
+      const double R = 0.5 * t.diameter_m;
+      w.radius_m = R;
+      if (t.exact_cylinder) {
+        w.shape = WallShape::Cylinder;
+      } else {
+        w.shape = WallShape::RegularPolygon;
+        w.vertices = walls::roller_polygon(t.diameter_m, t.segments);
+      }
+      w.centre0 = {t.start_x_m, 0.0, walls::roller_axis_z(geo.substrate_z_m, t.gap_m, t.diameter_m)};
+      domain_x_lo = std::min(domain_x_lo, t.start_x_m - R);
+    } else {
+      throw std::invalid_argument("tool '" + t.name +
+                                  "': kind flexible_roller needs the FEM skin, which this build does not couple yet");
+    }
+    tool_bodies.push_back(bodies.size());
+    bodies.push_back(w);
+  }
+  for (std::size_t b = 0; b < bodies.size(); ++b) {
+    ToolSeries s;
+    s.name = bodies[b].name;
+    series.push_back(s);
+  }
+
+  // Removal bounds: what leaves them is ejected (counted in /summary).
+  const double z_floor = geo.substrate_z_m - geo.reservoir_depth_m - 3.0 * kWallThickness;
+  model.keep_lo = {spreading_scene ? domain_x_lo - 1e-3 : -1e300, -1e300, z_floor};
+  model.keep_hi = {spreading_scene ? domain_x_hi + 0.5e-3 : 1e300, 1e300, geo.domain_top_z_m};
+
+  // Laws in use: only what some pair or wall needs.
+  Features f{false, false, false};
+  auto consider = [&](const ContactParams& p) {
+    f.tangential = f.tangential || p.mu > 0.0;
+    f.rolling = f.rolling || p.mu_r > 0.0;
+    f.adhesion = f.adhesion || p.adhesive();
+  };
+  for (const auto& p : model.pair_params) consider(p);
+  for (const auto& b : bodies)
+    for (const auto& p : b.params) consider(p);
+  model.features = f;
+  model.adhesion_reach_m = f.adhesion ? g_cut : 0.0;
+  info.features = f;
+  info.terms = {"normal"};
+  if (f.tangential) info.terms.push_back("tangential");
+  if (f.rolling) info.terms.push_back("rolling");
+  if (f.adhesion) info.terms.push_back("adhesion");
+  for (const auto& b : bodies) info.walls.push_back(b.name);
+
+  // Time step: physics.md section 6, from the stiffest contact and the lightest particle.
+  double k_max = 0.0, m_min = 1e300, adh_k = 0.0;
+  for (const auto& p : model.pair_params) k_max = std::max(k_max, p.k_n);
+  for (const auto& b : bodies)
+    for (const auto& p : b.params) k_max = std::max(k_max, p.k_n);
+  double r_min = 1e300;
+  for (std::size_t i = 0; i < store.size(); ++i) {
+    m_min = std::min(m_min, 1.0 / store.inv_mass[i]);
+    r_min = std::min(r_min, store.radius[i]);
+  }
+  if (store.size() == 0) m_min = particle_mass(r_med, spec.materials[0].density_kg_m3);
+  for (const auto& p : model.pair_params) adh_k = std::max(adh_k, adhesion_stiffness(p, r_med));
+  const double factor = f.tangential ? 0.22 : 0.34;
+  info.k_max_n_m = k_max;
+  info.m_min_kg = m_min;
+  info.adhesion_stiffness_max_n_m = adh_k;
+  info.dt_critical_s = 0.75 * factor * std::sqrt(m_min / k_max);
+  if (num.dt_s) {
+    if (*num.dt_s > info.dt_critical_s && !num.force_dt) {
+      std::ostringstream os;
+      os << "numerics.dt = " << *num.dt_s << " s exceeds the stable limit " << info.dt_critical_s
+         << " s (0.75 x " << factor << " x sqrt(m_min / k_max), m_min = " << m_min << " kg, k_max = " << k_max
+         << " N/m); choose dt <= the limit, dt = \"auto\", or numerics.force_dt = true";
+      throw std::invalid_argument(os.str());
+    }
+    info.dt_s = *num.dt_s;
+  } else {
+    info.dt_s = num.dt_safety * info.dt_critical_s;
+  }
+  model.dt_s = info.dt_s;
+  model.gravity = {num.gravity_m_s2[0], num.gravity_m_s2[1], num.gravity_m_s2[2]};
+  model.skin_m = num.skin_m;
+  model.reorder_every = num.reorder_every;
+  model.max_overlap_fraction = num.max_overlap_fraction;
+  const MaterialSpec& pm = spec.materials[powder_material];
+  info.cohesion_number = pm.surface_energy_j_m2 / (pm.density_kg_m3 * std::abs(model.gravity.z == 0 ? 9.81 : model.gravity.z) *
+                                                   r_med * r_med);
+  info.particles = store.size();
+  sys = std::make_unique<System>(device, model, std::move(store), std::move(bodies));
+  info.estimated_simulated_time_s = estimate_total_time();
+  info.estimated_steps = info.estimated_simulated_time_s / info.dt_s;
+  enter(spec.stages.fixed_steps ? Stage::FixedSteps : (spreading_scene ? Stage::Settle : Stage::Settle));
+  if (spec.stages.fixed_steps) stage = Stage::FixedSteps;
+  sample();
+}
+
+double Simulation::Impl::estimate_total_time() const {
+  if (spec.stages.fixed_steps) return *spec.stages.fixed_steps * info.dt_s;
+  double t = 0.0;
+  double top = spec.geometry.substrate_z_m;
+  for (const Vec3& x : sys->particles().position) top = std::max(top, x.z);
+  const double fall = top - (spec.geometry.substrate_z_m - spec.geometry.reservoir_depth_m);
+  t += std::min(spec.stages.settle_max_time_s, std::sqrt(2.0 * std::max(fall, 0.0) / 9.81) + 0.01);
+  if (spreading_scene) {
+    t += spec.geometry.reservoir_depth_m / std::max(spec.stages.piston_speed_m_s, 1e-9);
+    for (const ToolSpec& tool : spec.tools)
+      t += (tool.end_x_m - tool.start_x_m) / std::max(std::abs(tool.motion.velocity_m_s[0]), 1e-9);
+    t += spec.stages.final_settle_time_s;
+  }
+  return std::min(t, spec.stages.max_time_s);
+}
+
+void Simulation::Impl::enter(Stage s) {
+  stage = s;
+  stage_start_s = sys->time_s();
+  stage_start_step = sys->steps_done();
+  auto& bodies = sys->mutable_walls();
+  if (s == Stage::Piston) {
+    for (std::size_t b : fill_bodies) bodies[b].enabled = false;
+    if (piston_body != SIZE_MAX) bodies[piston_body].motion_start_s = stage_start_s;
+  }
+  if (s == Stage::Spread)
+    for (std::size_t b : tool_bodies) bodies[b].motion_start_s = stage_start_s;
+  for (auto& b : bodies) b.update_pose(sys->time_s());
+  sys->invalidate_neighbors();  // bodies were switched on or off: the wall candidates change
+}
+
+bool Simulation::Impl::stage_finished() {
+  const double t = sys->time_s() - stage_start_s;
+  switch (stage) {
+    case Stage::FixedSteps:
+      return static_cast<double>(sys->steps_done() - stage_start_step) >= *spec.stages.fixed_steps;
+    case Stage::Settle:
+    case Stage::Fill:
+      return t >= spec.stages.settle_max_time_s ||
+             (t > 10 * info.dt_s * kCheckEvery && sys->kinetic_energy_j() < spec.stages.settle_kinetic_energy_j);
+    case Stage::Piston: {
+      const auto& p = sys->walls()[piston_body].piston;
+      return t >= walls::piston_end_time(p);
+    }
+    case Stage::Spread: {
+      bool all_past = true;
+      for (std::size_t k = 0; k < tool_bodies.size(); ++k)
+        all_past = all_past && sys->walls()[tool_bodies[k]].centre.x >= spec.tools[k].end_x_m;
+      return all_past;
+    }
+    case Stage::FinalSettle:
+      return t >= spec.stages.final_settle_time_s;
+    case Stage::Done:
+      return false;
+  }
+  return false;
+}
+
+void Simulation::Impl::sample() {
+  const double t = sys->time_s();
+  if (t + 1e-15 >= next_sample_s) {
+    const auto& loads = sys->wall_loads();
+    const auto& bodies = sys->walls();
+    for (std::size_t b = 0; b < bodies.size(); ++b) {
+      series[b].time_s.push_back(t);
+      series[b].force_n.push_back(loads[b].force);
+      series[b].torque_nm.push_back(loads[b].torque);
+      series[b].position_m.push_back(bodies[b].centre);
+    }
+    next_sample_s = t + spec.output.tool_force_interval_s;
+  }
+  if (spec.output.snapshot_interval_s > 0.0 && t + 1e-15 >= next_snapshot_s) {
+    const ParticleStore& p = sys->particles();
+    Snapshot s{t, p.position, p.velocity, p.radius, {}};
+    s.id.assign(p.id.begin(), p.id.end());
+    snapshots.push_back(std::move(s));
+    next_snapshot_s = t + spec.output.snapshot_interval_s;
+  }
+}
+
+void Simulation::Impl::step_once() {
+  sys->step();
+  sample();
+  // The pile must still exist when the tool passes the end of the quality window.
+  if (stage == Stage::Spread && !pile_checked && !tool_bodies.empty()) {
+    const WallBody& tool = sys->walls()[tool_bodies.front()];
+    const double front = tool.bound_x_hi;
+    if (front >= window_end_x) {
+      pile_checked = true;
+      std::size_t ahead = 0;
+      const double z_gap = spec.geometry.substrate_z_m + spec.tools.front().gap_m;
+      for (const Vec3& x : sys->particles().position)
+        ahead += x.x > tool.centre.x && x.x < front + 1e-3 && x.z > z_gap;
+      status.pile_exhausted = ahead < 10;
+    }
+  }
+  if ((sys->steps_done() - stage_start_step) % kCheckEvery == 0 || stage == Stage::FixedSteps ||
+      stage == Stage::Spread) {
+    if (sys->time_s() >= spec.stages.max_time_s) {
+      stage = Stage::Done;
+      status.stop_reason = "max_time reached";
+      return;
+    }
+    while (stage != Stage::Done && stage_finished()) {
+      switch (stage) {
+        case Stage::FixedSteps: enter(Stage::Done); break;
+        case Stage::Fill:
+        case Stage::Settle: enter(spreading_scene ? Stage::Piston : Stage::Done); break;
+        case Stage::Piston: enter(Stage::Spread); break;
+        case Stage::Spread: enter(Stage::FinalSettle); break;
+        case Stage::FinalSettle: enter(Stage::Done); break;
+        case Stage::Done: break;
+      }
+    }
+    if (stage == Stage::Done && status.stop_reason.empty()) {
+      status.complete = true;
+      status.stop_reason = "complete";
+    }
+  }
+}
+
+Simulation::Simulation(SceneSpec spec, int threads) : impl_(std::make_unique<Impl>(std::move(spec), threads)) {}
+Simulation::~Simulation() = default;
+
+const SceneSpec& Simulation::spec() const { return impl_->spec; }
+const SceneInfo& Simulation::info() const { return impl_->info; }
+Stage Simulation::stage() const { return impl_->stage; }
+const System& Simulation::system() const { return *impl_->sys; }
+const std::vector<ToolSeries>& Simulation::tool_series() const { return impl_->series; }
+const RunStatus& Simulation::status() const { return impl_->status; }
+
+void Simulation::advance_steps(std::uint64_t steps) {
+  const auto t0 = Clock::now();
+  for (std::uint64_t s = 0; s < steps && !done(); ++s) impl_->step_once();
+  impl_->wall_time_s += std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+void Simulation::advance_time(double seconds) {
+  const double end = impl_->sys->time_s() + seconds;
+  const auto t0 = Clock::now();
+  while (!done() && impl_->sys->time_s() < end - 0.5 * impl_->info.dt_s) impl_->step_once();
+  impl_->wall_time_s += std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+void Simulation::run(const ProgressFn& progress, double progress_interval_s) {
+  Impl& m = *impl_;
+  auto last = Clock::now();
+  const double total = std::max(m.info.estimated_simulated_time_s, m.info.dt_s);
+  while (!done()) {
+    const auto t0 = Clock::now();
+    for (int k = 0; k < 50 && !done(); ++k) m.step_once();
+    const auto t1 = Clock::now();
+    m.wall_time_s += std::chrono::duration<double>(t1 - t0).count();
+    if (progress && (std::chrono::duration<double>(t1 - last).count() >= progress_interval_s || done())) {
+      last = t1;
+      Progress p;
+      p.stage = m.stage;
+      p.time_s = m.sys->time_s();
+      p.steps = m.sys->steps_done();
+      p.particles = m.sys->particles().size();
+      p.overall_fraction = std::min(1.0, p.time_s / total);
+      p.particle_steps_per_s =
+          m.wall_time_s > 0 ? static_cast<double>(p.particles) * static_cast<double>(p.steps) / m.wall_time_s : 0.0;
+      p.eta_s = p.overall_fraction > 0 ? m.wall_time_s * (1.0 - p.overall_fraction) / p.overall_fraction : 0.0;
+      if (m.stage == Stage::Spread && !m.tool_bodies.empty()) {
+        const ToolSpec& ts = m.spec.tools.front();
+        p.stage_fraction = std::clamp((m.sys->walls()[m.tool_bodies.front()].centre.x - ts.start_x_m) /
+                                          (ts.end_x_m - ts.start_x_m), 0.0, 1.0);
+      }
+      if (!progress(p)) {
+        mark_stopped("stopped");
+        return;
+      }
+    }
+  }
+}
+
+void Simulation::mark_stopped(const std::string& reason) {
+  impl_->status.complete = false;
+  impl_->status.stop_reason = reason;
+}
+
+PackingField Simulation::evaluate_packing() const {
+  const Impl& m = *impl_;
+  const ParticleStore& p = m.sys->particles();
+  const std::size_t n = p.size();
+  std::vector<double> x(n), y(n), z(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    x[i] = p.position[i].x;
+    y[i] = p.position[i].y;
+    z[i] = p.position[i].z;
+  }
+  PackingOptions o;
+  o.bin_size_m = m.spec.packing.bin_size_m;
+  o.voxel_size_m = m.spec.packing.voxel_size_m;
+  o.method = m.spec.packing.method == "exact" ? PackingOptions::Method::Exact : PackingOptions::Method::Voxel;
+  o.y0_m = 0.0;
+  o.width_y_m = m.spec.geometry.width_y_m;
+  o.substrate_z_m = m.spec.geometry.substrate_z_m;
+  if (m.spreading_scene) {
+    o.window_x0_m = m.spec.packing.window_start_m;  // the bed starts at x = 0
+    o.window_length_m = m.spec.packing.window_length_m;
+  } else {
+    o.window_x0_m = 0.0;
+    o.window_length_m = m.spec.geometry.box_x_m;
+    o.period_x_m = m.spec.geometry.box_x_m;
+  }
+  return spreadsim::evaluate_packing(m.device, x, y, z, p.radius, o);
+}
+
+void Simulation::write_result(const std::string& dir) const {
+  const Impl& m = *impl_;
+  std::filesystem::create_directories(dir);
+  const PackingField field = evaluate_packing();
+  const System& sys = *m.sys;
+  const ParticleStore& p = sys.particles();
+  const double pss = m.wall_time_s > 0 ? static_cast<double>(p.size()) * sys.steps_done() / m.wall_time_s : 0.0;
+
+  // Mass left on the tools: particles within the adhesion reach of a tool surface.
+  double mass_on_tool = 0.0;
+  for (std::size_t b : m.tool_bodies) {
+    const WallBody& body = sys.walls()[b];
+    WallHit hits[4];
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (wall_hits(body, p.position[i], p.radius[i], m.info.adhesion_cutoff_gap_m + 1e-9, hits) > 0)
+        mass_on_tool += 1.0 / p.inv_mass[i];
+  }
+
+  JsonObject summary;
+  summary.set("spreadsim_version", SPREADSIM_VERSION);
+  summary.set("scene_name", m.spec.name);
+  summary.set("complete", m.status.complete);
+  summary.set("stop_reason", m.status.stop_reason.empty() ? std::string("incomplete") : m.status.stop_reason);
+  summary.set("stage", stage_name(m.stage));
+  summary.set("packing_fraction_mean", field.packing_fraction_mean);
+  summary.set("packing_fraction_std", field.packing_fraction_std);
+  summary.set("mean_layer_height_m", field.mean_layer_height_m);
+  summary.set("layer_height_std_m", field.layer_height_std_m);
+  summary.set("roughness_sa_m", field.roughness_sa_m);
+  summary.set("roughness_sq_m", field.roughness_sq_m);
+  summary.set("empty_bin_fraction", field.empty_bin_fraction);
+  summary.set("mean_effective_depth_m", field.mean_effective_depth_m);
+  summary.set("particles_in_window", field.particles_in_window);
+  summary.set("wall_time_s", m.wall_time_s);
+  summary.set("particle_steps_per_s", pss);
+  summary.set("time_step_s", m.info.dt_s);
+  summary.set("critical_time_step_s", m.info.dt_critical_s);
+  summary.set("steps", sys.steps_done());
+  summary.set("simulated_time_s", sys.time_s());
+  summary.set("particles", static_cast<std::uint64_t>(p.size()));
+  summary.set("particles_initial", static_cast<std::uint64_t>(m.info.particles));
+  summary.set("ejected_particles", sys.removed_count());
+  summary.set("ejected_mass_kg", sys.removed_mass_kg());
+  summary.set("mass_on_tool_kg", mass_on_tool);
+  summary.set("pile_exhausted", m.status.pile_exhausted);
+  summary.set("threads", m.device.threads());
+  summary.set("seed", m.spec.seed);
+  summary.set("neighbor_rebuilds", sys.rebuilds());
+
+  H5File f = H5File::create(dir + "/result.h5");
+  f.create_group("/summary");
+  // /summary attributes: the JSON summary's numbers and strings, plus the full scene text.
+  auto put_double = [&](const char* k, double v) { f.write_attribute_double("/summary", k, v); };
+  auto put_int = [&](const char* k, std::int64_t v) { f.write_attribute_int64("/summary", k, v); };
+  f.write_attribute_string("/summary", "spreadsim_version", SPREADSIM_VERSION);
+  f.write_attribute_string("/summary", "scene_name", m.spec.name);
+  f.write_attribute_string("/summary", "scene", m.spec.source_text);
+  f.write_attribute_string("/summary", "stop_reason", m.status.stop_reason);
+  put_int("complete", m.status.complete);
+  put_double("packing_fraction_mean", field.packing_fraction_mean);
+  put_double("packing_fraction_std", field.packing_fraction_std);
+  put_double("mean_layer_height_m", field.mean_layer_height_m);
+  put_double("layer_height_std_m", field.layer_height_std_m);
+  put_double("roughness_sa_m", field.roughness_sa_m);
+  put_double("roughness_sq_m", field.roughness_sq_m);
+  put_double("empty_bin_fraction", field.empty_bin_fraction);
+  put_double("wall_time_s", m.wall_time_s);
+  put_double("particle_steps_per_s", pss);
+  put_double("time_step_s", m.info.dt_s);
+  put_double("critical_time_step_s", m.info.dt_critical_s);
+  put_double("simulated_time_s", sys.time_s());
+  put_int("steps", static_cast<std::int64_t>(sys.steps_done()));
+  put_int("particles", static_cast<std::int64_t>(p.size()));
+  put_int("ejected_particles", static_cast<std::int64_t>(sys.removed_count()));
+  put_double("ejected_mass_kg", sys.removed_mass_kg());
+  put_double("mass_on_tool_kg", mass_on_tool);
+  put_int("pile_exhausted", m.status.pile_exhausted);
+  put_int("seed", static_cast<std::int64_t>(m.spec.seed));
+
+  // /field: 2D [ny][nx] maps with bin-centre coordinates.
+  const std::vector<std::size_t> shape{static_cast<std::size_t>(field.ny), static_cast<std::size_t>(field.nx)};
+  f.create_group("/field");
+  f.write_dataset("/field/x_centre_m", field.x_centre_m);
+  f.write_dataset("/field/y_centre_m", field.y_centre_m);
+  f.write_dataset("/field/packing_fraction", field.packing_fraction, shape);
+  f.write_dataset("/field/layer_height", field.layer_height_m, shape);
+  f.write_dataset("/field/layer_height_m", field.layer_height_m, shape);
+  f.write_dataset("/field/top_surface_height_m", field.layer_height_m, shape);
+  f.write_dataset("/field/effective_depth_m", field.effective_depth_m, shape);
+  f.write_dataset("/field/mean_diameter_m", field.mean_diameter_m, shape);
+  f.write_dataset("/field/solid_volume_m3", field.solid_volume_m3, shape);
+  f.write_attribute_double("/field", "ejected_mass_kg", sys.removed_mass_kg());
+  f.write_attribute_double("/field", "mass_on_tool_kg", mass_on_tool);
+  f.write_attribute_double("/field", "bin_size_m", m.spec.packing.bin_size_m);
+  f.write_attribute_double("/field", "voxel_size_m", m.spec.packing.voxel_size_m);
+  f.write_attribute_string("/field", "method", m.spec.packing.method);
+
+  // /particles/final: every field of the particle table, in stable-id order.
+  std::vector<std::uint32_t> order(p.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<std::uint32_t>(i);
+  std::sort(order.begin(), order.end(), [&](auto a, auto b) { return p.id[a] < p.id[b]; });
+  f.create_group("/particles/final");
+  p.for_each_field([&](const char* name, const auto& field_data) {
+    using T = typename std::decay_t<decltype(field_data)>::value_type;
+    const std::string path = std::string("/particles/final/") + name;
+    if constexpr (std::is_same_v<T, Vec3>) {
+      std::vector<Vec3> v(order.size());
+      for (std::size_t k = 0; k < order.size(); ++k) v[k] = field_data[order[k]];
+      f.write_dataset_vec3(path, v);
+    } else if constexpr (std::is_same_v<T, double>) {
+      std::vector<double> v(order.size());
+      for (std::size_t k = 0; k < order.size(); ++k) v[k] = field_data[order[k]];
+      f.write_dataset(path, v);
+    } else {
+      std::vector<std::int64_t> v(order.size());
+      for (std::size_t k = 0; k < order.size(); ++k) v[k] = static_cast<std::int64_t>(field_data[order[k]]);
+      f.write_dataset(path, v);
+    }
+  });
+
+  // /tools/<name>: force and torque series of every body.
+  f.create_group("/tools");
+  for (const ToolSeries& s : m.series) {
+    const std::string g = "/tools/" + s.name;
+    f.create_group(g);
+    f.write_dataset(g + "/time_s", s.time_s);
+    f.write_dataset_vec3(g + "/force_n", s.force_n);
+    f.write_dataset_vec3(g + "/torque_nm", s.torque_nm);
+    f.write_dataset_vec3(g + "/position_m", s.position_m);
+  }
+
+  if (!m.snapshots.empty()) {
+    for (std::size_t k = 0; k < m.snapshots.size(); ++k) {
+      const Impl::Snapshot& s = m.snapshots[k];
+      write_particle_snapshot(f, "/snapshots/" + std::to_string(k), s.time_s, s.position, s.radius, s.velocity, s.id);
+    }
+  }
+  f.commit();
+  if (!m.snapshots.empty()) write_particle_series_xdmf_for(dir + "/particles.xdmf", dir + "/result.h5");
+  summary.write(dir + "/summary.json");
+}
+
+}  // namespace spreadsim

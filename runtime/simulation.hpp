@@ -1,0 +1,99 @@
+// A whole run from a scene: the model built from the SceneSpec (only the terms, walls and outputs the scene
+// uses), the stages of the study's procedure (fill, settle, piston, spread, final settle), the tool force
+// series, and the packing-fraction evaluation. This is the one object the CLI and the C API drive.
+#pragma once
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "runtime/packing.hpp"
+#include "runtime/scene/scene_spec.hpp"
+#include "runtime/system.hpp"
+
+namespace spreadsim {
+
+enum class Stage { Fill, Settle, Piston, Spread, FinalSettle, FixedSteps, Done };
+const char* stage_name(Stage s);
+
+// Quantities derived from the scene at set-up (what `spreadsim check` prints).
+struct SceneInfo {
+  std::size_t particles = 0;
+  double dt_critical_s = 0.0;   // 0.75 f sqrt(m_min / k_max), physics.md section 6
+  double dt_s = 0.0;            // the step in use
+  double k_max_n_m = 0.0, m_min_kg = 0.0;
+  double adhesion_stiffness_max_n_m = 0.0;  // A R / (3 g_0^3) of the most adhesive pair (see dt note)
+  double cohesion_number = 0.0;  // gamma / (rho g r_med^2) of the powder material
+  double adhesion_cutoff_gap_m = 0.0;
+  Features features;
+  std::vector<std::string> terms;   // contact terms in use ("normal", "tangential", "rolling", "adhesion")
+  std::vector<std::string> walls;   // wall and tool bodies in use
+  double estimated_simulated_time_s = 0.0;
+  double estimated_steps = 0.0;
+};
+
+struct Progress {
+  Stage stage = Stage::Fill;
+  double time_s = 0.0;
+  std::uint64_t steps = 0;
+  double stage_fraction = 0.0;    // 0..1 progress within the stage (spread: tool travel)
+  double overall_fraction = 0.0;  // 0..1 estimate over the whole run
+  double particle_steps_per_s = 0.0;
+  double eta_s = 0.0;
+  std::size_t particles = 0;
+  double kinetic_energy_j = 0.0;
+};
+
+// Return false to stop the run cleanly at the next step boundary.
+using ProgressFn = std::function<bool(const Progress&)>;
+
+struct ToolSeries {
+  std::string name;
+  std::vector<double> time_s;
+  std::vector<Vec3> force_n;    // force of the particles on the body
+  std::vector<Vec3> torque_nm;  // about the body's centre (the roller's drive torque is -torque.y)
+  std::vector<Vec3> position_m;
+};
+
+struct RunStatus {
+  bool complete = false;
+  std::string stop_reason;      // "complete", "stopped", "walltime", "numerical failure: ..."
+  double wall_time_s = 0.0;
+  bool pile_exhausted = false;  // the powder ran out before the end of the quality window
+};
+
+class Simulation {
+ public:
+  // Builds the model; throws SceneError (bad scene) or std::invalid_argument.
+  Simulation(SceneSpec spec, int threads = 0);
+  ~Simulation();
+  Simulation(const Simulation&) = delete;
+  Simulation& operator=(const Simulation&) = delete;
+
+  const SceneSpec& spec() const;
+  const SceneInfo& info() const;
+  Stage stage() const;
+  bool done() const { return stage() == Stage::Done; }
+  const System& system() const;
+  const std::vector<ToolSeries>& tool_series() const;
+  const RunStatus& status() const;
+
+  // Advance by steps or simulated time (stages advance as their conditions are met); stops early when done.
+  void advance_steps(std::uint64_t steps);
+  void advance_time(double seconds);
+  // Runs to the end; `progress` is called about every `progress_interval_s` of wall time (and returns false
+  // to stop). Throws NumericalFailure on a guard.
+  void run(const ProgressFn& progress = {}, double progress_interval_s = 1.0);
+  // Marks the run as stopped (walltime, signal) for the result's /summary.
+  void mark_stopped(const std::string& reason);
+
+  PackingField evaluate_packing() const;
+  // Writes DIR/result.h5 and DIR/summary.json (atomically). Creates DIR.
+  void write_result(const std::string& dir) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace spreadsim
