@@ -27,8 +27,12 @@ target_link_libraries(spreadsim_c PRIVATE spreadsim_runtime)
 # version script keeps only the spreadsim_* API in the dynamic symbol table.
 set(_spreadsim_map ${CMAKE_CURRENT_SOURCE_DIR}/spreadsim.map)
 target_link_options(spreadsim_c PRIVATE "LINKER:--version-script=${_spreadsim_map}")
-if(NOT SPREADSIM_SANITIZE)
-  target_link_options(spreadsim_c PRIVATE "LINKER:--no-undefined")  # the sanitizer runtimes resolve at load time
+if(SPREADSIM_SANITIZE)
+  # Repeats the top level's flags so the library is instrumented wherever this directory is added.
+  target_compile_options(spreadsim_c PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  target_link_options(spreadsim_c PRIVATE -fsanitize=address,undefined)
+else()
+  target_link_options(spreadsim_c PRIVATE "LINKER:--no-undefined")
 endif()
 set_property(TARGET spreadsim_c APPEND PROPERTY LINK_DEPENDS ${_spreadsim_map})
 target_sources(spreadsim_c PUBLIC FILE_SET HEADERS BASE_DIRS ${CMAKE_CURRENT_SOURCE_DIR} FILES spreadsim.h)

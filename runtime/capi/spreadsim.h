@@ -97,7 +97,8 @@ SPREADSIM_API const char* spreadsim_sim_last_error(const spreadsim_sim* sim);
  * CLI's --set syntax; `overrides` may be NULL when the count is 0) and builds the model with `threads` worker
  * threads (0: all cores). On success *out receives a new handle, owned by the caller (free it with
  * spreadsim_destroy); on failure *out is set to NULL. The scene text is kept, so that later overrides re-parse it.
- * Scene errors give SPREADSIM_ERR_BAD_INPUT. */
+ * Scene errors give SPREADSIM_ERR_BAD_INPUT; the overlap guard firing on the initial state (particles placed
+ * into each other) gives SPREADSIM_ERR_NUMERICAL. */
 SPREADSIM_API spreadsim_status spreadsim_create_from_file(const char* path, const char* const* overrides,
                                                           size_t override_count, int threads,
                                                           spreadsim_sim** out);
@@ -115,6 +116,7 @@ SPREADSIM_API spreadsim_status spreadsim_destroy(spreadsim_sim* sim);
  * the model. Only before the first step (else SPREADSIM_ERR_STATE). A bad override gives SPREADSIM_ERR_BAD_INPUT
  * and is not kept: the handle stays as it was. */
 SPREADSIM_API spreadsim_status spreadsim_set_override(spreadsim_sim* sim, const char* key_equals_value);
+/* (set_override and set_threads rebuild the model, so they can also fail as spreadsim_create_* does.) */
 /* Sets the worker thread count (0: all cores; < 0 is SPREADSIM_ERR_BAD_INPUT) and rebuilds the model. Only
  * before the first step (else SPREADSIM_ERR_STATE). Results do not depend on it. */
 SPREADSIM_API spreadsim_status spreadsim_set_threads(spreadsim_sim* sim, int threads);

@@ -344,6 +344,38 @@ static void test_misuse(void) {
   CHECK(strstr(spreadsim_sim_last_error(sim), "not live") != NULL);
 }
 
+/* Overlap guard: at set-up (two spheres 60 % into each other) and during a step (two spheres 1 um apart closing
+ * at 4 m/s move ~14 um in one step of ~3.4 us, an overlap of ~0.6 radius). */
+static void test_numerical_failure(void) {
+  const char* box = "[geometry]\nfloor_only = true\nbox_x = \"0.5 mm\"\nwidth_y = \"0.5 mm\"\n"
+                    "[stages]\nfixed_steps = 10\n";
+  char scene[1024];
+  spreadsim_sim* sim = NULL;
+  snprintf(scene, sizeof scene, "%s[particles]\nunit = \"um\"\nxyzr = [[100, 100, 100, 20], [116, 100, 100, 20]]\n",
+           box);
+  CHECK_STATUS(spreadsim_create_from_string(scene, "overlap", NULL, 0, 1, &sim), SPREADSIM_ERR_NUMERICAL);
+  CHECK(sim == NULL && strstr(spreadsim_last_error(), "overlap") != NULL);
+  snprintf(scene, sizeof scene,
+           "%s[[particle]]\nposition = [\"100 um\", \"100 um\", \"100 um\"]\nradius = \"20 um\"\n"
+           "velocity = [2, 0, 0]\n"
+           "[[particle]]\nposition = [\"141 um\", \"100 um\", \"100 um\"]\nradius = \"20 um\"\n"
+           "velocity = [-2, 0, 0]\n",
+           box);
+  CHECK_OK(spreadsim_create_from_string(scene, "collision", NULL, 0, 1, &sim));
+  if (!sim) return;
+  CHECK_STATUS(spreadsim_advance_steps(sim, 5), SPREADSIM_ERR_NUMERICAL);
+  CHECK(strlen(spreadsim_sim_last_error(sim)) > 0);
+  CHECK_STATUS(spreadsim_run(sim), SPREADSIM_ERR_STATE);
+  CHECK_STATUS(spreadsim_advance_time(sim, 1e-6), SPREADSIM_ERR_STATE);
+  char reason[256];
+  CHECK_OK(spreadsim_get_stop_reason(sim, reason, sizeof reason, NULL));
+  CHECK(strncmp(reason, "numerical failure", 17) == 0);
+  size_t n = 0;
+  CHECK_OK(spreadsim_particle_count(sim, &n)); /* still readable */
+  CHECK(n == 2);
+  CHECK_OK(spreadsim_destroy(sim));
+}
+
 /* Two simulations in two threads against the same two one after the other (and at other thread counts). */
 typedef struct {
   int threads;
@@ -402,6 +434,7 @@ int main(void) {
   test_free_fall();
   test_run_and_read_back();
   test_cancel_and_overrides();
+  test_numerical_failure();
   test_threads();
   if (failures) {
     fprintf(stderr, "test_capi: %d check(s) failed\n", failures);
