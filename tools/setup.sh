@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Installs what spreadsim needs (Debian 12 packages), configures and builds it in ./build.
+# Idempotent: packages already present are not reinstalled; the build is incremental.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+packages=(cmake g++ make pkg-config libtbb-dev libeigen3-dev libhdf5-dev libcli11-dev libgtest-dev
+          libtomlplusplus-dev python3 python3-numpy python3-h5py python3-matplotlib python3-paraview)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "setup: installing ${missing[*]}"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release ${SPREADSIM_CMAKE_ARGS:-} >/dev/null
+cmake --build build -j"$(nproc)"
