@@ -61,6 +61,9 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tools/spreadsim_cli.cpp)
   target_link_libraries(spreadsim PRIVATE spreadsim_runtime CLI11::CLI11)
 endif()
 
+# runtime/capi/: the C API, libspreadsim.so with its CMake package and pkg-config files.
+add_subdirectory(runtime/capi)
+
 if(SPREADSIM_BUILD_BENCHMARKS)
   file(GLOB SPREADSIM_BENCH_SOURCES CONFIGURE_DEPENDS benchmarks/bench_*.cpp)
   foreach(src ${SPREADSIM_BENCH_SOURCES})
@@ -84,4 +87,7 @@ if(SPREADSIM_BUILD_TESTS)
     target_link_libraries(${name} PRIVATE spreadsim_runtime GTest::gtest GTest::gtest_main)
     gtest_discover_tests(${name} PROPERTIES LABELS ${tier} DISCOVERY_TIMEOUT 60)
   endforeach()
+  if(TARGET test_cli AND TARGET spreadsim)
+    add_dependencies(test_cli spreadsim)  # the CLI tests run the built binary
+  endif()
 endif()

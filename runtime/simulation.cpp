@@ -482,11 +482,17 @@ void Simulation::advance_time(double seconds) {
 
 void Simulation::run(const ProgressFn& progress, double progress_interval_s) {
   Impl& m = *impl_;
+  if (!done() && !m.status.complete) m.status.stop_reason.clear();  // resuming after a stop
   auto last = Clock::now();
   const double total = std::max(m.info.estimated_simulated_time_s, m.info.dt_s);
   while (!done()) {
     const auto t0 = Clock::now();
-    for (int k = 0; k < 50 && !done(); ++k) m.step_once();
+    try {
+      for (int k = 0; k < 50 && !done(); ++k) m.step_once();
+    } catch (...) {
+      m.wall_time_s += std::chrono::duration<double>(Clock::now() - t0).count();
+      throw;
+    }
     const auto t1 = Clock::now();
     m.wall_time_s += std::chrono::duration<double>(t1 - t0).count();
     if (progress && (std::chrono::duration<double>(t1 - last).count() >= progress_interval_s || done())) {
@@ -496,6 +502,7 @@ void Simulation::run(const ProgressFn& progress, double progress_interval_s) {
       p.time_s = m.sys->time_s();
       p.steps = m.sys->steps_done();
       p.particles = m.sys->particles().size();
+      p.kinetic_energy_j = m.sys->kinetic_energy_j();
       p.overall_fraction = std::min(1.0, p.time_s / total);
       p.particle_steps_per_s =
           m.wall_time_s > 0 ? static_cast<double>(p.particles) * static_cast<double>(p.steps) / m.wall_time_s : 0.0;
@@ -594,6 +601,14 @@ void Simulation::write_result(const std::string& dir) const {
   summary.set("threads", m.device.threads());
   summary.set("seed", m.spec.seed);
   summary.set("neighbor_rebuilds", sys.rebuilds());
+  const KernelTimers& kt = sys.timers();  // wall-clock seconds per part of the step
+  summary.set("time_integrate_s", kt.integrate);
+  summary.set("time_binning_s", kt.binning);
+  summary.set("time_sort_reorder_s", kt.sort_reorder);
+  summary.set("time_neighbor_build_s", kt.neighbor_build);
+  summary.set("time_history_merge_s", kt.history_merge);
+  summary.set("time_pair_forces_s", kt.pair_forces);
+  summary.set("time_walls_gather_s", kt.wall_forces_gather);
 
   H5File f = H5File::create(dir + "/result.h5");
   f.create_group("/summary");

@@ -117,7 +117,7 @@ void System::step() {
   }, [](double a, double b) { return std::max(a, b); });
   time_ += dt;
   ++steps_;
-  // A wall that moved half a skin since the last rebuild invalidates the per-particle wall candidates.
+  // A wall that moved half a skin since the candidates were found invalidates them (not the pair list).
   double wall_d2 = 0.0;
   for (std::size_t b = 0; b < walls_.size(); ++b) {
     walls_[b].update_pose(time_);
@@ -125,7 +125,13 @@ void System::step() {
   }
   timers_.integrate += seconds_since(t0);
   const double half_skin = 0.5 * model_.skin_m;
-  if (need_rebuild_ || !(max_d2 <= half_skin * half_skin) || !(wall_d2 <= half_skin * half_skin)) rebuild();
+  if (need_rebuild_ || !(max_d2 <= half_skin * half_skin)) {
+    rebuild();
+  } else if (!(wall_d2 <= half_skin * half_skin)) {
+    const auto t1 = Clock::now();
+    refresh_wall_candidates();
+    timers_.wall_forces_gather += seconds_since(t1);
+  }
   compute_forces(true);
 }
 
@@ -428,33 +434,37 @@ void System::rebuild() {
     }, 256);
   }
   pair_out_.resize(np);
-  // Wall candidates: the bodies whose box, grown by the particle's reach and a skin, holds the particle.
-  // Valid until a particle or a wall has moved half a skin (both trigger a rebuild).
-  wall_mask_prev_.assign(n, 0);
-  wall_mask_.assign(n, 0);
-  {
-    const double reach = model_.adhesion_reach_m + model_.skin_m;
-    dev_.launch("rebuild.wall_candidates", n, [&](std::size_t i) {
-      const Vec3 x = p_.position[i];
-      const double margin = p_.radius[i] + reach;
-      std::uint32_t mask = 0, prev = 0;
-      for (std::size_t b = 0; b < nw; ++b) {
-        const WallBody& w = walls_[b];
-        if (w.enabled && x.x >= w.bound_x_lo - margin && x.x <= w.bound_x_hi + margin &&
-            x.z >= w.bound_z_lo - margin && x.z <= w.bound_z_hi + margin)
-          mask |= 1u << b;
-        if (wall_active_[i * nw + b]) prev |= 1u << b;
-      }
-      wall_mask_[i] = mask;
-      wall_mask_prev_[i] = prev & ~mask;
-    }, 1024);
-  }
-  wall_centre_at_rebuild_.resize(nw);
-  for (std::size_t b = 0; b < nw; ++b) wall_centre_at_rebuild_[b] = walls_[b].centre;
+  refresh_wall_candidates();
   x_at_rebuild_ = p_.position;
   ++rebuilds_;
   need_rebuild_ = false;
   timers_.history_merge += seconds_since(t0);
+}
+
+// Wall candidates: the bodies whose box, grown by the particle's reach and two skins, holds the particle. Valid
+// while a particle has moved less than a skin from where it was then (half a skin since the pair-list rebuild,
+// on either side) and the body less than half a skin: 1.5 skins of relative motion.
+void System::refresh_wall_candidates() {
+  const std::size_t n = p_.size(), nw = walls_.size();
+  wall_mask_.resize(n);
+  wall_mask_prev_.resize(n);
+  const double reach = model_.adhesion_reach_m + 2.0 * model_.skin_m;
+  dev_.launch("walls.candidates", n, [&](std::size_t i) {
+    const Vec3 x = p_.position[i];
+    const double margin = p_.radius[i] + reach;
+    std::uint32_t mask = 0, prev = 0;
+    for (std::size_t b = 0; b < nw; ++b) {
+      const WallBody& w = walls_[b];
+      if (w.enabled && x.x >= w.bound_x_lo - margin && x.x <= w.bound_x_hi + margin &&
+          x.z >= w.bound_z_lo - margin && x.z <= w.bound_z_hi + margin)
+        mask |= 1u << b;
+      if (wall_active_[i * nw + b]) prev |= 1u << b;
+    }
+    wall_mask_[i] = mask;
+    wall_mask_prev_[i] = prev & ~mask;  // touched before, no longer a candidate: its history is cleared
+  }, 1024);
+  wall_centre_at_rebuild_.resize(nw);
+  for (std::size_t b = 0; b < nw; ++b) wall_centre_at_rebuild_[b] = walls_[b].centre;
 }
 
 std::size_t System::contact_count() const {

@@ -88,6 +88,7 @@ class System {
 
  private:
   void rebuild();
+  void refresh_wall_candidates();
   void compute_forces(bool update_history);
   template <bool kT, bool kR, bool kA>
   void pair_forces();
