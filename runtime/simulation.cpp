@@ -364,6 +364,7 @@ void Simulation::Impl::enter(Stage s) {
   if (s == Stage::Spread)
     for (std::size_t b : tool_bodies) bodies[b].motion_start_s = stage_start_s;
   for (auto& b : bodies) b.update_pose(sys->time_s());
+  if (s == Stage::Done) sys->remove_escaped();  // the final particle set must not depend on rebuild timing
   sys->invalidate_neighbors();  // bodies were switched on or off: the wall candidates change
 }
 

@@ -342,41 +342,7 @@ void System::rebuild() {
   old_hist.swap(pair_hist_);
   timers_.history_merge += seconds_since(t0);
   t0 = Clock::now();
-  // 2. Remove particles that left the domain (counted, never silently lost).
-  {
-    const Vec3 lo = model_.keep_lo, hi = model_.keep_hi;
-    auto outside = [&](const Vec3& x) {
-      return !(x.x >= lo.x && x.x <= hi.x && x.y >= lo.y && x.y <= hi.y && x.z >= lo.z && x.z <= hi.z);
-    };
-    std::size_t out_count = 0;
-    for (const Vec3& x : p_.position) out_count += outside(x);
-    if (out_count) {
-      std::vector<std::uint32_t> keep;
-      keep.reserve(p_.size() - out_count);
-      for (std::size_t i = 0; i < p_.size(); ++i) {
-        if (outside(p_.position[i])) {
-          ++removed_;
-          removed_mass_ += 1.0 / p_.inv_mass[i];
-        } else {
-          keep.push_back(static_cast<std::uint32_t>(i));
-        }
-      }
-      p_.for_each_field([&](const char*, auto& field) {
-        std::remove_reference_t<decltype(field)> kept(keep.size());
-        for (std::size_t k = 0; k < keep.size(); ++k) kept[k] = field[keep[k]];
-        field.swap(kept);
-      });
-      std::vector<ContactHistory> wh(keep.size() * nw);
-      std::vector<std::uint8_t> wa(keep.size() * nw);
-      for (std::size_t k = 0; k < keep.size(); ++k)
-        for (std::size_t b = 0; b < nw; ++b) {
-          wh[k * nw + b] = wall_hist_[keep[k] * nw + b];
-          wa[k * nw + b] = wall_active_[keep[k] * nw + b];
-        }
-      wall_hist_.swap(wh);
-      wall_active_.swap(wa);
-    }
-  }
+  remove_escaped_particles();
   const std::size_t n = p_.size();
   // 3. Wrap periodic axes.
   const PeriodicBox& box = model_.box;
@@ -465,6 +431,112 @@ void System::refresh_wall_candidates() {
   }, 1024);
   wall_centre_at_rebuild_.resize(nw);
   for (std::size_t b = 0; b < nw; ++b) wall_centre_at_rebuild_[b] = walls_[b].centre;
+}
+
+// Particles that left the domain are removed, counted and their mass summed: never silently lost.
+// Indices change, so this runs only inside rebuild().
+void System::remove_escaped_particles() {
+  const std::size_t nw = walls_.size();
+  const Vec3 lo = model_.keep_lo, hi = model_.keep_hi;
+  auto outside = [&](const Vec3& x) {
+    return !(x.x >= lo.x && x.x <= hi.x && x.y >= lo.y && x.y <= hi.y && x.z >= lo.z && x.z <= hi.z);
+  };
+  std::size_t out_count = 0;
+  for (const Vec3& x : p_.position) out_count += outside(x);
+  if (out_count == 0) return;
+  std::vector<std::uint32_t> keep;
+  keep.reserve(p_.size() - out_count);
+  for (std::size_t i = 0; i < p_.size(); ++i) {
+    if (outside(p_.position[i])) {
+      ++removed_;
+      removed_mass_ += 1.0 / p_.inv_mass[i];
+    } else {
+      keep.push_back(static_cast<std::uint32_t>(i));
+    }
+  }
+  p_.for_each_field([&](const char*, auto& field) {
+    std::remove_reference_t<decltype(field)> kept(keep.size());
+    for (std::size_t k = 0; k < keep.size(); ++k) kept[k] = field[keep[k]];
+    field.swap(kept);
+  });
+  std::vector<ContactHistory> wh(keep.size() * nw);
+  std::vector<std::uint8_t> wa(keep.size() * nw);
+  for (std::size_t k = 0; k < keep.size(); ++k)
+    for (std::size_t b = 0; b < nw; ++b) {
+      wh[k * nw + b] = wall_hist_[keep[k] * nw + b];
+      wa[k * nw + b] = wall_active_[keep[k] * nw + b];
+    }
+  wall_hist_.swap(wh);
+  wall_active_.swap(wa);
+}
+
+void System::remove_escaped() { rebuild(); }
+
+std::vector<PairHistoryRecord> System::export_pair_history() const {
+  std::vector<PairHistoryRecord> out;
+  for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
+    for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k)
+      if (pair_active_[k] & kPairInContact) out.push_back({p_.id[i], p_.id[pairs_.other[k]], pair_hist_[k]});
+  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) {
+    return pair_key(a.id_a, a.id_b) < pair_key(b.id_a, b.id_b);
+  });
+  return out;
+}
+
+std::vector<WallHistoryRecord> System::export_wall_history() const {
+  std::vector<WallHistoryRecord> out;
+  const std::size_t nw = walls_.size();
+  for (std::size_t i = 0; i < p_.size(); ++i)
+    for (std::size_t b = 0; b < nw; ++b)
+      if (wall_active_[i * nw + b]) out.push_back({p_.id[i], static_cast<std::uint32_t>(b), wall_hist_[i * nw + b]});
+  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) {
+    return a.id != b.id ? a.id < b.id : a.body < b.body;
+  });
+  return out;
+}
+
+void System::import_state(ParticleStore particles, double time_s, std::uint64_t steps, std::uint64_t removed,
+                          double removed_mass_kg, const std::vector<PairHistoryRecord>& pairs,
+                          const std::vector<WallHistoryRecord>& walls) {
+  p_ = std::move(particles);
+  time_ = time_s;
+  steps_ = steps;
+  removed_ = removed;
+  removed_mass_ = removed_mass_kg;
+  const std::size_t n = p_.size(), nw = walls_.size();
+  for (auto& w : walls_) w.update_pose(time_);
+  wall_hist_.assign(n * nw, ContactHistory{});
+  wall_active_.assign(n * nw, 0);
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> by_id(n);
+  for (std::size_t i = 0; i < n; ++i) by_id[i] = {p_.id[i], static_cast<std::uint32_t>(i)};
+  std::sort(by_id.begin(), by_id.end());
+  auto index_of = [&](std::uint64_t id) -> std::int64_t {
+    auto it = std::lower_bound(by_id.begin(), by_id.end(), std::pair<std::uint64_t, std::uint32_t>{id, 0});
+    return it != by_id.end() && it->first == id ? it->second : -1;
+  };
+  for (const WallHistoryRecord& w : walls) {
+    const std::int64_t i = index_of(w.id);
+    if (i < 0 || w.body >= nw) throw std::invalid_argument("checkpoint: wall history of an unknown particle or body");
+    wall_hist_[static_cast<std::size_t>(i) * nw + w.body] = w.history;
+    wall_active_[static_cast<std::size_t>(i) * nw + w.body] = 1;
+  }
+  // Pair histories enter through the same id merge as at a rebuild: an empty old list plus these records.
+  pairs_ = PairList{};
+  pair_hist_.clear();
+  pair_active_.clear();
+  rebuild();
+  std::vector<std::pair<std::uint64_t, std::size_t>> keys;
+  for (std::size_t r = 0; r < pairs.size(); ++r) keys.push_back({pair_key(pairs[r].id_a, pairs[r].id_b), r});
+  std::sort(keys.begin(), keys.end());
+  for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
+    for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
+      const std::uint64_t key = pair_key(p_.id[i], p_.id[pairs_.other[k]]);
+      auto it = std::lower_bound(keys.begin(), keys.end(), std::pair<std::uint64_t, std::size_t>{key, 0});
+      if (it != keys.end() && it->first == key) {
+        pair_hist_[k] = pairs[it->second].history;
+        pair_active_[k] = kPairInContact;
+      }
+    }
 }
 
 std::size_t System::contact_count() const {

@@ -52,6 +52,18 @@ struct WallLoad {
   Vec3 torque{};  // about the body's centre [N m]
 };
 
+// Contact history keyed by stable ids: what a checkpoint stores (the pair list itself is rebuilt on load;
+// trajectories do not depend on when the list is rebuilt).
+struct PairHistoryRecord {
+  std::uint64_t id_a = 0, id_b = 0;  // id_a: the owner (larger particle; ties: smaller id)
+  ContactHistory history;
+};
+struct WallHistoryRecord {
+  std::uint64_t id = 0;
+  std::uint32_t body = 0;
+  ContactHistory history;
+};
+
 class System {
  public:
   // Validates the model against the particles (periodic lengths vs the neighbour reach, ids < 2^32).
@@ -83,11 +95,22 @@ class System {
   void set_gravity(Vec3 g) { model_.gravity = g; }
   void set_reorder_every(int n) { model_.reorder_every = n; }
 
+  // Checkpoint support: the contact histories by id, and their restoration (forces a rebuild at the next step).
+  std::vector<PairHistoryRecord> export_pair_history() const;
+  std::vector<WallHistoryRecord> export_wall_history() const;
+  void import_state(ParticleStore particles, double time_s, std::uint64_t steps, std::uint64_t removed,
+                    double removed_mass_kg, const std::vector<PairHistoryRecord>& pairs,
+                    const std::vector<WallHistoryRecord>& walls);
+  // Removes particles that left the domain now (normally done at rebuilds), so a finished run's particle set does
+  // not depend on when its last rebuild happened.
+  void remove_escaped();
+
   // Pair history access for tests: the history of the pair of stable ids (a, b), or nullptr.
   const ContactHistory* pair_history(std::uint64_t id_a, std::uint64_t id_b) const;
 
  private:
   void rebuild();
+  void remove_escaped_particles();
   void refresh_wall_candidates();
   void compute_forces(bool update_history);
   template <bool kT, bool kR, bool kA>
