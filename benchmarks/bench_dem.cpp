@@ -49,6 +49,7 @@ int main(int argc, char** argv) {
   int n = 42000, threads = 1;
   long steps = 0;
   bool header = true;
+  int rebuild_every = 0;
   app.add_option("--data", data_dir, "folder with init_<N>.csv and dense_<N>.csv");
   app.add_option("--scene", scene, "settle | dense")->check(CLI::IsMember({"settle", "dense"}));
   app.add_option("--law", law, "base | coh | base-noadhesion-build")->check(CLI::IsMember({"base", "coh"}));
@@ -56,6 +57,7 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "threads");
   app.add_option("--steps", steps, "steps (default: 20000 settle, 10000 dense, as the peers)");
   app.add_flag("!--no-header", header, "omit the CSV header");
+  app.add_option("--rebuild-every", rebuild_every, "force a neighbour rebuild every N steps (rebuild cost)");
   CLI11_PARSE(app, argc, argv);
   if (steps <= 0) steps = scene == "settle" ? 20000 : 10000;
   const std::string file = data_dir + "/" + (scene == "settle" ? "init_" : "dense_") + std::to_string(n) + ".csv";
@@ -82,7 +84,10 @@ int main(int argc, char** argv) {
   Device dev(threads);
   System sys(dev, model, load_csv(file), {floor});
   const auto t0 = std::chrono::steady_clock::now();
-  sys.run(static_cast<std::uint64_t>(steps));
+  for (long s = 0; s < steps; ++s) {
+    if (rebuild_every > 0 && s % rebuild_every == 0) sys.invalidate_neighbors();
+    sys.step();
+  }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double ps = static_cast<double>(sys.particles().size()) * static_cast<double>(steps) / wall;
   const KernelTimers& t = sys.timers();
@@ -90,6 +95,7 @@ int main(int argc, char** argv) {
     std::printf("scene,law,N,threads,steps,wall_s,particle_steps_per_s,per_core,pairs,contacts,rebuilds,"
                 "t_integrate,t_binning,t_sort_reorder,t_neighbor_build,t_history_merge,t_pair_forces,"
                 "t_wall_gather_kick\n");
+  if (rebuild_every > 0) law += "-rebuild" + std::to_string(rebuild_every);
   std::printf("%s,%s,%d,%d,%ld,%.3f,%.4g,%.4g,%zu,%zu,%llu,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", scene.c_str(),
               law.c_str(), n, threads, steps, wall, ps, ps / threads, sys.pair_count(), sys.contact_count(),
               static_cast<unsigned long long>(sys.rebuilds()), t.integrate, t.binning, t.sort_reorder,

@@ -79,12 +79,17 @@ void CellList::bin(Device& dev, std::span<const Vec3> x, std::span<const double>
   int bits = 1;
   while (bits < 64 && (std::uint64_t{1} << bits) < cells) ++bits;
   dev.sort_pairs(keys_, order_, bits);
-  cell_start_.assign(cells, 0);
-  cell_end_.assign(cells, 0);
-  dev.launch("cells.bounds_of_cells", n, [&](std::size_t k) {
+  // cell_start_[c] = the first sorted position whose key is >= c, for every cell (empty ones too), so the
+  // particles of consecutive cells along x form one contiguous range [cell_start_[a], cell_start_[b + 1]).
+  cell_start_.resize(cells + 1);
+  if (n == 0) std::fill(cell_start_.begin(), cell_start_.end(), 0u);
+  dev.launch("cells.starts", n, [&](std::size_t k) {
     const std::uint64_t key = keys_[k];
-    if (k == 0 || keys_[k - 1] != key) cell_start_[key] = static_cast<std::uint32_t>(k);
-    if (k + 1 == n || keys_[k + 1] != key) cell_end_[key] = static_cast<std::uint32_t>(k + 1);
+    const std::uint64_t from = k == 0 ? 0 : keys_[k - 1] + 1;
+    if (k == 0 || keys_[k - 1] != key)
+      for (std::uint64_t c = from; c <= key; ++c) cell_start_[c] = static_cast<std::uint32_t>(k);
+    if (k + 1 == n)
+      for (std::uint64_t c = key + 1; c <= cells; ++c) cell_start_[c] = static_cast<std::uint32_t>(n);
   }, 4096);
 }
 
@@ -97,9 +102,7 @@ void CellList::build_pairs(Device& dev, std::span<const Vec3> x, std::span<const
                            PairList& out) {
   const std::size_t n = x.size();
   const std::array<double, 3> period{box.length.x, box.length.y, box.length.z};
-  const std::array<double, 3> inv_period{box.periodic[0] ? 1.0 / box.length.x : 0.0,
-                                         box.periodic[1] ? 1.0 / box.length.y : 0.0,
-                                         box.periodic[2] ? 1.0 / box.length.z : 0.0};
+  const std::array<double, 3> half_period{0.5 * box.length.x, 0.5 * box.length.y, 0.5 * box.length.z};
   // visit(i, f): f(j) for every j owned by i within reach.
   auto visit = [&](std::size_t i, auto&& f) {
     const Vec3 xi = x[i];
@@ -129,34 +132,53 @@ void CellList::build_pairs(Device& dev, std::span<const Vec3> x, std::span<const
       if (!box.periodic[a] || all[a]) return c;
       return c < 0 ? c + n_[a] : (c >= n_[a] ? c - n_[a] : c);
     };
+    // Sorted positions [b, e) of the particles in cells cx in [x0, x1] of one row (x0 <= x1, no wrap).
+    auto scan = [&](std::int64_t row, std::int64_t x0, std::int64_t x1) {
+      for (std::uint32_t k = cell_start_[row + x0], e = cell_start_[row + x1 + 1]; k < e; ++k) {
+        const std::uint32_t j = order_[k];
+        const double rj = radius[j];
+        if (rj > ri || (rj == ri && id[j] <= idi)) continue;  // owned by j (or j == i)
+        double dx = x[j].x - xi.x, dy = x[j].y - xi.y, dz = x[j].z - xi.z;
+        // positions are wrapped into the box: one minimum-image correction suffices
+        if (box.periodic[0]) dx = dx > half_period[0] ? dx - period[0] : (dx < -half_period[0] ? dx + period[0] : dx);
+        if (box.periodic[1]) dy = dy > half_period[1] ? dy - period[1] : (dy < -half_period[1] ? dy + period[1] : dy);
+        if (box.periodic[2]) dz = dz > half_period[2] ? dz - period[2] : (dz < -half_period[2] ? dz + period[2] : dz);
+        const double cut = ri + rj + extra_reach;
+        if (dx * dx + dy * dy + dz * dz < cut * cut) f(j);
+      }
+    };
     for (std::int64_t cz = c0[2]; cz <= c1[2]; ++cz) {
       const std::int64_t wz = wrap(cz, 2);
       for (std::int64_t cy = c0[1]; cy <= c1[1]; ++cy) {
         const std::int64_t row = (wz * n_[1] + wrap(cy, 1)) * n_[0];
-        for (std::int64_t cx = c0[0]; cx <= c1[0]; ++cx) {
-          const std::uint64_t cell = static_cast<std::uint64_t>(row + wrap(cx, 0));
-          for (std::uint32_t k = cell_start_[cell], e = cell_end_[cell]; k < e; ++k) {
-            const std::uint32_t j = order_[k];
-            const double rj = radius[j];
-            if (rj > ri || (rj == ri && id[j] <= idi)) continue;  // owned by j (or j == i)
-            double dx = x[j].x - xi.x, dy = x[j].y - xi.y, dz = x[j].z - xi.z;
-            if (box.periodic[0]) dx -= period[0] * std::nearbyint(dx * inv_period[0]);
-            if (box.periodic[1]) dy -= period[1] * std::nearbyint(dy * inv_period[1]);
-            if (box.periodic[2]) dz -= period[2] * std::nearbyint(dz * inv_period[2]);
-            const double cut = ri + rj + extra_reach;
-            if (dx * dx + dy * dy + dz * dz < cut * cut) f(j);
-          }
+        if (c0[0] < 0) {  // periodic x, the stencil wraps below 0
+          scan(row, c0[0] + n_[0], n_[0] - 1);
+          scan(row, 0, c1[0]);
+        } else if (c1[0] >= n_[0]) {  // wraps above n - 1
+          scan(row, c0[0], n_[0] - 1);
+          scan(row, 0, c1[0] - n_[0]);
+        } else {
+          scan(row, c0[0], c1[0]);
         }
       }
     }
   };
+  // One search pass: fixed blocks of particles (independent of the thread count) collect their rows into
+  // block-local buffers, then the rows are copied into place after a scan of the counts.
+  constexpr std::size_t kBlock = 256;
+  const std::size_t blocks = (n + kBlock - 1) / kBlock;
+  std::vector<std::vector<std::uint32_t>> found(blocks);
   out.row_start.assign(n + 1, 0);
   scratch_.assign(n, 0);
-  dev.launch("pairs.count", n, [&](std::size_t i) {
-    std::uint32_t c = 0;
-    visit(i, [&](std::uint32_t) { ++c; });
-    scratch_[i] = c;
-  }, 64);
+  dev.launch("pairs.search", blocks, [&](std::size_t blk) {
+    std::vector<std::uint32_t>& buf = found[blk];
+    buf.reserve(kBlock * 8);
+    for (std::size_t i = blk * kBlock, e = std::min(n, (blk + 1) * kBlock); i < e; ++i) {
+      const std::size_t before = buf.size();
+      visit(i, [&](std::uint32_t j) { buf.push_back(j); });
+      scratch_[i] = static_cast<std::uint32_t>(buf.size() - before);
+    }
+  }, 1);
   const std::uint64_t total = dev.exclusive_scan(scratch_, std::span(out.row_start).first(n));
   out.row_start[n] = static_cast<std::uint32_t>(total);
   out.other.resize(total);
@@ -164,10 +186,13 @@ void CellList::build_pairs(Device& dev, std::span<const Vec3> x, std::span<const
   // order, so the force sums do not depend on how the particles are indexed (reordering is invisible).
   std::vector<std::uint64_t> rev_keys(total);
   out.rev_pair.resize(total);
-  dev.launch("pairs.fill", n, [&](std::size_t i) {
-    const std::uint32_t begin = out.row_start[i];
-    std::uint32_t k = begin;
-    visit(i, [&](std::uint32_t j) { out.other[k++] = j; });
+  dev.launch("pairs.fill", blocks, [&](std::size_t blk) {
+    const std::size_t first = blk * kBlock;
+    std::copy(found[blk].begin(), found[blk].end(), out.other.begin() + out.row_start[first]);
+    std::vector<std::uint32_t>().swap(found[blk]);
+  }, 1);
+  dev.launch("pairs.sort_rows", n, [&](std::size_t i) {
+    const std::uint32_t begin = out.row_start[i], k = out.row_start[i + 1];
     for (std::uint32_t a = begin + 1; a < k; ++a) {  // insertion sort by id: rows are short
       const std::uint32_t j = out.other[a];
       std::uint32_t b = a;

@@ -47,7 +47,7 @@ class CellList {
   void build_pairs(Device& dev, std::span<const Vec3> x, std::span<const double> radius,
                    std::span<const std::uint64_t> id, const PeriodicBox& box, double extra_reach, PairList& out);
   double cell_size(int axis) const { return 1.0 / inv_cell_[axis]; }
-  std::size_t cell_count() const { return cell_start_.size(); }
+  std::size_t cell_count() const { return cell_start_.empty() ? 0 : cell_start_.size() - 1; }
 
  private:
   std::array<std::int64_t, 3> n_{};
@@ -55,8 +55,7 @@ class CellList {
   Vec3 lo_{};
   std::vector<std::uint64_t> keys_;
   std::vector<std::uint32_t> order_;       // particle index at each sorted position
-  std::vector<std::uint32_t> cell_start_;  // sorted positions [cell_start, cell_end) of each cell
-  std::vector<std::uint32_t> cell_end_;
+  std::vector<std::uint32_t> cell_start_;  // [cells + 1]: first sorted position with a key >= the cell
   std::vector<std::uint32_t> scratch_;
 };
 

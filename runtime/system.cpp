@@ -104,17 +104,26 @@ void System::step() {
   // Positions are wrapped into the periodic box at every drift (not only at rebuilds), so a trajectory does
   // not depend on when the neighbour list happened to be rebuilt.
   const PeriodicBox& box = model_.box;
+  std::atomic<std::uint64_t> nan_id{UINT64_MAX};
   const double max_d2 = dev_.reduce("integrate.kick_drift", n, 0.0, [&](std::size_t i) {
     half_kick(p_.velocity[i], p_.angular_velocity[i], p_.force[i], p_.torque[i], g, p_.inv_mass[i],
               p_.inv_inertia[i], half);
     Vec3& x = p_.position[i];
     drift(x, p_.velocity[i], dt);
+    if (!is_finite(x) || !is_finite(p_.velocity[i]) || !is_finite(p_.angular_velocity[i]))
+      FaultFlags::record(nan_id, p_.id[i]);
     if (box.periodic[0]) x.x = wrap_periodic(x.x, box.lo.x, box.length.x);
     if (box.periodic[1]) x.y = wrap_periodic(x.y, box.lo.y, box.length.y);
     if (box.periodic[2]) x.z = wrap_periodic(x.z, box.lo.z, box.length.z);
     const Vec3 d = x - x_at_rebuild_[i];
     return norm2(Vec3{box.min_image(d.x, 0), box.min_image(d.y, 1), box.min_image(d.z, 2)});
   }, [](double a, double b) { return std::max(a, b); });
+  if (const std::uint64_t bad = nan_id.load(); bad != UINT64_MAX) {
+    std::ostringstream os;
+    os << "step " << steps_ + 1 << ", t = " << time_ + dt << " s: particle id " << bad
+       << ": NaN or Inf in position or velocity; likely cause: time step too large for the contact stiffness";
+    throw NumericalFailure(os.str());
+  }
   time_ += dt;
   ++steps_;
   // A wall that moved half a skin since the candidates were found invalidates them (not the pair list).
@@ -204,7 +213,7 @@ void System::pair_forces() {
         continue;
       }
       double dist = std::sqrt(dist2);
-      if (!(dist > 0.0)) {  // coincident centres: push apart along +z rather than divide by zero
+      if (dist2 == 0.0) {  // coincident centres: push apart along +z rather than divide by zero
         d = {0.0, 0.0, std::numeric_limits<double>::min()};
         dist = std::numeric_limits<double>::min();
       }
@@ -382,20 +391,34 @@ void System::rebuild() {
   cells_.build_pairs(dev_, p_.position, p_.radius, p_.id, box, extra, pairs_);
   timers_.neighbor_build += seconds_since(t0);
   t0 = Clock::now();
-  // 5. Carry the histories over: each new pair looks its key up in the sorted old keys (a merge by
-  //    binary search; ownership depends only on radius and id, so a pair keeps its orientation).
+  // 5. Carry the histories over by a merge on stable ids: the sorted old keys (id_lo, id_hi) are indexed by
+  //    id_lo (direct addressing: ids are dense), so a new pair scans the two or three old contacts of its lower
+  //    id. Ownership depends only on radius and id, so a pair keeps its orientation.
   const std::size_t np = pairs_.pairs();
   pair_hist_.assign(np, ContactHistory{});
   pair_active_.assign(np, 0);
   if (!old_keys.empty()) {
+    const std::uint64_t max_lo = old_keys.back() >> 32;
+    std::vector<std::uint32_t> start(max_lo + 2, 0);
+    const std::size_t nk = old_keys.size();
+    dev_.launch("rebuild.history_index", nk, [&](std::size_t q) {
+      const std::uint64_t lo = old_keys[q] >> 32;
+      const std::uint64_t prev = q == 0 ? 0 : (old_keys[q - 1] >> 32) + 1;
+      if (q == 0 || (old_keys[q - 1] >> 32) != lo)
+        for (std::uint64_t c = prev; c <= lo; ++c) start[c] = static_cast<std::uint32_t>(q);
+      if (q + 1 == nk) start[max_lo + 1] = static_cast<std::uint32_t>(nk);
+    }, 4096);
     dev_.launch("rebuild.history_merge", n, [&](std::size_t i) {
       for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
         const std::uint64_t key = pair_key(p_.id[i], p_.id[pairs_.other[k]]);
-        auto it = std::lower_bound(old_keys.begin(), old_keys.end(), key);
-        if (it != old_keys.end() && *it == key) {
-          pair_hist_[k] = old_hist[old_index[it - old_keys.begin()]];
-          pair_active_[k] = kPairInContact;
-        }
+        const std::uint64_t lo = key >> 32;
+        if (lo > max_lo) continue;
+        for (std::uint32_t q = start[lo], e = start[lo + 1]; q < e; ++q)
+          if (old_keys[q] == key) {
+            pair_hist_[k] = old_hist[old_index[q]];
+            pair_active_[k] = kPairInContact;
+            break;
+          }
       }
     }, 256);
   }

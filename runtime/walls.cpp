@@ -27,9 +27,7 @@ void WallBody::refresh_view() {
 }
 
 void WallBody::update_pose(double t) {
-  if (view_.vertices.data() != vertices.data() || view_.vertices.size() != vertices.size() ||
-      (shape == WallShape::PlaneZ) != (view_.kind == walls::ShapeKind::HalfPlane))
-    refresh_view();
+  refresh_view();  // cheap (O(vertices)), and always consistent with the shape fields
   walls::BodyState s{centre0, 0.0, {}, 0.0};
   if (t >= motion_start_s) {
     if (motion_kind == WallMotionKind::Tool) s = walls::body_state(motion, centre0, t - motion_start_s);
