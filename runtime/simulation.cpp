@@ -7,6 +7,7 @@
 #include <numbers>
 #include <sstream>
 
+#include "runtime/checkpoint.hpp"
 #include "runtime/io/h5file.hpp"
 #include "runtime/io/json.hpp"
 #include "runtime/io/xdmf.hpp"
@@ -419,6 +420,15 @@ void Simulation::Impl::sample() {
 
 void Simulation::Impl::step_once() {
   sys->step();
+  // Escaped particles go on the step they leave, not at the next rebuild: a particle may still touch others when
+  // it crosses the bound, and rebuild times differ between a resumed and an uninterrupted run.
+  {
+    const Vec3 lo = sys->model().keep_lo, hi = sys->model().keep_hi;
+    bool out = false;
+    for (const Vec3& x : sys->particles().position)
+      out = out || !(x.x >= lo.x && x.x <= hi.x && x.y >= lo.y && x.y <= hi.y && x.z >= lo.z && x.z <= hi.z);
+    if (out) sys->remove_escaped();
+  }
   sample();
   // The pile must still exist when the tool passes the end of the quality window.
   if (stage == Stage::Spread && !pile_checked && !tool_bodies.empty()) {
@@ -702,6 +712,81 @@ void Simulation::write_result(const std::string& dir) const {
   f.commit();
   if (!m.snapshots.empty()) write_particle_series_xdmf_for(dir + "/particles.xdmf", dir + "/result.h5");
   summary.write(dir + "/summary.json");
+}
+
+// ---- checkpoint support: the Impl state out and in (the file itself is runtime/checkpoint.cpp) ----
+
+SimulationState Simulation::export_state() const {
+  const Impl& m = *impl_;
+  const System& sys = *m.sys;
+  SimulationState s;
+  s.scene_text = m.spec.source_text;
+  s.scene_source = m.spec.source_path;
+  s.dt_s = m.info.dt_s;
+  s.particles_initial = m.info.particles;
+  s.state_hash = sys.state_hash();
+  s.particles = sys.particles();
+  s.time_s = sys.time_s();
+  s.steps = sys.steps_done();
+  s.removed = sys.removed_count();
+  s.removed_mass_kg = sys.removed_mass_kg();
+  s.pair_history = sys.export_pair_history();
+  s.wall_history = sys.export_wall_history();
+  s.stage = static_cast<int>(m.stage);
+  s.stage_start_s = m.stage_start_s;
+  s.stage_start_step = m.stage_start_step;
+  s.next_sample_s = m.next_sample_s;
+  s.next_snapshot_s = m.next_snapshot_s;
+  s.status = m.status;
+  s.status.wall_time_s = m.wall_time_s;
+  s.pile_checked = m.pile_checked;
+  for (const WallBody& w : sys.walls()) {
+    s.wall_motion_start_s.push_back(w.motion_start_s);
+    s.wall_enabled.push_back(w.enabled ? 1 : 0);
+  }
+  s.series = m.series;
+  for (const Impl::Snapshot& snap : m.snapshots)
+    s.snapshots.push_back({snap.time_s, snap.position, snap.velocity, snap.radius, snap.id});
+  return s;
+}
+
+void Simulation::import_state(const SimulationState& s) {
+  Impl& m = *impl_;
+  auto refuse = [](const std::string& why) { throw CheckpointError("checkpoint does not fit this scene: " + why); };
+  if (s.scene_text != m.spec.source_text) refuse("the scene text differs");
+  if (s.dt_s != m.info.dt_s) refuse("the time step differs (the scene was changed after parsing?)");
+  if (s.particles_initial != m.info.particles) refuse("the initial particle count differs");
+  if (s.wall_motion_start_s.size() != m.sys->walls().size() || s.wall_enabled.size() != m.sys->walls().size() ||
+      s.series.size() != m.series.size())
+    refuse("the number of wall bodies differs");
+  if (s.stage < 0 || s.stage > static_cast<int>(Stage::Done)) refuse("unknown stage");
+  for (std::uint32_t mat : s.particles.material)
+    if (mat >= m.spec.materials.size()) refuse("a particle's material index is out of range");
+  auto& walls = m.sys->mutable_walls();
+  for (std::size_t b = 0; b < walls.size(); ++b) {
+    walls[b].motion_start_s = s.wall_motion_start_s[b];
+    walls[b].enabled = s.wall_enabled[b] != 0;
+  }
+  try {
+    m.sys->import_state(s.particles, s.time_s, s.steps, s.removed, s.removed_mass_kg, s.pair_history,
+                        s.wall_history);  // also updates the wall poses to time_s
+  } catch (const std::invalid_argument& e) {
+    refuse(e.what());
+  }
+  m.stage = static_cast<Stage>(s.stage);
+  m.stage_start_s = s.stage_start_s;
+  m.stage_start_step = s.stage_start_step;
+  m.next_sample_s = s.next_sample_s;
+  m.next_snapshot_s = s.next_snapshot_s;
+  m.status = s.status;
+  m.wall_time_s = s.status.wall_time_s;
+  m.pile_checked = s.pile_checked;
+  m.series = s.series;
+  m.snapshots.clear();
+  for (const SimulationState::Snapshot& snap : s.snapshots)
+    m.snapshots.push_back({snap.time_s, snap.position, snap.velocity, snap.radius, snap.id});
+  if (m.sys->state_hash() != s.state_hash)
+    throw CheckpointError("checkpoint is inconsistent: the restored state's hash differs from the saved one");
 }
 
 }  // namespace spreadsim

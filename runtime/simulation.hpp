@@ -13,6 +13,8 @@
 
 namespace spreadsim {
 
+struct SimulationState;  // runtime/checkpoint.hpp
+
 enum class Stage { Fill, Settle, Piston, Spread, FinalSettle, FixedSteps, Done };
 const char* stage_name(Stage s);
 
@@ -90,6 +92,16 @@ class Simulation {
   PackingField evaluate_packing() const;
   // Writes DIR/result.h5 and DIR/summary.json (atomically). Creates DIR.
   void write_result(const std::string& dir) const;
+
+  // Checkpoints (layout in runtime/checkpoint.hpp; defined in checkpoint.cpp). write_checkpoint: the whole run
+  // state to PATH, atomically; it reads the state only. load_checkpoint: replaces this simulation's state (its
+  // scene text must be the checkpoint's). from_checkpoint: the simulation a checkpoint holds, its scene re-parsed
+  // from the file. Both throw CheckpointError (a std::runtime_error) on a corrupt, foreign or inconsistent file.
+  void write_checkpoint(const std::string& path) const;
+  void load_checkpoint(const std::string& path);
+  static std::unique_ptr<Simulation> from_checkpoint(const std::string& path, int threads = 0);
+  SimulationState export_state() const;
+  void import_state(const SimulationState& state);  // throws CheckpointError if it does not fit this scene
 
  private:
   struct Impl;

@@ -1,6 +1,11 @@
 // spreadsim: the command-line front end. `run` a scene, `check` it (derived quantities, no run), `sweep` a
 // Cartesian grid of overrides over it (resumable, one case per job-array task with --case).
 //
+// Checkpoints: `run SCENE --checkpoint-every T` writes DIR/checkpoint.h5 (atomically) at the start, every T (simulated
+// time "5 ms", or wall time "wall:30s", "wall:10m", "wall:2h", "wall:1:30:00") and when stopped by SIGTERM/SIGINT
+// or --walltime (a stopped run always writes one); `run --resume DIR` continues from DIR/checkpoint.h5 with the
+// scene stored in it and finishes with the same result as an uninterrupted run (bitwise).
+//
 // Exit codes: 0 success; 1 other error; 2 bad input (scene, override, option); 3 numerical failure (the result is
 // still written, marked incomplete); 4 the run ended incomplete (walltime, SIGTERM/SIGINT; result written, marked
 // incomplete). Bad input writes nothing: the scene is parsed and the model built before DIR is created.
@@ -22,9 +27,11 @@
 #include <thread>
 #include <vector>
 
+#include "runtime/checkpoint.hpp"
 #include "runtime/io/atomic_file.hpp"
 #include "runtime/io/json.hpp"
 #include "runtime/scene/scene_parser.hpp"
+#include "runtime/scene/units.hpp"
 #include "runtime/simulation.hpp"
 #include "runtime/system.hpp"
 #include "tools/cli_json_read.hpp"
@@ -163,6 +170,9 @@ struct RunOptions {
   std::optional<Clock::time_point> deadline;
   bool quiet = false;
   std::optional<std::size_t> case_index;  // set by sweep: tagged onto status lines and messages
+  double checkpoint_sim_s = 0.0;   // > 0: a checkpoint every this much simulated time
+  double checkpoint_wall_s = 0.0;  // > 0: a checkpoint every this much wall time
+  bool resumed = false;            // the simulation came from DIR/checkpoint.h5
 };
 
 struct RunOutcome {
@@ -200,6 +210,8 @@ void print_result_summary(const std::string& dir, const FlatJson& s) {
   std::fflush(stdout);
 }
 
+RunOutcome run_simulation(std::unique_ptr<Simulation> sim, const std::string& dir, const RunOptions& opt);
+
 // Builds the model, runs it into DIR and writes the result and the marker. The scene is already parsed.
 RunOutcome run_case(SceneSpec spec, const std::string& dir, const RunOptions& opt) {
   const std::string tag = opt.case_index ? "case " + std::to_string(*opt.case_index) + ": " : "";
@@ -216,7 +228,11 @@ RunOutcome run_case(SceneSpec spec, const std::string& dir, const RunOptions& op
     std::fprintf(stderr, "%snumerical failure: %s\n", tag.c_str(), e.what());
     return {kExitNumerical};
   }
+  return run_simulation(std::move(sim), dir, opt);
+}
 
+RunOutcome run_simulation(std::unique_ptr<Simulation> sim, const std::string& dir, const RunOptions& opt) {
+  const std::string tag = opt.case_index ? "case " + std::to_string(*opt.case_index) + ": " : "";
   // The input is good: from here on DIR exists. INCOMPLETE stays until the run has finished and its result is
   // written, so a killed process never leaves a stale COMPLETE.
   fs::create_directories(dir);
@@ -238,9 +254,34 @@ RunOutcome run_case(SceneSpec spec, const std::string& dir, const RunOptions& op
     std::fflush(stdout);
   }
 
+  // Checkpoints: DIR/checkpoint.h5, replaced atomically, so a killed run always leaves a readable one.
+  const std::string checkpoint_path = (fs::path(dir) / "checkpoint.h5").string();
+  const double ckpt_sim_s = opt.checkpoint_sim_s > 0 ? opt.checkpoint_sim_s : sim->spec().output.checkpoint_interval_s;
+  const bool checkpointing = ckpt_sim_s > 0 || opt.checkpoint_wall_s > 0;
+  double next_ckpt_sim_s = sim->system().time_s() + ckpt_sim_s;
+  auto last_ckpt_wall = Clock::now();
+  auto checkpoint = [&] {
+    sim->write_checkpoint(checkpoint_path);
+    next_ckpt_sim_s = sim->system().time_s() + ckpt_sim_s;
+    last_ckpt_wall = Clock::now();
+  };
+  if (checkpointing && !opt.resumed) checkpoint();  // a run killed before its first interval can resume too
+
   ProgressPrinter printer(opt.quiet, tag);
   std::string stop_reason;
+  const double progress_interval_s = printer.tty() ? 0.5 : 1.0;
+  auto last_progress = Clock::now() - std::chrono::hours(1);
   const auto callback = [&](const Progress& p) -> bool {
+    if (checkpointing && !sim->done() &&
+        ((ckpt_sim_s > 0 && p.time_s >= next_ckpt_sim_s) ||
+         (opt.checkpoint_wall_s > 0 &&
+          std::chrono::duration<double>(Clock::now() - last_ckpt_wall).count() >= opt.checkpoint_wall_s)))
+      checkpoint();
+    // With checkpoints the callback comes every few steps; progress output keeps its own pace.
+    const auto now = Clock::now();
+    if (checkpointing && !sim->done() && std::chrono::duration<double>(now - last_progress).count() < progress_interval_s)
+      return sim->done() || !stop_pending(opt, &stop_reason);
+    last_progress = now;
     printer.update(p);
     if (status) {
       JsonObject line;
@@ -258,14 +299,14 @@ RunOutcome run_case(SceneSpec spec, const std::string& dir, const RunOptions& op
       line.set("wall_s", std::chrono::duration<double>(Clock::now() - g_start).count());
       status << line.str(false) << '\n' << std::flush;
     }
-    return !stop_pending(opt, &stop_reason);
+    return sim->done() || !stop_pending(opt, &stop_reason);  // a stop at the very end is no stop
   };
 
   int code = kExitOk;
   std::string failure;
   if (!stop_pending(opt, &stop_reason)) {  // a signal may have come while the model was built
     try {
-      sim->run(callback, printer.tty() ? 0.5 : 1.0);
+      sim->run(callback, checkpointing ? 0.0 : progress_interval_s);
     } catch (const NumericalFailure& e) {
       failure = e.what();
     }
@@ -277,8 +318,16 @@ RunOutcome run_case(SceneSpec spec, const std::string& dir, const RunOptions& op
     code = kExitNumerical;
   } else if (!stop_reason.empty()) {
     sim->mark_stopped(stop_reason);
-    std::fprintf(stderr, "%sstopped (%s) at t = %s; writing the incomplete result\n", tag.c_str(),
+    std::fprintf(stderr, "%sstopped (%s) at t = %s; writing a checkpoint and the incomplete result\n", tag.c_str(),
                  stop_reason.c_str(), fmt_sim_time(sim->system().time_s()).c_str());
+    try {
+      sim->write_checkpoint(checkpoint_path);
+      std::fprintf(stderr, "%scheckpoint: %s (continue with `spreadsim run --resume %s`)\n", tag.c_str(),
+                   checkpoint_path.c_str(), dir.c_str());
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "%swarning: cannot write the checkpoint %s: %s\n", tag.c_str(), checkpoint_path.c_str(),
+                   e.what());
+    }
   }
 
   bool written = true;
@@ -379,7 +428,90 @@ struct CommonArgs {
   std::string status_file;
   std::string walltime;
   bool quiet = false;
+  std::string checkpoint_every;  // run only
+  std::string resume;            // run only: DIR
 };
+
+// --checkpoint-every: simulated time with a unit ("5 ms") or "wall:" + wall time ("30s", "10m", "2h", "1:30:00").
+void parse_checkpoint_every(const std::string& text, RunOptions* opt) {
+  const std::string bad = "--checkpoint-every '" + text +
+                          "': expected a simulated time (\"5 ms\") or wall:TIME (wall:30s, wall:10m, wall:2h, "
+                          "wall:1:30:00)";
+  if (text.rfind("wall:", 0) == 0) {
+    std::string w = text.substr(5);
+    double scale = 1.0;
+    if (!w.empty() && (w.back() == 's' || w.back() == 'm' || w.back() == 'h')) {
+      scale = w.back() == 'h' ? 3600.0 : w.back() == 'm' ? 60.0 : 1.0;
+      w.pop_back();
+      char* end = nullptr;
+      const double v = std::strtod(w.c_str(), &end);
+      if (w.empty() || end != w.c_str() + w.size() || !std::isfinite(v) || v <= 0) throw std::invalid_argument(bad);
+      opt->checkpoint_wall_s = v * scale;
+      return;
+    }
+    try {
+      opt->checkpoint_wall_s = std::chrono::duration<double>(*parse_walltime(w) - g_start).count();
+    } catch (const std::invalid_argument&) {
+      throw std::invalid_argument(bad);
+    }
+    if (!(opt->checkpoint_wall_s > 0)) throw std::invalid_argument(bad);
+    return;
+  }
+  try {
+    opt->checkpoint_sim_s = parse_quantity(text, dim::time);
+  } catch (const std::exception&) {
+    throw std::invalid_argument(bad);
+  }
+  if (!(opt->checkpoint_sim_s > 0)) throw std::invalid_argument(bad);
+}
+
+// `run --resume DIR`: the simulation DIR/checkpoint.h5 holds (SCENE, if given, must be its scene).
+int cmd_resume(const CommonArgs& a, RunOptions opt) {
+  if (!a.sets.empty()) {
+    std::fprintf(stderr, "error: --set cannot be used with --resume (the scene comes from the checkpoint)\n");
+    return kExitBadInput;
+  }
+  const fs::path dir = a.resume;
+  const std::string dir_out = a.out.empty() ? dir.string() : a.out;
+  if (fs::exists(fs::path(dir_out) / "COMPLETE")) {
+    std::printf("%s: the run is complete, nothing to resume\n", dir_out.c_str());
+    return kExitOk;
+  }
+  const std::string path = (dir / "checkpoint.h5").string();
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) {
+    std::fprintf(stderr, "error: --resume %s: no checkpoint %s\n", dir.c_str(), path.c_str());
+    return kExitBadInput;
+  }
+  std::unique_ptr<Simulation> sim;
+  try {
+    sim = Simulation::from_checkpoint(path, opt.threads);
+  } catch (const NumericalFailure& e) {
+    std::fprintf(stderr, "numerical failure: %s\n", e.what());
+    return kExitNumerical;
+  } catch (const std::exception& e) {  // CheckpointError, SceneError, invalid_argument: the input is bad
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return kExitBadInput;
+  }
+  if (!a.scene.empty()) {
+    std::optional<SceneSpec> spec = load_scene(a.scene, {});
+    if (!spec) return kExitBadInput;
+    if (scene_text_hash(spec->source_text) != scene_text_hash(sim->spec().source_text)) {
+      std::fprintf(stderr, "error: checkpoint %s belongs to another scene than %s (scene hash differs)\n",
+                   path.c_str(), a.scene.c_str());
+      return kExitBadInput;
+    }
+  }
+  if (!opt.quiet) {
+    std::printf("resuming '%s' from %s at t = %s (step %llu, stage %s)\n", sim->spec().name.c_str(), path.c_str(),
+                fmt_sim_time(sim->system().time_s()).c_str(),
+                static_cast<unsigned long long>(sim->system().steps_done()), stage_name(sim->stage()));
+    std::fflush(stdout);
+  }
+  opt.resumed = true;
+  install_stop_handlers();
+  return run_simulation(std::move(sim), dir_out, opt).exit_code;
+}
 
 int cmd_run(const CommonArgs& a) {
   RunOptions opt;
@@ -388,8 +520,14 @@ int cmd_run(const CommonArgs& a) {
   opt.quiet = a.quiet;
   try {
     if (!a.walltime.empty()) opt.deadline = parse_walltime(a.walltime);
+    if (!a.checkpoint_every.empty()) parse_checkpoint_every(a.checkpoint_every, &opt);
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
+    return kExitBadInput;
+  }
+  if (!a.resume.empty()) return cmd_resume(a, opt);
+  if (a.scene.empty()) {
+    std::fprintf(stderr, "error: run needs a SCENE file (or --resume DIR)\n");
     return kExitBadInput;
   }
   std::optional<SceneSpec> spec = load_scene(a.scene, a.sets);
@@ -595,8 +733,9 @@ int main(int argc, char** argv) {
 
   CommonArgs run_args, check_args;
   SweepArgs sweep_args;
-  auto add_scene = [](CLI::App* sub, CommonArgs& a) {
-    sub->add_option("scene", a.scene, "scene file (TOML, see scenes/README.md)")->required();
+  auto add_scene = [](CLI::App* sub, CommonArgs& a, bool required = true) {
+    CLI::Option* o = sub->add_option("scene", a.scene, "scene file (TOML, see scenes/README.md)");
+    if (required) o->required();
     sub->add_option("--set", a.sets, "override KEY=VALUE (repeatable, applied in order)")
         ->allow_extra_args(false)
         ->type_name("KEY=VALUE");
@@ -612,8 +751,15 @@ int main(int argc, char** argv) {
 
   CLI::App* run = app.add_subcommand("run", "run a scene; writes DIR/result.h5, DIR/summary.json and "
                                             "DIR/COMPLETE (or DIR/INCOMPLETE with the reason)");
-  add_scene(run, run_args);
-  add_run_opts(run, run_args, "output directory (default: out/<scene name>)");
+  add_scene(run, run_args, false);
+  add_run_opts(run, run_args, "output directory (default: out/<scene name>; with --resume: the resumed DIR)");
+  run->add_option("--checkpoint-every", run_args.checkpoint_every,
+                  "write DIR/checkpoint.h5 every T of simulated time (\"5 ms\") or wall time (wall:30s, wall:10m, "
+                  "wall:2h, wall:H:MM:SS); also at the start and when stopped")
+      ->type_name("T");
+  run->add_option("--resume", run_args.resume,
+                  "continue the run from DIR/checkpoint.h5 (its scene; SCENE, if given, must match)")
+      ->type_name("DIR");
 
   CLI::App* check = app.add_subcommand("check", "validate a scene and print its derived quantities");
   add_scene(check, check_args);

@@ -1,0 +1,337 @@
+#include "runtime/checkpoint.hpp"
+
+#include <cstring>
+#include <type_traits>
+
+#include "runtime/io/h5file.hpp"
+#include "runtime/scene/scene_parser.hpp"
+
+namespace spreadsim {
+
+namespace {
+
+constexpr const char* kOverrideMarker = "\n# Overrides (--set), applied to the scene above:\n";
+constexpr const char* kOverridePrefix = "# --set ";
+
+std::int64_t as_i64(std::uint64_t v) {
+  std::int64_t out;
+  std::memcpy(&out, &v, sizeof out);
+  return out;
+}
+std::uint64_t as_u64(std::int64_t v) {
+  std::uint64_t out;
+  std::memcpy(&out, &v, sizeof out);
+  return out;
+}
+
+void write_history(H5File& f, const std::string& g, const std::vector<ContactHistory>& h) {
+  std::vector<Vec3> ts, rs;
+  std::vector<std::int64_t> tk, rk;
+  for (const ContactHistory& c : h) {
+    ts.push_back(c.tangential.spring);
+    rs.push_back(c.rolling.spring);
+    tk.push_back(c.tangential.stuck);
+    rk.push_back(c.rolling.stuck);
+  }
+  f.write_dataset_vec3(g + "/tangential_spring", ts);
+  f.write_dataset(g + "/tangential_stuck", std::span<const std::int64_t>(tk));
+  f.write_dataset_vec3(g + "/rolling_spring", rs);
+  f.write_dataset(g + "/rolling_stuck", std::span<const std::int64_t>(rk));
+}
+
+std::vector<Vec3> read_vec3(const H5Reader& r, const std::string& path) {
+  const std::vector<double> v = r.read_dataset_double(path);
+  if (v.size() % 3 != 0) throw CheckpointError(path + ": not an N x 3 array");
+  std::vector<Vec3> out(v.size() / 3);
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] = {v[3 * i], v[3 * i + 1], v[3 * i + 2]};
+  return out;
+}
+
+std::vector<ContactHistory> read_history(const H5Reader& r, const std::string& g, std::size_t n) {
+  const std::vector<Vec3> ts = read_vec3(r, g + "/tangential_spring"), rs = read_vec3(r, g + "/rolling_spring");
+  const std::vector<std::int64_t> tk = r.read_dataset_int64(g + "/tangential_stuck"),
+                                  rk = r.read_dataset_int64(g + "/rolling_stuck");
+  if (ts.size() != n || rs.size() != n || tk.size() != n || rk.size() != n)
+    throw CheckpointError(g + ": arrays of different lengths");
+  std::vector<ContactHistory> out(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    out[i].tangential = {ts[i], tk[i] != 0};
+    out[i].rolling = {rs[i], rk[i] != 0};
+  }
+  return out;
+}
+
+}  // namespace
+
+std::uint64_t scene_text_hash(const std::string& text) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : text) h = (h ^ c) * 1099511628211ull;
+  return h;
+}
+
+void split_scene_source(const std::string& source_text, std::string* text, std::vector<std::string>* overrides) {
+  overrides->clear();
+  const std::size_t at = source_text.rfind(kOverrideMarker);
+  if (at == std::string::npos) {
+    *text = source_text;
+    return;
+  }
+  *text = source_text.substr(0, at);
+  std::size_t pos = at + std::strlen(kOverrideMarker);
+  const std::size_t prefix = std::strlen(kOverridePrefix);
+  while (pos < source_text.size()) {
+    const std::size_t nl = source_text.find('\n', pos);
+    const std::string line = source_text.substr(pos, nl == std::string::npos ? std::string::npos : nl - pos);
+    if (line.compare(0, prefix, kOverridePrefix) == 0) overrides->push_back(line.substr(prefix));
+    if (nl == std::string::npos) break;
+    pos = nl + 1;
+  }
+}
+
+void write_checkpoint_file(const std::string& path, const SimulationState& s) {
+  H5File f = H5File::create(path);
+  const std::string c = "/checkpoint";
+  f.create_group(c);
+  f.write_attribute_string(c, "magic", kCheckpointMagic);
+  f.write_attribute_int64(c, "format_version", kCheckpointVersion);
+  f.write_attribute_string(c, "spreadsim_version", SPREADSIM_VERSION);
+  f.write_attribute_string(c, "scene", s.scene_text);
+  f.write_attribute_string(c, "scene_source", s.scene_source);
+  f.write_attribute_int64(c, "scene_hash", as_i64(scene_text_hash(s.scene_text)));
+  f.write_attribute_int64(c, "state_hash", as_i64(s.state_hash));
+  f.write_attribute_string(c, "rng", "none");
+  f.write_attribute_double(c, "dt_s", s.dt_s);
+  f.write_attribute_int64(c, "particles_initial", as_i64(s.particles_initial));
+  f.write_attribute_int64(c, "particles", static_cast<std::int64_t>(s.particles.size()));
+  f.write_attribute_int64(c, "wall_count", static_cast<std::int64_t>(s.wall_motion_start_s.size()));
+  f.write_attribute_double(c, "time_s", s.time_s);
+  f.write_attribute_int64(c, "steps", as_i64(s.steps));
+  f.write_attribute_int64(c, "removed", as_i64(s.removed));
+  f.write_attribute_double(c, "removed_mass_kg", s.removed_mass_kg);
+  f.write_attribute_int64(c, "stage", s.stage);
+  f.write_attribute_double(c, "stage_start_s", s.stage_start_s);
+  f.write_attribute_int64(c, "stage_start_step", as_i64(s.stage_start_step));
+  f.write_attribute_double(c, "next_sample_s", s.next_sample_s);
+  f.write_attribute_double(c, "next_snapshot_s", s.next_snapshot_s);
+  f.write_attribute_int64(c, "complete", s.status.complete);
+  f.write_attribute_string(c, "stop_reason", s.status.stop_reason);
+  f.write_attribute_int64(c, "pile_exhausted", s.status.pile_exhausted);
+  f.write_attribute_int64(c, "pile_checked", s.pile_checked);
+  f.write_attribute_double(c, "wall_time_s", s.status.wall_time_s);
+
+  f.create_group("/particles");
+  s.particles.for_each_field([&](const char* name, const auto& field) {
+    using T = typename std::decay_t<decltype(field)>::value_type;
+    const std::string p = std::string("/particles/") + name;
+    if constexpr (std::is_same_v<T, Vec3>) {
+      f.write_dataset_vec3(p, field);
+    } else if constexpr (std::is_same_v<T, double>) {
+      f.write_dataset(p, std::span<const double>(field));
+    } else {
+      std::vector<std::uint64_t> v(field.begin(), field.end());
+      f.write_dataset(p, std::span<const std::uint64_t>(v));
+    }
+  });
+
+  f.create_group("/walls");
+  f.write_dataset("/walls/motion_start_s", std::span<const double>(s.wall_motion_start_s));
+  std::vector<std::int64_t> en(s.wall_enabled.begin(), s.wall_enabled.end());
+  f.write_dataset("/walls/enabled", std::span<const std::int64_t>(en));
+
+  {
+    std::vector<std::uint64_t> a, b;
+    std::vector<ContactHistory> h;
+    for (const PairHistoryRecord& r : s.pair_history) {
+      a.push_back(r.id_a);
+      b.push_back(r.id_b);
+      h.push_back(r.history);
+    }
+    f.create_group("/history/pairs");
+    f.write_dataset("/history/pairs/id_a", std::span<const std::uint64_t>(a));
+    f.write_dataset("/history/pairs/id_b", std::span<const std::uint64_t>(b));
+    write_history(f, "/history/pairs", h);
+  }
+  {
+    std::vector<std::uint64_t> id, body;
+    std::vector<ContactHistory> h;
+    for (const WallHistoryRecord& r : s.wall_history) {
+      id.push_back(r.id);
+      body.push_back(r.body);
+      h.push_back(r.history);
+    }
+    f.create_group("/history/walls");
+    f.write_dataset("/history/walls/id", std::span<const std::uint64_t>(id));
+    f.write_dataset("/history/walls/body", std::span<const std::uint64_t>(body));
+    write_history(f, "/history/walls", h);
+  }
+
+  f.create_group("/series");
+  f.write_attribute_int64("/series", "count", static_cast<std::int64_t>(s.series.size()));
+  for (std::size_t b = 0; b < s.series.size(); ++b) {
+    const ToolSeries& t = s.series[b];
+    const std::string g = "/series/" + std::to_string(b);
+    f.create_group(g);
+    f.write_attribute_string(g, "name", t.name);
+    f.write_dataset(g + "/time_s", std::span<const double>(t.time_s));
+    f.write_dataset_vec3(g + "/force_n", t.force_n);
+    f.write_dataset_vec3(g + "/torque_nm", t.torque_nm);
+    f.write_dataset_vec3(g + "/position_m", t.position_m);
+  }
+
+  f.create_group("/snapshots");
+  f.write_attribute_int64("/snapshots", "count", static_cast<std::int64_t>(s.snapshots.size()));
+  for (std::size_t k = 0; k < s.snapshots.size(); ++k) {
+    const SimulationState::Snapshot& n = s.snapshots[k];
+    const std::string g = "/snapshots/" + std::to_string(k);
+    f.create_group(g);
+    f.write_attribute_double(g, "time_s", n.time_s);
+    f.write_dataset_vec3(g + "/position", n.position);
+    f.write_dataset_vec3(g + "/velocity", n.velocity);
+    f.write_dataset(g + "/radius", std::span<const double>(n.radius));
+    f.write_dataset(g + "/id", std::span<const std::int64_t>(n.id));
+  }
+  f.commit();
+}
+
+SimulationState read_checkpoint_file(const std::string& path) {
+  SimulationState s;
+  try {
+    const H5Reader r(path);
+    const std::string c = "/checkpoint";
+    if (!r.is_group(c) || !r.has_attribute(c, "magic") || r.read_attribute_string(c, "magic") != kCheckpointMagic)
+      throw CheckpointError("not a spreadsim checkpoint (no '" + std::string(kCheckpointMagic) + "' magic)");
+    const std::int64_t version = r.read_attribute_int64(c, "format_version");
+    if (version != kCheckpointVersion)
+      throw CheckpointError("checkpoint format version " + std::to_string(version) + ", this build reads version " +
+                            std::to_string(kCheckpointVersion));
+    s.scene_text = r.read_attribute_string(c, "scene");
+    s.scene_source = r.read_attribute_string(c, "scene_source");
+    if (as_u64(r.read_attribute_int64(c, "scene_hash")) != scene_text_hash(s.scene_text))
+      throw CheckpointError("the stored scene text does not match its hash (corrupt checkpoint)");
+    s.state_hash = as_u64(r.read_attribute_int64(c, "state_hash"));
+    s.dt_s = r.read_attribute_double(c, "dt_s");
+    s.particles_initial = as_u64(r.read_attribute_int64(c, "particles_initial"));
+    const auto n = static_cast<std::size_t>(r.read_attribute_int64(c, "particles"));
+    const auto nw = static_cast<std::size_t>(r.read_attribute_int64(c, "wall_count"));
+    s.time_s = r.read_attribute_double(c, "time_s");
+    s.steps = as_u64(r.read_attribute_int64(c, "steps"));
+    s.removed = as_u64(r.read_attribute_int64(c, "removed"));
+    s.removed_mass_kg = r.read_attribute_double(c, "removed_mass_kg");
+    s.stage = static_cast<int>(r.read_attribute_int64(c, "stage"));
+    s.stage_start_s = r.read_attribute_double(c, "stage_start_s");
+    s.stage_start_step = as_u64(r.read_attribute_int64(c, "stage_start_step"));
+    s.next_sample_s = r.read_attribute_double(c, "next_sample_s");
+    s.next_snapshot_s = r.read_attribute_double(c, "next_snapshot_s");
+    s.status.complete = r.read_attribute_int64(c, "complete") != 0;
+    s.status.stop_reason = r.read_attribute_string(c, "stop_reason");
+    s.status.pile_exhausted = r.read_attribute_int64(c, "pile_exhausted") != 0;
+    s.pile_checked = r.read_attribute_int64(c, "pile_checked") != 0;
+    s.status.wall_time_s = r.read_attribute_double(c, "wall_time_s");
+
+    s.particles.for_each_field([&](const char* name, auto& field) {
+      using T = typename std::decay_t<decltype(field)>::value_type;
+      const std::string p = std::string("/particles/") + name;
+      if constexpr (std::is_same_v<T, Vec3>) {
+        field = read_vec3(r, p);
+      } else if constexpr (std::is_same_v<T, double>) {
+        field = r.read_dataset_double(p);
+      } else {
+        const std::vector<std::uint64_t> v = r.read_dataset_uint64(p);
+        field.assign(v.begin(), v.end());
+      }
+      if (field.size() != n) throw CheckpointError(p + ": " + std::to_string(field.size()) + " rows, expected " +
+                                                   std::to_string(n));
+    });
+
+    s.wall_motion_start_s = r.read_dataset_double("/walls/motion_start_s");
+    for (std::int64_t e : r.read_dataset_int64("/walls/enabled")) s.wall_enabled.push_back(e != 0);
+    if (s.wall_motion_start_s.size() != nw || s.wall_enabled.size() != nw)
+      throw CheckpointError("/walls: expected " + std::to_string(nw) + " bodies");
+
+    {
+      const std::vector<std::uint64_t> a = r.read_dataset_uint64("/history/pairs/id_a"),
+                                       b = r.read_dataset_uint64("/history/pairs/id_b");
+      if (a.size() != b.size()) throw CheckpointError("/history/pairs: arrays of different lengths");
+      const std::vector<ContactHistory> h = read_history(r, "/history/pairs", a.size());
+      for (std::size_t i = 0; i < a.size(); ++i) s.pair_history.push_back({a[i], b[i], h[i]});
+    }
+    {
+      const std::vector<std::uint64_t> id = r.read_dataset_uint64("/history/walls/id"),
+                                       body = r.read_dataset_uint64("/history/walls/body");
+      if (id.size() != body.size()) throw CheckpointError("/history/walls: arrays of different lengths");
+      const std::vector<ContactHistory> h = read_history(r, "/history/walls", id.size());
+      for (std::size_t i = 0; i < id.size(); ++i)
+        s.wall_history.push_back({id[i], static_cast<std::uint32_t>(body[i]), h[i]});
+    }
+
+    const auto ns = static_cast<std::size_t>(r.read_attribute_int64("/series", "count"));
+    for (std::size_t b = 0; b < ns; ++b) {
+      const std::string g = "/series/" + std::to_string(b);
+      ToolSeries t;
+      t.name = r.read_attribute_string(g, "name");
+      t.time_s = r.read_dataset_double(g + "/time_s");
+      t.force_n = read_vec3(r, g + "/force_n");
+      t.torque_nm = read_vec3(r, g + "/torque_nm");
+      t.position_m = read_vec3(r, g + "/position_m");
+      if (t.force_n.size() != t.time_s.size() || t.torque_nm.size() != t.time_s.size() ||
+          t.position_m.size() != t.time_s.size())
+        throw CheckpointError(g + ": arrays of different lengths");
+      s.series.push_back(std::move(t));
+    }
+    const auto nsnap = static_cast<std::size_t>(r.read_attribute_int64("/snapshots", "count"));
+    for (std::size_t k = 0; k < nsnap; ++k) {
+      const std::string g = "/snapshots/" + std::to_string(k);
+      SimulationState::Snapshot n;
+      n.time_s = r.read_attribute_double(g, "time_s");
+      n.position = read_vec3(r, g + "/position");
+      n.velocity = read_vec3(r, g + "/velocity");
+      n.radius = r.read_dataset_double(g + "/radius");
+      n.id = r.read_dataset_int64(g + "/id");
+      s.snapshots.push_back(std::move(n));
+    }
+  } catch (const CheckpointError& e) {
+    throw CheckpointError("checkpoint " + path + ": " + e.what());
+  } catch (const std::exception& e) {  // HDF5 errors: truncated, garbage, missing objects
+    throw CheckpointError("checkpoint " + path + ": unreadable or incomplete (" + e.what() + ")");
+  }
+  return s;
+}
+
+// ---- Simulation members defined here (declared in simulation.hpp) ----
+
+void Simulation::write_checkpoint(const std::string& path) const { write_checkpoint_file(path, export_state()); }
+
+void Simulation::load_checkpoint(const std::string& path) {
+  const SimulationState s = read_checkpoint_file(path);
+  if (scene_text_hash(s.scene_text) != scene_text_hash(spec().source_text))
+    throw CheckpointError("checkpoint " + path + " belongs to another scene (scene hash differs)");
+  try {
+    import_state(s);
+  } catch (const CheckpointError& e) {
+    throw CheckpointError("checkpoint " + path + ": " + e.what());
+  }
+}
+
+std::unique_ptr<Simulation> Simulation::from_checkpoint(const std::string& path, int threads) {
+  const SimulationState s = read_checkpoint_file(path);
+  std::string text;
+  std::vector<std::string> overrides;
+  split_scene_source(s.scene_text, &text, &overrides);
+  SceneSpec spec;
+  try {
+    spec = parse_scene_string(text, s.scene_source, overrides);
+  } catch (const std::exception& e) {
+    throw CheckpointError("checkpoint " + path + ": its scene no longer parses: " + e.what());
+  }
+  if (spec.source_text != s.scene_text)
+    throw CheckpointError("checkpoint " + path + ": its scene text cannot be rebuilt from the stored source");
+  auto sim = std::make_unique<Simulation>(std::move(spec), threads);
+  try {
+    sim->import_state(s);
+  } catch (const CheckpointError& e) {
+    throw CheckpointError("checkpoint " + path + ": " + e.what());
+  }
+  return sim;
+}
+
+}  // namespace spreadsim

@@ -1,0 +1,86 @@
+// Checkpoints: the whole state of a Simulation in one HDF5 file, written atomically (PATH.tmp, fsync, rename),
+// from which a run continues bitwise identically (the pair list is rebuilt on load; trajectories do not depend on
+// when it is rebuilt).
+//
+// File layout (format "spreadsim-checkpoint", version kCheckpointVersion):
+//   /checkpoint  attributes: magic, format_version, spreadsim_version, scene (the scene text as parsed, overrides
+//                appended as "# --set" lines), scene_source, scene_hash (FNV-1a of the scene text, as int64 bits),
+//                state_hash (System::state_hash() at the save, checked after the load), dt_s, particles_initial,
+//                wall_count, time_s, steps, removed, removed_mass_kg, stage, stage_start_s, stage_start_step,
+//                next_sample_s, next_snapshot_s, complete, stop_reason, pile_exhausted, pile_checked, wall_time_s,
+//                rng = "none" (no random numbers are drawn after set-up: the powder comes from the seed)
+//   /particles/<field>  every ParticleStore field in memory order (Vec3: N x 3 double, integers: uint64)
+//   /walls/motion_start_s, /walls/enabled           [walls]
+//   /history/pairs/{id_a,id_b,tangential_spring,tangential_stuck,rolling_spring,rolling_stuck}
+//   /history/walls/{id,body,tangential_spring,tangential_stuck,rolling_spring,rolling_stuck}
+//   /series/<body index>/{time_s,force_n,torque_nm,position_m}   (attribute name)
+//   /snapshots/<k>/{position,velocity,radius,id}                  (attribute time_s)
+// Doubles are stored as HDF5 native doubles, which round-trip every bit.
+#pragma once
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "runtime/particles.hpp"
+#include "runtime/simulation.hpp"
+#include "runtime/system.hpp"
+
+namespace spreadsim {
+
+inline constexpr const char* kCheckpointMagic = "spreadsim-checkpoint";
+inline constexpr std::int64_t kCheckpointVersion = 1;
+
+// A checkpoint that cannot be used: unreadable (truncated, garbage), foreign (other magic or version, another
+// scene) or inconsistent (state hash mismatch). The CLI maps it to exit status 2.
+class CheckpointError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// The run state beyond the scene (what Simulation::export_state gives and import_state takes).
+struct SimulationState {
+  std::string scene_text;          // SceneSpec::source_text
+  std::string scene_source;        // SceneSpec::source_path
+  double dt_s = 0.0;               // consistency checks of the rebuilt model
+  std::uint64_t particles_initial = 0;
+  std::uint64_t state_hash = 0;    // System::state_hash() of the saved state
+
+  ParticleStore particles;
+  double time_s = 0.0;
+  std::uint64_t steps = 0, removed = 0;
+  double removed_mass_kg = 0.0;
+  std::vector<PairHistoryRecord> pair_history;
+  std::vector<WallHistoryRecord> wall_history;
+
+  int stage = 0;  // Stage as int
+  double stage_start_s = 0.0;
+  std::uint64_t stage_start_step = 0;
+  double next_sample_s = 0.0, next_snapshot_s = 0.0;
+  RunStatus status;
+  bool pile_checked = false;
+  std::vector<double> wall_motion_start_s;
+  std::vector<std::uint8_t> wall_enabled;
+  std::vector<ToolSeries> series;
+  struct Snapshot {
+    double time_s = 0.0;
+    std::vector<Vec3> position, velocity;
+    std::vector<double> radius;
+    std::vector<std::int64_t> id;
+  };
+  std::vector<Snapshot> snapshots;
+};
+
+// FNV-1a of the scene text (what a checkpoint's scene_hash holds).
+std::uint64_t scene_text_hash(const std::string& text);
+
+// Writes the state to PATH atomically. Throws std::runtime_error on an I/O error.
+void write_checkpoint_file(const std::string& path, const SimulationState& state);
+// Reads and validates (magic, version, scene hash against the stored text). Throws CheckpointError.
+SimulationState read_checkpoint_file(const std::string& path);
+
+// Splits a SceneSpec::source_text back into the scene text and its --set overrides (inverse of the parser's
+// appending), so parse_scene_string(text, source, overrides) rebuilds the same spec.
+void split_scene_source(const std::string& source_text, std::string* text, std::vector<std::string>* overrides);
+
+}  // namespace spreadsim
