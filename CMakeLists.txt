@@ -87,7 +87,9 @@ if(SPREADSIM_BUILD_TESTS)
     target_link_libraries(${name} PRIVATE spreadsim_runtime GTest::gtest GTest::gtest_main)
     gtest_discover_tests(${name} PROPERTIES LABELS ${tier} DISCOVERY_TIMEOUT 60)
   endforeach()
-  if(TARGET test_cli AND TARGET spreadsim)
-    add_dependencies(test_cli spreadsim)  # the CLI tests run the built binary
-  endif()
+  foreach(cli_test test_cli test_checkpoint)
+    if(TARGET ${cli_test} AND TARGET spreadsim)
+      add_dependencies(${cli_test} spreadsim)  # these tests run the built binary
+    endif()
+  endforeach()
 endif()

@@ -420,15 +420,6 @@ void Simulation::Impl::sample() {
 
 void Simulation::Impl::step_once() {
   sys->step();
-  // Escaped particles go on the step they leave, not at the next rebuild: a particle may still touch others when
-  // it crosses the bound, and rebuild times differ between a resumed and an uninterrupted run.
-  {
-    const Vec3 lo = sys->model().keep_lo, hi = sys->model().keep_hi;
-    bool out = false;
-    for (const Vec3& x : sys->particles().position)
-      out = out || !(x.x >= lo.x && x.x <= hi.x && x.y >= lo.y && x.y <= hi.y && x.z >= lo.z && x.z <= hi.z);
-    if (out) sys->remove_escaped();
-  }
   sample();
   // The pile must still exist when the tool passes the end of the quality window.
   if (stage == Stage::Spread && !pile_checked && !tool_bodies.empty()) {

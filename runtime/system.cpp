@@ -105,6 +105,8 @@ void System::step() {
   // not depend on when the neighbour list happened to be rebuilt.
   const PeriodicBox& box = model_.box;
   std::atomic<std::uint64_t> nan_id{UINT64_MAX};
+  std::atomic<bool> escaped{false};
+  const Vec3 keep_lo = model_.keep_lo, keep_hi = model_.keep_hi;
   const double max_d2 = dev_.reduce("integrate.kick_drift", n, 0.0, [&](std::size_t i) {
     half_kick(p_.velocity[i], p_.angular_velocity[i], p_.force[i], p_.torque[i], g, p_.inv_mass[i],
               p_.inv_inertia[i], half);
@@ -112,6 +114,9 @@ void System::step() {
     drift(x, p_.velocity[i], dt);
     if (!is_finite(x) || !is_finite(p_.velocity[i]) || !is_finite(p_.angular_velocity[i]))
       FaultFlags::record(nan_id, p_.id[i]);
+    if (!(x.x >= keep_lo.x && x.x <= keep_hi.x && x.z >= keep_lo.z && x.z <= keep_hi.z && x.y >= keep_lo.y &&
+          x.y <= keep_hi.y))
+      escaped.store(true, std::memory_order_relaxed);
     if (box.periodic[0]) x.x = wrap_periodic(x.x, box.lo.x, box.length.x);
     if (box.periodic[1]) x.y = wrap_periodic(x.y, box.lo.y, box.length.y);
     if (box.periodic[2]) x.z = wrap_periodic(x.z, box.lo.z, box.length.z);
@@ -134,7 +139,9 @@ void System::step() {
   }
   timers_.integrate += seconds_since(t0);
   const double half_skin = 0.5 * model_.skin_m;
-  if (need_rebuild_ || !(max_d2 <= half_skin * half_skin)) {
+  // A particle that left the domain is removed before this step's forces (by the rebuild), whenever it
+  // happens: the trajectory must not depend on when the pair list would otherwise have been rebuilt.
+  if (need_rebuild_ || escaped.load() || !(max_d2 <= half_skin * half_skin)) {
     rebuild();
   } else if (!(wall_d2 <= half_skin * half_skin)) {
     const auto t1 = Clock::now();
@@ -182,7 +189,7 @@ void System::pair_forces() {
   const Vec3* __restrict v = p_.velocity.data();
   const Vec3* __restrict w = p_.angular_velocity.data();
   const double* __restrict r = p_.radius.data();
-  const double* __restrict im = p_.inv_mass.data();
+  const PairConstants* __restrict pconst = pair_const_.data();
   const std::uint32_t* __restrict mat = p_.material.data();
   const std::uint64_t* __restrict ids = p_.id.data();
   const std::uint32_t* __restrict row = pairs_.row_start.data();
@@ -218,7 +225,7 @@ void System::pair_forces() {
         dist = std::numeric_limits<double>::min();
       }
       const ContactParams& prm = table[mat[i] * m + mat[j]];
-      const ContactKinematics c = pair_kinematics(d, dist, ri, rj, v[i], v[j], w[i], w[j], im[i], im[j]);
+      const ContactKinematics c = pair_kinematics(d, dist, ri, rj, v[i], v[j], w[i], w[j], pconst[k]);
       const ContactForces f = contact_forces<kT, kR, kA>(prm, c, hist[k], dt);
       state[k] = kPairInteracting | (c.gap < 0.0 ? kPairInContact : 0);
       if (-c.gap > max_overlap * rj) FaultFlags::record(overlap_id, std::min(ids[i], ids[j]));
@@ -423,6 +430,13 @@ void System::rebuild() {
     }, 256);
   }
   pair_out_.resize(np);
+  pair_const_.resize(np);
+  dev_.launch("rebuild.pair_constants", n, [&](std::size_t i) {
+    for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
+      const std::uint32_t j = pairs_.other[k];
+      pair_const_[k] = pair_constants(p_.radius[i], p_.radius[j], p_.inv_mass[i], p_.inv_mass[j]);
+    }
+  }, 256);
   refresh_wall_candidates();
   x_at_rebuild_ = p_.position;
   ++rebuilds_;
@@ -586,6 +600,14 @@ double System::max_overlap_fraction() const {
       worst = std::max(worst, overlap / std::min(p_.radius[i], p_.radius[j]));
     }
   return worst;
+}
+
+bool System::in_pair_list(std::uint64_t a, std::uint64_t b) const {
+  const std::uint64_t key = pair_key(a, b);
+  for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
+    for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k)
+      if (pair_key(p_.id[i], p_.id[pairs_.other[k]]) == key) return true;
+  return false;
 }
 
 const ContactHistory* System::pair_history(std::uint64_t a, std::uint64_t b) const {

@@ -105,6 +105,8 @@ class System {
   // not depend on when its last rebuild happened.
   void remove_escaped();
 
+  // Whether the pair of stable ids (a, b) is in the current pair list (for tests).
+  bool in_pair_list(std::uint64_t id_a, std::uint64_t id_b) const;
   // Pair history access for tests: the history of the pair of stable ids (a, b), or nullptr.
   const ContactHistory* pair_history(std::uint64_t id_a, std::uint64_t id_b) const;
 
@@ -134,6 +136,7 @@ class System {
     Vec3 torque_other;
   };
   std::vector<PairOutput> pair_out_;        // [pairs]
+  std::vector<PairConstants> pair_const_;   // [pairs] sqrt(m_eff), R_eff of each pair
   std::vector<ContactHistory> wall_hist_;   // [N x walls]
   std::vector<std::uint8_t> wall_active_;   // [N x walls]
   std::vector<Vec3> x_at_rebuild_;

@@ -103,11 +103,8 @@ std::uint64_t reference_hash() {
   return h;
 }
 
-// DISABLED: fails for the checkpoint at step 2600 (spread stage; the restored run diverges ~900 steps later, at
-// step 3497, with the same particle set): a dependence of System's trajectory on rebuild timing that
-// test_history_determinism does not catch (suspect: wall candidates of the moving blade between pair rebuilds).
-// Run with --gtest_also_run_disabled_tests; the other points (1, 450, 1500, 3700, 4150) match bitwise.
-TEST_F(CheckpointTest, DISABLED_RestoredRunsEndBitwiseIdentical) {
+// Checkpoints in every stage restore to the same final state, bitwise.
+TEST_F(CheckpointTest, RestoredRunsEndBitwiseIdentical) {
   const std::uint64_t ref = reference_hash();
   // Checkpoints at steps in every stage (settle ~ step 400+, piston, spread, final settle), then run to the end.
   const std::vector<std::uint64_t> at = {1, 450, 1500, 2600, 3700, 4150};

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include "../support/dem_fixture.hpp"
+#include "runtime/scene/scene_parser.hpp"
+#include "runtime/simulation.hpp"
 
 using namespace spreadsim;
 using namespace spreadsim::testing;
@@ -126,4 +128,61 @@ TEST(History, SurvivesPeriodicWrap) {
   const Vec3 dr = near_boundary.rolling.spring - reference.rolling.spring;
   EXPECT_LT(norm(dt), 1e-6 * norm(reference.tangential.spring));
   EXPECT_LT(norm(dr), 1e-6 * norm(reference.rolling.spring) + 1e-30);
+}
+
+TEST(History, SpreadingSceneDoesNotDependOnTheSkin) {
+  // A blade spreads a small cohesive powder (walls, stages, particles falling off the bed end and removed).
+  // The skin changes only when the pair list is rebuilt and which far pairs it holds: the trajectory must be
+  // bitwise the same (this caught removal at a rebuild-dependent moment).
+  const char* scene = R"(
+[scene]
+name = "mini_spread"
+seed = 3
+[[material]]
+name = "ti64"
+surface_energy = "0.64 mJ/m^2"
+[powder]
+count = 300
+radius_median = "30 um"
+sigma_ln = 0.1
+radius_min = "25 um"
+radius_max = "35 um"
+[geometry]
+width_y = "0.3 mm"
+reservoir_length = "0.4 mm"
+reservoir_depth = "0.3 mm"
+bed_length = "0.6 mm"
+domain_top_z = "2 mm"
+[stages]
+spread_velocity = "0.1 m/s"
+settle_max_time = "2 ms"
+piston_speed = "0.1 m/s"
+final_settle_time = "1 ms"
+[[tool]]
+kind = "blade"
+name = "blade"
+thickness = "0.2 mm"
+height = "0.5 mm"
+gap = "80 um"
+start_x = "-0.5 mm"
+end_x = "0.8 mm"
+[packing]
+window_start = "0.1 mm"
+window_length = "0.4 mm"
+)";
+  std::uint64_t reference = 0;
+  std::uint64_t removed = 0;
+  for (const char* skin : {"8.1 um", "5 um", "12 um"}) {
+    Simulation sim(parse_scene_string(scene, "mini", {std::string("numerics.skin=\"") + skin + "\""}), 2);
+    sim.run();
+    ASSERT_TRUE(sim.done());
+    if (reference == 0) {
+      reference = sim.system().state_hash();
+      removed = sim.system().removed_count();
+      EXPECT_GT(removed, 0u) << "the scene should push particles off the bed";
+    } else {
+      EXPECT_EQ(sim.system().state_hash(), reference) << "skin " << skin;
+      EXPECT_EQ(sim.system().removed_count(), removed);
+    }
+  }
 }
