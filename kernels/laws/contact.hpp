@@ -32,7 +32,7 @@ struct ContactKinematics {
   Vec3 v_rel;       // velocity of i minus velocity of the other body, at the contact point
   Vec3 w_rel;       // w_i - w_j (against a wall: w_i)
   double r_roll;    // rolling radius
-  double m_eff;     // effective mass
+  double sqrt_m_eff;  // square root of the effective mass (the damping is d_n = damping_sqrt_kn sqrt(m_eff))
   double r_adhesion;  // effective radius for the pull-off force
 };
 
@@ -51,7 +51,7 @@ inline ContactForces contact_forces(const ContactParams& p, const ContactKinemat
                                     double dt) {
   ContactForces out;
   if (c.gap < 0.0) {
-    const double d_n = p.damping_sqrt_kn * std::sqrt(c.m_eff);
+    const double d_n = p.damping_sqrt_kn * c.sqrt_m_eff;
     const double v_n = dot(c.v_rel, c.n);
     const double f_n = normal_force(p, c.gap, v_n, d_n);
     out.normal = f_n;
@@ -81,11 +81,21 @@ inline ContactForces contact_forces(const ContactParams& p, const ContactKinemat
   return out;
 }
 
+// Constants of a particle pair, computed once per neighbour-list build rather than per contact and step.
+struct PairConstants {
+  double sqrt_m_eff;  // sqrt(m_i m_j / (m_i + m_j))
+  double r_eff;       // r_i r_j / (r_i + r_j)
+};
+inline PairConstants pair_constants(double r_i, double r_j, double inv_m_i, double inv_m_j) {
+  return {std::sqrt(1.0 / (inv_m_i + inv_m_j)), r_i * r_j / (r_i + r_j)};
+}
+
 // Particle-particle kinematics. d = x_j - x_i (minimum image), dist = |d| > 0.
 inline ContactKinematics pair_kinematics(Vec3 d, double dist, double r_i, double r_j, Vec3 v_i, Vec3 v_j, Vec3 w_i,
-                                         Vec3 w_j, double inv_m_i, double inv_m_j) {
+                                         Vec3 w_j, PairConstants k) {
   ContactKinematics c;
-  c.n = (1.0 / dist) * d;
+  const double inv_dist = 1.0 / dist;
+  c.n = inv_dist * d;
   c.gap = dist - r_i - r_j;
   const double a_i = r_i + 0.5 * c.gap, a_j = r_j + 0.5 * c.gap;
   c.lever_i = a_i * c.n;
@@ -93,11 +103,14 @@ inline ContactKinematics pair_kinematics(Vec3 d, double dist, double r_i, double
   c.v_rel = (v_i + cross(w_i, c.lever_i)) - (v_j + cross(w_j, lever_j));
   c.w_rel = w_i - w_j;
   // a_i + a_j = dist; for a sphere deep inside another one arm turns negative: no rolling resistance then.
-  const double ai = a_i > 0.0 ? a_i : 0.0, aj = a_j > 0.0 ? a_j : 0.0;
-  c.r_roll = ai * aj > 0.0 ? ai * aj / (ai + aj) : 0.0;
-  c.m_eff = 1.0 / (inv_m_i + inv_m_j);
-  c.r_adhesion = r_i * r_j / (r_i + r_j);
+  c.r_roll = a_i > 0.0 && a_j > 0.0 ? a_i * a_j * inv_dist : 0.0;
+  c.sqrt_m_eff = k.sqrt_m_eff;
+  c.r_adhesion = k.r_eff;
   return c;
+}
+inline ContactKinematics pair_kinematics(Vec3 d, double dist, double r_i, double r_j, Vec3 v_i, Vec3 v_j, Vec3 w_i,
+                                         Vec3 w_j, double inv_m_i, double inv_m_j) {
+  return pair_kinematics(d, dist, r_i, r_j, v_i, v_j, w_i, w_j, pair_constants(r_i, r_j, inv_m_i, inv_m_j));
 }
 
 // Particle-wall kinematics. n: unit vector from the particle centre to the closest wall point, gap = distance
@@ -111,7 +124,7 @@ inline ContactKinematics wall_kinematics(Vec3 n, double gap, double r_i, Vec3 v_
   c.v_rel = v_i + cross(w_i, c.lever_i) - v_wall;
   c.w_rel = w_i;
   c.r_roll = r_i + c.gap;
-  c.m_eff = 1.0 / inv_m_i;
+  c.sqrt_m_eff = std::sqrt(1.0 / inv_m_i);
   c.r_adhesion = r_i;
   return c;
 }
