@@ -256,7 +256,7 @@ void System::wall_forces_and_gather(bool second_kick) {
   const double reach = kA ? model_.adhesion_reach_m : 0.0;
   const std::size_t chunk = Device::kReduceChunk;
   const std::size_t chunks = (n + chunk - 1) / chunk;
-  chunk_loads_.assign(chunks * nw, WallLoad{});
+  chunk_loads_.assign(chunks * nw, FixedLoad{});
   const PairOutput* __restrict out = pair_out_.data();
   const std::uint8_t* __restrict state = pair_active_.data();
   const std::uint32_t* __restrict row = pairs_.row_start.data();
@@ -264,7 +264,7 @@ void System::wall_forces_and_gather(bool second_kick) {
   const std::uint32_t* __restrict rev_pair = pairs_.rev_pair.data();
   std::atomic<std::uint64_t> nan_id{UINT64_MAX};
   dev_.launch("contacts.walls_gather_kick", chunks, [&](std::size_t c) {
-    WallLoad* loads = chunk_loads_.data() + c * nw;
+    FixedLoad* loads = chunk_loads_.data() + c * nw;
     for (std::size_t i = c * chunk, e = std::min(n, (c + 1) * chunk); i < e; ++i) {
       Vec3 F{}, T{};
       for (std::uint32_t k = row[i], ke = row[i + 1]; k < ke; ++k) {
@@ -300,8 +300,8 @@ void System::wall_forces_and_gather(bool second_kick) {
           const Vec3 on_particle = f.contact + f.adhesion;
           F += on_particle;
           T += cross(kin.lever_i, f.tangential) + f.rolling_moment;
-          loads[b].force -= on_particle;
-          loads[b].torque -= cross(hit[h].point - body.centre, on_particle);
+          loads[b].force.add(-on_particle);
+          loads[b].torque.add(-cross(hit[h].point - body.centre, on_particle));
         }
         if (!touching && wall_active_[slot]) wall_hist_[slot] = ContactHistory{};
         wall_active_[slot] = touching;
@@ -322,12 +322,12 @@ void System::wall_forces_and_gather(bool second_kick) {
     }
   }, 1);
   for (std::size_t b = 0; b < nw; ++b) {
-    WallLoad sum{};
+    FixedLoad sum{};
     for (std::size_t c = 0; c < chunks; ++c) {
-      sum.force += chunk_loads_[c * nw + b].force;
-      sum.torque += chunk_loads_[c * nw + b].torque;
+      sum.force.add(chunk_loads_[c * nw + b].force);
+      sum.torque.add(chunk_loads_[c * nw + b].torque);
     }
-    wall_loads_[b] = sum;
+    wall_loads_[b] = {sum.force.value(), sum.torque.value()};
   }
   const std::uint64_t bad = nan_id.load();
   if (bad != UINT64_MAX) {

@@ -4,6 +4,7 @@
 #pragma once
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -50,6 +51,28 @@ struct KernelTimers {
 struct WallLoad {
   Vec3 force{};   // total force exerted by the particles on the body [N]
   Vec3 torque{};  // about the body's centre [N m]
+};
+
+// Exact, order-independent sums for the wall loads: 128-bit fixed point with 2^-100 resolution (about 1e-30 N
+// or N m; range 1e8). Integer addition is associative, so a load does not depend on the particle order (which
+// changes with reordering) or the chunking: tool force series are bitwise reproducible, also after a restart.
+struct FixedVec3 {
+  __int128 x = 0, y = 0, z = 0;
+  static __int128 fixed(double v) { return static_cast<__int128>(std::ldexp(v, 100)); }
+  void add(Vec3 v) {
+    x += fixed(v.x);
+    y += fixed(v.y);
+    z += fixed(v.z);
+  }
+  void add(const FixedVec3& o) {
+    x += o.x;
+    y += o.y;
+    z += o.z;
+  }
+  Vec3 value() const {
+    return {std::ldexp(static_cast<double>(x), -100), std::ldexp(static_cast<double>(y), -100),
+            std::ldexp(static_cast<double>(z), -100)};
+  }
 };
 
 // Contact history keyed by stable ids: what a checkpoint stores (the pair list itself is rebuilt on load;
@@ -144,7 +167,10 @@ class System {
   std::vector<std::uint32_t> wall_mask_prev_;  // [N] bodies touched before the rebuild that are no candidates now
   std::vector<Vec3> wall_centre_at_rebuild_;
   std::vector<WallLoad> wall_loads_;
-  std::vector<WallLoad> chunk_loads_;       // [chunks x walls]
+  struct FixedLoad {
+    FixedVec3 force, torque;
+  };
+  std::vector<FixedLoad> chunk_loads_;      // [chunks x walls]
   double time_ = 0.0;
   std::uint64_t steps_ = 0, rebuilds_ = 0, removed_ = 0;
   double removed_mass_ = 0.0;
