@@ -299,7 +299,13 @@ SimulationState read_checkpoint_file(const std::string& path) {
 
 // ---- Simulation members defined here (declared in simulation.hpp) ----
 
-void Simulation::write_checkpoint(const std::string& path) const { write_checkpoint_file(path, export_state()); }
+void Simulation::write_checkpoint(const std::string& path) const {
+  for (const auto& w : system().walls())
+    if (w.shape == WallShape::Deformable)
+      throw CheckpointError("checkpoint " + path + ": scenes with a flexible roller cannot be checkpointed yet "
+                            "(the FEM skin's node state is not part of the format)");
+  write_checkpoint_file(path, export_state());
+}
 
 void Simulation::load_checkpoint(const std::string& path) {
   const SimulationState s = read_checkpoint_file(path);

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "runtime/checkpoint.hpp"
+#include "runtime/fem_skin.hpp"
 #include "runtime/io/h5file.hpp"
 #include "runtime/io/json.hpp"
 #include "runtime/io/xdmf.hpp"
@@ -254,9 +255,25 @@ void Simulation::Impl::build() {
       }
       w.centre0 = {t.start_x_m, 0.0, walls::roller_axis_z(geo.substrate_z_m, t.gap_m, t.diameter_m)};
       domain_x_lo = std::min(domain_x_lo, t.start_x_m - R);
-    } else {
-      throw std::invalid_argument("tool '" + t.name +
-                                  "': kind flexible_roller needs the FEM skin, which this build does not couple yet");
+    } else {  // flexible roller: a rigid core with prescribed motion under an FEM rubber skin (physics.md 9)
+      FemSkinParams fp;
+      fp.inner_radius_m = 0.5 * t.core_diameter_m;
+      fp.outer_radius_m = 0.5 * t.diameter_m;
+      fp.segments = t.rubber_segments;
+      fp.layers = t.rubber_layers;
+      fp.youngs_modulus_pa = t.rubber_youngs_pa;
+      fp.poisson_ratio = t.rubber_poisson;
+      fp.density_kg_m3 = t.rubber_density_kg_m3;
+      fp.depth_m = geo.width_y_m;  // the periodic width: the skin's forces are per this depth
+      const double R = 0.5 * t.diameter_m;
+      w.centre0 = {t.start_x_m, 0.0, geo.substrate_z_m + t.gap_m + R};
+      fp.centre_m = {w.centre0.x, w.centre0.z};
+      w.shape = WallShape::Deformable;
+      w.radius_m = R;
+      w.skin = std::make_shared<FemSkin>(device, fp);
+      w.skin->reset_rigid({w.centre0.x, w.centre0.z}, 0.0, {0.0, 0.0}, 0.0);
+      domain_x_lo = std::min(domain_x_lo, t.start_x_m - R);
+      info.fem_critical_dt_s = w.skin->critical_dt();
     }
     tool_bodies.push_back(bodies.size());
     bodies.push_back(w);

@@ -10,6 +10,7 @@
 
 #include "kernels/binning/cells.hpp"
 #include "kernels/integrate/verlet.hpp"
+#include "runtime/fem_skin.hpp"
 
 namespace spreadsim {
 
@@ -57,6 +58,7 @@ System::System(Device& device, SystemModel model, ParticleStore particles, std::
     if (p_.id[i] >= (std::uint64_t{1} << 32)) throw std::invalid_argument("System: particle ids must be < 2^32");
   }
   if (walls_.size() > 32) throw std::invalid_argument("System: at most 32 wall bodies");
+  for (const auto& w : walls_) has_skin_ = has_skin_ || w.shape == WallShape::Deformable;
   for (const auto& w : walls_)
     if (w.params.size() != m) throw std::invalid_argument("System: wall '" + w.name + "' lacks material parameters");
   const double reach = 2.0 * r_max + model_.adhesion_reach_m + model_.skin_m;
@@ -134,8 +136,17 @@ void System::step() {
   // A wall that moved half a skin since the candidates were found invalidates them (not the pair list).
   double wall_d2 = 0.0;
   for (std::size_t b = 0; b < walls_.size(); ++b) {
-    walls_[b].update_pose(time_);
-    wall_d2 = std::max(wall_d2, norm2(walls_[b].centre - wall_centre_at_rebuild_[b]));
+    WallBody& w = walls_[b];
+    w.update_pose(time_);
+    wall_d2 = std::max(wall_d2, norm2(w.centre - wall_centre_at_rebuild_[b]));
+    if (w.shape == WallShape::Deformable) {
+      // The skin goes to t + dt under the contact loads of the last evaluation; the particles then meet the new
+      // surface (physics.md section 9, one-way-per-step coupling; the skin subcycles if it needs a smaller step).
+      const auto t1 = Clock::now();
+      w.skin->set_core_pose({w.centre.x, w.centre.z}, w.angle, {w.velocity.x, w.velocity.z}, w.omega);
+      w.skin->step(dt);
+      timers_.fem += seconds_since(t1);
+    }
   }
   timers_.integrate += seconds_since(t0);
   const double half_skin = 0.5 * model_.skin_m;
@@ -152,13 +163,13 @@ void System::step() {
 }
 
 void System::compute_forces(bool update_history) {
+  // The first evaluation (at set-up) must not advance the springs: it runs on copies of the histories. The
+  // activity flags stay as evaluated (a contact flagged with a fresh history is a fresh contact), so the
+  // reverse slots they describe stay consistent.
   std::vector<ContactHistory> saved_pairs, saved_walls;
-  std::vector<std::uint8_t> saved_pair_active, saved_wall_active;
   if (!update_history) {
     saved_pairs = pair_hist_;
     saved_walls = wall_hist_;
-    saved_pair_active = pair_active_;
-    saved_wall_active = wall_active_;
   }
   auto t0 = Clock::now();
   (this->*pair_fn_)();
@@ -169,8 +180,6 @@ void System::compute_forces(bool update_history) {
   if (!update_history) {
     pair_hist_ = std::move(saved_pairs);
     wall_hist_ = std::move(saved_walls);
-    pair_active_ = std::move(saved_pair_active);
-    wall_active_ = std::move(saved_wall_active);
   }
 }
 
@@ -196,12 +205,15 @@ void System::pair_forces() {
   const std::uint32_t* __restrict other = pairs_.other.data();
   ContactHistory* __restrict hist = pair_hist_.data();
   std::uint8_t* __restrict state = pair_active_.data();
-  PairOutput* __restrict out = pair_out_.data();
+  PairReverse* __restrict rev_out = pair_rev_out_.data();
+  const std::uint32_t* __restrict rev_pos = pair_rev_pos_.data();
+  OwnerSum* __restrict own = owner_sum_.data();
   const double max_overlap = model_.max_overlap_fraction;
   std::atomic<std::uint64_t> overlap_id{UINT64_MAX};
   dev_.launch("contacts.pairs", p_.size(), [&](std::size_t i) {
     const Vec3 xi = x[i];
     const double ri = r[i];
+    Vec3 F_own{}, T_own{};  // the owner's sum, in row (partner-id) order
     for (std::uint32_t k = row[i], e = row[i + 1]; k < e; ++k) {
       const std::uint32_t j = other[k];
       Vec3 d = x[j] - xi;
@@ -213,9 +225,10 @@ void System::pair_forces() {
       const double cut = ri + rj + reach;
       const double dist2 = norm2(d);
       if (dist2 >= cut * cut) {
-        if (state[k]) {  // the pair just separated: history restarts, outputs no longer read
+        if (state[k]) {  // the pair just separated: history restarts, its reverse slot returns to zero
           hist[k] = ContactHistory{};
           state[k] = 0;
+          rev_out[rev_pos[k]] = PairReverse{};
         }
         continue;
       }
@@ -229,12 +242,14 @@ void System::pair_forces() {
       const ContactForces f = contact_forces<kT, kR, kA>(prm, c, hist[k], dt);
       state[k] = kPairInteracting | (c.gap < 0.0 ? kPairInContact : 0);
       if (-c.gap > max_overlap * rj) FaultFlags::record(overlap_id, std::min(ids[i], ids[j]));
-      PairOutput& o = out[k];
-      o.force = f.contact + f.adhesion;
+      const Vec3 force = f.contact + f.adhesion;
       const double a_j = rj + 0.5 * c.gap;
-      o.torque_owner = cross(c.lever_i, f.tangential) + f.rolling_moment;
-      o.torque_other = cross(a_j * c.n, f.tangential) - f.rolling_moment;
+      F_own += force;
+      T_own += cross(c.lever_i, f.tangential) + f.rolling_moment;
+      // The non-owner's share goes to its slot in reverse-row order, so the gather reads it contiguously.
+      rev_out[rev_pos[k]] = {-force, cross(a_j * c.n, f.tangential) - f.rolling_moment};
     }
+    own[i] = {F_own, T_own};
   }, 128);
   const std::uint64_t bad = overlap_id.load();
   if (bad != UINT64_MAX) {
@@ -257,26 +272,21 @@ void System::wall_forces_and_gather(bool second_kick) {
   const std::size_t chunk = Device::kReduceChunk;
   const std::size_t chunks = (n + chunk - 1) / chunk;
   chunk_loads_.assign(chunks * nw, FixedLoad{});
-  const PairOutput* __restrict out = pair_out_.data();
-  const std::uint8_t* __restrict state = pair_active_.data();
-  const std::uint32_t* __restrict row = pairs_.row_start.data();
+  if (has_skin_) {
+    skin_loads_.resize(chunks);
+    for (auto& l : skin_loads_) l.clear();
+  }
+  const PairReverse* __restrict rev_out = pair_rev_out_.data();
+  const OwnerSum* __restrict own = owner_sum_.data();
   const std::uint32_t* __restrict rev_row = pairs_.rev_start.data();
-  const std::uint32_t* __restrict rev_pair = pairs_.rev_pair.data();
   std::atomic<std::uint64_t> nan_id{UINT64_MAX};
   dev_.launch("contacts.walls_gather_kick", chunks, [&](std::size_t c) {
     FixedLoad* loads = chunk_loads_.data() + c * nw;
     for (std::size_t i = c * chunk, e = std::min(n, (c + 1) * chunk); i < e; ++i) {
-      Vec3 F{}, T{};
-      for (std::uint32_t k = row[i], ke = row[i + 1]; k < ke; ++k) {
-        if (!(state[k] & kPairInteracting)) continue;
-        F += out[k].force;
-        T += out[k].torque_owner;
-      }
+      Vec3 F = own[i].force, T = own[i].torque;
       for (std::uint32_t q = rev_row[i], qe = rev_row[i + 1]; q < qe; ++q) {
-        const std::uint32_t k = rev_pair[q];
-        if (!(state[k] & kPairInteracting)) continue;
-        F -= out[k].force;
-        T += out[k].torque_other;
+        F += rev_out[q].force;
+        T += rev_out[q].torque;
       }
       const Vec3 xi = p_.position[i];
       const double ri = p_.radius[i];
@@ -294,7 +304,7 @@ void System::wall_forces_and_gather(bool second_kick) {
           const ContactParams& prm = body.params[p_.material[i]];
           const ContactKinematics kin =
               wall_kinematics(hit[h].normal, hit[h].gap, ri, p_.velocity[i], p_.angular_velocity[i],
-                              body.point_velocity(hit[h].point), p_.inv_mass[i]);
+                              body.hit_velocity(hit[h]), p_.inv_mass[i]);
           const ContactForces f = contact_forces<kT, kR, kA>(prm, kin, hist, dt);
           touching = touching || kin.gap < 0.0;
           const Vec3 on_particle = f.contact + f.adhesion;
@@ -302,6 +312,9 @@ void System::wall_forces_and_gather(bool second_kick) {
           T += cross(kin.lever_i, f.tangential) + f.rolling_moment;
           loads[b].force.add(-on_particle);
           loads[b].torque.add(-cross(hit[h].point - body.centre, on_particle));
+          if (body.shape == WallShape::Deformable)  // the reaction goes to the skin's nodes (physics.md 9)
+            skin_loads_[c].push_back(
+                {p_.id[i], static_cast<std::uint32_t>(b), hit[h].segment, hit[h].xi, -on_particle});
         }
         if (!touching && wall_active_[slot]) wall_hist_[slot] = ContactHistory{};
         wall_active_[slot] = touching;
@@ -321,6 +334,16 @@ void System::wall_forces_and_gather(bool second_kick) {
         half_kick(p_.velocity[i], p_.angular_velocity[i], F, T, g, p_.inv_mass[i], p_.inv_inertia[i], half);
     }
   }, 1);
+  if (has_skin_) {
+    // Applied serially in stable-id order (a stable sort keeps a particle's hits in order): the skin's nodal
+    // loads do not depend on the thread count or on how the particles are indexed.
+    std::vector<SkinLoad> all;
+    for (const auto& list : skin_loads_) all.insert(all.end(), list.begin(), list.end());
+    std::stable_sort(all.begin(), all.end(), [](const SkinLoad& a, const SkinLoad& b) { return a.id < b.id; });
+    for (auto& w : walls_)
+      if (w.shape == WallShape::Deformable) w.skin->clear_external();
+    for (const SkinLoad& l : all) walls_[l.body].skin->add_surface_load(l.segment, l.xi, {l.force.x, l.force.z});
+  }
   for (std::size_t b = 0; b < nw; ++b) {
     FixedLoad sum{};
     for (std::size_t c = 0; c < chunks; ++c) {
@@ -429,7 +452,10 @@ void System::rebuild() {
       }
     }, 256);
   }
-  pair_out_.resize(np);
+  pair_rev_out_.assign(np, PairReverse{});
+  pair_rev_pos_.resize(np);
+  owner_sum_.resize(n);
+  dev_.launch("rebuild.reverse_positions", np, [&](std::size_t q) { pair_rev_pos_[pairs_.rev_pair[q]] = q; }, 4096);
   pair_const_.resize(np);
   dev_.launch("rebuild.pair_constants", n, [&](std::size_t i) {
     for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {

@@ -42,9 +42,10 @@ struct NumericalFailure : std::runtime_error {
 // Wall-clock seconds per stage of the step (for the benchmark breakdown).
 struct KernelTimers {
   double integrate = 0.0, binning = 0.0, sort_reorder = 0.0, neighbor_build = 0.0, history_merge = 0.0,
-         pair_forces = 0.0, wall_forces_gather = 0.0;
+         pair_forces = 0.0, wall_forces_gather = 0.0, fem = 0.0;
   double total() const {
-    return integrate + binning + sort_reorder + neighbor_build + history_merge + pair_forces + wall_forces_gather;
+    return integrate + binning + sort_reorder + neighbor_build + history_merge + pair_forces + wall_forces_gather +
+           fem;
   }
 };
 
@@ -150,15 +151,20 @@ class System {
   CellList cells_;
   PairList pairs_;
   std::vector<ContactHistory> pair_hist_;   // [pairs] in pair-list order
-  // [pairs] kPairInteracting: pair_out_ holds this step's forces; kPairInContact: overlapping (history kept)
+  // [pairs] kPairInteracting: within interaction range at the last evaluation; kPairInContact: overlapping
+  // (history kept)
   std::vector<std::uint8_t> pair_active_;
   static constexpr std::uint8_t kPairInteracting = 1, kPairInContact = 2;
-  struct PairOutput {
-    Vec3 force;         // on the owner (the non-owner gets -force)
-    Vec3 torque_owner;  // moments on the owner and on the non-owner
-    Vec3 torque_other;
+  struct PairReverse {
+    Vec3 force;   // on the non-owner
+    Vec3 torque;  // on the non-owner
   };
-  std::vector<PairOutput> pair_out_;        // [pairs]
+  struct OwnerSum {
+    Vec3 force, torque;
+  };
+  std::vector<PairReverse> pair_rev_out_;   // [pairs] in reverse-row order (zero when not interacting)
+  std::vector<std::uint32_t> pair_rev_pos_; // [pairs] pair -> its position in the reverse rows
+  std::vector<OwnerSum> owner_sum_;         // [N] each owner's sum over its row
   std::vector<PairConstants> pair_const_;   // [pairs] sqrt(m_eff), R_eff of each pair
   std::vector<ContactHistory> wall_hist_;   // [N x walls]
   std::vector<std::uint8_t> wall_active_;   // [N x walls]
@@ -171,6 +177,15 @@ class System {
     FixedVec3 force, torque;
   };
   std::vector<FixedLoad> chunk_loads_;      // [chunks x walls]
+  struct SkinLoad {
+    std::uint64_t id;  // of the particle
+    std::uint32_t body;
+    int segment;
+    double xi;
+    Vec3 force;  // on the skin
+  };
+  std::vector<std::vector<SkinLoad>> skin_loads_;  // [chunks]: contact reactions for deformable bodies
+  bool has_skin_ = false;
   double time_ = 0.0;
   std::uint64_t steps_ = 0, rebuilds_ = 0, removed_ = 0;
   double removed_mass_ = 0.0;

@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
+
+#include "runtime/fem_skin.hpp"
 
 namespace spreadsim {
 
@@ -20,6 +23,10 @@ void WallBody::refresh_view() {
     case WallShape::Cylinder:
       view_ = walls::cylinder_view(radius_m);
       break;
+    case WallShape::Deformable:
+      view_ = walls::polygon_view(skin->outer_nodes(), true);
+      bound_radius_ = radius_m * 1.25;  // the outer radius plus a generous allowance for the rubber's deformation
+      return;
   }
   double r2 = radius_m * radius_m;
   for (const auto& v : vertices) r2 = std::max(r2, walls::norm2(v));
@@ -42,7 +49,8 @@ void WallBody::update_pose(double t) {
     bound_x_hi = x_max;
     bound_z_lo = -1e300;
     bound_z_hi = plane_z;
-  } else if (motion_kind != WallMotionKind::Tool || (motion.omega == 0.0 && motion.osc_amplitude_rad == 0.0)) {
+  } else if (shape != WallShape::Deformable &&
+             (motion_kind != WallMotionKind::Tool || (motion.omega == 0.0 && motion.osc_amplitude_rad == 0.0))) {
     // not rotating: the vertices' own box
     bound_x_lo = bound_z_lo = 1e300;
     bound_x_hi = bound_z_hi = -1e300;
@@ -66,8 +74,67 @@ void WallBody::update_pose(double t) {
   }
 }
 
+Vec3 WallBody::hit_velocity(const WallHit& h) const {
+  if (shape == WallShape::Deformable) {
+    const walls::XZ v = skin->surface_velocity(h.segment, h.xi);
+    return {v.x, 0.0, v.z};
+  }
+  return point_velocity(h.point);
+}
+
+namespace {
+
+// The skin's outer surface in world coordinates, visited only near the particle: node j sits near polar angle
+// 2 pi j / N - alpha about the core centre (the skin turns with the core; rotate_y's sense), so a window of
+// segments around that index holds every point within reach; a centre that may be inside the surface (deeper
+// than the rubber layer) falls back to the whole polygon.
+int deformable_hits(const WallBody& body, Vec3 x, double r, double reach, WallHit* out) {
+  const std::span<const walls::XZ> v = body.skin->outer_nodes();
+  const int n = static_cast<int>(v.size());
+  const walls::XZ c{x.x, x.z}, centre{body.centre.x, body.centre.z};
+  const walls::XZ rel = c - centre;
+  const double d = walls::norm(rel);
+  const double R = body.radius_m;
+  if (d - 1.25 * R >= r + reach) return 0;
+  walls::Contacts hits;
+  const double ext = 2.0 * std::numbers::pi / n;
+  const double span_angle = (r + reach) / std::max(d, 1e-300);
+  if (d < 0.8 * R || span_angle >= 0.5) {
+    hits = walls::polygon_contacts(v, true, c, r, reach);
+  } else {
+    int j0 = static_cast<int>(std::floor((std::atan2(rel.z, rel.x) + body.angle) / ext));
+    j0 = (j0 % n + n) % n;
+    const int w = static_cast<int>(std::ceil(std::asin(std::min(1.0, span_angle)) / ext)) + 3;
+    hits = walls::polygon_contacts_window(v, true, c, r, reach, j0 - w, 2 * w + 1);
+  }
+  for (int k = 0; k < hits.count; ++k) {
+    const walls::Contact& h = hits.items[k];
+    out[k].normal = {h.normal.x, 0.0, h.normal.z};
+    out[k].gap = h.gap_m;
+    out[k].point = {h.point_m.x, x.y, h.point_m.z};
+    if (h.feature == walls::Feature::Vertex) {
+      out[k].segment = h.element;
+      out[k].xi = 0.0;
+    } else {
+      const walls::XZ a = v[h.element], b = v[(h.element + 1) % n];
+      const walls::XZ e = b - a;
+      out[k].segment = h.element;
+      out[k].xi = std::clamp(walls::dot(h.point_m - a, e) / walls::norm2(e), 0.0, 1.0);
+    }
+  }
+  return hits.count;
+}
+
+}  // namespace
+
 int wall_hits(const WallBody& body, Vec3 x, double r, double reach, WallHit* out) {
   if (!body.enabled) return 0;
+  if (body.shape == WallShape::Deformable) {
+    const int count = deformable_hits(body, x, r, reach, out);
+    for (int a = 1; a < count; ++a)
+      for (int b = a; b > 0 && out[b].gap < out[b - 1].gap; --b) std::swap(out[b], out[b - 1]);
+    return count;
+  }
   if (body.shape == WallShape::PlaneZ) {  // the floor of the benchmark scenes: no frame change
     const double h = x.z - body.plane_z;
     if (h - r >= reach || x.x < body.x_min || x.x > body.x_max) return 0;

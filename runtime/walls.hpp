@@ -3,6 +3,7 @@
 // flat floor) in its own x-z frame, a prescribed motion, and contact parameters per particle material.
 // The geometry is in kernels/walls/ (pure functions); this file holds the body state and the dispatch.
 #pragma once
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -14,11 +15,15 @@
 
 namespace spreadsim {
 
+class FemSkin;
+struct WallHit;
+
 enum class WallShape {
   PlaneZ,          // the half-space below z = plane_z (a floor facing +z) for x in [x_min, x_max]
   Polygon,         // a closed polygon (solid body) or an open chain (two-sided thin wall)
   RegularPolygon,  // the faceted roller (vertices from walls::roller_polygon), circumradius radius_m
   Cylinder,        // an exact cylinder of radius radius_m
+  Deformable,      // the outer surface of an FEM skin (the flexible roller), moving with its nodes
 };
 
 enum class WallMotionKind { Static, Tool, Piston };
@@ -37,6 +42,7 @@ struct WallBody {
   walls::PistonMotion piston;            // Piston: times relative to motion_start_s
   double motion_start_s = 1e300;         // the body rests at centre0 until then (armed by the stage runner)
   bool enabled = true;                   // disabled bodies (fill walls after the fill) touch nothing
+  std::shared_ptr<FemSkin> skin;         // Deformable: the skin whose outer nodes are the surface
   std::vector<ContactParams> params;     // [material] contact parameters against this body
   bool adhesive = false;                 // any material adheres to it
 
@@ -48,8 +54,10 @@ struct WallBody {
   double bound_x_lo = -1e300, bound_x_hi = 1e300, bound_z_lo = -1e300, bound_z_hi = 1e300;  // world AABB
 
   void update_pose(double t);
-  // Velocity of the body's material point at world position p.
+  // Velocity of the body's material point at world position p (a Deformable body: use hit_velocity).
   Vec3 point_velocity(Vec3 p) const { return walls::contact_point_velocity(velocity, omega, centre, p); }
+  // Velocity of the surface at a hit: rigid-body motion, or the skin's nodes interpolated by the shape functions.
+  Vec3 hit_velocity(const WallHit& h) const;
 
  private:
   walls::ShapeView view_;
@@ -62,6 +70,8 @@ struct WallHit {
   Vec3 normal;  // unit vector from the particle centre towards the wall
   double gap;   // distance to the surface minus the radius (< 0: overlap)
   Vec3 point;   // contact point on the surface (world)
+  int segment = -1;   // Deformable: surface segment of the contact point
+  double xi = 0.0;    // Deformable: position along the segment, 0..1 (shape functions 1 - xi, xi)
 };
 
 // Contacts of a sphere (centre x, radius r) with a body, within the extra reach (adhesion); at most 4.
