@@ -50,14 +50,17 @@ int main(int argc, char** argv) {
   long steps = 0;
   bool header = true;
   int rebuild_every = 0;
+  bool adhesion_code = false;
   app.add_option("--data", data_dir, "folder with init_<N>.csv and dense_<N>.csv");
   app.add_option("--scene", scene, "settle | dense")->check(CLI::IsMember({"settle", "dense"}));
-  app.add_option("--law", law, "base | coh | base-noadhesion-build")->check(CLI::IsMember({"base", "coh"}));
+  app.add_option("--law", law, "base | coh")->check(CLI::IsMember({"base", "coh"}));
   app.add_option("-n", n, "particle count (20000 or 42000)");
   app.add_option("--threads", threads, "threads");
   app.add_option("--steps", steps, "steps (default: 20000 settle, 10000 dense, as the peers)");
   app.add_flag("!--no-header", header, "omit the CSV header");
   app.add_option("--rebuild-every", rebuild_every, "force a neighbour rebuild every N steps (rebuild cost)");
+  app.add_flag("--with-adhesion-code", adhesion_code,
+               "base law run through the kernels compiled with the adhesion term (what specialisation saves)");
   CLI11_PARSE(app, argc, argv);
   if (steps <= 0) steps = scene == "settle" ? 20000 : 10000;
   const std::string file = data_dir + "/" + (scene == "settle" ? "init_" : "dense_") + std::to_string(n) + ".csv";
@@ -73,8 +76,9 @@ int main(int argc, char** argv) {
   model.box.periodic = {true, true, false};
   model.box.length = {2e-3, 1e-3, 0};
   model.pair_params = single_material_table(prm);
-  model.features = {true, true, coh};
+  model.features = {true, true, coh || adhesion_code};
   model.adhesion_reach_m = coh ? g_cut : 0.0;
+  if (adhesion_code) law += "+adhesion-code";
   WallBody floor;
   floor.name = "floor";
   floor.plane_z = 0.0;

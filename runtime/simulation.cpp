@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <numbers>
 #include <sstream>
+#include <variant>
 
 #include "runtime/checkpoint.hpp"
 #include "runtime/fem_skin.hpp"
@@ -590,74 +591,64 @@ void Simulation::write_result(const std::string& dir) const {
         mass_on_tool += 1.0 / p.inv_mass[i];
   }
 
-  JsonObject summary;
-  summary.set("spreadsim_version", SPREADSIM_VERSION);
-  summary.set("scene_name", m.spec.name);
-  summary.set("complete", m.status.complete);
-  summary.set("stop_reason", m.status.stop_reason.empty() ? std::string("incomplete") : m.status.stop_reason);
-  summary.set("stage", stage_name(m.stage));
-  summary.set("packing_fraction_mean", field.packing_fraction_mean);
-  summary.set("packing_fraction_std", field.packing_fraction_std);
-  summary.set("mean_layer_height_m", field.mean_layer_height_m);
-  summary.set("layer_height_std_m", field.layer_height_std_m);
-  summary.set("roughness_sa_m", field.roughness_sa_m);
-  summary.set("roughness_sq_m", field.roughness_sq_m);
-  summary.set("empty_bin_fraction", field.empty_bin_fraction);
-  summary.set("mean_effective_depth_m", field.mean_effective_depth_m);
-  summary.set("particles_in_window", field.particles_in_window);
-  summary.set("wall_time_s", m.wall_time_s);
-  summary.set("particle_steps_per_s", pss);
-  summary.set("time_step_s", m.info.dt_s);
-  summary.set("critical_time_step_s", m.info.dt_critical_s);
-  summary.set("steps", sys.steps_done());
-  summary.set("simulated_time_s", sys.time_s());
-  summary.set("particles", static_cast<std::uint64_t>(p.size()));
-  summary.set("particles_initial", static_cast<std::uint64_t>(m.info.particles));
-  summary.set("ejected_particles", sys.removed_count());
-  summary.set("ejected_mass_kg", sys.removed_mass_kg());
-  summary.set("mass_on_tool_kg", mass_on_tool);
-  summary.set("pile_exhausted", m.status.pile_exhausted);
-  summary.set("threads", m.device.threads());
-  summary.set("seed", m.spec.seed);
-  summary.set("neighbor_rebuilds", sys.rebuilds());
+  // The summary, written as /summary attributes of result.h5 and as summary.json (the same keys and values;
+  // booleans are 0/1 integers in HDF5).
+  using SummaryValue = std::variant<double, std::int64_t, bool, std::string>;
+  std::vector<std::pair<std::string, SummaryValue>> entries;
+  auto put = [&](const char* key, SummaryValue v) { entries.emplace_back(key, std::move(v)); };
+  auto count = [](std::uint64_t v) { return SummaryValue(static_cast<std::int64_t>(v)); };
+  put("spreadsim_version", std::string(SPREADSIM_VERSION));
+  put("scene_name", m.spec.name);
+  put("complete", m.status.complete);
+  put("stop_reason", m.status.stop_reason.empty() ? std::string("incomplete") : m.status.stop_reason);
+  put("stage", std::string(stage_name(m.stage)));
+  put("packing_fraction_mean", field.packing_fraction_mean);
+  put("packing_fraction_std", field.packing_fraction_std);
+  put("mean_layer_height_m", field.mean_layer_height_m);
+  put("layer_height_std_m", field.layer_height_std_m);
+  put("roughness_sa_m", field.roughness_sa_m);
+  put("roughness_sq_m", field.roughness_sq_m);
+  put("empty_bin_fraction", field.empty_bin_fraction);
+  put("mean_effective_depth_m", field.mean_effective_depth_m);
+  put("particles_in_window", count(static_cast<std::uint64_t>(field.particles_in_window)));
+  put("wall_time_s", m.wall_time_s);
+  put("particle_steps_per_s", pss);
+  put("time_step_s", m.info.dt_s);
+  put("critical_time_step_s", m.info.dt_critical_s);
+  put("steps", count(sys.steps_done()));
+  put("simulated_time_s", sys.time_s());
+  put("particles", count(p.size()));
+  put("particles_initial", count(m.info.particles));
+  put("ejected_particles", count(sys.removed_count()));
+  put("ejected_mass_kg", sys.removed_mass_kg());
+  put("mass_on_tool_kg", mass_on_tool);
+  put("pile_exhausted", m.status.pile_exhausted);
+  put("threads", count(static_cast<std::uint64_t>(m.device.threads())));
+  put("seed", count(m.spec.seed));
+  put("neighbor_rebuilds", count(sys.rebuilds()));
   const KernelTimers& kt = sys.timers();  // wall-clock seconds per part of the step
-  summary.set("time_integrate_s", kt.integrate);
-  summary.set("time_binning_s", kt.binning);
-  summary.set("time_sort_reorder_s", kt.sort_reorder);
-  summary.set("time_neighbor_build_s", kt.neighbor_build);
-  summary.set("time_history_merge_s", kt.history_merge);
-  summary.set("time_pair_forces_s", kt.pair_forces);
-  summary.set("time_walls_gather_s", kt.wall_forces_gather);
+  put("time_integrate_s", kt.integrate);
+  put("time_binning_s", kt.binning);
+  put("time_sort_reorder_s", kt.sort_reorder);
+  put("time_neighbor_build_s", kt.neighbor_build);
+  put("time_history_merge_s", kt.history_merge);
+  put("time_pair_forces_s", kt.pair_forces);
+  put("time_walls_gather_s", kt.wall_forces_gather);
+  put("time_fem_s", kt.fem);
 
   H5File f = H5File::create(dir + "/result.h5");
   f.create_group("/summary");
-  // /summary attributes: the JSON summary's numbers and strings, plus the full scene text.
-  auto put_double = [&](const char* k, double v) { f.write_attribute_double("/summary", k, v); };
-  auto put_int = [&](const char* k, std::int64_t v) { f.write_attribute_int64("/summary", k, v); };
-  f.write_attribute_string("/summary", "spreadsim_version", SPREADSIM_VERSION);
-  f.write_attribute_string("/summary", "scene_name", m.spec.name);
-  f.write_attribute_string("/summary", "scene", m.spec.source_text);
-  f.write_attribute_string("/summary", "stop_reason", m.status.stop_reason);
-  put_int("complete", m.status.complete);
-  put_double("packing_fraction_mean", field.packing_fraction_mean);
-  put_double("packing_fraction_std", field.packing_fraction_std);
-  put_double("mean_layer_height_m", field.mean_layer_height_m);
-  put_double("layer_height_std_m", field.layer_height_std_m);
-  put_double("roughness_sa_m", field.roughness_sa_m);
-  put_double("roughness_sq_m", field.roughness_sq_m);
-  put_double("empty_bin_fraction", field.empty_bin_fraction);
-  put_double("wall_time_s", m.wall_time_s);
-  put_double("particle_steps_per_s", pss);
-  put_double("time_step_s", m.info.dt_s);
-  put_double("critical_time_step_s", m.info.dt_critical_s);
-  put_double("simulated_time_s", sys.time_s());
-  put_int("steps", static_cast<std::int64_t>(sys.steps_done()));
-  put_int("particles", static_cast<std::int64_t>(p.size()));
-  put_int("ejected_particles", static_cast<std::int64_t>(sys.removed_count()));
-  put_double("ejected_mass_kg", sys.removed_mass_kg());
-  put_double("mass_on_tool_kg", mass_on_tool);
-  put_int("pile_exhausted", m.status.pile_exhausted);
-  put_int("seed", static_cast<std::int64_t>(m.spec.seed));
+  JsonObject summary;
+  for (const auto& [key, value] : entries) {
+    std::visit([&, &k = key](const auto& v) {
+      using T = std::decay_t<decltype(v)>;
+      summary.set(k, v);
+      if constexpr (std::is_same_v<T, double>) f.write_attribute_double("/summary", k, v);
+      else if constexpr (std::is_same_v<T, std::string>) f.write_attribute_string("/summary", k, v);
+      else f.write_attribute_int64("/summary", k, static_cast<std::int64_t>(v));
+    }, value);
+  }
+  f.write_attribute_string("/summary", "scene", m.spec.source_text);  // the full scene text, with overrides
 
   // /field: 2D [ny][nx] maps with bin-centre coordinates.
   const std::vector<std::size_t> shape{static_cast<std::size_t>(field.ny), static_cast<std::size_t>(field.nx)};

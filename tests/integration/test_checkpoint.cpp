@@ -4,6 +4,8 @@
 // change the state; the CLI killed with SIGKILL at random moments (often during a checkpoint write) and resumed
 // until complete writes the same /particles/final, bitwise; corrupt and foreign checkpoints are refused.
 #include <gtest/gtest.h>
+
+#include "../support/mini_spread_scene.hpp"
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -27,50 +29,7 @@ using namespace spreadsim;
 
 namespace {
 
-const char* const kScene = R"(
-[scene]
-name = "mini_spread"
-seed = 3
-
-[[material]]
-name = "ti64"
-surface_energy = "0.64 mJ/m^2"
-
-[powder]
-count = 300
-radius_median = "30 um"
-sigma_ln = 0.1
-radius_min = "25 um"
-radius_max = "35 um"
-
-[geometry]
-width_y = "0.3 mm"
-reservoir_length = "0.4 mm"
-reservoir_depth = "0.3 mm"
-bed_length = "0.6 mm"
-domain_top_z = "2 mm"
-
-[stages]
-spread_velocity = "0.1 m/s"
-settle_max_time = "2 ms"
-piston_speed = "0.1 m/s"
-final_settle_time = "1 ms"
-
-[[tool]]
-kind = "blade"
-name = "blade"
-thickness = "0.2 mm"
-height = "0.5 mm"
-gap = "80 um"
-start_x = "-0.5 mm"
-end_x = "0.8 mm"
-
-[packing]
-window_start = "0.1 mm"
-window_length = "0.4 mm"
-bin_size = "100 um"
-voxel_size = "5 um"
-)";
+const char* const kScene = spreadsim::testing::kMiniSpreadScene;
 
 SceneSpec scene(const std::vector<std::string>& overrides = {}) {
   return parse_scene_string(kScene, "mini_spread.toml", overrides);

@@ -2,7 +2,10 @@
 // identical for any thread count. These are the most common bugs of DEM codes, so each has its own test.
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include "../support/dem_fixture.hpp"
+#include "../support/mini_spread_scene.hpp"
 #include "runtime/scene/scene_parser.hpp"
 #include "runtime/simulation.hpp"
 
@@ -134,42 +137,7 @@ TEST(History, SpreadingSceneDoesNotDependOnTheSkin) {
   // A blade spreads a small cohesive powder (walls, stages, particles falling off the bed end and removed).
   // The skin changes only when the pair list is rebuilt and which far pairs it holds: the trajectory must be
   // bitwise the same (this caught removal at a rebuild-dependent moment).
-  const char* scene = R"(
-[scene]
-name = "mini_spread"
-seed = 3
-[[material]]
-name = "ti64"
-surface_energy = "0.64 mJ/m^2"
-[powder]
-count = 300
-radius_median = "30 um"
-sigma_ln = 0.1
-radius_min = "25 um"
-radius_max = "35 um"
-[geometry]
-width_y = "0.3 mm"
-reservoir_length = "0.4 mm"
-reservoir_depth = "0.3 mm"
-bed_length = "0.6 mm"
-domain_top_z = "2 mm"
-[stages]
-spread_velocity = "0.1 m/s"
-settle_max_time = "2 ms"
-piston_speed = "0.1 m/s"
-final_settle_time = "1 ms"
-[[tool]]
-kind = "blade"
-name = "blade"
-thickness = "0.2 mm"
-height = "0.5 mm"
-gap = "80 um"
-start_x = "-0.5 mm"
-end_x = "0.8 mm"
-[packing]
-window_start = "0.1 mm"
-window_length = "0.4 mm"
-)";
+  const char* scene = spreadsim::testing::kMiniSpreadScene;
   std::uint64_t reference = 0;
   std::uint64_t removed = 0;
   for (const char* skin : {"8.1 um", "5 um", "12 um"}) {
@@ -185,4 +153,23 @@ window_length = "0.4 mm"
       EXPECT_EQ(sim.system().removed_count(), removed);
     }
   }
+}
+
+TEST(Determinism, SpreadingSceneIsBitwiseIdenticalForOneAndTwoThreads) {
+  // The whole runner (stages, walls, tools, removal, packing evaluation) at 1 and 2 threads.
+  std::uint64_t hash[2] = {0, 0};
+  PackingField field[2];
+  for (int t = 1; t <= 2; ++t) {
+    Simulation sim(parse_scene_string(spreadsim::testing::kMiniSpreadScene, "mini"), t);
+    sim.run();
+    ASSERT_TRUE(sim.done());
+    hash[t - 1] = sim.system().state_hash();
+    field[t - 1] = sim.evaluate_packing();
+  }
+  EXPECT_EQ(hash[0], hash[1]);
+  ASSERT_EQ(field[0].packing_fraction.size(), field[1].packing_fraction.size());
+  EXPECT_EQ(0, std::memcmp(field[0].packing_fraction.data(), field[1].packing_fraction.data(),
+                           field[0].packing_fraction.size() * sizeof(double)));
+  EXPECT_EQ(0, std::memcmp(field[0].layer_height_m.data(), field[1].layer_height_m.data(),
+                           field[0].layer_height_m.size() * sizeof(double)));
 }
