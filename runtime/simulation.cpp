@@ -343,6 +343,24 @@ void Simulation::Impl::build() {
   model.skin_m = num.skin_m;
   model.reorder_every = num.reorder_every;
   model.max_overlap_fraction = num.max_overlap_fraction;
+  // Speed guard: 10 x the fastest of the wall speeds (translation + rotation + oscillation at the tool's rim) and
+  // the free-fall speed over the domain's height (plus the particles' own initial speeds).
+  {
+    double v_wall = spec.stages.piston_speed_m_s;
+    for (const ToolSpec& t : spec.tools) {
+      const double R = t.kind == ToolKind::Blade ? std::hypot(t.thickness_m, t.height_m) : 0.5 * t.diameter_m;
+      v_wall = std::max(v_wall, std::hypot(t.motion.velocity_m_s[0], t.motion.velocity_m_s[1],
+                                           t.motion.velocity_m_s[2]) +
+                                    R * (std::abs(t.motion.omega_rad_s) + 2.0 * kPi * t.motion.oscillation_frequency_hz *
+                                                                             t.motion.oscillation_amplitude_rad));
+    }
+    double top = geo.domain_top_z_m, v_init = 0.0;
+    for (const Vec3& v : store.velocity) v_init = std::max(v_init, norm(v));
+    const double g = std::max(norm(model.gravity), 9.81);
+    const double v_fall = std::sqrt(2.0 * g * std::max(top - (geo.substrate_z_m - geo.reservoir_depth_m), 1e-3));
+    model.max_speed_m_s = num.max_speed_factor * std::max({v_wall, v_fall, v_init});
+    info.max_speed_m_s = model.max_speed_m_s;
+  }
   const MaterialSpec& pm = spec.materials[powder_material];
   info.cohesion_number = pm.surface_energy_j_m2 / (pm.density_kg_m3 * std::abs(model.gravity.z == 0 ? 9.81 : model.gravity.z) *
                                                    r_med * r_med);

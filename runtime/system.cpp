@@ -108,6 +108,8 @@ void System::step() {
   const PeriodicBox& box = model_.box;
   std::atomic<std::uint64_t> nan_id{UINT64_MAX};
   std::atomic<bool> escaped{false};
+  std::atomic<std::uint64_t> fast_id{UINT64_MAX};
+  const double max_v2 = model_.max_speed_m_s > 0.0 ? model_.max_speed_m_s * model_.max_speed_m_s : 1e300;
   const Vec3 keep_lo = model_.keep_lo, keep_hi = model_.keep_hi;
   const double max_d2 = dev_.reduce("integrate.kick_drift", n, 0.0, [&](std::size_t i) {
     half_kick(p_.velocity[i], p_.angular_velocity[i], p_.force[i], p_.torque[i], g, p_.inv_mass[i],
@@ -116,6 +118,8 @@ void System::step() {
     drift(x, p_.velocity[i], dt);
     if (!is_finite(x) || !is_finite(p_.velocity[i]) || !is_finite(p_.angular_velocity[i]))
       FaultFlags::record(nan_id, p_.id[i]);
+    else if (norm2(p_.velocity[i]) > max_v2)
+      FaultFlags::record(fast_id, p_.id[i]);
     if (!(x.x >= keep_lo.x && x.x <= keep_hi.x && x.z >= keep_lo.z && x.z <= keep_hi.z && x.y >= keep_lo.y &&
           x.y <= keep_hi.y))
       escaped.store(true, std::memory_order_relaxed);
@@ -129,6 +133,15 @@ void System::step() {
     std::ostringstream os;
     os << "step " << steps_ + 1 << ", t = " << time_ + dt << " s: particle id " << bad
        << ": NaN or Inf in position or velocity; likely cause: time step too large for the contact stiffness";
+    throw NumericalFailure(os.str());
+  }
+  if (const std::uint64_t bad = fast_id.load(); bad != UINT64_MAX) {
+    std::ostringstream os;
+    os << "step " << steps_ + 1 << ", t = " << time_ + dt << " s: particle id " << bad << ": speed above "
+       << model_.max_speed_m_s
+       << " m/s (the guard: a multiple of the fastest wall speed and the free-fall speed); kinetic energy is "
+          "growing without a source; likely cause: time step too large for the contact stiffness or the "
+          "adhesion force gradient";
     throw NumericalFailure(os.str());
   }
   time_ += dt;

@@ -32,6 +32,7 @@ struct SystemModel {
   Vec3 keep_lo{-1e300, -1e300, -1e300};
   Vec3 keep_hi{1e300, 1e300, 1e300};
   double max_overlap_fraction = 0.5;  // guard: overlap / smaller radius beyond this is a numerical failure
+  double max_speed_m_s = 0.0;  // guard: a particle faster than this is a numerical failure (0: no guard)
 };
 
 // A numerical failure found by a guard; the runner turns it into exit status 3.

@@ -585,6 +585,7 @@ struct SceneReader {
     n.adhesion_cutoff_gap_m = r.quantity_or_auto("adhesion_cutoff_gap", dim::length, Range::positive());
     n.gravity_m_s2 = r.vec3("gravity", dim::acceleration, n.gravity_m_s2);
     n.max_overlap_fraction = r.number("max_overlap_fraction", n.max_overlap_fraction, Range::left_open(0.0, 1.0));
+    n.max_speed_factor = r.number("max_speed_factor", n.max_speed_factor, Range::positive());
     r.finish();
   }
 

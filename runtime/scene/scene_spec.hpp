@@ -124,6 +124,7 @@ struct NumericsSpec {
   std::optional<double> adhesion_cutoff_gap_m;  // default 0.01 x median radius
   std::array<double, 3> gravity_m_s2{0.0, 0.0, -9.81};
   double max_overlap_fraction = 0.5; // guard: overlap / smaller radius
+  double max_speed_factor = 10.0;    // guard: particle speed / max(fastest wall speed, free-fall speed)
 };
 
 struct PackingSpec {

@@ -1,0 +1,58 @@
+// Run-time guards (issue 6): an unstable time step forced past the refusal must end in a NumericalFailure that
+// names the step, the particle and the likely cause, not in NaN or a silent blow-up.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "runtime/scene/scene_parser.hpp"
+#include "runtime/simulation.hpp"
+
+using namespace spreadsim;
+
+namespace {
+const char* kPile = R"(
+[scene]
+name = "unstable"
+[[material]]
+name = "ti64"
+stiffness = "340 N/m"
+[powder]
+count = 200
+[geometry]
+floor_only = true
+box_x = "0.5 mm"
+width_y = "0.5 mm"
+[stages]
+fixed_steps = 20000
+)";
+}  // namespace
+
+TEST(Guards, ExplicitDtAboveTheLimitIsRefusedWithTheLimit) {
+  try {
+    Simulation sim(parse_scene_string(kPile, "unstable.toml", {"numerics.dt=\"1e-6 s\""}), 1);
+    FAIL() << "dt above the stable limit was accepted";
+  } catch (const std::invalid_argument& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("stable limit"), std::string::npos) << m;
+    EXPECT_NE(m.find("force_dt"), std::string::npos) << m;
+  }
+}
+
+TEST(Guards, ForcedUnstableDtStopsWithANamedFailure) {
+  // 1000 x the study's stiffness at 27 x its stable step (omega dt = 4.3 for the smallest particle, beyond
+  // the Verlet limit of 2): the contacts blow up within a few hundred steps.
+  Simulation sim(parse_scene_string(kPile, "unstable.toml", {"numerics.dt=\"1e-6 s\"", "numerics.force_dt=true"}), 1);
+  ASSERT_GT(1e-6, 20.0 * sim.info().dt_critical_s);
+  try {
+    sim.run();
+    FAIL() << "the unstable run finished";
+  } catch (const NumericalFailure& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("step "), std::string::npos) << m;
+    EXPECT_NE(m.find("particle id "), std::string::npos) << m;
+    EXPECT_NE(m.find("time step"), std::string::npos) << m;
+  }
+  // the state is still finite where the guard stopped it (no NaN handed on)
+  EXPECT_FALSE(sim.done());
+  EXPECT_GT(sim.info().max_speed_m_s, 0.0);
+}
