@@ -146,6 +146,7 @@ void System::step() {
   }
   time_ += dt;
   ++steps_;
+  timers_.integrate += seconds_since(t0);
   // A wall that moved half a skin since the candidates were found invalidates them (not the pair list).
   double wall_d2 = 0.0;
   for (std::size_t b = 0; b < walls_.size(); ++b) {
@@ -161,7 +162,6 @@ void System::step() {
       timers_.fem += seconds_since(t1);
     }
   }
-  timers_.integrate += seconds_since(t0);
   const double half_skin = 0.5 * model_.skin_m;
   // A particle that left the domain is removed before this step's forces (by the rebuild), whenever it
   // happens: the trajectory must not depend on when the pair list would otherwise have been rebuilt.

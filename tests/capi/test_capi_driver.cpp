@@ -111,7 +111,7 @@ TEST(CApi, InstalledPackageBuildsAndPassesTheCTest) {
 }
 
 TEST(CApi, PkgConfigBuildOfTheCTestPasses) {
-  if (sh("command -v pkg-config", "/dev/null") != 0) GTEST_SKIP() << "no pkg-config";
+  ASSERT_EQ(sh("command -v pkg-config", "/dev/null"), 0) << "pkg-config is missing: apt-get install pkg-config (tools/setup.sh does)";
   Prefix p;
   ASSERT_NO_FATAL_FAILURE(install_into(p));
   const fs::path prefix = p.dir / "usr";
@@ -139,7 +139,7 @@ TEST(CApi, PkgConfigBuildOfTheCTestPasses) {
 #ifdef SPREADSIM_C_LIBRARY
 // The dynamic symbol table holds exactly the functions the header declares SPREADSIM_API.
 TEST(CApi, ExportsExactlyTheDeclaredApi) {
-  if (sh("command -v nm", "/dev/null") != 0) GTEST_SKIP() << "no nm";
+  ASSERT_EQ(sh("command -v nm", "/dev/null"), 0) << "nm is missing: apt-get install binutils";
   std::set<std::string> declared;
   {
     const std::string header = slurp(fs::path(SPREADSIM_SOURCE_DIR) / "runtime/capi/spreadsim.h");
