@@ -89,7 +89,10 @@ System::System(Device& device, SystemModel model, ParticleStore particles, std::
   wall_hist_.assign(p_.size() * walls_.size(), ContactHistory{});
   wall_active_.assign(p_.size() * walls_.size(), 0);
   wall_loads_.assign(walls_.size(), WallLoad{});
-  for (auto& w : walls_) w.update_pose(time_);
+  for (auto& w : walls_) {
+    w.update_pose(time_);
+    if (w.shape == WallShape::Deformable) w.update_skin_reach();
+  }
   rebuild();
   compute_forces(false);
 }
@@ -159,6 +162,7 @@ void System::step() {
       const auto t1 = Clock::now();
       w.skin->set_core_pose({w.centre.x, w.centre.z}, w.angle, {w.velocity.x, w.velocity.z}, w.omega);
       w.skin->step(dt);
+      w.update_skin_reach();
       timers_.fem += seconds_since(t1);
     }
   }

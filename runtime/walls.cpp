@@ -74,6 +74,17 @@ void WallBody::update_pose(double t) {
   }
 }
 
+void WallBody::update_skin_reach() {
+  double r2 = 0.0, r2_min = 1e300;
+  for (const walls::XZ& v : skin->outer_nodes()) {
+    const double d2 = walls::norm2(v - walls::XZ{centre.x, centre.z});
+    r2 = std::max(r2, d2);
+    r2_min = std::min(r2_min, d2);
+  }
+  skin_reach_m = std::sqrt(r2) * (1.0 + 1e-9);
+  skin_inner_m = std::sqrt(r2_min) * (1.0 - 1e-9);
+}
+
 Vec3 WallBody::hit_velocity(const WallHit& h) const {
   if (shape == WallShape::Deformable) {
     const walls::XZ v = skin->surface_velocity(h.segment, h.xi);
@@ -95,11 +106,12 @@ int deformable_hits(const WallBody& body, Vec3 x, double r, double reach, WallHi
   const walls::XZ rel = c - centre;
   const double d = walls::norm(rel);
   const double R = body.radius_m;
-  if (d - 1.25 * R >= r + reach) return 0;
+  if (d - body.skin_reach_m >= r + reach) return 0;  // beyond every node: no segment is within reach
   walls::Contacts hits;
   const double ext = 2.0 * std::numbers::pi / n;
   const double span_angle = (r + reach) / std::max(d, 1e-300);
-  if (d < 0.8 * R || span_angle >= 0.5) {
+  // A centre that may be inside the surface (a deep overlap) takes the whole-polygon path, which pushes it out.
+  if (d <= body.skin_reach_m || d < 0.8 * R || span_angle >= 0.5) {
     hits = walls::polygon_contacts(v, true, c, r, reach);
   } else {
     int j0 = static_cast<int>(std::floor((std::atan2(rel.z, rel.x) + body.angle) / ext));

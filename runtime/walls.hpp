@@ -43,6 +43,8 @@ struct WallBody {
   double motion_start_s = 1e300;         // the body rests at centre0 until then (armed by the stage runner)
   bool enabled = true;                   // disabled bodies (fill walls after the fill) touch nothing
   std::shared_ptr<FemSkin> skin;         // Deformable: the skin whose outer nodes are the surface
+  double skin_reach_m = 0.0;             // Deformable: largest distance of an outer node from the core centre
+  double skin_inner_m = 0.0;             // Deformable: smallest such distance
   std::vector<ContactParams> params;     // [material] contact parameters against this body
   bool adhesive = false;                 // any material adheres to it
 
@@ -54,6 +56,8 @@ struct WallBody {
   double bound_x_lo = -1e300, bound_x_hi = 1e300, bound_z_lo = -1e300, bound_z_hi = 1e300;  // world AABB
 
   void update_pose(double t);
+  // Deformable: after the skin moved, the largest node distance from the centre (the contact search's bound).
+  void update_skin_reach();
   // Velocity of the body's material point at world position p (a Deformable body: use hit_velocity).
   Vec3 point_velocity(Vec3 p) const { return walls::contact_point_velocity(velocity, omega, centre, p); }
   // Velocity of the surface at a hit: rigid-body motion, or the skin's nodes interpolated by the shape functions.
