@@ -36,8 +36,9 @@ endif()
 # No -ffast-math: results must be bitwise reproducible and NaN checks must work.
 add_compile_options($<$<CONFIG:Release>:-fno-math-errno>)
 if(SPREADSIM_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address,undefined)
+  # UBSan findings abort (no recovery), so a sanitizer run fails on undefined behaviour instead of printing it.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
 endif()
 
 # kernels/: header-only pure functions (no TBB, no I/O).

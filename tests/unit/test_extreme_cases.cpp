@@ -345,9 +345,11 @@ TEST(Degenerate, ParticlesOnThePeriodicBoundary) {
     EXPECT_NEAR(q.position[i].z, kR - overlap, 1e-3 * overlap) << "particle " << id;
   }
   const std::size_t ic = by_id(3), id_ = by_id(4);
-  EXPECT_NEAR(q.velocity[ic].x, -q.velocity[id_].x, 1e-12 * std::abs(q.velocity[id_].x));
-  EXPECT_GT(q.velocity[id_].x, 0.0);
-  EXPECT_LT(q.velocity[ic].x, 0.0);
+  EXPECT_NEAR(q.velocity[ic].x, -q.velocity[id_].x, 1e-12 * std::abs(q.velocity[id_].x) + 1e-25);
+  // The overlap across the boundary was pushed out: their minimum-image distance is now at least the start's
+  // (they may end at rest in adhesive contact, so the sign of a ~1e-32 m/s velocity is not a test).
+  const double dx = std::remainder(q.position[id_].x - q.position[ic].x, L);
+  EXPECT_GT(dx, 2 * kR - 0.2e-6);
 }
 
 // A particle pressed (gravity +z) against the bottom vertex of a static 125-gon: vertex 0 is exactly (0, -R), so
