@@ -671,8 +671,12 @@ void Simulation::write_result(const std::string& dir) const {
   // /field: 2D [ny][nx] maps with bin-centre coordinates.
   const std::vector<std::size_t> shape{static_cast<std::size_t>(field.ny), static_cast<std::size_t>(field.nx)};
   f.create_group("/field");
-  f.write_dataset("/field/x_centre_m", field.x_centre_m);
-  f.write_dataset("/field/y_centre_m", field.y_centre_m);
+  // Bin-centre axes (1D: x along the nx columns, y along the ny rows) for plotting and ParaView/h5py users.
+  std::vector<double> x_axis(static_cast<std::size_t>(field.nx)), y_axis(static_cast<std::size_t>(field.ny));
+  for (int ix = 0; ix < field.nx; ++ix) x_axis[ix] = field.x_centre_m[ix];
+  for (int iy = 0; iy < field.ny; ++iy) y_axis[iy] = field.y_centre_m[static_cast<std::size_t>(iy) * field.nx];
+  f.write_dataset("/field/x_centre_m", x_axis);
+  f.write_dataset("/field/y_centre_m", y_axis);
   f.write_dataset("/field/packing_fraction", field.packing_fraction, shape);
   f.write_dataset("/field/layer_height", field.layer_height_m, shape);
   f.write_dataset("/field/layer_height_m", field.layer_height_m, shape);
