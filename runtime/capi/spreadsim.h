@@ -203,8 +203,10 @@ typedef enum spreadsim_field {
   SPREADSIM_FIELD_LAYER_HEIGHT = 1       /* h_b [m] */
 } spreadsim_field;
 
-/* Copies a per-bin field, nx * ny doubles, bin (ix, iy) at iy * nx + ix; needed = nx * ny. */
-SPREADSIM_API spreadsim_status spreadsim_packing_field(spreadsim_sim* sim, spreadsim_field field, double* values,
+/* Copies a per-bin field, nx * ny doubles, bin (ix, iy) at iy * nx + ix; needed = nx * ny. `field` is a
+   spreadsim_field value, taken as int so that any value a caller passes is checked (SPREADSIM_ERR_BAD_INPUT)
+   rather than being undefined behaviour in the library. */
+SPREADSIM_API spreadsim_status spreadsim_packing_field(spreadsim_sim* sim, int field, double* values,
                                                        size_t capacity, size_t* needed);
 
 /* ---- Tools (rollers, blades) -------------------------------------------------------------------------------- */

@@ -544,11 +544,11 @@ spreadsim_status spreadsim_packing_summary_get(spreadsim_sim* sim, spreadsim_pac
   });
 }
 
-spreadsim_status spreadsim_packing_field(spreadsim_sim* sim, spreadsim_field field, double* values, size_t capacity,
+spreadsim_status spreadsim_packing_field(spreadsim_sim* sim, int field, double* values, size_t capacity,
                                          size_t* needed) {
   return with_handle("spreadsim_packing_field", sim, [&](Handle& h) {
     if (field != SPREADSIM_FIELD_PACKING_FRACTION && field != SPREADSIM_FIELD_LAYER_HEIGHT)
-      throw ApiError{SPREADSIM_ERR_BAD_INPUT, "unknown field " + std::to_string(static_cast<int>(field))};
+      throw ApiError{SPREADSIM_ERR_BAD_INPUT, "unknown field " + std::to_string(field)};
     const spreadsim::PackingField& f = packing(h);
     const std::vector<double>& v = field == SPREADSIM_FIELD_PACKING_FRACTION ? f.packing_fraction : f.layer_height_m;
     check_capacity(values, capacity, v.size(), needed);

@@ -325,7 +325,7 @@ static void test_misuse(void) {
   CHECK_STATUS(spreadsim_get_time(sim, NULL, NULL, NULL), SPREADSIM_ERR_NULL);
   CHECK_STATUS(spreadsim_set_override(sim, NULL), SPREADSIM_ERR_NULL);
   CHECK_STATUS(spreadsim_write_result(sim, NULL), SPREADSIM_ERR_NULL);
-  CHECK_STATUS(spreadsim_packing_field(sim, (spreadsim_field)9, NULL, 0, NULL), SPREADSIM_ERR_BAD_INPUT);
+  CHECK_STATUS(spreadsim_packing_field(sim, 9, NULL, 0, NULL), SPREADSIM_ERR_BAD_INPUT);
   /* Short buffers: nothing copied, `needed` reported. */
   CHECK_OK(spreadsim_particle_count(sim, &n));
   double small[6] = {-1, -1, -1, -1, -1, -1};
