@@ -13,11 +13,6 @@ namespace {
 double axis(Vec3 v, int a) { return a == 0 ? v.x : (a == 1 ? v.y : v.z); }
 }  // namespace
 
-double PeriodicBox::min_image(double d, int a) const {
-  if (!periodic[a]) return d;
-  const double L = axis(length, a);
-  return minimum_image(d, L, 1.0 / L);
-}
 
 void CellList::bin(Device& dev, std::span<const Vec3> x, std::span<const double> radius, const PeriodicBox& box,
                    double extra_reach) {

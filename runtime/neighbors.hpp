@@ -23,7 +23,11 @@ struct PeriodicBox {
   std::array<bool, 3> periodic{false, false, false};
   Vec3 lo{};      // lower corner of the periodic axes
   Vec3 length{};  // period of the periodic axes
-  double min_image(double d, int axis) const;
+  double min_image(double d, int axis) const {
+    if (!periodic[axis]) return d;
+    const double L = axis == 0 ? length.x : (axis == 1 ? length.y : length.z);
+    return d > 0.5 * L ? d - L : (d < -0.5 * L ? d + L : d);  // positions are wrapped: one image suffices
+  }
 };
 
 // The half pair list in owner rows, and for every particle the pairs where it is the non-owner.
