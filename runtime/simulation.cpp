@@ -368,8 +368,8 @@ void Simulation::Impl::build() {
   sys = std::make_unique<System>(device, model, std::move(store), std::move(bodies));
   info.estimated_simulated_time_s = estimate_total_time();
   info.estimated_steps = info.estimated_simulated_time_s / info.dt_s;
-  enter(spec.stages.fixed_steps ? Stage::FixedSteps : (spreading_scene ? Stage::Settle : Stage::Settle));
-  if (spec.stages.fixed_steps) stage = Stage::FixedSteps;
+  // The fill is the grid allocation above: the first stage that takes steps is the settle.
+  enter(spec.stages.fixed_steps ? Stage::FixedSteps : Stage::Settle);
   sample();
 }
 
