@@ -137,6 +137,9 @@ void write_checkpoint_file(const std::string& path, const SimulationState& s) {
   f.write_dataset("/walls/motion_start_s", std::span<const double>(s.wall_motion_start_s));
   std::vector<std::int64_t> en(s.wall_enabled.begin(), s.wall_enabled.end());
   f.write_dataset("/walls/enabled", std::span<const std::int64_t>(en));
+  for (std::size_t b = 0; b < s.skin_states.size(); ++b)
+    if (!s.skin_states[b].empty())
+      f.write_dataset("/walls/skin_" + std::to_string(b), std::span<const double>(s.skin_states[b]));
 
   {
     std::vector<std::uint64_t> a, b;
@@ -247,6 +250,10 @@ SimulationState read_checkpoint_file(const std::string& path) {
     for (std::int64_t e : r.read_dataset_int64("/walls/enabled")) s.wall_enabled.push_back(e != 0);
     if (s.wall_motion_start_s.size() != nw || s.wall_enabled.size() != nw)
       throw CheckpointError("/walls: expected " + std::to_string(nw) + " bodies");
+    s.skin_states.assign(nw, {});
+    for (std::size_t b = 0; b < nw; ++b)
+      if (r.exists("/walls/skin_" + std::to_string(b)))
+        s.skin_states[b] = r.read_dataset_double("/walls/skin_" + std::to_string(b));
 
     {
       const std::vector<std::uint64_t> a = r.read_dataset_uint64("/history/pairs/id_a"),
@@ -299,13 +306,7 @@ SimulationState read_checkpoint_file(const std::string& path) {
 
 // ---- Simulation members defined here (declared in simulation.hpp) ----
 
-void Simulation::write_checkpoint(const std::string& path) const {
-  for (const auto& w : system().walls())
-    if (w.shape == WallShape::Deformable)
-      throw CheckpointError("checkpoint " + path + ": scenes with a flexible roller cannot be checkpointed yet "
-                            "(the FEM skin's node state is not part of the format)");
-  write_checkpoint_file(path, export_state());
-}
+void Simulation::write_checkpoint(const std::string& path) const { write_checkpoint_file(path, export_state()); }
 
 void Simulation::load_checkpoint(const std::string& path) {
   const SimulationState s = read_checkpoint_file(path);

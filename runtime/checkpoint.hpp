@@ -61,6 +61,7 @@ struct SimulationState {
   bool pile_checked = false;
   std::vector<double> wall_motion_start_s;
   std::vector<std::uint8_t> wall_enabled;
+  std::vector<std::vector<double>> skin_states;  // [walls]: a flexible roller's FemSkin::save_state(), else empty
   std::vector<ToolSeries> series;
   struct Snapshot {
     double time_s = 0.0;

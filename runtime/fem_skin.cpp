@@ -191,6 +191,39 @@ void FemSkin::step(double dt_s) {
   pose0_ = pose1_;
 }
 
+std::vector<double> FemSkin::save_state() const {
+  std::vector<double> out;
+  for (const std::vector<XZ>* a : {&x_, &v_, &fint_, &fdamp_, &fext_})
+    for (const XZ& q : *a) {
+      out.push_back(q.x);
+      out.push_back(q.z);
+    }
+  for (const Pose* pose : {&pose0_, &pose1_})
+    for (double d : {pose->centre.x, pose->centre.z, pose->angle, pose->velocity.x, pose->velocity.z, pose->omega})
+      out.push_back(d);
+  return out;
+}
+
+void FemSkin::load_state(std::span<const double> state) {
+  const std::size_t expected = 5 * 2 * x_.size() + 12;
+  if (state.size() != expected)
+    throw std::invalid_argument("FemSkin::load_state: " + std::to_string(state.size()) + " values, expected " +
+                                std::to_string(expected) + " (another mesh?)");
+  std::size_t k = 0;
+  for (std::vector<XZ>* a : {&x_, &v_, &fint_, &fdamp_, &fext_})
+    for (XZ& q : *a) {
+      q.x = state[k++];
+      q.z = state[k++];
+    }
+  for (Pose* pose : {&pose0_, &pose1_}) {
+    pose->centre = {state[k], state[k + 1]};
+    pose->angle = state[k + 2];
+    pose->velocity = {state[k + 3], state[k + 4]};
+    pose->omega = state[k + 5];
+    k += 6;
+  }
+}
+
 double FemSkin::strain_energy() {
   return dev_.reduce("fem_strain_energy", elem_energy_.size(), 0.0, [&](std::size_t e) { return elem_energy_[e]; },
                      [](double a, double c) { return a + c; });

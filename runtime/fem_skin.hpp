@@ -93,6 +93,10 @@ class FemSkin {
   std::span<XZ> positions_mut() { return x_; }   // tests: set a state, then call update_forces()
   std::span<XZ> velocities_mut() { return v_; }
   void update_forces();  // internal forces (and damping) from the current positions and velocities
+  // The whole mutable state (positions, velocities, the forces the next step starts from, loads, poses) as a
+  // flat array, for checkpoints; load_state() restores it bitwise (std::invalid_argument on a wrong length).
+  std::vector<double> save_state() const;
+  void load_state(std::span<const double> state);
   const FemSkinParams& params() const { return p_; }
   const fem::SvkMaterial& material() const { return mat_; }
 

@@ -764,6 +764,7 @@ SimulationState Simulation::export_state() const {
   for (const WallBody& w : sys.walls()) {
     s.wall_motion_start_s.push_back(w.motion_start_s);
     s.wall_enabled.push_back(w.enabled ? 1 : 0);
+    s.skin_states.push_back(w.skin ? w.skin->save_state() : std::vector<double>{});
   }
   s.series = m.series;
   for (const Impl::Snapshot& snap : m.snapshots)
@@ -787,6 +788,17 @@ void Simulation::import_state(const SimulationState& s) {
   for (std::size_t b = 0; b < walls.size(); ++b) {
     walls[b].motion_start_s = s.wall_motion_start_s[b];
     walls[b].enabled = s.wall_enabled[b] != 0;
+    const bool has_state = b < s.skin_states.size() && !s.skin_states[b].empty();
+    if (walls[b].skin.get() != nullptr) {
+      if (!has_state) refuse("the flexible roller's skin state is missing");
+      try {
+        walls[b].skin->load_state(s.skin_states[b]);
+      } catch (const std::invalid_argument& e) {
+        refuse(e.what());
+      }
+    } else if (has_state) {
+      refuse("a skin state for a rigid body");
+    }
   }
   try {
     m.sys->import_state(s.particles, s.time_s, s.steps, s.removed, s.removed_mass_kg, s.pair_history,

@@ -584,7 +584,10 @@ void System::import_state(ParticleStore particles, double time_s, std::uint64_t 
   removed_ = removed;
   removed_mass_ = removed_mass_kg;
   const std::size_t n = p_.size(), nw = walls_.size();
-  for (auto& w : walls_) w.update_pose(time_);
+  for (auto& w : walls_) {
+    w.update_pose(time_);
+    if (w.shape == WallShape::Deformable) w.update_skin_reach();  // the skin's state was restored by the caller
+  }
   wall_hist_.assign(n * nw, ContactHistory{});
   wall_active_.assign(n * nw, 0);
   std::vector<std::pair<std::uint64_t, std::uint32_t>> by_id(n);

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "../support/mini_spread_scene.hpp"
+#include "runtime/fem_skin.hpp"
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -309,3 +310,51 @@ TEST_F(CheckpointTest, CliStopsWithACheckpointAndRefusesBadOnes) {
 }
 
 }  // namespace
+
+// A flexible roller's skin state (nodes, velocities, the forces its next step starts from, poses) is part of the
+// checkpoint: a restored run ends bitwise where the uninterrupted one does.
+TEST_F(CheckpointTest, FlexibleRollerRestoresBitwise) {
+  std::string text = kScene;
+  const std::size_t tool = text.find("[[tool]]");
+  ASSERT_NE(tool, std::string::npos);
+  text = text.substr(0, tool) + R"([[tool]]
+kind = "flexible_roller"
+name = "flex"
+diameter = "1 mm"
+core_diameter = "0.8 mm"
+rubber_layers = 2
+rubber_segments = 48
+rubber_youngs = "0.55 MPa"
+gap = "80 um"
+start_x = "-1.0 mm"
+end_x = "1.1 mm"
+[tool.motion]
+omega = "-500 rpm"
+[packing]
+window_start = "0.1 mm"
+window_length = "0.4 mm"
+)";
+  auto make = [&] { return parse_scene_string(text, "mini_flex.toml"); };
+  Simulation ref(make(), 2);
+  ref.run();
+  ASSERT_TRUE(ref.done());
+  const std::uint64_t steps = ref.system().steps_done();
+  double peak = 0.0;  // the roller really works the powder (the skin carries loads)
+  for (const ToolSeries& t : ref.tool_series())
+    if (t.name == "flex")
+      for (const Vec3& f : t.force_n) peak = std::max(peak, norm(f));
+  ASSERT_GT(peak, 0.0);
+  Simulation sim(make(), 2);
+  sim.advance_steps(steps * 3 / 5);  // in the spread stage, the roller in the powder
+  ASSERT_EQ(sim.stage(), Stage::Spread);
+  sim.write_checkpoint(path("flex.h5"));
+  auto restored = Simulation::from_checkpoint(path("flex.h5"), 1);
+  restored->run();
+  ASSERT_TRUE(restored->done());
+  EXPECT_EQ(restored->system().steps_done(), steps);
+  EXPECT_EQ(restored->system().state_hash(), ref.system().state_hash());
+  // and the skin ended in the same state
+  const auto a = restored->system().walls().back().skin->save_state();
+  const auto b = ref.system().walls().back().skin->save_state();
+  EXPECT_EQ(a, b);
+}
