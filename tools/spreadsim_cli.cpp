@@ -513,8 +513,9 @@ int cmd_resume(const CommonArgs& a, RunOptions opt) {
   return run_simulation(std::move(sim), dir_out, opt).exit_code;
 }
 
-int cmd_run(const CommonArgs& a) {
-  RunOptions opt;
+// The run options shared by `run` and `sweep`; false (after printing the error) for a bad --walltime or
+// --checkpoint-every (`sweep` has no --checkpoint-every, so its field stays empty).
+bool make_run_options(const CommonArgs& a, RunOptions& opt) {
   opt.threads = a.threads;
   opt.status_file = a.status_file;
   opt.quiet = a.quiet;
@@ -523,8 +524,14 @@ int cmd_run(const CommonArgs& a) {
     if (!a.checkpoint_every.empty()) parse_checkpoint_every(a.checkpoint_every, &opt);
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
-    return kExitBadInput;
+    return false;
   }
+  return true;
+}
+
+int cmd_run(const CommonArgs& a) {
+  RunOptions opt;
+  if (!make_run_options(a, opt)) return kExitBadInput;
   if (!a.resume.empty()) return cmd_resume(a, opt);
   if (a.scene.empty()) {
     std::fprintf(stderr, "error: run needs a SCENE file (or --resume DIR)\n");
@@ -667,15 +674,7 @@ int cmd_sweep(const SweepArgs& a) {
   }
 
   RunOptions opt;
-  opt.threads = c.threads;
-  opt.status_file = c.status_file;
-  opt.quiet = c.quiet;
-  try {
-    if (!c.walltime.empty()) opt.deadline = parse_walltime(c.walltime);
-  } catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "error: %s\n", e.what());
-    return kExitBadInput;
-  }
+  if (!make_run_options(c, opt)) return kExitBadInput;
 
   // Every case must parse before anything is written (a bad grid value is bad input for the whole sweep).
   std::optional<SceneSpec> base = load_scene(c.scene, c.sets);

@@ -52,4 +52,15 @@ inline ParticleInit sphere(std::uint64_t id, Vec3 x, double r, Vec3 v = {}, Vec3
 
 inline double sphere_mass(double r, double rho = 4430.0) { return rho * 4.0 / 3.0 * std::numbers::pi * r * r * r; }
 
+// One sphere of radius r resting on the floor at its equilibrium overlap m g / k_n, launched with velocity v and
+// spin w; gravity on, dt = contact time / 100.
+inline System sphere_on_floor(Device& dev, const LawSettings& s, double r, Vec3 v, Vec3 w) {
+  const double m = sphere_mass(r);
+  SystemModel model = make_model(s, std::numbers::pi * std::sqrt(m / s.k_n) / 100);
+  model.gravity = {0, 0, -9.81};
+  ParticleStore p;
+  add_particle(p, sphere(1, {0, 0, r - m * 9.81 / s.k_n}, r, v, w));
+  return System(dev, model, std::move(p), {floor_wall(s)});
+}
+
 }  // namespace spreadsim::testing

@@ -246,18 +246,12 @@ TEST(Friction, SlidingSphereReachesFiveSevenths) {
   LawSettings s;
   s.mu = 0.3;
   s.mu_r = 0.0;
-  const double m = sphere_mass(kR);
-  SystemModel model = make_model(s, kPi * std::sqrt(m / s.k_n) / 100);
-  model.gravity = {0, 0, -9.81};
-  ParticleStore p;
-  const double overlap = m * 9.81 / s.k_n;
   const double v0 = 0.02;
-  add_particle(p, sphere(1, {0, 0, kR - overlap}, kR, {v0, 0, 0}));
   Device dev(1);
-  System sys(dev, model, std::move(p), {floor_wall(s)});
+  System sys = sphere_on_floor(dev, s, kR, {v0, 0, 0}, {});
   double worst_ratio = 0.0;
   const double t_roll = 2.0 * v0 / (7.0 * s.mu * 9.81);  // time to reach rolling
-  const int steps = static_cast<int>(3.0 * t_roll / model.dt_s);
+  const int steps = static_cast<int>(3.0 * t_roll / sys.model().dt_s);
   for (int i = 0; i < steps; ++i) {
     sys.step();
     const Vec3 f = sys.particles().force[0];
@@ -275,15 +269,10 @@ TEST(Rolling, DecelerationFollowsTheRollingLaw) {
   LawSettings s;
   s.mu = 0.5;
   s.mu_r = 0.07;
-  const double m = sphere_mass(kR);
-  SystemModel model = make_model(s, kPi * std::sqrt(m / s.k_n) / 100);
-  model.gravity = {0, 0, -9.81};
-  ParticleStore p;
-  const double overlap = m * 9.81 / s.k_n;
   const double v0 = 0.005;
-  add_particle(p, sphere(1, {0, 0, kR - overlap}, kR, {v0, 0, 0}, {0, v0 / kR, 0}));
   Device dev(1);
-  System sys(dev, model, std::move(p), {floor_wall(s)});
+  System sys = sphere_on_floor(dev, s, kR, {v0, 0, 0}, {0, v0 / kR, 0});
+  const double overlap = sphere_mass(kR) * 9.81 / s.k_n;
   const double r_R = kR - overlap;
   const double a_expected = 5.0 / 7.0 * s.mu_r * 9.81 * r_R / kR;
   sys.run(2000);  // let the rolling spring saturate
