@@ -106,8 +106,10 @@ void write_checkpoint_file(const std::string& path, const SimulationState& s) {
   f.write_attribute_int64(c, "wall_count", static_cast<std::int64_t>(s.wall_motion_start_s.size()));
   f.write_attribute_double(c, "time_s", s.time_s);
   f.write_attribute_int64(c, "steps", as_i64(s.steps));
-  f.write_attribute_int64(c, "removed", as_i64(s.removed));
-  f.write_attribute_double(c, "removed_mass_kg", s.removed_mass_kg);
+  for (int k = 0; k < kRemovalCauses; ++k) {
+    f.write_attribute_int64(c, std::string("removed_") + kRemovalCauseNames[k], as_i64(s.removed.count[k]));
+    f.write_attribute_double(c, std::string("removed_mass_") + kRemovalCauseNames[k] + "_kg", s.removed.mass_kg[k]);
+  }
   f.write_attribute_int64(c, "stage", s.stage);
   f.write_attribute_double(c, "stage_start_s", s.stage_start_s);
   f.write_attribute_int64(c, "stage_start_step", as_i64(s.stage_start_step));
@@ -116,7 +118,13 @@ void write_checkpoint_file(const std::string& path, const SimulationState& s) {
   f.write_attribute_int64(c, "complete", s.status.complete);
   f.write_attribute_string(c, "stop_reason", s.status.stop_reason);
   f.write_attribute_int64(c, "pile_exhausted", s.status.pile_exhausted);
-  f.write_attribute_int64(c, "pile_checked", s.pile_checked);
+  f.write_attribute_int64(c, "pile_checked", s.pile.checked);
+  f.write_attribute_double(c, "pile_time_s", s.pile.time_s);
+  f.write_attribute_double(c, "pile_contact_x_m", s.pile.contact_x_m);
+  f.write_attribute_int64(c, "pile_particles", as_i64(s.pile.particles));
+  f.write_attribute_double(c, "pile_solid_volume_m3", s.pile.solid_volume_m3);
+  f.write_attribute_double(c, "pile_needed_volume_m3", s.pile.needed_volume_m3);
+  f.write_attribute_double(c, "overlap_max_run", s.overlap_max_run);
   f.write_attribute_double(c, "wall_time_s", s.status.wall_time_s);
 
   f.create_group("/particles");
@@ -218,8 +226,11 @@ SimulationState read_checkpoint_file(const std::string& path) {
     const auto nw = static_cast<std::size_t>(r.read_attribute_int64(c, "wall_count"));
     s.time_s = r.read_attribute_double(c, "time_s");
     s.steps = as_u64(r.read_attribute_int64(c, "steps"));
-    s.removed = as_u64(r.read_attribute_int64(c, "removed"));
-    s.removed_mass_kg = r.read_attribute_double(c, "removed_mass_kg");
+    for (int k = 0; k < kRemovalCauses; ++k) {
+      s.removed.count[k] = as_u64(r.read_attribute_int64(c, std::string("removed_") + kRemovalCauseNames[k]));
+      s.removed.mass_kg[k] =
+          r.read_attribute_double(c, std::string("removed_mass_") + kRemovalCauseNames[k] + "_kg");
+    }
     s.stage = static_cast<int>(r.read_attribute_int64(c, "stage"));
     s.stage_start_s = r.read_attribute_double(c, "stage_start_s");
     s.stage_start_step = as_u64(r.read_attribute_int64(c, "stage_start_step"));
@@ -228,7 +239,13 @@ SimulationState read_checkpoint_file(const std::string& path) {
     s.status.complete = r.read_attribute_int64(c, "complete") != 0;
     s.status.stop_reason = r.read_attribute_string(c, "stop_reason");
     s.status.pile_exhausted = r.read_attribute_int64(c, "pile_exhausted") != 0;
-    s.pile_checked = r.read_attribute_int64(c, "pile_checked") != 0;
+    s.pile.checked = r.read_attribute_int64(c, "pile_checked") != 0;
+    s.pile.time_s = r.read_attribute_double(c, "pile_time_s");
+    s.pile.contact_x_m = r.read_attribute_double(c, "pile_contact_x_m");
+    s.pile.particles = as_u64(r.read_attribute_int64(c, "pile_particles"));
+    s.pile.solid_volume_m3 = r.read_attribute_double(c, "pile_solid_volume_m3");
+    s.pile.needed_volume_m3 = r.read_attribute_double(c, "pile_needed_volume_m3");
+    s.overlap_max_run = r.read_attribute_double(c, "overlap_max_run");
     s.status.wall_time_s = r.read_attribute_double(c, "wall_time_s");
 
     s.particles.for_each_field([&](const char* name, auto& field) {

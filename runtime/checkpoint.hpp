@@ -6,8 +6,10 @@
 //   /checkpoint  attributes: magic, format_version, spreadsim_version, scene (the scene text as parsed, overrides
 //                appended as "# --set" lines), scene_source, scene_hash (FNV-1a of the scene text, as int64 bits),
 //                state_hash (System::state_hash() at the save, checked after the load), dt_s, particles_initial,
-//                wall_count, time_s, steps, removed, removed_mass_kg, stage, stage_start_s, stage_start_step,
-//                next_sample_s, next_snapshot_s, complete, stop_reason, pile_exhausted, pile_checked, wall_time_s,
+//                wall_count, time_s, steps, removed_<cause>, removed_mass_<cause>_kg (cause: bed_end, top,
+//                other), stage, stage_start_s, stage_start_step, next_sample_s, next_snapshot_s, complete,
+//                stop_reason, pile_exhausted, pile_checked, pile_time_s, pile_contact_x_m, pile_particles,
+//                pile_solid_volume_m3, pile_needed_volume_m3, overlap_max_run, wall_time_s,
 //                rng = "none" (no random numbers are drawn after set-up: the powder comes from the seed)
 //   /particles/<field>  every ParticleStore field in memory order (Vec3: N x 3 double, integers: uint64)
 //   /walls/motion_start_s, /walls/enabled           [walls]
@@ -29,7 +31,7 @@
 namespace spreadsim {
 
 inline constexpr const char* kCheckpointMagic = "spreadsim-checkpoint";
-inline constexpr std::int64_t kCheckpointVersion = 1;
+inline constexpr std::int64_t kCheckpointVersion = 2;  // 2: removal by cause, the pile check, overlap maximum
 
 // A checkpoint that cannot be used: unreadable (truncated, garbage), foreign (other magic or version, another
 // scene) or inconsistent (state hash mismatch). The CLI maps it to exit status 2.
@@ -48,8 +50,8 @@ struct SimulationState {
 
   ParticleStore particles;
   double time_s = 0.0;
-  std::uint64_t steps = 0, removed = 0;
-  double removed_mass_kg = 0.0;
+  std::uint64_t steps = 0;
+  RemovalTally removed;
   std::vector<PairHistoryRecord> pair_history;
   std::vector<WallHistoryRecord> wall_history;
 
@@ -58,7 +60,8 @@ struct SimulationState {
   std::uint64_t stage_start_step = 0;
   double next_sample_s = 0.0, next_snapshot_s = 0.0;
   RunStatus status;
-  bool pile_checked = false;
+  PileCheck pile;
+  double overlap_max_run = 0.0;
   std::vector<double> wall_motion_start_s;
   std::vector<std::uint8_t> wall_enabled;
   std::vector<std::vector<double>> skin_states;  // [walls]: a flexible roller's FemSkin::save_state(), else empty

@@ -239,6 +239,33 @@ PackingField evaluate_packing(Device& device, std::span<const double> x, std::sp
     if (xp >= x0 && xp < x1) ++inside;
   }
   f.particles_in_window = inside;
+
+  // Per-x-column profiles (means over the ny bins of each column) and where the layer starves: the first
+  // column, from the window's start, whose solid volume per area falls below half the window's mean.
+  const std::size_t ncol = static_cast<std::size_t>(f.nx);
+  f.column_x_centre_m.assign(ncol, 0.0);
+  f.column_packing_fraction.assign(ncol, 0.0);
+  f.column_layer_height_m.assign(ncol, 0.0);
+  f.column_effective_depth_m.assign(ncol, 0.0);
+  for (std::size_t ix = 0; ix < ncol; ++ix) {
+    f.column_x_centre_m[ix] = f.x_centre_m[ix];
+    for (int iy = 0; iy < f.ny; ++iy) {
+      const std::size_t bin = static_cast<std::size_t>(iy) * ncol + ix;
+      f.column_packing_fraction[ix] += f.packing_fraction[bin];
+      f.column_layer_height_m[ix] += f.layer_height_m[bin];
+      f.column_effective_depth_m[ix] += f.effective_depth_m[bin];
+    }
+    const double inv_ny = 1.0 / static_cast<double>(f.ny);
+    f.column_packing_fraction[ix] *= inv_ny;
+    f.column_layer_height_m[ix] *= inv_ny;
+    f.column_effective_depth_m[ix] *= inv_ny;
+  }
+  f.starved_from_x_m = std::numeric_limits<double>::quiet_NaN();
+  for (std::size_t ix = 0; ix < ncol; ++ix)
+    if (f.column_effective_depth_m[ix] < 0.5 * f.mean_effective_depth_m) {
+      f.starved_from_x_m = f.x_centre_m[ix] - 0.5 * b;
+      break;
+    }
   return f;
 }
 

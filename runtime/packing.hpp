@@ -68,6 +68,11 @@ struct PackingField {
   double roughness_sq_m = 0.0;  // rms (h_b - H) (equals layer_height_std_m)
   double empty_bin_fraction = 0.0;  // bins with no solid
   double mean_effective_depth_m = 0.0;  // mean of V_b / A_bin = total solid volume / window area
+  // Per x-column (nx entries): bin-centre x and the means over the column's ny bins.
+  std::vector<double> column_x_centre_m, column_packing_fraction, column_layer_height_m, column_effective_depth_m;
+  // Where the layer first falls below half its window mean (solid volume per area, columns from the window's
+  // start): the column's left edge; NaN when it never does.
+  double starved_from_x_m = 0.0;
   int particles_in_window = 0;  // particles (after max_height) whose centre lies in the window (x wrapped by
                                 // period_x when given; y wrapped by width_y)
 };

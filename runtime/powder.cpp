@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
@@ -295,6 +296,90 @@ std::vector<Vec3> allocate_on_grid(std::uint64_t seed, std::span<const double> r
                     origin.z + static_cast<double>(iz) * h + jz};
   }
   return positions;
+}
+
+std::vector<Vec3> allocate_random_sequential(std::uint64_t seed, std::span<const double> radii, Vec3 box_min,
+                                             Vec3 box_max, bool periodic_y, double clearance_fraction,
+                                             int max_attempts) {
+  if (!is_finite(box_min) || !is_finite(box_max))
+    invalid("allocate_random_sequential: box corners must be finite");
+  if (!(clearance_fraction >= 0.0) || max_attempts < 1)
+    invalid("allocate_random_sequential: clearance must be >= 0 and attempts >= 1");
+  if (radii.empty()) return {};
+  double r_max = 0.0;
+  for (double r : radii) {
+    if (!std::isfinite(r) || r <= 0.0) invalid("allocate_random_sequential: radii must be finite and > 0");
+    r_max = std::max(r_max, r);
+  }
+  const Vec3 extent = box_max - box_min;
+  const double y_inset = periodic_y ? 0.0 : r_max;
+  if (!(extent.x > 2.0 * r_max && extent.y > 2.0 * y_inset && extent.z > 2.0 * r_max))
+    invalid("allocate_random_sequential: the box is smaller than the largest particle");
+  // A uniform grid of cells at least one largest diameter (with clearance) wide: a sphere's overlaps lie in
+  // its own and the 26 neighbouring cells.
+  const double cell = 2.0 * r_max * (1.0 + clearance_fraction);
+  const auto cells_along = [&](double len) { return std::max<std::int64_t>(1, static_cast<std::int64_t>(len / cell)); };
+  const std::int64_t nx = cells_along(extent.x), ny = cells_along(extent.y), nz = cells_along(extent.z);
+  const Vec3 h{extent.x / static_cast<double>(nx), extent.y / static_cast<double>(ny), extent.z / static_cast<double>(nz)};
+  std::vector<std::vector<std::uint32_t>> grid(static_cast<std::size_t>(nx * ny * nz));
+  const auto cell_of = [&](double v, double lo, double w, std::int64_t n) {
+    return std::clamp<std::int64_t>(static_cast<std::int64_t>((v - lo) / w), 0, n - 1);
+  };
+  Rng rng(seed, RngStream::RandomFill);
+  std::vector<Vec3> at(radii.size());
+  double placed_volume = 0.0;
+  // Largest first: the small particles fill the gaps the large ones leave (random sequential addition of a
+  // wide size distribution jams early in the other order).
+  std::vector<std::size_t> order(radii.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return radii[a] > radii[b]; });
+  for (std::size_t i : order) {
+    const double r = radii[i];
+    bool placed = false;
+    for (int attempt = 0; attempt < max_attempts && !placed; ++attempt) {
+      const Vec3 c{rng.uniform(box_min.x + r, box_max.x - r),
+                   periodic_y ? rng.uniform(box_min.y, box_max.y) : rng.uniform(box_min.y + r, box_max.y - r),
+                   rng.uniform(box_min.z + r, box_max.z - r)};
+      const std::int64_t cx = cell_of(c.x, box_min.x, h.x, nx), cy = cell_of(c.y, box_min.y, h.y, ny),
+                         cz = cell_of(c.z, box_min.z, h.z, nz);
+      bool clear = true;
+      for (std::int64_t dz = -1; dz <= 1 && clear; ++dz)
+        for (std::int64_t dy = -1; dy <= 1 && clear; ++dy)
+          for (std::int64_t dx = -1; dx <= 1 && clear; ++dx) {
+            const std::int64_t qx = cx + dx, qz = cz + dz;
+            std::int64_t qy = cy + dy;
+            if (qx < 0 || qx >= nx || qz < 0 || qz >= nz) continue;
+            if (qy < 0 || qy >= ny) {
+              if (!periodic_y) continue;
+              qy = (qy + ny) % ny;  // with fewer than 3 rows a row is visited twice: harmless for a test
+            }
+            for (std::uint32_t j : grid[static_cast<std::size_t>((qz * ny + qy) * nx + qx)]) {
+              Vec3 d = at[j] - c;
+              if (periodic_y) d.y -= extent.y * std::round(d.y / extent.y);
+              const double reach = (r + radii[j]) * (1.0 + clearance_fraction);
+              if (norm2(d) < reach * reach) {
+                clear = false;
+                break;
+              }
+            }
+          }
+      if (clear) {
+        at[i] = c;
+        grid[static_cast<std::size_t>((cz * ny + cy) * nx + cx)].push_back(static_cast<std::uint32_t>(i));
+        placed_volume += 4.0 / 3.0 * std::numbers::pi * r * r * r;
+        placed = true;
+      }
+    }
+    if (!placed) {
+      std::ostringstream msg;
+      msg << "powder: the random fill found no free place for particle " << i << " of " << radii.size()
+          << " (radius " << r << " m) after " << max_attempts << " attempts, at a solid fraction of "
+          << placed_volume / (extent.x * extent.y * extent.z)
+          << " of the fill box; lower stages.fill_volume_fraction or enlarge the reservoir";
+      throw std::invalid_argument(msg.str());
+    }
+  }
+  return at;
 }
 
 }  // namespace spreadsim

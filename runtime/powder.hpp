@@ -68,4 +68,14 @@ LognormalFit fit_lognormal_to_d10_d50_d90(const std::array<double, 3>& d10_d50_d
 std::vector<Vec3> allocate_on_grid(std::uint64_t seed, std::span<const double> radii, Vec3 box_min, Vec3 box_max,
                                    double clearance_fraction = 0.05);
 
+// Positions by random sequential addition: particle after particle (largest first), a uniform random
+// centre in the box (x and z inset by the radius, so every sphere lies inside; y periodic over
+// [box_min.y, box_max.y) when periodic_y, else inset too), redrawn until it overlaps none placed before (with a
+// clearance of clearance_fraction x the radii sum). Dense enough (up to about 0.3 solid) that large counts fit
+// in a short column, and a function of (seed, radii, box) alone. A particle that finds no free place in
+// max_attempts draws -> std::invalid_argument naming it and the volume fraction reached.
+std::vector<Vec3> allocate_random_sequential(std::uint64_t seed, std::span<const double> radii, Vec3 box_min,
+                                             Vec3 box_max, bool periodic_y, double clearance_fraction = 0.02,
+                                             int max_attempts = 5000);
+
 }  // namespace spreadsim

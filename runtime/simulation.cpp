@@ -13,6 +13,7 @@
 #include "runtime/io/h5file.hpp"
 #include "runtime/io/json.hpp"
 #include "runtime/io/xdmf.hpp"
+#include "runtime/layer_membership.hpp"
 #include "runtime/powder.hpp"
 #include "runtime/scene/scene_parser.hpp"
 
@@ -58,6 +59,50 @@ ContactParams wall_params(const MaterialSpec& m, const SurfaceSpec& s, double g_
 
 double particle_mass(double r, double rho) { return rho * 4.0 / 3.0 * kPi * r * r * r; }
 
+// The fill: positions for the powder's radii. Spreading scenes: in the reservoir above the piston, by random
+// sequential addition at stages.fill_volume_fraction (default) or on the sparse grid; a column that would rise
+// out of the removal box is refused with the height it needs (no particle is ever placed where it would be
+// removed). Floor-only scenes: the grid over the periodic box (the benchmark beds).
+// An "auto" domain top rises above the fill's column (by 1 mm) instead.
+std::vector<Vec3> fill_positions(SceneSpec& spec, const std::vector<double>& radii) {
+  GeometrySpec& geo = spec.geometry;
+  double r_max = 0.0, volume = 0.0;
+  for (double r : radii) {
+    r_max = std::max(r_max, r);
+    volume += 4.0 / 3.0 * kPi * r * r * r;
+  }
+  const double spacing = 2.0 * r_max * 1.05;
+  if (geo.floor_only) {
+    const double per_layer = std::floor(geo.box_x_m / spacing) * std::floor(geo.width_y_m / spacing);
+    const double layers = std::ceil(static_cast<double>(radii.size()) / std::max(1.0, per_layer));
+    return allocate_on_grid(spec.seed, radii, {0.0, 0.0, geo.substrate_z_m},
+                            {geo.box_x_m, geo.width_y_m, geo.substrate_z_m + (layers + 1.0) * spacing});
+  }
+  const double piston_top = geo.substrate_z_m - geo.reservoir_depth_m;
+  const double length = geo.reservoir_length_m, width = geo.width_y_m;
+  const bool random = spec.stages.fill_method == "random";
+  double top = 0.0;
+  if (random) {
+    top = piston_top + std::max(volume / (length * width * spec.stages.fill_volume_fraction), 2.5 * r_max);
+  } else {
+    const double per_layer = std::floor(length / spacing) * std::floor(width / spacing);
+    if (per_layer < 1) throw std::invalid_argument("reservoir too small for the largest particle");
+    top = piston_top + (std::ceil(static_cast<double>(radii.size()) / per_layer) + 1.0) * spacing;
+  }
+  if (geo.domain_top_auto) geo.domain_top_z_m = std::max(geo.domain_top_z_m, top + 1e-3);
+  if (top > geo.domain_top_z_m) {
+    std::ostringstream os;
+    os << "geometry: the fill (" << spec.stages.fill_method << ", " << radii.size() << " particles) needs a column of "
+       << top - piston_top << " m above the piston, up to z = " << top << " m, above geometry.domain_top_z = "
+       << geo.domain_top_z_m << " m, where particles are removed; raise domain_top_z (or leave it \"auto\"), "
+       << (random ? "stages.fill_volume_fraction" : "use stages.fill = \"random\"")
+       << ", or the reservoir's length";
+    throw std::invalid_argument(os.str());
+  }
+  const Vec3 lo{geo.reservoir_x0_m, 0.0, piston_top}, hi{geo.reservoir_x0_m + length, width, top};
+  return random ? allocate_random_sequential(spec.seed, radii, lo, hi, true) : allocate_on_grid(spec.seed, radii, lo, hi);
+}
+
 }  // namespace
 
 struct Simulation::Impl {
@@ -85,7 +130,8 @@ struct Simulation::Impl {
   double wall_time_s = 0.0;
   bool spreading_scene = false;
   double window_end_x = 0.0;
-  bool pile_checked = false;
+  PileCheck pile;                 // the free pile when the tool's contact line passed the window's end
+  double overlap_max_run = 0.0;   // deepest contact (of the smaller radius) seen at the stage checks
 
   explicit Impl(SceneSpec s, int threads) : spec(std::move(s)), device(threads) { build(); }
 
@@ -100,12 +146,17 @@ struct Simulation::Impl {
   bool stage_finished();
   void sample();
   void step_once();
+  void check_pile();
   double estimate_total_time() const;
+  LayerMembership layer_membership(LayerExclusion mode) const;
 };
 
 void Simulation::Impl::build() {
   const NumericsSpec& num = spec.numerics;
   if (spec.materials.empty()) throw std::invalid_argument("scene has no material");
+  if (!(spec.powder && spec.powder->count > 0) && spec.particles.empty())
+    throw std::invalid_argument(spec.source_path + ": error: the scene has no particles (no [powder] with count > 0 and no "
+                                "[[particle]]): there is nothing to simulate");
   std::vector<std::string> names;
   for (const auto& m : spec.materials) names.push_back(m.name);
   auto material_index = [&](const std::string& n) {
@@ -133,25 +184,7 @@ void Simulation::Impl::build() {
   ParticleStore store;
   std::uint64_t next_id = 1;
   if (!radii.empty()) {
-    double r_max = 0.0;
-    for (double r : radii) r_max = std::max(r_max, r);
-    Vec3 lo, hi;
-    if (spreading_scene) {
-      const double spacing = 2.0 * r_max * 1.05;
-      const double per_layer = std::floor(geo.reservoir_length_m / spacing) * std::floor(geo.width_y_m / spacing);
-      if (per_layer < 1) throw std::invalid_argument("reservoir too small for the largest particle");
-      const double layers = std::ceil(static_cast<double>(radii.size()) / per_layer);
-      const double piston_top = geo.substrate_z_m - geo.reservoir_depth_m;
-      lo = {geo.reservoir_x0_m, 0.0, piston_top};
-      hi = {geo.reservoir_x0_m + geo.reservoir_length_m, geo.width_y_m, piston_top + (layers + 1.0) * spacing};
-    } else {
-      const double spacing = 2.0 * r_max * 1.05;
-      const double per_layer = std::floor(geo.box_x_m / spacing) * std::floor(geo.width_y_m / spacing);
-      const double layers = std::ceil(static_cast<double>(radii.size()) / std::max(1.0, per_layer));
-      lo = {0.0, 0.0, geo.substrate_z_m};
-      hi = {geo.box_x_m, geo.width_y_m, geo.substrate_z_m + (layers + 1.0) * spacing};
-    }
-    const std::vector<Vec3> at = allocate_on_grid(spec.seed, radii, lo, hi);
+    const std::vector<Vec3> at = fill_positions(spec, radii);
     for (std::size_t i = 0; i < radii.size(); ++i) {
       ParticleInit p;
       p.id = next_id++;
@@ -190,6 +223,7 @@ void Simulation::Impl::build() {
     w.name = name;
     for (const auto& m : spec.materials) w.params.push_back(wall_params(m, surface, g_cut, num.tension_cutoff));
     for (const auto& p : w.params) w.adhesive = w.adhesive || p.adhesive();
+    w.rolling_spin_relative = surface.rolling_spin_relative;
     return w;
   };
   auto box_body = [&](const std::string& name, const SurfaceSpec& surface, walls::XZ lo, walls::XZ hi) {
@@ -289,6 +323,17 @@ void Simulation::Impl::build() {
   const double z_floor = geo.substrate_z_m - geo.reservoir_depth_m - 3.0 * kWallThickness;
   model.keep_lo = {spreading_scene ? domain_x_lo - 1e-3 : -1e300, -1e300, z_floor};
   model.keep_hi = {spreading_scene ? domain_x_hi + 0.5e-3 : 1e300, 1e300, geo.domain_top_z_m};
+  if (spreading_scene) {  // past the bed's end and below its surface: fallen off the end
+    model.bed_end_x = geo.bed_length_m;
+    model.drop_z = geo.substrate_z_m;
+  }
+  info.keep_lo = model.keep_lo;
+  info.keep_hi = model.keep_hi;
+  info.fill_top_z_m = -1e300;
+  for (std::size_t i = 0; i < store.size(); ++i) {
+    info.fill_top_z_m = std::max(info.fill_top_z_m, store.position[i].z + store.radius[i]);
+    info.solid_volume_m3 += 4.0 / 3.0 * kPi * store.radius[i] * store.radius[i] * store.radius[i];
+  }
 
   // Laws in use: only what some pair or wall needs.
   Features f{false, false, false};
@@ -398,7 +443,7 @@ void Simulation::Impl::enter(Stage s) {
     for (std::size_t b : fill_bodies) bodies[b].enabled = false;
     if (piston_body != SIZE_MAX) bodies[piston_body].motion_start_s = stage_start_s;
   }
-  if (s == Stage::Spread)
+  if (s == Stage::Spread || s == Stage::FixedSteps)  // the stage that moves the tools
     for (std::size_t b : tool_bodies) bodies[b].motion_start_s = stage_start_s;
   for (auto& b : bodies) b.update_pose(sys->time_s());
   if (s == Stage::Done) sys->remove_escaped();  // the final particle set must not depend on rebuild timing
@@ -457,19 +502,12 @@ void Simulation::Impl::sample() {
 void Simulation::Impl::step_once() {
   sys->step();
   sample();
-  // The pile must still exist when the tool passes the end of the quality window.
-  if (stage == Stage::Spread && !pile_checked && !tool_bodies.empty()) {
-    const WallBody& tool = sys->walls()[tool_bodies.front()];
-    const double front = tool.bound_x_hi;
-    if (front >= window_end_x) {
-      pile_checked = true;
-      std::size_t ahead = 0;
-      const double z_gap = spec.geometry.substrate_z_m + spec.tools.front().gap_m;
-      for (const Vec3& x : sys->particles().position)
-        ahead += x.x > tool.centre.x && x.x < front + 1e-3 && x.z > z_gap;
-      status.pile_exhausted = ahead < 10;
-    }
-  }
+  // The pile must still exist when the tool's contact line passes the end of the quality window.
+  if (stage == Stage::Spread && !pile.checked && !tool_bodies.empty() &&
+      sys->walls()[tool_bodies.front()].centre.x >= window_end_x)
+    check_pile();
+  if ((sys->steps_done() - stage_start_step) % kCheckEvery == 0)
+    overlap_max_run = std::max(overlap_max_run, sys->max_overlap_fraction());
   if ((sys->steps_done() - stage_start_step) % kCheckEvery == 0 || stage == Stage::FixedSteps ||
       stage == Stage::Spread) {
     if (sys->time_s() >= spec.stages.max_time_s) {
@@ -493,6 +531,36 @@ void Simulation::Impl::step_once() {
       status.stop_reason = "complete";
     }
   }
+}
+
+// The contact line of the (first) tool: a roller's lowest point is under its axis, a blade's front face is its
+// reference point (centre.x for both). The free pile is the powder ahead of it that is part of the bed (connected
+// to the substrate through contacts, not on the tool); it is exhausted when it could not lay
+// packing.pile_margin_length more of layer at half density.
+void Simulation::Impl::check_pile() {
+  const double contact_x = sys->walls()[tool_bodies.front()].centre.x;
+  const LayerMembership lm = layer_membership(LayerExclusion::ToolAndDetached);
+  const ParticleStore& p = sys->particles();
+  std::vector<std::uint32_t> by_id(p.size());
+  for (std::size_t i = 0; i < by_id.size(); ++i) by_id[i] = static_cast<std::uint32_t>(i);
+  std::sort(by_id.begin(), by_id.end(), [&](auto a, auto b) { return p.id[a] < p.id[b]; });
+  pile = PileCheck{};
+  pile.checked = true;
+  pile.time_s = sys->time_s();
+  pile.contact_x_m = contact_x;
+  for (std::uint32_t i : by_id)
+    if (lm.in_layer[i] && p.position[i].x > contact_x) {
+      ++pile.particles;
+      pile.solid_volume_m3 += 4.0 / 3.0 * kPi * p.radius[i] * p.radius[i] * p.radius[i];
+    }
+  pile.needed_volume_m3 =
+      spec.tools.front().gap_m * spec.geometry.width_y_m * spec.packing.pile_margin_length_m * 0.5;
+  status.pile_exhausted = pile.solid_volume_m3 < pile.needed_volume_m3;
+}
+
+LayerMembership Simulation::Impl::layer_membership(LayerExclusion mode) const {
+  return classify_layer(sys->particles(), sys->walls(), tool_bodies, sys->model().box,
+                        info.adhesion_cutoff_gap_m + 1e-9, mode);
 }
 
 Simulation::Simulation(SceneSpec spec, int threads) : impl_(std::make_unique<Impl>(std::move(spec), threads)) {}
@@ -563,15 +631,30 @@ void Simulation::mark_stopped(const std::string& reason) {
   impl_->status.stop_reason = reason;
 }
 
-PackingField Simulation::evaluate_packing() const {
+const PileCheck& Simulation::pile_check() const { return impl_->pile; }
+double Simulation::overlap_max_run() const {
+  return std::max(impl_->overlap_max_run, impl_->sys->max_overlap_fraction());
+}
+
+Simulation::LayerReport Simulation::evaluate_layer() const {
   const Impl& m = *impl_;
   const ParticleStore& p = m.sys->particles();
-  const std::size_t n = p.size();
-  std::vector<double> x(n), y(n), z(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    x[i] = p.position[i].x;
-    y[i] = p.position[i].y;
-    z[i] = p.position[i].z;
+  const std::string& ex = m.spec.packing.exclude;
+  const LayerMembership lm = m.layer_membership(ex == "none"   ? LayerExclusion::None
+                                                : ex == "tool" ? LayerExclusion::Tool
+                                                               : LayerExclusion::ToolAndDetached);
+  LayerReport report;
+  report.excluded_on_tool = lm.on_tool_count;
+  report.excluded_detached = lm.detached_count;
+  report.excluded_on_tool_mass_kg = lm.on_tool_mass_kg;
+  report.excluded_detached_mass_kg = lm.detached_mass_kg;
+  std::vector<double> x, y, z, radius;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (!lm.in_layer[i]) continue;
+    x.push_back(p.position[i].x);
+    y.push_back(p.position[i].y);
+    z.push_back(p.position[i].z);
+    radius.push_back(p.radius[i]);
   }
   PackingOptions o;
   o.bin_size_m = m.spec.packing.bin_size_m;
@@ -588,26 +671,21 @@ PackingField Simulation::evaluate_packing() const {
     o.window_length_m = m.spec.geometry.box_x_m;
     o.period_x_m = m.spec.geometry.box_x_m;
   }
-  return spreadsim::evaluate_packing(m.device, x, y, z, p.radius, o);
+  report.field = spreadsim::evaluate_packing(m.device, x, y, z, radius, o);
+  return report;
 }
 
 void Simulation::write_result(const std::string& dir) const {
   const Impl& m = *impl_;
   std::filesystem::create_directories(dir);
-  const PackingField field = evaluate_packing();
+  const LayerReport layer = evaluate_layer();
+  const PackingField& field = layer.field;
   const System& sys = *m.sys;
   const ParticleStore& p = sys.particles();
   const double pss = m.wall_time_s > 0 ? static_cast<double>(p.size()) * sys.steps_done() / m.wall_time_s : 0.0;
-
-  // Mass left on the tools: particles within the adhesion reach of a tool surface.
-  double mass_on_tool = 0.0;
-  for (std::size_t b : m.tool_bodies) {
-    const WallBody& body = sys.walls()[b];
-    WallHit hits[4];
-    for (std::size_t i = 0; i < p.size(); ++i)
-      if (wall_hits(body, p.position[i], p.radius[i], m.info.adhesion_cutoff_gap_m + 1e-9, hits) > 0)
-        mass_on_tool += 1.0 / p.inv_mass[i];
-  }
+  // Mass left on the tools: particles touching or within the adhesion reach of a tool surface.
+  const double mass_on_tool = m.layer_membership(LayerExclusion::Tool).on_tool_mass_kg;
+  const OverlapStatistics overlaps = sys.overlap_statistics();
 
   // The summary, written as /summary attributes of result.h5 and as summary.json (the same keys and values;
   // booleans are 0/1 integers in HDF5).
@@ -639,8 +717,30 @@ void Simulation::write_result(const std::string& dir) const {
   put("particles_initial", count(m.info.particles));
   put("ejected_particles", count(sys.removed_count()));
   put("ejected_mass_kg", sys.removed_mass_kg());
+  for (int c = 0; c < kRemovalCauses; ++c) {  // where the powder went: off the bed's end, over the top, elsewhere
+    put((std::string("ejected_") + kRemovalCauseNames[c]).c_str(), count(sys.removed().count[c]));
+    put((std::string("ejected_") + kRemovalCauseNames[c] + "_mass_kg").c_str(), sys.removed().mass_kg[c]);
+  }
   put("mass_on_tool_kg", mass_on_tool);
+  put("layer_exclusion", m.spec.packing.exclude);
+  put("excluded_on_tool", count(layer.excluded_on_tool));
+  put("excluded_on_tool_mass_kg", layer.excluded_on_tool_mass_kg);
+  put("excluded_detached", count(layer.excluded_detached));
+  put("excluded_detached_mass_kg", layer.excluded_detached_mass_kg);
+  put("layer_starved", !std::isnan(field.starved_from_x_m));
+  put("layer_starved_from_x_m", field.starved_from_x_m);
   put("pile_exhausted", m.status.pile_exhausted);
+  put("pile_checked", m.pile.checked);
+  put("pile_check_time_s", m.pile.time_s);
+  put("pile_contact_x_m", m.pile.contact_x_m);
+  put("pile_particles", count(m.pile.particles));
+  put("pile_solid_volume_m3", m.pile.solid_volume_m3);
+  put("pile_needed_volume_m3", m.pile.needed_volume_m3);
+  put("overlap_max", overlaps.max);
+  put("overlap_p999", overlaps.p999);
+  put("overlap_contacts", count(overlaps.contacts));
+  put("overlap_above_0_2", count(overlaps.above_0_2));
+  put("overlap_max_run", std::max(m.overlap_max_run, overlaps.max));
   put("threads", count(static_cast<std::uint64_t>(m.device.threads())));
   put("seed", count(m.spec.seed));
   put("neighbor_rebuilds", count(sys.rebuilds()));
@@ -684,6 +784,11 @@ void Simulation::write_result(const std::string& dir) const {
   f.write_dataset("/field/effective_depth_m", field.effective_depth_m, shape);
   f.write_dataset("/field/mean_diameter_m", field.mean_diameter_m, shape);
   f.write_dataset("/field/solid_volume_m3", field.solid_volume_m3, shape);
+  // Per-x-column means (starvation shows as a falling profile towards the window's end).
+  f.write_dataset("/field/column_x_centre_m", field.column_x_centre_m);
+  f.write_dataset("/field/column_packing_fraction", field.column_packing_fraction);
+  f.write_dataset("/field/column_layer_height_m", field.column_layer_height_m);
+  f.write_dataset("/field/column_effective_depth_m", field.column_effective_depth_m);
   f.write_attribute_double("/field", "ejected_mass_kg", sys.removed_mass_kg());
   f.write_attribute_double("/field", "mass_on_tool_kg", mass_on_tool);
   f.write_attribute_double("/field", "bin_size_m", m.spec.packing.bin_size_m);
@@ -749,8 +854,7 @@ SimulationState Simulation::export_state() const {
   s.particles = sys.particles();
   s.time_s = sys.time_s();
   s.steps = sys.steps_done();
-  s.removed = sys.removed_count();
-  s.removed_mass_kg = sys.removed_mass_kg();
+  s.removed = sys.removed();
   s.pair_history = sys.export_pair_history();
   s.wall_history = sys.export_wall_history();
   s.stage = static_cast<int>(m.stage);
@@ -760,7 +864,8 @@ SimulationState Simulation::export_state() const {
   s.next_snapshot_s = m.next_snapshot_s;
   s.status = m.status;
   s.status.wall_time_s = m.wall_time_s;
-  s.pile_checked = m.pile_checked;
+  s.pile = m.pile;
+  s.overlap_max_run = m.overlap_max_run;
   for (const WallBody& w : sys.walls()) {
     s.wall_motion_start_s.push_back(w.motion_start_s);
     s.wall_enabled.push_back(w.enabled ? 1 : 0);
@@ -801,7 +906,7 @@ void Simulation::import_state(const SimulationState& s) {
     }
   }
   try {
-    m.sys->import_state(s.particles, s.time_s, s.steps, s.removed, s.removed_mass_kg, s.pair_history,
+    m.sys->import_state(s.particles, s.time_s, s.steps, s.removed, s.pair_history,
                         s.wall_history);  // also updates the wall poses to time_s
   } catch (const std::invalid_argument& e) {
     refuse(e.what());
@@ -813,7 +918,8 @@ void Simulation::import_state(const SimulationState& s) {
   m.next_snapshot_s = s.next_snapshot_s;
   m.status = s.status;
   m.wall_time_s = s.status.wall_time_s;
-  m.pile_checked = s.pile_checked;
+  m.pile = s.pile;
+  m.overlap_max_run = s.overlap_max_run;
   m.series = s.series;
   m.snapshots.clear();
   for (const SimulationState::Snapshot& snap : s.snapshots)

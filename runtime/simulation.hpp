@@ -34,6 +34,10 @@ struct SceneInfo {
   std::vector<std::string> walls;   // wall and tool bodies in use
   double estimated_simulated_time_s = 0.0;
   double estimated_steps = 0.0;
+  // Where particles are kept (outside: removed and counted by cause), the fill's top, the powder's solid volume.
+  Vec3 keep_lo{}, keep_hi{};
+  double fill_top_z_m = 0.0;
+  double solid_volume_m3 = 0.0;
 };
 
 struct Progress {
@@ -66,6 +70,15 @@ struct RunStatus {
   bool pile_exhausted = false;  // the powder ran out before the end of the quality window
 };
 
+// The free pile in front of the tool when its contact line passed the window's end (issue 11).
+struct PileCheck {
+  bool checked = false;
+  double time_s = 0.0, contact_x_m = 0.0;
+  std::uint64_t particles = 0;
+  double solid_volume_m3 = 0.0;
+  double needed_volume_m3 = 0.0;  // gap x width x packing.pile_margin_length x 0.5
+};
+
 class Simulation {
  public:
   // Builds the model; throws SceneError (bad scene) or std::invalid_argument.
@@ -91,7 +104,16 @@ class Simulation {
   // Marks the run as stopped (walltime, signal) for the result's /summary.
   void mark_stopped(const std::string& reason);
 
-  PackingField evaluate_packing() const;
+  // The layer's packing field (only the particles packing.exclude keeps) and what was left out of it.
+  struct LayerReport {
+    PackingField field;
+    std::uint64_t excluded_on_tool = 0, excluded_detached = 0;
+    double excluded_on_tool_mass_kg = 0.0, excluded_detached_mass_kg = 0.0;
+  };
+  LayerReport evaluate_layer() const;
+  PackingField evaluate_packing() const { return evaluate_layer().field; }
+  const PileCheck& pile_check() const;
+  double overlap_max_run() const;  // deepest contact seen at the stage checks (every 100 steps) and at the end
   // Writes DIR/result.h5 and DIR/summary.json (atomically). Creates DIR.
   void write_result(const std::string& dir) const;
 

@@ -114,6 +114,7 @@ void System::step() {
   std::atomic<std::uint64_t> fast_id{UINT64_MAX};
   const double max_v2 = model_.max_speed_m_s > 0.0 ? model_.max_speed_m_s * model_.max_speed_m_s : 1e300;
   const Vec3 keep_lo = model_.keep_lo, keep_hi = model_.keep_hi;
+  const double bed_end_x = model_.bed_end_x, drop_z = model_.drop_z;
   const double max_d2 = dev_.reduce("integrate.kick_drift", n, 0.0, [&](std::size_t i) {
     half_kick(p_.velocity[i], p_.angular_velocity[i], p_.force[i], p_.torque[i], g, p_.inv_mass[i],
               p_.inv_inertia[i], half);
@@ -124,7 +125,8 @@ void System::step() {
     else if (norm2(p_.velocity[i]) > max_v2)
       FaultFlags::record(fast_id, p_.id[i]);
     if (!(x.x >= keep_lo.x && x.x <= keep_hi.x && x.z >= keep_lo.z && x.z <= keep_hi.z && x.y >= keep_lo.y &&
-          x.y <= keep_hi.y))
+          x.y <= keep_hi.y) ||
+        (x.x > bed_end_x && x.z < drop_z))
       escaped.store(true, std::memory_order_relaxed);
     if (box.periodic[0]) x.x = wrap_periodic(x.x, box.lo.x, box.length.x);
     if (box.periodic[1]) x.y = wrap_periodic(x.y, box.lo.y, box.length.y);
@@ -268,15 +270,79 @@ void System::pair_forces() {
     }
     own[i] = {F_own, T_own};
   }, 128);
-  const std::uint64_t bad = overlap_id.load();
-  if (bad != UINT64_MAX) {
-    std::ostringstream os;
-    os << "step " << steps_ << ", t = " << time_ << " s: particle id " << bad
-       << ": overlap deeper than " << max_overlap
-       << " of the smaller radius; likely cause: time step too large for the contact stiffness, "
-          "or velocities far beyond the scene's";
-    throw NumericalFailure(os.str());
-  }
+  if (const std::uint64_t bad = overlap_id.load(); bad != UINT64_MAX) throw_interpenetration(bad);
+}
+
+// The guard's message says what happened: the deepest contact of the particle, how fast it closed, and whether
+// that was a slow squeeze by a body (a jam the contact stiffness cannot hold) or a fast, unphysical approach.
+void System::throw_interpenetration(std::uint64_t id) const {
+  double worst = -1.0, v_n = 0.0;
+  std::uint64_t other_id = 0;
+  double r_small = 0.0;
+  for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
+    for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
+      const std::uint32_t j = pairs_.other[k];
+      if (p_.id[i] != id && p_.id[j] != id) continue;
+      Vec3 d = p_.position[j] - p_.position[i];
+      d = {model_.box.min_image(d.x, 0), model_.box.min_image(d.y, 1), model_.box.min_image(d.z, 2)};
+      const double dist = norm(d);
+      const double rs = std::min(p_.radius[i], p_.radius[j]);
+      const double f = (p_.radius[i] + p_.radius[j] - dist) / rs;
+      if (f > worst) {
+        worst = f;
+        other_id = p_.id[i] == id ? p_.id[j] : p_.id[i];
+        r_small = rs;
+        v_n = dist > 0.0 ? dot(p_.velocity[i] - p_.velocity[j], (1.0 / dist) * d) : 0.0;
+      }
+    }
+  // The speed scale of the scene: the guard's limit is a multiple of it (numerics.max_speed_factor).
+  const double scene_speed = model_.max_speed_m_s > 0.0 ? model_.max_speed_m_s / 10.0 : 0.0;
+  std::ostringstream os;
+  os << "step " << steps_ << ", t = " << time_ << " s: particles " << id << " and " << other_id << " overlap by "
+     << worst << " of the smaller radius (" << r_small << " m), beyond numerics.max_overlap_fraction = "
+     << model_.max_overlap_fraction << ": they interpenetrate. Approach speed " << std::abs(v_n) << " m/s";
+  if (steps_ == 0)
+    os << "; they overlap this deep in the initial state: check the scene's particle positions";
+  else if (scene_speed > 0.0 && std::abs(v_n) < scene_speed)
+    os << ", slower than the scene's fastest body (" << scene_speed
+       << " m/s): a slow squeeze, not a blow-up; likely cause: a rigid tool or wall pressing the particle into "
+          "another harder than the contact stiffness can resist (a jam); raise the normal stiffness, or "
+          "numerics.max_overlap_fraction to let the contact through";
+  else if (scene_speed > 0.0)
+    os << ", faster than anything in the scene moves: likely cause: time step too large for the contact "
+          "stiffness, or velocities far beyond the scene's";
+  else
+    os << "; likely cause: a body pressing the particle harder than the contact stiffness can resist, or a time "
+          "step too large for the contact stiffness";
+  throw NumericalFailure(os.str());
+}
+
+OverlapStatistics System::overlap_statistics() const {
+  std::vector<double> f;
+  for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
+    for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
+      const std::uint32_t j = pairs_.other[k];
+      Vec3 d = p_.position[j] - p_.position[i];
+      d = {model_.box.min_image(d.x, 0), model_.box.min_image(d.y, 1), model_.box.min_image(d.z, 2)};
+      const double overlap = p_.radius[i] + p_.radius[j] - norm(d);
+      if (overlap > 0.0) f.push_back(overlap / std::min(p_.radius[i], p_.radius[j]));
+    }
+  for (std::size_t i = 0; i < p_.size(); ++i)
+    for (std::size_t b = 0; b < walls_.size(); ++b) {
+      if (!walls_[b].enabled) continue;
+      WallHit hits[4];
+      const int nh = wall_hits(walls_[b], p_.position[i], p_.radius[i], 0.0, hits);
+      for (int h = 0; h < nh; ++h)
+        if (hits[h].gap < 0.0) f.push_back(-hits[h].gap / p_.radius[i]);
+    }
+  OverlapStatistics st;
+  st.contacts = f.size();
+  if (f.empty()) return st;
+  std::sort(f.begin(), f.end());
+  st.max = f.back();
+  st.p999 = f[static_cast<std::size_t>(std::floor(0.999 * static_cast<double>(f.size() - 1)))];
+  for (double v : f) st.above_0_2 += v > 0.2;
+  return st;
 }
 
 template <bool kT, bool kR, bool kA>
@@ -319,9 +385,10 @@ void System::wall_forces_and_gather(bool second_kick) {
           ContactHistory scratch{};
           ContactHistory& hist = h == 0 ? wall_hist_[slot] : scratch;
           const ContactParams& prm = body.params[p_.material[i]];
-          const ContactKinematics kin =
+          ContactKinematics kin =
               wall_kinematics(hit[h].normal, hit[h].gap, ri, p_.velocity[i], p_.angular_velocity[i],
                               body.hit_velocity(hit[h]), p_.inv_mass[i]);
+          kin.w_rel.y -= body.rolling_reference_omega;  // 0 unless the surface's rolling_spin is "relative"
           const ContactForces f = contact_forces<kT, kR, kA>(prm, kin, hist, dt);
           touching = touching || kin.gap < 0.0;
           const Vec3 on_particle = f.contact + f.adhesion;
@@ -519,7 +586,15 @@ void System::remove_escaped_particles() {
   const std::size_t nw = walls_.size();
   const Vec3 lo = model_.keep_lo, hi = model_.keep_hi;
   auto outside = [&](const Vec3& x) {
-    return !(x.x >= lo.x && x.x <= hi.x && x.y >= lo.y && x.y <= hi.y && x.z >= lo.z && x.z <= hi.z);
+    return !(x.x >= lo.x && x.x <= hi.x && x.y >= lo.y && x.y <= hi.y && x.z >= lo.z && x.z <= hi.z) ||
+           (x.x > model_.bed_end_x && x.z < model_.drop_z);
+  };
+  // Cause: over the top of the domain, off the bed's end (beyond it, or fallen below the substrate past it), or
+  // elsewhere (behind the reservoir, below the floor, out in y).
+  auto cause = [&](const Vec3& x) {
+    if (x.z > hi.z) return RemovalCause::Top;
+    if (x.x > hi.x || (x.x > model_.bed_end_x && x.z < model_.drop_z)) return RemovalCause::BedEnd;
+    return RemovalCause::Other;
   };
   std::size_t out_count = 0;
   for (const Vec3& x : p_.position) out_count += outside(x);
@@ -528,8 +603,9 @@ void System::remove_escaped_particles() {
   keep.reserve(p_.size() - out_count);
   for (std::size_t i = 0; i < p_.size(); ++i) {
     if (outside(p_.position[i])) {
-      ++removed_;
-      removed_mass_ += 1.0 / p_.inv_mass[i];
+      const int c = static_cast<int>(cause(p_.position[i]));
+      ++removed_.count[c];
+      removed_.mass_kg[c] += 1.0 / p_.inv_mass[i];
     } else {
       keep.push_back(static_cast<std::uint32_t>(i));
     }
@@ -575,14 +651,13 @@ std::vector<WallHistoryRecord> System::export_wall_history() const {
   return out;
 }
 
-void System::import_state(ParticleStore particles, double time_s, std::uint64_t steps, std::uint64_t removed,
-                          double removed_mass_kg, const std::vector<PairHistoryRecord>& pairs,
+void System::import_state(ParticleStore particles, double time_s, std::uint64_t steps, const RemovalTally& removed,
+                          const std::vector<PairHistoryRecord>& pairs,
                           const std::vector<WallHistoryRecord>& walls) {
   p_ = std::move(particles);
   time_ = time_s;
   steps_ = steps;
   removed_ = removed;
-  removed_mass_ = removed_mass_kg;
   const std::size_t n = p_.size(), nw = walls_.size();
   for (auto& w : walls_) {
     w.update_pose(time_);
@@ -683,10 +758,21 @@ std::uint64_t System::state_hash() const {
     for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k)
       if (pair_active_[k] & kPairInContact) active.push_back({pair_key(p_.id[i], p_.id[pairs_.other[k]]), k});
   std::sort(active.begin(), active.end());
+  // Everything a step reads: spring vectors and stick flags of the pair and wall contacts.
+  auto mix_history = [&](const ContactHistory& h) {
+    const std::uint8_t stuck[2] = {h.tangential.stuck, h.rolling.stuck};
+    mix(&h.tangential.spring, sizeof(Vec3));
+    mix(&h.rolling.spring, sizeof(Vec3));
+    mix(stuck, sizeof stuck);
+  };
   for (auto [key, k] : active) {
     mix(&key, sizeof key);
-    mix(&pair_hist_[k].tangential.spring, sizeof(Vec3));
-    mix(&pair_hist_[k].rolling.spring, sizeof(Vec3));
+    mix_history(pair_hist_[k]);
+  }
+  for (const WallHistoryRecord& w : export_wall_history()) {
+    mix(&w.id, sizeof w.id);
+    mix(&w.body, sizeof w.body);
+    mix_history(w.history);
   }
   mix(&time_, sizeof time_);
   return h;

@@ -28,10 +28,13 @@ struct SystemModel {
   std::vector<ContactParams> pair_params;  // [material_count^2], symmetric
   Features features;            // laws compiled into the pair and wall loops
   double adhesion_reach_m = 0.0;  // largest adhesion cut-off gap of any pair or wall (0 without adhesion)
-  // Removal: particles beyond these bounds are removed at the next rebuild and counted.
+  // Removal: particles beyond these bounds are removed before the forces of the step they leave, and counted by
+  // cause (RemovalCause). A particle beyond bed_end_x whose centre is below drop_z has fallen off the bed's end.
   Vec3 keep_lo{-1e300, -1e300, -1e300};
   Vec3 keep_hi{1e300, 1e300, 1e300};
-  double max_overlap_fraction = 0.5;  // guard: overlap / smaller radius beyond this is a numerical failure
+  double bed_end_x = 1e300;
+  double drop_z = -1e300;
+  double max_overlap_fraction = 1.0;  // guard: overlap / smaller radius beyond this is interpenetration
   double max_speed_m_s = 0.0;  // guard: a particle faster than this is a numerical failure (0: no guard)
 };
 
@@ -48,6 +51,23 @@ struct KernelTimers {
     return integrate + binning + sort_reorder + neighbor_build + history_merge + pair_forces + wall_forces_gather +
            fem;
   }
+};
+
+// Why a particle left the simulation (the keys of /summary's ejected_* counts).
+enum class RemovalCause : int { BedEnd = 0, Top = 1, Other = 2 };
+inline constexpr int kRemovalCauses = 3;
+inline constexpr const char* kRemovalCauseNames[kRemovalCauses] = {"bed_end", "top", "other"};
+struct RemovalTally {
+  std::array<std::uint64_t, kRemovalCauses> count{};
+  std::array<double, kRemovalCauses> mass_kg{};
+  std::uint64_t total_count() const { return count[0] + count[1] + count[2]; }
+  double total_mass_kg() const { return mass_kg[0] + mass_kg[1] + mass_kg[2]; }
+};
+
+// Overlap depths of the current contacts relative to the smaller radius (particle pairs and walls).
+struct OverlapStatistics {
+  double max = 0.0, p999 = 0.0;  // the largest and the 99.9th percentile
+  std::uint64_t contacts = 0, above_0_2 = 0;
 };
 
 struct WallLoad {
@@ -109,10 +129,12 @@ class System {
   std::uint64_t rebuilds() const { return rebuilds_; }
   std::size_t pair_count() const { return pairs_.pairs(); }
   std::size_t contact_count() const;  // overlapping particle pairs
-  std::uint64_t removed_count() const { return removed_; }
-  double removed_mass_kg() const { return removed_mass_; }
+  std::uint64_t removed_count() const { return removed_.total_count(); }
+  double removed_mass_kg() const { return removed_.total_mass_kg(); }
+  const RemovalTally& removed() const { return removed_; }
   double kinetic_energy_j() const;
   double max_overlap_fraction() const;
+  OverlapStatistics overlap_statistics() const;
   // FNV-1a hash of every particle field and the contact history, in stable-id order.
   std::uint64_t state_hash() const;
   void invalidate_neighbors() { need_rebuild_ = true; }
@@ -123,8 +145,8 @@ class System {
   // Checkpoint support: the contact histories by id, and their restoration (forces a rebuild at the next step).
   std::vector<PairHistoryRecord> export_pair_history() const;
   std::vector<WallHistoryRecord> export_wall_history() const;
-  void import_state(ParticleStore particles, double time_s, std::uint64_t steps, std::uint64_t removed,
-                    double removed_mass_kg, const std::vector<PairHistoryRecord>& pairs,
+  void import_state(ParticleStore particles, double time_s, std::uint64_t steps, const RemovalTally& removed,
+                    const std::vector<PairHistoryRecord>& pairs,
                     const std::vector<WallHistoryRecord>& walls);
   // Removes particles that left the domain now (normally done at rebuilds), so a finished run's particle set does
   // not depend on when its last rebuild happened.
@@ -138,6 +160,7 @@ class System {
  private:
   void rebuild();
   void remove_escaped_particles();
+  [[noreturn]] void throw_interpenetration(std::uint64_t id) const;
   void refresh_wall_candidates();
   void compute_forces(bool update_history);
   template <bool kT, bool kR, bool kA>
@@ -188,8 +211,8 @@ class System {
   std::vector<std::vector<SkinLoad>> skin_loads_;  // [chunks]: contact reactions for deformable bodies
   bool has_skin_ = false;
   double time_ = 0.0;
-  std::uint64_t steps_ = 0, rebuilds_ = 0, removed_ = 0;
-  double removed_mass_ = 0.0;
+  std::uint64_t steps_ = 0, rebuilds_ = 0;
+  RemovalTally removed_;
   bool need_rebuild_ = true;
   KernelTimers timers_;
   using PairFn = void (System::*)();

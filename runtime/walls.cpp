@@ -44,6 +44,7 @@ void WallBody::update_pose(double t) {
   angle = s.angle;
   velocity = s.velocity;
   omega = s.omega;
+  rolling_reference_omega = rolling_spin_relative ? omega : 0.0;
   if (shape == WallShape::PlaneZ) {
     bound_x_lo = x_min;
     bound_x_hi = x_max;

@@ -46,6 +46,7 @@ struct WallBody {
   double skin_reach_m = 0.0;             // Deformable: largest distance of an outer node from the core centre
   double skin_inner_m = 0.0;             // Deformable: smallest such distance
   std::vector<ContactParams> params;     // [material] contact parameters against this body
+  bool rolling_spin_relative = false;    // rolling resistance from the particle's spin relative to the body's
   bool adhesive = false;                 // any material adheres to it
 
   // Pose at the current time (update_pose).
@@ -53,6 +54,7 @@ struct WallBody {
   double angle = 0.0;
   Vec3 velocity{};
   double omega = 0.0;
+  double rolling_reference_omega = 0.0;  // omega when rolling_spin_relative, else 0 (subtracted from w_i.y)
   double bound_x_lo = -1e300, bound_x_hi = 1e300, bound_z_lo = -1e300, bound_z_hi = 1e300;  // world AABB
 
   void update_pose(double t);

@@ -205,6 +205,19 @@ void print_result_summary(const std::string& dir, const FlatJson& s) {
               complete ? "complete" : ("incomplete: " + s.string("stop_reason").value_or("?")).c_str());
   std::printf("  packing fraction: mean %.4f, std %.4f\n", num("packing_fraction_mean"), num("packing_fraction_std"));
   std::printf("  mean layer height: %s\n", fmt_length(num("mean_layer_height_m")).c_str());
+  // Where every particle went: in the simulation (layer or left out of it) or removed, by cause.
+  std::printf("  particles: %s of %s kept (left out of the layer: %s on the tool, %s detached); ejected: %s "
+              "(bed end %s, top %s, other %s)\n",
+              s.cell("particles").c_str(), s.cell("particles_initial").c_str(), s.cell("excluded_on_tool").c_str(),
+              s.cell("excluded_detached").c_str(), s.cell("ejected_particles").c_str(),
+              s.cell("ejected_bed_end").c_str(), s.cell("ejected_top").c_str(), s.cell("ejected_other").c_str());
+  if (s.boolean("pile_checked").value_or(false))
+    std::printf("  pile at the window's end: %.3g mm^3 of solid (%s)\n", num("pile_solid_volume_m3") * 1e9,
+                s.boolean("pile_exhausted").value_or(false) ? "exhausted: the layer is starved" : "lasts");
+  if (s.boolean("layer_starved").value_or(false))
+    std::printf("  the layer falls below half its mean from x = %s\n", fmt_length(num("layer_starved_from_x_m")).c_str());
+  std::printf("  deepest overlap: %.3g of the smaller radius (over the run %.3g)\n", num("overlap_max"),
+              num("overlap_max_run"));
   std::printf("  wall time: %s\n", fmt_seconds(num("wall_time_s")).c_str());
   std::printf("  particle-steps/s: %.3g (%s steps)\n", num("particle_steps_per_s"), s.cell("steps").c_str());
   std::fflush(stdout);
@@ -574,6 +587,13 @@ int cmd_check(const CommonArgs& a) {
   std::printf("  adhesion cut-off gap: %s\n", fmt_length(in.adhesion_cutoff_gap_m).c_str());
   std::printf("  contact terms: %s\n", in.terms.empty() ? "none" : join(in.terms, ", ").c_str());
   std::printf("  walls: %s\n", in.walls.empty() ? "none" : join(in.walls, ", ").c_str());
+  std::printf("  powder: %.4g mm^3 of solid; the fill reaches z = %s\n", in.solid_volume_m3 * 1e9,
+              fmt_length(in.fill_top_z_m).c_str());
+  if (in.keep_hi.x < 1e299)
+    std::printf("  kept: x in [%s, %s], z in [%s, %s] (domain_top_z%s); beyond the bed's end below the substrate: "
+                "removed as ejected_bed_end\n",
+                fmt_length(in.keep_lo.x).c_str(), fmt_length(in.keep_hi.x).c_str(), fmt_length(in.keep_lo.z).c_str(),
+                fmt_length(in.keep_hi.z).c_str(), sim->spec().geometry.domain_top_auto ? " auto" : "");
   std::printf("  estimated simulated time: %s\n", fmt_sim_time(in.estimated_simulated_time_s).c_str());
   std::printf("  estimated steps: %.4g\n", in.estimated_steps);
   std::printf("  estimated run time: %s on %d thread%s (an estimate: particles x steps / (%.0e particle-steps/s "

@@ -36,6 +36,7 @@ enum class RngStream : std::uint64_t {
   PowderRadii = 1,
   GridShuffle = 2,
   GridJitter = 3,
+  RandomFill = 4,
 };
 
 struct Rng {

@@ -388,6 +388,9 @@ struct SceneReader {
     s.surface_energy_j_m2 = r.quantity("surface_energy", dim::surface_energy, def.surface_energy_j_m2,
                                        Range::nonnegative());
     if (auto e = r.opt_quantity("restitution", dim::dimensionless, Range::closed(0.0, 1.0))) s.restitution = e;
+    s.rolling_spin_relative =
+        r.choice("rolling_spin", def.rolling_spin_relative ? "relative" : "absolute", {"absolute", "relative"}) ==
+        "relative";
     r.finish();
     return s;
   }
@@ -535,14 +538,16 @@ struct SceneReader {
     g.bed_length_m = r.quantity("bed_length", dim::length, g.bed_length_m, Range::positive());
     g.substrate_z_m = r.quantity("substrate_z", dim::length, g.substrate_z_m);
     g.reservoir_top_z_m = r.quantity("reservoir_top_z", dim::length, g.substrate_z_m);
-    g.domain_top_z_m = r.quantity("domain_top_z", dim::length, g.domain_top_z_m);
+    const std::optional<double> top = r.quantity_or_auto("domain_top_z", dim::length, Range::any());
+    g.domain_top_auto = !top;
+    if (top) g.domain_top_z_m = *top;
     g.floor_only = r.boolean("floor_only", g.floor_only);
     g.box_x_m = r.quantity("box_x", dim::length, g.box_x_m, Range::positive());
     const SurfaceSpec def = default_surface();
     g.substrate = surface(r, "substrate", def);
     g.walls = surface(r, "walls", def);
     r.finish();
-    if (!(g.domain_top_z_m > g.substrate_z_m))
+    if (!g.domain_top_auto && !(g.domain_top_z_m > g.substrate_z_m))
       ctx.fail_key("geometry.domain_top_z", "domain_top_z " + with_unit(g.domain_top_z_m, dim::length) +
                                                 " is not above the substrate",
                    "> substrate_z = " + with_unit(g.substrate_z_m, dim::length));
@@ -556,7 +561,8 @@ struct SceneReader {
   void read_stages(Reader& root) {
     Reader r(ctx, root.subtable("stages"), "stages", root.where());
     StagesSpec& s = spec.stages;
-    s.fill = r.boolean("fill", s.fill);
+    s.fill_method = r.choice("fill", s.fill_method, {"random", "grid"});
+    s.fill_volume_fraction = r.number("fill_volume_fraction", s.fill_volume_fraction, Range::closed(0.01, 0.3));
     s.settle_kinetic_energy_j =
         r.quantity("settle_kinetic_energy", dim::energy, s.settle_kinetic_energy_j, Range::positive());
     s.settle_max_time_s = r.quantity("settle_max_time", dim::time, s.settle_max_time_s, Range::nonnegative());
@@ -584,7 +590,7 @@ struct SceneReader {
     n.tension_cutoff = r.boolean("tension_cutoff", n.tension_cutoff);
     n.adhesion_cutoff_gap_m = r.quantity_or_auto("adhesion_cutoff_gap", dim::length, Range::positive());
     n.gravity_m_s2 = r.vec3("gravity", dim::acceleration, n.gravity_m_s2);
-    n.max_overlap_fraction = r.number("max_overlap_fraction", n.max_overlap_fraction, Range::left_open(0.0, 1.0));
+    n.max_overlap_fraction = r.number("max_overlap_fraction", n.max_overlap_fraction, Range::left_open(0.0, 2.0));
     n.max_speed_factor = r.number("max_speed_factor", n.max_speed_factor, Range::positive());
     r.finish();
   }
@@ -687,9 +693,6 @@ struct SceneReader {
       t.surface = surface(r, "surface", default_surface());
       r.finish(elsewhere);
 
-      if (g.substrate_z_m + t.gap_m >= g.domain_top_z_m)
-        ctx.fail_key(r.key_path("gap"), "the tool is outside the domain: its bottom is at or above domain_top_z",
-                     "substrate_z + gap < domain_top_z = " + with_unit(g.domain_top_z_m, dim::length));
       if (!(t.end_x_m > t.start_x_m))
         ctx.fail_key(r.key_path("end_x"), "end_x " + with_unit(t.end_x_m, dim::length) +
                                               " is not ahead of start_x " + with_unit(t.start_x_m, dim::length),
@@ -711,6 +714,9 @@ struct SceneReader {
     p.window_start_m = r.quantity("window_start", dim::length, p.window_start_m, Range::nonnegative());
     p.window_length_m = r.quantity("window_length", dim::length, p.window_length_m, Range::positive());
     p.method = r.choice("method", p.method, {"voxel", "exact"});
+    p.exclude = r.choice("exclude", p.exclude, {"tool_and_detached", "tool", "none"});
+    p.pile_margin_length_m =
+        r.quantity("pile_margin_length", dim::length, p.pile_margin_length_m, Range::nonnegative());
     r.finish();
     if (p.voxel_size_m > p.bin_size_m)
       ctx.fail_key("packing.voxel_size", "voxel_size " + with_unit(p.voxel_size_m, dim::length) +
@@ -719,6 +725,29 @@ struct SceneReader {
     if (!spec.geometry.floor_only && p.window_start_m + p.window_length_m > spec.geometry.bed_length_m * (1 + 1e-12))
       ctx.fail_key("packing.window_length", "the window ends beyond the bed",
                    "window_start + window_length <= bed_length = " + with_unit(spec.geometry.bed_length_m, dim::length));
+  }
+
+  // Whole bins only (the packing field makes no partial bins): refused before the run, not after it.
+  void check_whole_bins() {
+    const PackingSpec& p = spec.packing;
+    const auto whole_bins = [&](const char* key, double length_m) {
+      const double bins = length_m / p.bin_size_m;
+      if (bins < 1.0 - 1e-9 || std::abs(bins - std::round(bins)) > 1e-9 * std::max(1.0, bins))
+        ctx.fail_key(key, with_unit(length_m, dim::length) + " is not a whole number (>= 1) of bins of " +
+                              with_unit(p.bin_size_m, dim::length),
+                     "a positive integer multiple of packing.bin_size");
+    };
+    if (!spec.geometry.floor_only) whole_bins("packing.window_length", p.window_length_m);  // else: box_x
+    whole_bins("geometry.width_y", spec.geometry.width_y_m);
+    if (spec.geometry.floor_only) whole_bins("geometry.box_x", spec.geometry.box_x_m);
+    if (p.method == "voxel") {
+      const double q = p.bin_size_m / p.voxel_size_m;
+      if (std::abs(q - std::round(q)) > 1e-9 * q)
+        ctx.fail_key("packing.voxel_size", "bin_size " + with_unit(p.bin_size_m, dim::length) +
+                                               " is not a whole number of voxels of " +
+                                               with_unit(p.voxel_size_m, dim::length),
+                     "bin_size / voxel_size an integer");
+    }
   }
 
   void read_output(Reader& root) {
@@ -732,8 +761,79 @@ struct SceneReader {
     r.finish();
   }
 
+  // Highest point of a tool over its whole motion (it translates; rotation keeps a roller's top).
+  double tool_top_z(const ToolSpec& t) const {
+    const double z_bottom = spec.geometry.substrate_z_m + t.gap_m;
+    const double height = t.kind == ToolKind::Blade ? t.height_m : t.diameter_m;
+    const double travel_s = (t.end_x_m - t.start_x_m) / std::max(t.motion.velocity_m_s[0], 1e-12);
+    return z_bottom + height + std::max(0.0, t.motion.velocity_m_s[2] * travel_s);
+  }
+  // Fastest speed of a tool's surface (translation + rotation + oscillation at its rim).
+  static double tool_rim_speed(const ToolSpec& t) {
+    const double r = t.kind == ToolKind::Blade ? std::hypot(t.thickness_m, t.height_m) : 0.5 * t.diameter_m;
+    return std::hypot(t.motion.velocity_m_s[0], t.motion.velocity_m_s[1], t.motion.velocity_m_s[2]) +
+           r * (std::abs(t.motion.omega_rad_s) +
+                2.0 * kPi * t.motion.oscillation_frequency_hz * t.motion.oscillation_amplitude_rad);
+  }
+
+  // The removal box must hold every tool's full height: powder a roller carries over its top stays in the
+  // simulation. "auto" puts the top 2 mm plus the rise of a grain thrown off the rim above the highest tool.
+  void resolve_domain_top() {
+    GeometrySpec& g = spec.geometry;
+    const double g_abs = std::max(std::hypot(spec.numerics.gravity_m_s2[0], spec.numerics.gravity_m_s2[1],
+                                             spec.numerics.gravity_m_s2[2]),
+                                  1e-3);
+    double needed = g.substrate_z_m;
+    std::string which;
+    for (const ToolSpec& t : spec.tools) {
+      const double v = tool_rim_speed(t);
+      const double top = tool_top_z(t) + 2e-3 + v * v / (2.0 * g_abs);
+      if (top > needed) {
+        needed = top;
+        which = t.name;
+      }
+    }
+    if (g.domain_top_auto) {
+      g.domain_top_z_m = std::max(g.substrate_z_m + 10e-3, needed);
+      return;
+    }
+    for (const ToolSpec& t : spec.tools)
+      if (tool_top_z(t) >= g.domain_top_z_m)
+        ctx.fail_key("geometry.domain_top_z",
+                     "domain_top_z " + with_unit(g.domain_top_z_m, dim::length) + " cuts through tool '" + t.name +
+                         "', whose top reaches " + with_unit(tool_top_z(t), dim::length) +
+                         " (powder it carries would be deleted)",
+                     "\"auto\" or > " + with_unit(tool_top_z(t), dim::length) + " (auto gives " +
+                         with_unit(std::max(g.substrate_z_m + 10e-3, needed), dim::length) + ")");
+  }
+
+  // The layer is evaluated where no tool is: at the end of the spread every tool's rear edge must lie past the
+  // window's end by the contact reach (two of the largest particles: powder hanging from the tool).
+  void check_tools_leave_window(double d_max_m) {
+    if (spec.geometry.floor_only || spec.stages.fixed_steps) return;
+    const double window_end = spec.packing.window_start_m + spec.packing.window_length_m;
+    const double reach = 2.0 * d_max_m;
+    for (const ToolSpec& t : spec.tools) {
+      const double behind = t.kind == ToolKind::Blade ? t.thickness_m : 0.5 * t.diameter_m;
+      const double rear = t.end_x_m - behind;
+      if (rear < window_end + reach)
+        ctx.fail_key("tool." + t.name + ".end_x",
+                     "at the end of the spread the tool's rear edge is at x = " + with_unit(rear, dim::length) +
+                         ", " + with_unit(window_end + reach - rear, dim::length) +
+                         " short of clearing the quality window (it ends at " + with_unit(window_end, dim::length) +
+                         ", plus a contact reach of " + with_unit(reach, dim::length) +
+                         "): the layer would be evaluated under the tool",
+                     ">= " + with_unit(window_end + reach + behind, dim::length));
+    }
+  }
+
   // Checks that need several sections.
   void cross_checks() {
+    for (const ToolSpec& t : spec.tools)
+      if (!spec.geometry.domain_top_auto && spec.geometry.substrate_z_m + t.gap_m >= spec.geometry.domain_top_z_m)
+        ctx.fail_key("tool." + t.name + ".gap", "the tool is outside the domain: its bottom is at or above domain_top_z",
+                     "substrate_z + gap < domain_top_z = " + with_unit(spec.geometry.domain_top_z_m, dim::length));
+    resolve_domain_top();
     double d_max_m = 0.0;
     if (spec.powder && spec.powder->count > 0) d_max_m = 2.0 * spec.powder->radius_max_m;
     for (const ExplicitParticle& p : spec.particles) d_max_m = std::max(d_max_m, 2.0 * p.radius_m);
@@ -755,6 +855,8 @@ struct SceneReader {
                      "gap " + with_unit(t.gap_m, dim::length) + " is smaller than the largest particle diameter " +
                          with_unit(d_max_m, dim::length),
                      ">= " + with_unit(d_max_m, dim::length));
+    check_whole_bins();
+    check_tools_leave_window(d_max_m);
   }
 
   void convert(const toml::table& root_table) {

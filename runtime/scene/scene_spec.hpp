@@ -58,6 +58,10 @@ struct SurfaceSpec {
   double rolling_friction = 0.07;
   double surface_energy_j_m2 = 0.64e-3;
   std::optional<double> restitution;  // default: the powder material's
+  // Rolling resistance against this surface from the particle's absolute spin (physics.md section 3, the
+  // study's code) or from its spin relative to the surface's own rotation (frame-invariant: a particle
+  // co-rotating with a roller feels no rolling moment). Key surface.rolling_spin = "absolute" | "relative".
+  bool rolling_spin_relative = false;
 };
 
 enum class ToolKind { Roller, Blade, FlexibleRoller };
@@ -88,13 +92,17 @@ struct ToolSpec {
 // Bed, reservoir and piston geometry (x is the spreading direction, z up, y periodic).
 struct GeometrySpec {
   double width_y_m = 1e-3;           // periodic width
-  double reservoir_length_m = 3e-3;  // reservoir in x from reservoir_x0 to reservoir_x0 + length
+  // Reservoir in x from reservoir_x0 to reservoir_x0 + length. 1 mm (not the study's unstated 3 mm): the layer
+  // left over the piston consumes powder in proportion to the length (issue 11, scenes/README.md "Amount of powder").
+  double reservoir_length_m = 1e-3;
   double reservoir_x0_m = -3e-3;     // the bed starts at x = 0, directly after the reservoir
   double reservoir_depth_m = 2e-3;   // piston starts this far below the substrate
   double bed_length_m = 12e-3;
   double substrate_z_m = 0.0;        // the bed's floor (reference height)
   double reservoir_top_z_m = 0.0;    // height of the reservoir's rim (may differ from the substrate)
-  double domain_top_z_m = 10e-3;     // particles above this are removed as ejected
+  double domain_top_z_m = 10e-3;     // particles above this are removed as ejected ("auto": resolved by the
+                                     // parser above every tool's highest point plus a margin)
+  bool domain_top_auto = true;       // domain_top_z absent or "auto"
   SurfaceSpec substrate;             // substrate and piston
   SurfaceSpec walls;                 // reservoir side walls
   // Benchmark/simple scenes: only a floor at z = 0 in a periodic box (no reservoir, no bed).
@@ -103,7 +111,11 @@ struct GeometrySpec {
 };
 
 struct StagesSpec {
-  bool fill = true;                  // allocate the powder on a grid in the reservoir
+  // The fill: the powder placed in the reservoir before it settles. "random": random sequential addition at
+  // fill_volume_fraction (dense enough that large counts fit in the domain); "grid": one particle per cell of
+  // a cubic grid sized by the largest particle (sparse: about 2 % solid).
+  std::string fill_method = "random";
+  double fill_volume_fraction = 0.2;
   double settle_kinetic_energy_j = 1e-12;  // settle until KE below this
   double settle_max_time_s = 0.1;
   double piston_speed_m_s = 0.02;
@@ -123,7 +135,9 @@ struct NumericsSpec {
   bool tension_cutoff = true;
   std::optional<double> adhesion_cutoff_gap_m;  // default 0.01 x median radius
   std::array<double, 3> gravity_m_s2{0.0, 0.0, -9.81};
-  double max_overlap_fraction = 0.5; // guard: overlap / smaller radius
+  // Guard: overlap / smaller radius beyond this is interpenetration, not a deep contact (at 1 the smaller
+  // sphere's centre reaches the other's surface). Deep overlaps below it are reported in /summary, not stopped.
+  double max_overlap_fraction = 1.0;
   double max_speed_factor = 10.0;    // guard: particle speed / max(fastest wall speed, free-fall speed)
 };
 
@@ -133,6 +147,12 @@ struct PackingSpec {
   double window_start_m = 3e-3;      // after the start of the bed
   double window_length_m = 5e-3;
   std::string method = "voxel";      // "voxel" or "exact"
+  // Particles left out of the layer: "tool_and_detached" (in contact with or adhering to a tool, and clusters
+  // not connected to the substrate through contacts), "tool" (only the former), "none".
+  std::string exclude = "tool_and_detached";
+  // Pile check when the tool's contact line passes the window's end: the pile is exhausted when its free
+  // solid volume could not lay pile_margin_length more of layer (gap x width x length x 0.5).
+  double pile_margin_length_m = 0.5e-3;
 };
 
 struct OutputSpec {

@@ -183,7 +183,8 @@ static void test_run_and_read_back(void) {
   CHECK(ps.nx == 5 && ps.ny == 5);
   CHECK(ps.packing_fraction_mean > 0 && ps.packing_fraction_mean < 1);
   CHECK(ps.mean_layer_height_m > 0 && ps.mean_layer_height_m < 1e-3);
-  CHECK(ps.particles_in_window == (int)n);
+  /* particles still falling at the end are not connected to the floor: left out of the layer (packing.exclude) */
+  CHECK(ps.particles_in_window > 0 && ps.particles_in_window <= (int)n);
   size_t needed = 0;
   CHECK_STATUS(spreadsim_packing_field(sim, SPREADSIM_FIELD_PACKING_FRACTION, NULL, 0, &needed),
                SPREADSIM_ERR_BUFFER_TOO_SMALL);
@@ -367,7 +368,7 @@ static void test_numerical_failure(void) {
   CHECK(strlen(spreadsim_sim_last_error(sim)) > 0);
   CHECK_STATUS(spreadsim_run(sim), SPREADSIM_ERR_STATE);
   CHECK_STATUS(spreadsim_advance_time(sim, 1e-6), SPREADSIM_ERR_STATE);
-  char reason[256];
+  char reason[1024];
   CHECK_OK(spreadsim_get_stop_reason(sim, reason, sizeof reason, NULL));
   CHECK(strncmp(reason, "numerical failure", 17) == 0);
   size_t n = 0;

@@ -327,7 +327,7 @@ rubber_segments = 48
 rubber_youngs = "0.55 MPa"
 gap = "80 um"
 start_x = "-1.0 mm"
-end_x = "1.1 mm"
+end_x = "1.2 mm"
 [tool.motion]
 omega = "-500 rpm"
 [packing]

@@ -168,6 +168,8 @@ TEST_F(CliTest, BadInputExitsTwoAndWritesNothing) {
       {"run " + quote(data("tiny.toml")) + " --walltime 1:xx", "--walltime"},
       {"run " + quote(data("tiny.toml")) + " --no-such-option", "--no-such-option"},
       {"check " + quote(data("unknown_key.toml")), "geometry.box_length"},
+      {"run " + quote(data("empty.toml")), "empty.toml: error: the scene has no particles"},  // a zero-byte file
+      {"check " + quote(data("empty.toml")), "nothing to simulate"},
       {"sweep " + quote(data("tiny.toml")) + " --grid stages.fixed_steps=1,oops", "case 1: override"},
       {"sweep " + quote(data("tiny.toml")) + " --grid stages.fixed_steps=", "empty value"},
   };

@@ -40,7 +40,7 @@ thickness = "0.2 mm"
 height = "0.5 mm"
 gap = "80 um"
 start_x = "-0.5 mm"
-end_x = "0.8 mm"
+end_x = "0.9 mm"
 
 [packing]
 window_start = "0.1 mm"

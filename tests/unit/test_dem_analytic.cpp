@@ -381,8 +381,10 @@ TEST(Robustness, OverlapGuardReportsStepAndParticle) {
     System sys(dev, model, std::move(p), {});
     FAIL() << "the overlap guard did not fire";
   } catch (const NumericalFailure& e) {
-    EXPECT_NE(std::string(e.what()).find("particle id 7"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("time step"), std::string::npos) << e.what();
+    // 15 um between centres: the 10 um sphere's centre lies 5 um inside the 20 um one (1.5 of its radius).
+    EXPECT_NE(std::string(e.what()).find("particles 7 and 9 overlap by 1.5"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("interpenetrate"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("initial state"), std::string::npos) << e.what();
   }
 }
 

@@ -30,7 +30,8 @@ std::string floor_scene(const std::string& particles, const std::string& materia
   os.precision(17);
   os << "[scene]\nname = \"extreme\"\n[[material]]\nname = \"ti64\"\n" << material << "\n"
      << "[geometry]\nfloor_only = true\nbox_x = " << box << "\nwidth_y = " << box << "\n"
-     << "[stages]\nfixed_steps = " << steps << "\n[numerics]\n" << numerics << "\n" << particles;
+     << "[stages]\nfixed_steps = " << steps << "\n[packing]\nbin_size = " << box << "\n[numerics]\n" << numerics
+     << "\n" << particles;
   return os.str();
 }
 
@@ -260,17 +261,15 @@ TEST(Degenerate, SingleParticleFreeFallExact) {
 }
 
 // No particles: the scene builds, runs its steps and evaluates an empty field (H = 0, packing fraction 0).
-TEST(Degenerate, NoParticlesRunsAndGivesEmptyField) {
-  Simulation sim(parse_scene_string(floor_scene("", "", "dt = \"auto\"", 20, 0.2e-3), "empty.toml"));
-  EXPECT_GT(sim.info().dt_s, 0.0);
-  sim.run();
-  EXPECT_TRUE(sim.done());
-  EXPECT_EQ(sim.system().steps_done(), 20u);
-  const PackingField f = sim.evaluate_packing();
-  EXPECT_EQ(f.mean_layer_height_m, 0.0);
-  EXPECT_EQ(f.packing_fraction_mean, 0.0);
-  EXPECT_EQ(f.particles_in_window, 0);
-  EXPECT_EQ(f.empty_bin_fraction, 1.0);
+// A scene without particles has nothing to simulate: refused at set-up (issue 11), not run to an empty field.
+TEST(Degenerate, NoParticlesIsRefused) {
+  try {
+    Simulation sim(parse_scene_string(floor_scene("", "", "dt = \"auto\"", 20, 0.2e-3), "empty.toml"));
+    FAIL() << "a scene without particles was built";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("nothing to simulate"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("empty.toml"), std::string::npos) << e.what();
+  }
 }
 
 // All particles in one cell: a cluster of 6 small spheres (r = 4 um, one 20 um sphere elsewhere sets the cell

@@ -63,7 +63,7 @@ width_y = "1 mm"
 reservoir_length = "3 mm"
 reservoir_depth = "2 mm"
 bed_length = "12 mm"
-domain_top_z = "10 mm"
+domain_top_z = "12 mm"
 substrate = { surface_energy = "0.064 mJ/m^2" }
 
 [stages]
@@ -335,13 +335,18 @@ const BadScene kBad[] = {
     {"unknown_kind", "[[tool]]\nkind = \"rollr\"\n", {}, {"tool.0.kind: unknown value 'rollr', did you mean 'roller'?"}},
     {"gap_below_largest_particle", "BASE\ngap = \"50 um\"\n", {},
      {"bad.toml:8:7: error: tool.r.gap: gap 5e-05 m is smaller than the largest particle diameter 8.8e-05 m"}},
-    {"tool_above_domain", "BASE\ngap = \"20 mm\"\n", {}, {"tool.r.gap: the tool is outside the domain"}},
+    {"tool_above_domain", "BASE\ngap = \"20 mm\"\n[geometry]\ndomain_top_z = \"10 mm\"\n", {},
+     {"tool.r.gap: the tool is outside the domain"}},
+    {"domain_top_through_tool", "BASE\n[geometry]\ndomain_top_z = \"10 mm\"\n", {},
+     {"geometry.domain_top_z", "cuts through tool 'r'", "(allowed: \"auto\" or > 0.0101 m"}},
+    {"tool_ends_over_window", "BASE\nend_x = \"10 mm\"\n", {}, {"tool.r.end_x", "evaluated under the tool"}},
+    {"window_of_no_bins", "[packing]\nwindow_length = \"50 um\"\n", {}, {"packing.window_length", "whole number"}},
     {"tool_starts_beyond_bed", "BASE\nstart_x = \"20 mm\"\nend_x = \"30 mm\"\n", {},
      {"tool.r.start_x: the tool is outside the domain"}},
     {"tool_end_behind_start", "BASE\nend_x = \"-20 mm\"\n", {}, {"tool.r.end_x", "end_x > start_x"}},
     {"reservoir_length_zero", "[geometry]\nreservoir_length = 0\n", {},
      {"geometry.reservoir_length: value 0 m is out of range (allowed: > 0 m)"}},
-    {"reservoir_overlaps_bed", "[geometry]\nreservoir_x0 = \"-1 mm\"\n", {}, {"geometry.reservoir_x0", "overlaps the bed"}},
+    {"reservoir_overlaps_bed", "[geometry]\nreservoir_x0 = \"-0.5 mm\"\n", {}, {"geometry.reservoir_x0", "overlaps the bed"}},
     {"periodic_width_too_small", "[powder]\ncount = 10\n[geometry]\nwidth_y = \"150 um\"\n", {},
      {"bad.toml:4:11: error: geometry.width_y: periodic length 0.00015 m is smaller than twice the neighbour reach",
       "(allowed: >= 0.0001922 m)"}},

@@ -329,3 +329,30 @@ TEST(ToolKinematics, OscillationAngleThroughTheSystem) {
     }
   }
 }
+
+// A particle carried round by a roller, rigidly co-rotating with it (its centre moves with the surface and it
+// spins at the roller's omega): the contact point does not slide, so no tangential force; physics.md's rolling
+// resistance from the absolute spin still sees a rolling velocity r (n x w_i) and gives a moment, the
+// frame-invariant variant (surface.rolling_spin = "relative") gives none (issue 11).
+TEST(RollingSpin, CoRotatingParticleFeelsNoRollingMomentInTheRelativeVariant) {
+  LawSettings s;
+  s.mu = 0.8;
+  s.mu_r = 0.07;
+  const double omega = -52.36, R = 2.5e-3, r = 20e-6, overlap = 0.2e-6;
+  const double m = sphere_mass(r);
+  auto torque_on = [&](bool relative) {
+    Device dev(1);
+    SystemModel model = make_model(s, 0.01 * std::sqrt(m / s.k_n));
+    WallBody w = roller(s, true, 2.0 * R, {0, 0, 0}, omega);
+    w.rolling_spin_relative = relative;
+    const Vec3 x{0.3 * R, 0.0, std::sqrt(std::pow(R + r - overlap, 2) - std::pow(0.3 * R, 2))};
+    const Vec3 v = cross(Vec3{0, omega, 0}, x);  // the roller's rigid-body velocity at the centre
+    ParticleStore p;
+    add_particle(p, sphere(1, x, r, v, {0, omega, 0}));
+    System sys(dev, model, std::move(p), {w});
+    return sys.particles().torque[0];
+  };
+  const Vec3 absolute = torque_on(false), relative = torque_on(true);
+  EXPECT_GT(norm(absolute), 1e-16);  // saturated or springing: a moment of order mu_r k delta r
+  EXPECT_LT(norm(relative), 1e-9 * norm(absolute));
+}
