@@ -787,7 +787,8 @@ struct SceneReader {
     std::string which;
     for (const ToolSpec& t : spec.tools) {
       const double v = tool_rim_speed(t);
-      const double top = tool_top_z(t) + 2e-3 + v * v / (2.0 * g_abs);
+      // the rise of a grain thrown off the rim, capped (without gravity nothing comes back anyway)
+      const double top = tool_top_z(t) + 2e-3 + std::min(v * v / (2.0 * g_abs), 20e-3);
       if (top > needed) {
         needed = top;
         which = t.name;

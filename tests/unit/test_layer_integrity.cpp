@@ -8,6 +8,8 @@
 #include <cmath>
 #include <string>
 
+#include "../support/dem_fixture.hpp"
+#include "../support/mini_spread_scene.hpp"
 #include "runtime/powder.hpp"
 #include "runtime/scene/scene_parser.hpp"
 #include "runtime/simulation.hpp"
@@ -208,6 +210,8 @@ TEST(LayerIntegrity, EveryParticleOfEveryShippedScenesFillIsPresent) {
         // the 20 mm roller of family 8 with its 105,000 particles
         sets.push_back("tool.roller.diameter=\"20 mm\"");
         sets.push_back("powder.count=105000");
+        sets.push_back("geometry.reservoir_length=\"2 mm\"");
+        sets.push_back("geometry.reservoir_depth=\"2.5 mm\"");
       }
       const SceneSpec spec = parse_scene_file(std::string(SPREADSIM_SOURCE_DIR) + "/scenes/" + file, sets);
       const Simulation sim(spec, 2);
@@ -266,4 +270,51 @@ TEST(LayerIntegrity, EmptyAndDegenerateScenesAreRefused) {
   } catch (const SceneError& e) {
     EXPECT_NE(std::string(e.what()).find("packing.window_length"), std::string::npos) << e.what();
   }
+}
+
+// The pile is checked when the blade's contact line passes the window's end: 300 particles leave a pile in front
+// of it, 80 do not (the scene asked for too little powder: flagged). Every particle is accounted for.
+TEST(LayerIntegrity, PileThatRunsOutIsFlaggedAndOneThatLastsIsNot) {
+  auto run = [](int count) {
+    auto sim = std::make_unique<Simulation>(
+        parse_scene_string(spreadsim::testing::kMiniSpreadScene, "mini.toml", {"powder.count=" + std::to_string(count)}),
+        1);
+    sim->run();
+    return sim;
+  };
+  const auto lasting = run(300), short_pile = run(80);
+  for (const auto* s : {lasting.get(), short_pile.get()}) {
+    ASSERT_TRUE(s->status().complete);
+    EXPECT_TRUE(s->pile_check().checked);
+    EXPECT_GE(s->pile_check().contact_x_m, 0.5e-3);  // the window ends at 0.5 mm
+    EXPECT_EQ(s->system().particles().size() + s->system().removed_count(), s->info().particles);
+    EXPECT_EQ(s->system().removed().count[static_cast<int>(RemovalCause::Top)], 0u);
+  }
+  EXPECT_FALSE(lasting->status().pile_exhausted);
+  EXPECT_GT(lasting->pile_check().solid_volume_m3, lasting->pile_check().needed_volume_m3);
+  EXPECT_TRUE(short_pile->status().pile_exhausted);
+  EXPECT_LT(short_pile->pile_check().solid_volume_m3, short_pile->pile_check().needed_volume_m3);
+}
+
+// The state hash (a checkpoint's integrity check) covers everything a step reads: the wall-contact history and
+// the stick flags too (issue 11). A sphere sliding on the floor has a wall spring; restoring its state without
+// that history, or with one stick flag flipped, must change the hash.
+TEST(LayerIntegrity, StateHashSeesWallHistoryAndStickFlags) {
+  using namespace spreadsim::testing;
+  Device dev(1);
+  const LawSettings s;
+  System a = sphere_on_floor(dev, s, 20e-6, {1e-3, 0, 0}, {});
+  a.run(50);
+  const std::vector<WallHistoryRecord> walls = a.export_wall_history();
+  ASSERT_EQ(walls.size(), 1u);
+  auto restored = [&](const std::vector<WallHistoryRecord>& w) {
+    System b = sphere_on_floor(dev, s, 20e-6, {1e-3, 0, 0}, {});
+    b.import_state(a.particles(), a.time_s(), a.steps_done(), a.removed(), a.export_pair_history(), w);
+    return b.state_hash();
+  };
+  EXPECT_EQ(restored(walls), a.state_hash());
+  EXPECT_NE(restored({}), a.state_hash());
+  std::vector<WallHistoryRecord> flipped = walls;
+  flipped[0].history.rolling.stuck = !flipped[0].history.rolling.stuck;
+  EXPECT_NE(restored(flipped), a.state_hash());
 }
