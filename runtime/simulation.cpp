@@ -16,6 +16,8 @@
 #include "runtime/layer_membership.hpp"
 #include "runtime/powder.hpp"
 #include "runtime/scene/scene_parser.hpp"
+#include "runtime/scene/tool_kinds.hpp"
+#include "runtime/tool_bodies.hpp"
 
 namespace spreadsim {
 
@@ -270,46 +272,11 @@ void Simulation::Impl::build() {
     domain_x_hi = geo.bed_length_m;
     window_end_x = spec.packing.window_start_m + spec.packing.window_length_m;
   }
+  const ToolBuildContext tool_context{device, geo.substrate_z_m, geo.width_y_m};
   for (const ToolSpec& t : spec.tools) {
-    WallBody w = make_body(t.name, t.surface);
-    w.motion_kind = WallMotionKind::Tool;
-    w.motion = walls::motion_from_spec(t.motion);
-    if (t.kind == ToolKind::Blade) {
-      w.shape = WallShape::Polygon;
-      w.vertices = walls::blade_polygon(t.thickness_m, t.height_m);
-      w.centre0 = {t.start_x_m, 0.0, geo.substrate_z_m + t.gap_m};
-      domain_x_lo = std::min(domain_x_lo, t.start_x_m - t.thickness_m);
-    } else if (t.kind == ToolKind::Roller) {
-      const double R = 0.5 * t.diameter_m;
-      w.radius_m = R;
-      if (t.exact_cylinder) {
-        w.shape = WallShape::Cylinder;
-      } else {
-        w.shape = WallShape::RegularPolygon;
-        w.vertices = walls::roller_polygon(t.diameter_m, t.segments);
-      }
-      w.centre0 = {t.start_x_m, 0.0, walls::roller_axis_z(geo.substrate_z_m, t.gap_m, t.diameter_m)};
-      domain_x_lo = std::min(domain_x_lo, t.start_x_m - R);
-    } else {  // flexible roller: a rigid core with prescribed motion under an FEM rubber skin (physics.md 9)
-      FemSkinParams fp;
-      fp.inner_radius_m = 0.5 * t.core_diameter_m;
-      fp.outer_radius_m = 0.5 * t.diameter_m;
-      fp.segments = t.rubber_segments;
-      fp.layers = t.rubber_layers;
-      fp.youngs_modulus_pa = t.rubber_youngs_pa;
-      fp.poisson_ratio = t.rubber_poisson;
-      fp.density_kg_m3 = t.rubber_density_kg_m3;
-      fp.depth_m = geo.width_y_m;  // the periodic width: the skin's forces are per this depth
-      const double R = 0.5 * t.diameter_m;
-      w.centre0 = {t.start_x_m, 0.0, geo.substrate_z_m + t.gap_m + R};
-      fp.centre_m = {w.centre0.x, w.centre0.z};
-      w.shape = WallShape::Deformable;
-      w.radius_m = R;
-      w.skin = std::make_shared<FemSkin>(device, fp);
-      w.skin->reset_rigid({w.centre0.x, w.centre0.z}, 0.0, {0.0, 0.0}, 0.0);
-      domain_x_lo = std::min(domain_x_lo, t.start_x_m - R);
-      info.fem_critical_dt_s = w.skin->critical_dt();
-    }
+    WallBody w = build_tool_body(t, make_body(t.name, t.surface), tool_context);
+    if (w.skin) info.fem_critical_dt_s = w.skin->critical_dt();
+    domain_x_lo = std::min(domain_x_lo, t.start_x_m - tool_kind_entry(t.kind).behind_m(t));
     tool_bodies.push_back(bodies.size());
     bodies.push_back(w);
   }
@@ -392,13 +359,7 @@ void Simulation::Impl::build() {
   // the free-fall speed over the domain's height (plus the particles' own initial speeds).
   {
     double v_wall = spec.stages.piston_speed_m_s;
-    for (const ToolSpec& t : spec.tools) {
-      const double R = t.kind == ToolKind::Blade ? std::hypot(t.thickness_m, t.height_m) : 0.5 * t.diameter_m;
-      v_wall = std::max(v_wall, std::hypot(t.motion.velocity_m_s[0], t.motion.velocity_m_s[1],
-                                           t.motion.velocity_m_s[2]) +
-                                    R * (std::abs(t.motion.omega_rad_s) + 2.0 * kPi * t.motion.oscillation_frequency_hz *
-                                                                             t.motion.oscillation_amplitude_rad));
-    }
+    for (const ToolSpec& t : spec.tools) v_wall = std::max(v_wall, tool_rim_speed(t));
     double top = geo.domain_top_z_m, v_init = 0.0;
     for (const Vec3& v : store.velocity) v_init = std::max(v_init, norm(v));
     const double g = std::max(norm(model.gravity), 9.81);

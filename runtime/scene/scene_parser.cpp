@@ -12,6 +12,7 @@
 #include <toml++/toml.h>
 #include <unordered_map>
 
+#include "runtime/scene/tool_kinds.hpp"
 #include "runtime/scene/units.hpp"
 
 namespace spreadsim {
@@ -619,19 +620,22 @@ struct SceneReader {
       o.finish();
     }
     r.finish();
-    if (t.kind == ToolKind::Blade && (m.omega_rad_s != 0.0 || m.oscillation_amplitude_rad != 0.0))
-      ctx.fail_key(r.key_path(m.omega_rad_s != 0.0 ? "omega" : "oscillation"), "a blade does not rotate",
-                   "omega = 0 and no oscillation for kind = \"blade\"");
+    const ToolKindEntry& kind = tool_kind_entry(t.kind);
+    if (!kind.can_rotate && (m.omega_rad_s != 0.0 || m.oscillation_amplitude_rad != 0.0))
+      ctx.fail_key(r.key_path(m.omega_rad_s != 0.0 ? "omega" : "oscillation"),
+                   std::string("a ") + kind.name + " does not rotate",
+                   std::string("omega = 0 and no oscillation for kind = \"") + kind.name + "\"");
   }
 
   void read_tools(Reader& root) {
     const toml::array* arr = root.table_array("tool");
     if (!arr) return;
-    const std::vector<std::string> kinds{"roller", "blade", "flexible_roller"};
+    std::vector<std::string> kinds;
+    for (const ToolKindEntry& e : kToolKinds) kinds.emplace_back(e.name);
     for (std::size_t i = 0; i < arr->size(); ++i) {
       const toml::table* tt = arr->get(i)->as_table();
       Reader first(ctx, tt, "tool." + std::to_string(i), root.where());
-      if (!first.has("kind")) first.missing("kind", "\"roller\", \"blade\" or \"flexible_roller\"");
+      if (!first.has("kind")) first.missing("kind", join(kinds));
       const std::string kind = first.choice("kind", "roller", kinds);
       const std::string name = first.name("name", kind);
       Reader r(ctx, tt, "tool." + name, root.where());
@@ -639,7 +643,8 @@ struct SceneReader {
       r.declare("name");
       ToolSpec t;
       t.name = name;
-      t.kind = kind == "roller" ? ToolKind::Roller : kind == "blade" ? ToolKind::Blade : ToolKind::FlexibleRoller;
+      for (const ToolKindEntry& e : kToolKinds)
+        if (kind == e.name) t.kind = e.kind;
       for (const ToolSpec& other : spec.tools)
         if (other.name == name)
           r.fail(tt->get("name") ? tt->get("name") : tt, "name",
@@ -684,8 +689,7 @@ struct SceneReader {
       }
       t.gap_m = r.quantity("gap", dim::length, t.gap_m, Range::positive());
       // Extent of the tool behind (x) its reference point: roller centre or blade front face.
-      const double behind_m = t.kind == ToolKind::Blade ? t.thickness_m : 0.5 * t.diameter_m;
-      const double ahead_m = t.kind == ToolKind::Blade ? 0.0 : 0.5 * t.diameter_m;
+      const double behind_m = tool_kind_entry(t.kind).behind_m(t), ahead_m = tool_kind_entry(t.kind).ahead_m(t);
       const GeometrySpec& g = spec.geometry;
       t.start_x_m = r.quantity("start_x", dim::length, g.reservoir_x0_m - kToolStartClearance_m - ahead_m);
       t.end_x_m = r.quantity("end_x", dim::length, g.bed_length_m + behind_m);
@@ -761,21 +765,6 @@ struct SceneReader {
     r.finish();
   }
 
-  // Highest point of a tool over its whole motion (it translates; rotation keeps a roller's top).
-  double tool_top_z(const ToolSpec& t) const {
-    const double z_bottom = spec.geometry.substrate_z_m + t.gap_m;
-    const double height = t.kind == ToolKind::Blade ? t.height_m : t.diameter_m;
-    const double travel_s = (t.end_x_m - t.start_x_m) / std::max(t.motion.velocity_m_s[0], 1e-12);
-    return z_bottom + height + std::max(0.0, t.motion.velocity_m_s[2] * travel_s);
-  }
-  // Fastest speed of a tool's surface (translation + rotation + oscillation at its rim).
-  static double tool_rim_speed(const ToolSpec& t) {
-    const double r = t.kind == ToolKind::Blade ? std::hypot(t.thickness_m, t.height_m) : 0.5 * t.diameter_m;
-    return std::hypot(t.motion.velocity_m_s[0], t.motion.velocity_m_s[1], t.motion.velocity_m_s[2]) +
-           r * (std::abs(t.motion.omega_rad_s) +
-                2.0 * kPi * t.motion.oscillation_frequency_hz * t.motion.oscillation_amplitude_rad);
-  }
-
   // The removal box must hold every tool's full height: powder a roller carries over its top stays in the
   // simulation. "auto" puts the top 2 mm plus the rise of a grain thrown off the rim above the highest tool.
   void resolve_domain_top() {
@@ -788,7 +777,7 @@ struct SceneReader {
     for (const ToolSpec& t : spec.tools) {
       const double v = tool_rim_speed(t);
       // the rise of a grain thrown off the rim, capped (without gravity nothing comes back anyway)
-      const double top = tool_top_z(t) + 2e-3 + std::min(v * v / (2.0 * g_abs), 20e-3);
+      const double top = tool_top_z(t, g.substrate_z_m) + 2e-3 + std::min(v * v / (2.0 * g_abs), 20e-3);
       if (top > needed) {
         needed = top;
         which = t.name;
@@ -798,14 +787,15 @@ struct SceneReader {
       g.domain_top_z_m = std::max(g.substrate_z_m + 10e-3, needed);
       return;
     }
-    for (const ToolSpec& t : spec.tools)
-      if (tool_top_z(t) >= g.domain_top_z_m)
+    for (const ToolSpec& t : spec.tools) {
+      const double top = tool_top_z(t, g.substrate_z_m);
+      if (top >= g.domain_top_z_m)
         ctx.fail_key("geometry.domain_top_z",
                      "domain_top_z " + with_unit(g.domain_top_z_m, dim::length) + " cuts through tool '" + t.name +
-                         "', whose top reaches " + with_unit(tool_top_z(t), dim::length) +
-                         " (powder it carries would be deleted)",
-                     "\"auto\" or > " + with_unit(tool_top_z(t), dim::length) + " (auto gives " +
+                         "', whose top reaches " + with_unit(top, dim::length) + " (powder it carries would be deleted)",
+                     "\"auto\" or > " + with_unit(top, dim::length) + " (auto gives " +
                          with_unit(std::max(g.substrate_z_m + 10e-3, needed), dim::length) + ")");
+    }
   }
 
   // The layer is evaluated where no tool is: at the end of the spread every tool's rear edge must lie past the
@@ -815,7 +805,7 @@ struct SceneReader {
     const double window_end = spec.packing.window_start_m + spec.packing.window_length_m;
     const double reach = 2.0 * d_max_m;
     for (const ToolSpec& t : spec.tools) {
-      const double behind = t.kind == ToolKind::Blade ? t.thickness_m : 0.5 * t.diameter_m;
+      const double behind = tool_kind_entry(t.kind).behind_m(t);
       const double rear = t.end_x_m - behind;
       if (rear < window_end + reach)
         ctx.fail_key("tool." + t.name + ".end_x",
