@@ -252,6 +252,10 @@ TEST_F(CheckpointTest, CliKilledAtRandomMomentsResumesToTheSameResult) {
     args.insert(args.end(), ckpt.begin(), ckpt.end());
     const pid_t pid = spawn(args, log);
     if (attempt < 12) {  // then let it finish
+      // A fresh start is killed only once it has written its first checkpoint (keyed to the file, not to the
+      // clock: a loaded machine may take longer than any fixed delay to set up), then at a random moment.
+      for (int w = 0; !have && w < 3000 && !fs::exists(fs::path(dir) / "checkpoint.h5"); ++w)
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
       std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms(rng)));
       ::kill(pid, SIGKILL);
     }
@@ -275,8 +279,11 @@ TEST_F(CheckpointTest, CliStopsWithACheckpointAndRefusesBadOnes) {
   const std::string log = path("log.txt");
   const std::string dir = path("run");
   // SIGTERM: a clean stop (exit 4) with a checkpoint; resuming finishes with the uninterrupted result.
-  const pid_t pid = spawn({"run", scene_file, "--out", dir, "-q", "--threads", "1"}, log);
-  std::this_thread::sleep_for(std::chrono::milliseconds(150));
+  const std::string status = path("status.jsonl");
+  const pid_t pid = spawn({"run", scene_file, "--out", dir, "-q", "--threads", "1", "--status", status}, log);
+  // The signal goes once the run has started (its status file exists), not after a fixed delay.
+  for (int w = 0; w < 3000 && !fs::exists(status); ++w) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
   ::kill(pid, SIGTERM);
   const int stopped = wait_exit(pid);
   ASSERT_TRUE(stopped == 4 || stopped == 0) << slurp(log);
