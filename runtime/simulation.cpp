@@ -364,7 +364,8 @@ void Simulation::Impl::build() {
     for (const Vec3& v : store.velocity) v_init = std::max(v_init, norm(v));
     const double g = std::max(norm(model.gravity), 9.81);
     const double v_fall = std::sqrt(2.0 * g * std::max(top - (geo.substrate_z_m - geo.reservoir_depth_m), 1e-3));
-    model.max_speed_m_s = num.max_speed_factor * std::max({v_wall, v_fall, v_init});
+    model.speed_scale_m_s = std::max({v_wall, v_fall, v_init});
+    model.max_speed_m_s = num.max_speed_factor * model.speed_scale_m_s;
     info.max_speed_m_s = model.max_speed_m_s;
   }
   const MaterialSpec& pm = spec.materials[powder_material];

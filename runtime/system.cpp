@@ -113,8 +113,6 @@ void System::step() {
   std::atomic<bool> escaped{false};
   std::atomic<std::uint64_t> fast_id{UINT64_MAX};
   const double max_v2 = model_.max_speed_m_s > 0.0 ? model_.max_speed_m_s * model_.max_speed_m_s : 1e300;
-  const Vec3 keep_lo = model_.keep_lo, keep_hi = model_.keep_hi;
-  const double bed_end_x = model_.bed_end_x, drop_z = model_.drop_z;
   const double max_d2 = dev_.reduce("integrate.kick_drift", n, 0.0, [&](std::size_t i) {
     half_kick(p_.velocity[i], p_.angular_velocity[i], p_.force[i], p_.torque[i], g, p_.inv_mass[i],
               p_.inv_inertia[i], half);
@@ -124,10 +122,7 @@ void System::step() {
       FaultFlags::record(nan_id, p_.id[i]);
     else if (norm2(p_.velocity[i]) > max_v2)
       FaultFlags::record(fast_id, p_.id[i]);
-    if (!(x.x >= keep_lo.x && x.x <= keep_hi.x && x.z >= keep_lo.z && x.z <= keep_hi.z && x.y >= keep_lo.y &&
-          x.y <= keep_hi.y) ||
-        (x.x > bed_end_x && x.z < drop_z))
-      escaped.store(true, std::memory_order_relaxed);
+    if (model_.outside(x)) escaped.store(true, std::memory_order_relaxed);
     if (box.periodic[0]) x.x = wrap_periodic(x.x, box.lo.x, box.length.x);
     if (box.periodic[1]) x.y = wrap_periodic(x.y, box.lo.y, box.length.y);
     if (box.periodic[2]) x.z = wrap_periodic(x.z, box.lo.z, box.length.z);
@@ -295,8 +290,7 @@ void System::throw_interpenetration(std::uint64_t id) const {
         v_n = dist > 0.0 ? dot(p_.velocity[i] - p_.velocity[j], (1.0 / dist) * d) : 0.0;
       }
     }
-  // The speed scale of the scene: the guard's limit is a multiple of it (numerics.max_speed_factor).
-  const double scene_speed = model_.max_speed_m_s > 0.0 ? model_.max_speed_m_s / 10.0 : 0.0;
+  const double scene_speed = model_.speed_scale_m_s;
   std::ostringstream os;
   os << "step " << steps_ << ", t = " << time_ << " s: particles " << id << " and " << other_id << " overlap by "
      << worst << " of the smaller radius (" << r_small << " m), beyond numerics.max_overlap_fraction = "
@@ -584,11 +578,8 @@ void System::refresh_wall_candidates() {
 // Indices change, so this runs only inside rebuild().
 void System::remove_escaped_particles() {
   const std::size_t nw = walls_.size();
-  const Vec3 lo = model_.keep_lo, hi = model_.keep_hi;
-  auto outside = [&](const Vec3& x) {
-    return !(x.x >= lo.x && x.x <= hi.x && x.y >= lo.y && x.y <= hi.y && x.z >= lo.z && x.z <= hi.z) ||
-           (x.x > model_.bed_end_x && x.z < model_.drop_z);
-  };
+  const Vec3 hi = model_.keep_hi;
+  auto outside = [&](const Vec3& x) { return model_.outside(x); };
   // Cause: over the top of the domain, off the bed's end (beyond it, or fallen below the substrate past it), or
   // elsewhere (behind the reservoir, below the floor, out in y).
   auto cause = [&](const Vec3& x) {

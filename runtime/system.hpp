@@ -34,8 +34,14 @@ struct SystemModel {
   Vec3 keep_hi{1e300, 1e300, 1e300};
   double bed_end_x = 1e300;
   double drop_z = -1e300;
+  bool outside(const Vec3& x) const {
+    return !(x.x >= keep_lo.x && x.x <= keep_hi.x && x.y >= keep_lo.y && x.y <= keep_hi.y && x.z >= keep_lo.z &&
+             x.z <= keep_hi.z) ||
+           (x.x > bed_end_x && x.z < drop_z);
+  }
   double max_overlap_fraction = 1.0;  // guard: overlap / smaller radius beyond this is interpenetration
   double max_speed_m_s = 0.0;  // guard: a particle faster than this is a numerical failure (0: no guard)
+  double speed_scale_m_s = 0.0;  // the scene's fastest physical speed (walls, free fall); 0: unknown
 };
 
 // A numerical failure found by a guard; the runner turns it into exit status 3.
