@@ -58,8 +58,11 @@ target_compile_definitions(spreadsim_runtime PUBLIC SPREADSIM_VERSION="${PROJECT
 
 # tools/: the CLI.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tools/spreadsim_cli.cpp)
+  # sweep --slurm (tools/cli_slurm.*): a library of its own, so the slurm tests can call its pieces directly.
+  add_library(spreadsim_cli_slurm STATIC tools/cli_slurm.cpp)
+  target_include_directories(spreadsim_cli_slurm PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
   add_executable(spreadsim tools/spreadsim_cli.cpp)
-  target_link_libraries(spreadsim PRIVATE spreadsim_runtime CLI11::CLI11)
+  target_link_libraries(spreadsim PRIVATE spreadsim_runtime spreadsim_cli_slurm CLI11::CLI11)
 endif()
 
 # runtime/capi/: the C API, libspreadsim.so with its CMake package and pkg-config files.
@@ -86,9 +89,17 @@ if(SPREADSIM_BUILD_TESTS)
     get_filename_component(tier ${dir} NAME)
     add_executable(${name} ${src})
     target_link_libraries(${name} PRIVATE spreadsim_runtime GTest::gtest GTest::gtest_main)
-    gtest_discover_tests(${name} PROPERTIES LABELS ${tier} DISCOVERY_TIMEOUT 60)
+    if(tier STREQUAL "slurm")
+      # The slurm tier (tests/slurm, README "Running a study on a cluster"): its tests share the host's cores with
+      # the jobs they submit, so they run one at a time. Not in the default run (-LE "validation|slurm"): the
+      # real-Slurm tests need root and start daemons; .ci/run runs the tier on its own.
+      target_link_libraries(${name} PRIVATE spreadsim_cli_slurm)
+      gtest_discover_tests(${name} PROPERTIES LABELS ${tier} RUN_SERIAL TRUE DISCOVERY_TIMEOUT 60)
+    else()
+      gtest_discover_tests(${name} PROPERTIES LABELS ${tier} DISCOVERY_TIMEOUT 60)
+    endif()
   endforeach()
-  foreach(cli_test test_cli test_checkpoint)
+  foreach(cli_test test_cli test_checkpoint test_slurm_script test_slurm_cluster)
     if(TARGET ${cli_test} AND TARGET spreadsim)
       add_dependencies(${cli_test} spreadsim)  # these tests run the built binary
     endif()

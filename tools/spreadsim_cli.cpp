@@ -6,6 +6,10 @@
 // or --walltime (a stopped run always writes one); `run --resume DIR` continues from DIR/checkpoint.h5 with the
 // scene stored in it and finishes with the same result as an uninterrupted run (bitwise).
 //
+// Sweeps on a cluster: `sweep --slurm submit|script|status|collect` (tools/cli_slurm.hpp) writes and submits Slurm
+// job arrays whose tasks run `sweep --case K`; a sweep case resumes from DIR/case_K/checkpoint.h5 when one exists,
+// and one that cannot succeed on another attempt (bad input, numerical failure) leaves DIR/case_K/FAILED.
+//
 // Exit codes: 0 success; 1 other error; 2 bad input (scene, override, option); 3 numerical failure (the result is
 // still written, marked incomplete); 4 the run ended incomplete (walltime, SIGTERM/SIGINT; result written, marked
 // incomplete). Bad input writes nothing: the scene is parsed and the model built before DIR is created.
@@ -18,6 +22,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -35,6 +40,7 @@
 #include "runtime/simulation.hpp"
 #include "runtime/system.hpp"
 #include "tools/cli_json_read.hpp"
+#include "tools/cli_slurm.hpp"
 #include "tools/cli_sweep.hpp"
 
 namespace fs = std::filesystem;
@@ -56,7 +62,7 @@ constexpr double kParticleStepsPerSecondPerThread = 3e6;
 
 const Clock::time_point g_start = Clock::now();
 
-// Set by SIGTERM/SIGINT; the progress callback sees it and stops the run at the next step boundary. A second
+// Set by SIGTERM/SIGINT/SIGUSR1/SIGUSR2 (batch systems warn with any of them); the progress callback sees it and stops the run at the next step boundary. A second
 // signal while the first is pending kills the process the default way (an impatient Ctrl-C).
 std::atomic<int> g_signal{0};
 static_assert(std::atomic<int>::is_always_lock_free);
@@ -75,6 +81,8 @@ void install_stop_handlers() {
   sa.sa_flags = 0;
   sigaction(SIGTERM, &sa, nullptr);
   sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGUSR1, &sa, nullptr);
+  sigaction(SIGUSR2, &sa, nullptr);
 }
 
 // ---- formatting ----
@@ -179,6 +187,7 @@ struct RunOutcome {
   int exit_code = kExitOk;
   bool complete = false;
   bool stop_requested = false;  // walltime or signal: a sweep stops after this case
+  std::string error;            // bad input or numerical failure: what went wrong (one line)
 };
 
 bool stop_pending(const RunOptions& o, std::string* reason) {
@@ -220,13 +229,13 @@ RunOutcome run_case(SceneSpec spec, const std::string& dir, const RunOptions& op
     sim = std::make_unique<Simulation>(std::move(spec), opt.threads);
   } catch (const SceneError& e) {
     std::fprintf(stderr, "%s%s\n", tag.c_str(), e.what());
-    return {kExitBadInput};
+    return {kExitBadInput, false, false, e.what()};
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "%serror: %s\n", tag.c_str(), e.what());
-    return {kExitBadInput};
+    return {kExitBadInput, false, false, e.what()};
   } catch (const NumericalFailure& e) {
     std::fprintf(stderr, "%snumerical failure: %s\n", tag.c_str(), e.what());
-    return {kExitNumerical};
+    return {kExitNumerical, false, false, e.what()};
   }
   return run_simulation(std::move(sim), dir, opt);
 }
@@ -341,6 +350,7 @@ RunOutcome run_simulation(std::unique_ptr<Simulation> sim, const std::string& di
   const RunStatus& st = sim->status();
   RunOutcome out;
   out.stop_requested = !stop_reason.empty();
+  out.error = failure;
   out.complete = written && code == kExitOk && st.complete;
   if (out.complete) {
     write_file_atomic(complete_marker.string(), "complete\n");
@@ -428,7 +438,7 @@ struct CommonArgs {
   std::string status_file;
   std::string walltime;
   bool quiet = false;
-  std::string checkpoint_every;  // run only
+  std::string checkpoint_every;
   std::string resume;            // run only: DIR
 };
 
@@ -513,10 +523,24 @@ int cmd_resume(const CommonArgs& a, RunOptions opt) {
   return run_simulation(std::move(sim), dir_out, opt).exit_code;
 }
 
+// Threads when --threads is not given: SLURM_CPUS_PER_TASK inside a Slurm job (set by --cpus-per-task; the cores
+// the job owns), else 0 (all cores).
+int default_threads() {
+  const char* env = std::getenv("SLURM_CPUS_PER_TASK");
+  if (env == nullptr || *env == '\0') return 0;
+  char* end = nullptr;
+  const long n = std::strtol(env, &end, 10);
+  if (*end != '\0' || n < 1 || n > 4096) {
+    std::fprintf(stderr, "warning: SLURM_CPUS_PER_TASK='%s' is not a core count; using all cores\n", env);
+    return 0;
+  }
+  return static_cast<int>(n);
+}
+
 // The run options shared by `run` and `sweep`; false (after printing the error) for a bad --walltime or
-// --checkpoint-every (`sweep` has no --checkpoint-every, so its field stays empty).
+// --checkpoint-every.
 bool make_run_options(const CommonArgs& a, RunOptions& opt) {
-  opt.threads = a.threads;
+  opt.threads = a.threads > 0 ? a.threads : default_threads();
   opt.status_file = a.status_file;
   opt.quiet = a.quiet;
   try {
@@ -588,6 +612,7 @@ struct SweepArgs {
   long long case_index = -1;  // -1: all
   bool case_given = false;
   bool list = false;
+  slurm::Options slurm;  // slurm.mode empty: no --slurm
 };
 
 std::string case_dir_name(std::size_t k) { return "case_" + std::to_string(k); }
@@ -645,6 +670,96 @@ void write_sweep_csv(const fs::path& dir, const std::vector<Grid>& grids) {
   std::printf("sweep table: %s (%zu of %zu cases)\n", (dir / "sweep.csv").c_str(), rows, n);
 }
 
+// Writes CDIR/FAILED: this case cannot succeed by running it again (bad input, numerical failure), so a scheduler
+// does not resubmit it. Under Slurm the reason names the task's log.
+void write_failed_marker(const fs::path& cdir, const std::string& kind, const std::string& error) {
+  std::string why = kind + ": " + error.substr(0, error.find('\n'));
+  const char* job = std::getenv("SLURM_ARRAY_JOB_ID");
+  const char* task = std::getenv("SLURM_ARRAY_TASK_ID");
+  if (job != nullptr && task != nullptr)
+    why += " (log: " + (cdir.parent_path() / "slurm" / "logs" / (std::string(job) + "_" + task + ".out")).string() + ")";
+  try {
+    fs::create_directories(cdir);
+    write_file_atomic((cdir / "FAILED").string(), why + "\n");
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "warning: cannot write %s: %s\n", (cdir / "FAILED").c_str(), e.what());
+  }
+}
+
+// One case of a sweep. An earlier attempt's checkpoint (a job cut off by its time limit, killed, stopped) is
+// resumed, never overwritten by a fresh start: a checkpoint of another scene is refused (bad input).
+RunOutcome run_sweep_case(SceneSpec spec, const fs::path& cdir, RunOptions opt) {
+  const std::string tag = "case " + std::to_string(*opt.case_index) + ": ";
+  remove_quietly(cdir / "FAILED");
+  const fs::path ckpt = cdir / "checkpoint.h5";
+  RunOutcome out;
+  std::error_code ec;
+  if (!fs::exists(ckpt, ec)) {
+    out = run_case(std::move(spec), cdir.string(), opt);
+  } else {
+    std::unique_ptr<Simulation> sim;
+    try {
+      sim = Simulation::from_checkpoint(ckpt.string(), opt.threads);
+      if (scene_text_hash(sim->spec().source_text) != scene_text_hash(spec.source_text))
+        out = {kExitBadInput, false, false,
+               "checkpoint " + ckpt.string() + " belongs to another scene (scene hash differs: the scene file or the "
+               "overrides changed); remove it to start the case afresh"};
+    } catch (const NumericalFailure& e) {
+      out = {kExitNumerical, false, false, e.what()};
+    } catch (const std::exception& e) {  // CheckpointError, SceneError, invalid_argument: unusable input
+      out = {kExitBadInput, false, false, std::string("cannot resume from ") + ckpt.string() + ": " + e.what()};
+    }
+    if (!out.error.empty()) {
+      std::fprintf(stderr, "%s%s: %s\n", tag.c_str(), out.exit_code == kExitNumerical ? "numerical failure" : "error",
+                   out.error.c_str());
+    } else {
+      if (!opt.quiet) {
+        std::printf("%sresuming from %s at t = %s (step %llu, stage %s)\n", tag.c_str(), ckpt.c_str(),
+                    fmt_sim_time(sim->system().time_s()).c_str(),
+                    static_cast<unsigned long long>(sim->system().steps_done()), stage_name(sim->stage()));
+        std::fflush(stdout);
+      }
+      opt.resumed = true;
+      out = run_simulation(std::move(sim), cdir.string(), opt);
+    }
+  }
+  if (out.exit_code == kExitBadInput) write_failed_marker(cdir, "bad input", out.error);
+  if (out.exit_code == kExitNumerical) write_failed_marker(cdir, "numerical failure", out.error);
+  return out;
+}
+
+// `sweep --slurm MODE`: the cases are parsed and good. collect is the sweep table; the others are cli_slurm's.
+int cmd_sweep_slurm(const SweepArgs& a, const std::vector<Grid>& grids, const SceneSpec& base, const fs::path& dir) {
+  const CommonArgs& c = a.common;
+  const std::string& mode = a.slurm.mode;
+  if (mode == "collect" || mode == "status") {
+    if (!fs::is_directory(dir)) {
+      std::fprintf(stderr, "error: --slurm %s: no sweep in %s\n", mode.c_str(), dir.c_str());
+      return kExitBadInput;
+    }
+    if (mode == "collect") {
+      write_sweep_csv(dir, grids);
+      return kExitOk;
+    }
+  }
+  slurm::Sweep s;
+  s.binary = fs::read_symlink("/proc/self/exe").string();
+  s.scene = fs::absolute(c.scene).lexically_normal().string();
+  s.out_dir = fs::absolute(dir).lexically_normal().string();
+  s.name = base.name;
+  s.sets = c.sets;
+  s.grids = a.grid_texts;
+  s.cases = case_count(grids);
+  s.checkpoint_every = c.checkpoint_every.empty() ? "wall:10m" : c.checkpoint_every;  // on by default
+  const fs::path abs_dir = s.out_dir;
+  s.collect = [abs_dir, &grids] { write_sweep_csv(abs_dir, grids); };
+  if (mode != "status") {
+    fs::create_directories(dir);
+    write_file_atomic_shared((dir / "cases.json").string(), cases_json(s.scene, c.sets, grids));
+  }
+  return slurm::run(s, a.slurm);
+}
+
 int cmd_sweep(const SweepArgs& a) {
   const CommonArgs& c = a.common;
   std::vector<Grid> grids;
@@ -660,6 +775,19 @@ int cmd_sweep(const SweepArgs& a) {
     return kExitBadInput;
   }
   const std::size_t n = case_count(grids);
+  if (!a.slurm.mode.empty()) {
+    std::string error = slurm::validate(a.slurm);
+    const bool writes_jobs = a.slurm.mode == "submit" || a.slurm.mode == "script";
+    if (error.empty() && a.case_given) error = "--case runs one case here; it cannot be combined with --slurm";
+    if (error.empty() && writes_jobs && c.threads > 0)
+      error = "--threads with --slurm: a task's threads are its --cpus (SLURM_CPUS_PER_TASK)";
+    if (error.empty() && writes_jobs && !c.walltime.empty())
+      error = "--walltime with --slurm: the script sets each task's --walltime from --time";
+    if (!error.empty()) {
+      std::fprintf(stderr, "error: %s\n", error.c_str());
+      return kExitBadInput;
+    }
+  }
   if (a.case_given && (a.case_index < 0 || static_cast<std::size_t>(a.case_index) >= n)) {
     std::fprintf(stderr, "error: --case %lld is out of range: the sweep has %zu cases (0 to %zu)\n", a.case_index,
                  n, n - 1);
@@ -689,6 +817,7 @@ int cmd_sweep(const SweepArgs& a) {
   }
 
   const fs::path dir = c.out.empty() ? fs::path(default_out_dir(*base)) : fs::path(c.out);
+  if (!a.slurm.mode.empty()) return cmd_sweep_slurm(a, grids, *base, dir);
   fs::create_directories(dir);
   write_file_atomic_shared((dir / "cases.json").string(), cases_json(c.scene, c.sets, grids));
   install_stop_handlers();
@@ -710,7 +839,7 @@ int cmd_sweep(const SweepArgs& a) {
     }
     std::printf("case %zu of %zu: %s\n", k, n, join(case_overrides(grids, k), " ").c_str());
     opt.case_index = k;
-    const RunOutcome r = run_case(std::move(specs[k]), cdir.string(), opt);
+    const RunOutcome r = run_sweep_case(std::move(specs[k]), cdir, opt);
     if (code == kExitOk) code = r.exit_code;
     if (r.stop_requested) break;
   }
@@ -773,6 +902,29 @@ int main(int argc, char** argv) {
   CLI::Option* case_opt = sweep->add_option("--case", sweep_args.case_index, "run only case K (0-based)")
                               ->type_name("K");
   sweep->add_flag("--list", sweep_args.list, "print the cases without running");
+  sweep->add_option("--checkpoint-every", sweep_args.common.checkpoint_every,
+                    "write DIR/case_K/checkpoint.h5 every T (as for run; with --slurm default wall:10m); a case "
+                    "resumes from its checkpoint")
+      ->type_name("T");
+  slurm::Options& so = sweep_args.slurm;
+  sweep->add_option("--slurm", so.mode,
+                    "run the sweep as Slurm job arrays: submit, script (write DIR/slurm/array.sbatch only), status, "
+                    "collect (sweep.csv)")
+      ->type_name("MODE");
+  sweep->add_option("--time", so.time, "--slurm: each task's time limit (default 2:00:00)")->type_name("[D-]H:MM:SS");
+  sweep->add_option("--cpus", so.cpus, "--slurm: cores and threads per case (default 4)")->type_name("N");
+  sweep->add_option("--partition", so.partition, "--slurm: the partition (default: the cluster's)")->type_name("P");
+  sweep->add_option("--max-running", so.max_running, "--slurm: at most K tasks of an array at once")
+      ->type_name("K");
+  sweep->add_option("--sbatch-arg", so.sbatch_args,
+                    "--slurm: one more sbatch option, written as an #SBATCH line (repeatable; "
+                    "--sbatch-arg=--account=NAME)")
+      ->allow_extra_args(false)
+      ->type_name("ARG");
+  sweep->add_option("--max-rounds", so.max_rounds,
+                    "--slurm submit: submissions in all, follow-up resubmissions included (default 3)")
+      ->type_name("N");
+  sweep->add_option("--slurm-round", so.round, "set by the follow-up job")->group("");
 
   try {
     app.parse(argc, argv);
