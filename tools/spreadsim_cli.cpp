@@ -714,9 +714,14 @@ RunOutcome run_sweep_case(SceneSpec spec, const fs::path& cdir, RunOptions opt) 
                    out.error.c_str());
     } else {
       if (!opt.quiet) {
-        std::printf("%sresuming from %s at t = %s (step %llu, stage %s)\n", tag.c_str(), ckpt.c_str(),
-                    fmt_sim_time(sim->system().time_s()).c_str(),
-                    static_cast<unsigned long long>(sim->system().steps_done()), stage_name(sim->stage()));
+        // How the last attempt ended, from its marker ("running": it had no chance to say: killed, node lost).
+        std::string last;
+        if (std::ifstream in(cdir / "INCOMPLETE"); in) std::getline(in, last);
+        if (last == "running") last = "killed, no clean stop";
+        std::printf("%sresuming from %s at t = %s (step %llu, stage %s; last attempt: %s)\n", tag.c_str(),
+                    ckpt.c_str(), fmt_sim_time(sim->system().time_s()).c_str(),
+                    static_cast<unsigned long long>(sim->system().steps_done()), stage_name(sim->stage()),
+                    last.empty() ? "unknown" : last.c_str());
         std::fflush(stdout);
       }
       opt.resumed = true;

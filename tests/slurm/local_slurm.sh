@@ -2,6 +2,8 @@
 # A private one-node Slurm for the `slurm` test tier: munge, slurmctld and slurmd on this host, everything (config,
 # key socket, state, spool, logs, pids) under STATE_DIR, on free ports, so it disturbs no system Slurm and two
 # instances can run side by side. Needs root and the Debian packages slurmctld slurmd slurm-client munge.
+# Keep STATE_DIR short (mktemp -d /tmp/slurm.XXXXXX): slurmd and munged put Unix sockets in it, and a socket path
+# has at most 107 characters (a longer one makes every job launch fail).
 #
 #   local_slurm.sh start STATE_DIR   starts the daemons, waits until the node is idle; prints SLURM_CONF=...
 #   local_slurm.sh stop STATE_DIR    stops them by the pids recorded in STATE_DIR/pids (TERM, then KILL)
@@ -43,6 +45,7 @@ id munge >/dev/null 2>&1 || die "no user 'munge' (apt-get install munge)"
 
 mkdir -p "$dir"
 dir=$(cd "$dir" && pwd)
+[ ${#dir} -le 60 ] || die "STATE_DIR $dir is too long for the Unix sockets in it (at most 60 characters)"
 chmod 0755 "$dir"  # munged runs as the munge user and must reach its socket directory
 mkdir -p "$dir/munge" "$dir/state" "$dir/spool" "$dir/log"
 chown munge:munge "$dir/munge"
@@ -71,7 +74,7 @@ AuthType=auth/munge
 CredType=cred/munge
 AuthInfo=socket=$dir/munge/munge.socket
 StateSaveLocation=$dir/state
-SlurmdSpoolDir=$dir/spool/%n
+SlurmdSpoolDir=$dir/spool
 SlurmctldPidFile=$dir/slurmctld.pid
 SlurmdPidFile=$dir/slurmd.pid
 SlurmctldLogFile=$dir/log/slurmctld.log
