@@ -261,7 +261,7 @@ CaseState case_state(const fs::path& dir, std::size_t k, const Queue& q) {
   if (const auto failed = read_marker(cdir / "FAILED")) return {Kind::failed, *failed};
   if (const auto inc = read_marker(cdir / "INCOMPLETE")) {
     if (*inc == "running")  // the process never got to write its stop: killed, out of memory, node lost
-      return {Kind::stopped, q.known ? "killed (no clean stop); resumes from its last checkpoint"
+      return {Kind::stopped, q.known ? "killed: no clean stop; resumes from its last checkpoint"
                                      : "running or killed (queue unknown)"};
     return {Kind::stopped, *inc};
   }

@@ -232,7 +232,7 @@ TEST_F(SlurmScriptTest, StatusAndResubmissionFollowMarkersAndTheQueue) {
   spit(path("fake/squeue.out"), "");
   make_marker("sw/case_3/FAILED", "numerical failure: step 7\n");
   st = cli("sweep " + quote(kTiny) + kGrid4 + " --out sw --slurm status");
-  EXPECT_TRUE(contains(st.output, "case 0: stopped (killed (no clean stop); resumes from its last checkpoint)"))
+  EXPECT_TRUE(contains(st.output, "case 0: stopped (killed: no clean stop; resumes from its last checkpoint)"))
       << st.output;
   EXPECT_TRUE(contains(st.output, "case 3: failed (numerical failure: step 7)")) << st.output;
 
