@@ -27,7 +27,7 @@ namespace spreadsim::cli::slurm {
 namespace {
 
 constexpr std::size_t kDefaultMaxArraySize = 1001;  // Slurm's default MaxArraySize
-constexpr const char* kFollowupTime = "0:10:00";    // the follow-up job only parses the scene and calls sbatch
+constexpr const char* kFollowupTime = "0:10:00";  // the follow-up job only parses the scene and calls sbatch
 
 // ---- running a program ----
 
@@ -49,8 +49,10 @@ std::string describe(const std::vector<std::string>& argv) {
 CommandResult run_command(const std::vector<std::string>& argv) {
   CommandResult r;
   int out_pipe[2], err_pipe[2];
-  if (::pipe2(out_pipe, O_CLOEXEC) != 0) throw std::runtime_error(std::string("pipe: ") + std::strerror(errno));
-  if (::pipe2(err_pipe, O_CLOEXEC) != 0) throw std::runtime_error(std::string("pipe: ") + std::strerror(errno));
+  if (::pipe2(out_pipe, O_CLOEXEC) != 0)
+    throw std::runtime_error(std::string("pipe: ") + std::strerror(errno));
+  if (::pipe2(err_pipe, O_CLOEXEC) != 0)
+    throw std::runtime_error(std::string("pipe: ") + std::strerror(errno));
   std::fflush(nullptr);
   const pid_t pid = ::fork();
   if (pid < 0) throw std::runtime_error(std::string("fork: ") + std::strerror(errno));
@@ -103,7 +105,8 @@ std::string first_line(const std::string& s) {
 std::string failure_text(const std::vector<std::string>& argv, const CommandResult& r) {
   std::string why = trim(r.err.empty() ? r.out : r.err);
   while (!why.empty() && (why.back() == '\n' || why.back() == '\r')) why.pop_back();
-  return "`" + describe(argv) + "` failed (exit " + std::to_string(r.code) + ")" + (why.empty() ? "" : ": " + why);
+  return "`" + describe(argv) + "` failed (exit " + std::to_string(r.code) + ")" +
+         (why.empty() ? "" : ": " + why);
 }
 
 // ---- files ----
@@ -164,8 +167,8 @@ void append_job(const fs::path& file, const JobRecord& j) {
   const bool fresh = !fs::exists(file);
   std::ofstream out(file, std::ios::app);
   if (fresh) out << kJobsHeader << '\n';
-  out << j.round << '\t' << j.kind << '\t' << j.job_id << '\t' << j.offset << '\t' << j.array << '\t' << utc_now()
-      << '\n';
+  out << j.round << '\t' << j.kind << '\t' << j.job_id << '\t' << j.offset << '\t' << j.array << '\t'
+      << utc_now() << '\n';
   out.flush();
   if (!out) throw std::runtime_error("cannot write " + file.string());
 }
@@ -235,12 +238,18 @@ bool is_running_state(const std::string& s) {
 enum class Kind { done, running, pending, stopped, failed, not_started };
 const char* kind_name(Kind k) {
   switch (k) {
-    case Kind::done: return "done";
-    case Kind::running: return "running";
-    case Kind::pending: return "pending";
-    case Kind::stopped: return "stopped";
-    case Kind::failed: return "failed";
-    case Kind::not_started: return "not started";
+    case Kind::done:
+      return "done";
+    case Kind::running:
+      return "running";
+    case Kind::pending:
+      return "pending";
+    case Kind::stopped:
+      return "stopped";
+    case Kind::failed:
+      return "failed";
+    case Kind::not_started:
+      return "not started";
   }
   return "?";
 }
@@ -313,7 +322,8 @@ std::string common_sbatch_lines(const Options& o) {
   return s;
 }
 
-std::vector<std::size_t> todo_cases(const Sweep& s, const Queue& q, std::vector<std::pair<std::size_t, std::string>>* failed,
+std::vector<std::size_t> todo_cases(const Sweep& s, const Queue& q,
+                                    std::vector<std::pair<std::size_t, std::string>>* failed,
                                     std::size_t* queued) {
   std::vector<std::size_t> todo;
   for (std::size_t k = 0; k < s.cases; ++k) {
@@ -331,7 +341,8 @@ void write_scripts(const Sweep& s, const Options& o, const std::vector<Chunk>& c
   write_file_atomic_shared((sd / "array.sbatch").string(), array_script(s, o, chunks, max_size));
   write_file_atomic_shared((sd / "followup.sbatch").string(), followup_script(s, o));
   fs::permissions(sd / "array.sbatch", fs::perms::owner_exec | fs::perms::group_exec, fs::perm_options::add);
-  fs::permissions(sd / "followup.sbatch", fs::perms::owner_exec | fs::perms::group_exec, fs::perm_options::add);
+  fs::permissions(sd / "followup.sbatch", fs::perms::owner_exec | fs::perms::group_exec,
+                  fs::perm_options::add);
 }
 
 void print_failed(const Sweep& s, const std::vector<std::pair<std::size_t, std::string>>& failed) {
@@ -391,14 +402,14 @@ int cmd_submit(const Sweep& s, const Options& o) {
   print_failed(s, failed);
 
   if (todo.empty()) {
-    std::printf("%snothing to submit: %zu cases queued or running, %zu failed, the others complete\n", tag, queued,
-                failed.size());
+    std::printf("%snothing to submit: %zu cases queued or running, %zu failed, the others complete\n", tag,
+                queued, failed.size());
     if (queued == 0 && s.collect) s.collect();
     return 0;
   }
   if (o.round > o.max_rounds) {
-    std::printf("%sno more rounds (--max-rounds %d): %zu cases unfinished: %s\n", tag, o.max_rounds, todo.size(),
-                format_ranges(todo).c_str());
+    std::printf("%sno more rounds (--max-rounds %d): %zu cases unfinished: %s\n", tag, o.max_rounds,
+                todo.size(), format_ranges(todo).c_str());
     if (s.collect) s.collect();
     return 4;
   }
@@ -415,8 +426,10 @@ int cmd_submit(const Sweep& s, const Options& o) {
     if (!id) {
       std::fprintf(stderr, "error: %s\n", error.c_str());
       if (!ids.empty())
-        std::fprintf(stderr, "  submitted before the error: job%s %s (in %s); run the same command again to submit "
-                     "the rest\n", ids.size() == 1 ? "" : "s", describe(ids).c_str(), jobs_file.c_str());
+        std::fprintf(stderr,
+                     "  submitted before the error: job%s %s (in %s); run the same command again to submit "
+                     "the rest\n",
+                     ids.size() == 1 ? "" : "s", describe(ids).c_str(), jobs_file.c_str());
       return 1;
     }
     append_job(jobs_file, {o.round, "array", *id, c.offset, array_spec(c, o)});
@@ -426,7 +439,8 @@ int cmd_submit(const Sweep& s, const Options& o) {
                   std::vector<std::size_t> cs;
                   for (std::size_t i : c.indices) cs.push_back(c.offset + i);
                   return cs;
-                }()).c_str());
+                }())
+                    .c_str());
   }
 
   // The follow-up starts when every array has ended, whatever their exit codes (afterany).
@@ -437,8 +451,10 @@ int cmd_submit(const Sweep& s, const Options& o) {
                                          std::to_string(o.round + 1)};
   const std::optional<std::string> id = sbatch(argv, &error);
   if (!id) {
-    std::fprintf(stderr, "error: %s\n  the arrays are submitted; without the follow-up, cases cut off are not "
-                 "resubmitted: run the same command again once they have ended\n", error.c_str());
+    std::fprintf(stderr,
+                 "error: %s\n  the arrays are submitted; without the follow-up, cases cut off are not "
+                 "resubmitted: run the same command again once they have ended\n",
+                 error.c_str());
     return 1;
   }
   append_job(jobs_file, {o.round, "followup", *id, 0, ""});
@@ -456,7 +472,8 @@ int cmd_status(const Sweep& s, const Options&) {
   for (std::size_t k = 0; k < s.cases; ++k) {
     const CaseState st = case_state(s.out_dir, k, q);
     ++count[st.kind];
-    std::printf("case %zu: %s%s\n", k, kind_name(st.kind), st.detail.empty() ? "" : (" (" + st.detail + ")").c_str());
+    std::printf("case %zu: %s%s\n", k, kind_name(st.kind),
+                st.detail.empty() ? "" : (" (" + st.detail + ")").c_str());
   }
   std::string totals;
   for (Kind k : {Kind::done, Kind::running, Kind::pending, Kind::stopped, Kind::failed, Kind::not_started})
@@ -469,8 +486,11 @@ int cmd_status(const Sweep& s, const Options&) {
     if (j.kind != "followup") continue;
     const auto it = q.jobs.find(j.job_id);
     if (it != q.jobs.end())
-      std::printf("follow-up job %s (round %d): %s%s\n", j.job_id.c_str(), j.round + 1, it->second.state.c_str(),
-                  it->second.reason.empty() || it->second.reason == "None" ? "" : (" (" + it->second.reason + ")").c_str());
+      std::printf("follow-up job %s (round %d): %s%s\n", j.job_id.c_str(), j.round + 1,
+                  it->second.state.c_str(),
+                  it->second.reason.empty() || it->second.reason == "None"
+                      ? ""
+                      : (" (" + it->second.reason + ")").c_str());
   }
   if (jobs.empty()) std::printf("no jobs submitted yet (%s/jobs.tsv)\n", slurm_dir(s).c_str());
   return 0;
@@ -481,8 +501,9 @@ int cmd_status(const Sweep& s, const Options&) {
 // ---- public ----
 
 std::string shell_quote(const std::string& s) {
-  if (!s.empty() && s.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-+=./:,@%") ==
-                        std::string::npos)
+  if (!s.empty() &&
+      s.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-+=./:,@%") ==
+          std::string::npos)
     return s;
   std::string out = "'";
   for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
@@ -510,7 +531,8 @@ long parse_time_limit(const std::string& text) {
     if (colon == std::string::npos) break;
     pos = colon + 1;
   }
-  if (parts.size() != 3) throw std::invalid_argument(bad);  // H:MM:SS only: Slurm reads "MM:SS" and "MM" as minutes
+  if (parts.size() != 3)
+    throw std::invalid_argument(bad);  // H:MM:SS only: Slurm reads "MM:SS" and "MM" as minutes
   if (parts[1] >= 60 || parts[2] >= 60) throw std::invalid_argument(bad);
   const long s = ((days * 24 + parts[0]) * 60 + parts[1]) * 60 + parts[2];
   if (s <= 0) throw std::invalid_argument(bad);
@@ -526,8 +548,9 @@ std::string format_hms(long s) {
 StopTimes stop_times(long limit_s) {
   constexpr long kMinMargin = 60, kMaxMargin = 600, kMinLimit = 180;
   if (limit_s < kMinLimit)
-    throw std::invalid_argument("--time " + format_hms(limit_s) + " is too short: at least 0:03:00 (a task stops " +
-                                std::to_string(kMinMargin) + " s or more before its limit to write its checkpoint)");
+    throw std::invalid_argument(
+        "--time " + format_hms(limit_s) + " is too short: at least 0:03:00 (a task stops " +
+        std::to_string(kMinMargin) + " s or more before its limit to write its checkpoint)");
   StopTimes t;
   t.signal_s = std::clamp(limit_s / 20, kMinMargin, kMaxMargin);  // 5 % of the limit, 1 to 10 minutes
   t.walltime_s = limit_s - t.signal_s;
@@ -592,7 +615,8 @@ std::string array_script(const Sweep& s, const Options& o, const std::vector<Chu
   t += "# A spreadsim sweep as a Slurm job array: one array task per case, each case on one node with " +
        std::to_string(o.cpus) + (o.cpus == 1 ? " thread.\n" : " threads.\n");
   t += "# Written by `spreadsim sweep --slurm script|submit` (edit freely; both write it anew).\n#\n";
-  t += "#   scene: " + s.scene + "\n#   sweep: " + s.out_dir + " (" + std::to_string(s.cases) + " cases, case_K/)\n";
+  t += "#   scene: " + s.scene + "\n#   sweep: " + s.out_dir + " (" + std::to_string(s.cases) +
+       " cases, case_K/)\n";
   t += "#   to run: " + std::to_string(n) + " cases (those without COMPLETE or FAILED)\n#\n";
   t += "# Submit (array indices stay below the cluster's MaxArraySize = " + std::to_string(max_array_size) +
        ", so a larger\n# sweep is several arrays; the argument is the case of index 0):\n";
@@ -600,13 +624,16 @@ std::string array_script(const Sweep& s, const Options& o, const std::vector<Chu
     t += "#   sbatch --array=" + array_spec(c, o) + " " + (sd / "array.sbatch").string() + " " +
          std::to_string(c.offset) + "\n";
   if (chunks.empty()) t += "#   (nothing: every case is complete or failed)\n";
-  t += "#\n# A task runs its case with `spreadsim sweep --case K`: it resumes from case_K/checkpoint.h5 when one\n";
-  t += "# exists, writes a checkpoint every " + s.checkpoint_every + ", and stops cleanly (checkpoint, incomplete "
+  t += "#\n# A task runs its case with `spreadsim sweep --case K`: it resumes from case_K/checkpoint.h5 when "
+       "one\n";
+  t += "# exists, writes a checkpoint every " + s.checkpoint_every +
+       ", and stops cleanly (checkpoint, incomplete "
        "result,\n";
   t += "# INCOMPLETE, exit 4) on Slurm's warning signal " + std::to_string(stop.signal_s) +
        " s before the time limit (it may come up to 60 s\n";
   t += "# earlier) or at --walltime, whichever comes first. The next submission continues it. Threads: the\n";
-  t += "# --cpus-per-task cores (SLURM_CPUS_PER_TASK). Exit codes: 0 done, 2 bad input, 3 numerical failure,\n";
+  t += "# --cpus-per-task cores (SLURM_CPUS_PER_TASK). Exit codes: 0 done, 2 bad input, 3 numerical "
+       "failure,\n";
   t += "# 4 stopped; 2 and 3 leave case_K/FAILED, and such a case is not resubmitted.\n";
   t += "#SBATCH --job-name=spreadsim-" + s.name + "\n";
   if (!chunks.empty()) t += "#SBATCH --array=" + array_spec(chunks.front(), o) + "\n";
@@ -617,7 +644,8 @@ std::string array_script(const Sweep& s, const Options& o, const std::vector<Chu
   t += "#SBATCH --output=" + (sd / "logs" / "%A_%a.out").string() + "\n";
   t += common_sbatch_lines(o);
   t += "\nset -u\ncase_index=$(( ${1:-0} + SLURM_ARRAY_TASK_ID ))\n";
-  t += "# exec: the warning signal goes to the batch shell (--signal=B:), so spreadsim must be that process.\n";
+  t += "# exec: the warning signal goes to the batch shell (--signal=B:), so spreadsim must be that "
+       "process.\n";
   t += sweep_command(s) + " \\\n";
   t += "  --case \"$case_index\" --walltime " + format_hms(stop.walltime_s) + " --checkpoint-every " +
        shell_quote(s.checkpoint_every) + "\n";
@@ -627,10 +655,12 @@ std::string array_script(const Sweep& s, const Options& o, const std::vector<Chu
 std::string followup_script(const Sweep& s, const Options& o) {
   const fs::path sd = slurm_dir(s);
   std::string t = "#!/bin/bash\n";
-  t += "# The follow-up of a spreadsim sweep on Slurm: runs when the round's job arrays have ended (submitted with\n";
+  t += "# The follow-up of a spreadsim sweep on Slurm: runs when the round's job arrays have ended "
+       "(submitted with\n";
   t += "# --dependency=afterany:<arrays>) and submits again what is unfinished: round $1 of at most " +
        std::to_string(o.max_rounds) + ".\n";
-  t += "# A case that failed (case_K/FAILED: bad input, numerical failure) is not resubmitted. After the last\n";
+  t += "# A case that failed (case_K/FAILED: bad input, numerical failure) is not resubmitted. After the "
+       "last\n";
   t += "# round it writes sweep.csv from the complete cases. Written by `spreadsim sweep --slurm submit`.\n";
   t += "#SBATCH --job-name=spreadsim-" + s.name + "-next\n";
   t += std::string("#SBATCH --time=") + kFollowupTime + "\n";
@@ -639,8 +669,8 @@ std::string followup_script(const Sweep& s, const Options& o) {
   t += common_sbatch_lines(o);
   t += "\nset -u\n";
   t += sweep_command(s) + " \\\n";
-  t += "  --slurm submit --slurm-round \"$1\" --max-rounds " + std::to_string(o.max_rounds) + " --time " + o.time +
-       " --cpus " + std::to_string(o.cpus);
+  t += "  --slurm submit --slurm-round \"$1\" --max-rounds " + std::to_string(o.max_rounds) + " --time " +
+       o.time + " --cpus " + std::to_string(o.cpus);
   if (!o.partition.empty()) t += " --partition " + shell_quote(o.partition);
   if (o.max_running > 0) t += " --max-running " + std::to_string(o.max_running);
   t += " --checkpoint-every " + shell_quote(s.checkpoint_every);

@@ -11,8 +11,8 @@
 // and one that cannot succeed on another attempt (bad input, numerical failure) leaves DIR/case_K/FAILED.
 //
 // Exit codes: 0 success; 1 other error; 2 bad input (scene, override, option); 3 numerical failure (the result is
-// still written, marked incomplete); 4 the run ended incomplete (walltime, SIGTERM/SIGINT; result written, marked
-// incomplete). Bad input writes nothing: the scene is parsed and the model built before DIR is created.
+// still written, marked incomplete); 4 the run ended incomplete (walltime, SIGTERM/SIGINT/SIGUSR1/SIGUSR2; result
+// written, marked incomplete). Bad input writes nothing: the scene is parsed and the model built before DIR is created.
 #include <signal.h>
 #include <unistd.h>
 
@@ -62,8 +62,9 @@ constexpr double kParticleStepsPerSecondPerThread = 3e6;
 
 const Clock::time_point g_start = Clock::now();
 
-// Set by SIGTERM/SIGINT/SIGUSR1/SIGUSR2 (batch systems warn with any of them); the progress callback sees it and stops the run at the next step boundary. A second
-// signal while the first is pending kills the process the default way (an impatient Ctrl-C).
+// Set by SIGTERM/SIGINT/SIGUSR1/SIGUSR2 (batch systems warn with any of them); the progress callback sees it and
+// stops the run at the next step boundary. A second signal while the first is pending kills the process the
+// default way (an impatient Ctrl-C).
 std::atomic<int> g_signal{0};
 static_assert(std::atomic<int>::is_always_lock_free);
 
@@ -677,7 +678,8 @@ void write_failed_marker(const fs::path& cdir, const std::string& kind, const st
   const char* job = std::getenv("SLURM_ARRAY_JOB_ID");
   const char* task = std::getenv("SLURM_ARRAY_TASK_ID");
   if (job != nullptr && task != nullptr)
-    why += " (log: " + (cdir.parent_path() / "slurm" / "logs" / (std::string(job) + "_" + task + ".out")).string() + ")";
+    why += " (log: " + (cdir.parent_path() / "slurm" / "logs" / (std::string(job) + "_" + task + ".out")).string() +
+           ")";
   try {
     fs::create_directories(cdir);
     write_file_atomic((cdir / "FAILED").string(), why + "\n");

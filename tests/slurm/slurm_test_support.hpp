@@ -1,5 +1,5 @@
-// Helpers of the slurm tier: the built spreadsim binary, shell quoting, files, a temporary directory per test, and
-// running a shell command line with its output.
+// Helpers of the slurm tier: the built spreadsim binary, shell quoting, files, a temporary directory per
+// test, and running a shell command line with its output.
 #pragma once
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -30,7 +30,9 @@ inline std::string binary() {
   return (fs::read_symlink("/proc/self/exe").parent_path() / "spreadsim").string();
 }
 
-inline std::string source_path(const std::string& rel) { return std::string(SPREADSIM_SOURCE_DIR) + "/" + rel; }
+inline std::string source_path(const std::string& rel) {
+  return std::string(SPREADSIM_SOURCE_DIR) + "/" + rel;
+}
 
 inline std::string slurp(const fs::path& p) {
   std::ifstream in(p);

@@ -1,15 +1,15 @@
 // `spreadsim sweep --slurm submit` against a real Slurm: each test starts a private one-node cluster (munge,
 // slurmctld, slurmd; tests/slurm/local_slurm.sh, which needs root and the Debian packages slurmctld slurmd
-// slurm-client munge) and stops it by its pids at the end. Without root or the packages the tests FAIL with the
-// helper's message: they are never skipped.
+// slurm-client munge) and stops it by its pids at the end. Without root or the packages the tests FAIL with
+// the helper's message: they are never skipped.
 //   - a two-case sweep of a tiny scene is submitted, runs, and is collected (two rows in sweep.csv);
 //   - a task stopped by `scancel --batch --signal=TERM` once a periodic checkpoint exists leaves INCOMPLETE
 //     "signal", the follow-up job resubmits it, and it ends COMPLETE with /particles/final bitwise equal to a
 //     plain run's;
 //   - a task killed with SIGKILL (its pid from `scontrol listpids`) resumes from its periodic checkpoint
 //     (simulated-time interval, so the checkpoint's time is known) and ends bitwise equal.
-// Waits poll the markers and the queue (sbatch --wait polls slowly) with generous limits that only guard against
-// a hang; nothing asserts a duration.
+// Waits poll the markers and the queue (sbatch --wait polls slowly) with generous limits that only guard
+// against a hang; nothing asserts a duration.
 #include <signal.h>
 
 #include <cerrno>
@@ -47,11 +47,13 @@ class SlurmClusterTest : public TempDirTest {
     char state[] = "/tmp/spreadsim-slurm.XXXXXX";
     ASSERT_NE(::mkdtemp(state), nullptr) << "mkdtemp: " << std::strerror(errno);
     state_ = state;
-    const Result r = sh("bash " + quote(source_path("tests/slurm/local_slurm.sh")) + " start " + quote(state_.string()));
+    const Result r =
+        sh("bash " + quote(source_path("tests/slurm/local_slurm.sh")) + " start " + quote(state_.string()));
     started_ = true;
-    ASSERT_EQ(r.code, 0) << "cannot start the test cluster (tests/slurm/local_slurm.sh); the slurm tier needs root "
-                            "and the packages slurmctld slurmd slurm-client munge (.ci/run installs them):\n"
-                         << r.output;
+    ASSERT_EQ(r.code, 0)
+        << "cannot start the test cluster (tests/slurm/local_slurm.sh); the slurm tier needs root "
+           "and the packages slurmctld slurmd slurm-client munge (.ci/run installs them):\n"
+        << r.output;
     ::setenv("SLURM_CONF", (state_ / "slurm.conf").c_str(), 1);  // for sbatch, squeue, ... and the jobs
     spit(path("mini.toml"), spreadsim::testing::kMiniSpreadScene);
   }
@@ -62,8 +64,8 @@ class SlurmClusterTest : public TempDirTest {
       // Nothing of ours may outlive the test: cancel what is left, wait for it to go, stop the daemons.
       sh("squeue --noheader --format=%A | xargs -r scancel");
       wait_for([&] { return queue().empty(); }, 60, "the queue to drain", false);
-      const Result stop = sh("bash " + quote(source_path("tests/slurm/local_slurm.sh")) + " stop " +
-                             quote(state_.string()));
+      const Result stop =
+          sh("bash " + quote(source_path("tests/slurm/local_slurm.sh")) + " stop " + quote(state_.string()));
       EXPECT_EQ(stop.code, 0) << stop.output;
       ::unsetenv("SLURM_CONF");
       std::error_code ec;
@@ -78,8 +80,10 @@ class SlurmClusterTest : public TempDirTest {
 
   std::string queue() const { return sh("squeue --noheader --array --format='%i %T %r'").output; }
 
-  // Polls PRED every 0.1 s for at most LIMIT_S; on a timeout the failure shows the queue and the daemons' logs.
-  bool wait_for(const std::function<bool()>& pred, double limit_s, const std::string& what, bool fail = true) {
+  // Polls PRED every 0.1 s for at most LIMIT_S; on a timeout the failure shows the queue and the daemons'
+  // logs.
+  bool wait_for(const std::function<bool()>& pred, double limit_s, const std::string& what,
+                bool fail = true) {
     const auto end = Clock::now() + std::chrono::duration<double>(limit_s);
     while (Clock::now() < end) {
       if (pred()) return true;
@@ -88,7 +92,8 @@ class SlurmClusterTest : public TempDirTest {
     if (fail)
       ADD_FAILURE() << "gave up waiting for " << what << " after " << limit_s << " s\nqueue:\n"
                     << queue() << "\nslurmctld.log (end):\n"
-                    << sh("tail -n 20 " + quote((state_ / "log/slurmctld.log").string())).output << "\ntask logs:\n"
+                    << sh("tail -n 20 " + quote((state_ / "log/slurmctld.log").string())).output
+                    << "\ntask logs:\n"
                     << sh("tail -n 30 " + quote(path("sw/slurm/logs").string()) + "/*").output;
     return false;
   }
@@ -130,8 +135,8 @@ class SlurmClusterTest : public TempDirTest {
 
   // Submits the slow case, waits for its first periodic checkpoint; the array job's id.
   std::string submit_slow_case_and_wait_for_a_checkpoint() {
-    const Result sub = cli("sweep mini.toml" + kSlowCase + " --out sw --slurm submit --time 0:05:00 --cpus 1" +
-                           kCheckpointEvery);
+    const Result sub = cli("sweep mini.toml" + kSlowCase +
+                           " --out sw --slurm submit --time 0:05:00 --cpus 1" + kCheckpointEvery);
     EXPECT_EQ(sub.code, 0) << sub.output;
     if (sub.code != 0) return "";
     const auto j = jobs();
@@ -165,24 +170,30 @@ class SlurmClusterTest : public TempDirTest {
 };
 
 TEST_F(SlurmClusterTest, TwoCaseSweepIsSubmittedRunAndCollected) {
-  const Result sub = cli("sweep " + quote(kTiny) +
-                         " --grid stages.fixed_steps=100,200 --out sw --slurm submit --time 0:05:00 --cpus 1");
+  const Result sub =
+      cli("sweep " + quote(kTiny) +
+          " --grid stages.fixed_steps=100,200 --out sw --slurm submit --time 0:05:00 --cpus 1");
   ASSERT_EQ(sub.code, 0) << sub.output;
-  ASSERT_TRUE(wait_for([&] {
-    return fs::exists(path("sw/case_0/COMPLETE")) && fs::exists(path("sw/case_1/COMPLETE")) && queue().empty();
-  }, 120, "both cases to complete"));
+  ASSERT_TRUE(wait_for(
+      [&] {
+        return fs::exists(path("sw/case_0/COMPLETE")) && fs::exists(path("sw/case_1/COMPLETE")) &&
+               queue().empty();
+      },
+      120, "both cases to complete"));
 
   // The last case and the follow-up wrote the table; collect writes it again.
   EXPECT_EQ(lines_of(slurp(path("sw/sweep.csv"))).size(), 3u) << slurp(path("sw/sweep.csv"));
   fs::remove(path("sw/sweep.csv"));
-  const Result col = cli("sweep " + quote(kTiny) + " --grid stages.fixed_steps=100,200 --out sw --slurm collect");
+  const Result col =
+      cli("sweep " + quote(kTiny) + " --grid stages.fixed_steps=100,200 --out sw --slurm collect");
   ASSERT_EQ(col.code, 0) << col.output;
   const std::vector<std::string> rows = lines_of(slurp(path("sw/sweep.csv")));
   ASSERT_EQ(rows.size(), 3u);
   EXPECT_EQ(rows[1].rfind("0,100,", 0), 0u) << rows[1];
   EXPECT_EQ(rows[2].rfind("1,200,", 0), 0u) << rows[2];
 
-  const Result st = cli("sweep " + quote(kTiny) + " --grid stages.fixed_steps=100,200 --out sw --slurm status");
+  const Result st =
+      cli("sweep " + quote(kTiny) + " --grid stages.fixed_steps=100,200 --out sw --slurm status");
   ASSERT_EQ(st.code, 0) << st.output;
   EXPECT_TRUE(contains(st.output, "case 0: done\ncase 1: done\n2 cases: 2 done\n")) << st.output;
 
@@ -191,7 +202,8 @@ TEST_F(SlurmClusterTest, TwoCaseSweepIsSubmittedRunAndCollected) {
   ASSERT_EQ(j.size(), 2u) << slurp(path("sw/slurm/jobs.tsv"));
   EXPECT_EQ(j[0][1], "array");
   EXPECT_EQ(j[1][1], "followup");
-  EXPECT_TRUE(contains(slurp(path("sw/slurm/logs/" + j[0][2] + "_1.out")), "case 1 of 2: stages.fixed_steps=200"));
+  EXPECT_TRUE(
+      contains(slurp(path("sw/slurm/logs/" + j[0][2] + "_1.out")), "case 1 of 2: stages.fixed_steps=200"));
   EXPECT_TRUE(contains(slurp(path("sw/slurm/logs/followup_" + j[1][2] + ".out")), "nothing to submit"));
   // The task ran on the one core it asked for.
   EXPECT_TRUE(contains(slurp(path("sw/case_0/summary.json")), "\"threads\": 1"));
@@ -215,16 +227,19 @@ TEST_F(SlurmClusterTest, TaskStoppedBySignalIsResubmittedAndEndsBitwiseEqual) {
   const std::string log1 = slurp(path("sw/slurm/logs/" + array + "_0.out"));
   EXPECT_TRUE(contains(log1, "case 0: stopped (signal)")) << log1;
   const std::string job1 = sh("scontrol show job " + array + "_0").output;
+  EXPECT_TRUE(contains(job1, "JobState=FAILED")) << job1;
   EXPECT_TRUE(contains(job1, "ExitCode=4:0")) << job1;
   std::smatch m;
-  ASSERT_TRUE(std::regex_search(log2, m, std::regex("case 0: resuming from .* at t = ([0-9.]+) ms .*last attempt: "
-                                                    "signal\\)")))
+  ASSERT_TRUE(std::regex_search(log2, m,
+                                std::regex("case 0: resuming from .* at t = ([0-9.]+) ms .*last attempt: "
+                                           "signal\\)")))
       << log2;
   EXPECT_GE(std::stod(m[1]), kCheckpointInterval_s * 1e3);
   EXPECT_EQ(slurp(path("sw/case_0/COMPLETE")), "complete\n");
   expect_same_final(path("ref/result.h5").string(), path("sw/case_0/result.h5").string());
-  EXPECT_EQ(spreadsim::H5Reader(path("sw/case_0/result.h5").string()).read_attribute_int64("/summary", "steps"),
-            spreadsim::H5Reader(path("ref/result.h5").string()).read_attribute_int64("/summary", "steps"));
+  EXPECT_EQ(
+      spreadsim::H5Reader(path("sw/case_0/result.h5").string()).read_attribute_int64("/summary", "steps"),
+      spreadsim::H5Reader(path("ref/result.h5").string()).read_attribute_int64("/summary", "steps"));
 }
 
 TEST_F(SlurmClusterTest, TaskKilledMidRunResumesFromItsPeriodicCheckpoint) {
@@ -236,7 +251,8 @@ TEST_F(SlurmClusterTest, TaskKilledMidRunResumesFromItsPeriodicCheckpoint) {
   }
   // The task's processes as slurmd sees them (listpids takes the task's own job id); spreadsim is the batch
   // step's (exec'd) process.
-  const std::string job = first_line(sh("squeue --noheader --array --jobs=" + array + "_0 --format=%A").output);
+  const std::string job =
+      first_line(sh("squeue --noheader --array --jobs=" + array + "_0 --format=%A").output);
   const Result pids = sh("scontrol listpids " + job);
   ASSERT_EQ(pids.code, 0) << pids.output;
   pid_t victim = 0;
@@ -252,8 +268,9 @@ TEST_F(SlurmClusterTest, TaskKilledMidRunResumesFromItsPeriodicCheckpoint) {
   const std::string job1 = sh("scontrol show job " + array + "_0").output;
   EXPECT_TRUE(contains(job1, "ExitCode=0:9")) << job1;  // killed by signal 9
   std::smatch m;
-  ASSERT_TRUE(std::regex_search(log2, m, std::regex("case 0: resuming from .* at t = ([0-9.]+) ms .*last attempt: "
-                                                    "killed, no clean stop\\)")))
+  ASSERT_TRUE(std::regex_search(log2, m,
+                                std::regex("case 0: resuming from .* at t = ([0-9.]+) ms .*last attempt: "
+                                           "killed, no clean stop\\)")))
       << log2;
   EXPECT_GE(std::stod(m[1]), kCheckpointInterval_s * 1e3);
   expect_same_final(path("ref/result.h5").string(), path("sw/case_0/result.h5").string());

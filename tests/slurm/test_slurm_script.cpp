@@ -1,8 +1,9 @@
-// `spreadsim sweep --slurm` without a cluster: the generated job script against a golden file, and fake `sbatch`,
-// `squeue` and `scontrol` (shell scripts on PATH that log their arguments and print what the test gives them):
-// the arguments of every submission, array ranges, splitting past MaxArraySize, only unfinished cases, the
-// follow-up job, case states, the last round, bad input; and the task side (SIGUSR1, SLURM_CPUS_PER_TASK, resuming a
-// case from its checkpoint, refusing another scene's checkpoint) run directly.
+// `spreadsim sweep --slurm` without a cluster: the generated job script against a golden file, and fake
+// `sbatch`, `squeue` and `scontrol` (shell scripts on PATH that log their arguments and print what the test
+// gives them): the arguments of every submission, array ranges, splitting past MaxArraySize, only unfinished
+// cases, the follow-up job, case states, the last round, bad input; and the task side (SIGUSR1,
+// SLURM_CPUS_PER_TASK, resuming a case from its checkpoint, refusing another scene's checkpoint) run
+// directly.
 #include <signal.h>
 
 #include <chrono>
@@ -40,8 +41,8 @@ echo "$*" >> "$d/squeue.calls"
 cat "$d/squeue.out" 2>/dev/null
 exit 0
 )SH";
-// scontrol show config: MaxArraySize from FAKE/max_array_size; without that file it fails like a host without a
-// controller.
+// scontrol show config: MaxArraySize from FAKE/max_array_size; without that file it fails like a host without
+// a controller.
 constexpr const char* kFakeScontrol = R"SH(#!/bin/sh
 d="$FAKE_SLURM_DIR"
 if [ "$1 $2" = "show config" ] && [ -f "$d/max_array_size" ]; then
@@ -61,7 +62,8 @@ class SlurmScriptTest : public TempDirTest {
     TempDirTest::SetUp();
     fs::create_directories(path("fakebin"));
     fs::create_directories(path("fake"));
-    for (auto [name, text] : {std::pair{"sbatch", kFakeSbatch}, {"squeue", kFakeSqueue}, {"scontrol", kFakeScontrol}}) {
+    for (auto [name, text] :
+         {std::pair{"sbatch", kFakeSbatch}, {"squeue", kFakeSqueue}, {"scontrol", kFakeScontrol}}) {
       spit(path("fakebin") / name, text);
       fs::permissions(path("fakebin") / name, fs::perms::owner_all);
     }
@@ -70,8 +72,8 @@ class SlurmScriptTest : public TempDirTest {
   // `spreadsim ARGS` in the test directory with the fakes first on PATH (and no real Slurm configuration).
   Result cli(const std::string& args, const std::string& env = "") const {
     return sh("cd " + quote(tmp_.string()) + " && env -u SLURM_CONF -u SLURM_CPUS_PER_TASK PATH=" +
-              quote(path("fakebin").string()) + ":\"$PATH\" FAKE_SLURM_DIR=" + quote(path("fake").string()) + " " +
-              env + " " + quote(bin_) + " " + args);
+              quote(path("fakebin").string()) + ":\"$PATH\" FAKE_SLURM_DIR=" + quote(path("fake").string()) +
+              " " + env + " " + quote(bin_) + " " + args);
   }
 
   // The sbatch calls, each its argument list.
@@ -99,7 +101,8 @@ class SlurmScriptTest : public TempDirTest {
 
   void expect_golden(const std::string& text, const std::string& name) const {
     const fs::path golden = source_path("tests/slurm/data/" + name);
-    if (const char* up = std::getenv("SPREADSIM_UPDATE_GOLDEN"); up != nullptr && *up == '1') spit(golden, text);
+    if (const char* up = std::getenv("SPREADSIM_UPDATE_GOLDEN"); up != nullptr && *up == '1')
+      spit(golden, text);
     EXPECT_EQ(text, slurp(golden)) << "differs from " << golden
                                    << " (SPREADSIM_UPDATE_GOLDEN=1 rewrites it after a deliberate change)";
   }
@@ -118,10 +121,11 @@ TEST_F(SlurmScriptTest, ScriptMatchesTheGoldenFileAndSubmitsNothing) {
   // Case 1 is complete and case 4 failed: the script runs the other four.
   make_marker("sw/case_1/COMPLETE", "complete\n");
   make_marker("sw/case_4/FAILED", "numerical failure: step 3: overlap\n");
-  const Result r = cli("sweep " + quote(kTiny) +
-                       " --set scene.seed=2 --grid stages.fixed_steps=100,200,300 --grid 'numerics.dt_safety=0.5,1'"
-                       " --out sw --slurm script --time 1:30:00 --cpus 8 --partition compute --max-running 4"
-                       " --sbatch-arg=--account=study --sbatch-arg=--mem=8G --checkpoint-every 'wall:15m'");
+  const Result r =
+      cli("sweep " + quote(kTiny) +
+          " --set scene.seed=2 --grid stages.fixed_steps=100,200,300 --grid 'numerics.dt_safety=0.5,1'"
+          " --out sw --slurm script --time 1:30:00 --cpus 8 --partition compute --max-running 4"
+          " --sbatch-arg=--account=study --sbatch-arg=--mem=8G --checkpoint-every 'wall:15m'");
   ASSERT_EQ(r.code, 0) << r.output;
   expect_golden(generic(slurp(path("sw/slurm/array.sbatch"))), "array.sbatch.golden");
   expect_golden(generic(slurp(path("sw/slurm/followup.sbatch"))), "followup.sbatch.golden");
@@ -140,7 +144,8 @@ TEST_F(SlurmScriptTest, ScriptMatchesTheGoldenFileAndSubmitsNothing) {
 
 TEST_F(SlurmScriptTest, TheScriptsTaskCommandRunsItsCase) {
   // The script's own exec line, run as Slurm would run task 1 of the array with offset 2: case 3.
-  ASSERT_EQ(cli("sweep " + quote(kTiny) + kGrid4 + " --out sw --slurm script --time 0:10:00 --cpus 1").code, 0);
+  ASSERT_EQ(cli("sweep " + quote(kTiny) + kGrid4 + " --out sw --slurm script --time 0:10:00 --cpus 1").code,
+            0);
   const Result r = sh("cd " + quote(tmp_.string()) + " && SLURM_ARRAY_TASK_ID=1 SLURM_CPUS_PER_TASK=1 bash " +
                       quote(path("sw/slurm/array.sbatch").string()) + " 2");
   ASSERT_EQ(r.code, 0) << r.output;
@@ -181,7 +186,8 @@ TEST_F(SlurmScriptTest, SubmitSubmitsOnlyUnfinishedCasesAndAFollowUp) {
 TEST_F(SlurmScriptTest, SubmitSplitsArraysPastMaxArraySize) {
   spit(path("fake/max_array_size"), "4");
   make_marker("sw/case_5/COMPLETE", "complete\n");
-  const Result r = cli("sweep " + quote(kTiny) + " --grid stages.fixed_steps=1,2,3,4,5,6,7,8,9,10 --out sw"
+  const Result r = cli("sweep " + quote(kTiny) +
+                       " --grid stages.fixed_steps=1,2,3,4,5,6,7,8,9,10 --out sw"
                        " --slurm submit --time 0:05:00 --cpus 1 --max-running 2 --partition short");
   ASSERT_EQ(r.code, 0) << r.output;
   const auto calls = sbatch_calls();
@@ -205,7 +211,8 @@ TEST_F(SlurmScriptTest, SubmitSplitsArraysPastMaxArraySize) {
 }
 
 TEST_F(SlurmScriptTest, StatusAndResubmissionFollowMarkersAndTheQueue) {
-  ASSERT_EQ(cli("sweep " + quote(kTiny) + kGrid4 + " --out sw --slurm submit --time 0:05:00 --cpus 1").code, 0);
+  ASSERT_EQ(cli("sweep " + quote(kTiny) + kGrid4 + " --out sw --slurm submit --time 0:05:00 --cpus 1").code,
+            0);
   // Job 100 (cases 0-3): case 0 runs, 3 waits, 1 was stopped by the warning signal, 2 finished; the follow-up
   // 101 waits for the array.
   make_marker("sw/case_0/INCOMPLETE", "running\n");
@@ -220,11 +227,13 @@ TEST_F(SlurmScriptTest, StatusAndResubmissionFollowMarkersAndTheQueue) {
   EXPECT_TRUE(contains(st.output, "case 3: pending (job 100_3, PENDING: Resources)\n")) << st.output;
   EXPECT_TRUE(contains(st.output, "4 cases: 1 done, 1 running, 1 pending, 1 stopped\n")) << st.output;
   EXPECT_TRUE(contains(st.output, "follow-up job 101 (round 2): PENDING (Dependency)")) << st.output;
-  EXPECT_TRUE(contains(slurp(path("fake/squeue.calls")), "--array --noheader --format=%F|%K|%T|%r")) << slurp(path("fake/squeue.calls"));
+  EXPECT_TRUE(contains(slurp(path("fake/squeue.calls")), "--array --noheader --format=%F|%K|%T|%r"))
+      << slurp(path("fake/squeue.calls"));
 
   // Submitting again meanwhile: only case 1 (0 runs, 3 is queued, 2 is done).
   fs::remove(path("fake/sbatch.calls"));
-  ASSERT_EQ(cli("sweep " + quote(kTiny) + kGrid4 + " --out sw --slurm submit --time 0:05:00 --cpus 1").code, 0);
+  ASSERT_EQ(cli("sweep " + quote(kTiny) + kGrid4 + " --out sw --slurm submit --time 0:05:00 --cpus 1").code,
+            0);
   ASSERT_EQ(sbatch_calls().size(), 2u);
   EXPECT_EQ(sbatch_calls()[0][1], "--array=1");
 
@@ -232,7 +241,8 @@ TEST_F(SlurmScriptTest, StatusAndResubmissionFollowMarkersAndTheQueue) {
   spit(path("fake/squeue.out"), "");
   make_marker("sw/case_3/FAILED", "numerical failure: step 7\n");
   st = cli("sweep " + quote(kTiny) + kGrid4 + " --out sw --slurm status");
-  EXPECT_TRUE(contains(st.output, "case 0: stopped (killed: no clean stop; resumes from its last checkpoint)"))
+  EXPECT_TRUE(
+      contains(st.output, "case 0: stopped (killed: no clean stop; resumes from its last checkpoint)"))
       << st.output;
   EXPECT_TRUE(contains(st.output, "case 3: failed (numerical failure: step 7)")) << st.output;
 
@@ -257,7 +267,9 @@ TEST_F(SlurmScriptTest, TheLastRoundSubmitsNothingAndCollects) {
 
   // Everything finished: nothing submitted, the table written, exit 0.
   for (int k : {0, 2, 3})
-    ASSERT_EQ(cli("sweep " + quote(kTiny) + kGrid4 + " --out sw --threads 1 -q --case " + std::to_string(k)).code, 0);
+    ASSERT_EQ(
+        cli("sweep " + quote(kTiny) + kGrid4 + " --out sw --threads 1 -q --case " + std::to_string(k)).code,
+        0);
   fs::remove(path("sw/sweep.csv"));
   const Result done = cli("sweep " + quote(kTiny) + kGrid4 + " --out sw --slurm submit --slurm-round 2");
   EXPECT_EQ(done.code, 0) << done.output;
@@ -301,7 +313,8 @@ TEST_F(SlurmScriptTest, BadInputExitsTwoAndWritesNothing) {
     EXPECT_TRUE(contains(r.output, expect)) << args << "\n" << r.output;
     EXPECT_FALSE(fs::exists(path("sw"))) << args;
   }
-  const Result bad_grid = cli("sweep " + quote(kTiny) + " --grid stages.fixed_steps=1,oops --out sw --slurm submit");
+  const Result bad_grid =
+      cli("sweep " + quote(kTiny) + " --grid stages.fixed_steps=1,oops --out sw --slurm submit");
   EXPECT_EQ(bad_grid.code, 2) << bad_grid.output;
   EXPECT_FALSE(fs::exists(path("sw")));
   EXPECT_FALSE(fs::exists(path("fake/sbatch.calls")));
@@ -311,9 +324,14 @@ TEST_F(SlurmScriptTest, BadInputExitsTwoAndWritesNothing) {
 
 TEST_F(SlurmScriptTest, TaskThreadsComeFromSlurmCpusPerTask) {
   ASSERT_EQ(cli("sweep " + quote(kTiny) + kGrid4 + " --out sw --case 0 -q", "SLURM_CPUS_PER_TASK=3").code, 0);
-  EXPECT_EQ(spreadsim::cli::read_flat_json_file(path("sw/case_0/summary.json").string()).cell("threads"), "3");
-  ASSERT_EQ(cli("sweep " + quote(kTiny) + kGrid4 + " --out sw --case 1 -q --threads 2", "SLURM_CPUS_PER_TASK=3").code, 0);
-  EXPECT_EQ(spreadsim::cli::read_flat_json_file(path("sw/case_1/summary.json").string()).cell("threads"), "2");
+  EXPECT_EQ(spreadsim::cli::read_flat_json_file(path("sw/case_0/summary.json").string()).cell("threads"),
+            "3");
+  ASSERT_EQ(
+      cli("sweep " + quote(kTiny) + kGrid4 + " --out sw --case 1 -q --threads 2", "SLURM_CPUS_PER_TASK=3")
+          .code,
+      0);
+  EXPECT_EQ(spreadsim::cli::read_flat_json_file(path("sw/case_1/summary.json").string()).cell("threads"),
+            "2");
 }
 
 TEST_F(SlurmScriptTest, UserSignalsStopACaseCleanly) {
@@ -335,10 +353,11 @@ TEST_F(SlurmScriptTest, ACaseResumesFromItsCheckpointAndRefusesAnotherScenes) {
   // Stopped by a signal mid-run, the case resumes from its checkpoint (not afresh) and finishes with the same
   // particles as an uninterrupted run of the same case.
   const std::string grid = " --grid stages.fixed_steps=1000000";
-  const Result stopped = sh("cd " + quote(tmp_.string()) + " && { " + quote(bin_) + " sweep " + quote(kTiny) + grid +
-                            " --threads 1 -q --out sw > log.txt 2>&1 & pid=$!; for i in $(seq 600); do "
-                            "[ -f sw/case_0/INCOMPLETE ] && break; sleep 0.05; done; sleep 0.2; kill -TERM $pid; "
-                            "wait $pid; echo rc=$?; }");
+  const Result stopped =
+      sh("cd " + quote(tmp_.string()) + " && { " + quote(bin_) + " sweep " + quote(kTiny) + grid +
+         " --threads 1 -q --out sw > log.txt 2>&1 & pid=$!; for i in $(seq 600); do "
+         "[ -f sw/case_0/INCOMPLETE ] && break; sleep 0.05; done; sleep 0.2; kill -TERM $pid; "
+         "wait $pid; echo rc=$?; }");
   ASSERT_TRUE(contains(stopped.output, "rc=4")) << stopped.output << slurp(path("log.txt"));
   ASSERT_TRUE(fs::exists(path("sw/case_0/checkpoint.h5")));
   const Result resumed = cli("sweep " + quote(kTiny) + grid + " --out sw --threads 1");
@@ -346,16 +365,20 @@ TEST_F(SlurmScriptTest, ACaseResumesFromItsCheckpointAndRefusesAnotherScenes) {
   EXPECT_TRUE(contains(resumed.output, "case 0: resuming from")) << resumed.output;
   ASSERT_EQ(cli("sweep " + quote(kTiny) + grid + " --out ref --threads 1 -q").code, 0);
   expect_same_final(path("sw/case_0/result.h5").string(), path("ref/case_0/result.h5").string());
-  EXPECT_EQ(spreadsim::cli::read_flat_json_file(path("sw/case_0/summary.json").string()).cell("steps"), "1000000");
+  EXPECT_EQ(spreadsim::cli::read_flat_json_file(path("sw/case_0/summary.json").string()).cell("steps"),
+            "1000000");
 
-  // The scene changes under an unfinished case: its checkpoint is refused (exit 2), kept, and the case FAILED.
+  // The scene changes under an unfinished case: its checkpoint is refused (exit 2), kept, and the case
+  // FAILED.
   fs::remove(path("sw/case_0/COMPLETE"));
   const auto before = fs::last_write_time(path("sw/case_0/checkpoint.h5"));
-  const Result foreign = cli("sweep " + quote(kTiny) + grid + " --set numerics.dt_safety=0.5 --out sw --threads 1 -q");
+  const Result foreign =
+      cli("sweep " + quote(kTiny) + grid + " --set numerics.dt_safety=0.5 --out sw --threads 1 -q");
   EXPECT_EQ(foreign.code, 2) << foreign.output;
   EXPECT_TRUE(contains(foreign.output, "belongs to another scene")) << foreign.output;
   EXPECT_EQ(fs::last_write_time(path("sw/case_0/checkpoint.h5")), before);
-  EXPECT_EQ(slurp(path("sw/case_0/FAILED")).rfind("bad input: checkpoint ", 0), 0u) << slurp(path("sw/case_0/FAILED"));
+  EXPECT_EQ(slurp(path("sw/case_0/FAILED")).rfind("bad input: checkpoint ", 0), 0u)
+      << slurp(path("sw/case_0/FAILED"));
 }
 
 // ---- pieces ----
