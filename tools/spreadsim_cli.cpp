@@ -25,6 +25,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -747,6 +748,22 @@ int cmd_sweep_slurm(const SweepArgs& a, const std::vector<Grid>& grids, const Sc
     if (mode == "collect") {
       write_sweep_csv(dir, grids);
       return kExitOk;
+    }
+  }
+  // Case K must mean the same case in every round: DIR may not hold another sweep (cases.json lists the cases;
+  // the scene's path may be spelled differently).
+  const auto without_scene = [](std::string text) {
+    const std::size_t b = text.find("\n  \"scene\": "), e = text.find('\n', b + 1);
+    return b == std::string::npos || e == std::string::npos ? text : text.erase(b, e - b);
+  };
+  if (std::ifstream in(dir / "cases.json"); in) {
+    const std::string old((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (without_scene(old) != without_scene(cases_json(c.scene, c.sets, grids))) {
+      std::fprintf(stderr,
+                   "error: %s holds another sweep (its cases.json lists other cases: other --grid or --set); "
+                   "give the sweep's own arguments or another --out\n",
+                   dir.c_str());
+      return kExitBadInput;
     }
   }
   slurm::Sweep s;

@@ -313,6 +313,18 @@ TEST_F(SlurmScriptTest, BadInputExitsTwoAndWritesNothing) {
     EXPECT_TRUE(contains(r.output, expect)) << args << "\n" << r.output;
     EXPECT_FALSE(fs::exists(path("sw"))) << args;
   }
+  // A directory holding another sweep (case K would be another case).
+  ASSERT_EQ(
+      cli("sweep " + quote(kTiny) + " --grid stages.fixed_steps=100,200 --out other -q --threads 1").code, 0);
+  const Result other = cli("sweep " + quote(kTiny) + kGrid4 + " --out other --slurm submit");
+  EXPECT_EQ(other.code, 2) << other.output;
+  EXPECT_TRUE(contains(other.output, "holds another sweep")) << other.output;
+  EXPECT_FALSE(fs::exists(path("other/slurm")));
+  // The same sweep with the scene spelled otherwise is the same sweep.
+  const Result same = cli("sweep " + quote(fs::relative(kTiny, tmp_).string()) +
+                          " --grid stages.fixed_steps=100,200 --out other --slurm status");
+  EXPECT_EQ(same.code, 0) << same.output;
+
   const Result bad_grid =
       cli("sweep " + quote(kTiny) + " --grid stages.fixed_steps=1,oops --out sw --slurm submit");
   EXPECT_EQ(bad_grid.code, 2) << bad_grid.output;
