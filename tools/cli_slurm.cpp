@@ -394,6 +394,11 @@ int cmd_submit(const Sweep& s, const Options& o) {
   const fs::path jobs_file = sd / "jobs.tsv";
   const std::vector<JobRecord> jobs = read_jobs(jobs_file);
   const Queue q = query_queue(jobs);
+  if (!q.known) {  // submitting blind could run a case twice at once
+    std::fprintf(stderr,
+                 "error: cannot tell which cases are queued or running (squeue failed); nothing submitted\n");
+    return 1;
+  }
   std::vector<std::pair<std::size_t, std::string>> failed;
   std::size_t queued = 0;
   const std::vector<std::size_t> todo = todo_cases(s, q, &failed, &queued);

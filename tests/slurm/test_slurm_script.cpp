@@ -253,6 +253,13 @@ TEST_F(SlurmScriptTest, StatusAndResubmissionFollowMarkersAndTheQueue) {
   EXPECT_TRUE(contains(st.output, "warning: `squeue")) << st.output;
   EXPECT_TRUE(contains(st.output, "Unable to contact slurm controller")) << st.output;
   EXPECT_TRUE(contains(st.output, "case 0: stopped (running or killed (queue unknown))")) << st.output;
+  // ... but no submission: a case might run twice at once.
+  fs::remove(path("fake/sbatch.calls"));
+  const Result blind =
+      cli("sweep " + quote(kTiny) + kGrid4 + " --out sw --slurm submit --time 0:05:00 --cpus 1");
+  EXPECT_EQ(blind.code, 1) << blind.output;
+  EXPECT_TRUE(contains(blind.output, "squeue failed); nothing submitted")) << blind.output;
+  EXPECT_FALSE(fs::exists(path("fake/sbatch.calls")));
 }
 
 TEST_F(SlurmScriptTest, TheLastRoundSubmitsNothingAndCollects) {
