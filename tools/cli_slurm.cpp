@@ -272,12 +272,15 @@ CaseState case_state(const fs::path& dir, std::size_t k, const Queue& q) {
     if (*inc == "running")  // the process never got to write its stop: killed, out of memory, node lost
       return {Kind::stopped, q.known ? "killed: no clean stop; resumes from its last checkpoint"
                                      : "running or killed (queue unknown)"};
+    // A numerical failure recorded before FAILED markers existed (or FAILED removed by hand): it would fail
+    // again.
+    if (inc->rfind("numerical failure", 0) == 0) return {Kind::failed, *inc};
     return {Kind::stopped, *inc};
   }
   return {Kind::not_started, ""};
 }
 
-// ---- the scene's tasks ----
+// ---- Slurm's limits and the scripts ----
 
 std::size_t max_array_size() {
   const std::vector<std::string> argv = {"scontrol", "show", "config"};

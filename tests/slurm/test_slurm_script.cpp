@@ -240,11 +240,13 @@ TEST_F(SlurmScriptTest, StatusAndResubmissionFollowMarkersAndTheQueue) {
   // The queue empties: case 0 was killed outright (its marker still says running), case 3 failed.
   spit(path("fake/squeue.out"), "");
   make_marker("sw/case_3/FAILED", "numerical failure: step 7\n");
+  make_marker("sw/case_1/INCOMPLETE", "numerical failure: step 9\n");  // without FAILED: failed all the same
   st = cli("sweep " + quote(kTiny) + kGrid4 + " --out sw --slurm status");
   EXPECT_TRUE(
       contains(st.output, "case 0: stopped (killed: no clean stop; resumes from its last checkpoint)"))
       << st.output;
   EXPECT_TRUE(contains(st.output, "case 3: failed (numerical failure: step 7)")) << st.output;
+  EXPECT_TRUE(contains(st.output, "case 1: failed (numerical failure: step 9)")) << st.output;
 
   // squeue failing: a warning, states from the markers alone.
   spit(path("fake/squeue_fails"), "");
