@@ -6,6 +6,9 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
+#include <cstring>
+#include <mutex>
 #include <stdexcept>
 
 namespace spreadsim {
@@ -13,6 +16,33 @@ namespace spreadsim {
 struct Device::Impl {
   explicit Impl(int threads) : arena(threads) {}
   tbb::task_arena arena;
+  // Per-label wall time. Labels are string literals: the lookup compares pointers first (one hit in the
+  // common case), then the text (the same literal may have several addresses across translation units).
+  struct Slot {
+    const char* label;
+    double seconds;
+    std::uint64_t launches;
+  };
+  std::vector<Slot> slots;
+  std::size_t last = 0;
+  std::mutex mutex;  // launches come from one host thread; the lock only guards misuse
+  void account(const char* label, double s) {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (last < slots.size() && slots[last].label == label) {
+      slots[last].seconds += s;
+      ++slots[last].launches;
+      return;
+    }
+    for (std::size_t k = 0; k < slots.size(); ++k)
+      if (slots[k].label == label || std::strcmp(slots[k].label, label) == 0) {
+        slots[k].seconds += s;
+        ++slots[k].launches;
+        last = k;
+        return;
+      }
+    slots.push_back({label, s, 1});
+    last = slots.size() - 1;
+  }
 };
 
 Device::Device(int threads) {
@@ -24,16 +54,33 @@ Device::Device(int threads) {
 
 Device::~Device() = default;
 
-void Device::launch_blocks_impl(const char* /*label*/, std::size_t n, std::size_t grain, BlockFn fn) {
+void Device::launch_blocks_impl(const char* label, std::size_t n, std::size_t grain, BlockFn fn) {
   if (n == 0) return;
+  const auto t0 = std::chrono::steady_clock::now();
   if (threads_ == 1 || n <= grain) {
     fn(0, n);
-    return;
+  } else {
+    impl_->arena.execute([&] {
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, std::max<std::size_t>(grain, 1)),
+                        [&](const tbb::blocked_range<std::size_t>& r) { fn(r.begin(), r.end()); });
+    });
   }
-  impl_->arena.execute([&] {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, std::max<std::size_t>(grain, 1)),
-                      [&](const tbb::blocked_range<std::size_t>& r) { fn(r.begin(), r.end()); });
-  });
+  impl_->account(label ? label : "(unlabelled)",
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+}
+
+std::vector<KernelTime> Device::kernel_times() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  std::vector<KernelTime> out;
+  out.reserve(impl_->slots.size());
+  for (const auto& s : impl_->slots) out.push_back({s.label, s.seconds, s.launches});
+  return out;
+}
+
+void Device::reset_kernel_times() {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  impl_->slots.clear();
+  impl_->last = 0;
 }
 
 std::uint64_t Device::exclusive_scan(std::span<const std::uint32_t> in, std::span<std::uint32_t> out) {

@@ -6,9 +6,18 @@
 #include <cstdint>
 #include <memory>
 #include <span>
+#include <string>
 #include <vector>
 
 namespace spreadsim {
+
+// Wall time of the launches that carried one label (launch, launch_blocks, reduce, and the scan and sort
+// primitives' own labels), accumulated since the device was made or reset_kernel_times().
+struct KernelTime {
+  std::string label;
+  double seconds = 0.0;
+  std::uint64_t launches = 0;
+};
 
 // A non-owning reference to a callable taking (begin, end): one indirect call per block, not per index.
 class BlockFn {
@@ -71,6 +80,11 @@ class Device {
   void sort_pairs(std::span<std::uint64_t> keys, std::span<std::uint32_t> values, int key_bits = 64);
 
   static constexpr std::size_t kReduceChunk = 2048;
+
+  // Per-label wall time of every launch so far, in the order the labels were first seen (one steady_clock
+  // reading before and after each launch; launches come from the one host thread that drives the device).
+  std::vector<KernelTime> kernel_times() const;
+  void reset_kernel_times();
 
  private:
   void launch_blocks_impl(const char* label, std::size_t n, std::size_t grain, BlockFn fn);

@@ -653,6 +653,8 @@ void Simulation::write_result(const std::string& dir) const {
   put("time_pair_forces_s", kt.pair_forces);
   put("time_walls_gather_s", kt.wall_forces_gather);
   put("time_fem_s", kt.fem);
+  // Per-kernel wall time by launch label (the device's own accounting: every parallel region of the run).
+  for (const KernelTime& k : m.device.kernel_times()) put(("time_kernel_" + k.label + "_s").c_str(), k.seconds);
 
   H5File f = H5File::create(dir + "/result.h5");
   f.create_group("/summary");

@@ -106,6 +106,7 @@ class System {
   std::vector<WallBody>& mutable_walls() { return walls_; }
   const std::vector<WallLoad>& wall_loads() const { return wall_loads_; }
   const KernelTimers& timers() const { return timers_; }
+  Device& device() const { return dev_; }  // its per-label launch times (kernel_times)
   std::uint64_t rebuilds() const { return rebuilds_; }
   std::size_t pair_count() const { return pairs_.pairs(); }
   std::size_t contact_count() const;  // overlapping particle pairs

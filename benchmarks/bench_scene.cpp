@@ -1,0 +1,90 @@
+// A scene's per-kernel breakdown over N steps, the way the runner steps it (stages, tool-force sampling).
+//   bench_scene SCENE --make-checkpoint CK.h5 [--spread-steps K]   run until the spread starts (+ K steps), save
+//   bench_scene SCENE --checkpoint CK.h5 --steps N --threads T     N steps from that checkpoint, the breakdown
+//   bench_scene SCENE --steps N --threads T                        N steps from the scene's start
+// Prints the wall time, particle-steps/s, neighbour rebuilds and the steps per rebuild in the window, the
+// System's coarse timers and the device's per-label launch times (benchmarks/headline_breakdown.sh).
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+
+#include "runtime/scene/scene_parser.hpp"
+#include "runtime/simulation.hpp"
+
+using namespace spreadsim;
+
+int main(int argc, char** argv) {
+  CLI::App app{"per-kernel breakdown of a scene over N steps (from its start or from a checkpoint)"};
+  std::string scene, checkpoint, make_checkpoint;
+  std::vector<std::string> sets;
+  long steps = 1000, spread_steps = 0;
+  int threads = 1;
+  app.add_option("scene", scene, "scene file (TOML)")->required();
+  app.add_option("--set", sets, "override KEY=VALUE (repeatable)");
+  app.add_option("--threads", threads, "threads");
+  app.add_option("--steps", steps, "steps to measure");
+  app.add_option("--checkpoint", checkpoint, "start from this checkpoint (written by --make-checkpoint)");
+  app.add_option("--make-checkpoint", make_checkpoint,
+                 "run the scene until its spread stage starts, then --spread-steps more, and write a checkpoint");
+  app.add_option("--spread-steps", spread_steps, "with --make-checkpoint: steps into the spread");
+  CLI11_PARSE(app, argc, argv);
+
+  using Clock = std::chrono::steady_clock;
+  if (!make_checkpoint.empty()) {
+    Simulation sim(parse_scene_file(scene, sets), threads);
+    const auto t0 = Clock::now();
+    while (!sim.done() && sim.stage() != Stage::Spread) sim.advance_steps(100);
+    sim.advance_steps(static_cast<std::uint64_t>(spread_steps));
+    const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
+    sim.write_checkpoint(make_checkpoint);
+    std::printf("checkpoint %s: stage %s, step %llu, t = %.6g s, %zu particles (%.1f s to make)\n",
+                make_checkpoint.c_str(), stage_name(sim.stage()),
+                static_cast<unsigned long long>(sim.system().steps_done()), sim.system().time_s(),
+                sim.system().particles().size(), wall);
+    return 0;
+  }
+  std::unique_ptr<Simulation> sim = checkpoint.empty()
+                                        ? std::make_unique<Simulation>(parse_scene_file(scene, sets), threads)
+                                        : Simulation::from_checkpoint(checkpoint, threads);
+  const System& sys = sim->system();
+  const KernelTimers t0 = sys.timers();
+  const std::uint64_t rebuilds0 = sys.rebuilds(), steps0 = sys.steps_done();
+  sys.device().reset_kernel_times();
+  const auto c0 = Clock::now();
+  sim->advance_steps(static_cast<std::uint64_t>(steps));
+  const double wall = std::chrono::duration<double>(Clock::now() - c0).count();
+  const KernelTimers& t1 = sys.timers();
+  const std::uint64_t done = sys.steps_done() - steps0, rebuilds = sys.rebuilds() - rebuilds0;
+  const double n = static_cast<double>(sys.particles().size());
+  std::printf("scene %s, %d thread(s), stage %s, %llu steps, %.0f particles, %zu pairs\n", sim->spec().name.c_str(),
+              threads, stage_name(sim->stage()), static_cast<unsigned long long>(done), n, sys.pair_count());
+  std::printf("wall %.3f s, %.4g particle-steps/s (%.4g per thread), %.1f us/step\n", wall,
+              n * static_cast<double>(done) / wall, n * static_cast<double>(done) / wall / threads,
+              1e6 * wall / std::max<double>(1.0, static_cast<double>(done)));
+  std::printf("rebuilds %llu, one every %.1f steps\n", static_cast<unsigned long long>(rebuilds),
+              rebuilds ? static_cast<double>(done) / static_cast<double>(rebuilds) : 0.0);
+  std::printf("%-34s %10s %7s\n", "stage (System timers)", "s", "share");
+  const std::pair<const char*, double> parts[] = {
+      {"integrate", t1.integrate - t0.integrate},
+      {"binning", t1.binning - t0.binning},
+      {"sort_reorder", t1.sort_reorder - t0.sort_reorder},
+      {"neighbor_build", t1.neighbor_build - t0.neighbor_build},
+      {"history_merge", t1.history_merge - t0.history_merge},
+      {"pair_forces", t1.pair_forces - t0.pair_forces},
+      {"wall_forces_gather", t1.wall_forces_gather - t0.wall_forces_gather},
+      {"fem", t1.fem - t0.fem}};
+  for (const auto& [name, s] : parts) std::printf("%-34s %10.3f %6.1f%%\n", name, s, 100.0 * s / wall);
+  std::printf("%-34s %10s %7s %9s %10s\n", "kernel (device launch label)", "s", "share", "launches", "us/step");
+  std::vector<KernelTime> kt = sys.device().kernel_times();
+  std::sort(kt.begin(), kt.end(), [](const KernelTime& a, const KernelTime& b) { return a.seconds > b.seconds; });
+  double sum = 0.0;
+  for (const KernelTime& k : kt) {
+    sum += k.seconds;
+    std::printf("%-34s %10.3f %6.1f%% %9llu %10.2f\n", k.label.c_str(), k.seconds, 100.0 * k.seconds / wall,
+                static_cast<unsigned long long>(k.launches),
+                1e6 * k.seconds / std::max<double>(1.0, static_cast<double>(done)));
+  }
+  std::printf("%-34s %10.3f %6.1f%%\n", "(outside launches)", wall - sum, 100.0 * (wall - sum) / wall);
+  return 0;
+}
