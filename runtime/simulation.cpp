@@ -455,6 +455,9 @@ void Simulation::Impl::sample() {
 }
 
 void Simulation::Impl::step_once() {
+  // The tool loads are summed only on the steps whose loads sample() takes: the time after the step is the
+  // time the step will compute (time + dt, the same addition), tested as sample() tests it.
+  sys->set_record_loads(sys->time_s() + sys->model().dt_s + 1e-15 >= next_sample_s);
   sys->step();
   sample();
   // The pile must still exist when the tool passes the end of the quality window.

@@ -286,9 +286,15 @@ void System::wall_forces_and_gather(bool second_kick) {
   const double dt = model_.dt_s, half = 0.5 * dt;
   const Vec3 g = model_.gravity;
   const double reach = kA ? model_.adhesion_reach_m : 0.0;
-  const std::size_t chunk = Device::kReduceChunk;
+  // Fixed chunks (the loads are exact integer sums, so the chunking changes nothing but the balance): small
+  // enough that a few thousand particles still give every thread several.
+  const std::size_t chunk = kWallChunk;
   const std::size_t chunks = (n + chunk - 1) / chunk;
-  chunk_loads_.assign(chunks * nw, FixedLoad{});
+  const bool loads_on = record_loads_;
+  if (loads_on)
+    chunk_loads_.assign(chunks * nw, FixedLoad{});
+  else
+    chunk_loads_.resize(chunks * nw);
   if (has_skin_) {
     skin_loads_.resize(chunks);
     for (auto& l : skin_loads_) l.clear();
@@ -327,8 +333,10 @@ void System::wall_forces_and_gather(bool second_kick) {
           const Vec3 on_particle = f.contact + f.adhesion;
           F += on_particle;
           T += cross(kin.lever_i, f.tangential) + f.rolling_moment;
-          loads[b].force.add(-on_particle);
-          loads[b].torque.add(-cross(hit[h].point - body.centre, on_particle));
+          if (loads_on) {
+            loads[b].force.add(-on_particle);
+            loads[b].torque.add(-cross(hit[h].point - body.centre, on_particle));
+          }
           if (body.shape == WallShape::Deformable)  // the reaction goes to the skin's nodes (physics.md 9)
             skin_loads_[c].push_back(
                 {p_.id[i], static_cast<std::uint32_t>(b), hit[h].segment, hit[h].xi, -on_particle});
@@ -361,7 +369,7 @@ void System::wall_forces_and_gather(bool second_kick) {
       if (w.shape == WallShape::Deformable) w.skin->clear_external();
     for (const SkinLoad& l : all) walls_[l.body].skin->add_surface_load(l.segment, l.xi, {l.force.x, l.force.z});
   }
-  for (std::size_t b = 0; b < nw; ++b) {
+  for (std::size_t b = 0; b < nw && loads_on; ++b) {
     FixedLoad sum{};
     for (std::size_t c = 0; c < chunks; ++c) {
       sum.force.add(chunk_loads_[c * nw + b].force);
@@ -487,7 +495,8 @@ void System::rebuild() {
   timers_.history_merge += seconds_since(t0);
 }
 
-// Wall candidates: the bodies whose box, grown by the particle's reach and two skins, holds the particle. Valid
+// Wall candidates: the bodies whose surface (WallBody::may_reach: the exact distance for a body that does not
+// turn, the circle holding a turning one) comes within the particle's reach and two skins. Valid
 // while a particle has moved less than a skin from where it was then (half a skin since the pair-list rebuild,
 // on either side) and the body less than half a skin: 1.5 skins of relative motion.
 void System::refresh_wall_candidates() {
@@ -500,10 +509,7 @@ void System::refresh_wall_candidates() {
     const double margin = p_.radius[i] + reach;
     std::uint32_t mask = 0, prev = 0;
     for (std::size_t b = 0; b < nw; ++b) {
-      const WallBody& w = walls_[b];
-      if (w.enabled && x.x >= w.bound_x_lo - margin && x.x <= w.bound_x_hi + margin &&
-          x.z >= w.bound_z_lo - margin && x.z <= w.bound_z_hi + margin)
-        mask |= 1u << b;
+      if (walls_[b].may_reach(x, margin)) mask |= 1u << b;
       if (wall_active_[i * nw + b]) prev |= 1u << b;
     }
     wall_mask_[i] = mask;

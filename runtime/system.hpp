@@ -104,7 +104,11 @@ class System {
   ParticleStore& mutable_particles() { return p_; }  // callers must call invalidate_neighbors() after moving
   const std::vector<WallBody>& walls() const { return walls_; }
   std::vector<WallBody>& mutable_walls() { return walls_; }
+  // The loads of the last step run with record_loads on (the default; the runner switches it on only for the
+  // steps whose loads it samples: the exact fixed-point sums are then skipped on the others).
   const std::vector<WallLoad>& wall_loads() const { return wall_loads_; }
+  void set_record_loads(bool on) { record_loads_ = on; }
+  bool record_loads() const { return record_loads_; }
   const KernelTimers& timers() const { return timers_; }
   Device& device() const { return dev_; }  // its per-label launch times (kernel_times)
   std::uint64_t rebuilds() const { return rebuilds_; }
@@ -188,6 +192,8 @@ class System {
   };
   std::vector<std::vector<SkinLoad>> skin_loads_;  // [chunks]: contact reactions for deformable bodies
   bool has_skin_ = false;
+  bool record_loads_ = true;
+  static constexpr std::size_t kWallChunk = 256;  // particles per chunk of the walls-and-gather pass
   double time_ = 0.0;
   std::uint64_t steps_ = 0, rebuilds_ = 0, removed_ = 0;
   double removed_mass_ = 0.0;

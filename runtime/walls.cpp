@@ -16,6 +16,7 @@ void WallBody::refresh_view() {
       return;
     case WallShape::Polygon:
       view_ = walls::polygon_view(vertices, closed);
+      box_ = walls::is_axis_aligned_box(vertices, closed);
       break;
     case WallShape::RegularPolygon:
       view_ = walls::roller_view(vertices, radius_m);
@@ -42,6 +43,8 @@ void WallBody::update_pose(double t) {
   }
   centre = s.centre;
   angle = s.angle;
+  rot_ = walls::rot_y(angle);
+  rot_inv_ = walls::rot_y(-angle);
   velocity = s.velocity;
   omega = s.omega;
   if (shape == WallShape::PlaneZ) {
@@ -83,6 +86,33 @@ void WallBody::update_skin_reach() {
   }
   skin_reach_m = std::sqrt(r2) * (1.0 + 1e-9);
   skin_inner_m = std::sqrt(r2_min) * (1.0 - 1e-9);
+}
+
+bool WallBody::may_reach(Vec3 x, double margin) const {
+  if (!enabled) return false;
+  // The bounding box first (what the candidate test was before it was exact): cheap, and never too tight.
+  if (!(x.x >= bound_x_lo - margin && x.x <= bound_x_hi + margin && x.z >= bound_z_lo - margin &&
+        x.z <= bound_z_hi + margin))
+    return false;
+  if (shape == WallShape::PlaneZ || shape == WallShape::Deformable) return true;
+  const walls::XZ rel{x.x - centre.x, x.z - centre.z};
+  if (shape == WallShape::Cylinder || rotating()) {
+    const double R = bound_radius_ + margin;
+    return walls::norm2(rel) < R * R;
+  }
+  const walls::XZ c = walls::rotate(rel, rot_inv_);  // body frame
+  const std::span<const walls::XZ> v = vertices;
+  const double m2 = margin * margin;
+  if (box_) {
+    const double dx = std::max({v[0].x - c.x, 0.0, c.x - v[2].x}), dz = std::max({v[0].z - c.z, 0.0, c.z - v[2].z});
+    return dx * dx + dz * dz < m2;
+  }
+  if (closed && v.size() >= 3 && walls::inside_polygon(v, c)) return true;
+  const std::size_t n = v.size(), n_seg = closed ? n : (n > 0 ? n - 1 : 0);
+  if (n == 1) return walls::norm2(v[0] - c) < m2;
+  for (std::size_t k = 0; k < n_seg; ++k)
+    if (walls::norm2(walls::closest_on_segment(v[k], v[(k + 1) % n], c).point - c) < m2) return true;
+  return false;
 }
 
 Vec3 WallBody::hit_velocity(const WallHit& h) const {
@@ -156,10 +186,11 @@ int wall_hits(const WallBody& body, Vec3 x, double r, double reach, WallHit* out
     return 1;
   }
   const walls::XZ c_world{body.centre.x, body.centre.z};
-  const walls::XZ c = walls::to_body({x.x, x.z}, c_world, body.angle);
-  const walls::Contacts hits = walls::shape_contacts(body.view_, c, r, reach);
+  const walls::XZ c = walls::to_body_with({x.x, x.z}, c_world, body.rot_inv_);
+  const walls::Contacts hits =
+      body.box_ ? walls::box_contacts(body.view_, c, r, reach) : walls::shape_contacts(body.view_, c, r, reach);
   for (int k = 0; k < hits.count; ++k) {
-    const walls::Contact w = walls::to_world(hits.items[k], c_world, body.angle);
+    const walls::Contact w = walls::to_world_with(hits.items[k], c_world, body.rot_);
     out[k].normal = {w.normal.x, 0.0, w.normal.z};
     out[k].gap = w.gap_m;
     out[k].point = {w.point_m.x, x.y, w.point_m.z};

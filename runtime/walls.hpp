@@ -56,6 +56,17 @@ struct WallBody {
   double bound_x_lo = -1e300, bound_x_hi = 1e300, bound_z_lo = -1e300, bound_z_hi = 1e300;  // world AABB
 
   void update_pose(double t);
+  // Whether the body can turn (a tool with a rotation or an oscillation): then only a circle about its origin
+  // bounds the surface between two poses.
+  bool rotating() const {
+    return motion_kind == WallMotionKind::Tool && (motion.omega != 0.0 || motion.osc_amplitude_rad != 0.0);
+  }
+  // The exact candidate test of the wall-candidate refresh: false only if no point of the body's surface (over
+  // every pose it can take while its centre stays within the refresh's allowance) lies within `margin` of x:
+  // the distance to the polygon (boxes: the box distance) for a body that does not turn, to the circle about
+  // the origin that holds the shape for one that does (the rotating roller), the old bounding box for the
+  // deformable skin.
+  bool may_reach(Vec3 x, double margin) const;
   // Deformable: after the skin moved, the largest node distance from the centre (the contact search's bound).
   void update_skin_reach();
   // Velocity of the body's material point at world position p (a Deformable body: use hit_velocity).
@@ -66,6 +77,8 @@ struct WallBody {
  private:
   walls::ShapeView view_;
   double bound_radius_ = 0.0;  // circle about the body origin holding the shape
+  walls::RotY rot_{}, rot_inv_{};  // rot_y(angle), rot_y(-angle) of the current pose (once per update_pose)
+  bool box_ = false;               // a closed axis-aligned rectangle (walls::box_contacts' fast path)
   void refresh_view();
   friend int wall_hits(const WallBody&, Vec3, double, double, struct WallHit*);
 };

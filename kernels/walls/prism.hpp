@@ -123,8 +123,20 @@ inline Contact polygon_inside_contact(std::span<const XZ> v, XZ c, double r) noe
 // segment count for a closed polygon, clipped for an open chain). For a caller that knows the centre is outside a
 // closed polygon and which segments can be within reach (regular_polygon_contacts); the answer equals
 // polygon_contacts' when the window holds every segment within reach.
+// polygon_contacts_window_if: the same, but segments s with skip(s) true are not visited (a caller's proof that
+// they hold no point within reach: the answer is then unchanged).
+template <class Skip>
+inline Contacts polygon_contacts_window_if(std::span<const XZ> v, bool closed, XZ c, double r, double max_gap_m,
+                                           int first, int count, Skip&& skip) noexcept;
+
 inline Contacts polygon_contacts_window(std::span<const XZ> v, bool closed, XZ c, double r, double max_gap_m,
                                         int first, int count) noexcept {
+  return polygon_contacts_window_if(v, closed, c, r, max_gap_m, first, count, [](int) { return false; });
+}
+
+template <class Skip>
+inline Contacts polygon_contacts_window_if(std::span<const XZ> v, bool closed, XZ c, double r, double max_gap_m,
+                                           int first, int count, Skip&& skip) noexcept {
   Contacts out;
   const int n = static_cast<int>(v.size());
   if (n < 2 || (closed && n < 3)) return out;
@@ -147,6 +159,7 @@ inline Contacts polygon_contacts_window(std::span<const XZ> v, bool closed, XZ c
   bool overflow = false;
   for (int i_seg = 0; i_seg < count; ++i_seg) {
     const int s = closed ? ((first + i_seg) % n_seg + n_seg) % n_seg : first + i_seg;
+    if (skip(s)) continue;
     const XZ a = v[s], b = v[vid(s + 1)];
     const SegmentPoint sp = closest_on_segment(a, b, c);
     const XZ m = detail::unit_outward(a, b);
@@ -323,6 +336,34 @@ inline Contacts shape_contacts(const ShapeView& s, XZ c, double r, double max_ga
   return polygon_contacts(s.vertices, s.closed, c, r, max_gap_m);
 }
 
+// Whether a closed polygon is an axis-aligned rectangle in the vertex order of box_polygon / blade_polygon
+// (builders.hpp): v0 = lo, v1 = (hi.x, lo.z), v2 = hi, v3 = (lo.x, hi.z), lo < hi.
+inline bool is_axis_aligned_box(std::span<const XZ> v, bool closed) noexcept {
+  return closed && v.size() == 4 && v[0].x < v[1].x && v[0].z < v[3].z && v[1].z == v[0].z && v[2].x == v[1].x &&
+         v[2].z == v[3].z && v[3].x == v[0].x;
+}
+
+// The fast path for an axis-aligned box (is_axis_aligned_box(s.vertices, s.closed)): bitwise the answer of
+// shape_contacts(s, ...). A centre outside the box in x or z is outside the polygon (the even-odd test cannot
+// say otherwise there), so the point-in-polygon test is skipped, and so are the segments whose distance from
+// the centre (exact for an axis-aligned segment) is clearly beyond r + max_gap: they give no candidate. The
+// segments that remain take polygon_contacts' own arithmetic. A centre inside or on the box takes the general
+// path.
+inline Contacts box_contacts(const ShapeView& s, XZ c, double r, double max_gap_m = 0.0) noexcept {
+  if (s.bound_radius_m > 0.0 && norm(c - s.bound_centre) - s.bound_radius_m - r >= max_gap_m) return {};
+  const std::span<const XZ> v = s.vertices;
+  const XZ lo = v[0], hi = v[2];
+  if (!(c.x < lo.x || c.x > hi.x || c.z < lo.z || c.z > hi.z) || !(r + max_gap_m > 0.0))
+    return polygon_contacts(v, true, c, r, max_gap_m);
+  const double reach = (r + max_gap_m) * (1.0 + 1e-6);  // a margin far above rounding: skip only the clearly far
+  const double reach2 = reach * reach;
+  const double dx_out = std::max({lo.x - c.x, 0.0, c.x - hi.x}), dz_out = std::max({lo.z - c.z, 0.0, c.z - hi.z});
+  const double d_lo_z = c.z - lo.z, d_hi_x = c.x - hi.x, d_hi_z = c.z - hi.z, d_lo_x = c.x - lo.x;
+  const double far[4] = {dx_out * dx_out + d_lo_z * d_lo_z, d_hi_x * d_hi_x + dz_out * dz_out,
+                         dx_out * dx_out + d_hi_z * d_hi_z, d_lo_x * d_lo_x + dz_out * dz_out};
+  return polygon_contacts_window_if(v, true, c, r, max_gap_m, 0, 4, [&](int seg) { return far[seg] >= reach2; });
+}
+
 // Frames: a body point p maps to the world as x = C + rotate_y(p, alpha); C is the body origin in the world.
 inline XZ to_body(XZ x_world, XZ centre_world, double alpha_rad) noexcept {
   return rotate_y(x_world - centre_world, -alpha_rad);
@@ -331,6 +372,16 @@ inline Contact to_world(const Contact& k, XZ centre_world, double alpha_rad) noe
   Contact w = k;
   w.point_m = centre_world + rotate_y(k.point_m, alpha_rad);
   w.normal = rotate_y(k.normal, alpha_rad);
+  return w;
+}
+// The same with the rotations precomputed: to_body_with(x, C, rot_y(-alpha)), to_world_with(k, C, rot_y(alpha)).
+inline XZ to_body_with(XZ x_world, XZ centre_world, RotY minus_alpha) noexcept {
+  return rotate(x_world - centre_world, minus_alpha);
+}
+inline Contact to_world_with(const Contact& k, XZ centre_world, RotY alpha) noexcept {
+  Contact w = k;
+  w.point_m = centre_world + rotate(k.point_m, alpha);
+  w.normal = rotate(k.normal, alpha);
   return w;
 }
 

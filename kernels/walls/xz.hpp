@@ -32,11 +32,16 @@ inline double norm(XZ a) { return std::sqrt(dot(a, a)); }
 // Outward normal direction (not normalised) of a counter-clockwise edge with direction e.
 inline constexpr XZ right_normal(XZ e) { return {e.z, -e.x}; }
 
+// A rotation about +y by alpha as its cosine and sine (computed once per body and step; rotate_y is the same
+// arithmetic with them computed on the spot, so both give bitwise the same point).
+struct RotY {
+  double c = 1.0, s = 0.0;
+};
+inline RotY rot_y(double alpha_rad) { return {std::cos(alpha_rad), std::sin(alpha_rad)}; }
+inline XZ rotate(XZ p, RotY r) { return {r.c * p.x + r.s * p.z, -r.s * p.x + r.c * p.z}; }
+
 // Right-handed rotation by alpha about +y, restricted to the x-z plane (see the header comment).
-inline XZ rotate_y(XZ p, double alpha_rad) {
-  const double c = std::cos(alpha_rad), s = std::sin(alpha_rad);
-  return {c * p.x + s * p.z, -s * p.x + c * p.z};
-}
+inline XZ rotate_y(XZ p, double alpha_rad) { return rotate(p, rot_y(alpha_rad)); }
 
 inline constexpr XZ to_xz(Vec3 v) { return {v.x, v.z}; }
 inline constexpr Vec3 to_vec3(XZ v, double y = 0.0) { return {v.x, y, v.z}; }

@@ -1,0 +1,201 @@
+// The wall fast paths against the general geometry (issue 12): box_contacts is bitwise shape_contacts for an
+// axis-aligned box, the precomputed rotations are bitwise rotate_y, and the exact candidate test
+// (WallBody::may_reach) keeps every body a particle can touch and drops the far ones (a particle near the
+// rotating roller's bounding-box corner but far from its surface).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+#include <vector>
+
+#include "kernels/walls/builders.hpp"
+#include "kernels/walls/prism.hpp"
+#include "runtime/walls.hpp"
+
+using namespace spreadsim;
+using namespace spreadsim::walls;
+
+namespace {
+
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+bool same(const Contacts& a, const Contacts& b) {
+  if (a.count != b.count || a.truncated != b.truncated) return false;
+  for (int k = 0; k < a.count; ++k) {
+    const Contact &p = a.items[k], &q = b.items[k];
+    if (!same_bits(p.point_m.x, q.point_m.x) || !same_bits(p.point_m.z, q.point_m.z) ||
+        !same_bits(p.normal.x, q.normal.x) || !same_bits(p.normal.z, q.normal.z) || !same_bits(p.gap_m, q.gap_m) ||
+        p.element != q.element || p.feature != q.feature)
+      return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+TEST(BoxFastPath, DetectsAxisAlignedBoxesOnly) {
+  EXPECT_TRUE(is_axis_aligned_box(box_polygon({-1e-3, -2e-3}, {3e-3, 0.0}), true));
+  EXPECT_TRUE(is_axis_aligned_box(blade_polygon(2e-3, 5e-3), true));
+  EXPECT_FALSE(is_axis_aligned_box(box_polygon({-1e-3, -2e-3}, {3e-3, 0.0}), false));
+  EXPECT_FALSE(is_axis_aligned_box(roller_polygon(5e-3, 4), true));  // a square turned by 45 degrees
+  std::vector<XZ> v = box_polygon({0.0, 0.0}, {1e-3, 1e-3});
+  v[2].x += 1e-9;
+  EXPECT_FALSE(is_axis_aligned_box(v, true));
+}
+
+// Centres all around (and inside, and exactly on the faces and corners of) boxes like the scenes' substrate,
+// walls and piston, for contacts only and with an adhesion range: the same contacts, bit for bit.
+TEST(BoxFastPath, BitwiseEqualToTheGeneralPolygonPath) {
+  std::mt19937_64 rng(12);
+  const struct {
+    XZ lo, hi;
+  } boxes[] = {{{-3.6e-3, -0.8e-3}, {3.6e-3, 0.5e-3}}, {{-0.25e-3, -0.5e-3}, {0.25e-3, 0.5e-3}},
+               {{-7.5e-4, -2.5e-4}, {7.5e-4, 2.5e-4}}, {{-2e-3, 0.0}, {0.0, 5e-3}}};
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  long compared = 0, touching = 0;
+  for (const auto& bx : boxes) {
+    const std::vector<XZ> v = box_polygon(bx.lo, bx.hi);
+    const ShapeView s = polygon_view(v, true);
+    ASSERT_TRUE(is_axis_aligned_box(v, true));
+    for (int k = 0; k < 200000; ++k) {
+      const double r = 10e-6 + 34e-6 * u(rng);
+      const double gap = (k % 3 == 0) ? 0.0 : 0.135e-6 * (1 + k % 2);
+      // Near a face, an edge or a corner: a point on the boundary plus an offset of a few radii.
+      XZ c;
+      const int where = k % 6;
+      const double fx = bx.lo.x + (bx.hi.x - bx.lo.x) * u(rng), fz = bx.lo.z + (bx.hi.z - bx.lo.z) * u(rng);
+      if (where == 0) c = {fx, bx.hi.z};
+      if (where == 1) c = {fx, bx.lo.z};
+      if (where == 2) c = {bx.lo.x, fz};
+      if (where == 3) c = {bx.hi.x, fz};
+      if (where == 4) c = {u(rng) < 0.5 ? bx.lo.x : bx.hi.x, u(rng) < 0.5 ? bx.lo.z : bx.hi.z};
+      if (where == 5) c = {fx, fz};
+      if (k % 7 != 0) c = c + XZ{(u(rng) - 0.5) * 6.0 * r, (u(rng) - 0.5) * 6.0 * r};
+      const Contacts a = shape_contacts(s, c, r, gap), b = box_contacts(s, c, r, gap);
+      ASSERT_TRUE(same(a, b)) << "box " << bx.lo.x << " " << bx.lo.z << " centre " << c.x << " " << c.z << " r "
+                              << r << " gap " << gap;
+      ++compared;
+      touching += a.count > 0;
+    }
+  }
+  EXPECT_GT(touching, compared / 4);  // the sample does exercise contacts
+}
+
+TEST(Rotation, PrecomputedIsBitwiseRotateY) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int k = 0; k < 10000; ++k) {
+    const double alpha = 400.0 * u(rng);
+    const XZ p{1e-3 * u(rng), 1e-3 * u(rng)};
+    const XZ a = rotate_y(p, alpha), b = rotate(p, rot_y(alpha));
+    ASSERT_TRUE(same_bits(a.x, b.x) && same_bits(a.z, b.z));
+    const XZ cw{1e-3 * u(rng), 2e-3 * u(rng)};
+    const XZ ta = to_body(p, cw, alpha), tb = to_body_with(p, cw, rot_y(-alpha));
+    ASSERT_TRUE(same_bits(ta.x, tb.x) && same_bits(ta.z, tb.z));
+  }
+}
+
+namespace {
+
+WallBody rotating_roller(double diameter, Vec3 centre) {
+  WallBody w;
+  w.name = "roller";
+  w.shape = WallShape::RegularPolygon;
+  w.radius_m = 0.5 * diameter;
+  w.vertices = roller_polygon(diameter, 125);
+  w.centre0 = centre;
+  w.motion_kind = WallMotionKind::Tool;
+  w.motion.omega = -52.36;  // -500 rpm
+  w.motion_start_s = 0.0;
+  w.update_pose(1e-3);
+  return w;
+}
+
+}  // namespace
+
+// The rotating roller's candidates: the circle that holds every pose, not the square around it.
+TEST(ExactCandidates, RotatingRollerCornerIsNoCandidateItsSurfaceIs) {
+  const double D = 5e-3, R = 0.5 * D;
+  const Vec3 C{1e-3, 0.0, 2.6e-3};
+  const WallBody w = rotating_roller(D, C);
+  ASSERT_TRUE(w.rotating());
+  const double margin = 30e-6;
+  // Inside the bounding square (grown by the margin), near its corner: 0.73 mm from the surface.
+  const Vec3 corner{C.x + R - 10e-6, 0.0, C.z - R + 10e-6};
+  EXPECT_TRUE(corner.x <= w.bound_x_hi + margin && corner.z >= w.bound_z_lo - margin);
+  EXPECT_FALSE(w.may_reach(corner, margin));
+  // Within reach of the surface, at any polar angle: a candidate; just beyond the margin: not.
+  for (int k = 0; k < 64; ++k) {
+    const double th = 2.0 * std::numbers::pi * k / 64.0;
+    const Vec3 near{C.x + (R + 0.9 * margin) * std::cos(th), 0.0, C.z + (R + 0.9 * margin) * std::sin(th)};
+    EXPECT_TRUE(w.may_reach(near, margin)) << k;
+    const Vec3 far{C.x + (R + 1.1 * margin) * std::cos(th), 0.0, C.z + (R + 1.1 * margin) * std::sin(th)};
+    EXPECT_FALSE(w.may_reach(far, margin)) << k;
+    const Vec3 inside{C.x + 0.5 * R * std::cos(th), 0.0, C.z + 0.5 * R * std::sin(th)};
+    EXPECT_TRUE(w.may_reach(inside, margin)) << k;  // a centre inside (a deep overlap) must still be pushed out
+  }
+  // A disabled body is no candidate of anything.
+  WallBody off = w;
+  off.enabled = false;
+  EXPECT_FALSE(off.may_reach({C.x, 0.0, C.z - R}, margin));
+}
+
+// A body that does not turn: the exact distance to its polygon (a box: the box distance, with rounded corners).
+TEST(ExactCandidates, StillBoxAndPolygonUseTheirDistance) {
+  WallBody box;
+  box.shape = WallShape::Polygon;
+  box.vertices = box_polygon({-1e-3, -0.5e-3}, {1e-3, 0.5e-3});
+  box.centre0 = {2e-3, 0.0, -1e-3};
+  box.update_pose(0.0);
+  const double m = 20e-6;
+  EXPECT_TRUE(box.may_reach({2e-3, 0.0, -0.5e-3 + 0.9 * m}, m));        // above the top face
+  EXPECT_FALSE(box.may_reach({2e-3, 0.0, -0.5e-3 + 1.1 * m}, m));
+  EXPECT_TRUE(box.may_reach({2e-3, 0.0, -1e-3}, m));                    // inside
+  const double d = 0.8 * m / std::sqrt(2.0), e = 0.8 * m;               // off the corner (3e-3, -0.5e-3)
+  EXPECT_TRUE(box.may_reach({3e-3 + d, 0.0, -0.5e-3 + d}, m));
+  EXPECT_FALSE(box.may_reach({3e-3 + e, 0.0, -0.5e-3 + e}, m));         // in the grown box, beyond the corner
+  // A still (non-rotating) faceted roller: the polygon distance.
+  WallBody still;
+  still.shape = WallShape::RegularPolygon;
+  still.radius_m = 2.5e-3;
+  still.vertices = roller_polygon(5e-3, 125);
+  still.update_pose(0.0);
+  ASSERT_FALSE(still.rotating());
+  EXPECT_TRUE(still.may_reach({0.0, 0.0, -2.5e-3 - 0.9 * m}, m));
+  EXPECT_FALSE(still.may_reach({0.0, 0.0, -2.5e-3 - 1.1 * m}, m));
+  EXPECT_FALSE(still.may_reach({2.5e-3 - 10e-6, 0.0, -2.5e-3 + 10e-6}, m));  // the bounding-box corner
+  EXPECT_TRUE(still.may_reach({0.0, 0.0, 0.0}, m));                          // inside
+}
+
+// The candidate test never drops a body that has a contact: random centres around a rotating roller, a
+// box and a still roller; wherever wall_hits finds a contact within the reach, may_reach holds.
+TEST(ExactCandidates, NeverDropsABodyWithAContact) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<WallBody> bodies;
+  bodies.push_back(rotating_roller(5e-3, {0.0, 0.0, 0.0}));
+  WallBody box;
+  box.shape = WallShape::Polygon;
+  box.vertices = box_polygon({-2.5e-3, -1e-3}, {2.5e-3, 1e-3});
+  box.update_pose(0.0);
+  bodies.push_back(box);
+  WallBody still = rotating_roller(5e-3, {0.0, 0.0, 0.0});
+  still.motion.omega = 0.0;
+  still.update_pose(1e-3);
+  bodies.push_back(still);
+  for (const WallBody& w : bodies) {
+    long hits_seen = 0;
+    for (int k = 0; k < 100000; ++k) {
+      const double r = 10e-6 + 34e-6 * (0.5 + 0.5 * u(rng)), reach = 0.135e-6;
+      const double th = 3.2 * u(rng), rad = 2.5e-3 + 100e-6 * u(rng);
+      const Vec3 x{rad * std::cos(th) * (k % 2 ? 1.0 : 1.05), 0.0, rad * std::sin(th) * (k % 3 ? 1.0 : 0.45)};
+      WallHit h[4];
+      if (wall_hits(w, x, r, reach, h) > 0) {
+        ++hits_seen;
+        ASSERT_TRUE(w.may_reach(x, r + reach)) << w.name << " " << x.x << " " << x.z;
+      }
+    }
+    EXPECT_GT(hits_seen, 100);
+  }
+}
