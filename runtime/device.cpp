@@ -26,6 +26,9 @@ struct Device::Impl {
   std::vector<Slot> slots;
   std::size_t last = 0;
   std::mutex mutex;  // launches come from one host thread; the lock only guards misuse
+  std::vector<std::uint64_t> sort_keys;  // sort_pairs' buffers
+  std::vector<std::uint32_t> sort_values;
+  std::vector<std::array<std::uint32_t, 256>> sort_hist;
   void account(const char* label, double s) {
     std::lock_guard<std::mutex> lock(mutex);
     if (last < slots.size() && slots[last].label == label) {
@@ -77,6 +80,8 @@ std::vector<KernelTime> Device::kernel_times() const {
   return out;
 }
 
+void Device::account(const char* label, double seconds) { impl_->account(label, seconds); }
+
 void Device::reset_kernel_times() {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   impl_->slots.clear();
@@ -116,9 +121,13 @@ void Device::sort_pairs(std::span<std::uint64_t> keys, std::span<std::uint32_t> 
   constexpr int kRadix = 256;
   constexpr std::size_t kChunk = 1 << 15;
   const std::size_t chunks = (n + kChunk - 1) / kChunk;
-  std::vector<std::uint64_t> keys_tmp(n);
-  std::vector<std::uint32_t> values_tmp(n);
-  std::vector<std::array<std::uint32_t, kRadix>> hist(chunks);
+  // Kept buffers (no allocation per sort once they have grown).
+  std::vector<std::uint64_t>& keys_tmp = impl_->sort_keys;
+  std::vector<std::uint32_t>& values_tmp = impl_->sort_values;
+  std::vector<std::array<std::uint32_t, kRadix>>& hist = impl_->sort_hist;
+  if (keys_tmp.size() < n) keys_tmp.resize(n);
+  if (values_tmp.size() < n) values_tmp.resize(n);
+  if (hist.size() < chunks) hist.resize(chunks);
   std::uint64_t* ks = keys.data();
   std::uint32_t* vs = values.data();
   std::uint64_t* kd = keys_tmp.data();
@@ -130,8 +139,8 @@ void Device::sort_pairs(std::span<std::uint64_t> keys, std::span<std::uint32_t> 
       for (std::size_t i = c * kChunk, e = std::min(n, (c + 1) * kChunk); i < e; ++i) ++h[(ks[i] >> shift) & 0xff];
     }, 1);
     std::array<std::uint64_t, kRadix> total{};
-    for (const auto& h : hist)
-      for (int d = 0; d < kRadix; ++d) total[d] += h[d];
+    for (std::size_t c = 0; c < chunks; ++c)
+      for (int d = 0; d < kRadix; ++d) total[d] += hist[c][d];
     if (std::count(total.begin(), total.end(), std::uint64_t{0}) == kRadix - 1) continue;  // one digit only
     std::uint64_t base = 0;
     for (int d = 0; d < kRadix; ++d) {

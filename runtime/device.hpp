@@ -84,6 +84,8 @@ class Device {
   // Per-label wall time of every launch so far, in the order the labels were first seen (one steady_clock
   // reading before and after each launch; launches come from the one host thread that drives the device).
   std::vector<KernelTime> kernel_times() const;
+  // Adds host (serial) work to a label's time, as if it were a launch.
+  void account(const char* label, double seconds);
   void reset_kernel_times();
 
  private:

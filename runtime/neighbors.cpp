@@ -1,6 +1,7 @@
 #include "runtime/neighbors.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -37,8 +38,10 @@ void CellList::bin(Device& dev, std::span<const Vec3> x, std::span<const double>
   });
   const double r_mean = n ? b.r_sum / static_cast<double>(n) : 1.0;
   double cell = r_mean + 0.5 * extra_reach;
-  // Keep the dense cell arrays bounded (16 cells a particle): a sparse spreading domain gets larger cells.
-  const double max_cells = 16.0 * static_cast<double>(n) + 4096.0;
+  // Keep the dense cell arrays bounded: 16 cells a particle, but never fewer than 2^22 cells (16 MB of cell
+  // starts), so a sparse spreading domain (mostly empty: the bed ahead of the pile, the air above it) keeps its
+  // designed cells instead of cells 2-4x larger that make every search scan several times the volume.
+  const double max_cells = std::max(16.0 * static_cast<double>(n) + 4096.0, 4194304.0);
   for (int attempt = 0; attempt < 64; ++attempt) {
     double total = 1.0;
     for (int a = 0; a < 3; ++a) {
@@ -162,11 +165,13 @@ void CellList::build_pairs(Device& dev, std::span<const Vec3> x, std::span<const
   // block-local buffers, then the rows are copied into place after a scan of the counts.
   constexpr std::size_t kBlock = 256;
   const std::size_t blocks = (n + kBlock - 1) / kBlock;
-  std::vector<std::vector<std::uint32_t>> found(blocks);
+  std::vector<std::vector<std::uint32_t>>& found = found_;  // kept: each block's buffer keeps its capacity
+  if (found.size() < blocks) found.resize(blocks);
   out.row_start.assign(n + 1, 0);
   scratch_.assign(n, 0);
   dev.launch("pairs.search", blocks, [&](std::size_t blk) {
     std::vector<std::uint32_t>& buf = found[blk];
+    buf.clear();
     buf.reserve(kBlock * 8);
     for (std::size_t i = blk * kBlock, e = std::min(n, (blk + 1) * kBlock); i < e; ++i) {
       const std::size_t before = buf.size();
@@ -177,14 +182,14 @@ void CellList::build_pairs(Device& dev, std::span<const Vec3> x, std::span<const
   const std::uint64_t total = dev.exclusive_scan(scratch_, std::span(out.row_start).first(n));
   out.row_start[n] = static_cast<std::uint32_t>(total);
   out.other.resize(total);
-  // Reverse rows: a stable sort of (non-owner, owner id) keys. Rows and reverse rows are both in stable-id
-  // order, so the force sums do not depend on how the particles are indexed (reordering is invisible).
-  std::vector<std::uint64_t> rev_keys(total);
+  // Reverse rows: the pairs grouped by their non-owner (a counting sort), each group in the owner's stable-id
+  // order (an insertion sort: groups are short), the order a stable sort of (non-owner, owner id) keys gives.
+  // Rows and reverse rows are both in stable-id order, so the force sums do not depend on how the particles are
+  // indexed (reordering is invisible).
   out.rev_pair.resize(total);
   dev.launch("pairs.fill", blocks, [&](std::size_t blk) {
     const std::size_t first = blk * kBlock;
     std::copy(found[blk].begin(), found[blk].end(), out.other.begin() + out.row_start[first]);
-    std::vector<std::uint32_t>().swap(found[blk]);
   }, 1);
   dev.launch("pairs.sort_rows", n, [&](std::size_t i) {
     const std::uint32_t begin = out.row_start[i], k = out.row_start[i + 1];
@@ -194,26 +199,38 @@ void CellList::build_pairs(Device& dev, std::span<const Vec3> x, std::span<const
       for (; b > begin && id[out.other[b - 1]] > id[j]; --b) out.other[b] = out.other[b - 1];
       out.other[b] = j;
     }
-    for (std::uint32_t a = begin; a < k; ++a) {
-      rev_keys[a] = (std::uint64_t{out.other[a]} << 32) | (id[i] & 0xffffffffu);
-      out.rev_pair[a] = a;
-    }
   }, 64);
-  int bits = 32;
-  while (bits < 64 && (std::uint64_t{1} << (bits - 32)) < n) ++bits;
-  dev.sort_pairs(rev_keys, out.rev_pair, bits);
+  const auto t_rev = std::chrono::steady_clock::now();
   out.rev_start.assign(n + 1, 0);
-  // rev_start[j] = first sorted position with key >= j: fill from the run boundaries.
-  dev.launch("pairs.reverse_rows", total, [&](std::size_t k) {
-    const std::uint64_t key = rev_keys[k] >> 32;
-    const std::uint64_t prev = k == 0 ? std::uint64_t(-1) : rev_keys[k - 1] >> 32;
-    if (k == 0 || prev != key) {
-      const std::uint64_t from = k == 0 ? 0 : prev + 1;
-      for (std::uint64_t j = from; j <= key; ++j) out.rev_start[j] = static_cast<std::uint32_t>(k);
+  for (std::size_t k = 0; k < total; ++k) ++out.rev_start[out.other[k] + 1];
+  for (std::size_t j = 0; j < n; ++j) out.rev_start[j + 1] += out.rev_start[j];
+  std::vector<std::uint32_t>& cursor = scratch_;  // free again after the scan above
+  std::copy(out.rev_start.begin(), out.rev_start.begin() + static_cast<std::ptrdiff_t>(n), cursor.begin());
+  std::vector<std::uint32_t>& owner_id = rev_ids_;
+  owner_id.resize(total);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t idi = static_cast<std::uint32_t>(id[i]);  // ids are < 2^32 (System checks)
+    for (std::uint32_t k = out.row_start[i]; k < out.row_start[i + 1]; ++k) {
+      const std::uint32_t q = cursor[out.other[k]]++;
+      out.rev_pair[q] = k;
+      owner_id[q] = idi;
     }
-  }, 4096);
-  const std::uint64_t last = total ? (rev_keys[total - 1] >> 32) + 1 : 0;
-  for (std::uint64_t j = last; j <= n; ++j) out.rev_start[j] = static_cast<std::uint32_t>(total);
+  }
+  dev.account("pairs.reverse_count_scatter",
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t_rev).count());
+  dev.launch("pairs.reverse_rows", n, [&](std::size_t j) {
+    const std::uint32_t begin = out.rev_start[j], e = out.rev_start[j + 1];
+    for (std::uint32_t a = begin + 1; a < e; ++a) {  // by owner id
+      const std::uint32_t key = owner_id[a], pair = out.rev_pair[a];
+      std::uint32_t b = a;
+      for (; b > begin && owner_id[b - 1] > key; --b) {
+        owner_id[b] = owner_id[b - 1];
+        out.rev_pair[b] = out.rev_pair[b - 1];
+      }
+      owner_id[b] = key;
+      out.rev_pair[b] = pair;
+    }
+  }, 256);
 }
 
 }  // namespace spreadsim

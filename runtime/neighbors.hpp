@@ -61,6 +61,8 @@ class CellList {
   std::vector<std::uint32_t> order_;       // particle index at each sorted position
   std::vector<std::uint32_t> cell_start_;  // [cells + 1]: first sorted position with a key >= the cell
   std::vector<std::uint32_t> scratch_;
+  std::vector<std::vector<std::uint32_t>> found_;  // build_pairs: each block's rows (kept between rebuilds)
+  std::vector<std::uint32_t> rev_ids_;             // build_pairs: the owner id of each reverse-row slot
 };
 
 }  // namespace spreadsim

@@ -19,6 +19,8 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
+// tmp is a kept buffer: after the swap it holds v's old storage, reused by the next field of its type (no
+// fresh zero-filled temporary per field and rebuild).
 template <class T>
 void permute(std::vector<T>& v, const std::vector<std::uint32_t>& order, std::vector<T>& tmp, Device& dev) {
   tmp.resize(v.size());
@@ -390,9 +392,11 @@ void System::wall_forces_and_gather(bool second_kick) {
 void System::rebuild() {
   auto t0 = Clock::now();
   const std::size_t nw = walls_.size();
-  // 1. Remember the active pair histories by stable-id key.
-  std::vector<std::uint64_t> old_keys;
-  std::vector<std::uint32_t> old_index;
+  // 1. Remember the active pair histories by stable-id key (kept buffers: no allocation per rebuild).
+  std::vector<std::uint64_t>& old_keys = rb_.old_keys;
+  std::vector<std::uint32_t>& old_index = rb_.old_index;
+  old_keys.clear();
+  old_index.clear();
   {
     for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
       for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k)
@@ -402,8 +406,8 @@ void System::rebuild() {
         }
     dev_.sort_pairs(old_keys, old_index);
   }
-  std::vector<ContactHistory> old_hist;
-  old_hist.swap(pair_hist_);
+  std::vector<ContactHistory>& old_hist = rb_.old_hist;
+  old_hist.swap(pair_hist_);  // pair_hist_ takes the buffer of the rebuild before: assign() below reuses it
   timers_.history_merge += seconds_since(t0);
   t0 = Clock::now();
   remove_escaped_particles();
@@ -423,13 +427,12 @@ void System::rebuild() {
   // 4. Reorder into cell order every reorder_every rebuilds; everything keyed to particles follows.
   if (model_.reorder_every > 0 && rebuilds_ % static_cast<std::uint64_t>(model_.reorder_every) == 0) {
     const auto& order = cells_.order();
-    p_.for_each_field([&](const char*, auto& field) {
-      std::remove_reference_t<decltype(field)> tmp;
-      permute(field, order, tmp, dev_);
-    });
+    p_.for_each_field([&](const char*, auto& field) { permute(field, order, rb_.scratch_for(field), dev_); });
     if (nw) {
-      std::vector<ContactHistory> wh(n * nw);
-      std::vector<std::uint8_t> wa(n * nw);
+      std::vector<ContactHistory>& wh = rb_.wall_hist;
+      std::vector<std::uint8_t>& wa = rb_.wall_active;
+      wh.resize(n * nw);
+      wa.resize(n * nw);
       dev_.launch("reorder.wall_history", n, [&](std::size_t k) {
         for (std::size_t b = 0; b < nw; ++b) {
           wh[k * nw + b] = wall_hist_[order[k] * nw + b];
@@ -454,7 +457,8 @@ void System::rebuild() {
   pair_active_.assign(np, 0);
   if (!old_keys.empty()) {
     const std::uint64_t max_lo = old_keys.back() >> 32;
-    std::vector<std::uint32_t> start(max_lo + 2, 0);
+    std::vector<std::uint32_t>& start = rb_.start;
+    start.assign(max_lo + 2, 0);
     const std::size_t nk = old_keys.size();
     dev_.launch("rebuild.history_index", nk, [&](std::size_t q) {
       const std::uint64_t lo = old_keys[q] >> 32;

@@ -191,6 +191,22 @@ class System {
     Vec3 force;  // on the skin
   };
   std::vector<std::vector<SkinLoad>> skin_loads_;  // [chunks]: contact reactions for deformable bodies
+  // Buffers of the rebuild, kept from one rebuild to the next (their contents are rewritten every time).
+  struct RebuildScratch {
+    std::vector<std::uint64_t> old_keys;
+    std::vector<std::uint32_t> old_index, start;
+    std::vector<ContactHistory> old_hist, wall_hist;
+    std::vector<std::uint8_t> wall_active;
+    std::vector<Vec3> vec3;
+    std::vector<double> f64;
+    std::vector<std::uint32_t> u32;
+    std::vector<std::uint64_t> u64;
+    std::vector<Vec3>& scratch_for(const std::vector<Vec3>&) { return vec3; }
+    std::vector<double>& scratch_for(const std::vector<double>&) { return f64; }
+    std::vector<std::uint32_t>& scratch_for(const std::vector<std::uint32_t>&) { return u32; }
+    std::vector<std::uint64_t>& scratch_for(const std::vector<std::uint64_t>&) { return u64; }
+  };
+  RebuildScratch rb_;
   bool has_skin_ = false;
   bool record_loads_ = true;
   static constexpr std::size_t kWallChunk = 256;  // particles per chunk of the walls-and-gather pass
