@@ -28,14 +28,25 @@ int main(int argc, char** argv) {
   app.add_option("--make-checkpoint", make_checkpoint,
                  "run the scene until its spread stage starts, then --spread-steps more, and write a checkpoint");
   app.add_option("--spread-steps", spread_steps, "with --make-checkpoint: steps into the spread");
+  long max_make_steps = 0;
+  app.add_option("--max-steps", max_make_steps,
+                 "with --make-checkpoint: a step budget (0: none); the checkpoint is written where it ends");
+  int reorder_every = -1;
+  app.add_option("--reorder-every", reorder_every,
+                 "reorder into cell order every K rebuilds (0: never; default: the scene's numerics.reorder_every)");
   CLI11_PARSE(app, argc, argv);
 
   using Clock = std::chrono::steady_clock;
   if (!make_checkpoint.empty()) {
     Simulation sim(parse_scene_file(scene, sets), threads);
     const auto t0 = Clock::now();
-    while (!sim.done() && sim.stage() != Stage::Spread) sim.advance_steps(100);
-    sim.advance_steps(static_cast<std::uint64_t>(spread_steps));
+    auto budget_left = [&] {
+      return max_make_steps <= 0 || sim.system().steps_done() < static_cast<std::uint64_t>(max_make_steps);
+    };
+    while (!sim.done() && sim.stage() != Stage::Spread && budget_left()) sim.advance_steps(100);
+    if (sim.stage() == Stage::Spread)
+      for (long k = 0; k < spread_steps && budget_left() && !sim.done(); k += 100)
+        sim.advance_steps(static_cast<std::uint64_t>(std::min<long>(100, spread_steps - k)));
     const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
     sim.write_checkpoint(make_checkpoint);
     std::printf("checkpoint %s: stage %s, step %llu, t = %.6g s, %zu particles (%.1f s to make)\n",
@@ -48,6 +59,8 @@ int main(int argc, char** argv) {
                                         ? std::make_unique<Simulation>(parse_scene_file(scene, sets), threads)
                                         : Simulation::from_checkpoint(checkpoint, threads);
   const System& sys = sim->system();
+  // The System is the benchmark's own (non-const) object; Simulation only hands it out const.
+  if (reorder_every >= 0) const_cast<System&>(sys).set_reorder_every(reorder_every);
   const KernelTimers t0 = sys.timers();
   const std::uint64_t rebuilds0 = sys.rebuilds(), steps0 = sys.steps_done();
   sys.device().reset_kernel_times();
