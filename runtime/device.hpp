@@ -58,13 +58,16 @@ class Device {
   // Deterministic reduction: map(i) combined over fixed-size chunks in index order, then the chunk results
   // in chunk order. The association never depends on the thread count, so floating-point sums are bitwise
   // reproducible.
+  // `chunk` changes the association: keep the default for floating-point sums (their bits depend on it); an
+  // exact combine (max, min, integer sums) may take finer chunks for balance.
   template <class T, class Map, class Combine>
-  T reduce(const char* label, std::size_t n, T identity, Map&& map, Combine&& combine) {
-    const std::size_t chunks = (n + kReduceChunk - 1) / kReduceChunk;
+  T reduce(const char* label, std::size_t n, T identity, Map&& map, Combine&& combine,
+           std::size_t chunk = kReduceChunk) {
+    const std::size_t chunks = (n + chunk - 1) / chunk;
     std::vector<T> partial(chunks, identity);
     launch(label, chunks, [&](std::size_t c) {
       T acc = identity;
-      const std::size_t b = c * kReduceChunk, e = std::min(n, b + kReduceChunk);
+      const std::size_t b = c * chunk, e = std::min(n, b + chunk);
       for (std::size_t i = b; i < e; ++i) acc = combine(acc, map(i));
       partial[c] = acc;
     }, 1);

@@ -133,7 +133,7 @@ void System::step() {
     if (box.periodic[2]) x.z = wrap_periodic(x.z, box.lo.z, box.length.z);
     const Vec3 d = x - x_at_rebuild_[i];
     return norm2(Vec3{box.min_image(d.x, 0), box.min_image(d.y, 1), box.min_image(d.z, 2)});
-  }, [](double a, double b) { return std::max(a, b); });
+  }, [](double a, double b) { return std::max(a, b); }, 512);  // a max is exact: fine chunks, for the balance
   if (const std::uint64_t bad = nan_id.load(); bad != UINT64_MAX) {
     std::ostringstream os;
     os << "step " << steps_ + 1 << ", t = " << time_ + dt << " s: particle id " << bad
