@@ -6,6 +6,7 @@
 #include <numeric>
 #include <cstring>
 #include <random>
+#include <string>
 
 #include "runtime/device.hpp"
 
@@ -80,4 +81,41 @@ TEST(Device, LaunchVisitsEveryIndexOnce) {
   dev.launch("visit", hits.size(), [&](std::size_t i) { hits[i] += 1; }, 7);
   EXPECT_TRUE(std::all_of(hits.begin(), hits.end(), [](int h) { return h == 1; }));
   EXPECT_THROW(Device(100000), std::invalid_argument);
+}
+
+// Launches keep their labels: time and count per label, also for the serial path (one thread, small n), the
+// reductions and the scan's own labels; equal texts at different addresses are one label.
+TEST(Device, KernelTimesKeepTheirLabels) {
+  for (int threads : {1, 2}) {
+    spreadsim::Device dev(threads);
+    std::vector<double> v(10000, 1.0);
+    for (int k = 0; k < 3; ++k) dev.launch("test.scale", v.size(), [&](std::size_t i) { v[i] *= 2.0; });
+    dev.launch("test.small", 5, [&](std::size_t i) { v[i] += 1.0; });
+    const std::string same_text = "test.scale";
+    dev.launch(same_text.c_str(), v.size(), [&](std::size_t i) { v[i] *= 0.5; });
+    (void)dev.reduce("test.sum", v.size(), 0.0, [&](std::size_t i) { return v[i]; },
+                     [](double a, double b) { return a + b; });
+    std::vector<std::uint32_t> in(100, 1), out(100);
+    dev.exclusive_scan(in, out);
+    dev.account("test.host", 0.25);
+    const auto t = dev.kernel_times();
+    auto find = [&](const char* label) -> const spreadsim::KernelTime* {
+      for (const auto& k : t)
+        if (k.label == label) return &k;
+      return nullptr;
+    };
+    ASSERT_NE(find("test.scale"), nullptr);
+    EXPECT_EQ(find("test.scale")->launches, 4u);
+    EXPECT_GE(find("test.scale")->seconds, 0.0);
+    ASSERT_NE(find("test.small"), nullptr);
+    EXPECT_EQ(find("test.small")->launches, 1u);
+    ASSERT_NE(find("test.sum"), nullptr);
+    ASSERT_NE(find("scan.sum"), nullptr);
+    ASSERT_NE(find("scan.fill"), nullptr);
+    ASSERT_NE(find("test.host"), nullptr);
+    EXPECT_DOUBLE_EQ(find("test.host")->seconds, 0.25);
+    EXPECT_EQ(t.front().label, "test.scale");  // in the order first seen
+    dev.reset_kernel_times();
+    EXPECT_TRUE(dev.kernel_times().empty());
+  }
 }

@@ -11,6 +11,7 @@
 
 #include "kernels/walls/builders.hpp"
 #include "kernels/walls/prism.hpp"
+#include "runtime/system.hpp"
 #include "runtime/walls.hpp"
 
 using namespace spreadsim;
@@ -198,4 +199,63 @@ TEST(ExactCandidates, NeverDropsABodyWithAContact) {
     }
     EXPECT_GT(hits_seen, 100);
   }
+}
+
+// Loads summed only on the steps that record them: the same loads on those steps, bit for bit, and the same
+// state (the loads are outputs only). Particles resting on a box substrate and pressed on by a turning roller,
+// with adhesion, friction and rolling friction.
+TEST(RecordLoads, SampledStepsGiveTheSameLoadsAndTheStateIsUnchanged) {
+  ContactParams prm = make_contact_params(0.34, 0.342, 0.4, 0.8, 0.07, 0.64e-3, 40e-20, 0.135e-6, true);
+  SystemModel model;
+  model.dt_s = 2e-7;
+  model.gravity = {0.0, 0.0, -9.81};
+  model.pair_params = single_material_table(prm);
+  model.features = {true, true, true};
+  model.adhesion_reach_m = 0.135e-6;
+  model.skin_m = 2e-6;
+  model.box.periodic = {false, true, false};
+  model.box.length = {0.0, 0.4e-3, 0.0};
+  const double r = 15e-6, D = 2e-3;
+  WallBody sub;
+  sub.name = "substrate";
+  sub.shape = WallShape::Polygon;
+  sub.vertices = box_polygon({-1e-3, -0.2e-3}, {1e-3, 0.0});
+  sub.params = {prm};
+  sub.adhesive = true;
+  WallBody roll = rotating_roller(D, {0.0, 0.0, 2 * r + 0.5 * D - 2e-6});
+  roll.params = {prm};
+  roll.adhesive = true;
+  roll.motion_start_s = 0.0;
+  ParticleStore p;
+  std::uint64_t id = 1;
+  for (int ix = -6; ix <= 6; ++ix)
+    for (int iy = 0; iy < 8; ++iy) {
+      ParticleInit q;
+      q.id = id++;
+      q.radius = r * (0.9 + 0.02 * ((ix + iy) % 5));
+      q.density = 4430.0;
+      q.position = {ix * 2.05 * r, (iy + 0.5) * 0.05e-3, q.radius - 0.05e-6};
+      add_particle(p, q);
+    }
+  Device dev(2);
+  System a(dev, model, p, {sub, roll}), b(dev, model, p, {sub, roll});
+  int compared = 0;
+  for (int k = 1; k <= 300; ++k) {
+    const bool sampled = k % 7 == 0;
+    b.set_record_loads(sampled);
+    a.step();
+    b.step();
+    if (sampled) {
+      for (std::size_t w = 0; w < 2; ++w) {
+        const WallLoad& la = a.wall_loads()[w];
+        const WallLoad& lb = b.wall_loads()[w];
+        ASSERT_TRUE(same_bits(la.force.x, lb.force.x) && same_bits(la.force.z, lb.force.z) &&
+                    same_bits(la.torque.y, lb.torque.y))
+            << "step " << k << " body " << w;
+      }
+      compared += norm(a.wall_loads()[1].force) > 0.0;
+    }
+  }
+  EXPECT_GT(compared, 10);  // the roller was loaded
+  EXPECT_EQ(a.state_hash(), b.state_hash());
 }
