@@ -35,7 +35,7 @@ struct PairList {
   std::vector<std::uint32_t> row_start;  // [N + 1]: pairs owned by i are row_start[i] .. row_start[i+1]
   std::vector<std::uint32_t> other;      // [pairs]: the non-owner j of each pair
   std::vector<std::uint32_t> rev_start;  // [N + 1]: rev_pair[rev_start[j] ..] are the pairs where j is non-owner
-  std::vector<std::uint32_t> rev_pair;   // [pairs]: pair indices, increasing within each j
+  std::vector<std::uint32_t> rev_pair;   // [pairs]: pair indices, in the owner's stable-id order within each j
   std::size_t pairs() const { return other.size(); }
 };
 
