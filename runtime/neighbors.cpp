@@ -38,10 +38,10 @@ void CellList::bin(Device& dev, std::span<const Vec3> x, std::span<const double>
   });
   const double r_mean = n ? b.r_sum / static_cast<double>(n) : 1.0;
   double cell = r_mean + 0.5 * extra_reach;
-  // Keep the dense cell arrays bounded: 16 cells a particle, but never fewer than 2^22 cells (16 MB of cell
-  // starts), so a sparse spreading domain (mostly empty: the bed ahead of the pile, the air above it) keeps its
-  // designed cells instead of cells 2-4x larger that make every search scan several times the volume.
-  const double max_cells = std::max(16.0 * static_cast<double>(n) + 4096.0, 4194304.0);
+  // Keep the dense cell arrays bounded (16 cells a particle): a sparse spreading domain gets larger cells.
+  // (Measured, benchmarks/README.md: keeping the designed cells in roller_small's late spread, 1.95x smaller,
+  // does not make the search faster: it is not bound by the candidates it scans.)
+  const double max_cells = 16.0 * static_cast<double>(n) + 4096.0;
   for (int attempt = 0; attempt < 64; ++attempt) {
     double total = 1.0;
     for (int a = 0; a < 3; ++a) {
