@@ -6,6 +6,9 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
+#include <cstring>
+#include <mutex>
 #include <stdexcept>
 
 namespace spreadsim {
@@ -13,6 +16,36 @@ namespace spreadsim {
 struct Device::Impl {
   explicit Impl(int threads) : arena(threads) {}
   tbb::task_arena arena;
+  // Per-label wall time. Labels are string literals: the lookup compares pointers first (one hit in the
+  // common case), then the text (the same literal may have several addresses across translation units).
+  struct Slot {
+    const char* label;
+    double seconds;
+    std::uint64_t launches;
+  };
+  std::vector<Slot> slots;
+  std::size_t last = 0;
+  std::mutex mutex;  // launches come from one host thread; the lock only guards misuse
+  std::vector<std::uint64_t> sort_keys;  // sort_pairs' buffers
+  std::vector<std::uint32_t> sort_values;
+  std::vector<std::array<std::uint32_t, 256>> sort_hist;
+  void account(const char* label, double s) {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (last < slots.size() && slots[last].label == label) {
+      slots[last].seconds += s;
+      ++slots[last].launches;
+      return;
+    }
+    for (std::size_t k = 0; k < slots.size(); ++k)
+      if (slots[k].label == label || std::strcmp(slots[k].label, label) == 0) {
+        slots[k].seconds += s;
+        ++slots[k].launches;
+        last = k;
+        return;
+      }
+    slots.push_back({label, s, 1});
+    last = slots.size() - 1;
+  }
 };
 
 Device::Device(int threads) {
@@ -24,16 +57,35 @@ Device::Device(int threads) {
 
 Device::~Device() = default;
 
-void Device::launch_blocks_impl(const char* /*label*/, std::size_t n, std::size_t grain, BlockFn fn) {
+void Device::launch_blocks_impl(const char* label, std::size_t n, std::size_t grain, BlockFn fn) {
   if (n == 0) return;
+  const auto t0 = std::chrono::steady_clock::now();
   if (threads_ == 1 || n <= grain) {
     fn(0, n);
-    return;
+  } else {
+    impl_->arena.execute([&] {
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, std::max<std::size_t>(grain, 1)),
+                        [&](const tbb::blocked_range<std::size_t>& r) { fn(r.begin(), r.end()); });
+    });
   }
-  impl_->arena.execute([&] {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, std::max<std::size_t>(grain, 1)),
-                      [&](const tbb::blocked_range<std::size_t>& r) { fn(r.begin(), r.end()); });
-  });
+  impl_->account(label ? label : "(unlabelled)",
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+}
+
+std::vector<KernelTime> Device::kernel_times() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  std::vector<KernelTime> out;
+  out.reserve(impl_->slots.size());
+  for (const auto& s : impl_->slots) out.push_back({s.label, s.seconds, s.launches});
+  return out;
+}
+
+void Device::account(const char* label, double seconds) { impl_->account(label, seconds); }
+
+void Device::reset_kernel_times() {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  impl_->slots.clear();
+  impl_->last = 0;
 }
 
 std::uint64_t Device::exclusive_scan(std::span<const std::uint32_t> in, std::span<std::uint32_t> out) {
@@ -69,9 +121,13 @@ void Device::sort_pairs(std::span<std::uint64_t> keys, std::span<std::uint32_t> 
   constexpr int kRadix = 256;
   constexpr std::size_t kChunk = 1 << 15;
   const std::size_t chunks = (n + kChunk - 1) / kChunk;
-  std::vector<std::uint64_t> keys_tmp(n);
-  std::vector<std::uint32_t> values_tmp(n);
-  std::vector<std::array<std::uint32_t, kRadix>> hist(chunks);
+  // Kept buffers (no allocation per sort once they have grown).
+  std::vector<std::uint64_t>& keys_tmp = impl_->sort_keys;
+  std::vector<std::uint32_t>& values_tmp = impl_->sort_values;
+  std::vector<std::array<std::uint32_t, kRadix>>& hist = impl_->sort_hist;
+  if (keys_tmp.size() < n) keys_tmp.resize(n);
+  if (values_tmp.size() < n) values_tmp.resize(n);
+  if (hist.size() < chunks) hist.resize(chunks);
   std::uint64_t* ks = keys.data();
   std::uint32_t* vs = values.data();
   std::uint64_t* kd = keys_tmp.data();
@@ -83,8 +139,8 @@ void Device::sort_pairs(std::span<std::uint64_t> keys, std::span<std::uint32_t> 
       for (std::size_t i = c * kChunk, e = std::min(n, (c + 1) * kChunk); i < e; ++i) ++h[(ks[i] >> shift) & 0xff];
     }, 1);
     std::array<std::uint64_t, kRadix> total{};
-    for (const auto& h : hist)
-      for (int d = 0; d < kRadix; ++d) total[d] += h[d];
+    for (std::size_t c = 0; c < chunks; ++c)
+      for (int d = 0; d < kRadix; ++d) total[d] += hist[c][d];
     if (std::count(total.begin(), total.end(), std::uint64_t{0}) == kRadix - 1) continue;  // one digit only
     std::uint64_t base = 0;
     for (int d = 0; d < kRadix; ++d) {

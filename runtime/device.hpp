@@ -6,9 +6,18 @@
 #include <cstdint>
 #include <memory>
 #include <span>
+#include <string>
 #include <vector>
 
 namespace spreadsim {
+
+// Wall time of the launches that carried one label (launch, launch_blocks, reduce, and the scan and sort
+// primitives' own labels), accumulated since the device was made or reset_kernel_times().
+struct KernelTime {
+  std::string label;
+  double seconds = 0.0;
+  std::uint64_t launches = 0;
+};
 
 // A non-owning reference to a callable taking (begin, end): one indirect call per block, not per index.
 class BlockFn {
@@ -49,13 +58,16 @@ class Device {
   // Deterministic reduction: map(i) combined over fixed-size chunks in index order, then the chunk results
   // in chunk order. The association never depends on the thread count, so floating-point sums are bitwise
   // reproducible.
+  // `chunk` changes the association: keep the default for floating-point sums (their bits depend on it); an
+  // exact combine (max, min, integer sums) may take finer chunks for balance.
   template <class T, class Map, class Combine>
-  T reduce(const char* label, std::size_t n, T identity, Map&& map, Combine&& combine) {
-    const std::size_t chunks = (n + kReduceChunk - 1) / kReduceChunk;
+  T reduce(const char* label, std::size_t n, T identity, Map&& map, Combine&& combine,
+           std::size_t chunk = kReduceChunk) {
+    const std::size_t chunks = (n + chunk - 1) / chunk;
     std::vector<T> partial(chunks, identity);
     launch(label, chunks, [&](std::size_t c) {
       T acc = identity;
-      const std::size_t b = c * kReduceChunk, e = std::min(n, b + kReduceChunk);
+      const std::size_t b = c * chunk, e = std::min(n, b + chunk);
       for (std::size_t i = b; i < e; ++i) acc = combine(acc, map(i));
       partial[c] = acc;
     }, 1);
@@ -71,6 +83,13 @@ class Device {
   void sort_pairs(std::span<std::uint64_t> keys, std::span<std::uint32_t> values, int key_bits = 64);
 
   static constexpr std::size_t kReduceChunk = 2048;
+
+  // Per-label wall time of every launch so far, in the order the labels were first seen (one steady_clock
+  // reading before and after each launch; launches come from the one host thread that drives the device).
+  std::vector<KernelTime> kernel_times() const;
+  // Adds host (serial) work to a label's time, as if it were a launch.
+  void account(const char* label, double seconds);
+  void reset_kernel_times();
 
  private:
   void launch_blocks_impl(const char* label, std::size_t n, std::size_t grain, BlockFn fn);

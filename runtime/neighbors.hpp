@@ -35,7 +35,7 @@ struct PairList {
   std::vector<std::uint32_t> row_start;  // [N + 1]: pairs owned by i are row_start[i] .. row_start[i+1]
   std::vector<std::uint32_t> other;      // [pairs]: the non-owner j of each pair
   std::vector<std::uint32_t> rev_start;  // [N + 1]: rev_pair[rev_start[j] ..] are the pairs where j is non-owner
-  std::vector<std::uint32_t> rev_pair;   // [pairs]: pair indices, increasing within each j
+  std::vector<std::uint32_t> rev_pair;   // [pairs]: pair indices, in the owner's stable-id order within each j
   std::size_t pairs() const { return other.size(); }
 };
 
@@ -61,6 +61,8 @@ class CellList {
   std::vector<std::uint32_t> order_;       // particle index at each sorted position
   std::vector<std::uint32_t> cell_start_;  // [cells + 1]: first sorted position with a key >= the cell
   std::vector<std::uint32_t> scratch_;
+  std::vector<std::vector<std::uint32_t>> found_;  // build_pairs: each block's rows (kept between rebuilds)
+  std::vector<std::uint32_t> rev_ids_;             // build_pairs: the owner id of each reverse-row slot
 };
 
 }  // namespace spreadsim

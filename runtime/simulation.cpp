@@ -462,6 +462,9 @@ void Simulation::Impl::sample() {
 }
 
 void Simulation::Impl::step_once() {
+  // The tool loads are summed only on the steps whose loads sample() takes: the time after the step is the
+  // time the step will compute (time + dt, the same addition), tested as sample() tests it.
+  sys->set_record_loads(sys->time_s() + sys->model().dt_s + 1e-15 >= next_sample_s);
   sys->step();
   sample();
   // The pile must still exist when the tool's contact line passes the end of the quality window.
@@ -715,6 +718,8 @@ void Simulation::write_result(const std::string& dir) const {
   put("time_pair_forces_s", kt.pair_forces);
   put("time_walls_gather_s", kt.wall_forces_gather);
   put("time_fem_s", kt.fem);
+  // Per-kernel wall time by launch label (the device's own accounting: every parallel region of the run).
+  for (const KernelTime& k : m.device.kernel_times()) put(("time_kernel_" + k.label + "_s").c_str(), k.seconds);
 
   H5File f = H5File::create(dir + "/result.h5");
   f.create_group("/summary");

@@ -19,6 +19,8 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
+// tmp is a kept buffer: after the swap it holds v's old storage, reused by the next field of its type (no
+// fresh zero-filled temporary per field and rebuild).
 template <class T>
 void permute(std::vector<T>& v, const std::vector<std::uint32_t>& order, std::vector<T>& tmp, Device& dev) {
   tmp.resize(v.size());
@@ -128,7 +130,7 @@ void System::step() {
     if (box.periodic[2]) x.z = wrap_periodic(x.z, box.lo.z, box.length.z);
     const Vec3 d = x - x_at_rebuild_[i];
     return norm2(Vec3{box.min_image(d.x, 0), box.min_image(d.y, 1), box.min_image(d.z, 2)});
-  }, [](double a, double b) { return std::max(a, b); });
+  }, [](double a, double b) { return std::max(a, b); }, 512);  // a max is exact: fine chunks, for the balance
   if (const std::uint64_t bad = nan_id.load(); bad != UINT64_MAX) {
     std::ostringstream os;
     os << "step " << steps_ + 1 << ", t = " << time_ + dt << " s: particle id " << bad
@@ -346,9 +348,15 @@ void System::wall_forces_and_gather(bool second_kick) {
   const double dt = model_.dt_s, half = 0.5 * dt;
   const Vec3 g = model_.gravity;
   const double reach = kA ? model_.adhesion_reach_m : 0.0;
-  const std::size_t chunk = Device::kReduceChunk;
+  // Fixed chunks (the loads are exact integer sums, so the chunking changes nothing but the balance): small
+  // enough that a few thousand particles still give every thread several.
+  const std::size_t chunk = kWallChunk;
   const std::size_t chunks = (n + chunk - 1) / chunk;
-  chunk_loads_.assign(chunks * nw, FixedLoad{});
+  const bool loads_on = record_loads_;
+  if (loads_on)
+    chunk_loads_.assign(chunks * nw, FixedLoad{});
+  else
+    chunk_loads_.resize(chunks * nw);
   if (has_skin_) {
     skin_loads_.resize(chunks);
     for (auto& l : skin_loads_) l.clear();
@@ -388,8 +396,10 @@ void System::wall_forces_and_gather(bool second_kick) {
           const Vec3 on_particle = f.contact + f.adhesion;
           F += on_particle;
           T += cross(kin.lever_i, f.tangential) + f.rolling_moment;
-          loads[b].force.add(-on_particle);
-          loads[b].torque.add(-cross(hit[h].point - body.centre, on_particle));
+          if (loads_on) {
+            loads[b].force.add(-on_particle);
+            loads[b].torque.add(-cross(hit[h].point - body.centre, on_particle));
+          }
           if (body.shape == WallShape::Deformable)  // the reaction goes to the skin's nodes (physics.md 9)
             skin_loads_[c].push_back(
                 {p_.id[i], static_cast<std::uint32_t>(b), hit[h].segment, hit[h].xi, -on_particle});
@@ -422,7 +432,7 @@ void System::wall_forces_and_gather(bool second_kick) {
       if (w.shape == WallShape::Deformable) w.skin->clear_external();
     for (const SkinLoad& l : all) walls_[l.body].skin->add_surface_load(l.segment, l.xi, {l.force.x, l.force.z});
   }
-  for (std::size_t b = 0; b < nw; ++b) {
+  for (std::size_t b = 0; b < nw && loads_on; ++b) {
     FixedLoad sum{};
     for (std::size_t c = 0; c < chunks; ++c) {
       sum.force.add(chunk_loads_[c * nw + b].force);
@@ -443,9 +453,11 @@ void System::wall_forces_and_gather(bool second_kick) {
 void System::rebuild() {
   auto t0 = Clock::now();
   const std::size_t nw = walls_.size();
-  // 1. Remember the active pair histories by stable-id key.
-  std::vector<std::uint64_t> old_keys;
-  std::vector<std::uint32_t> old_index;
+  // 1. Remember the active pair histories by stable-id key (kept buffers: no allocation per rebuild).
+  std::vector<std::uint64_t>& old_keys = rb_.old_keys;
+  std::vector<std::uint32_t>& old_index = rb_.old_index;
+  old_keys.clear();
+  old_index.clear();
   {
     for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
       for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k)
@@ -455,8 +467,8 @@ void System::rebuild() {
         }
     dev_.sort_pairs(old_keys, old_index);
   }
-  std::vector<ContactHistory> old_hist;
-  old_hist.swap(pair_hist_);
+  std::vector<ContactHistory>& old_hist = rb_.old_hist;
+  old_hist.swap(pair_hist_);  // pair_hist_ takes the buffer of the rebuild before: assign() below reuses it
   timers_.history_merge += seconds_since(t0);
   t0 = Clock::now();
   remove_escaped_particles();
@@ -476,13 +488,12 @@ void System::rebuild() {
   // 4. Reorder into cell order every reorder_every rebuilds; everything keyed to particles follows.
   if (model_.reorder_every > 0 && rebuilds_ % static_cast<std::uint64_t>(model_.reorder_every) == 0) {
     const auto& order = cells_.order();
-    p_.for_each_field([&](const char*, auto& field) {
-      std::remove_reference_t<decltype(field)> tmp;
-      permute(field, order, tmp, dev_);
-    });
+    p_.for_each_field([&](const char*, auto& field) { permute(field, order, rb_.scratch_for(field), dev_); });
     if (nw) {
-      std::vector<ContactHistory> wh(n * nw);
-      std::vector<std::uint8_t> wa(n * nw);
+      std::vector<ContactHistory>& wh = rb_.wall_hist;
+      std::vector<std::uint8_t>& wa = rb_.wall_active;
+      wh.resize(n * nw);
+      wa.resize(n * nw);
       dev_.launch("reorder.wall_history", n, [&](std::size_t k) {
         for (std::size_t b = 0; b < nw; ++b) {
           wh[k * nw + b] = wall_hist_[order[k] * nw + b];
@@ -507,7 +518,8 @@ void System::rebuild() {
   pair_active_.assign(np, 0);
   if (!old_keys.empty()) {
     const std::uint64_t max_lo = old_keys.back() >> 32;
-    std::vector<std::uint32_t> start(max_lo + 2, 0);
+    std::vector<std::uint32_t>& start = rb_.start;
+    start.assign(max_lo + 2, 0);
     const std::size_t nk = old_keys.size();
     dev_.launch("rebuild.history_index", nk, [&](std::size_t q) {
       const std::uint64_t lo = old_keys[q] >> 32;
@@ -548,7 +560,8 @@ void System::rebuild() {
   timers_.history_merge += seconds_since(t0);
 }
 
-// Wall candidates: the bodies whose box, grown by the particle's reach and two skins, holds the particle. Valid
+// Wall candidates: the bodies whose surface (WallBody::may_reach: the exact distance for a body that does not
+// turn, the circle holding a turning one) comes within the particle's reach and two skins. Valid
 // while a particle has moved less than a skin from where it was then (half a skin since the pair-list rebuild,
 // on either side) and the body less than half a skin: 1.5 skins of relative motion.
 void System::refresh_wall_candidates() {
@@ -561,10 +574,7 @@ void System::refresh_wall_candidates() {
     const double margin = p_.radius[i] + reach;
     std::uint32_t mask = 0, prev = 0;
     for (std::size_t b = 0; b < nw; ++b) {
-      const WallBody& w = walls_[b];
-      if (w.enabled && x.x >= w.bound_x_lo - margin && x.x <= w.bound_x_hi + margin &&
-          x.z >= w.bound_z_lo - margin && x.z <= w.bound_z_hi + margin)
-        mask |= 1u << b;
+      if (walls_[b].may_reach(x, margin)) mask |= 1u << b;
       if (wall_active_[i * nw + b]) prev |= 1u << b;
     }
     wall_mask_[i] = mask;

@@ -130,8 +130,13 @@ class System {
   ParticleStore& mutable_particles() { return p_; }  // callers must call invalidate_neighbors() after moving
   const std::vector<WallBody>& walls() const { return walls_; }
   std::vector<WallBody>& mutable_walls() { return walls_; }
+  // The loads of the last step run with record_loads on (the default; the runner switches it on only for the
+  // steps whose loads it samples: the exact fixed-point sums are then skipped on the others).
   const std::vector<WallLoad>& wall_loads() const { return wall_loads_; }
+  void set_record_loads(bool on) { record_loads_ = on; }
+  bool record_loads() const { return record_loads_; }
   const KernelTimers& timers() const { return timers_; }
+  Device& device() const { return dev_; }  // its per-label launch times (kernel_times)
   std::uint64_t rebuilds() const { return rebuilds_; }
   std::size_t pair_count() const { return pairs_.pairs(); }
   std::size_t contact_count() const;  // overlapping particle pairs
@@ -215,7 +220,25 @@ class System {
     Vec3 force;  // on the skin
   };
   std::vector<std::vector<SkinLoad>> skin_loads_;  // [chunks]: contact reactions for deformable bodies
+  // Buffers of the rebuild, kept from one rebuild to the next (their contents are rewritten every time).
+  struct RebuildScratch {
+    std::vector<std::uint64_t> old_keys;
+    std::vector<std::uint32_t> old_index, start;
+    std::vector<ContactHistory> old_hist, wall_hist;
+    std::vector<std::uint8_t> wall_active;
+    std::vector<Vec3> vec3;
+    std::vector<double> f64;
+    std::vector<std::uint32_t> u32;
+    std::vector<std::uint64_t> u64;
+    std::vector<Vec3>& scratch_for(const std::vector<Vec3>&) { return vec3; }
+    std::vector<double>& scratch_for(const std::vector<double>&) { return f64; }
+    std::vector<std::uint32_t>& scratch_for(const std::vector<std::uint32_t>&) { return u32; }
+    std::vector<std::uint64_t>& scratch_for(const std::vector<std::uint64_t>&) { return u64; }
+  };
+  RebuildScratch rb_;
   bool has_skin_ = false;
+  bool record_loads_ = true;
+  static constexpr std::size_t kWallChunk = 256;  // particles per chunk of the walls-and-gather pass
   double time_ = 0.0;
   std::uint64_t steps_ = 0, rebuilds_ = 0;
   RemovalTally removed_;
