@@ -17,6 +17,16 @@ double normal_cdf(double z) { return 0.5 * std::erfc(-z / std::sqrt(2.0)); }
 
 [[noreturn]] void invalid(const std::string& what) { throw std::invalid_argument("powder: " + what); }
 
+// The largest radius; every radius must be finite and > 0.
+double largest_radius(std::span<const double> radii, const char* who) {
+  double r_max = 0.0;
+  for (double r : radii) {
+    if (!std::isfinite(r) || r <= 0.0) invalid(std::string(who) + ": radii must be finite and > 0");
+    r_max = std::max(r_max, r);
+  }
+  return r_max;
+}
+
 void check_bounds(double radius_min_m, double radius_max_m) {
   if (!std::isfinite(radius_min_m) || !std::isfinite(radius_max_m)) invalid("radius bounds must be finite");
   if (radius_min_m <= 0.0) invalid("radius_min must be > 0, got " + std::to_string(radius_min_m));
@@ -234,11 +244,7 @@ std::vector<Vec3> allocate_on_grid(std::uint64_t seed, std::span<const double> r
   if (!std::isfinite(clearance_fraction) || clearance_fraction <= 0.0)
     invalid("allocate_on_grid: clearance_fraction must be > 0");
   if (radii.empty()) return {};
-  double r_max = 0.0;
-  for (double r : radii) {
-    if (!std::isfinite(r) || r <= 0.0) invalid("allocate_on_grid: radii must be finite and > 0");
-    r_max = std::max(r_max, r);
-  }
+  const double r_max = largest_radius(radii, "allocate_on_grid");
   const double d_max = 2.0 * r_max;
   const double h = d_max * (1.0 + clearance_fraction);
   const double margin = 0.25 * (h - d_max);
@@ -306,11 +312,7 @@ std::vector<Vec3> allocate_random_sequential(std::uint64_t seed, std::span<const
   if (!(clearance_fraction >= 0.0) || max_attempts < 1)
     invalid("allocate_random_sequential: clearance must be >= 0 and attempts >= 1");
   if (radii.empty()) return {};
-  double r_max = 0.0;
-  for (double r : radii) {
-    if (!std::isfinite(r) || r <= 0.0) invalid("allocate_random_sequential: radii must be finite and > 0");
-    r_max = std::max(r_max, r);
-  }
+  const double r_max = largest_radius(radii, "allocate_random_sequential");
   const Vec3 extent = box_max - box_min;
   const double y_inset = periodic_y ? 0.0 : r_max;
   if (!(extent.x > 2.0 * r_max && extent.y > 2.0 * y_inset && extent.z > 2.0 * r_max))

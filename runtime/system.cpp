@@ -270,28 +270,34 @@ void System::pair_forces() {
   if (const std::uint64_t bad = overlap_id.load(); bad != UINT64_MAX) throw_interpenetration(bad);
 }
 
+template <class F>
+void System::for_each_listed_pair(F&& f) const {
+  for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
+    for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
+      const std::uint32_t j = pairs_.other[k];
+      Vec3 d = p_.position[j] - p_.position[i];
+      d = {model_.box.min_image(d.x, 0), model_.box.min_image(d.y, 1), model_.box.min_image(d.z, 2)};
+      f(i, static_cast<std::size_t>(j), d, norm(d));
+    }
+}
+
 // The guard's message says what happened: the deepest contact of the particle, how fast it closed, and whether
 // that was a slow squeeze by a body (a jam the contact stiffness cannot hold) or a fast, unphysical approach.
 void System::throw_interpenetration(std::uint64_t id) const {
   double worst = -1.0, v_n = 0.0;
   std::uint64_t other_id = 0;
   double r_small = 0.0;
-  for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
-    for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
-      const std::uint32_t j = pairs_.other[k];
-      if (p_.id[i] != id && p_.id[j] != id) continue;
-      Vec3 d = p_.position[j] - p_.position[i];
-      d = {model_.box.min_image(d.x, 0), model_.box.min_image(d.y, 1), model_.box.min_image(d.z, 2)};
-      const double dist = norm(d);
-      const double rs = std::min(p_.radius[i], p_.radius[j]);
-      const double f = (p_.radius[i] + p_.radius[j] - dist) / rs;
-      if (f > worst) {
-        worst = f;
-        other_id = p_.id[i] == id ? p_.id[j] : p_.id[i];
-        r_small = rs;
-        v_n = dist > 0.0 ? dot(p_.velocity[i] - p_.velocity[j], (1.0 / dist) * d) : 0.0;
-      }
+  for_each_listed_pair([&](std::size_t i, std::size_t j, Vec3 d, double dist) {
+    if (p_.id[i] != id && p_.id[j] != id) return;
+    const double rs = std::min(p_.radius[i], p_.radius[j]);
+    const double f = (p_.radius[i] + p_.radius[j] - dist) / rs;
+    if (f > worst) {
+      worst = f;
+      other_id = p_.id[i] == id ? p_.id[j] : p_.id[i];
+      r_small = rs;
+      v_n = dist > 0.0 ? dot(p_.velocity[i] - p_.velocity[j], (1.0 / dist) * d) : 0.0;
     }
+  });
   const double scene_speed = model_.speed_scale_m_s;
   std::ostringstream os;
   os << "step " << steps_ << ", t = " << time_ << " s: particles " << id << " and " << other_id << " overlap by "
@@ -315,14 +321,10 @@ void System::throw_interpenetration(std::uint64_t id) const {
 
 OverlapStatistics System::overlap_statistics() const {
   std::vector<double> f;
-  for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
-    for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
-      const std::uint32_t j = pairs_.other[k];
-      Vec3 d = p_.position[j] - p_.position[i];
-      d = {model_.box.min_image(d.x, 0), model_.box.min_image(d.y, 1), model_.box.min_image(d.z, 2)};
-      const double overlap = p_.radius[i] + p_.radius[j] - norm(d);
-      if (overlap > 0.0) f.push_back(overlap / std::min(p_.radius[i], p_.radius[j]));
-    }
+  for_each_listed_pair([&](std::size_t i, std::size_t j, Vec3, double dist) {
+    const double overlap = p_.radius[i] + p_.radius[j] - dist;
+    if (overlap > 0.0) f.push_back(overlap / std::min(p_.radius[i], p_.radius[j]));
+  });
   for (std::size_t i = 0; i < p_.size(); ++i)
     for (std::size_t b = 0; b < walls_.size(); ++b) {
       if (!walls_[b].enabled) continue;
@@ -713,14 +715,9 @@ double System::kinetic_energy_j() const {
 
 double System::max_overlap_fraction() const {
   double worst = 0.0;
-  for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
-    for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
-      const std::uint32_t j = pairs_.other[k];
-      Vec3 d = p_.position[j] - p_.position[i];
-      d = {model_.box.min_image(d.x, 0), model_.box.min_image(d.y, 1), model_.box.min_image(d.z, 2)};
-      const double overlap = p_.radius[i] + p_.radius[j] - norm(d);
-      worst = std::max(worst, overlap / std::min(p_.radius[i], p_.radius[j]));
-    }
+  for_each_listed_pair([&](std::size_t i, std::size_t j, Vec3, double dist) {
+    worst = std::max(worst, (p_.radius[i] + p_.radius[j] - dist) / std::min(p_.radius[i], p_.radius[j]));
+  });
   return worst;
 }
 

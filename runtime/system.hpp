@@ -172,6 +172,9 @@ class System {
   void rebuild();
   void remove_escaped_particles();
   [[noreturn]] void throw_interpenetration(std::uint64_t id) const;
+  // f(i, j, d, dist) for every listed pair: d = x_j - x_i (minimum image), dist = |d| (diagnostics, serial).
+  template <class F>
+  void for_each_listed_pair(F&& f) const;
   void refresh_wall_candidates();
   void compute_forces(bool update_history);
   template <bool kT, bool kR, bool kA>
