@@ -534,7 +534,6 @@ int cmd_resume(const CommonArgs& a, RunOptions opt) {
     std::fflush(stdout);
   }
   opt.resumed = true;
-  install_stop_handlers();
   return run_simulation(std::move(sim), dir_out, opt).exit_code;
 }
 
@@ -579,7 +578,6 @@ int cmd_run(const CommonArgs& a) {
   std::optional<SceneSpec> spec = load_scene(a.scene, a.sets);
   if (!spec) return kExitBadInput;
   const std::string dir = a.out.empty() ? default_out_dir(*spec) : a.out;
-  install_stop_handlers();
   return run_case(std::move(*spec), dir, opt).exit_code;
 }
 
@@ -864,7 +862,6 @@ int cmd_sweep(const SweepArgs& a) {
   if (!a.slurm.mode.empty()) return cmd_sweep_slurm(a, grids, *base, dir);
   fs::create_directories(dir);
   write_file_atomic_shared((dir / "cases.json").string(), cases_json(c.scene, c.sets, grids));
-  install_stop_handlers();
 
   int code = kExitOk;
   const std::size_t first = a.case_given ? static_cast<std::size_t>(a.case_index) : 0;
@@ -897,6 +894,9 @@ int cmd_sweep(const SweepArgs& a) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // First thing: a SIGTERM that comes while the scene is parsed or the model built is a clean stop too (it is
+  // looked at before the first step), not a kill without a checkpoint.
+  install_stop_handlers();
   CLI::App app{"spreadsim: DEM simulation of powder spreading for metal additive manufacturing.\n"
                "Exit codes: 0 success, 1 other error, 2 bad input, 3 numerical failure, 4 run incomplete "
                "(walltime or signal)."};
