@@ -373,12 +373,21 @@ TEST_F(SlurmScriptTest, UserSignalsStopACaseCleanly) {
 TEST_F(SlurmScriptTest, ACaseResumesFromItsCheckpointAndRefusesAnotherScenes) {
   // Stopped by a signal mid-run, the case resumes from its checkpoint (not afresh) and finishes with the same
   // particles as an uninterrupted run of the same case.
-  const std::string grid = " --grid stages.fixed_steps=1000000";
-  const Result stopped =
-      sh("cd " + quote(tmp_.string()) + " && { " + quote(bin_) + " sweep " + quote(kTiny) + grid +
-         " --threads 1 -q --out sw > log.txt 2>&1 & pid=$!; for i in $(seq 600); do "
-         "[ -f sw/case_0/INCOMPLETE ] && break; sleep 0.05; done; sleep 0.2; kill -TERM $pid; "
-         "wait $pid; echo rc=$?; }");
+  // The signal must arrive before the case ends, however fast the machine: the run is lengthened until it does
+  // (a run that finished first is discarded with its directory).
+  std::string grid;
+  std::string steps;
+  Result stopped;
+  for (long n = 1000000; n <= 64000000; n *= 2) {
+    steps = std::to_string(n);
+    grid = " --grid stages.fixed_steps=" + steps;
+    fs::remove_all(path("sw"));
+    stopped = sh("cd " + quote(tmp_.string()) + " && { " + quote(bin_) + " sweep " + quote(kTiny) + grid +
+                 " --threads 1 -q --out sw > log.txt 2>&1 & pid=$!; for i in $(seq 600); do "
+                 "[ -f sw/case_0/INCOMPLETE ] && break; sleep 0.05; done; sleep 0.2; kill -TERM $pid; "
+                 "wait $pid; echo rc=$?; }");
+    if (!contains(stopped.output, "rc=0")) break;
+  }
   ASSERT_TRUE(contains(stopped.output, "rc=4")) << stopped.output << slurp(path("log.txt"));
   ASSERT_TRUE(fs::exists(path("sw/case_0/checkpoint.h5")));
   const Result resumed = cli("sweep " + quote(kTiny) + grid + " --out sw --threads 1");
@@ -386,8 +395,7 @@ TEST_F(SlurmScriptTest, ACaseResumesFromItsCheckpointAndRefusesAnotherScenes) {
   EXPECT_TRUE(contains(resumed.output, "case 0: resuming from")) << resumed.output;
   ASSERT_EQ(cli("sweep " + quote(kTiny) + grid + " --out ref --threads 1 -q").code, 0);
   expect_same_final(path("sw/case_0/result.h5").string(), path("ref/case_0/result.h5").string());
-  EXPECT_EQ(spreadsim::cli::read_flat_json_file(path("sw/case_0/summary.json").string()).cell("steps"),
-            "1000000");
+  EXPECT_EQ(spreadsim::cli::read_flat_json_file(path("sw/case_0/summary.json").string()).cell("steps"), steps);
 
   // The scene changes under an unfinished case: its checkpoint is refused (exit 2), kept, and the case
   // FAILED.
