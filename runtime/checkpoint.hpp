@@ -31,7 +31,7 @@
 namespace spreadsim {
 
 inline constexpr const char* kCheckpointMagic = "spreadsim-checkpoint";
-inline constexpr std::int64_t kCheckpointVersion = 2;  // 2: removal by cause, the pile check, overlap maximum
+inline constexpr std::int64_t kCheckpointVersion = 3;  // 2: removal by cause, the pile check, overlap maximum; 3: freeze flags
 
 // A checkpoint that cannot be used: unreadable (truncated, garbage), foreign (other magic or version, another
 // scene) or inconsistent (state hash mismatch). The CLI maps it to exit status 2.

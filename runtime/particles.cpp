@@ -29,6 +29,8 @@ void add_particle(ParticleStore& s, const ParticleInit& p) {
   s.inv_inertia.push_back(1.0 / (0.4 * mass * p.radius * p.radius));
   s.material.push_back(p.material);
   s.id.push_back(p.id);
+  s.asleep.push_back(0);
+  s.quiet_checks.push_back(0);
 }
 
 }  // namespace spreadsim

@@ -23,7 +23,9 @@ namespace spreadsim {
   X(double, inv_mass, "inv_mass", "1/kg")                                           \
   X(double, inv_inertia, "inv_inertia", "1/(kg m^2); 1/(0.4 m r^2)")               \
   X(std::uint32_t, material, "material", "index into the scene's materials")        \
-  X(std::uint64_t, id, "id", "stable id, unchanged by reordering")
+  X(std::uint64_t, id, "id", "stable id, unchanged by reordering")                 \
+  X(std::uint8_t, asleep, "asleep", "1: frozen by numerics.freeze (held still, skipped)") \
+  X(std::uint32_t, quiet_checks, "quiet_checks", "consecutive freeze checks the particle was quiet")
 
 struct ParticleStore {
 #define SPREADSIM_DECLARE(type, member, name, unit) std::vector<type> member;

@@ -357,9 +357,9 @@ void Simulation::Impl::build() {
   model.max_overlap_fraction = num.max_overlap_fraction;
   // Speed guard: 10 x the fastest of the wall speeds (translation + rotation + oscillation at the tool's rim) and
   // the free-fall speed over the domain's height (plus the particles' own initial speeds).
+  double v_wall = spec.stages.piston_speed_m_s;  // the fastest point of any moving body
+  for (const ToolSpec& t : spec.tools) v_wall = std::max(v_wall, tool_rim_speed(t));
   {
-    double v_wall = spec.stages.piston_speed_m_s;
-    for (const ToolSpec& t : spec.tools) v_wall = std::max(v_wall, tool_rim_speed(t));
     double top = geo.domain_top_z_m, v_init = 0.0;
     for (const Vec3& v : store.velocity) v_init = std::max(v_init, norm(v));
     const double g = std::max(norm(model.gravity), 9.81);
@@ -367,6 +367,18 @@ void Simulation::Impl::build() {
     model.speed_scale_m_s = std::max({v_wall, v_fall, v_init});
     model.max_speed_m_s = num.max_speed_factor * model.speed_scale_m_s;
     info.max_speed_m_s = model.max_speed_m_s;
+  }
+  if (num.freeze) {
+    FreezeModel& fz = model.freeze;
+    fz.enabled = true;
+    fz.speed_m_s = num.freeze_speed_m_s;
+    fz.check_every = static_cast<std::uint32_t>(num.freeze_check_every);
+    const double interval_s = fz.check_every * info.dt_s;
+    fz.quiet_checks = static_cast<std::uint32_t>(std::max(1.0, std::ceil(num.freeze_quiet_time_s / interval_s)));
+    double r_max = 0.0;
+    for (double r : store.radius) r_max = std::max(r_max, r);
+    // The margin a sleeper keeps from every moving body, plus the way the fastest body can go in one interval.
+    fz.body_margin_m = num.freeze_body_margin_m.value_or(4.0 * r_max) + v_wall * interval_s;
   }
   const MaterialSpec& pm = spec.materials[powder_material];
   info.cohesion_number = pm.surface_energy_j_m2 / (pm.density_kg_m3 * std::abs(model.gravity.z == 0 ? 9.81 : model.gravity.z) *
@@ -396,6 +408,9 @@ double Simulation::Impl::estimate_total_time() const {
   return std::min(t, spec.stages.max_time_s);
 }
 
+// The stages of a tool's work: where the freeze runs (numerics.freeze), once the bed and the pile have settled.
+static bool freeze_stage(Stage s) { return s == Stage::Spread || s == Stage::FinalSettle || s == Stage::FixedSteps; }
+
 void Simulation::Impl::enter(Stage s) {
   stage = s;
   stage_start_s = sys->time_s();
@@ -407,6 +422,7 @@ void Simulation::Impl::enter(Stage s) {
   }
   if (s == Stage::Spread || s == Stage::FixedSteps)  // the stage that moves the tools
     for (std::size_t b : tool_bodies) bodies[b].motion_start_s = stage_start_s;
+  if (s != Stage::Done) sys->set_freeze_active(freeze_stage(s));  // Done keeps the sleepers' flags for the output
   for (auto& b : bodies) b.update_pose(sys->time_s());
   if (s == Stage::Done) sys->remove_escaped();  // the final particle set must not depend on rebuild timing
   sys->invalidate_neighbors();  // bodies were switched on or off: the wall candidates change
@@ -706,6 +722,8 @@ void Simulation::write_result(const std::string& dir) const {
   put("overlap_contacts", count(overlaps.contacts));
   put("overlap_above_0_2", count(overlaps.above_0_2));
   put("overlap_max_run", std::max(m.overlap_max_run, overlaps.max));
+  put("freeze", m.spec.numerics.freeze);
+  put("asleep_final", count(sys.asleep_count()));  // frozen particles at the end (numerics.freeze)
   put("threads", count(static_cast<std::uint64_t>(m.device.threads())));
   put("seed", count(m.spec.seed));
   put("neighbor_rebuilds", count(sys.rebuilds()));
@@ -879,6 +897,7 @@ void Simulation::import_state(const SimulationState& s) {
     refuse(e.what());
   }
   m.stage = static_cast<Stage>(s.stage);
+  m.sys->set_freeze_active(freeze_stage(m.stage));
   m.stage_start_s = s.stage_start_s;
   m.stage_start_step = s.stage_start_step;
   m.next_sample_s = s.next_sample_s;

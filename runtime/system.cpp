@@ -59,6 +59,14 @@ System::System(Device& device, SystemModel model, ParticleStore particles, std::
     if (p_.material[i] >= m) throw std::invalid_argument("System: particle material index out of range");
     if (p_.id[i] >= (std::uint64_t{1} << 32)) throw std::invalid_argument("System: particle ids must be < 2^32");
   }
+  p_.for_each_field([&](const char* name, const auto& field) {
+    if (field.size() != p_.size())
+      throw std::invalid_argument(std::string("System: particle field '") + name + "' has " +
+                                  std::to_string(field.size()) + " rows, not " + std::to_string(p_.size()));
+  });
+  if (model_.freeze.enabled && (model_.freeze.check_every < 1 || !(model_.freeze.speed_m_s > 0.0) ||
+                                !(model_.freeze.body_margin_m >= 0.0)))
+    throw std::invalid_argument("System: freeze needs check_every >= 1, a speed > 0 and a body margin >= 0");
   if (walls_.size() > 32) throw std::invalid_argument("System: at most 32 wall bodies");
   for (const auto& w : walls_) has_skin_ = has_skin_ || w.shape == WallShape::Deformable;
   for (const auto& w : walls_)
@@ -115,11 +123,15 @@ void System::step() {
   std::atomic<bool> escaped{false};
   std::atomic<std::uint64_t> fast_id{UINT64_MAX};
   const double max_v2 = model_.max_speed_m_s > 0.0 ? model_.max_speed_m_s * model_.max_speed_m_s : 1e300;
+  const bool freezing = freeze_active_;
+  const std::uint8_t* __restrict asleep = p_.asleep.data();
   const double max_d2 = dev_.reduce("integrate.kick_drift", n, 0.0, [&](std::size_t i) {
-    half_kick(p_.velocity[i], p_.angular_velocity[i], p_.force[i], p_.torque[i], g, p_.inv_mass[i],
-              p_.inv_inertia[i], half);
     Vec3& x = p_.position[i];
-    drift(x, p_.velocity[i], dt);
+    if (!(freezing && asleep[i])) {  // a sleeper is held still: its velocities stay exactly zero
+      half_kick(p_.velocity[i], p_.angular_velocity[i], p_.force[i], p_.torque[i], g, p_.inv_mass[i],
+                p_.inv_inertia[i], half);
+      drift(x, p_.velocity[i], dt);
+    }
     if (!is_finite(x) || !is_finite(p_.velocity[i]) || !is_finite(p_.angular_velocity[i]))
       FaultFlags::record(nan_id, p_.id[i]);
     else if (norm2(p_.velocity[i]) > max_v2)
@@ -175,7 +187,86 @@ void System::step() {
     refresh_wall_candidates();
     timers_.wall_forces_gather += seconds_since(t1);
   }
+  // Freeze: full evaluation on check steps (the decisions need every particle's net force); the sleepers are left
+  // out otherwise (their wall loads are still summed on the steps that record them).
+  const bool check_step = freezing && steps_ % model_.freeze.check_every == 0;
+  skip_sleepers_ = freezing && !check_step;
   compute_forces(true);
+  skip_sleepers_ = false;
+  if (check_step) {
+    const auto t1 = Clock::now();
+    freeze_check();
+    timers_.integrate += seconds_since(t1);
+  }
+}
+
+void System::set_freeze_active(bool on) {
+  on = on && model_.freeze.enabled;
+  if (freeze_active_ && !on)
+    for (std::size_t i = 0; i < p_.size(); ++i) {
+      p_.asleep[i] = 0;
+      p_.quiet_checks[i] = 0;
+    }
+  freeze_active_ = on;
+}
+
+std::size_t System::asleep_count() const {
+  std::size_t c = 0;
+  for (std::uint8_t a : p_.asleep) c += a != 0;
+  return c;
+}
+
+// The freeze decisions (FreezeModel), from the state after this step's full force evaluation. All decisions
+// read the state as it is and are applied afterwards, so they do not depend on the order or the threads.
+void System::freeze_check() {
+  const FreezeModel& fz = model_.freeze;
+  const std::size_t n = p_.size(), nw = walls_.size();
+  const double interval_s = static_cast<double>(fz.check_every) * model_.dt_s;
+  const double vs2 = fz.speed_m_s * fz.speed_m_s;
+  const double dv_max = fz.speed_m_s / interval_s;  // the acceleration that reaches the speed in one interval
+  const Vec3 g = model_.gravity;
+  std::uint32_t moving = 0;  // bodies that move (tools, the piston) or deform
+  for (std::size_t b = 0; b < nw; ++b)
+    if (walls_[b].enabled && (walls_[b].motion_kind != WallMotionKind::Static || walls_[b].shape == WallShape::Deformable))
+      moving |= 1u << b;
+  auto slow = [&](std::size_t j) {
+    return norm2(p_.velocity[j]) < vs2 && norm2(p_.angular_velocity[j]) * p_.radius[j] * p_.radius[j] < vs2;
+  };
+  freeze_next_.resize(n);
+  dev_.launch("freeze.decide", n, [&](std::size_t i) {
+    const Vec3 x = p_.position[i];
+    const double r = p_.radius[i];
+    bool near_body = false;
+    for (std::uint32_t mask = moving; mask != 0 && !near_body; mask &= mask - 1)
+      near_body = walls_[static_cast<std::size_t>(std::countr_zero(mask))].may_reach(x, r + fz.body_margin_m);
+    const Vec3 a = p_.inv_mass[i] * p_.force[i] + g;
+    const bool would_move =
+        !(norm2(a) <= dv_max * dv_max) || !(norm2(p_.torque[i]) * p_.inv_inertia[i] * p_.inv_inertia[i] * r * r <=
+                                             dv_max * dv_max);
+    bool partners_slow = true;
+    for (std::uint32_t k = pairs_.row_start[i], e = pairs_.row_start[i + 1]; k < e && partners_slow; ++k)
+      partners_slow = slow(pairs_.other[k]);
+    for (std::uint32_t q = pairs_.rev_start[i], e = pairs_.rev_start[i + 1]; q < e && partners_slow; ++q)
+      partners_slow = slow(pair_owner_[pairs_.rev_pair[q]]);
+    const bool settled = !near_body && !would_move && partners_slow;
+    if (p_.asleep[i]) {
+      freeze_next_[i] = settled;
+    } else {
+      const bool quiet = slow(i) && !would_move;
+      const std::uint32_t q = quiet ? std::min(p_.quiet_checks[i] + 1, fz.quiet_checks) : 0;
+      p_.quiet_checks[i] = q;  // read by no other particle's decision
+      freeze_next_[i] = settled && quiet && q >= fz.quiet_checks;
+    }
+  }, 512);
+  dev_.launch("freeze.apply", n, [&](std::size_t i) {
+    const bool sleep = freeze_next_[i] != 0;
+    if (sleep && !p_.asleep[i]) {
+      p_.velocity[i] = {};
+      p_.angular_velocity[i] = {};
+    }
+    if (!sleep && p_.asleep[i]) p_.quiet_checks[i] = 0;
+    p_.asleep[i] = sleep;
+  }, 4096);
 }
 
 void System::compute_forces(bool update_history) {
@@ -225,13 +316,18 @@ void System::pair_forces() {
   const std::uint32_t* __restrict rev_pos = pair_rev_pos_.data();
   OwnerSum* __restrict own = owner_sum_.data();
   const double max_overlap = model_.max_overlap_fraction;
+  const std::uint8_t* __restrict asleep = p_.asleep.data();
+  const bool skip_sleepers = skip_sleepers_;
   std::atomic<std::uint64_t> overlap_id{UINT64_MAX};
   dev_.launch("contacts.pairs", p_.size(), [&](std::size_t i) {
     const Vec3 xi = x[i];
     const double ri = r[i];
+    // Between two sleepers nothing changes: the pair keeps its history, flags and last forces.
+    const bool skip_sleeping_partners = skip_sleepers && asleep[i];
     Vec3 F_own{}, T_own{};  // the owner's sum, in row (partner-id) order
     for (std::uint32_t k = row[i], e = row[i + 1]; k < e; ++k) {
       const std::uint32_t j = other[k];
+      if (skip_sleeping_partners && asleep[j]) continue;
       Vec3 d = x[j] - xi;
       // minimum image (positions are wrapped, so one correction suffices)
       if (px) d.x = d.x > hLx ? d.x - Lx : (d.x < -hLx ? d.x + Lx : d.x);
@@ -366,10 +462,16 @@ void System::wall_forces_and_gather(bool second_kick) {
   const PairReverse* __restrict rev_out = pair_rev_out_.data();
   const OwnerSum* __restrict own = owner_sum_.data();
   const std::uint32_t* __restrict rev_row = pairs_.rev_start.data();
+  const std::uint8_t* __restrict asleep = p_.asleep.data();
+  const bool skip_sleepers = skip_sleepers_, kick_sleepers = !freeze_active_;
   std::atomic<std::uint64_t> nan_id{UINT64_MAX};
   dev_.launch("contacts.walls_gather_kick", chunks, [&](std::size_t c) {
     FixedLoad* loads = chunk_loads_.data() + c * nw;
     for (std::size_t i = c * chunk, e = std::min(n, (c + 1) * chunk); i < e; ++i) {
+      // A sleeper's force stays that of the last full evaluation; on a load-recording step its wall contacts are
+      // evaluated for the loads alone, on copies of their histories (outputs never change the state).
+      const bool held = skip_sleepers && asleep[i];
+      if (held && !loads_on) continue;
       Vec3 F = own[i].force, T = own[i].torque;
       for (std::uint32_t q = rev_row[i], qe = rev_row[i + 1]; q < qe; ++q) {
         F += rev_out[q].force;
@@ -386,8 +488,8 @@ void System::wall_forces_and_gather(bool second_kick) {
         bool touching = false;
         for (int h = 0; h < hits; ++h) {
           // History belongs to (particle, body): the first (closest) contact carries it.
-          ContactHistory scratch{};
-          ContactHistory& hist = h == 0 ? wall_hist_[slot] : scratch;
+          ContactHistory scratch = held && h == 0 ? wall_hist_[slot] : ContactHistory{};
+          ContactHistory& hist = h == 0 && !held ? wall_hist_[slot] : scratch;
           const ContactParams& prm = body.params[p_.material[i]];
           ContactKinematics kin =
               wall_kinematics(hit[h].normal, hit[h].gap, ri, p_.velocity[i], p_.angular_velocity[i],
@@ -406,9 +508,11 @@ void System::wall_forces_and_gather(bool second_kick) {
             skin_loads_[c].push_back(
                 {p_.id[i], static_cast<std::uint32_t>(b), hit[h].segment, hit[h].xi, -on_particle});
         }
+        if (held) continue;
         if (!touching && wall_active_[slot]) wall_hist_[slot] = ContactHistory{};
         wall_active_[slot] = touching;
       }
+      if (held) continue;
       // bodies that are no longer candidates: their contact has opened
       for (std::uint32_t gone = wall_mask_prev_[i]; gone != 0; gone &= gone - 1) {
         const std::size_t b = static_cast<std::size_t>(std::countr_zero(gone));
@@ -420,7 +524,7 @@ void System::wall_forces_and_gather(bool second_kick) {
       p_.force[i] = F;
       p_.torque[i] = T;
       if (!is_finite(F) || !is_finite(T) || !is_finite(xi)) FaultFlags::record(nan_id, p_.id[i]);
-      if (second_kick)
+      if (second_kick && (kick_sleepers || !asleep[i]))
         half_kick(p_.velocity[i], p_.angular_velocity[i], F, T, g, p_.inv_mass[i], p_.inv_inertia[i], half);
     }
   }, 1);
@@ -549,10 +653,12 @@ void System::rebuild() {
   owner_sum_.resize(n);
   dev_.launch("rebuild.reverse_positions", np, [&](std::size_t q) { pair_rev_pos_[pairs_.rev_pair[q]] = q; }, 4096);
   pair_const_.resize(np);
+  pair_owner_.resize(np);
   dev_.launch("rebuild.pair_constants", n, [&](std::size_t i) {
     for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
       const std::uint32_t j = pairs_.other[k];
       pair_const_[k] = pair_constants(p_.radius[i], p_.radius[j], p_.inv_mass[i], p_.inv_mass[j]);
+      pair_owner_[k] = static_cast<std::uint32_t>(i);
     }
   }, 256);
   refresh_wall_candidates();

@@ -17,6 +17,21 @@
 
 namespace spreadsim {
 
+// The freeze of settled particles (numerics.freeze; physics.md's approximation, off by default). Every
+// check_every steps all forces are evaluated in full and each particle decides, from that state alone (so any
+// thread count decides alike): an awake particle falls asleep when it has been slow (|v| and |w| r below
+// speed_m_s) for quiet_checks checks in a row, its net force would not make it that fast within a check
+// interval, every listed partner is slow, and no moving body comes within body_margin_m; a sleeper wakes when any
+// of these fails. A sleeper is held still (velocities exactly zero): the integrator, its walls and its gather skip
+// it, and so do the pairs between two sleepers, except on check steps and load-recording steps (full evaluation).
+struct FreezeModel {
+  bool enabled = false;
+  double speed_m_s = 1e-3;
+  std::uint32_t quiet_checks = 40;
+  std::uint32_t check_every = 25;
+  double body_margin_m = 0.0;  // includes the distance a body can move between two checks
+};
+
 // Immutable parameters of a run.
 struct SystemModel {
   double dt_s = 5e-7;
@@ -42,6 +57,7 @@ struct SystemModel {
   double max_overlap_fraction = 1.0;  // guard: overlap / smaller radius beyond this is interpenetration
   double max_speed_m_s = 0.0;  // guard: a particle faster than this is a numerical failure (0: no guard)
   double speed_scale_m_s = 0.0;  // the scene's fastest physical speed (walls, free fall); 0: unknown
+  FreezeModel freeze;
 };
 
 // A numerical failure found by a guard; the runner turns it into exit status 3.
@@ -152,6 +168,11 @@ class System {
   void set_time(double t) { time_ = t; }
   void set_gravity(Vec3 g) { model_.gravity = g; }
   void set_reorder_every(int n) { model_.reorder_every = n; }
+  // The freeze runs only while active (the runner switches it on for the stages that move a tool) and only if
+  // the model enables it; switched off, every sleeper wakes (with zero velocity).
+  void set_freeze_active(bool on);
+  bool freeze_active() const { return freeze_active_; }
+  std::size_t asleep_count() const;
 
   // Checkpoint support: the contact histories by id, and their restoration (forces a rebuild at the next step).
   std::vector<PairHistoryRecord> export_pair_history() const;
@@ -176,6 +197,7 @@ class System {
   template <class F>
   void for_each_listed_pair(F&& f) const;
   void refresh_wall_candidates();
+  void freeze_check();
   void compute_forces(bool update_history);
   template <bool kT, bool kR, bool kA>
   void pair_forces();
@@ -204,6 +226,7 @@ class System {
   std::vector<std::uint32_t> pair_rev_pos_; // [pairs] pair -> its position in the reverse rows
   std::vector<OwnerSum> owner_sum_;         // [N] each owner's sum over its row
   std::vector<PairConstants> pair_const_;   // [pairs] sqrt(m_eff), R_eff of each pair
+  std::vector<std::uint32_t> pair_owner_;   // [pairs] the owner i of each pair (freeze: partners via reverse rows)
   std::vector<ContactHistory> wall_hist_;   // [N x walls]
   std::vector<std::uint8_t> wall_active_;   // [N x walls]
   std::vector<Vec3> x_at_rebuild_;
@@ -233,6 +256,8 @@ class System {
     std::vector<double> f64;
     std::vector<std::uint32_t> u32;
     std::vector<std::uint64_t> u64;
+    std::vector<std::uint8_t> u8;
+    std::vector<std::uint8_t>& scratch_for(const std::vector<std::uint8_t>&) { return u8; }
     std::vector<Vec3>& scratch_for(const std::vector<Vec3>&) { return vec3; }
     std::vector<double>& scratch_for(const std::vector<double>&) { return f64; }
     std::vector<std::uint32_t>& scratch_for(const std::vector<std::uint32_t>&) { return u32; }
@@ -241,6 +266,9 @@ class System {
   RebuildScratch rb_;
   bool has_skin_ = false;
   bool record_loads_ = true;
+  bool freeze_active_ = false;
+  bool skip_sleepers_ = false;  // this step's forces leave out the sleepers (a freeze step that is no check step)
+  std::vector<std::uint8_t> freeze_next_;  // freeze_check: the decisions, applied after all are taken
   static constexpr std::size_t kWallChunk = 256;  // particles per chunk of the walls-and-gather pass
   double time_ = 0.0;
   std::uint64_t steps_ = 0, rebuilds_ = 0;

@@ -593,6 +593,12 @@ struct SceneReader {
     n.gravity_m_s2 = r.vec3("gravity", dim::acceleration, n.gravity_m_s2);
     n.max_overlap_fraction = r.number("max_overlap_fraction", n.max_overlap_fraction, Range::left_open(0.0, 2.0));
     n.max_speed_factor = r.number("max_speed_factor", n.max_speed_factor, Range::positive());
+    n.freeze = r.boolean("freeze", n.freeze);
+    n.freeze_speed_m_s = r.quantity("freeze_speed", dim::velocity, n.freeze_speed_m_s, Range::positive());
+    n.freeze_quiet_time_s =
+        r.quantity("freeze_quiet_time", dim::time, n.freeze_quiet_time_s, Range::nonnegative());
+    n.freeze_check_every = r.integer("freeze_check_every", n.freeze_check_every, 1, 100000);
+    n.freeze_body_margin_m = r.quantity_or_auto("freeze_body_margin", dim::length, Range::nonnegative());
     r.finish();
   }
 

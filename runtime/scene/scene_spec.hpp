@@ -139,6 +139,13 @@ struct NumericsSpec {
   // sphere's centre reaches the other's surface). Deep overlaps below it are reported in /summary, not stopped.
   double max_overlap_fraction = 1.0;
   double max_speed_factor = 10.0;    // guard: particle speed / max(fastest wall speed, free-fall speed)
+  // The freeze of settled particles (System's FreezeModel), active in the stages that move a tool. Off by default:
+  // it changes the physics (benchmarks/README.md measures by how much).
+  bool freeze = false;
+  double freeze_speed_m_s = 1e-3;        // slower than this (|v| and |w| r) counts as quiet
+  double freeze_quiet_time_s = 1e-3;     // quiet for this long before it sleeps
+  std::int64_t freeze_check_every = 25;  // steps between two decisions (each a full force evaluation)
+  std::optional<double> freeze_body_margin_m;  // nullopt: "auto", 2 x the largest particle diameter
 };
 
 struct PackingSpec {

@@ -1,0 +1,205 @@
+// The freeze of settled particles (numerics.freeze, issue 12): a sleeper is held at a state whose force
+// imbalance the criterion bounds (checked against the analytic rest position on a linear spring), it wakes for a
+// falling partner and for an approaching tool, and a frozen run stays bitwise the same for any thread count,
+// across a checkpoint, and whatever the output settings.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <string>
+#include <unistd.h>
+
+#include "../support/mini_spread_scene.hpp"
+#include "runtime/scene/scene_parser.hpp"
+#include "runtime/simulation.hpp"
+
+using namespace spreadsim;
+
+namespace {
+
+constexpr double kRadius = 40e-6, kDensity = 4430.0, kStiffness = 0.34, kG = 9.81;
+constexpr double kFreezeSpeed = 2e-4;
+constexpr int kCheckEvery = 25;
+
+// Spheres of 40 um without adhesion on the floor of a periodic box, the freeze on (quiet 0.5 ms, checks every
+// 25 steps); `rows` are [x, y, z, r] in um; `extra` is appended (a tool, more numerics keys).
+std::string freeze_scene(const std::string& rows, int steps, bool freeze, const std::string& extra = "") {
+  return R"(
+[scene]
+name = "freeze"
+[[material]]
+name = "ti64"
+surface_energy = 0
+[geometry]
+floor_only = true
+box_x = "0.5 mm"
+width_y = "0.5 mm"
+[stages]
+fixed_steps = )" + std::to_string(steps) + R"(
+[particles]
+unit = "um"
+xyzr = [)" + rows + R"(]
+[packing]
+bin_size = "100 um"
+[numerics]
+freeze = )" + (freeze ? "true" : "false") + R"(
+freeze_speed = "0.2 mm/s"
+freeze_quiet_time = "0.5 ms"
+freeze_check_every = 25
+)" + extra;
+}
+
+// A blade whose bottom face starts 200 um above the floor and descends at 5 mm/s (the jam scene's geometry).
+constexpr double kBladeGap = 200e-6, kBladeSpeed = 5e-3;
+const std::string kDescendingBlade = R"(freeze_body_margin = "5 um"
+[[tool]]
+kind = "blade"
+name = "press"
+thickness = "0.2 mm"
+height = "0.2 mm"
+gap = "200 um"
+start_x = "0.35 mm"
+end_x = "1.35 mm"
+[tool.motion]
+velocity = ["0 m/s", "0 m/s", "-5 mm/s"]
+[tool.surface]
+surface_energy = 0
+)";
+
+double mass() { return kDensity * 4.0 / 3.0 * M_PI * kRadius * kRadius * kRadius; }
+
+// The criterion bounds a sleeper's net force by m x (the acceleration that reaches the freeze speed in one
+// check interval): on a linear spring its position is within that force / k of the rest position.
+double position_tolerance(const Simulation& sim, int springs_in_series) {
+  const double dv_max = kFreezeSpeed / (kCheckEvery * sim.info().dt_s);
+  return springs_in_series * mass() * dv_max / kStiffness;
+}
+
+std::size_t index_of(const ParticleStore& p, std::uint64_t id) {
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (p.id[i] == id) return i;
+  return SIZE_MAX;
+}
+
+}  // namespace
+
+TEST(Freeze, ASettledSphereSleepsWithinTheCriterionOfItsRestPosition) {
+  // Dropped from 1 um above the floor; it bounces, settles and falls asleep.
+  Simulation sim(parse_scene_string(freeze_scene("[250, 250, 41, 40]", 20000, true), "freeze.toml"), 1);
+  sim.run();
+  const ParticleStore& p = sim.system().particles();
+  ASSERT_EQ(p.size(), 1u);
+  EXPECT_EQ(p.asleep[0], 1);
+  EXPECT_EQ(p.velocity[0].x, 0.0);
+  EXPECT_EQ(p.velocity[0].z, 0.0);
+  EXPECT_EQ(p.angular_velocity[0].y, 0.0);
+  const double z_rest = kRadius - mass() * kG / kStiffness;  // m g = k delta
+  EXPECT_NEAR(p.position[0].z, z_rest, position_tolerance(sim, 1))
+      << "rest overlap " << mass() * kG / kStiffness << " m";
+  EXPECT_EQ(sim.system().asleep_count(), 1u);
+}
+
+TEST(Freeze, AFallingPartnerWakesASleeperAndBothComeToTheStackedRest) {
+  // The lower sphere starts at rest on the floor (its spring relaxed: it sinks, settles, sleeps within a few
+  // ms); the upper one falls from 400 um after it has slept and lands on it at about 7 cm/s.
+  const std::string rows = "[250, 250, 40, 40], [250, 250, 400, 40]";
+  Simulation sim(parse_scene_string(freeze_scene(rows, 60000, true), "freeze.toml"), 2);
+  // Before the landing: the lower sphere sleeps.
+  sim.advance_time(6e-3);
+  const ParticleStore& p = sim.system().particles();
+  const std::size_t lower = index_of(p, 1), upper = index_of(p, 2);
+  ASSERT_NE(lower, SIZE_MAX);
+  ASSERT_NE(upper, SIZE_MAX);
+  ASSERT_EQ(p.asleep[index_of(p, 1)], 1) << "the lower sphere should sleep before the upper one lands";
+  ASSERT_GT(p.position[index_of(p, 2)].z, 2.5 * kRadius) << "the upper sphere should not have landed yet";
+  sim.run();
+  const ParticleStore& q = sim.system().particles();
+  const double w = mass() * kG / kStiffness;  // one weight over the stiffness
+  // At rest: the floor carries two weights, the pair contact one.
+  EXPECT_NEAR(q.position[index_of(q, 1)].z, kRadius - 2.0 * w, position_tolerance(sim, 2));
+  EXPECT_NEAR(q.position[index_of(q, 2)].z, 3.0 * kRadius - 3.0 * w, position_tolerance(sim, 3));
+  // The lower sphere's rest position under one weight is 1 w higher: it must have woken to get there.
+  EXPECT_GT(std::abs(kRadius - w - q.position[index_of(q, 1)].z), position_tolerance(sim, 2));
+}
+
+TEST(Freeze, AnApproachingToolWakesASleeperBeforeItArrives) {
+  // A sphere asleep on the floor under a descending blade (margin 5 um): once pressed, it must sit halfway
+  // between the floor and the blade's face (two equal springs in series), not stay frozen at its rest height
+  // while the blade runs into it.
+  Simulation sim(parse_scene_string(freeze_scene("[250, 250, 40, 40]", 100000, true, kDescendingBlade), "freeze.toml"),
+                 1);
+  sim.advance_time(20e-3);  // the face is still 20 um above the sphere
+  ASSERT_EQ(sim.system().particles().asleep[0], 1);
+  sim.advance_time(4.4e-3);  // 2 um of press at the end
+  const double t = sim.system().time_s(), face_z = kBladeGap - kBladeSpeed * t;
+  ASSERT_LT(face_z, 2.0 * kRadius - 1e-6);
+  const ParticleStore& p = sim.system().particles();
+  EXPECT_EQ(p.asleep[0], 0);
+  EXPECT_NEAR(p.position[0].z, 0.5 * face_z, 0.1e-6) << "face at " << face_z << " m";
+}
+
+TEST(Freeze, OffByDefaultAndRunsOnlyWhileAToolWorks) {
+  const SceneSpec spec = parse_scene_string(spreadsim::testing::kMiniSpreadScene, "mini.toml");
+  EXPECT_FALSE(spec.numerics.freeze);
+  Simulation off(spec, 1);
+  off.run();
+  EXPECT_EQ(off.system().asleep_count(), 0u);
+  // With the freeze, nothing sleeps before the spread (the settle and piston stages run in full).
+  Simulation on(parse_scene_string(std::string(spreadsim::testing::kMiniSpreadScene) +
+                                       "\n[numerics]\nfreeze = true\nfreeze_quiet_time = \"0.2 ms\"\n",
+                                   "mini.toml"),
+                1);
+  while (!on.done() && on.stage() != Stage::Spread) {
+    on.advance_steps(10);
+    if (on.stage() != Stage::Spread) ASSERT_EQ(on.system().asleep_count(), 0u) << stage_name(on.stage());
+  }
+  on.run();
+  EXPECT_GT(on.system().asleep_count(), 0u);
+  EXPECT_EQ(on.system().particles().size() + on.system().removed_count(), on.info().particles);
+}
+
+TEST(Freeze, BitwiseTheSameForAnyThreadCountAcrossACheckpointAndWhateverTheOutputs) {
+  const std::string text = std::string(spreadsim::testing::kMiniSpreadScene) +
+                           "\n[numerics]\nfreeze = true\nfreeze_quiet_time = \"0.2 ms\"\nfreeze_check_every = 7\n";
+  auto run = [&](int threads, const std::string& extra) {
+    Simulation sim(parse_scene_string(text + extra, "mini.toml"), threads);
+    sim.run();
+    EXPECT_GT(sim.system().asleep_count(), 0u);
+    return sim.system().state_hash();
+  };
+  const std::uint64_t one = run(1, "");
+  EXPECT_EQ(run(2, ""), one);
+  // Tool loads recorded every step (each one a step with the sleepers' wall loads evaluated): the same state.
+  EXPECT_EQ(run(2, "[output]\ntool_force_interval = 0\n"), one);
+  // A checkpoint during the spread, resumed on another thread count.
+  const std::string ckpt = (std::filesystem::temp_directory_path() /
+                            ("spreadsim_freeze_" + std::to_string(::getpid()) + ".h5"))
+                               .string();
+  {
+    Simulation sim(parse_scene_string(text, "mini.toml"), 2);
+    while (!sim.done() && (sim.stage() != Stage::Spread || sim.system().asleep_count() == 0))
+      sim.advance_steps(50);
+    ASSERT_FALSE(sim.done());
+    sim.write_checkpoint(ckpt);
+  }
+  auto restored = Simulation::from_checkpoint(ckpt, 1);
+  std::filesystem::remove(ckpt);
+  EXPECT_GT(restored->system().asleep_count(), 0u);
+  restored->run();
+  EXPECT_EQ(restored->system().state_hash(), one);
+}
+
+TEST(Freeze, BadKeysAreRefusedWithTheirRange) {
+  for (const std::string& bad : {std::string("freeze_check_every = 0"), std::string("freeze_speed = \"-1 mm/s\""),
+                                 std::string("freeze = 3")}) {
+    SCOPED_TRACE(bad);
+    try {
+      parse_scene_string(std::string(spreadsim::testing::kMiniSpreadScene) + "\n[numerics]\n" + bad + "\n", "mini.toml");
+      FAIL() << "accepted";
+    } catch (const SceneError& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find("mini.toml:"), std::string::npos) << m;
+      EXPECT_NE(m.find("numerics.freeze"), std::string::npos) << m;
+    }
+  }
+}
