@@ -225,10 +225,9 @@ void System::freeze_check() {
   const double vs2 = fz.speed_m_s * fz.speed_m_s;
   const double dv_max = fz.speed_m_s / interval_s;  // the acceleration that reaches the speed in one interval
   const Vec3 g = model_.gravity;
-  std::uint32_t moving = 0;  // bodies that move (tools, the piston) or deform
+  std::uint32_t moving = 0;  // the bodies in motion now or before the next check, and the deforming skin
   for (std::size_t b = 0; b < nw; ++b)
-    if (walls_[b].enabled && (walls_[b].motion_kind != WallMotionKind::Static || walls_[b].shape == WallShape::Deformable))
-      moving |= 1u << b;
+    if (walls_[b].in_motion(time_, interval_s)) moving |= 1u << b;
   auto slow = [&](std::size_t j) {
     return norm2(p_.velocity[j]) < vs2 && norm2(p_.angular_velocity[j]) * p_.radius[j] * p_.radius[j] < vs2;
   };

@@ -116,6 +116,23 @@ bool WallBody::may_reach(Vec3 x, double margin) const {
   return false;
 }
 
+bool WallBody::in_motion(double t, double horizon_s) const {
+  if (!enabled) return false;
+  if (shape == WallShape::Deformable) return true;
+  if (motion_kind == WallMotionKind::Static || t + horizon_s < motion_start_s) return false;
+  if (rotating()) return true;  // an oscillation's rate passes through zero: rotating counts as moving throughout
+  auto moving_at = [&](double tt) {
+    if (tt < motion_start_s) return false;
+    const walls::BodyState s = motion_kind == WallMotionKind::Tool
+                                   ? walls::body_state(motion, centre0, tt - motion_start_s)
+                                   : walls::piston_state(piston, centre0, tt - motion_start_s);
+    return s.velocity.x != 0.0 || s.velocity.y != 0.0 || s.velocity.z != 0.0 || s.omega != 0.0;
+  };
+  // A motion with constant pieces (the piston's stroke, a tool's ramp and traverse) moves in between only if it
+  // moves at either end, or starts in between.
+  return moving_at(t) || moving_at(t + horizon_s) || (t < motion_start_s && motion_start_s <= t + horizon_s);
+}
+
 Vec3 WallBody::hit_velocity(const WallHit& h) const {
   if (shape == WallShape::Deformable) {
     const walls::XZ v = skin->surface_velocity(h.segment, h.xi);

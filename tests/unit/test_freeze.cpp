@@ -12,6 +12,7 @@
 #include "../support/mini_spread_scene.hpp"
 #include "runtime/scene/scene_parser.hpp"
 #include "runtime/simulation.hpp"
+#include "runtime/walls.hpp"
 
 using namespace spreadsim;
 
@@ -202,4 +203,33 @@ TEST(Freeze, BadKeysAreRefusedWithTheirRange) {
       EXPECT_NE(m.find("numerics.freeze"), std::string::npos) << m;
     }
   }
+}
+
+TEST(Freeze, MovingBodiesAreThoseInMotionBeforeTheNextCheck) {
+  WallBody piston;
+  piston.shape = WallShape::Polygon;
+  piston.vertices = {{-1e-3, -1e-3}, {1e-3, -1e-3}, {1e-3, 0.0}, {-1e-3, 0.0}};
+  piston.motion_kind = WallMotionKind::Piston;
+  piston.piston = {1e-3, 0.02, 0.2e-3};  // rises from 1 ms to 11 ms
+  piston.motion_start_s = 0.5e-3;        // armed at 0.5 ms: rests until 1.5 ms
+  const double h = 1e-4;
+  EXPECT_FALSE(piston.in_motion(0.0, h));     // not armed
+  EXPECT_FALSE(piston.in_motion(1.3e-3, h));  // armed, resting
+  EXPECT_TRUE(piston.in_motion(1.45e-3, h));  // starts within the horizon
+  EXPECT_TRUE(piston.in_motion(5e-3, h));
+  EXPECT_TRUE(piston.in_motion(11.45e-3, h));  // the stroke ends within the horizon
+  EXPECT_FALSE(piston.in_motion(11.6e-3, h));  // at the end of its stroke: a wall like any other
+  piston.enabled = false;
+  EXPECT_FALSE(piston.in_motion(5e-3, h));
+  WallBody floor;  // static
+  EXPECT_FALSE(floor.in_motion(0.0, 1.0));
+  WallBody roller;
+  roller.shape = WallShape::Cylinder;
+  roller.radius_m = 1e-3;
+  roller.motion_kind = WallMotionKind::Tool;
+  roller.motion.osc_amplitude_rad = 0.01;  // an oscillation's rate passes through zero: still moving
+  roller.motion.osc_frequency_hz = 100.0;
+  roller.motion_start_s = 0.0;
+  EXPECT_TRUE(roller.in_motion(0.0, h));
+  EXPECT_TRUE(roller.in_motion(2.5e-3, h));  // omega = 0 at this instant
 }
