@@ -25,6 +25,7 @@ spreadsim_require(Eigen3 libeigen3-dev CONFIG)
 spreadsim_require(HDF5 libhdf5-dev COMPONENTS C)
 spreadsim_require(CLI11 libcli11-dev CONFIG)
 spreadsim_require(tomlplusplus libtomlplusplus-dev CONFIG)
+spreadsim_require(nlohmann_json nlohmann-json3-dev CONFIG)
 if(SPREADSIM_BUILD_TESTS)
   spreadsim_require(GTest libgtest-dev)
 endif()
@@ -51,7 +52,7 @@ list(FILTER SPREADSIM_RUNTIME_SOURCES EXCLUDE REGEX "runtime/capi/")
 add_library(spreadsim_runtime STATIC ${SPREADSIM_RUNTIME_SOURCES})
 set_target_properties(spreadsim_runtime PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(spreadsim_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
-target_link_libraries(spreadsim_runtime PUBLIC spreadsim_kernels Eigen3::Eigen
+target_link_libraries(spreadsim_runtime PUBLIC spreadsim_kernels Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE TBB::tbb tomlplusplus::tomlplusplus ${HDF5_C_LIBRARIES})
 target_compile_definitions(spreadsim_runtime PUBLIC SPREADSIM_VERSION="${PROJECT_VERSION}"
   SPREADSIM_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")

@@ -25,7 +25,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -40,7 +39,6 @@
 #include "runtime/scene/units.hpp"
 #include "runtime/simulation.hpp"
 #include "runtime/system.hpp"
-#include "tools/cli_json_read.hpp"
 #include "tools/cli_slurm.hpp"
 #include "tools/cli_sweep.hpp"
 
@@ -209,28 +207,47 @@ void remove_quietly(const fs::path& p) {
   fs::remove(p, ec);
 }
 
-void print_result_summary(const std::string& dir, const FlatJson& s) {
-  auto num = [&](const char* k) { return s.number(k).value_or(std::nan("")); };
-  const bool complete = s.boolean("complete").value_or(false);
+// A value of a summary read back (summary.json): a number (NaN when null, NaN or Inf as written, or missing), a
+// flag (false unless true), or a cell for a table or a message (a string as is, null or missing "", anything else
+// its JSON text: integers exact).
+double summary_number(const Json& s, const char* key) {
+  const auto it = s.find(key);
+  return it != s.end() && it->is_number() ? it->get<double>() : std::nan("");
+}
+bool summary_flag(const Json& s, const char* key) {
+  const auto it = s.find(key);
+  return it != s.end() && it->is_boolean() && it->get<bool>();
+}
+std::string summary_cell(const Json& s, const char* key) {
+  const auto it = s.find(key);
+  if (it == s.end() || it->is_null()) return "";
+  return it->is_string() ? it->get<std::string>() : json_dump(*it);
+}
+
+void print_result_summary(const std::string& dir, const Json& s) {
+  auto num = [&](const char* k) { return summary_number(s, k); };
+  const bool complete = summary_flag(s, "complete");
+  const std::string reason = summary_cell(s, "stop_reason");
   std::printf("result: %s (%s)\n", dir.c_str(),
-              complete ? "complete" : ("incomplete: " + s.string("stop_reason").value_or("?")).c_str());
+              complete ? "complete" : ("incomplete: " + (reason.empty() ? "?" : reason)).c_str());
   std::printf("  packing fraction: mean %.4f, std %.4f\n", num("packing_fraction_mean"), num("packing_fraction_std"));
   std::printf("  mean layer height: %s\n", fmt_length(num("mean_layer_height_m")).c_str());
   // Where every particle went: in the simulation (layer or left out of it) or removed, by cause.
   std::printf("  particles: %s of %s kept (left out of the layer: %s on the tool, %s detached); ejected: %s "
               "(bed end %s, top %s, other %s)\n",
-              s.cell("particles").c_str(), s.cell("particles_initial").c_str(), s.cell("excluded_on_tool").c_str(),
-              s.cell("excluded_detached").c_str(), s.cell("ejected_particles").c_str(),
-              s.cell("ejected_bed_end").c_str(), s.cell("ejected_top").c_str(), s.cell("ejected_other").c_str());
-  if (s.boolean("pile_checked").value_or(false))
+              summary_cell(s, "particles").c_str(), summary_cell(s, "particles_initial").c_str(),
+              summary_cell(s, "excluded_on_tool").c_str(), summary_cell(s, "excluded_detached").c_str(),
+              summary_cell(s, "ejected_particles").c_str(), summary_cell(s, "ejected_bed_end").c_str(),
+              summary_cell(s, "ejected_top").c_str(), summary_cell(s, "ejected_other").c_str());
+  if (summary_flag(s, "pile_checked"))
     std::printf("  pile at the window's end: %.3g mm^3 of solid (%s)\n", num("pile_solid_volume_m3") * 1e9,
-                s.boolean("pile_exhausted").value_or(false) ? "exhausted: the layer is starved" : "lasts");
-  if (s.boolean("layer_starved").value_or(false))
+                summary_flag(s, "pile_exhausted") ? "exhausted: the layer is starved" : "lasts");
+  if (summary_flag(s, "layer_starved"))
     std::printf("  the layer falls below half its mean from x = %s\n", fmt_length(num("layer_starved_from_x_m")).c_str());
   std::printf("  deepest overlap: %.3g of the smaller radius (over the run %.3g)\n", num("overlap_max"),
               num("overlap_max_run"));
   std::printf("  wall time: %s\n", fmt_seconds(num("wall_time_s")).c_str());
-  std::printf("  particle-steps/s: %.3g (%s steps)\n", num("particle_steps_per_s"), s.cell("steps").c_str());
+  std::printf("  particle-steps/s: %.3g (%s steps)\n", num("particle_steps_per_s"), summary_cell(s, "steps").c_str());
   std::fflush(stdout);
 }
 
@@ -377,11 +394,11 @@ RunOutcome run_simulation(std::unique_ptr<Simulation> sim, const std::string& di
   if (code == kExitOk) code = !written ? kExitOther : out.complete ? kExitOk : kExitIncomplete;
   out.exit_code = code;
 
-  FlatJson summary;
+  Json summary = Json::object();
   bool have_summary = false;
   if (written) {
     try {
-      summary = read_flat_json_file((fs::path(dir) / "summary.json").string());
+      summary = read_json_file((fs::path(dir) / "summary.json").string());
       have_summary = true;
       print_result_summary(dir, summary);
     } catch (const std::exception& e) {
@@ -389,13 +406,15 @@ RunOutcome run_simulation(std::unique_ptr<Simulation> sim, const std::string& di
     }
   }
   if (status) {
-    // {"event":"finished", ...the summary's values, copied as written}
-    std::string line = "{\"event\":\"finished\"";
-    if (opt.case_index) line += ",\"case\":" + std::to_string(*opt.case_index);
-    line += ",\"exit_code\":" + std::to_string(code) + ",\"result_dir\":" + json_escape(dir);
-    if (!have_summary) line += ",\"complete\":false";
-    for (const auto& [k, v] : summary.entries) line += "," + json_escape(k) + ":" + v.raw;
-    status << line << "}\n" << std::flush;
+    // {"event":"finished", ...the summary's values, copied as read: integers exact, doubles round-trip}
+    Json line = Json::object();
+    line["event"] = "finished";
+    if (opt.case_index) line["case"] = *opt.case_index;
+    line["exit_code"] = code;
+    line["result_dir"] = dir;
+    if (!have_summary) line["complete"] = false;
+    if (summary.is_object()) line.update(summary);
+    status << json_dump(line) << '\n' << std::flush;
   }
   return out;
 }
@@ -637,26 +656,36 @@ struct SweepArgs {
 
 std::string case_dir_name(std::size_t k) { return "case_" + std::to_string(k); }
 
-std::string cases_json(const std::string& scene, const std::vector<std::string>& sets,
-                       const std::vector<Grid>& grids) {
-  auto arr = [](const std::vector<std::string>& v) {
-    std::string s = "[";
-    for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + json_escape(v[i]);
-    return s + "]";
-  };
-  std::string out = "{\n  \"scene\": " + json_escape(scene) + ",\n  \"set\": " + arr(sets) + ",\n  \"grids\": [";
-  for (std::size_t g = 0; g < grids.size(); ++g)
-    out += std::string(g ? "," : "") + "\n    {\"key\": " + json_escape(grids[g].key) +
-           ", \"values\": " + arr(grids[g].values) + "}";
-  out += "\n  ],\n  \"cases\": [";
+// DIR/cases.json: {"scene", "set": [...], "grids": [{"key", "values": [...]}...], "cases": [{"case", "dir",
+// "overrides": [...]}...]}.
+Json cases_json(const std::string& scene, const std::vector<std::string>& sets, const std::vector<Grid>& grids) {
+  Json out = Json::object();
+  out["scene"] = scene;
+  out["set"] = sets;
+  out["grids"] = Json::array();
+  for (const Grid& g : grids) {
+    Json grid = Json::object();
+    grid["key"] = g.key;
+    grid["values"] = g.values;
+    out["grids"].push_back(std::move(grid));
+  }
+  out["cases"] = Json::array();
   const std::size_t n = case_count(grids);
   for (std::size_t k = 0; k < n; ++k) {
     std::vector<std::string> all = sets;
     for (std::string& o : case_overrides(grids, k)) all.push_back(std::move(o));
-    out += std::string(k ? "," : "") + "\n    {\"case\": " + std::to_string(k) + ", \"dir\": " +
-           json_escape(case_dir_name(k)) + ", \"overrides\": " + arr(all) + "}";
+    Json c = Json::object();
+    c["case"] = k;
+    c["dir"] = case_dir_name(k);
+    c["overrides"] = std::move(all);
+    out["cases"].push_back(std::move(c));
   }
-  return out + "\n  ]\n}\n";
+  return out;
+}
+
+void write_cases_json(const fs::path& dir, const std::string& scene, const std::vector<std::string>& sets,
+                      const std::vector<Grid>& grids) {
+  write_file_atomic_shared((dir / "cases.json").string(), json_dump(cases_json(scene, sets, grids), 2) + "\n");
 }
 
 // One row per complete case (its COMPLETE marker and summary.json), columns as documented in cmd_sweep.
@@ -672,9 +701,9 @@ void write_sweep_csv(const fs::path& dir, const std::vector<Grid>& grids) {
   for (std::size_t k = 0; k < n; ++k) {
     const fs::path cdir = dir / case_dir_name(k);
     if (!fs::exists(cdir / "COMPLETE")) continue;
-    FlatJson s;
+    Json s;
     try {
-      s = read_flat_json_file((cdir / "summary.json").string());
+      s = read_json_file((cdir / "summary.json").string());
     } catch (const std::exception& e) {
       std::fprintf(stderr, "warning: case %zu left out of sweep.csv: %s\n", k, e.what());
       continue;
@@ -682,7 +711,7 @@ void write_sweep_csv(const fs::path& dir, const std::vector<Grid>& grids) {
     const std::vector<std::size_t> idx = case_indices(grids, k);
     std::string row = std::to_string(k);
     for (std::size_t g = 0; g < grids.size(); ++g) row += "," + csv_cell(unquote(grids[g].values[idx[g]]));
-    for (const char* c : kColumns) row += "," + csv_cell(s.cell(c));
+    for (const char* c : kColumns) row += "," + csv_cell(summary_cell(s, c));
     csv += row + "\n";
     ++rows;
   }
@@ -769,14 +798,16 @@ int cmd_sweep_slurm(const SweepArgs& a, const std::vector<Grid>& grids, const Sc
     }
   }
   // Case K must mean the same case in every round: DIR may not hold another sweep (cases.json lists the cases;
-  // the scene's path may be spelled differently).
-  const auto without_scene = [](std::string text) {
-    const std::size_t b = text.find("\n  \"scene\": "), e = text.find('\n', b + 1);
-    return b == std::string::npos || e == std::string::npos ? text : text.erase(b, e - b);
-  };
-  if (std::ifstream in(dir / "cases.json"); in) {
-    const std::string old((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    if (without_scene(old) != without_scene(cases_json(c.scene, c.sets, grids))) {
+  // the scene's path may be spelled differently, so "scene" is left out of the comparison).
+  if (fs::exists(dir / "cases.json")) {
+    Json old, now = cases_json(c.scene, c.sets, grids);
+    try {
+      old = read_json_file((dir / "cases.json").string());
+    } catch (const std::exception&) {  // unreadable: not this sweep's
+    }
+    if (old.is_object()) old.erase("scene");
+    now.erase("scene");
+    if (old != now) {
       std::fprintf(stderr,
                    "error: %s holds another sweep (its cases.json lists other cases: other --grid or --set); "
                    "give the sweep's own arguments or another --out\n",
@@ -797,7 +828,7 @@ int cmd_sweep_slurm(const SweepArgs& a, const std::vector<Grid>& grids, const Sc
   s.collect = [abs_dir, &grids] { write_sweep_csv(abs_dir, grids); };
   if (mode != "status") {
     fs::create_directories(dir);
-    write_file_atomic_shared((dir / "cases.json").string(), cases_json(s.scene, c.sets, grids));
+    write_cases_json(dir, s.scene, c.sets, grids);
   }
   return slurm::run(s, a.slurm);
 }
@@ -861,7 +892,7 @@ int cmd_sweep(const SweepArgs& a) {
   const fs::path dir = c.out.empty() ? fs::path(default_out_dir(*base)) : fs::path(c.out);
   if (!a.slurm.mode.empty()) return cmd_sweep_slurm(a, grids, *base, dir);
   fs::create_directories(dir);
-  write_file_atomic_shared((dir / "cases.json").string(), cases_json(c.scene, c.sets, grids));
+  write_cases_json(dir, c.scene, c.sets, grids);
 
   int code = kExitOk;
   const std::size_t first = a.case_given ? static_cast<std::size_t>(a.case_index) : 0;

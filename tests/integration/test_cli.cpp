@@ -16,12 +16,11 @@
 #include <string>
 #include <vector>
 
-#include "tools/cli_json_read.hpp"
+#include "runtime/io/json.hpp"
 
 namespace fs = std::filesystem;
-using spreadsim::cli::FlatJson;
-using spreadsim::cli::parse_flat_json;
-using spreadsim::cli::read_flat_json_file;
+using spreadsim::Json;
+using spreadsim::read_json_file;
 
 namespace {
 
@@ -104,16 +103,16 @@ TEST_F(CliTest, RunWritesResultSummaryAndCompleteMarker) {
   EXPECT_TRUE(fs::exists(path("run/COMPLETE")));
   EXPECT_FALSE(fs::exists(path("run/INCOMPLETE")));
 
-  const FlatJson s = read_flat_json_file(path("run/summary.json").string());
-  EXPECT_EQ(s.boolean("complete"), true);
-  EXPECT_EQ(s.cell("steps"), "2000");  // stages.fixed_steps of tiny.toml, exactly
-  EXPECT_EQ(s.cell("particles"), "6");
+  const Json s = read_json_file(path("run/summary.json").string());
+  EXPECT_EQ(s.at("complete"), true);
+  EXPECT_EQ(s.at("steps"), 2000);  // stages.fixed_steps of tiny.toml, exactly
+  EXPECT_EQ(s.at("particles"), 6);
   // Six spheres of r = 20 um resting on the floor, none on another (their x-y spacing is 100 um): the layer is one
   // diameter high (to within a 5 um voxel), and the mean packing fraction is the solid volume over box area x H.
-  const double r_m = 20e-6, h = s.number("mean_layer_height_m").value_or(NAN);
+  const double r_m = 20e-6, h = s.at("mean_layer_height_m").get<double>();
   EXPECT_NEAR(h, 2 * r_m, 5e-6);
   const double phi = 6 * 4.0 / 3.0 * kPi * r_m * r_m * r_m / (0.4e-3 * 0.4e-3 * 2 * r_m);
-  EXPECT_NEAR(s.number("packing_fraction_mean").value_or(NAN), phi, 0.1 * phi);
+  EXPECT_NEAR(s.at("packing_fraction_mean").get<double>(), phi, 0.1 * phi);
 
   EXPECT_NE(r.output.find("packing fraction: mean"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("mean layer height"), std::string::npos);
@@ -123,15 +122,19 @@ TEST_F(CliTest, RunWritesResultSummaryAndCompleteMarker) {
   const std::vector<std::string> lines = lines_of(slurp(path("st.jsonl")));
   ASSERT_GE(lines.size(), 2u);
   for (std::size_t i = 0; i + 1 < lines.size(); ++i) {
-    const FlatJson p = parse_flat_json(lines[i]);
-    EXPECT_EQ(p.string("event"), "progress");
+    const Json p = Json::parse(lines[i]);
+    EXPECT_EQ(p.at("event"), "progress");
     for (const char* k : {"stage", "time_s", "steps", "fraction", "eta_s", "particle_steps_per_s", "particles"})
-      EXPECT_NE(p.find(k), nullptr) << k << " in " << lines[i];
+      EXPECT_TRUE(p.contains(k)) << k << " in " << lines[i];
   }
-  const FlatJson fin = parse_flat_json(lines.back());
-  EXPECT_EQ(fin.string("event"), "finished");
-  EXPECT_EQ(fin.boolean("complete"), true);
-  EXPECT_EQ(fin.cell("steps"), "2000");
+  const Json fin = Json::parse(lines.back());
+  EXPECT_EQ(fin.at("event"), "finished");
+  EXPECT_EQ(fin.at("complete"), true);
+  EXPECT_EQ(fin.at("steps"), 2000);
+  // The finished line carries every value of summary.json unchanged (doubles bitwise, null as null).
+  EXPECT_EQ(fin.at("exit_code"), 0);
+  EXPECT_EQ(fin.at("result_dir"), "run");
+  for (const auto& item : s.items()) EXPECT_EQ(fin.at(item.key()), item.value()) << item.key();
 }
 
 TEST_F(CliTest, CheckPrintsTimeStepTermsAndEstimate) {
@@ -214,8 +217,20 @@ TEST_F(CliTest, SweepRunsTheProductWritesTableAndResumes) {
     EXPECT_EQ(rows[k + 1].substr(rows[k + 1].size() - steps.size()), steps) << rows[k + 1];
     EXPECT_TRUE(fs::exists(path("sw/case_" + std::to_string(k) + "/COMPLETE")));
   }
-  const FlatJson c2 = read_flat_json_file(path("sw/case_2/summary.json").string());
-  EXPECT_EQ(c2.cell("steps"), "200");
+  const Json c2 = read_json_file(path("sw/case_2/summary.json").string());
+  EXPECT_EQ(c2.at("steps"), 200);
+  // cases.json: the grids and every case's overrides (nested arrays in objects in an array).
+  const Json cases = read_json_file(path("sw/cases.json").string());
+  EXPECT_EQ(cases.at("scene"), data("tiny.toml"));
+  EXPECT_EQ(cases.at("set"), Json::array());
+  ASSERT_EQ(cases.at("grids").size(), 2u);
+  EXPECT_EQ(cases.at("grids")[1].at("key"), "numerics.dt_safety");
+  EXPECT_EQ(cases.at("grids")[1].at("values"), Json::array({"0.5", "1"}));
+  ASSERT_EQ(cases.at("cases").size(), 4u);
+  EXPECT_EQ(cases.at("cases")[2].at("case"), 2);
+  EXPECT_EQ(cases.at("cases")[2].at("dir"), "case_2");
+  EXPECT_EQ(cases.at("cases")[2].at("overrides"),
+            Json::array({"stages.fixed_steps=200", "numerics.dt_safety=0.5"}));
 
   // Rerun after un-completing case 3: cases 0..2 are skipped (their summaries untouched), case 3 runs again.
   std::vector<fs::file_time_type> before;
@@ -246,7 +261,7 @@ TEST_F(CliTest, SweepListAndSingleCase) {
   EXPECT_TRUE(fs::exists(path("sw/case_2/COMPLETE")));
   for (int k : {0, 1, 3}) EXPECT_FALSE(fs::exists(path("sw/case_" + std::to_string(k))));
   EXPECT_FALSE(fs::exists(path("sw/sweep.csv")));  // not every case is complete yet
-  EXPECT_EQ(read_flat_json_file(path("sw/case_2/summary.json").string()).cell("steps"), "200");
+  EXPECT_EQ(read_json_file(path("sw/case_2/summary.json").string()).at("steps"), 200);
 
   // The last job-array case to finish writes the table.
   for (int k : {0, 1, 3})
@@ -267,11 +282,11 @@ void expect_incomplete(const fs::path& dir, const std::string& reason) {
   ASSERT_TRUE(fs::exists(dir / "INCOMPLETE"));
   EXPECT_EQ(slurp(dir / "INCOMPLETE"), reason + "\n");
   EXPECT_TRUE(fs::exists(dir / "result.h5"));
-  const FlatJson s = read_flat_json_file((dir / "summary.json").string());
-  EXPECT_EQ(s.boolean("complete"), false);
-  EXPECT_EQ(s.string("stop_reason"), reason);
-  EXPECT_GT(s.number("steps").value_or(0), 0);
-  EXPECT_LT(s.number("steps").value_or(1e18), 1e9);
+  const Json s = read_json_file((dir / "summary.json").string());
+  EXPECT_EQ(s.at("complete"), false);
+  EXPECT_EQ(s.at("stop_reason"), reason);
+  EXPECT_GT(s.at("steps").get<double>(), 0);
+  EXPECT_LT(s.at("steps").get<double>(), 1e9);
 }
 
 TEST_F(CliTest, WalltimeStopsCleanlyAndMarksIncomplete) {
@@ -280,9 +295,9 @@ TEST_F(CliTest, WalltimeStopsCleanlyAndMarksIncomplete) {
   expect_incomplete(path("wt"), "walltime");
   const std::vector<std::string> lines = lines_of(slurp(path("st.jsonl")));
   ASSERT_FALSE(lines.empty());
-  const FlatJson fin = parse_flat_json(lines.back());
-  EXPECT_EQ(fin.string("event"), "finished");
-  EXPECT_EQ(fin.boolean("complete"), false);
+  const Json fin = Json::parse(lines.back());
+  EXPECT_EQ(fin.at("event"), "finished");
+  EXPECT_EQ(fin.at("complete"), false);
 }
 
 TEST_F(CliTest, SigtermStopsCleanlyAndMarksIncomplete) {
@@ -302,31 +317,10 @@ TEST_F(CliTest, NumericalFailureExitsThreeAndWritesIncompleteResult) {
   EXPECT_NE(r.output.find("numerical failure"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(path("nf/COMPLETE")));
   EXPECT_EQ(slurp(path("nf/INCOMPLETE")).rfind("numerical failure", 0), 0u);
-  const FlatJson s = read_flat_json_file(path("nf/summary.json").string());
-  EXPECT_EQ(s.boolean("complete"), false);
-  EXPECT_EQ(s.string("stop_reason").value_or("").rfind("numerical failure", 0), 0u);
-  EXPECT_EQ(s.cell("steps"), "3");
-}
-
-// ---- the summary reader (tools/cli_json_read.hpp) ----
-
-TEST(CliJsonReader, ParsesFlatObjectsKeepingRawNumbers) {
-  const FlatJson j = parse_flat_json(
-      "{\n  \"a\": 0.1, \"n\": 18446744073709551615, \"s\": \"x\\\"y\\u00e9\\n\", \"t\": true, \"f\": false,\n"
-      "  \"z\": null, \"arr\": [1, null, 2.5e-3], \"e\": -1e-300 }\n");
-  EXPECT_EQ(j.number("a"), 0.1);
-  EXPECT_EQ(j.cell("n"), "18446744073709551615");  // exact, not via double
-  EXPECT_EQ(j.string("s"), "x\"y\xc3\xa9\n");
-  EXPECT_EQ(j.boolean("t"), true);
-  EXPECT_EQ(j.boolean("f"), false);
-  EXPECT_EQ(j.cell("z"), "");
-  EXPECT_EQ(j.find("arr")->raw, "[1, null, 2.5e-3]");
-  EXPECT_EQ(j.number("e"), -1e-300);
-  EXPECT_EQ(j.find("missing"), nullptr);
-  EXPECT_EQ(parse_flat_json("{}").entries.size(), 0u);
-  EXPECT_THROW(parse_flat_json("{\"a\": 1} x"), std::runtime_error);
-  EXPECT_THROW(parse_flat_json("{\"a\": }"), std::runtime_error);
-  EXPECT_THROW(parse_flat_json("{\"a\": \"open"), std::runtime_error);
+  const Json s = read_json_file(path("nf/summary.json").string());
+  EXPECT_EQ(s.at("complete"), false);
+  EXPECT_EQ(s.at("stop_reason").get<std::string>().rfind("numerical failure", 0), 0u);
+  EXPECT_EQ(s.at("steps"), 3);
 }
 
 }  // namespace

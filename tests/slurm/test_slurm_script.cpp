@@ -10,7 +10,7 @@
 #include <thread>
 
 #include "slurm_test_support.hpp"
-#include "tools/cli_json_read.hpp"
+#include "runtime/io/json.hpp"
 #include "tools/cli_slurm.hpp"
 
 namespace {
@@ -345,14 +345,12 @@ TEST_F(SlurmScriptTest, BadInputExitsTwoAndWritesNothing) {
 
 TEST_F(SlurmScriptTest, TaskThreadsComeFromSlurmCpusPerTask) {
   ASSERT_EQ(cli("sweep " + quote(kTiny) + kGrid4 + " --out sw --case 0 -q", "SLURM_CPUS_PER_TASK=3").code, 0);
-  EXPECT_EQ(spreadsim::cli::read_flat_json_file(path("sw/case_0/summary.json").string()).cell("threads"),
-            "3");
+  EXPECT_EQ(spreadsim::read_json_file(path("sw/case_0/summary.json").string()).at("threads"), 3);
   ASSERT_EQ(
       cli("sweep " + quote(kTiny) + kGrid4 + " --out sw --case 1 -q --threads 2", "SLURM_CPUS_PER_TASK=3")
           .code,
       0);
-  EXPECT_EQ(spreadsim::cli::read_flat_json_file(path("sw/case_1/summary.json").string()).cell("threads"),
-            "2");
+  EXPECT_EQ(spreadsim::read_json_file(path("sw/case_1/summary.json").string()).at("threads"), 2);
 }
 
 TEST_F(SlurmScriptTest, UserSignalsStopACaseCleanly) {
@@ -395,7 +393,7 @@ TEST_F(SlurmScriptTest, ACaseResumesFromItsCheckpointAndRefusesAnotherScenes) {
   EXPECT_TRUE(contains(resumed.output, "case 0: resuming from")) << resumed.output;
   ASSERT_EQ(cli("sweep " + quote(kTiny) + grid + " --out ref --threads 1 -q").code, 0);
   expect_same_final(path("sw/case_0/result.h5").string(), path("ref/case_0/result.h5").string());
-  EXPECT_EQ(spreadsim::cli::read_flat_json_file(path("sw/case_0/summary.json").string()).cell("steps"), steps);
+  EXPECT_EQ(spreadsim::read_json_file(path("sw/case_0/summary.json").string()).at("steps").dump(), steps);
 
   // The scene changes under an unfinished case: its checkpoint is refused (exit 2), kept, and the case
   // FAILED.

@@ -160,19 +160,93 @@ TEST_F(IoTest, AtomicTextFile) {
   EXPECT_THROW(write_file_atomic(path("missing_dir/a.txt"), "x"), std::runtime_error);
 }
 
-TEST(Json, EscapingAndNumbers) {
-  EXPECT_EQ(json_escape("a\"b\\c\n\t\r\b\f\x01\x1f/é"), "\"a\\\"b\\\\c\\n\\t\\r\\b\\f\\u0001\\u001f/é\"");
+TEST(Json, EscapingOfQuotesBackslashesAndControlCharacters) {
+  EXPECT_EQ(json_dump(Json("a\"b\\c\n\t\r\b\f\x01\x1f/é")), "\"a\\\"b\\\\c\\n\\t\\r\\b\\f\\u0001\\u001f/é\"");
+  EXPECT_EQ(json_dump(Json(std::string("nul\0x", 5))), "\"nul\\u0000x\"");  // an embedded NUL byte
+  EXPECT_EQ(json_dump(Json("\x7f")), "\"\x7f\"");                           // DEL is no control character in JSON
+  // Bytes that are not UTF-8 become U+FFFD instead of an exception (a summary is always written).
+  EXPECT_EQ(json_dump(Json("a\xff")), "\"a\xef\xbf\xbd\"");
+  // Keys are escaped like values, and everything parses back to the bytes it came from.
+  JsonObject o;
+  const std::string nasty = "say \"hi\"\\\n\t\x02 é";
+  o.set(nasty, nasty);
+  EXPECT_EQ(o.str(false), "{\"say \\\"hi\\\"\\\\\\n\\t\\u0002 é\":\"say \\\"hi\\\"\\\\\\n\\t\\u0002 é\"}");
+  EXPECT_EQ(Json::parse(o.str()).at(nasty), nasty);
+}
+
+TEST(Json, NumbersRoundTripAndNonFiniteIsNull) {
   EXPECT_EQ(json_number(std::nan("")), "null");
   EXPECT_EQ(json_number(std::numeric_limits<double>::infinity()), "null");
   EXPECT_EQ(json_number(-std::numeric_limits<double>::infinity()), "null");
   EXPECT_EQ(json_number(0.5), "0.5");
-  EXPECT_EQ(json_number(0.1), "0.10000000000000001");  // %.17g
+  EXPECT_EQ(json_number(0.1), "0.1");  // the shortest text that parses back to the same double
+  EXPECT_EQ(json_number(2.0), "2.0");  // a double stays a double ("2" would read back as an integer)
   EXPECT_EQ(json_number(1e20), "1e+20");
-  // 17 significant digits round-trip every double exactly.
-  for (double v : {1.0 / 3.0, 0.1, 2.2250738585072014e-308, 5e-324, 1.7976931348623157e308, -123.456e-7, 0.0}) {
+  EXPECT_EQ(json_number(-0.0), "-0.0");
+  // Every double comes back bitwise: through strtod and through the JSON reader.
+  for (double v : {1.0 / 3.0, 0.1, 0.30000000000000004, 2.2250738585072014e-308, 5e-324, 1.7976931348623157e308,
+                   -123.456e-7, 0.0, 9007199254740993.0, 23.3e-6}) {
     EXPECT_EQ(std::strtod(json_number(v).c_str(), nullptr), v) << json_number(v);
+    EXPECT_EQ(Json::parse(json_number(v)).get<double>(), v) << json_number(v);
   }
   EXPECT_TRUE(std::signbit(std::strtod(json_number(-0.0).c_str(), nullptr)));
+}
+
+TEST_F(IoTest, JsonLargeIntegersAndNullsComeBackExactly) {
+  // 64-bit hashes and counts above 2^53 (where a double loses the last digits) are written and read as integers.
+  const std::uint64_t hash = 0xcbf29ce484222325ull;  // 14695981039346656037
+  JsonObject o;
+  o.set("hash", hash);
+  o.set("max", std::numeric_limits<std::uint64_t>::max());
+  o.set("min", std::numeric_limits<std::int64_t>::min());
+  o.set("odd_above_2_53", std::uint64_t{9007199254740993ull});
+  o.set("nan", std::nan(""));
+  o.set_null("none");
+  EXPECT_EQ(o.str(false),
+            "{\"hash\":14695981039346656037,\"max\":18446744073709551615,\"min\":-9223372036854775808,"
+            "\"odd_above_2_53\":9007199254740993,\"nan\":null,\"none\":null}");
+  const std::string p = path("ints.json");
+  o.write(p);
+  const Json back = read_json_file(p);
+  EXPECT_EQ(back.at("hash").get<std::uint64_t>(), hash);
+  EXPECT_EQ(back.at("max").get<std::uint64_t>(), std::numeric_limits<std::uint64_t>::max());
+  EXPECT_EQ(back.at("min").get<std::int64_t>(), std::numeric_limits<std::int64_t>::min());
+  EXPECT_EQ(back.at("odd_above_2_53").get<std::uint64_t>(), 9007199254740993ull);
+  EXPECT_TRUE(back.at("nan").is_null());  // NaN does not come back as a number
+  EXPECT_TRUE(back.at("none").is_null());
+  EXPECT_EQ(json_dump(back), o.str(false));  // read and written again: the same text (o holds NaN, back null)
+}
+
+TEST_F(IoTest, JsonNestedValuesKeepOrderAndRoundTrip) {
+  Json j = Json::object();
+  j["z_first"] = 1;
+  j["grids"] = Json::array();
+  Json g = Json::object();
+  g["key"] = "a.b";
+  g["values"] = std::vector<std::string>{"1", "\"two\""};
+  j["grids"].push_back(g);
+  j["empty"] = Json::object();
+  j["deep"]["er"]["est"] = Json::array({1, 2.5, nullptr, "x"});
+  EXPECT_EQ(json_dump(j), "{\"z_first\":1,\"grids\":[{\"key\":\"a.b\",\"values\":[\"1\",\"\\\"two\\\"\"]}],"
+                          "\"empty\":{},\"deep\":{\"er\":{\"est\":[1,2.5,null,\"x\"]}}}");
+  EXPECT_EQ(json_dump(Json::parse(json_dump(j, 2))), json_dump(j));  // pretty text parses back to the same
+  const std::string p = path("nested.json");
+  write_file_atomic(p, json_dump(j, 2));
+  const Json back = read_json_file(p);
+  EXPECT_EQ(back, j);
+  EXPECT_EQ(back.begin().key(), "z_first");  // insertion order, not sorted
+  EXPECT_EQ(back.at("deep").at("er").at("est")[1].get<double>(), 2.5);
+  // Unreadable or malformed files name themselves.
+  write_file_atomic(path("bad.json"), "{\"a\": 1} x");
+  try {
+    read_json_file(path("bad.json"));
+    ADD_FAILURE() << "no exception";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.json"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(read_json_file(path("missing.json")), std::runtime_error);
+  write_file_atomic(path("open.json"), "{\"a\": \"open");
+  EXPECT_THROW(read_json_file(path("open.json")), std::runtime_error);
 }
 
 TEST_F(IoTest, JsonObjectFlatSummary) {
@@ -187,10 +261,16 @@ TEST_F(IoTest, JsonObjectFlatSummary) {
   o.set_array("d10_d50_d90_m", std::vector<double>{23.3e-6, 31.4e-6, 41.9e-6});
   o.set("packing_fraction_mean", 0.5);  // replaced in place
   EXPECT_EQ(o.size(), 8u);
+  EXPECT_TRUE(o.contains("starved"));
+  EXPECT_FALSE(o.contains("missing"));
   EXPECT_EQ(o.str(false),
             "{\"name\":\"roller \\\"A\\\"\",\"packing_fraction_mean\":0.5,\"steps\":-3,"
             "\"particles\":18446744073709551615,\"count\":42,\"starved\":false,\"wall_time_s\":null,"
-            "\"d10_d50_d90_m\":[2.3300000000000001e-05, 3.1399999999999998e-05, 4.1900000000000002e-05]}");
+            "\"d10_d50_d90_m\":[2.33e-05,3.14e-05,4.19e-05]}");
+  JsonObject flat;
+  flat.set("a", 1);
+  flat.set("b", "x");
+  EXPECT_EQ(flat.str(), "{\n  \"a\": 1,\n  \"b\": \"x\"\n}\n");  // the pretty layout: one key a line
   const std::string p = path("summary.json");
   o.write(p);
   EXPECT_EQ(slurp(p), o.str(true));
