@@ -6,17 +6,14 @@
 // and nothing else.
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
-#include <unistd.h>
-
-#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <regex>
 #include <set>
 #include <sstream>
 #include <string>
+
+#include "../support/process.hpp"
 
 namespace fs = std::filesystem;
 
@@ -41,24 +38,14 @@ fs::path build_dir() {
 #endif
 }
 
-std::string quote(const fs::path& p) {
-  std::string s = p.string();
-  s.insert(s.begin(), '\'');
-  s.push_back('\'');
-  return s;
-}
+using spreadsim::testing::quote;
+using spreadsim::testing::slurp;
 
 // Runs a shell command, its output into `log`; returns the exit status.
 int sh(const std::string& cmd, const fs::path& log) {
-  const int rc = std::system((cmd + " >" + quote(log) + " 2>&1").c_str());
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  const spreadsim::testing::Result r = spreadsim::testing::sh(cmd);
+  spreadsim::testing::spit(log, r.output);
+  return r.code;
 }
 
 // The sanitizer runtimes must be in the consumer too when the library has them.

@@ -6,13 +6,12 @@
 #include <gtest/gtest.h>
 
 #include "../support/mini_spread_scene.hpp"
+#include "../support/process.hpp"
 #include "runtime/fem_skin.hpp"
 #include <signal.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -177,42 +176,17 @@ TEST_F(CheckpointTest, CorruptAndForeignCheckpointsAreRefused) {
 
 // ---- the CLI, killed and resumed ----
 
-std::string binary() {
-  if (const char* env = std::getenv("SPREADSIM_BIN"); env != nullptr && *env != '\0') return env;
-  return (fs::read_symlink("/proc/self/exe").parent_path() / "spreadsim").string();
-}
+using spreadsim::testing::slurp;
+using spreadsim::testing::wait_exit;
 
-// Starts `spreadsim ARGS...` with output to LOG; returns the pid.
+std::string binary() { return spreadsim::testing::spreadsim_binary(); }
+
+// Starts `spreadsim ARGS...` with output appended to LOG; returns the pid.
 pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    std::FILE* f = std::freopen(log.c_str(), "a", stdout);
-    (void)f;
-    ::dup2(STDOUT_FILENO, STDERR_FILENO);
-    std::vector<char*> argv;
-    static std::string bin;
-    bin = binary();
-    argv.push_back(bin.data());
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execv(bin.c_str(), argv.data());
-    ::_exit(127);
-  }
-  return pid;
-}
-
-int wait_exit(pid_t pid) {
-  int st = 0;
-  ::waitpid(pid, &st, 0);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -WTERMSIG(st);
+  return spreadsim::testing::spawn(binary(), args, log);
 }
 
 int run_cli(const std::vector<std::string>& args, const std::string& log) { return wait_exit(spawn(args, log)); }
-
-std::string slurp(const std::string& p) {
-  std::ifstream in(p);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
 
 void expect_same_final(const std::string& a, const std::string& b) {
   for (const char* f : {"position", "velocity", "angular_velocity", "force", "torque", "radius", "inv_mass"})

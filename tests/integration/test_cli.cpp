@@ -3,19 +3,16 @@
 // exit codes, "bad input writes nothing", sweep products, resumption and job-array cases, and clean stops by
 // walltime and by SIGTERM. The numbers asserted are analytic (fixed step counts, particle mass, a resting layer).
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
-#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <regex>
-#include <sstream>
 #include <string>
 #include <vector>
 
+#include "../support/process.hpp"
 #include "runtime/io/json.hpp"
 
 namespace fs = std::filesystem;
@@ -24,45 +21,16 @@ using spreadsim::read_json_file;
 
 namespace {
 
+using namespace spreadsim::testing;
+
 constexpr double kPi = 3.14159265358979323846;
 
-std::string quote(const std::string& s) {  // for sh
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
-
-std::string binary() {
-  if (const char* env = std::getenv("SPREADSIM_BIN"); env != nullptr && *env != '\0') return env;
-  return (fs::read_symlink("/proc/self/exe").parent_path() / "spreadsim").string();
-}
-
 std::string data(const std::string& name) { return std::string(SPREADSIM_SOURCE_DIR) + "/tests/integration/data/" + name; }
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-std::vector<std::string> lines_of(const std::string& s) {
-  std::vector<std::string> out;
-  std::istringstream in(s);
-  for (std::string line; std::getline(in, line);)
-    if (!line.empty()) out.push_back(line);
-  return out;
-}
-
-struct Result {
-  int code = -1;
-  std::string output;  // stdout and stderr
-};
 
 class CliTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    bin_ = binary();
+    bin_ = spreadsim_binary();
     ASSERT_TRUE(fs::exists(bin_)) << "spreadsim binary not found at " << bin_
                                   << " (build the `spreadsim` target or set SPREADSIM_BIN)";
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
@@ -76,17 +44,7 @@ class CliTest : public ::testing::Test {
   }
 
   // Runs `spreadsim ARGS` in the temporary directory.
-  Result cli(const std::string& args) const {
-    const std::string cmd = "cd " + quote(tmp_.string()) + " && " + quote(bin_) + " " + args + " 2>&1";
-    Result r;
-    FILE* p = ::popen(cmd.c_str(), "r");
-    if (p == nullptr) return r;
-    char buf[4096];
-    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) r.output.append(buf, n);
-    const int st = ::pclose(p);
-    r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-    return r;
-  }
+  Result cli(const std::string& args) const { return sh("cd " + quote(tmp_) + " && " + quote(bin_) + " " + args); }
 
   fs::path path(const std::string& rel) const { return tmp_ / rel; }
 
