@@ -8,7 +8,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 packages=(cmake g++ make pkg-config libtbb-dev libeigen3-dev libhdf5-dev libcli11-dev libgtest-dev
-          libtomlplusplus-dev nlohmann-json3-dev python3 python3-numpy python3-h5py python3-matplotlib python3-paraview)
+          libtomlplusplus-dev nlohmann-json3-dev
+          python3 python3-numpy python3-h5py python3-matplotlib python3-paraview)
 for arg in "$@"; do
   case "$arg" in
     --slurm) packages+=(slurmctld slurmd slurm-client munge) ;;

@@ -207,9 +207,9 @@ void remove_quietly(const fs::path& p) {
   fs::remove(p, ec);
 }
 
-// A value of a summary read back (summary.json): a number (NaN when null, NaN or Inf as written, or missing), a
-// flag (false unless true), or a cell for a table or a message (a string as is, null or missing "", anything else
-// its JSON text: integers exact).
+// A value of a summary read back (summary.json): a number (NaN when null, as NaN and Inf are written, or
+// missing), a flag (false unless true), or a cell for a table or a message (a string as is, null or missing
+// "", anything else its JSON text: integers exact).
 double summary_number(const Json& s, const char* key) {
   const auto it = s.find(key);
   return it != s.end() && it->is_number() ? it->get<double>() : std::nan("");
@@ -247,7 +247,8 @@ void print_result_summary(const std::string& dir, const Json& s) {
   std::printf("  deepest overlap: %.3g of the smaller radius (over the run %.3g)\n", num("overlap_max"),
               num("overlap_max_run"));
   std::printf("  wall time: %s\n", fmt_seconds(num("wall_time_s")).c_str());
-  std::printf("  particle-steps/s: %.3g (%s steps)\n", num("particle_steps_per_s"), summary_cell(s, "steps").c_str());
+  std::printf("  particle-steps/s: %.3g (%s steps)\n", num("particle_steps_per_s"),
+              summary_cell(s, "steps").c_str());
   std::fflush(stdout);
 }
 
@@ -658,7 +659,8 @@ std::string case_dir_name(std::size_t k) { return "case_" + std::to_string(k); }
 
 // DIR/cases.json: {"scene", "set": [...], "grids": [{"key", "values": [...]}...], "cases": [{"case", "dir",
 // "overrides": [...]}...]}.
-Json cases_json(const std::string& scene, const std::vector<std::string>& sets, const std::vector<Grid>& grids) {
+Json cases_json(const std::string& scene, const std::vector<std::string>& sets,
+                const std::vector<Grid>& grids) {
   Json out = Json::object();
   out["scene"] = scene;
   out["set"] = sets;
@@ -685,7 +687,8 @@ Json cases_json(const std::string& scene, const std::vector<std::string>& sets, 
 
 void write_cases_json(const fs::path& dir, const std::string& scene, const std::vector<std::string>& sets,
                       const std::vector<Grid>& grids) {
-  write_file_atomic_shared((dir / "cases.json").string(), json_dump(cases_json(scene, sets, grids), 2) + "\n");
+  const std::string text = json_dump(cases_json(scene, sets, grids), 2) + "\n";
+  write_file_atomic_shared((dir / "cases.json").string(), text);
 }
 
 // One row per complete case (its COMPLETE marker and summary.json), columns as documented in cmd_sweep.

@@ -1,12 +1,12 @@
 // JSON for spreadsim's outputs (summary.json, the CLI's status lines and sweep files), through nlohmann::json
 // (Debian's nlohmann-json3-dev).
 //
-// - Json is nlohmann::ordered_json: keys keep insertion order; setting an existing key replaces its value in place.
-// - Doubles are written in the shortest form that parses back to the identical double ("0.1", "2.0", "1e+20",
-//   "-0.0"). NaN and +-Inf have no JSON spelling and are written as null (read back as null, not as a number).
-// - Integers are exact (int64/uint64: a 64-bit hash survives). Strings are escaped per RFC 8259 (\" \\ \b \f \n
-//   \r \t, other control characters as \u00XX); other bytes pass through, and bytes that are not valid UTF-8 are
-//   written as U+FFFD (json_dump never throws on a bad string).
+// - Json is nlohmann::ordered_json: keys keep insertion order; setting a key again replaces its value in place.
+// - Doubles are written in the shortest form that parses back to the identical double ("0.1", "2.0",
+//   "1e+20", "-0.0"). NaN and +-Inf have no JSON spelling and are written as null (read back as null).
+// - Integers are exact (int64/uint64: a 64-bit hash survives). Strings are escaped per RFC 8259 (\" \\ \b
+//   \f \n \r \t, other control characters as \u00XX); other bytes pass through, and bytes that are not
+//   valid UTF-8 are written as U+FFFD (json_dump never throws on a bad string).
 #pragma once
 #include <concepts>
 #include <cstdint>
@@ -47,7 +47,6 @@ class JsonObject {
 
   bool contains(std::string_view key) const { return j_.contains(key); }
   std::size_t size() const { return j_.size(); }
-  const Json& json() const { return j_; }
 
   // Pretty (indent 2) with a final newline, or compact "{"key":value,...}" with pretty = false.
   std::string str(bool pretty = true) const;

@@ -44,7 +44,9 @@ class CliTest : public ::testing::Test {
   }
 
   // Runs `spreadsim ARGS` in the temporary directory.
-  Result cli(const std::string& args) const { return sh("cd " + quote(tmp_) + " && " + quote(bin_) + " " + args); }
+  Result cli(const std::string& args) const {
+    return sh("cd " + quote(tmp_) + " && " + quote(bin_) + " " + args);
+  }
 
   fs::path path(const std::string& rel) const { return tmp_ / rel; }
 

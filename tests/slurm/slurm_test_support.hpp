@@ -1,5 +1,5 @@
-// Helpers of the slurm tier: a temporary directory per test, the built spreadsim binary, result files compared;
-// shell quoting, files and running a shell command line with its output come from tests/support/process.hpp.
+// Helpers of the slurm tier: a temporary directory per test, result files compared. Shell quoting, files, the
+// spreadsim binary and running a shell command line with its output come from tests/support/process.hpp.
 #pragma once
 #include <gtest/gtest.h>
 #include <unistd.h>

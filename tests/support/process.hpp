@@ -1,6 +1,6 @@
-// Child processes and files for the tests that run programs (the CLI, cmake, a C compiler): shell quoting, a shell
-// command line run with its output captured, a program spawned with its output appended to a log and waited for,
-// files read and written whole, and the built spreadsim binary.
+// Child processes and files for the tests that run programs (the CLI, cmake, a C compiler): shell quoting,
+// a shell command line run with its output captured, a program spawned with its output appended to a log and
+// waited for, files read and written whole, and the built spreadsim binary.
 #pragma once
 #include <sys/wait.h>
 #include <unistd.h>
@@ -68,7 +68,7 @@ inline std::vector<std::string> lines_of(const std::string& s) {
   return out;
 }
 
-// Starts PROGRAM with ARGS (argv[1]...), stdout and stderr appended to LOG; returns its pid (wait with wait_exit).
+// Starts PROGRAM with ARGS (argv[1]...), stdout and stderr appended to LOG; returns its pid (for wait_exit).
 inline pid_t spawn(const std::string& program, const std::vector<std::string>& args, const std::string& log) {
   std::vector<char*> argv;  // built before fork: the child only execs
   std::string prog = program;

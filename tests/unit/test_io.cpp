@@ -163,7 +163,7 @@ TEST_F(IoTest, AtomicTextFile) {
 TEST(Json, EscapingOfQuotesBackslashesAndControlCharacters) {
   EXPECT_EQ(json_dump(Json("a\"b\\c\n\t\r\b\f\x01\x1f/é")), "\"a\\\"b\\\\c\\n\\t\\r\\b\\f\\u0001\\u001f/é\"");
   EXPECT_EQ(json_dump(Json(std::string("nul\0x", 5))), "\"nul\\u0000x\"");  // an embedded NUL byte
-  EXPECT_EQ(json_dump(Json("\x7f")), "\"\x7f\"");                           // DEL is no control character in JSON
+  EXPECT_EQ(json_dump(Json("\x7f")), "\"\x7f\"");  // DEL is no control character in JSON
   // Bytes that are not UTF-8 become U+FFFD instead of an exception (a summary is always written).
   EXPECT_EQ(json_dump(Json("a\xff")), "\"a\xef\xbf\xbd\"");
   // Keys are escaped like values, and everything parses back to the bytes it came from.
@@ -184,8 +184,8 @@ TEST(Json, NumbersRoundTripAndNonFiniteIsNull) {
   EXPECT_EQ(json_number(1e20), "1e+20");
   EXPECT_EQ(json_number(-0.0), "-0.0");
   // Every double comes back bitwise: through strtod and through the JSON reader.
-  for (double v : {1.0 / 3.0, 0.1, 0.30000000000000004, 2.2250738585072014e-308, 5e-324, 1.7976931348623157e308,
-                   -123.456e-7, 0.0, 9007199254740993.0, 23.3e-6}) {
+  for (double v : {1.0 / 3.0, 0.1, 0.30000000000000004, 2.2250738585072014e-308, 5e-324,
+                   1.7976931348623157e308, -123.456e-7, 0.0, 9007199254740993.0, 23.3e-6}) {
     EXPECT_EQ(std::strtod(json_number(v).c_str(), nullptr), v) << json_number(v);
     EXPECT_EQ(Json::parse(json_number(v)).get<double>(), v) << json_number(v);
   }
@@ -193,7 +193,7 @@ TEST(Json, NumbersRoundTripAndNonFiniteIsNull) {
 }
 
 TEST_F(IoTest, JsonLargeIntegersAndNullsComeBackExactly) {
-  // 64-bit hashes and counts above 2^53 (where a double loses the last digits) are written and read as integers.
+  // 64-bit hashes and counts above 2^53 (where a double loses digits) are written and read as integers.
   const std::uint64_t hash = 0xcbf29ce484222325ull;  // 14695981039346656037
   JsonObject o;
   o.set("hash", hash);
