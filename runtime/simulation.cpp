@@ -590,6 +590,7 @@ void Simulation::run(const ProgressFn& progress, double progress_interval_s) {
       p.steps = m.sys->steps_done();
       p.particles = m.sys->particles().size();
       p.kinetic_energy_j = m.sys->kinetic_energy_j();
+      p.asleep = m.sys->asleep_count();
       p.overall_fraction = std::min(1.0, p.time_s / total);
       p.particle_steps_per_s =
           m.wall_time_s > 0 ? static_cast<double>(p.particles) * static_cast<double>(p.steps) / m.wall_time_s : 0.0;

@@ -49,6 +49,7 @@ struct Progress {
   double particle_steps_per_s = 0.0;
   double eta_s = 0.0;
   std::size_t particles = 0;
+  std::size_t asleep = 0;  // frozen by numerics.freeze
   double kinetic_energy_j = 0.0;
 };
 

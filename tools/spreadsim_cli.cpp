@@ -337,6 +337,7 @@ RunOutcome run_simulation(std::unique_ptr<Simulation> sim, const std::string& di
       line.set("eta_s", p.eta_s);
       line.set("particle_steps_per_s", p.particle_steps_per_s);
       line.set("particles", p.particles);
+      line.set("asleep", p.asleep);
       line.set("kinetic_energy_j", p.kinetic_energy_j);
       line.set("wall_s", std::chrono::duration<double>(Clock::now() - g_start).count());
       status << line.str(false) << '\n' << std::flush;
