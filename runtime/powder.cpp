@@ -1,5 +1,7 @@
 #include "runtime/powder.hpp"
 
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -164,55 +166,50 @@ LognormalFit fit_lognormal_to_d10_d50_d90(const std::array<double, 3>& target, d
   if (!(target[0] < target[1] && target[1] < target[2])) invalid("fit D10/D50/D90 must be strictly increasing");
 
   // Parameters p = (ln r_med, ln sigma): sigma stays positive without constraints.
-  auto residuals = [&](const std::array<double, 2>& p) {
+  using Vec2 = Eigen::Vector2d;
+  using Vec3r = Eigen::Vector3d;
+  auto residuals = [&](const Vec2& p) -> Vec3r {
     const auto d = lognormal_volume_d10_d50_d90(std::exp(p[0]), std::exp(p[1]), radius_min_m, radius_max_m,
                                                 resample_out_of_range);
-    return std::array<double, 3>{d[0] / target[0] - 1.0, d[1] / target[1] - 1.0, d[2] / target[2] - 1.0};
+    return {d[0] / target[0] - 1.0, d[1] / target[1] - 1.0, d[2] / target[2] - 1.0};
   };
-  auto cost = [](const std::array<double, 3>& r) { return r[0] * r[0] + r[1] * r[1] + r[2] * r[2]; };
 
   const double z90 = normal_quantile(0.9);
   const double sigma0 = std::max(std::log(target[2] / target[0]) / (2.0 * z90), 1e-3);
-  std::array<double, 2> p = {std::log(0.5 * target[1]) - 3.0 * sigma0 * sigma0, std::log(sigma0)};
-  auto r = residuals(p);
-  double c = cost(r);
+  Vec2 p(std::log(0.5 * target[1]) - 3.0 * sigma0 * sigma0, std::log(sigma0));
+  Vec3r r = residuals(p);
+  double c = r.squaredNorm();
   double lambda = 1e-3;
   LognormalFit fit;
   for (int it = 0; it < 200; ++it) {
     fit.iterations = it + 1;
-    double jac[3][2];
+    Eigen::Matrix<double, 3, 2> jac;  // central differences
     for (int j = 0; j < 2; ++j) {
       const double h = 1e-6;
-      auto pp = p, pm = p;
-      pp[j] += h;
-      pm[j] -= h;
-      const auto rp = residuals(pp), rm = residuals(pm);
-      for (int i = 0; i < 3; ++i) jac[i][j] = (rp[i] - rm[i]) / (2.0 * h);
+      const Vec2 dp = h * Vec2::Unit(j);
+      jac.col(j) = (residuals(p + dp) - residuals(p - dp)) / (2.0 * h);
     }
-    double jtj[2][2] = {{0, 0}, {0, 0}}, jtr[2] = {0, 0};
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 2; ++j) {
-        jtr[j] += jac[i][j] * r[i];
-        for (int k = 0; k < 2; ++k) jtj[j][k] += jac[i][j] * jac[i][k];
-      }
-    const double gradient_norm = std::hypot(jtr[0], jtr[1]);
-    if (c < 1e-28 || gradient_norm < 1e-14) {
+    const Eigen::Matrix2d jtj = jac.transpose() * jac;
+    const Vec2 jtr = jac.transpose() * r;
+    if (c < 1e-28 || jtr.norm() < 1e-14) {
       fit.converged = true;  // exact fit, or a stationary point of the least-squares cost
       break;
     }
     bool accepted = false;
     double step_norm = 0.0;
     for (int attempt = 0; attempt < 40 && !accepted; ++attempt) {
-      const double a00 = jtj[0][0] * (1.0 + lambda) + 1e-30, a11 = jtj[1][1] * (1.0 + lambda) + 1e-30;
-      const double a01 = jtj[0][1], det = a00 * a11 - a01 * a01;
-      if (det != 0.0 && std::isfinite(det)) {
-        const double dp0 = -(a11 * jtr[0] - a01 * jtr[1]) / det, dp1 = -(a00 * jtr[1] - a01 * jtr[0]) / det;
-        const std::array<double, 2> trial = {p[0] + dp0, p[1] + dp1};
-        const auto rt = residuals(trial);
-        const double ct = cost(rt);
+      // Marquardt's scaling: (J^T J + lambda diag(J^T J)) dp = -J^T r (the tiny shift keeps it definite).
+      Eigen::Matrix2d a = jtj;
+      a.diagonal() = a.diagonal() * (1.0 + lambda) + Vec2::Constant(1e-30);
+      const Eigen::LDLT<Eigen::Matrix2d> ldlt(a);
+      const Vec2 dp = ldlt.solve(-jtr);
+      if (ldlt.info() == Eigen::Success && dp.allFinite()) {
+        const Vec2 trial = p + dp;
+        const Vec3r rt = residuals(trial);
+        const double ct = rt.squaredNorm();
         if (std::isfinite(ct) && ct <= c) {
           accepted = true;
-          step_norm = std::hypot(dp0, dp1);
+          step_norm = dp.norm();
           p = trial;
           r = rt;
           c = ct;

@@ -2,6 +2,10 @@
 //   E = (F^T F - I) / 2,   S = lambda tr(E) I + 2 mu E,   W = lambda/2 tr(E)^2 + mu E:E   (per reference volume)
 // Plane strain: F_yy = 1, so E_yy = 0 and the in-plane 2x2 tensors carry everything the forces need
 // (S_yy = lambda tr(E) only enters the out-of-plane reaction). Pure, allocation-free.
+//
+// The 2x2 algebra is written out (M2), not Eigen's Matrix2d: with -march=native Eigen vectorises these products with
+// fused multiply-adds, which rounds differently (measured: 69 % of random 2x2 products differ in the last bit), so
+// the skin, and with it every flexible-roller run, would no longer be bitwise the same as before.
 #pragma once
 #include <cmath>
 

@@ -164,6 +164,53 @@ TEST(Powder, FitRecoversParametersFromItsOwnQuantiles) {
   }
 }
 
+TEST(Powder, FitOfTheUnboundedLognormalIsItsClosedForm) {
+  // Without effective bounds the volume-weighted quantiles are D_q = 2 r_med exp(3 sigma^2 + z_q sigma): the fit
+  // must return sigma = ln(D90/D10) / (2 z_0.9) and r_med = D50/2 exp(-3 sigma^2), to rounding.
+  const double z90 = 1.2815515655446004;
+  for (auto [rmed, sigma] : {std::pair{13.4968e-6, 0.2253}, std::pair{3e-6, 0.6}, std::pair{40e-6, 0.05}}) {
+    const std::array<double, 3> d = {2.0 * rmed * std::exp(3.0 * sigma * sigma - z90 * sigma),
+                                     2.0 * rmed * std::exp(3.0 * sigma * sigma),
+                                     2.0 * rmed * std::exp(3.0 * sigma * sigma + z90 * sigma)};
+    const auto fit = fit_lognormal_to_d10_d50_d90(d, 1e-12, 1.0);
+    EXPECT_TRUE(fit.converged);
+    const double sigma_closed = std::log(d[2] / d[0]) / (2.0 * z90);
+    const double rmed_closed = 0.5 * d[1] * std::exp(-3.0 * sigma_closed * sigma_closed);
+    EXPECT_NEAR(fit.sigma_ln / sigma_closed, 1.0, 1e-12) << sigma;
+    EXPECT_NEAR(fit.radius_median_m / rmed_closed, 1.0, 1e-12) << rmed;
+    EXPECT_NEAR(fit.sigma_ln / sigma, 1.0, 1e-12) << sigma;
+    EXPECT_NEAR(fit.radius_median_m / rmed, 1.0, 1e-12) << rmed;
+    EXPECT_LT(fit.rms_relative_error, 1e-14);
+  }
+}
+
+TEST(Powder, FitWithoutAnExactSolutionIsALeastSquaresMinimum) {
+  // The study's stated quantiles have no exact solution in the clamped model: the fit must be a stationary point
+  // of the cost sum (D_model / D_target - 1)^2 over (ln r_med, ln sigma) and lower than every point around it.
+  const std::array<double, 3> t = {23.4e-6, 31.5e-6, 43.4e-6};
+  const double rmin = 10.1117e-6, rmax = 44e-6;
+  const auto cost = [&](double ln_rmed, double ln_sigma) {
+    const auto d = lognormal_volume_d10_d50_d90(std::exp(ln_rmed), std::exp(ln_sigma), rmin, rmax);
+    double c = 0.0;
+    for (int k = 0; k < 3; ++k) c += (d[k] / t[k] - 1.0) * (d[k] / t[k] - 1.0);
+    return c;
+  };
+  const auto fit = fit_lognormal_to_d10_d50_d90(t, rmin, rmax);
+  ASSERT_TRUE(fit.converged);
+  const double p0 = std::log(fit.radius_median_m), p1 = std::log(fit.sigma_ln), c0 = cost(p0, p1);
+  EXPECT_NEAR(std::sqrt(c0 / 3.0), fit.rms_relative_error, 1e-15);
+  EXPECT_GT(c0, 1e-8);  // really no exact solution
+  const double h = 1e-5;
+  const double g0 = (cost(p0 + h, p1) - cost(p0 - h, p1)) / (2.0 * h);
+  const double g1 = (cost(p0, p1 + h) - cost(p0, p1 - h)) / (2.0 * h);
+  EXPECT_LT(std::hypot(g0, g1), 1e-9) << g0 << " " << g1;
+  for (double d0 : {-1e-3, 0.0, 1e-3})
+    for (double d1 : {-1e-3, 0.0, 1e-3})
+      if (d0 != 0.0 || d1 != 0.0) {
+        EXPECT_GT(cost(p0 + d0, p1 + d1), c0) << d0 << " " << d1;
+      }
+}
+
 TEST(Powder, FitToStatedStudyQuantilesIsClose) {
   // The study states 23.4/31.5/43.4 um (cut-off 88 um): no exact solution, but a close least-squares fit.
   const auto fit = fit_lognormal_to_d10_d50_d90({23.4e-6, 31.5e-6, 43.4e-6}, 10.1117e-6, 44e-6);
