@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "runtime/errors.hpp"
 #include "runtime/particles.hpp"
 #include "runtime/simulation.hpp"
 #include "runtime/system.hpp"
@@ -34,10 +35,10 @@ inline constexpr const char* kCheckpointMagic = "spreadsim-checkpoint";
 inline constexpr std::int64_t kCheckpointVersion = 3;  // 2: removal by cause, the pile check, overlap maximum; 3: freeze flags
 
 // A checkpoint that cannot be used: unreadable (truncated, garbage), foreign (other magic or version, another
-// scene) or inconsistent (state hash mismatch). The CLI maps it to exit status 2.
-class CheckpointError : public std::runtime_error {
+// scene) or inconsistent (state hash mismatch): bad input (runtime/errors.hpp), exit status 2.
+class CheckpointError : public InputError {
  public:
-  using std::runtime_error::runtime_error;
+  using InputError::InputError;
 };
 
 // The run state beyond the scene (what Simulation::export_state gives and import_state takes).

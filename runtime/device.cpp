@@ -11,6 +11,8 @@
 #include <mutex>
 #include <stdexcept>
 
+#include "runtime/errors.hpp"
+
 namespace spreadsim {
 
 struct Device::Impl {
@@ -50,7 +52,7 @@ struct Device::Impl {
 
 Device::Device(int threads) {
   if (threads <= 0) threads = tbb::this_task_arena::max_concurrency();
-  if (threads > 4096) throw std::invalid_argument("Device: thread count " + std::to_string(threads) + " out of range [1, 4096]");
+  if (threads > 4096) throw InputError("Device: thread count " + std::to_string(threads) + " out of range [1, 4096]");
   threads_ = threads;
   impl_ = std::make_unique<Impl>(threads);
 }
@@ -90,7 +92,7 @@ void Device::reset_kernel_times() {
 
 std::uint64_t Device::exclusive_scan(std::span<const std::uint32_t> in, std::span<std::uint32_t> out) {
   const std::size_t n = in.size();
-  if (out.size() != n) throw std::invalid_argument("exclusive_scan: output size differs from input size");
+  if (out.size() != n) throw std::logic_error("exclusive_scan: output size differs from input size");
   constexpr std::size_t kChunk = 1 << 14;
   const std::size_t chunks = (n + kChunk - 1) / kChunk;
   std::vector<std::uint64_t> sums(chunks + 1, 0);
@@ -116,7 +118,7 @@ std::uint64_t Device::exclusive_scan(std::span<const std::uint32_t> in, std::spa
 // the chunking; passes whose digit is the same for every key are skipped.
 void Device::sort_pairs(std::span<std::uint64_t> keys, std::span<std::uint32_t> values, int key_bits) {
   const std::size_t n = keys.size();
-  if (values.size() != n) throw std::invalid_argument("sort_pairs: keys and values differ in length");
+  if (values.size() != n) throw std::logic_error("sort_pairs: keys and values differ in length");
   if (n < 2) return;
   constexpr int kRadix = 256;
   constexpr std::size_t kChunk = 1 << 15;

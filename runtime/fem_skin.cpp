@@ -5,6 +5,8 @@
 #include <numbers>
 #include <stdexcept>
 
+#include "runtime/errors.hpp"
+
 namespace spreadsim {
 
 namespace {
@@ -19,7 +21,7 @@ FemSkin::FemSkin(Device& device, const FemSkinParams& params) : dev_(device), p_
       !(p_.youngs_modulus_pa > 0.0) || !(p_.poisson_ratio > -1.0 && p_.poisson_ratio < 0.5) ||
       !(p_.density_kg_m3 > 0.0) || !(p_.depth_m > 0.0) || !(p_.mass_damping_1_s >= 0.0) ||
       !(p_.dt_safety > 0.0 && p_.dt_safety <= 1.0))
-    throw std::invalid_argument("FemSkinParams: invalid geometry, material or step settings");
+    throw InputError("FemSkinParams: invalid geometry, material or step settings");
   mat_ = fem::svk_from_young(p_.youngs_modulus_pa, p_.poisson_ratio, p_.density_kg_m3);
   const int N = p_.segments, L = p_.layers;
   const std::size_t nn = static_cast<std::size_t>(N) * (L + 1);

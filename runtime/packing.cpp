@@ -8,6 +8,7 @@
 #include <string>
 
 #include "kernels/metrics/sphere_box_volume.hpp"
+#include "runtime/errors.hpp"
 #include "kernels/metrics/voxel_column.hpp"
 
 namespace spreadsim {
@@ -18,7 +19,7 @@ struct BinSphere {
   double x, y, z, r;
 };
 
-[[noreturn]] void fail(const std::string& what) { throw std::invalid_argument("evaluate_packing: " + what); }
+[[noreturn]] void fail(const std::string& what) { throw InputError("evaluate_packing: " + what); }
 
 // n such that n * unit == length to 1e-9 relative; throws otherwise.
 int integer_ratio(double length, double unit, const char* what) {

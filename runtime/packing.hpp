@@ -25,7 +25,7 @@
 //    particle's own volume in the bin: voxel count inside that sphere, or the exact sphere-box volume); NaN where
 //    the bin holds no solid.
 //  - Result is identical (bitwise) for any thread count of the Device.
-// Invalid options throw std::invalid_argument with the reason: non-positive or non-finite bin, voxel, length or
+// Invalid options throw InputError with the reason: non-positive or non-finite bin, voxel, length or
 // width; (voxel method only: the exact method ignores voxel_size_m) voxel larger than the bin, bin not an
 // integer multiple of the voxel; window length
 // or width not an integer multiple of the bin (no partial bins are made: choose the window to fit); non-positive

@@ -11,13 +11,14 @@
 #include <string>
 
 #include "kernels/random/rng.hpp"
+#include "runtime/errors.hpp"
 
 namespace spreadsim {
 namespace {
 
 double normal_cdf(double z) { return 0.5 * std::erfc(-z / std::sqrt(2.0)); }
 
-[[noreturn]] void invalid(const std::string& what) { throw std::invalid_argument("powder: " + what); }
+[[noreturn]] void invalid(const std::string& what) { throw InputError("powder: " + what); }
 
 // The largest radius; every radius must be finite and > 0.
 double largest_radius(std::span<const double> radii, const char* who) {
@@ -258,7 +259,7 @@ std::vector<Vec3> allocate_on_grid(std::uint64_t seed, std::span<const double> r
     if (nx > 0 && ny > 0)
       msg << "; they need " << (n + nx * ny - 1) / (nx * ny) << " layers, i.e. a box height of at least "
           << static_cast<double>((n + nx * ny - 1) / (nx * ny)) * h << " m";
-    throw std::invalid_argument("powder: " + msg.str());
+    throw InputError("powder: " + msg.str());
   }
   const std::int64_t per_layer = nx * ny;
   const std::int64_t full_layers = n / per_layer, top_count = n % per_layer;
@@ -375,7 +376,7 @@ std::vector<Vec3> allocate_random_sequential(std::uint64_t seed, std::span<const
           << " (radius " << r << " m) after " << max_attempts << " attempts, at a solid fraction of "
           << placed_volume / (extent.x * extent.y * extent.z)
           << " of the fill box; lower stages.fill_volume_fraction or enlarge the reservoir";
-      throw std::invalid_argument(msg.str());
+      throw InputError(msg.str());
     }
   }
   return at;

@@ -17,7 +17,7 @@
 
 namespace spreadsim {
 
-// Throws std::invalid_argument for NaN/inf, r_med <= 0, sigma < 0, r_min <= 0, r_min > r_max, or (when
+// Throws InputError for NaN/inf, r_med <= 0, sigma < 0, r_min <= 0, r_min > r_max, or (when
 // resampling) a range [r_min, r_max] that holds less than 1e-9 of the distribution.
 void validate_powder(const PowderSpec& spec);
 
@@ -27,11 +27,11 @@ PowderSpec resolve_powder(const PowderSpec& spec);
 
 // count radii [m]: ln r ~ N(ln r_med, sigma), clamped to [r_min, r_max] (or redrawn when
 // resample_out_of_range). Applies the D10/D50/D90 fit first when the spec asks for it (resolve_powder).
-// count < 0 or an invalid spec -> std::invalid_argument.
+// count < 0 or an invalid spec -> InputError.
 std::vector<double> generate_radii(std::uint64_t seed, std::int64_t count, const PowderSpec& spec);
 
 // Volume-weighted D10/D50/D90 of a sample, as DIAMETERS [m]: D_q = 2 r_k for the smallest sorted radius r_k at
-// which the cumulative volume (sum r^3) reaches q of the total. Empty, NaN or negative radii -> invalid_argument.
+// which the cumulative volume (sum r^3) reaches q of the total. Empty, NaN or negative radii -> InputError.
 std::array<double, 3> volume_weighted_d10_d50_d90(std::span<const double> radii);
 
 // The same quantiles (diameters [m]) of the model distribution, analytically: for a lognormal the r^3-weighted
@@ -55,7 +55,7 @@ struct LognormalFit {
 // analytic volume-weighted quantiles, over (ln r_med, ln sigma), by Levenberg-Marquardt (Marquardt's diagonal
 // scaling, the damped normal equations solved by Eigen's LDLT) with a central-difference Jacobian, started from
 // the unbounded lognormal's closed form (sigma = ln(D90/D10)/(2 z_0.9), r_med = D50/2 exp(-3 sigma^2)). Targets must be positive, increasing, finite, and bounds valid
-// (std::invalid_argument otherwise). Three quantiles and two parameters: a residual is reported, not forced to 0.
+// (InputError otherwise). Three quantiles and two parameters: a residual is reported, not forced to 0.
 LognormalFit fit_lognormal_to_d10_d50_d90(const std::array<double, 3>& d10_d50_d90_m, double radius_min_m,
                                           double radius_max_m, bool resample_out_of_range = false);
 
@@ -64,7 +64,7 @@ LognormalFit fit_lognormal_to_d10_d50_d90(const std::array<double, 3>& d10_d50_d
 // top layer are used and which particle goes to which site are shuffled by the seed; each particle is jittered
 // uniformly per axis by up to h/2 - r_i - (h - d_max)/4, so every sphere stays inside its own grid cell with a
 // margin: no two overlap and all lie inside the box (also across a periodic box face).
-// Too few sites -> std::invalid_argument naming the sites (nx x ny x nz) and the particles.
+// Too few sites -> InputError naming the sites (nx x ny x nz) and the particles.
 std::vector<Vec3> allocate_on_grid(std::uint64_t seed, std::span<const double> radii, Vec3 box_min, Vec3 box_max,
                                    double clearance_fraction = 0.05);
 
@@ -73,7 +73,7 @@ std::vector<Vec3> allocate_on_grid(std::uint64_t seed, std::span<const double> r
 // [box_min.y, box_max.y) when periodic_y, else inset too), redrawn until it overlaps none placed before (with a
 // clearance of clearance_fraction x the radii sum). Dense enough (up to about 0.3 solid) that large counts fit
 // in a short column, and a function of (seed, radii, box) alone. A particle that finds no free place in
-// max_attempts draws -> std::invalid_argument naming it and the volume fraction reached.
+// max_attempts draws -> InputError naming it and the volume fraction reached.
 std::vector<Vec3> allocate_random_sequential(std::uint64_t seed, std::span<const double> radii, Vec3 box_min,
                                              Vec3 box_max, bool periodic_y, double clearance_fraction = 0.02,
                                              int max_attempts = 5000);

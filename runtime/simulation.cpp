@@ -88,7 +88,7 @@ std::vector<Vec3> fill_positions(SceneSpec& spec, const std::vector<double>& rad
     top = piston_top + std::max(volume / (length * width * spec.stages.fill_volume_fraction), 2.5 * r_max);
   } else {
     const double per_layer = std::floor(length / spacing) * std::floor(width / spacing);
-    if (per_layer < 1) throw std::invalid_argument("reservoir too small for the largest particle");
+    if (per_layer < 1) throw InputError("reservoir too small for the largest particle");
     top = piston_top + (std::ceil(static_cast<double>(radii.size()) / per_layer) + 1.0) * spacing;
   }
   if (geo.domain_top_auto) geo.domain_top_z_m = std::max(geo.domain_top_z_m, top + 1e-3);
@@ -99,7 +99,7 @@ std::vector<Vec3> fill_positions(SceneSpec& spec, const std::vector<double>& rad
        << geo.domain_top_z_m << " m, where particles are removed; raise domain_top_z (or leave it \"auto\"), "
        << (random ? "stages.fill_volume_fraction" : "use stages.fill = \"random\"")
        << ", or the reservoir's length";
-    throw std::invalid_argument(os.str());
+    throw InputError(os.str());
   }
   const Vec3 lo{geo.reservoir_x0_m, 0.0, piston_top}, hi{geo.reservoir_x0_m + length, width, top};
   return random ? allocate_random_sequential(spec.seed, radii, lo, hi, true) : allocate_on_grid(spec.seed, radii, lo, hi);
@@ -155,15 +155,15 @@ struct Simulation::Impl {
 
 void Simulation::Impl::build() {
   const NumericsSpec& num = spec.numerics;
-  if (spec.materials.empty()) throw std::invalid_argument("scene has no material");
+  if (spec.materials.empty()) throw InputError("scene has no material");
   if (!(spec.powder && spec.powder->count > 0) && spec.particles.empty())
-    throw std::invalid_argument(spec.source_path + ": error: the scene has no particles (no [powder] with count > 0 and no "
+    throw InputError(spec.source_path + ": error: the scene has no particles (no [powder] with count > 0 and no "
                                 "[[particle]]): there is nothing to simulate");
   std::vector<std::string> names;
   for (const auto& m : spec.materials) names.push_back(m.name);
   auto material_index = [&](const std::string& n) {
     auto it = std::find(names.begin(), names.end(), n);
-    if (it == names.end()) throw std::invalid_argument("unknown material '" + n + "'");
+    if (it == names.end()) throw InputError("unknown material '" + n + "'");
     return static_cast<std::uint32_t>(it - names.begin());
   };
   spreading_scene = !spec.geometry.floor_only;
@@ -344,7 +344,7 @@ void Simulation::Impl::build() {
       os << "numerics.dt = " << *num.dt_s << " s exceeds the stable limit " << info.dt_critical_s
          << " s (0.75 x " << factor << " x sqrt(m_min / k_max), m_min = " << m_min << " kg, k_max = " << k_max
          << " N/m); choose dt <= the limit, dt = \"auto\", or numerics.force_dt = true";
-      throw std::invalid_argument(os.str());
+      throw InputError(os.str());
     }
     info.dt_s = *num.dt_s;
   } else {

@@ -81,7 +81,7 @@ struct PileCheck {
 
 class Simulation {
  public:
-  // Builds the model; throws SceneError (bad scene) or std::invalid_argument.
+  // Builds the model; throws InputError (SceneError for a bad scene) or NumericalFailure (runtime/errors.hpp).
   Simulation(SceneSpec spec, int threads = 0);
   ~Simulation();
   Simulation(const Simulation&) = delete;

@@ -49,28 +49,28 @@ System::System(Device& device, SystemModel model, ParticleStore particles, std::
     : dev_(device), model_(std::move(model)), p_(std::move(particles)), walls_(std::move(walls)) {
   const std::size_t m = static_cast<std::size_t>(model_.material_count);
   if (model_.material_count < 1 || model_.pair_params.size() != m * m)
-    throw std::invalid_argument("System: pair parameter table must hold material_count^2 entries");
+    throw std::logic_error("System: pair parameter table must hold material_count^2 entries");
   if (!(model_.dt_s > 0.0) || !std::isfinite(model_.dt_s))
-    throw std::invalid_argument("System: time step must be > 0");
-  if (!(model_.skin_m >= 0.0)) throw std::invalid_argument("System: neighbour skin must be >= 0");
+    throw InputError("System: time step must be > 0");
+  if (!(model_.skin_m >= 0.0)) throw std::logic_error("System: neighbour skin must be >= 0");
   double r_max = 0.0;
   for (std::size_t i = 0; i < p_.size(); ++i) {
     r_max = std::max(r_max, p_.radius[i]);
-    if (p_.material[i] >= m) throw std::invalid_argument("System: particle material index out of range");
-    if (p_.id[i] >= (std::uint64_t{1} << 32)) throw std::invalid_argument("System: particle ids must be < 2^32");
+    if (p_.material[i] >= m) throw std::logic_error("System: particle material index out of range");
+    if (p_.id[i] >= (std::uint64_t{1} << 32)) throw InputError("System: particle ids must be < 2^32");
   }
   p_.for_each_field([&](const char* name, const auto& field) {
     if (field.size() != p_.size())
-      throw std::invalid_argument(std::string("System: particle field '") + name + "' has " +
+      throw std::logic_error(std::string("System: particle field '") + name + "' has " +
                                   std::to_string(field.size()) + " rows, not " + std::to_string(p_.size()));
   });
   if (model_.freeze.enabled && (model_.freeze.check_every < 1 || !(model_.freeze.speed_m_s > 0.0) ||
                                 !(model_.freeze.body_margin_m >= 0.0)))
-    throw std::invalid_argument("System: freeze needs check_every >= 1, a speed > 0 and a body margin >= 0");
-  if (walls_.size() > 32) throw std::invalid_argument("System: at most 32 wall bodies");
+    throw std::logic_error("System: freeze needs check_every >= 1, a speed > 0 and a body margin >= 0");
+  if (walls_.size() > 32) throw InputError("System: at most 32 wall bodies");
   for (const auto& w : walls_) has_skin_ = has_skin_ || w.shape == WallShape::Deformable;
   for (const auto& w : walls_)
-    if (w.params.size() != m) throw std::invalid_argument("System: wall '" + w.name + "' lacks material parameters");
+    if (w.params.size() != m) throw std::logic_error("System: wall '" + w.name + "' lacks material parameters");
   const double reach = 2.0 * r_max + model_.adhesion_reach_m + model_.skin_m;
   const std::array<double, 3> L{model_.box.length.x, model_.box.length.y, model_.box.length.z};
   for (int a = 0; a < 3; ++a) {
@@ -78,7 +78,7 @@ System::System(Device& device, SystemModel model, ParticleStore particles, std::
       std::ostringstream os;
       os << "System: periodic length " << L[a] << " m along axis " << "xyz"[a]
          << " must exceed twice the neighbour reach (2 x " << reach << " m = 2 r_max + adhesion cut-off + skin)";
-      throw std::invalid_argument(os.str());
+      throw InputError(os.str());
     }
   }
   const Features f = model_.features;

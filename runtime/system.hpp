@@ -11,6 +11,7 @@
 
 #include "kernels/laws/contact.hpp"
 #include "runtime/device.hpp"
+#include "runtime/errors.hpp"
 #include "runtime/neighbors.hpp"
 #include "runtime/particles.hpp"
 #include "runtime/walls.hpp"
@@ -58,11 +59,6 @@ struct SystemModel {
   double max_speed_m_s = 0.0;  // guard: a particle faster than this is a numerical failure (0: no guard)
   double speed_scale_m_s = 0.0;  // the scene's fastest physical speed (walls, free fall); 0: unknown
   FreezeModel freeze;
-};
-
-// A numerical failure found by a guard; the runner turns it into exit status 3.
-struct NumericalFailure : std::runtime_error {
-  using std::runtime_error::runtime_error;
 };
 
 // Wall-clock seconds per stage of the step (for the benchmark breakdown).

@@ -10,9 +10,10 @@
 // job arrays whose tasks run `sweep --case K`; a sweep case resumes from DIR/case_K/checkpoint.h5 when one exists,
 // and one that cannot succeed on another attempt (bad input, numerical failure) leaves DIR/case_K/FAILED.
 //
-// Exit codes: 0 success; 1 other error; 2 bad input (scene, override, option); 3 numerical failure (the result is
-// still written, marked incomplete); 4 the run ended incomplete (walltime, SIGTERM/SIGINT/SIGUSR1/SIGUSR2; result
-// written, marked incomplete). Bad input writes nothing: the scene is parsed and the model built before DIR is created.
+// Exit codes (runtime/errors.hpp maps the errors): 0 success; 1 other error (I/O); 2 bad input (scene, override,
+// option, checkpoint); 3 numerical failure (the result is still written, marked incomplete); 4 the run ended
+// incomplete (walltime, SIGTERM/SIGINT/SIGUSR1/SIGUSR2; result written, marked incomplete); 5 internal error (a bug
+// in spreadsim, whatever the input; the message says so). Bad input writes nothing: the scene is parsed and the model built before DIR is created.
 #include <signal.h>
 #include <unistd.h>
 
@@ -33,6 +34,7 @@
 #include <vector>
 
 #include "runtime/checkpoint.hpp"
+#include "runtime/errors.hpp"
 #include "runtime/io/atomic_file.hpp"
 #include "runtime/io/json.hpp"
 #include "runtime/scene/scene_parser.hpp"
@@ -50,10 +52,8 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// kExitOther (1), kExitBadInput (2), kExitNumerical (3) and kExitInternal (5) come with the errors (runtime/errors.hpp).
 constexpr int kExitOk = 0;
-constexpr int kExitOther = 1;
-constexpr int kExitBadInput = 2;
-constexpr int kExitNumerical = 3;
 constexpr int kExitIncomplete = 4;
 
 // `check`'s run-time estimate: an assumed throughput, not a measurement.
@@ -252,6 +252,20 @@ void print_result_summary(const std::string& dir, const Json& s) {
   std::fflush(stdout);
 }
 
+// An error as one line of stderr: a scene error as it reads (FILE:LINE:COL: error: ...), a numerical failure after
+// "numerical failure: ", an internal error saying it is a bug, anything else after "error: ".
+std::string error_line(const std::exception& e, const std::string& where = "") {
+  if (dynamic_cast<const SceneError*>(&e) != nullptr) return e.what();
+  const std::string at = where.empty() ? "" : where + ": ";
+  switch (error_kind(e)) {
+    case ErrorKind::Numerical: return at + "numerical failure: " + e.what();
+    case ErrorKind::Internal: return at + error_message(e);
+    case ErrorKind::Input:
+    case ErrorKind::Other: break;
+  }
+  return at + "error: " + e.what();
+}
+
 RunOutcome run_simulation(std::unique_ptr<Simulation> sim, const std::string& dir, const RunOptions& opt);
 
 // Builds the model, runs it into DIR and writes the result and the marker. The scene is already parsed.
@@ -260,15 +274,10 @@ RunOutcome run_case(SceneSpec spec, const std::string& dir, const RunOptions& op
   std::unique_ptr<Simulation> sim;
   try {
     sim = std::make_unique<Simulation>(std::move(spec), opt.threads);
-  } catch (const SceneError& e) {
-    std::fprintf(stderr, "%s%s\n", tag.c_str(), e.what());
-    return {kExitBadInput, false, false, e.what()};
-  } catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "%serror: %s\n", tag.c_str(), e.what());
-    return {kExitBadInput, false, false, e.what()};
-  } catch (const NumericalFailure& e) {
-    std::fprintf(stderr, "%snumerical failure: %s\n", tag.c_str(), e.what());
-    return {kExitNumerical, false, false, e.what()};
+  } catch (const std::exception& e) {
+    if (error_kind(e) == ErrorKind::Other) throw;  // I/O and the like: main's "error:", exit 1
+    std::fprintf(stderr, "%s%s\n", tag.c_str(), error_line(e).c_str());
+    return {exit_code(error_kind(e)), false, false, error_message(e)};
   }
   return run_simulation(std::move(sim), dir, opt);
 }
@@ -432,10 +441,8 @@ std::optional<SceneSpec> load_scene(const std::string& path, const std::vector<s
   }
   try {
     return parse_scene_file(path, overrides);
-  } catch (const SceneError& e) {
-    std::fprintf(stderr, "%s%s\n", tag.c_str(), e.what());
-  } catch (const std::exception& e) {  // anything the parser throws is about the input
-    std::fprintf(stderr, "%s%s: error: %s\n", tag.c_str(), path.c_str(), e.what());
+  } catch (const InputError& e) {  // anything else the parser throws is not about the input: main reports it
+    std::fprintf(stderr, "%s%s\n", tag.c_str(), error_line(e, path).c_str());
   }
   return std::nullopt;
 }
@@ -531,12 +538,10 @@ int cmd_resume(const CommonArgs& a, RunOptions opt) {
   std::unique_ptr<Simulation> sim;
   try {
     sim = Simulation::from_checkpoint(path, opt.threads);
-  } catch (const NumericalFailure& e) {
-    std::fprintf(stderr, "numerical failure: %s\n", e.what());
-    return kExitNumerical;
-  } catch (const std::exception& e) {  // CheckpointError, SceneError, invalid_argument: the input is bad
-    std::fprintf(stderr, "error: %s\n", e.what());
-    return kExitBadInput;
+  } catch (const std::exception& e) {  // CheckpointError, SceneError: the input is bad
+    if (error_kind(e) == ErrorKind::Other) throw;
+    std::fprintf(stderr, "%s\n", error_line(e).c_str());
+    return exit_code(error_kind(e));
   }
   if (!a.scene.empty()) {
     std::optional<SceneSpec> spec = load_scene(a.scene, {});
@@ -607,15 +612,10 @@ int cmd_check(const CommonArgs& a) {
   std::unique_ptr<Simulation> sim;
   try {
     sim = std::make_unique<Simulation>(std::move(*spec), a.threads);
-  } catch (const SceneError& e) {
-    std::fprintf(stderr, "%s\n", e.what());
-    return kExitBadInput;
-  } catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "%s: error: %s\n", a.scene.c_str(), e.what());
-    return kExitBadInput;
-  } catch (const NumericalFailure& e) {
-    std::fprintf(stderr, "%s: numerical failure at set-up: %s\n", a.scene.c_str(), e.what());
-    return kExitNumerical;
+  } catch (const std::exception& e) {
+    if (error_kind(e) == ErrorKind::Other) throw;
+    std::fprintf(stderr, "%s\n", error_line(e, a.scene).c_str());
+    return exit_code(error_kind(e));
   }
   const SceneInfo& in = sim->info();
   const int threads = a.threads > 0 ? a.threads : std::max(1u, std::thread::hardware_concurrency());
@@ -759,7 +759,7 @@ RunOutcome run_sweep_case(SceneSpec spec, const fs::path& cdir, RunOptions opt) 
                "overrides changed); remove it to start the case afresh"};
     } catch (const NumericalFailure& e) {
       out = {kExitNumerical, false, false, e.what()};
-    } catch (const std::exception& e) {  // CheckpointError, SceneError, invalid_argument: unusable input
+    } catch (const InputError& e) {  // CheckpointError, SceneError: unusable input
       out = {kExitBadInput, false, false, std::string("cannot resume from ") + ckpt.string() + ": " + e.what()};
     }
     if (!out.error.empty()) {
@@ -933,7 +933,7 @@ int main(int argc, char** argv) {
   install_stop_handlers();
   CLI::App app{"spreadsim: DEM simulation of powder spreading for metal additive manufacturing.\n"
                "Exit codes: 0 success, 1 other error, 2 bad input, 3 numerical failure, 4 run incomplete "
-               "(walltime or signal)."};
+               "(walltime or signal), 5 internal error (a bug)."};
   app.set_version_flag("--version", std::string("spreadsim ") + SPREADSIM_VERSION);
   app.require_subcommand(1);
 
@@ -1016,9 +1016,9 @@ int main(int argc, char** argv) {
     if (run->parsed()) return cmd_run(run_args);
     if (check->parsed()) return cmd_check(check_args);
     if (sweep->parsed()) return cmd_sweep(sweep_args);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "error: %s\n", e.what());
-    return kExitOther;
+  } catch (const std::exception& e) {  // what no command caught: exit status by kind (runtime/errors.hpp)
+    std::fprintf(stderr, "%s\n", error_line(e).c_str());
+    return exit_code(error_kind(e));
   }
   return kExitOther;
 }

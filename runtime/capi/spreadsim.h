@@ -59,7 +59,8 @@ typedef enum spreadsim_status {
   SPREADSIM_ERR_BUFFER_TOO_SMALL = 5,  /* the caller's buffer is shorter than `needed` */
   SPREADSIM_ERR_STATE = 6,             /* not allowed now (override after the first step, advance after a
                                           numerical failure) */
-  SPREADSIM_ERR_INTERNAL = 7           /* anything else (out of memory, I/O failure, library bug) */
+  SPREADSIM_ERR_INTERNAL = 7           /* anything else: out of memory, an I/O failure, or a library bug (the
+                                          message then begins "internal error (a bug in spreadsim") */
 } spreadsim_status;
 
 /* Stages of the run, as reported in spreadsim_progress.stage and by spreadsim_get_stage. */

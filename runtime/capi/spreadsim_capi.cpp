@@ -22,6 +22,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "runtime/errors.hpp"
 #include "runtime/packing.hpp"
 #include "runtime/scene/scene_parser.hpp"
 #include "runtime/simulation.hpp"
@@ -107,6 +108,16 @@ spreadsim_status record(Handle* h, spreadsim_status s, const char* fn, const std
   return s;
 }
 
+spreadsim_status status_of(spreadsim::ErrorKind k) noexcept {
+  switch (k) {
+    case spreadsim::ErrorKind::Input: return SPREADSIM_ERR_BAD_INPUT;
+    case spreadsim::ErrorKind::Numerical: return SPREADSIM_ERR_NUMERICAL;
+    case spreadsim::ErrorKind::Internal:
+    case spreadsim::ErrorKind::Other: break;
+  }
+  return SPREADSIM_ERR_INTERNAL;
+}
+
 template <class F>
 spreadsim_status guarded(const char* fn, Handle* h, F&& body) noexcept {
   try {
@@ -118,16 +129,10 @@ spreadsim_status guarded(const char* fn, Handle* h, F&& body) noexcept {
     return s;
   } catch (const ApiError& e) {
     return record(h, e.status, fn, e.message);
-  } catch (const spreadsim::SceneError& e) {
-    return record(h, SPREADSIM_ERR_BAD_INPUT, fn, e.what());
-  } catch (const spreadsim::NumericalFailure& e) {
-    return record(h, SPREADSIM_ERR_NUMERICAL, fn, e.what());
-  } catch (const std::invalid_argument& e) {
-    return record(h, SPREADSIM_ERR_BAD_INPUT, fn, e.what());
   } catch (const std::bad_alloc&) {
     return record(h, SPREADSIM_ERR_INTERNAL, fn, "out of memory");
-  } catch (const std::exception& e) {
-    return record(h, SPREADSIM_ERR_INTERNAL, fn, e.what());
+  } catch (const std::exception& e) {  // runtime/errors.hpp: input, numerical, internal (a bug: the message says so)
+    return record(h, status_of(spreadsim::error_kind(e)), fn, spreadsim::error_message(e));
   } catch (...) {
     return record(h, SPREADSIM_ERR_INTERNAL, fn, "unknown exception");
   }

@@ -9,13 +9,14 @@
 #include <string_view>
 #include <vector>
 
+#include "runtime/errors.hpp"
 #include "runtime/scene/scene_spec.hpp"
 
 namespace spreadsim {
 
-class SceneError : public std::runtime_error {
+class SceneError : public InputError {
  public:
-  using std::runtime_error::runtime_error;
+  using InputError::InputError;
 };
 
 // Overrides are "KEY.PATH=VALUE" (the CLI's --set), applied to the TOML tree before conversion. The key path is

@@ -6,6 +6,8 @@
 #include <string>
 #include <string_view>
 
+#include "runtime/errors.hpp"
+
 namespace spreadsim {
 
 // Exponents of the base dimensions: metre, kilogram, second, radian.
@@ -43,9 +45,9 @@ inline constexpr Dimension pressure{-1, 1, -2, 0};
 inline constexpr Dimension energy{2, 1, -2, 0};
 }  // namespace dim
 
-class UnitError : public std::runtime_error {
+class UnitError : public InputError {
  public:
-  using std::runtime_error::runtime_error;
+  using InputError::InputError;
 };
 
 struct Quantity {

@@ -410,5 +410,5 @@ TEST(InvalidInput, RefusedWithClearErrors) {
   model.box.length = {50e-6, 0, 0};
   add_particle(p, sphere(1, {0, 0, 0}, 20e-6));
   Device dev(1);
-  EXPECT_THROW(System(dev, model, p, {}), std::invalid_argument);
+  EXPECT_THROW(System(dev, model, p, {}), InputError);
 }

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "runtime/device.hpp"
+#include "runtime/errors.hpp"
 
 using namespace spreadsim;
 
@@ -80,7 +81,7 @@ TEST(Device, LaunchVisitsEveryIndexOnce) {
   std::vector<int> hits(12345, 0);
   dev.launch("visit", hits.size(), [&](std::size_t i) { hits[i] += 1; }, 7);
   EXPECT_TRUE(std::all_of(hits.begin(), hits.end(), [](int h) { return h == 1; }));
-  EXPECT_THROW(Device(100000), std::invalid_argument);
+  EXPECT_THROW(Device(100000), InputError);
 }
 
 // Launches keep their labels: time and count per label, also for the serial path (one thread, small n), the

@@ -75,7 +75,7 @@ std::string eight_particles() {
 }  // namespace
 
 // Contact stiffness x1000 (340 N/m). The explicit dt that the default stiffness accepts (its auto dt,
-// 0.75 x 0.22 x sqrt(m/k) = 1.9 us) is refused with std::invalid_argument naming the stable limit; with
+// 0.75 x 0.22 x sqrt(m/k) = 1.9 us) is refused with an InputError naming the stable limit; with
 // dt = "auto" the step scales as 1/sqrt(1000) (exactly: same masses, k x 1000), and 8 particles colliding at
 // 0.1 m/s and falling onto the floor stay finite, their overlap stays below 2 v sqrt(m_eff/k) (the undamped
 // impact's peak overlap v sqrt(m_eff/k) with a factor 2 for the wall, m_eff = m), and the mechanical energy
@@ -93,7 +93,7 @@ TEST(StiffContacts, RefusedAtExplicitDtAndStableAtAutoDt) {
   try {
     Simulation s(parse_scene_string(floor_scene(eight_particles(), stiff, explicit_dt.str(), 10), "stiff.toml"));
     ADD_FAILURE() << "stiff contacts at dt = " << dt_default << " s were accepted";
-  } catch (const std::invalid_argument& e) {
+  } catch (const InputError& e) {
     const std::string msg = e.what();
     EXPECT_NE(msg.find("stable limit"), std::string::npos) << msg;
     std::ostringstream lim;
@@ -266,7 +266,7 @@ TEST(Degenerate, NoParticlesIsRefused) {
   try {
     Simulation sim(parse_scene_string(floor_scene("", "", "dt = \"auto\"", 20, 0.2e-3), "empty.toml"));
     FAIL() << "a scene without particles was built";
-  } catch (const std::invalid_argument& e) {
+  } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("nothing to simulate"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("empty.toml"), std::string::npos) << e.what();
   }

@@ -31,7 +31,7 @@ TEST(Guards, ExplicitDtAboveTheLimitIsRefusedWithTheLimit) {
   try {
     Simulation sim(parse_scene_string(kPile, "unstable.toml", {"numerics.dt=\"1e-6 s\""}), 1);
     FAIL() << "dt above the stable limit was accepted";
-  } catch (const std::invalid_argument& e) {
+  } catch (const InputError& e) {
     const std::string m = e.what();
     EXPECT_NE(m.find("stable limit"), std::string::npos) << m;
     EXPECT_NE(m.find("force_dt"), std::string::npos) << m;

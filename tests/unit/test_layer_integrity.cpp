@@ -258,7 +258,7 @@ TEST(LayerIntegrity, EmptyAndDegenerateScenesAreRefused) {
   try {
     const Simulation sim(parse_scene_string("", "empty.toml"), 1);
     FAIL() << "an empty scene was built";
-  } catch (const std::invalid_argument& e) {
+  } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("empty.toml: error: the scene has no particles"), std::string::npos)
         << e.what();
   }

@@ -12,6 +12,7 @@
 
 #include "kernels/metrics/sphere_box_volume.hpp"
 #include "kernels/metrics/voxel_column.hpp"
+#include "runtime/errors.hpp"
 #include "runtime/packing.hpp"
 
 namespace spreadsim {
@@ -485,7 +486,7 @@ void expect_invalid(const PackingOptions& o, const std::string& fragment) {
   try {
     run(p, o);
     ADD_FAILURE() << "no exception for: " << fragment;
-  } catch (const std::invalid_argument& e) {
+  } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
   }
 }
@@ -527,9 +528,9 @@ TEST(PackingEdge, InvalidOptions) {
   EXPECT_NO_THROW(run(p, o));
   std::vector<double> one = {1e-5}, none;
   Device dev(1);
-  EXPECT_THROW(evaluate_packing(dev, one, none, one, one, ok), std::invalid_argument);
+  EXPECT_THROW(evaluate_packing(dev, one, none, one, one, ok), InputError);
   std::vector<double> neg = {-1e-5};
-  EXPECT_THROW(evaluate_packing(dev, one, one, one, neg, ok), std::invalid_argument);
+  EXPECT_THROW(evaluate_packing(dev, one, one, one, neg, ok), InputError);
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "kernels/random/rng.hpp"
+#include "runtime/errors.hpp"
 #include "runtime/powder.hpp"
 
 using namespace spreadsim;
@@ -225,25 +226,25 @@ TEST(Powder, FitToStatedStudyQuantilesIsClose) {
 
 TEST(Powder, InvalidInputThrows) {
   const PowderSpec good = study_powder();
-  EXPECT_THROW(generate_radii(1, -1, good), std::invalid_argument);
+  EXPECT_THROW(generate_radii(1, -1, good), InputError);
   PowderSpec s = good;
   s.radius_min_m = 50e-6;
-  EXPECT_THROW(generate_radii(1, 10, s), std::invalid_argument);
+  EXPECT_THROW(generate_radii(1, 10, s), InputError);
   s = good;
   s.sigma_ln = -0.1;
-  EXPECT_THROW(generate_radii(1, 10, s), std::invalid_argument);
+  EXPECT_THROW(generate_radii(1, 10, s), InputError);
   s = good;
   s.radius_median_m = std::nan("");
-  EXPECT_THROW(generate_radii(1, 10, s), std::invalid_argument);
+  EXPECT_THROW(generate_radii(1, 10, s), InputError);
   s = good;
   s.fit_d10_d50_d90_m = std::array<double, 3>{30e-6, 20e-6, 40e-6};
-  EXPECT_THROW(generate_radii(1, 10, s), std::invalid_argument);
+  EXPECT_THROW(generate_radii(1, 10, s), InputError);
   s = good;
   s.resample_out_of_range = true;
   s.radius_min_m = 1e-3;
   s.radius_max_m = 2e-3;
-  EXPECT_THROW(generate_radii(1, 10, s), std::invalid_argument);
-  EXPECT_THROW(fit_lognormal_to_d10_d50_d90({std::nan(""), 2e-6, 3e-6}, 1e-7, 1e-5), std::invalid_argument);
+  EXPECT_THROW(generate_radii(1, 10, s), InputError);
+  EXPECT_THROW(fit_lognormal_to_d10_d50_d90({std::nan(""), 2e-6, 3e-6}, 1e-7, 1e-5), InputError);
 }
 
 TEST(Powder, GridAllocationInsideAndNonOverlapping) {
@@ -286,11 +287,11 @@ TEST(Powder, GridAllocationReportsWhenTooSmall) {
   const std::vector<double> radii(1000, 20e-6);
   try {
     allocate_on_grid(1, radii, {0, 0, 0}, {0.2e-3, 0.2e-3, 0.2e-3});
-    FAIL() << "expected std::invalid_argument";
-  } catch (const std::invalid_argument& e) {
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
     const std::string msg = e.what();
     EXPECT_NE(msg.find("1000 particles"), std::string::npos) << msg;
     EXPECT_NE(msg.find("64 grid sites"), std::string::npos) << msg;
   }
-  EXPECT_THROW(allocate_on_grid(1, radii, {0, 0, 0}, {0, 1, 1}), std::invalid_argument);
+  EXPECT_THROW(allocate_on_grid(1, radii, {0, 0, 0}, {0, 1, 1}), InputError);
 }
