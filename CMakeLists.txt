@@ -63,6 +63,7 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tools/spreadsim_cli.cpp)
   # sweep --slurm (tools/cli_slurm.*): a library of its own, so the slurm tests can call its pieces directly.
   add_library(spreadsim_cli_slurm STATIC tools/cli_slurm.cpp)
   target_include_directories(spreadsim_cli_slurm PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(spreadsim_cli_slurm PUBLIC spreadsim_runtime)  # write_file_atomic_shared
   add_executable(spreadsim tools/spreadsim_cli.cpp)
   target_link_libraries(spreadsim PRIVATE spreadsim_runtime spreadsim_cli_slurm CLI11::CLI11)
 endif()

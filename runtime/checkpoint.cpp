@@ -3,6 +3,7 @@
 #include <cstring>
 #include <type_traits>
 
+#include "runtime/hash.hpp"
 #include "runtime/io/h5file.hpp"
 #include "runtime/scene/scene_parser.hpp"
 
@@ -64,9 +65,9 @@ std::vector<ContactHistory> read_history(const H5Reader& r, const std::string& g
 }  // namespace
 
 std::uint64_t scene_text_hash(const std::string& text) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : text) h = (h ^ c) * 1099511628211ull;
-  return h;
+  Fnv1a hash;
+  hash.add(text);
+  return hash.value;
 }
 
 void split_scene_source(const std::string& source_text, std::string* text, std::vector<std::string>* overrides) {

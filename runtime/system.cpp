@@ -11,6 +11,7 @@
 #include "kernels/binning/cells.hpp"
 #include "kernels/integrate/verlet.hpp"
 #include "runtime/fem_skin.hpp"
+#include "runtime/hash.hpp"
 
 namespace spreadsim {
 
@@ -847,11 +848,8 @@ std::uint64_t System::state_hash() const {
   std::vector<std::uint32_t> by_id(p_.size());
   for (std::size_t i = 0; i < by_id.size(); ++i) by_id[i] = static_cast<std::uint32_t>(i);
   std::sort(by_id.begin(), by_id.end(), [&](auto a, auto b) { return p_.id[a] < p_.id[b]; });
-  std::uint64_t h = 1469598103934665603ull;
-  auto mix = [&](const void* data, std::size_t bytes) {
-    const auto* c = static_cast<const unsigned char*>(data);
-    for (std::size_t k = 0; k < bytes; ++k) h = (h ^ c[k]) * 1099511628211ull;
-  };
+  Fnv1a hash;
+  auto mix = [&](const void* data, std::size_t bytes) { hash.add(data, bytes); };
   p_.for_each_field([&](const char*, const auto& field) {
     for (std::uint32_t i : by_id) mix(&field[i], sizeof(field[i]));
   });
@@ -878,7 +876,7 @@ std::uint64_t System::state_hash() const {
     mix_history(w.history);
   }
   mix(&time_, sizeof time_);
-  return h;
+  return hash.value;
 }
 
 }  // namespace spreadsim

@@ -1,16 +1,14 @@
-// Sweep helpers of the spreadsim CLI: --grid parsing, the Cartesian product of the grids, CSV cells, and a
-// concurrency-safe atomic file write (job-array cases may finish at the same moment and all write sweep.csv).
+// Sweep helpers of the spreadsim CLI: --grid parsing, the Cartesian product of the grids, CSV cells, and the
+// concurrency-safe atomic file write (write_file_atomic_shared: job-array cases may finish at the same moment and
+// all write sweep.csv).
 #pragma once
-#include <fcntl.h>
-#include <unistd.h>
-
-#include <cerrno>
 #include <cstdio>
-#include <cstring>
 #include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include "runtime/io/atomic_file.hpp"
 
 namespace spreadsim::cli {
 
@@ -86,33 +84,6 @@ inline std::string csv_cell(const std::string& v) {
     out += c;
   }
   return out + "\"";
-}
-
-// Like write_file_atomic, but the temporary file is PATH.tmp.<pid>, so concurrent writers of one PATH do not
-// trample each other's temporary file (the last rename wins, and each rename is of a complete file).
-inline void write_file_atomic_shared(const std::string& path, std::string_view contents) {
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw std::runtime_error("cannot write " + tmp + ": " + std::strerror(errno));
-  std::size_t done = 0;
-  while (done < contents.size()) {
-    const ssize_t w = ::write(fd, contents.data() + done, contents.size() - done);
-    if (w < 0 && errno == EINTR) continue;
-    if (w < 0) {
-      const int err = errno;
-      ::close(fd);
-      ::unlink(tmp.c_str());
-      throw std::runtime_error("cannot write " + tmp + ": " + std::strerror(err));
-    }
-    done += static_cast<std::size_t>(w);
-  }
-  ::fsync(fd);
-  ::close(fd);
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const int err = errno;
-    ::unlink(tmp.c_str());
-    throw std::runtime_error("cannot rename " + tmp + " to " + path + ": " + std::strerror(err));
-  }
 }
 
 }  // namespace spreadsim::cli

@@ -10,40 +10,77 @@
 #include <stdexcept>
 
 namespace spreadsim {
+namespace {
 
-void write_file_atomic(const std::string& path, std::string_view contents) {
-  const std::string tmp = path + ".tmp";
-  auto fail = [&](const std::string& what) {
-    const std::string err = std::strerror(errno);
-    std::error_code ec;
-    std::filesystem::remove(tmp, ec);
-    throw std::runtime_error(what + " " + tmp + ": " + err);
-  };
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) fail("cannot create");
-  std::size_t written = 0;
-  while (written < contents.size()) {
-    const ssize_t n = ::write(fd, contents.data() + written, contents.size() - written);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      ::close(fd);
-      fail("cannot write");
-    }
-    written += static_cast<std::size_t>(n);
-  }
-  if (::fsync(fd) != 0) {
-    ::close(fd);
-    fail("cannot fsync");
-  }
-  if (::close(fd) != 0) fail("cannot close");
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) fail("cannot rename to " + path + ":");
-  // Persist the rename itself (best effort).
+// Removes TMP and throws "WHAT: errno's text" (errno read first: the removal may change it).
+[[noreturn]] void fail(const std::string& tmp, const std::string& what) {
+  const std::string err = std::strerror(errno);
+  std::error_code ec;
+  std::filesystem::remove(tmp, ec);
+  throw std::runtime_error(what + ": " + err);
+}
+
+// Renames TMP to PATH and persists the rename itself (the directory's fsync, best effort).
+void rename_into_place(const std::string& tmp, const std::string& path) {
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) fail(tmp, "cannot rename " + tmp + " to " + path);
   const auto dir = std::filesystem::path(path).parent_path();
   const int dfd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (dfd >= 0) {
     ::fsync(dfd);
     ::close(dfd);
   }
+}
+
+void write_and_commit(const std::string& tmp, const std::string& path, std::string_view contents) {
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) fail(tmp, "cannot create " + tmp);
+  std::size_t written = 0;
+  while (written < contents.size()) {
+    const ssize_t n = ::write(fd, contents.data() + written, contents.size() - written);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      const int err = errno;
+      ::close(fd);
+      errno = err;
+      fail(tmp, "cannot write " + tmp);
+    }
+    written += static_cast<std::size_t>(n);
+  }
+  if (::fsync(fd) != 0) {
+    const int err = errno;
+    ::close(fd);
+    errno = err;
+    fail(tmp, "cannot fsync " + tmp);
+  }
+  if (::close(fd) != 0) fail(tmp, "cannot close " + tmp);
+  rename_into_place(tmp, path);
+}
+
+}  // namespace
+
+std::string atomic_temporary_path(const std::string& path, bool per_process) {
+  return per_process ? path + ".tmp." + std::to_string(::getpid()) : path + ".tmp";
+}
+
+void commit_file_atomic(const std::string& tmp, const std::string& path) {
+  const int fd = ::open(tmp.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) fail(tmp, "cannot open " + tmp + " for fsync");
+  if (::fsync(fd) != 0) {
+    const int err = errno;
+    ::close(fd);
+    errno = err;
+    fail(tmp, "cannot fsync " + tmp);
+  }
+  ::close(fd);
+  rename_into_place(tmp, path);
+}
+
+void write_file_atomic(const std::string& path, std::string_view contents) {
+  write_and_commit(atomic_temporary_path(path), path, contents);
+}
+
+void write_file_atomic_shared(const std::string& path, std::string_view contents) {
+  write_and_commit(atomic_temporary_path(path, true), path, contents);
 }
 
 }  // namespace spreadsim

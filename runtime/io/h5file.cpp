@@ -1,11 +1,8 @@
 #include "runtime/io/h5file.hpp"
 
-#include <fcntl.h>
 #include <hdf5.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -212,24 +209,13 @@ void write_scalar_attribute(hid_t file, const std::string& obj_path, const std::
 }
 
 
-void fsync_path(const std::string& p, bool directory) {
-  const int fd = ::open(p.c_str(), directory ? O_RDONLY | O_DIRECTORY : O_RDONLY);
-  if (fd < 0) {
-    if (directory) return;  // best effort for the directory
-    throw std::runtime_error("cannot open " + p + " for fsync: " + std::strerror(errno));
-  }
-  const int rc = ::fsync(fd);
-  ::close(fd);
-  if (rc != 0 && !directory) throw std::runtime_error("fsync of " + p + " failed: " + std::strerror(errno));
-}
-
 }  // namespace
 
 // ---- H5File ----
 
 H5File H5File::create(const std::string& path) {
   ErrorSilencer quiet;
-  const std::string tmp = path + ".tmp";
+  const std::string tmp = atomic_temporary_path(path);
   Handle fapl(checked(H5Pcreate(H5P_FILE_ACCESS), "file access properties"));
   checked_status(H5Pset_fclose_degree(fapl, H5F_CLOSE_STRONG), "close degree");
   const hid_t id = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
@@ -339,15 +325,7 @@ void H5File::commit() {
       fail("cannot close " + tmp);
     }
   }
-  fsync_path(tmp, false);
-  if (std::rename(tmp.c_str(), path_.c_str()) != 0) {
-    const std::string err = std::strerror(errno);
-    std::error_code ec;
-    std::filesystem::remove(tmp, ec);
-    throw std::runtime_error("cannot rename " + tmp + " to " + path_ + ": " + err);
-  }
-  const auto dir = std::filesystem::path(path_).parent_path();
-  fsync_path(dir.empty() ? "." : dir.string(), true);
+  commit_file_atomic(tmp, path_);
   committed_ = true;
 }
 

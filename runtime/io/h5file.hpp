@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "kernels/math/vec3.hpp"
+#include "runtime/io/atomic_file.hpp"
 
 namespace spreadsim {
 
@@ -34,7 +35,7 @@ class H5File {
   ~H5File();  // without commit(): closes and removes PATH.tmp
 
   const std::string& path() const { return path_; }            // the final PATH
-  std::string temporary_path() const { return path_ + ".tmp"; }
+  std::string temporary_path() const { return atomic_temporary_path(path_); }
   bool committed() const { return committed_; }
 
   // Creates the group and any missing parents; an existing group is fine.

@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "runtime/checkpoint.hpp"
+#include "runtime/hash.hpp"
 #include "runtime/io/atomic_file.hpp"
 #include "runtime/io/h5file.hpp"
 #include "runtime/io/json.hpp"
@@ -158,6 +160,23 @@ TEST_F(IoTest, AtomicTextFile) {
   EXPECT_EQ(slurp(p), "second");
   EXPECT_FALSE(fs::exists(p + ".tmp"));
   EXPECT_THROW(write_file_atomic(path("missing_dir/a.txt"), "x"), std::runtime_error);
+  // The shared variant goes through PATH.tmp.<pid> and leaves no temporary file either.
+  write_file_atomic_shared(p, "third");
+  EXPECT_EQ(slurp(p), "third");
+  EXPECT_FALSE(fs::exists(atomic_temporary_path(p, true)));
+  EXPECT_NE(atomic_temporary_path(p, true), atomic_temporary_path(p));
+  EXPECT_THROW(write_file_atomic_shared(path("missing_dir/a.txt"), "x"), std::runtime_error);
+}
+
+TEST(Hash, TheValuesOfTheCheckpointFormat) {
+  // FNV-1a with the offset basis every stored checkpoint used (runtime/hash.hpp): the scene text's hash of a
+  // checkpoint written before the hash had its own header must still match.
+  EXPECT_EQ(scene_text_hash(""), 1469598103934665603ull);
+  EXPECT_EQ(scene_text_hash("[powder]\ncount = 10\n"), 17158876303168894135ull);
+  Fnv1a pieces;
+  pieces.add("[powder]\n");
+  pieces.add(std::string_view("count = 10\n"));
+  EXPECT_EQ(pieces.value, 17158876303168894135ull);
 }
 
 TEST(Json, EscapingOfQuotesBackslashesAndControlCharacters) {
