@@ -52,7 +52,8 @@ struct Device::Impl {
 
 Device::Device(int threads) {
   if (threads <= 0) threads = tbb::this_task_arena::max_concurrency();
-  if (threads > 4096) throw InputError("Device: thread count " + std::to_string(threads) + " out of range [1, 4096]");
+  if (threads > 4096)
+    throw InputError("Device: thread count " + std::to_string(threads) + " out of range [1, 4096]");
   threads_ = threads;
   impl_ = std::make_unique<Impl>(threads);
 }

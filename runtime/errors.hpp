@@ -1,10 +1,11 @@
 // What the runtime throws, and what the boundaries (the CLI's exit status, the C API's status) make of it:
-//   InputError (and SceneError, UnitError, CheckpointError under it): bad input, a scene, an override, an option or
-//     a checkpoint that cannot be used; the user can fix it. CLI exit 2, SPREADSIM_ERR_BAD_INPUT.
+//   InputError (and SceneError, UnitError, CheckpointError under it): bad input, a scene, an override, an
+//     option or a checkpoint that cannot be used; the user can fix it. CLI exit 2, SPREADSIM_ERR_BAD_INPUT.
 //   NumericalFailure: a guard found the run unstable (step, time, particle, likely cause). CLI exit 3,
 //     SPREADSIM_ERR_NUMERICAL.
-//   std::logic_error (std::invalid_argument included): internal misuse, a precondition the program itself broke;
-//     a bug in spreadsim, whatever the input. CLI exit 5, SPREADSIM_ERR_INTERNAL, with a message saying so.
+//   std::logic_error (std::invalid_argument included): internal misuse, a precondition the program itself
+//     broke; a bug in spreadsim, whatever the input. CLI exit 5, SPREADSIM_ERR_INTERNAL, with a message
+//     saying so.
 //   anything else (I/O errors, out of memory): CLI exit 1, SPREADSIM_ERR_INTERNAL.
 #pragma once
 #include <exception>
@@ -51,8 +52,8 @@ inline constexpr int exit_code(ErrorKind k) {
 // The one-line message of an error at a boundary: an internal error says it is a bug.
 inline std::string error_message(const std::exception& e) {
   if (error_kind(e) == ErrorKind::Internal)
-    return std::string("internal error (a bug in spreadsim, not a problem with the input; please report it): ") +
-           e.what();
+    return std::string("internal error (a bug in spreadsim, not a problem with the input; please report it): ")
+        .append(e.what());
   return e.what();
 }
 

@@ -1,7 +1,7 @@
 // The one hash of the runtime: 64-bit FNV-1a over bytes, for the state hash (System::state_hash: determinism
-// tests and checkpoint consistency) and the scene text's hash (scene_text_hash: a checkpoint's scene).
-// The offset basis is 1469598103934665603, not FNV's published 14695981039346656037 (a digit short): kept, because
-// every stored checkpoint and recorded state hash was made with it.
+// tests and checkpoint consistency) and the scene text's hash (scene_text_hash: a checkpoint's scene). The
+// offset basis is 1469598103934665603, not FNV's published 14695981039346656037 (a digit short): kept,
+// because every stored checkpoint and recorded state hash was made with it.
 #pragma once
 #include <cstddef>
 #include <cstdint>

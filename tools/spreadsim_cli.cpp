@@ -10,10 +10,11 @@
 // job arrays whose tasks run `sweep --case K`; a sweep case resumes from DIR/case_K/checkpoint.h5 when one exists,
 // and one that cannot succeed on another attempt (bad input, numerical failure) leaves DIR/case_K/FAILED.
 //
-// Exit codes (runtime/errors.hpp maps the errors): 0 success; 1 other error (I/O); 2 bad input (scene, override,
-// option, checkpoint); 3 numerical failure (the result is still written, marked incomplete); 4 the run ended
-// incomplete (walltime, SIGTERM/SIGINT/SIGUSR1/SIGUSR2; result written, marked incomplete); 5 internal error (a bug
-// in spreadsim, whatever the input; the message says so). Bad input writes nothing: the scene is parsed and the model built before DIR is created.
+// Exit codes (runtime/errors.hpp maps the errors): 0 success; 1 other error (I/O); 2 bad input (scene,
+// override, option, checkpoint); 3 numerical failure (the result is still written, marked incomplete); 4 the
+// run ended incomplete (walltime, SIGTERM/SIGINT/SIGUSR1/SIGUSR2; result written, marked incomplete); 5 internal
+// error (a bug in spreadsim, whatever the input; the message says so). Bad input writes nothing: the scene is
+// parsed and the model built before DIR is created.
 #include <signal.h>
 #include <unistd.h>
 
@@ -52,7 +53,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// kExitOther (1), kExitBadInput (2), kExitNumerical (3) and kExitInternal (5) come with the errors (runtime/errors.hpp).
+// kExitOther (1), kExitBadInput (2), kExitNumerical (3), kExitInternal (5): runtime/errors.hpp.
 constexpr int kExitOk = 0;
 constexpr int kExitIncomplete = 4;
 
@@ -252,8 +253,8 @@ void print_result_summary(const std::string& dir, const Json& s) {
   std::fflush(stdout);
 }
 
-// An error as one line of stderr: a scene error as it reads (FILE:LINE:COL: error: ...), a numerical failure after
-// "numerical failure: ", an internal error saying it is a bug, anything else after "error: ".
+// An error as one line of stderr: a scene error as it reads (FILE:LINE:COL: error: ...), a numerical failure
+// after "numerical failure: ", an internal error saying it is a bug, anything else after "error: ".
 std::string error_line(const std::exception& e, const std::string& where = "") {
   if (dynamic_cast<const SceneError*>(&e) != nullptr) return e.what();
   const std::string at = where.empty() ? "" : where + ": ";

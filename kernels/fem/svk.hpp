@@ -3,9 +3,10 @@
 // Plane strain: F_yy = 1, so E_yy = 0 and the in-plane 2x2 tensors carry everything the forces need
 // (S_yy = lambda tr(E) only enters the out-of-plane reaction). Pure, allocation-free.
 //
-// The 2x2 algebra is written out (M2), not Eigen's Matrix2d: with -march=native Eigen vectorises these products with
-// fused multiply-adds, which rounds differently (measured: 69 % of random 2x2 products differ in the last bit), so
-// the skin, and with it every flexible-roller run, would no longer be bitwise the same as before.
+// The 2x2 algebra is written out (M2), not Eigen's Matrix2d: with -march=native Eigen vectorises these
+// products with fused multiply-adds, which rounds differently (measured: 69 % of random 2x2 products differ
+// in the last bit), so the skin, and with it every flexible-roller run, would no longer be bitwise the same
+// as before.
 #pragma once
 #include <cmath>
 
@@ -55,7 +56,8 @@ inline constexpr M2 green_strain(const M2& F) {
   return {0.5 * (C.xx - 1.0), 0.5 * C.xz, 0.5 * C.zx, 0.5 * (C.zz - 1.0)};
 }
 
-// The two parts of S separately, so an element can integrate them with different rules (selective integration).
+// The two parts of S separately, so an element can integrate them with different rules (selective
+// integration).
 inline constexpr M2 svk_stress_shear(const M2& E, double mu) {
   return {2 * mu * E.xx, 2 * mu * E.xz, 2 * mu * E.zx, 2 * mu * E.zz};
 }

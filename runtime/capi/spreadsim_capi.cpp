@@ -131,7 +131,7 @@ spreadsim_status guarded(const char* fn, Handle* h, F&& body) noexcept {
     return record(h, e.status, fn, e.message);
   } catch (const std::bad_alloc&) {
     return record(h, SPREADSIM_ERR_INTERNAL, fn, "out of memory");
-  } catch (const std::exception& e) {  // runtime/errors.hpp: input, numerical, internal (a bug: the message says so)
+  } catch (const std::exception& e) {  // runtime/errors.hpp: input, numerical, internal (a bug: says so)
     return record(h, status_of(spreadsim::error_kind(e)), fn, spreadsim::error_message(e));
   } catch (...) {
     return record(h, SPREADSIM_ERR_INTERNAL, fn, "unknown exception");

@@ -1,8 +1,8 @@
-// Replacing a file atomically: the new contents go to a temporary file beside PATH, which is fsynced and renamed to
-// PATH (and PATH's directory fsynced, best effort), so readers see either the old file or the complete new one,
-// never a half-written PATH (also if the process is killed). The one helper for every such write: text files
-// (write_file_atomic), files shared by concurrent writers (write_file_atomic_shared) and HDF5 files, which HDF5
-// writes to the temporary path itself (H5File: commit_file_atomic).
+// Replacing a file atomically: the new contents go to a temporary file beside PATH, which is fsynced and
+// renamed to PATH (and PATH's directory fsynced, best effort), so readers see either the old file or the
+// complete new one, never a half-written PATH (also if the process is killed). The one helper for every such
+// write: text files (write_file_atomic), files shared by concurrent writers (write_file_atomic_shared) and
+// HDF5 files, which HDF5 writes to the temporary path itself (H5File: commit_file_atomic).
 #pragma once
 #include <string>
 #include <string_view>
@@ -16,12 +16,13 @@ std::string atomic_temporary_path(const std::string& path, bool per_process = fa
 // Throws std::runtime_error (with errno's text) and removes TMP on failure.
 void commit_file_atomic(const std::string& tmp, const std::string& path);
 
-// Writes CONTENTS to PATH.tmp and commits it. Throws std::runtime_error (with errno's text) if the file cannot be
-// written or renamed; PATH.tmp is removed then.
+// Writes CONTENTS to PATH.tmp and commits it. Throws std::runtime_error (with errno's text) if the file
+// cannot be written or renamed; PATH.tmp is removed then.
 void write_file_atomic(const std::string& path, std::string_view contents);
 
-// The same through PATH.tmp.<pid>, so concurrent writers of one PATH (job-array cases finishing at the same moment,
-// all writing sweep.csv) do not trample each other's temporary file: the last rename wins, each of a complete file.
+// The same through PATH.tmp.<pid>, so concurrent writers of one PATH (job-array cases finishing at the same
+// moment, all writing sweep.csv) do not trample each other's temporary file: the last rename wins, each of a
+// complete file.
 void write_file_atomic_shared(const std::string& path, std::string_view contents);
 
 }  // namespace spreadsim

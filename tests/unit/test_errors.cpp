@@ -1,5 +1,5 @@
-// The error hierarchy (runtime/errors.hpp) and its mapping at the boundaries: bad input is exit 2, a numerical
-// failure exit 3, internal misuse (a bug) exit 5 with a message saying so, never exit 2.
+// The error hierarchy (runtime/errors.hpp) and its mapping at the boundaries: bad input is exit 2, a
+// numerical failure exit 3, internal misuse (a bug) exit 5 with a message saying so, never exit 2.
 #include <gtest/gtest.h>
 
 #include <cstdint>
