@@ -362,7 +362,7 @@ void Simulation::Impl::build() {
   {
     double top = geo.domain_top_z_m, v_init = 0.0;
     for (const Vec3& v : store.velocity) v_init = std::max(v_init, norm(v));
-    const double g = std::max(norm(model.gravity), 9.81);
+    const double g = std::max(norm(model.gravity), kDefaultGravity_m_s2);  // a floor: zero-g scenes still get a guard
     const double v_fall = std::sqrt(2.0 * g * std::max(top - (geo.substrate_z_m - geo.reservoir_depth_m), 1e-3));
     model.speed_scale_m_s = std::max({v_wall, v_fall, v_init});
     model.max_speed_m_s = num.max_speed_factor * model.speed_scale_m_s;
@@ -381,7 +381,7 @@ void Simulation::Impl::build() {
     fz.body_margin_m = num.freeze_body_margin_m.value_or(4.0 * r_max) + v_wall * interval_s;
   }
   const MaterialSpec& pm = spec.materials[powder_material];
-  info.cohesion_number = pm.surface_energy_j_m2 / (pm.density_kg_m3 * std::abs(model.gravity.z == 0 ? 9.81 : model.gravity.z) *
+  info.cohesion_number = pm.surface_energy_j_m2 / (pm.density_kg_m3 * std::abs(model.gravity.z == 0 ? kDefaultGravity_m_s2 : model.gravity.z) *
                                                    r_med * r_med);
   info.particles = store.size();
   sys = std::make_unique<System>(device, model, std::move(store), std::move(bodies));
@@ -398,7 +398,8 @@ double Simulation::Impl::estimate_total_time() const {
   double top = spec.geometry.substrate_z_m;
   for (const Vec3& x : sys->particles().position) top = std::max(top, x.z);
   const double fall = top - (spec.geometry.substrate_z_m - spec.geometry.reservoir_depth_m);
-  t += std::min(spec.stages.settle_max_time_s, std::sqrt(2.0 * std::max(fall, 0.0) / 9.81) + 0.01);
+  const double g = norm(sys->model().gravity) > 0.0 ? norm(sys->model().gravity) : kDefaultGravity_m_s2;
+  t += std::min(spec.stages.settle_max_time_s, std::sqrt(2.0 * std::max(fall, 0.0) / g) + 0.01);
   if (spreading_scene) {
     t += spec.geometry.reservoir_depth_m / std::max(spec.stages.piston_speed_m_s, 1e-9);
     for (const ToolSpec& tool : spec.tools)

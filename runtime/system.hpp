@@ -36,7 +36,7 @@ struct FreezeModel {
 // Immutable parameters of a run.
 struct SystemModel {
   double dt_s = 5e-7;
-  Vec3 gravity{0.0, 0.0, -9.81};
+  Vec3 gravity{0.0, 0.0, -9.81};  // the scene default (kDefaultGravity_m_s2); set from numerics.gravity
   PeriodicBox box;
   double skin_m = 8.1e-6;
   int reorder_every = 1;        // reorder particles into cell order every N rebuilds (0: never)

@@ -10,6 +10,10 @@
 
 namespace spreadsim {
 
+// The default of numerics.gravity (its magnitude); also the floor of the scales derived from gravity (the speed
+// guard's free-fall speed, the cohesion number) in a scene without it.
+inline constexpr double kDefaultGravity_m_s2 = 9.81;
+
 struct MaterialSpec {
   std::string name = "ti64";
   double density_kg_m3 = 4430.0;
@@ -134,7 +138,7 @@ struct NumericsSpec {
   int reorder_every = 1;             // reorder particles every N neighbour rebuilds (0: never)
   bool tension_cutoff = true;
   std::optional<double> adhesion_cutoff_gap_m;  // default 0.01 x median radius
-  std::array<double, 3> gravity_m_s2{0.0, 0.0, -9.81};
+  std::array<double, 3> gravity_m_s2{0.0, 0.0, -kDefaultGravity_m_s2};
   // Guard: overlap / smaller radius beyond this is interpenetration, not a deep contact (at 1 the smaller
   // sphere's centre reaches the other's surface). Deep overlaps below it are reported in /summary, not stopped.
   double max_overlap_fraction = 1.0;
