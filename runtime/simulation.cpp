@@ -372,6 +372,7 @@ void Simulation::Impl::build() {
     FreezeModel& fz = model.freeze;
     fz.enabled = true;
     fz.speed_m_s = num.freeze_speed_m_s;
+    fz.wake_speed_m_s = num.freeze_wake_speed_m_s.value_or(10.0 * num.freeze_speed_m_s);
     fz.check_every = static_cast<std::uint32_t>(num.freeze_check_every);
     const double interval_s = fz.check_every * info.dt_s;
     fz.quiet_checks = static_cast<std::uint32_t>(std::max(1.0, std::ceil(num.freeze_quiet_time_s / interval_s)));

@@ -66,6 +66,7 @@ System::System(Device& device, SystemModel model, ParticleStore particles, std::
                                   std::to_string(field.size()) + " rows, not " + std::to_string(p_.size()));
   });
   if (model_.freeze.enabled && (model_.freeze.check_every < 1 || !(model_.freeze.speed_m_s > 0.0) ||
+                                !(model_.freeze.wake_speed_m_s >= model_.freeze.speed_m_s) ||
                                 !(model_.freeze.body_margin_m >= 0.0)))
     throw std::logic_error("System: freeze needs check_every >= 1, a speed > 0 and a body margin >= 0");
   if (walls_.size() > 32) throw InputError("System: at most 32 wall bodies");
@@ -229,8 +230,9 @@ void System::freeze_check() {
   std::uint32_t moving = 0;  // the bodies in motion now or before the next check, and the deforming skin
   for (std::size_t b = 0; b < nw; ++b)
     if (walls_[b].in_motion(time_, interval_s)) moving |= 1u << b;
-  auto slow = [&](std::size_t j) {
-    return norm2(p_.velocity[j]) < vs2 && norm2(p_.angular_velocity[j]) * p_.radius[j] * p_.radius[j] < vs2;
+  const double wake2 = fz.wake_speed_m_s * fz.wake_speed_m_s;
+  auto slower_than = [&](std::size_t j, double v2) {
+    return norm2(p_.velocity[j]) < v2 && norm2(p_.angular_velocity[j]) * p_.radius[j] * p_.radius[j] < v2;
   };
   freeze_next_.resize(n);
   dev_.launch("freeze.decide", n, [&](std::size_t i) {
@@ -243,16 +245,19 @@ void System::freeze_check() {
     const bool would_move =
         !(norm2(a) <= dv_max * dv_max) || !(norm2(p_.torque[i]) * p_.inv_inertia[i] * p_.inv_inertia[i] * r * r <=
                                              dv_max * dv_max);
+    // Hysteresis: a sleeper wakes for a partner faster than the wake speed (slower approaches show in its force
+    // within an interval), an awake particle sleeps only when all its partners are slower than the freeze speed.
+    const double partner2 = p_.asleep[i] ? wake2 : vs2;
     bool partners_slow = true;
     for (std::uint32_t k = pairs_.row_start[i], e = pairs_.row_start[i + 1]; k < e && partners_slow; ++k)
-      partners_slow = slow(pairs_.other[k]);
+      partners_slow = slower_than(pairs_.other[k], partner2);
     for (std::uint32_t q = pairs_.rev_start[i], e = pairs_.rev_start[i + 1]; q < e && partners_slow; ++q)
-      partners_slow = slow(pair_owner_[pairs_.rev_pair[q]]);
+      partners_slow = slower_than(pair_owner_[pairs_.rev_pair[q]], partner2);
     const bool settled = !near_body && !would_move && partners_slow;
     if (p_.asleep[i]) {
       freeze_next_[i] = settled;
     } else {
-      const bool quiet = slow(i) && !would_move;
+      const bool quiet = slower_than(i, vs2) && !would_move;
       const std::uint32_t q = quiet ? std::min(p_.quiet_checks[i] + 1, fz.quiet_checks) : 0;
       p_.quiet_checks[i] = q;  // read by no other particle's decision
       freeze_next_[i] = settled && quiet && q >= fz.quiet_checks;

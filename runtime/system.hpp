@@ -23,11 +23,13 @@ namespace spreadsim {
 // thread count decides alike): an awake particle falls asleep when it has been slow (|v| and |w| r below
 // speed_m_s) for quiet_checks checks in a row, its net force would not make it that fast within a check
 // interval, every listed partner is slow, and no moving body comes within body_margin_m; a sleeper wakes when any
-// of these fails. A sleeper is held still (velocities exactly zero): the integrator, its walls and its gather skip
+// of these fails (a partner only when faster than wake_speed_m_s: the vibrations of a soft bed would otherwise
+// wake it all). A sleeper is held still (velocities exactly zero): the integrator, its walls and its gather skip
 // it, and so do the pairs between two sleepers, except on check steps and load-recording steps (full evaluation).
 struct FreezeModel {
   bool enabled = false;
   double speed_m_s = 1e-3;
+  double wake_speed_m_s = 1e-2;  // a sleeper wakes for a listed partner faster than this (>= speed_m_s)
   std::uint32_t quiet_checks = 40;
   std::uint32_t check_every = 25;
   double body_margin_m = 0.0;  // includes the distance a body can move between two checks

@@ -595,6 +595,8 @@ struct SceneReader {
     n.max_speed_factor = r.number("max_speed_factor", n.max_speed_factor, Range::positive());
     n.freeze = r.boolean("freeze", n.freeze);
     n.freeze_speed_m_s = r.quantity("freeze_speed", dim::velocity, n.freeze_speed_m_s, Range::positive());
+    n.freeze_wake_speed_m_s =
+        r.quantity_or_auto("freeze_wake_speed", dim::velocity, Range::closed(n.freeze_speed_m_s, kInf));
     n.freeze_quiet_time_s =
         r.quantity("freeze_quiet_time", dim::time, n.freeze_quiet_time_s, Range::nonnegative());
     n.freeze_check_every = r.integer("freeze_check_every", n.freeze_check_every, 1, 100000);

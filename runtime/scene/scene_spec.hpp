@@ -147,6 +147,7 @@ struct NumericsSpec {
   // it changes the physics (benchmarks/README.md measures by how much).
   bool freeze = false;
   double freeze_speed_m_s = 1e-3;        // slower than this (|v| and |w| r) counts as quiet
+  std::optional<double> freeze_wake_speed_m_s;  // a partner this fast wakes a sleeper; nullopt: 10 x freeze_speed
   double freeze_quiet_time_s = 1e-3;     // quiet for this long before it sleeps
   std::int64_t freeze_check_every = 25;  // steps between two decisions (each a full force evaluation)
   std::optional<double> freeze_body_margin_m;  // nullopt: "auto", 2 x the largest particle diameter

@@ -192,7 +192,8 @@ TEST(Freeze, BitwiseTheSameForAnyThreadCountAcrossACheckpointAndWhateverTheOutpu
 
 TEST(Freeze, BadKeysAreRefusedWithTheirRange) {
   for (const std::string& bad : {std::string("freeze_check_every = 0"), std::string("freeze_speed = \"-1 mm/s\""),
-                                 std::string("freeze = 3")}) {
+                                 std::string("freeze = 3"),
+                                 std::string("freeze_wake_speed = \"0.1 mm/s\"")}) {  // below freeze_speed
     SCOPED_TRACE(bad);
     try {
       parse_scene_string(std::string(spreadsim::testing::kMiniSpreadScene) + "\n[numerics]\n" + bad + "\n", "mini.toml");
