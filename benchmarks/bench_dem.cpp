@@ -59,11 +59,13 @@ int main(int argc, char** argv) {
   app.add_option("--steps", steps, "steps (default: 20000 settle, 10000 dense, as the peers)");
   app.add_flag("!--no-header", header, "omit the CSV header");
   app.add_option("--rebuild-every", rebuild_every, "force a neighbour rebuild every N steps (rebuild cost)");
-  app.add_flag("--with-adhesion-code", adhesion_code,
-               "base law run through the kernels compiled with the adhesion term (what specialisation saves)");
+  app.add_flag(
+      "--with-adhesion-code", adhesion_code,
+      "base law run through the kernels compiled with the adhesion term (what specialisation saves)");
   CLI11_PARSE(app, argc, argv);
   if (steps <= 0) steps = scene == "settle" ? 20000 : 10000;
-  const std::string file = data_dir + "/" + (scene == "settle" ? "init_" : "dense_") + std::to_string(n) + ".csv";
+  const std::string file =
+      data_dir + "/" + (scene == "settle" ? "init_" : "dense_") + std::to_string(n) + ".csv";
 
   const bool coh = law == "coh";
   const double gamma = coh ? 1e-4 : 0.0;
@@ -96,13 +98,14 @@ int main(int argc, char** argv) {
   const double ps = static_cast<double>(sys.particles().size()) * static_cast<double>(steps) / wall;
   const KernelTimers& t = sys.timers();
   if (header)
-    std::printf("scene,law,N,threads,steps,wall_s,particle_steps_per_s,per_core,pairs,contacts,rebuilds,"
-                "t_integrate,t_binning,t_sort_reorder,t_neighbor_build,t_history_merge,t_pair_forces,"
-                "t_wall_gather_kick\n");
+    std::printf(
+        "scene,law,N,threads,steps,wall_s,particle_steps_per_s,per_core,pairs,contacts,rebuilds,"
+        "t_integrate,t_binning,t_sort_reorder,t_neighbor_build,t_history_merge,t_pair_forces,"
+        "t_wall_gather_kick\n");
   if (rebuild_every > 0) law += "-rebuild" + std::to_string(rebuild_every);
-  std::printf("%s,%s,%d,%d,%ld,%.3f,%.4g,%.4g,%zu,%zu,%llu,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", scene.c_str(),
-              law.c_str(), n, threads, steps, wall, ps, ps / threads, sys.pair_count(), sys.contact_count(),
-              static_cast<unsigned long long>(sys.rebuilds()), t.integrate, t.binning, t.sort_reorder,
-              t.neighbor_build, t.history_merge, t.pair_forces, t.wall_forces_gather);
+  std::printf("%s,%s,%d,%d,%ld,%.3f,%.4g,%.4g,%zu,%zu,%llu,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n",
+              scene.c_str(), law.c_str(), n, threads, steps, wall, ps, ps / threads, sys.pair_count(),
+              sys.contact_count(), static_cast<unsigned long long>(sys.rebuilds()), t.integrate, t.binning,
+              t.sort_reorder, t.neighbor_build, t.history_merge, t.pair_forces, t.wall_forces_gather);
   return 0;
 }

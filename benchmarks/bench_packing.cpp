@@ -1,8 +1,8 @@
 // Packing-fraction field: error of the voxel method against the exact method, and run time, on a settled bed.
-// For voxel 10, 5, 2.5, 1.25 um and the exact method, at 1 and 2 threads: |mean Phi - exact|, |std Phi - exact|,
-// |H - exact| and the best of 3 run times. Prints a markdown table; --csv writes the same rows as CSV.
+// For voxel 10, 5, 2.5, 1.25 um and the exact method, at 1 and 2 threads: |mean Phi - exact|, |std Phi -
+// exact|, |H - exact| and the best of 3 run times. Prints a markdown table; --csv writes the same rows as
+// CSV.
 #include <CLI/CLI.hpp>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -94,8 +94,8 @@ int main(int argc, char** argv) {
       ov.voxel_size_m = dv * 1e-6;
       spreadsim::PackingField f;
       const double t = time_case(ov, f);
-      rows.push_back({"voxel", dv, threads, t, f.packing_fraction_mean, f.packing_fraction_std, f.mean_layer_height_m,
-                      std::abs(f.packing_fraction_mean - exact.packing_fraction_mean),
+      rows.push_back({"voxel", dv, threads, t, f.packing_fraction_mean, f.packing_fraction_std,
+                      f.mean_layer_height_m, std::abs(f.packing_fraction_mean - exact.packing_fraction_mean),
                       std::abs(f.packing_fraction_std - exact.packing_fraction_std),
                       std::abs(f.mean_layer_height_m - exact.mean_layer_height_m)});
     }
@@ -103,14 +103,15 @@ int main(int argc, char** argv) {
 
   std::printf("bed %s: %zu particles, window x [0, %.3g) mm, y [0, %.3g) mm, period_x %.3g mm\n\n",
               bed_path.c_str(), bed.x.size(), length * 1e3, width * 1e3, period * 1e3);
-  std::printf("| method | voxel [um] | threads | time [s] (best of %d) | mean Phi | std Phi | H [um] | "
-              "abs err mean | abs err std | abs err H [um] |\n",
-              repeats);
+  std::printf(
+      "| method | voxel [um] | threads | time [s] (best of %d) | mean Phi | std Phi | H [um] | "
+      "abs err mean | abs err std | abs err H [um] |\n",
+      repeats);
   std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
   for (const Row& r : rows)
     std::printf("| %s | %s | %d | %.4f | %.6f | %.6f | %.3f | %.2e | %.2e | %.3f |\n", r.method.c_str(),
-                r.method == "exact" ? "-" : std::to_string(r.voxel_um).substr(0, 4).c_str(), r.threads, r.time_s,
-                r.phi_mean, r.phi_std, r.h_mean * 1e6, r.err_mean, r.err_std, r.err_h * 1e6);
+                r.method == "exact" ? "-" : std::to_string(r.voxel_um).substr(0, 4).c_str(), r.threads,
+                r.time_s, r.phi_mean, r.phi_std, r.h_mean * 1e6, r.err_mean, r.err_std, r.err_h * 1e6);
   if (!csv_path.empty()) {
     std::ofstream out(csv_path);
     out << "method,voxel_um,threads,time_s,phi_mean,phi_std,h_mean_m,abs_err_mean,abs_err_std,abs_err_h_m\n";

@@ -1,7 +1,7 @@
 // A scene's per-kernel breakdown over N steps, the way the runner steps it (stages, tool-force sampling).
-//   bench_scene SCENE --make-checkpoint CK.h5 [--spread-steps K]   run until the spread starts (+ K steps), save
-//   bench_scene SCENE --checkpoint CK.h5 --steps N --threads T     N steps from that checkpoint, the breakdown
-//   bench_scene SCENE --steps N --threads T                        N steps from the scene's start
+//   bench_scene SCENE --make-checkpoint CK.h5 [--spread-steps K]   run until the spread starts (+ K steps),
+//   save bench_scene SCENE --checkpoint CK.h5 --steps N --threads T     N steps from that checkpoint, the
+//   breakdown bench_scene SCENE --steps N --threads T                        N steps from the scene's start
 // Prints the wall time, particle-steps/s, neighbour rebuilds and the steps per rebuild in the window, the
 // System's coarse timers and the device's per-label launch times (benchmarks/headline_breakdown.sh).
 #include <CLI/CLI.hpp>
@@ -25,15 +25,17 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "threads");
   app.add_option("--steps", steps, "steps to measure");
   app.add_option("--checkpoint", checkpoint, "start from this checkpoint (written by --make-checkpoint)");
-  app.add_option("--make-checkpoint", make_checkpoint,
-                 "run the scene until its spread stage starts, then --spread-steps more, and write a checkpoint");
+  app.add_option(
+      "--make-checkpoint", make_checkpoint,
+      "run the scene until its spread stage starts, then --spread-steps more, and write a checkpoint");
   app.add_option("--spread-steps", spread_steps, "with --make-checkpoint: steps into the spread");
   long max_make_steps = 0;
   app.add_option("--max-steps", max_make_steps,
                  "with --make-checkpoint: a step budget (0: none); the checkpoint is written where it ends");
   int reorder_every = -1;
-  app.add_option("--reorder-every", reorder_every,
-                 "reorder into cell order every K rebuilds (0: never; default: the scene's numerics.reorder_every)");
+  app.add_option(
+      "--reorder-every", reorder_every,
+      "reorder into cell order every K rebuilds (0: never; default: the scene's numerics.reorder_every)");
   CLI11_PARSE(app, argc, argv);
 
   using Clock = std::chrono::steady_clock;
@@ -70,8 +72,9 @@ int main(int argc, char** argv) {
   const KernelTimers& t1 = sys.timers();
   const std::uint64_t done = sys.steps_done() - steps0, rebuilds = sys.rebuilds() - rebuilds0;
   const double n = static_cast<double>(sys.particles().size());
-  std::printf("scene %s, %d thread(s), stage %s, %llu steps, %.0f particles, %zu pairs\n", sim->spec().name.c_str(),
-              threads, stage_name(sim->stage()), static_cast<unsigned long long>(done), n, sys.pair_count());
+  std::printf("scene %s, %d thread(s), stage %s, %llu steps, %.0f particles, %zu pairs\n",
+              sim->spec().name.c_str(), threads, stage_name(sim->stage()),
+              static_cast<unsigned long long>(done), n, sys.pair_count());
   std::printf("wall %.3f s, %.4g particle-steps/s (%.4g per thread), %.1f us/step\n", wall,
               n * static_cast<double>(done) / wall, n * static_cast<double>(done) / wall / threads,
               1e6 * wall / std::max<double>(1.0, static_cast<double>(done)));
@@ -88,9 +91,11 @@ int main(int argc, char** argv) {
       {"wall_forces_gather", t1.wall_forces_gather - t0.wall_forces_gather},
       {"fem", t1.fem - t0.fem}};
   for (const auto& [name, s] : parts) std::printf("%-34s %10.3f %6.1f%%\n", name, s, 100.0 * s / wall);
-  std::printf("%-34s %10s %7s %9s %10s\n", "kernel (device launch label)", "s", "share", "launches", "us/step");
+  std::printf("%-34s %10s %7s %9s %10s\n", "kernel (device launch label)", "s", "share", "launches",
+              "us/step");
   std::vector<KernelTime> kt = sys.device().kernel_times();
-  std::sort(kt.begin(), kt.end(), [](const KernelTime& a, const KernelTime& b) { return a.seconds > b.seconds; });
+  std::sort(kt.begin(), kt.end(),
+            [](const KernelTime& a, const KernelTime& b) { return a.seconds > b.seconds; });
   double sum = 0.0;
   for (const KernelTime& k : kt) {
     sum += k.seconds;

@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # The freeze's error and speed-up on a full scene (issue 12): each seed run end to end with numerics.freeze off and
-# on, one after the other (paired: same seed, same machine state), then a table of phi mean / std, H, the powder
+# on, both at the same time with THREADS threads each (paired: same seed, same machine state; on 2 cores use 1
+# thread), then a table of phi mean / std, H, the powder
 # in the window, the ejected and on-tool counts, the sleepers at the end and the wall time, with the mean paired
 # difference against the seed-to-seed spread.
 # usage: bash benchmarks/freeze_error.sh SCENE "SEEDS" THREADS OUT [-- --set K=V ...]
-#   e.g. bash benchmarks/freeze_error.sh scenes/roller_small.toml "1 2 3" 2 /tmp/freeze
+#   e.g. bash benchmarks/freeze_error.sh scenes/roller_small.toml "1 2 3" 1 /tmp/freeze
 #        bash benchmarks/freeze_error.sh scenes/roller_small.toml "1" 2 /tmp/freeze_m -- --set 'numerics.freeze_body_margin=1 mm'
 # Runs already complete in OUT are kept (rerun after deleting them).
 set -euo pipefail
@@ -16,13 +17,16 @@ SETS=("$@")
 BIN=${BIN:-./build/spreadsim}
 mkdir -p "$OUT"
 for seed in $SEEDS; do
-  for freeze in false true; do
+  pids=()
+  for freeze in false true; do  # both at once: the same machine state for the pair's wall times
     dir="$OUT/seed${seed}_freeze_${freeze}"
     [ -f "$dir/COMPLETE" ] && continue
     rm -rf "$dir"
     "$BIN" run "$SCENE" --threads "$THREADS" --out "$dir" --set "scene.seed=$seed" \
-      --set "numerics.freeze=$freeze" "${SETS[@]}" -q
+      --set "numerics.freeze=$freeze" "${SETS[@]}" -q &
+    pids+=($!)
   done
+  for p in "${pids[@]}"; do wait "$p"; done
 done
 python3 - "$OUT" $SEEDS <<'EOF'
 import json, statistics as st, sys

@@ -27,7 +27,7 @@ struct Device::Impl {
   };
   std::vector<Slot> slots;
   std::size_t last = 0;
-  std::mutex mutex;  // launches come from one host thread; the lock only guards misuse
+  std::mutex mutex;                      // launches come from one host thread; the lock only guards misuse
   std::vector<std::uint64_t> sort_keys;  // sort_pairs' buffers
   std::vector<std::uint32_t> sort_values;
   std::vector<std::array<std::uint32_t, 256>> sort_hist;
@@ -97,21 +97,27 @@ std::uint64_t Device::exclusive_scan(std::span<const std::uint32_t> in, std::spa
   constexpr std::size_t kChunk = 1 << 14;
   const std::size_t chunks = (n + kChunk - 1) / kChunk;
   std::vector<std::uint64_t> sums(chunks + 1, 0);
-  launch("scan.sum", chunks, [&](std::size_t c) {
-    std::uint64_t s = 0;
-    for (std::size_t i = c * kChunk, e = std::min(n, (c + 1) * kChunk); i < e; ++i) s += in[i];
-    sums[c + 1] = s;
-  }, 1);
+  launch(
+      "scan.sum", chunks,
+      [&](std::size_t c) {
+        std::uint64_t s = 0;
+        for (std::size_t i = c * kChunk, e = std::min(n, (c + 1) * kChunk); i < e; ++i) s += in[i];
+        sums[c + 1] = s;
+      },
+      1);
   for (std::size_t c = 0; c < chunks; ++c) sums[c + 1] += sums[c];
   if (sums[chunks] > UINT32_MAX) throw std::overflow_error("exclusive_scan: total exceeds 32 bits");
-  launch("scan.fill", chunks, [&](std::size_t c) {
-    std::uint64_t s = sums[c];
-    for (std::size_t i = c * kChunk, e = std::min(n, (c + 1) * kChunk); i < e; ++i) {
-      const std::uint32_t v = in[i];
-      out[i] = static_cast<std::uint32_t>(s);
-      s += v;
-    }
-  }, 1);
+  launch(
+      "scan.fill", chunks,
+      [&](std::size_t c) {
+        std::uint64_t s = sums[c];
+        for (std::size_t i = c * kChunk, e = std::min(n, (c + 1) * kChunk); i < e; ++i) {
+          const std::uint32_t v = in[i];
+          out[i] = static_cast<std::uint32_t>(s);
+          s += v;
+        }
+      },
+      1);
   return sums[chunks];
 }
 
@@ -136,11 +142,15 @@ void Device::sort_pairs(std::span<std::uint64_t> keys, std::span<std::uint32_t> 
   std::uint64_t* kd = keys_tmp.data();
   std::uint32_t* vd = values_tmp.data();
   for (int shift = 0; shift < key_bits; shift += 8) {
-    launch("sort.histogram", chunks, [&](std::size_t c) {
-      auto& h = hist[c];
-      h.fill(0);
-      for (std::size_t i = c * kChunk, e = std::min(n, (c + 1) * kChunk); i < e; ++i) ++h[(ks[i] >> shift) & 0xff];
-    }, 1);
+    launch(
+        "sort.histogram", chunks,
+        [&](std::size_t c) {
+          auto& h = hist[c];
+          h.fill(0);
+          for (std::size_t i = c * kChunk, e = std::min(n, (c + 1) * kChunk); i < e; ++i)
+            ++h[(ks[i] >> shift) & 0xff];
+        },
+        1);
     std::array<std::uint64_t, kRadix> total{};
     for (std::size_t c = 0; c < chunks; ++c)
       for (int d = 0; d < kRadix; ++d) total[d] += hist[c][d];
@@ -155,14 +165,17 @@ void Device::sort_pairs(std::span<std::uint64_t> keys, std::span<std::uint32_t> 
       }
       base += total[d];
     }
-    launch("sort.scatter", chunks, [&](std::size_t c) {
-      auto off = hist[c];
-      for (std::size_t i = c * kChunk, e = std::min(n, (c + 1) * kChunk); i < e; ++i) {
-        const std::uint32_t dst = off[(ks[i] >> shift) & 0xff]++;
-        kd[dst] = ks[i];
-        vd[dst] = vs[i];
-      }
-    }, 1);
+    launch(
+        "sort.scatter", chunks,
+        [&](std::size_t c) {
+          auto off = hist[c];
+          for (std::size_t i = c * kChunk, e = std::min(n, (c + 1) * kChunk); i < e; ++i) {
+            const std::uint32_t dst = off[(ks[i] >> shift) & 0xff]++;
+            kd[dst] = ks[i];
+            vd[dst] = vs[i];
+          }
+        },
+        1);
     std::swap(ks, kd);
     std::swap(vs, vd);
   }

@@ -23,7 +23,8 @@ struct KernelTime {
 class BlockFn {
  public:
   template <class F>
-  BlockFn(F& f) : obj_(&f), call_([](void* o, std::size_t b, std::size_t e) { (*static_cast<F*>(o))(b, e); }) {}
+  BlockFn(F& f)
+      : obj_(&f), call_([](void* o, std::size_t b, std::size_t e) { (*static_cast<F*>(o))(b, e); }) {}
   void operator()(std::size_t b, std::size_t e) const { call_(obj_, b, e); }
 
  private:
@@ -65,12 +66,15 @@ class Device {
            std::size_t chunk = kReduceChunk) {
     const std::size_t chunks = (n + chunk - 1) / chunk;
     std::vector<T> partial(chunks, identity);
-    launch(label, chunks, [&](std::size_t c) {
-      T acc = identity;
-      const std::size_t b = c * chunk, e = std::min(n, b + chunk);
-      for (std::size_t i = b; i < e; ++i) acc = combine(acc, map(i));
-      partial[c] = acc;
-    }, 1);
+    launch(
+        label, chunks,
+        [&](std::size_t c) {
+          T acc = identity;
+          const std::size_t b = c * chunk, e = std::min(n, b + chunk);
+          for (std::size_t i = b; i < e; ++i) acc = combine(acc, map(i));
+          partial[c] = acc;
+        },
+        1);
     T acc = identity;
     for (const T& p : partial) acc = combine(acc, p);
     return acc;

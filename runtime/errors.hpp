@@ -41,10 +41,14 @@ inline constexpr int kExitInternal = 5;
 
 inline constexpr int exit_code(ErrorKind k) {
   switch (k) {
-    case ErrorKind::Input: return kExitBadInput;
-    case ErrorKind::Numerical: return kExitNumerical;
-    case ErrorKind::Internal: return kExitInternal;
-    case ErrorKind::Other: break;
+    case ErrorKind::Input:
+      return kExitBadInput;
+    case ErrorKind::Numerical:
+      return kExitNumerical;
+    case ErrorKind::Internal:
+      return kExitInternal;
+    case ErrorKind::Other:
+      break;
   }
   return kExitOther;
 }
@@ -52,7 +56,8 @@ inline constexpr int exit_code(ErrorKind k) {
 // The one-line message of an error at a boundary: an internal error says it is a bug.
 inline std::string error_message(const std::exception& e) {
   if (error_kind(e) == ErrorKind::Internal)
-    return std::string("internal error (a bug in spreadsim, not a problem with the input; please report it): ")
+    return std::string(
+               "internal error (a bug in spreadsim, not a problem with the input; please report it): ")
         .append(e.what());
   return e.what();
 }

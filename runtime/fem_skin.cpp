@@ -17,10 +17,10 @@ XZ rigid_velocity(XZ v_centre, double omega, XZ r) {
 }  // namespace
 
 FemSkin::FemSkin(Device& device, const FemSkinParams& params) : dev_(device), p_(params) {
-  if (p_.segments < 3 || p_.layers < 1 || !(p_.outer_radius_m > p_.inner_radius_m) || !(p_.inner_radius_m > 0.0) ||
-      !(p_.youngs_modulus_pa > 0.0) || !(p_.poisson_ratio > -1.0 && p_.poisson_ratio < 0.5) ||
-      !(p_.density_kg_m3 > 0.0) || !(p_.depth_m > 0.0) || !(p_.mass_damping_1_s >= 0.0) ||
-      !(p_.dt_safety > 0.0 && p_.dt_safety <= 1.0))
+  if (p_.segments < 3 || p_.layers < 1 || !(p_.outer_radius_m > p_.inner_radius_m) ||
+      !(p_.inner_radius_m > 0.0) || !(p_.youngs_modulus_pa > 0.0) ||
+      !(p_.poisson_ratio > -1.0 && p_.poisson_ratio < 0.5) || !(p_.density_kg_m3 > 0.0) ||
+      !(p_.depth_m > 0.0) || !(p_.mass_damping_1_s >= 0.0) || !(p_.dt_safety > 0.0 && p_.dt_safety <= 1.0))
     throw InputError("FemSkinParams: invalid geometry, material or step settings");
   mat_ = fem::svk_from_young(p_.youngs_modulus_pa, p_.poisson_ratio, p_.density_kg_m3);
   const int N = p_.segments, L = p_.layers;
@@ -146,20 +146,23 @@ void FemSkin::apply_dirichlet(const Pose& pose) {
 }
 
 void FemSkin::compute_forces(const Pose& pose) {
-  dev_.launch("fem_element_forces", elem_nodes_.size(), [&](std::size_t e) {
-    const auto& en = elem_nodes_[e];
-    const fem::Quad xe = {x_[en[0]], x_[en[1]], x_[en[2]], x_[en[3]]};
-    const fem::QuadResponse r = fem::quad_internal_force(elem_ref_[e], xe, mat_, p_.rule, p_.depth_m);
-    for (int a = 0; a < 4; ++a) elem_force_[e * 4 + a] = r.force[a];
-    elem_energy_[e] = r.energy_j;
-  }, 64);
+  dev_.launch(
+      "fem_element_forces", elem_nodes_.size(),
+      [&](std::size_t e) {
+        const auto& en = elem_nodes_[e];
+        const fem::Quad xe = {x_[en[0]], x_[en[1]], x_[en[2]], x_[en[3]]};
+        const fem::QuadResponse r = fem::quad_internal_force(elem_ref_[e], xe, mat_, p_.rule, p_.depth_m);
+        for (int a = 0; a < 4; ++a) elem_force_[e * 4 + a] = r.force[a];
+        elem_energy_[e] = r.energy_j;
+      },
+      64);
   const double am = p_.mass_damping_1_s;
   dev_.launch("fem_node_gather", x_.size(), [&](std::size_t i) {
     XZ f{};
     for (int k = node_adj_begin_[i]; k < node_adj_begin_[i + 1]; ++k) f = f + elem_force_[node_adj_[k]];
     fint_[i] = f;
-    const XZ vrel = p_.inner_dirichlet ? v_[i] - rigid_velocity(pose.velocity, pose.omega, x_[i] - pose.centre)
-                                       : v_[i];
+    const XZ vrel =
+        p_.inner_dirichlet ? v_[i] - rigid_velocity(pose.velocity, pose.omega, x_[i] - pose.centre) : v_[i];
     fdamp_[i] = (-am * m_[i]) * vrel;
   });
 }
@@ -201,7 +204,8 @@ std::vector<double> FemSkin::save_state() const {
       out.push_back(q.z);
     }
   for (const Pose* pose : {&pose0_, &pose1_})
-    for (double d : {pose->centre.x, pose->centre.z, pose->angle, pose->velocity.x, pose->velocity.z, pose->omega})
+    for (double d :
+         {pose->centre.x, pose->centre.z, pose->angle, pose->velocity.x, pose->velocity.z, pose->omega})
       out.push_back(d);
   return out;
 }
@@ -209,8 +213,8 @@ std::vector<double> FemSkin::save_state() const {
 void FemSkin::load_state(std::span<const double> state) {
   const std::size_t expected = 5 * 2 * x_.size() + 12;
   if (state.size() != expected)
-    throw std::invalid_argument("FemSkin::load_state: " + std::to_string(state.size()) + " values, expected " +
-                                std::to_string(expected) + " (another mesh?)");
+    throw std::invalid_argument("FemSkin::load_state: " + std::to_string(state.size()) +
+                                " values, expected " + std::to_string(expected) + " (another mesh?)");
   std::size_t k = 0;
   for (std::vector<XZ>* a : {&x_, &v_, &fint_, &fdamp_, &fext_})
     for (XZ& q : *a) {
@@ -227,13 +231,15 @@ void FemSkin::load_state(std::span<const double> state) {
 }
 
 double FemSkin::strain_energy() {
-  return dev_.reduce("fem_strain_energy", elem_energy_.size(), 0.0, [&](std::size_t e) { return elem_energy_[e]; },
-                     [](double a, double c) { return a + c; });
+  return dev_.reduce(
+      "fem_strain_energy", elem_energy_.size(), 0.0, [&](std::size_t e) { return elem_energy_[e]; },
+      [](double a, double c) { return a + c; });
 }
 
 double FemSkin::kinetic_energy() {
-  return dev_.reduce("fem_kinetic_energy", x_.size(), 0.0, [&](std::size_t i) { return 0.5 * m_[i] * norm2(v_[i]); },
-                     [](double a, double c) { return a + c; });
+  return dev_.reduce(
+      "fem_kinetic_energy", x_.size(), 0.0, [&](std::size_t i) { return 0.5 * m_[i] * norm2(v_[i]); },
+      [](double a, double c) { return a + c; });
 }
 
 }  // namespace spreadsim

@@ -32,8 +32,8 @@ bool touches(const WallBody& w, Vec3 x, double r, double reach) {
 }  // namespace
 
 LayerMembership classify_layer(const ParticleStore& p, const std::vector<WallBody>& walls,
-                               const std::vector<std::size_t>& tool_bodies, const PeriodicBox& box, double reach_m,
-                               LayerExclusion mode) {
+                               const std::vector<std::size_t>& tool_bodies, const PeriodicBox& box,
+                               double reach_m, LayerExclusion mode) {
   const std::size_t n = p.size();
   LayerMembership out;
   out.in_layer.assign(n, 1);
@@ -50,13 +50,14 @@ LayerMembership classify_layer(const ParticleStore& p, const std::vector<WallBod
     for (double r : p.radius) r_max = std::max(r_max, r);
     const double cell = 2.0 * r_max + reach_m;
     auto key_of = [&](std::int64_t ix, std::int64_t iy, std::int64_t iz) {
-      return (static_cast<std::uint64_t>(ix + (1 << 20)) << 42) | (static_cast<std::uint64_t>(iy + (1 << 20)) << 21) |
-             static_cast<std::uint64_t>(iz + (1 << 20));
+      return (static_cast<std::uint64_t>(ix + (1 << 20)) << 42) |
+             (static_cast<std::uint64_t>(iy + (1 << 20)) << 21) | static_cast<std::uint64_t>(iz + (1 << 20));
     };
     const std::array<double, 3> L{box.length.x, box.length.y, box.length.z};
     std::array<std::int64_t, 3> cells_per_period{};
     for (int a = 0; a < 3; ++a)
-      cells_per_period[a] = box.periodic[a] ? std::max<std::int64_t>(1, static_cast<std::int64_t>(L[a] / cell)) : 0;
+      cells_per_period[a] =
+          box.periodic[a] ? std::max<std::int64_t>(1, static_cast<std::int64_t>(L[a] / cell)) : 0;
     // On a periodic axis the cells divide the period exactly, so wrapped neighbours are whole cells.
     auto index = [&](double v, int a) {
       if (box.periodic[a]) {

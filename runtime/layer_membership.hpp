@@ -3,7 +3,8 @@
 //
 // Rules (scene key packing.exclude):
 //  - "tool": a particle in contact with, or within the adhesion reach of, a tool surface is on the tool.
-//  - "tool_and_detached" (default): also every cluster of particles that is not connected to a supporting body
+//  - "tool_and_detached" (default): also every cluster of particles that is not connected to a supporting
+//  body
 //    (substrate, piston, reservoir walls) through a chain of contacts; particles on a tool do not conduct (so
 //    a cluster hanging from the roller is detached even if it touches the tool's powder further along).
 //  - "none": every particle counts.
@@ -31,7 +32,7 @@ struct LayerMembership {
 
 // tool_bodies: indices into walls of the tools; every other enabled wall supports.
 LayerMembership classify_layer(const ParticleStore& particles, const std::vector<WallBody>& walls,
-                               const std::vector<std::size_t>& tool_bodies, const PeriodicBox& box, double reach_m,
-                               LayerExclusion mode);
+                               const std::vector<std::size_t>& tool_bodies, const PeriodicBox& box,
+                               double reach_m, LayerExclusion mode);
 
 }  // namespace spreadsim

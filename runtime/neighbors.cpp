@@ -14,9 +14,8 @@ namespace {
 double axis(Vec3 v, int a) { return a == 0 ? v.x : (a == 1 ? v.y : v.z); }
 }  // namespace
 
-
-void CellList::bin(Device& dev, std::span<const Vec3> x, std::span<const double> radius, const PeriodicBox& box,
-                   double extra_reach) {
+void CellList::bin(Device& dev, std::span<const Vec3> x, std::span<const double> radius,
+                   const PeriodicBox& box, double extra_reach) {
   const std::size_t n = x.size();
   struct Bounds {
     Vec3 lo{std::numeric_limits<double>::max(), std::numeric_limits<double>::max(),
@@ -25,17 +24,20 @@ void CellList::bin(Device& dev, std::span<const Vec3> x, std::span<const double>
             -std::numeric_limits<double>::max()};
     double r_sum = 0.0;
   };
-  const Bounds b = dev.reduce("cells.bounds", n, Bounds{}, [&](std::size_t i) {
-    Bounds o;
-    o.lo = o.hi = x[i];
-    o.r_sum = radius[i];
-    return o;
-  }, [](Bounds a, const Bounds& c) {
-    a.lo = {std::min(a.lo.x, c.lo.x), std::min(a.lo.y, c.lo.y), std::min(a.lo.z, c.lo.z)};
-    a.hi = {std::max(a.hi.x, c.hi.x), std::max(a.hi.y, c.hi.y), std::max(a.hi.z, c.hi.z)};
-    a.r_sum += c.r_sum;
-    return a;
-  });
+  const Bounds b = dev.reduce(
+      "cells.bounds", n, Bounds{},
+      [&](std::size_t i) {
+        Bounds o;
+        o.lo = o.hi = x[i];
+        o.r_sum = radius[i];
+        return o;
+      },
+      [](Bounds a, const Bounds& c) {
+        a.lo = {std::min(a.lo.x, c.lo.x), std::min(a.lo.y, c.lo.y), std::min(a.lo.z, c.lo.z)};
+        a.hi = {std::max(a.hi.x, c.hi.x), std::max(a.hi.y, c.hi.y), std::max(a.hi.z, c.hi.z)};
+        a.r_sum += c.r_sum;
+        return a;
+      });
   const double r_mean = n ? b.r_sum / static_cast<double>(n) : 1.0;
   double cell = r_mean + 0.5 * extra_reach;
   // Keep the dense cell arrays bounded (16 cells a particle): a sparse spreading domain gets larger cells.
@@ -67,13 +69,16 @@ void CellList::bin(Device& dev, std::span<const Vec3> x, std::span<const double>
   const std::uint64_t cells = static_cast<std::uint64_t>(n_[0] * n_[1] * n_[2]);
   keys_.resize(n);
   order_.resize(n);
-  dev.launch("cells.key", n, [&](std::size_t i) {
-    const std::int64_t cx = cell_coordinate(x[i].x, lo_.x, inv_cell_[0], n_[0]);
-    const std::int64_t cy = cell_coordinate(x[i].y, lo_.y, inv_cell_[1], n_[1]);
-    const std::int64_t cz = cell_coordinate(x[i].z, lo_.z, inv_cell_[2], n_[2]);
-    keys_[i] = static_cast<std::uint64_t>((cz * n_[1] + cy) * n_[0] + cx);
-    order_[i] = static_cast<std::uint32_t>(i);
-  }, 2048);
+  dev.launch(
+      "cells.key", n,
+      [&](std::size_t i) {
+        const std::int64_t cx = cell_coordinate(x[i].x, lo_.x, inv_cell_[0], n_[0]);
+        const std::int64_t cy = cell_coordinate(x[i].y, lo_.y, inv_cell_[1], n_[1]);
+        const std::int64_t cz = cell_coordinate(x[i].z, lo_.z, inv_cell_[2], n_[2]);
+        keys_[i] = static_cast<std::uint64_t>((cz * n_[1] + cy) * n_[0] + cx);
+        order_[i] = static_cast<std::uint32_t>(i);
+      },
+      2048);
   int bits = 1;
   while (bits < 64 && (std::uint64_t{1} << bits) < cells) ++bits;
   dev.sort_pairs(keys_, order_, bits);
@@ -81,14 +86,17 @@ void CellList::bin(Device& dev, std::span<const Vec3> x, std::span<const double>
   // particles of consecutive cells along x form one contiguous range [cell_start_[a], cell_start_[b + 1]).
   cell_start_.resize(cells + 1);
   if (n == 0) std::fill(cell_start_.begin(), cell_start_.end(), 0u);
-  dev.launch("cells.starts", n, [&](std::size_t k) {
-    const std::uint64_t key = keys_[k];
-    const std::uint64_t from = k == 0 ? 0 : keys_[k - 1] + 1;
-    if (k == 0 || keys_[k - 1] != key)
-      for (std::uint64_t c = from; c <= key; ++c) cell_start_[c] = static_cast<std::uint32_t>(k);
-    if (k + 1 == n)
-      for (std::uint64_t c = key + 1; c <= cells; ++c) cell_start_[c] = static_cast<std::uint32_t>(n);
-  }, 4096);
+  dev.launch(
+      "cells.starts", n,
+      [&](std::size_t k) {
+        const std::uint64_t key = keys_[k];
+        const std::uint64_t from = k == 0 ? 0 : keys_[k - 1] + 1;
+        if (k == 0 || keys_[k - 1] != key)
+          for (std::uint64_t c = from; c <= key; ++c) cell_start_[c] = static_cast<std::uint32_t>(k);
+        if (k + 1 == n)
+          for (std::uint64_t c = key + 1; c <= cells; ++c) cell_start_[c] = static_cast<std::uint32_t>(n);
+      },
+      4096);
 }
 
 void CellList::mark_reordered() {
@@ -138,9 +146,12 @@ void CellList::build_pairs(Device& dev, std::span<const Vec3> x, std::span<const
         if (rj > ri || (rj == ri && id[j] <= idi)) continue;  // owned by j (or j == i)
         double dx = x[j].x - xi.x, dy = x[j].y - xi.y, dz = x[j].z - xi.z;
         // positions are wrapped into the box: one minimum-image correction suffices
-        if (box.periodic[0]) dx = dx > half_period[0] ? dx - period[0] : (dx < -half_period[0] ? dx + period[0] : dx);
-        if (box.periodic[1]) dy = dy > half_period[1] ? dy - period[1] : (dy < -half_period[1] ? dy + period[1] : dy);
-        if (box.periodic[2]) dz = dz > half_period[2] ? dz - period[2] : (dz < -half_period[2] ? dz + period[2] : dz);
+        if (box.periodic[0])
+          dx = dx > half_period[0] ? dx - period[0] : (dx < -half_period[0] ? dx + period[0] : dx);
+        if (box.periodic[1])
+          dy = dy > half_period[1] ? dy - period[1] : (dy < -half_period[1] ? dy + period[1] : dy);
+        if (box.periodic[2])
+          dz = dz > half_period[2] ? dz - period[2] : (dz < -half_period[2] ? dz + period[2] : dz);
         const double cut = ri + rj + extra_reach;
         if (dx * dx + dy * dy + dz * dz < cut * cut) f(j);
       }
@@ -169,37 +180,46 @@ void CellList::build_pairs(Device& dev, std::span<const Vec3> x, std::span<const
   if (found.size() < blocks) found.resize(blocks);
   out.row_start.assign(n + 1, 0);
   scratch_.assign(n, 0);
-  dev.launch("pairs.search", blocks, [&](std::size_t blk) {
-    std::vector<std::uint32_t>& buf = found[blk];
-    buf.clear();
-    buf.reserve(kBlock * 8);
-    for (std::size_t i = blk * kBlock, e = std::min(n, (blk + 1) * kBlock); i < e; ++i) {
-      const std::size_t before = buf.size();
-      visit(i, [&](std::uint32_t j) { buf.push_back(j); });
-      scratch_[i] = static_cast<std::uint32_t>(buf.size() - before);
-    }
-  }, 1);
+  dev.launch(
+      "pairs.search", blocks,
+      [&](std::size_t blk) {
+        std::vector<std::uint32_t>& buf = found[blk];
+        buf.clear();
+        buf.reserve(kBlock * 8);
+        for (std::size_t i = blk * kBlock, e = std::min(n, (blk + 1) * kBlock); i < e; ++i) {
+          const std::size_t before = buf.size();
+          visit(i, [&](std::uint32_t j) { buf.push_back(j); });
+          scratch_[i] = static_cast<std::uint32_t>(buf.size() - before);
+        }
+      },
+      1);
   const std::uint64_t total = dev.exclusive_scan(scratch_, std::span(out.row_start).first(n));
   out.row_start[n] = static_cast<std::uint32_t>(total);
   out.other.resize(total);
   // Reverse rows: the pairs grouped by their non-owner (a counting sort), each group in the owner's stable-id
   // order (an insertion sort: groups are short), the order a stable sort of (non-owner, owner id) keys gives.
-  // Rows and reverse rows are both in stable-id order, so the force sums do not depend on how the particles are
-  // indexed (reordering is invisible).
+  // Rows and reverse rows are both in stable-id order, so the force sums do not depend on how the particles
+  // are indexed (reordering is invisible).
   out.rev_pair.resize(total);
-  dev.launch("pairs.fill", blocks, [&](std::size_t blk) {
-    const std::size_t first = blk * kBlock;
-    std::copy(found[blk].begin(), found[blk].end(), out.other.begin() + out.row_start[first]);
-  }, 1);
-  dev.launch("pairs.sort_rows", n, [&](std::size_t i) {
-    const std::uint32_t begin = out.row_start[i], k = out.row_start[i + 1];
-    for (std::uint32_t a = begin + 1; a < k; ++a) {  // insertion sort by id: rows are short
-      const std::uint32_t j = out.other[a];
-      std::uint32_t b = a;
-      for (; b > begin && id[out.other[b - 1]] > id[j]; --b) out.other[b] = out.other[b - 1];
-      out.other[b] = j;
-    }
-  }, 64);
+  dev.launch(
+      "pairs.fill", blocks,
+      [&](std::size_t blk) {
+        const std::size_t first = blk * kBlock;
+        std::copy(found[blk].begin(), found[blk].end(), out.other.begin() + out.row_start[first]);
+      },
+      1);
+  dev.launch(
+      "pairs.sort_rows", n,
+      [&](std::size_t i) {
+        const std::uint32_t begin = out.row_start[i], k = out.row_start[i + 1];
+        for (std::uint32_t a = begin + 1; a < k; ++a) {  // insertion sort by id: rows are short
+          const std::uint32_t j = out.other[a];
+          std::uint32_t b = a;
+          for (; b > begin && id[out.other[b - 1]] > id[j]; --b) out.other[b] = out.other[b - 1];
+          out.other[b] = j;
+        }
+      },
+      64);
   const auto t_rev = std::chrono::steady_clock::now();
   out.rev_start.assign(n + 1, 0);
   for (std::size_t k = 0; k < total; ++k) ++out.rev_start[out.other[k] + 1];
@@ -218,19 +238,22 @@ void CellList::build_pairs(Device& dev, std::span<const Vec3> x, std::span<const
   }
   dev.account("pairs.reverse_count_scatter",
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t_rev).count());
-  dev.launch("pairs.reverse_rows", n, [&](std::size_t j) {
-    const std::uint32_t begin = out.rev_start[j], e = out.rev_start[j + 1];
-    for (std::uint32_t a = begin + 1; a < e; ++a) {  // by owner id
-      const std::uint32_t key = owner_id[a], pair = out.rev_pair[a];
-      std::uint32_t b = a;
-      for (; b > begin && owner_id[b - 1] > key; --b) {
-        owner_id[b] = owner_id[b - 1];
-        out.rev_pair[b] = out.rev_pair[b - 1];
-      }
-      owner_id[b] = key;
-      out.rev_pair[b] = pair;
-    }
-  }, 256);
+  dev.launch(
+      "pairs.reverse_rows", n,
+      [&](std::size_t j) {
+        const std::uint32_t begin = out.rev_start[j], e = out.rev_start[j + 1];
+        for (std::uint32_t a = begin + 1; a < e; ++a) {  // by owner id
+          const std::uint32_t key = owner_id[a], pair = out.rev_pair[a];
+          std::uint32_t b = a;
+          for (; b > begin && owner_id[b - 1] > key; --b) {
+            owner_id[b] = owner_id[b - 1];
+            out.rev_pair[b] = out.rev_pair[b - 1];
+          }
+          owner_id[b] = key;
+          out.rev_pair[b] = pair;
+        }
+      },
+      256);
 }
 
 }  // namespace spreadsim

@@ -34,8 +34,9 @@ struct PeriodicBox {
 struct PairList {
   std::vector<std::uint32_t> row_start;  // [N + 1]: pairs owned by i are row_start[i] .. row_start[i+1]
   std::vector<std::uint32_t> other;      // [pairs]: the non-owner j of each pair
-  std::vector<std::uint32_t> rev_start;  // [N + 1]: rev_pair[rev_start[j] ..] are the pairs where j is non-owner
-  std::vector<std::uint32_t> rev_pair;   // [pairs]: pair indices, in the owner's stable-id order within each j
+  std::vector<std::uint32_t>
+      rev_start;  // [N + 1]: rev_pair[rev_start[j] ..] are the pairs where j is non-owner
+  std::vector<std::uint32_t> rev_pair;  // [pairs]: pair indices, in the owner's stable-id order within each j
   std::size_t pairs() const { return other.size(); }
 };
 
@@ -49,7 +50,8 @@ class CellList {
   void mark_reordered();
   // Builds the pair list over the binned particles.
   void build_pairs(Device& dev, std::span<const Vec3> x, std::span<const double> radius,
-                   std::span<const std::uint64_t> id, const PeriodicBox& box, double extra_reach, PairList& out);
+                   std::span<const std::uint64_t> id, const PeriodicBox& box, double extra_reach,
+                   PairList& out);
   double cell_size(int axis) const { return 1.0 / inv_cell_[axis]; }
   std::size_t cell_count() const { return cell_start_.empty() ? 0 : cell_start_.size() - 1; }
 

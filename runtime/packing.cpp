@@ -8,8 +8,8 @@
 #include <string>
 
 #include "kernels/metrics/sphere_box_volume.hpp"
-#include "runtime/errors.hpp"
 #include "kernels/metrics/voxel_column.hpp"
+#include "runtime/errors.hpp"
 
 namespace spreadsim {
 namespace {
@@ -70,17 +70,17 @@ PackingField evaluate_packing(Device& device, std::span<const double> x, std::sp
   }
   const bool voxel = o.method == PackingOptions::Method::Voxel;
   const double b = o.bin_size_m;
-  const int nx = integer_ratio(o.window_length_m, b, "window_length_m is not an integer multiple of bin_size_m");
+  const int nx =
+      integer_ratio(o.window_length_m, b, "window_length_m is not an integer multiple of bin_size_m");
   const int ny = integer_ratio(o.width_y_m, b, "width_y_m is not an integer multiple of bin_size_m");
-  const int m = voxel ? integer_ratio(b, o.voxel_size_m, "bin_size_m is not an integer multiple of voxel_size_m") : 0;
+  const int m =
+      voxel ? integer_ratio(b, o.voxel_size_m, "bin_size_m is not an integer multiple of voxel_size_m") : 0;
   const double dv = voxel ? b / m : 0.0;  // the voxel edge used: exactly bin / m
   const double x0 = o.window_x0_m, x1 = x0 + o.window_length_m, y0 = o.y0_m, wy = o.width_y_m;
   const double z0 = o.substrate_z_m;
   const std::size_t nbins = static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny);
 
-  auto kept = [&](std::size_t p) {
-    return !o.max_height_m || z[p] - radius[p] - z0 <= *o.max_height_m;
-  };
+  auto kept = [&](std::size_t p) { return !o.max_height_m || z[p] - radius[p] - z0 <= *o.max_height_m; };
 
   // Bucket sphere images by bin (count, scan, scatter; serial, in particle order, so bin lists are in a fixed
   // order whatever the thread count).
@@ -96,10 +96,12 @@ PackingField evaluate_packing(Device& device, std::span<const double> x, std::sp
       for (long ky = ky0; ky <= ky1; ++ky) {
         const double yi = y[p] + ky * wy;
         const long iy0 = std::max(0L, static_cast<long>(std::floor((yi - r - y0) / b)));
-        const long iy1 = std::min(static_cast<long>(ny) - 1, static_cast<long>(std::floor((yi + r - y0) / b)));
+        const long iy1 =
+            std::min(static_cast<long>(ny) - 1, static_cast<long>(std::floor((yi + r - y0) / b)));
         for (long iy = iy0; iy <= iy1; ++iy)
           for (long ix = ix0; ix <= ix1; ++ix)
-            emit(static_cast<std::size_t>(iy) * nx + static_cast<std::size_t>(ix), BinSphere{xi, yi, z[p], r});
+            emit(static_cast<std::size_t>(iy) * nx + static_cast<std::size_t>(ix),
+                 BinSphere{xi, yi, z[p], r});
       }
     }
   };
@@ -126,79 +128,84 @@ PackingField evaluate_packing(Device& device, std::span<const double> x, std::sp
   f.solid_volume_m3.assign(nbins, 0.0);
   const double area = b * b;
 
-  device.launch("packing.bins", nbins, [&](std::size_t bin) {
-    const std::size_t ix = bin % nx, iy = bin / nx;
-    const double bx0 = x0 + static_cast<double>(ix) * b, by0 = y0 + static_cast<double>(iy) * b;
-    f.x_centre_m[bin] = bx0 + 0.5 * b;
-    f.y_centre_m[bin] = by0 + 0.5 * b;
-    const std::span<const BinSphere> s(list.data() + start[bin], start[bin + 1] - start[bin]);
-    if (s.empty()) return;
-    double volume = 0.0, height = 0.0, wsum = 0.0, wd = 0.0;
-    if (!voxel) {
-      double top = -INFINITY;
-      for (const BinSphere& e : s) {
-        const double v = metrics::sphere_box_volume(e.x, e.y, e.z, e.r, bx0, bx0 + b, by0, by0 + b, z0, INFINITY);
-        volume += v;
-        wsum += v;
-        wd += v * 2.0 * e.r;
-        top = std::max(top, metrics::sphere_top_over_rect(e.x, e.y, e.z, e.r, bx0, bx0 + b, by0, by0 + b));
-      }
-      height = volume > 0.0 ? std::max(0.0, top - z0) : 0.0;
-    } else {
-      // Row by row of voxel columns: first the spheres that reach the row (with their squared half-chord in
-      // the row's x-z plane), then per column the chord intervals of those spheres.
-      std::vector<std::int64_t> own(s.size(), 0);  // voxels inside each sphere (for the mean diameter)
-      std::vector<std::uint32_t> row;
-      std::vector<double> row_r2;
-      std::vector<metrics::VoxelRange> ranges;
-      row.reserve(s.size());
-      row_r2.reserve(s.size());
-      ranges.reserve(s.size());
-      std::int64_t solid = 0;
-      std::int32_t top = -1;
-      for (int j = 0; j < m; ++j) {
-        const double yc = by0 + (j + 0.5) * dv;
-        row.clear();
-        row_r2.clear();
-        for (std::size_t e = 0; e < s.size(); ++e) {
-          const double dy = yc - s[e].y, r2 = s[e].r * s[e].r - dy * dy;
-          if (r2 > 0.0) {
-            row.push_back(static_cast<std::uint32_t>(e));
-            row_r2.push_back(r2);
+  device.launch(
+      "packing.bins", nbins,
+      [&](std::size_t bin) {
+        const std::size_t ix = bin % nx, iy = bin / nx;
+        const double bx0 = x0 + static_cast<double>(ix) * b, by0 = y0 + static_cast<double>(iy) * b;
+        f.x_centre_m[bin] = bx0 + 0.5 * b;
+        f.y_centre_m[bin] = by0 + 0.5 * b;
+        const std::span<const BinSphere> s(list.data() + start[bin], start[bin + 1] - start[bin]);
+        if (s.empty()) return;
+        double volume = 0.0, height = 0.0, wsum = 0.0, wd = 0.0;
+        if (!voxel) {
+          double top = -INFINITY;
+          for (const BinSphere& e : s) {
+            const double v =
+                metrics::sphere_box_volume(e.x, e.y, e.z, e.r, bx0, bx0 + b, by0, by0 + b, z0, INFINITY);
+            volume += v;
+            wsum += v;
+            wd += v * 2.0 * e.r;
+            top =
+                std::max(top, metrics::sphere_top_over_rect(e.x, e.y, e.z, e.r, bx0, bx0 + b, by0, by0 + b));
+          }
+          height = volume > 0.0 ? std::max(0.0, top - z0) : 0.0;
+        } else {
+          // Row by row of voxel columns: first the spheres that reach the row (with their squared half-chord
+          // in the row's x-z plane), then per column the chord intervals of those spheres.
+          std::vector<std::int64_t> own(s.size(), 0);  // voxels inside each sphere (for the mean diameter)
+          std::vector<std::uint32_t> row;
+          std::vector<double> row_r2;
+          std::vector<metrics::VoxelRange> ranges;
+          row.reserve(s.size());
+          row_r2.reserve(s.size());
+          ranges.reserve(s.size());
+          std::int64_t solid = 0;
+          std::int32_t top = -1;
+          for (int j = 0; j < m; ++j) {
+            const double yc = by0 + (j + 0.5) * dv;
+            row.clear();
+            row_r2.clear();
+            for (std::size_t e = 0; e < s.size(); ++e) {
+              const double dy = yc - s[e].y, r2 = s[e].r * s[e].r - dy * dy;
+              if (r2 > 0.0) {
+                row.push_back(static_cast<std::uint32_t>(e));
+                row_r2.push_back(r2);
+              }
+            }
+            if (row.empty()) continue;
+            for (int i = 0; i < m; ++i) {
+              const double xc = bx0 + (i + 0.5) * dv;
+              ranges.clear();
+              for (std::size_t k = 0; k < row.size(); ++k) {
+                const BinSphere& e = s[row[k]];
+                const double dx = xc - e.x;
+                const metrics::VoxelRange vr = metrics::sphere_column_range(e.z, row_r2[k], dx * dx, z0, dv);
+                if (vr.hi < vr.lo) continue;
+                own[row[k]] += vr.hi - vr.lo + 1;
+                ranges.push_back(vr);
+              }
+              if (ranges.empty()) continue;
+              const metrics::ColumnCount c = metrics::union_count(ranges);
+              solid += c.solid;
+              top = std::max(top, c.top);
+            }
+          }
+          const double dv3 = dv * dv * dv;
+          volume = static_cast<double>(solid) * dv3;
+          height = (top + 1) * dv;
+          for (std::size_t e = 0; e < s.size(); ++e) {
+            const double v = static_cast<double>(own[e]) * dv3;
+            wsum += v;
+            wd += v * 2.0 * s[e].r;
           }
         }
-        if (row.empty()) continue;
-        for (int i = 0; i < m; ++i) {
-          const double xc = bx0 + (i + 0.5) * dv;
-          ranges.clear();
-          for (std::size_t k = 0; k < row.size(); ++k) {
-            const BinSphere& e = s[row[k]];
-            const double dx = xc - e.x;
-            const metrics::VoxelRange vr = metrics::sphere_column_range(e.z, row_r2[k], dx * dx, z0, dv);
-            if (vr.hi < vr.lo) continue;
-            own[row[k]] += vr.hi - vr.lo + 1;
-            ranges.push_back(vr);
-          }
-          if (ranges.empty()) continue;
-          const metrics::ColumnCount c = metrics::union_count(ranges);
-          solid += c.solid;
-          top = std::max(top, c.top);
-        }
-      }
-      const double dv3 = dv * dv * dv;
-      volume = static_cast<double>(solid) * dv3;
-      height = (top + 1) * dv;
-      for (std::size_t e = 0; e < s.size(); ++e) {
-        const double v = static_cast<double>(own[e]) * dv3;
-        wsum += v;
-        wd += v * 2.0 * s[e].r;
-      }
-    }
-    f.solid_volume_m3[bin] = volume;
-    f.effective_depth_m[bin] = volume / area;
-    f.layer_height_m[bin] = height;
-    if (wsum > 0.0) f.mean_diameter_m[bin] = wd / wsum;
-  }, 1);
+        f.solid_volume_m3[bin] = volume;
+        f.effective_depth_m[bin] = volume / area;
+        f.layer_height_m[bin] = height;
+        if (wsum > 0.0) f.mean_diameter_m[bin] = wd / wsum;
+      },
+      1);
 
   // Summaries, serially in bin order.
   const double inv = 1.0 / static_cast<double>(nbins);

@@ -1,35 +1,39 @@
 // The packing-fraction field of a spread layer (physics.md section 8; issue 5) and its companion fields.
 //
-// Bins of bin_size x bin_size in x-y cover the evaluation window: x in [window_x0, window_x0 + window_length),
-// y in [y0, y0 + width_y) (the full periodic width; bins are periodic in y). Per bin b:
+// Bins of bin_size x bin_size in x-y cover the evaluation window: x in [window_x0, window_x0 +
+// window_length), y in [y0, y0 + width_y) (the full periodic width; bins are periodic in y). Per bin b:
 //   h_b  layer height above the substrate. Voxel: top of the highest solid voxel. Exact: highest point of any
 //        sphere over the bin rectangle. 0 for an empty bin.
-//   V_b  solid volume above the substrate. Voxel: solid voxels x voxel volume; a voxel is solid if its centre is
+//   V_b  solid volume above the substrate. Voxel: solid voxels x voxel volume; a voxel is solid if its centre
+//   is
 //        inside any sphere (periodic images count). Exact: sum over spheres of the exact sphere-box volume.
 //   Phi_b = V_b / (A_bin H) with H = mean of h_b over all bins (the actual mean layer height, not the gap).
-// Voxels are dv cubes stacked from substrate_z upwards, columns aligned with the bin corners; there is no upper
-// limit (each column is counted analytically from the spheres' chords, so "up to above the highest particle"
-// holds by construction).
+// Voxels are dv cubes stacked from substrate_z upwards, columns aligned with the bin corners; there is no
+// upper limit (each column is counted analytically from the spheres' chords, so "up to above the highest
+// particle" holds by construction).
 //
 // Conventions and edge cases:
 //  - Standard deviations are population (divide by the bin count).
-//  - Empty window (no solid in any bin): all bins empty, H = 0, every Phi_b defined as 0 (not NaN), Phi mean and
+//  - Empty window (no solid in any bin): all bins empty, H = 0, every Phi_b defined as 0 (not NaN), Phi mean
+//  and
 //    std 0, empty_bin_fraction 1, mean_diameter NaN in every bin.
-//  - Particles high above the layer (ejected dust) count as they are: one dust grain raises its bin's h_b and so
+//  - Particles high above the layer (ejected dust) count as they are: one dust grain raises its bin's h_b and
+//  so
 //    H. Set max_height_m to ignore every particle whose bottom (z - r) is more than max_height_m above the
 //    substrate.
 //  - Volume below the substrate is not counted; a particle wholly below it contributes nothing.
 //  - Exact method: overlapping spheres are summed, so a contact's lens volume counts twice (the voxel method
 //    counts it once). In a DEM bed the lenses are ~1e-6 of the solid volume (dense_42000: 1.1e-6).
 //  - mean_diameter_m: volume-weighted mean diameter of the particles with volume in the bin (weight = the
-//    particle's own volume in the bin: voxel count inside that sphere, or the exact sphere-box volume); NaN where
-//    the bin holds no solid.
+//    particle's own volume in the bin: voxel count inside that sphere, or the exact sphere-box volume); NaN
+//    where the bin holds no solid.
 //  - Result is identical (bitwise) for any thread count of the Device.
 // Invalid options throw InputError with the reason: non-positive or non-finite bin, voxel, length or
 // width; (voxel method only: the exact method ignores voxel_size_m) voxel larger than the bin, bin not an
 // integer multiple of the voxel; window length
-// or width not an integer multiple of the bin (no partial bins are made: choose the window to fit); non-positive
-// period_x or max_height; span lengths that differ; a non-positive or non-finite radius or coordinate.
+// or width not an integer multiple of the bin (no partial bins are made: choose the window to fit);
+// non-positive period_x or max_height; span lengths that differ; a non-positive or non-finite radius or
+// coordinate.
 #pragma once
 #include <optional>
 #include <span>
@@ -46,8 +50,8 @@ struct PackingOptions {
   double window_x0_m = 0.0;
   double window_length_m = 0.0;
   double y0_m = 0.0;
-  double width_y_m = 0.0;      // the periodic width in y
-  double substrate_z_m = 0.0;  // heights are measured from here
+  double width_y_m = 0.0;              // the periodic width in y
+  double substrate_z_m = 0.0;          // heights are measured from here
   std::optional<double> period_x_m;    // periodic images in x with this period (e.g. a periodic test bed)
   std::optional<double> max_height_m;  // ignore particles whose bottom is higher above the substrate
   Method method = Method::Voxel;
@@ -64,12 +68,13 @@ struct PackingField {
   std::vector<double> solid_volume_m3;    // V_b
   double packing_fraction_mean = 0.0, packing_fraction_std = 0.0;
   double mean_layer_height_m = 0.0, layer_height_std_m = 0.0;  // H and std(h_b)
-  double roughness_sa_m = 0.0;  // mean |h_b - H|
-  double roughness_sq_m = 0.0;  // rms (h_b - H) (equals layer_height_std_m)
-  double empty_bin_fraction = 0.0;  // bins with no solid
+  double roughness_sa_m = 0.0;                                 // mean |h_b - H|
+  double roughness_sq_m = 0.0;                                 // rms (h_b - H) (equals layer_height_std_m)
+  double empty_bin_fraction = 0.0;                             // bins with no solid
   double mean_effective_depth_m = 0.0;  // mean of V_b / A_bin = total solid volume / window area
   // Per x-column (nx entries): bin-centre x and the means over the column's ny bins.
-  std::vector<double> column_x_centre_m, column_packing_fraction, column_layer_height_m, column_effective_depth_m;
+  std::vector<double> column_x_centre_m, column_packing_fraction, column_layer_height_m,
+      column_effective_depth_m;
   // Where the layer first falls below half its window mean (solid volume per area, columns from the window's
   // start): the column's left edge; NaN when it never does.
   double starved_from_x_m = 0.0;

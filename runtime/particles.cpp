@@ -14,7 +14,8 @@ void add_particle(ParticleStore& s, const ParticleInit& p) {
   };
   if (!is_finite(p.position)) fail("position is not finite");
   if (!is_finite(p.velocity) || !is_finite(p.angular_velocity)) fail("velocity is not finite");
-  if (!(p.radius > 0.0) || !std::isfinite(p.radius)) fail("radius " + std::to_string(p.radius) + " m must be > 0");
+  if (!(p.radius > 0.0) || !std::isfinite(p.radius))
+    fail("radius " + std::to_string(p.radius) + " m must be > 0");
   if (!(p.density > 0.0) || !std::isfinite(p.density))
     fail("density " + std::to_string(p.density) + " kg/m^3 must be > 0 (zero mass)");
   const double mass = p.density * 4.0 / 3.0 * std::numbers::pi * p.radius * p.radius * p.radius;

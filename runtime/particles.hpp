@@ -13,17 +13,17 @@
 namespace spreadsim {
 
 //  X(type, member, output name, unit / meaning)
-#define SPREADSIM_PARTICLE_FIELDS(X)                                               \
-  X(Vec3, position, "position", "m; centre, wrapped into the periodic box") \
-  X(Vec3, velocity, "velocity", "m/s")                                              \
-  X(Vec3, angular_velocity, "angular_velocity", "rad/s")                            \
-  X(Vec3, force, "force", "N; contact + adhesion, no gravity")                     \
-  X(Vec3, torque, "torque", "N m")                                                  \
-  X(double, radius, "radius", "m")                                                  \
-  X(double, inv_mass, "inv_mass", "1/kg")                                           \
-  X(double, inv_inertia, "inv_inertia", "1/(kg m^2); 1/(0.4 m r^2)")               \
-  X(std::uint32_t, material, "material", "index into the scene's materials")        \
-  X(std::uint64_t, id, "id", "stable id, unchanged by reordering")                 \
+#define SPREADSIM_PARTICLE_FIELDS(X)                                                      \
+  X(Vec3, position, "position", "m; centre, wrapped into the periodic box")               \
+  X(Vec3, velocity, "velocity", "m/s")                                                    \
+  X(Vec3, angular_velocity, "angular_velocity", "rad/s")                                  \
+  X(Vec3, force, "force", "N; contact + adhesion, no gravity")                            \
+  X(Vec3, torque, "torque", "N m")                                                        \
+  X(double, radius, "radius", "m")                                                        \
+  X(double, inv_mass, "inv_mass", "1/kg")                                                 \
+  X(double, inv_inertia, "inv_inertia", "1/(kg m^2); 1/(0.4 m r^2)")                      \
+  X(std::uint32_t, material, "material", "index into the scene's materials")              \
+  X(std::uint64_t, id, "id", "stable id, unchanged by reordering")                        \
   X(std::uint8_t, asleep, "asleep", "1: frozen by numerics.freeze (held still, skipped)") \
   X(std::uint32_t, quiet_checks, "quiet_checks", "consecutive freeze checks the particle was quiet")
 

@@ -34,11 +34,13 @@ void check_bounds(double radius_min_m, double radius_max_m) {
   if (!std::isfinite(radius_min_m) || !std::isfinite(radius_max_m)) invalid("radius bounds must be finite");
   if (radius_min_m <= 0.0) invalid("radius_min must be > 0, got " + std::to_string(radius_min_m));
   if (radius_min_m > radius_max_m)
-    invalid("radius_min (" + std::to_string(radius_min_m) + ") > radius_max (" + std::to_string(radius_max_m) + ")");
+    invalid("radius_min (" + std::to_string(radius_min_m) + ") > radius_max (" +
+            std::to_string(radius_max_m) + ")");
 }
 
 void check_distribution(double radius_median_m, double sigma_ln) {
-  if (!std::isfinite(radius_median_m) || radius_median_m <= 0.0) invalid("radius_median must be finite and > 0");
+  if (!std::isfinite(radius_median_m) || radius_median_m <= 0.0)
+    invalid("radius_median must be finite and > 0");
   if (!std::isfinite(sigma_ln) || sigma_ln < 0.0) invalid("sigma_ln must be finite and >= 0");
 }
 
@@ -53,9 +55,8 @@ double in_range_probability(double mu, double sigma, double r_min, double r_max)
 void validate_powder(const PowderSpec& spec) {
   check_distribution(spec.radius_median_m, spec.sigma_ln);
   check_bounds(spec.radius_min_m, spec.radius_max_m);
-  if (spec.resample_out_of_range &&
-      in_range_probability(std::log(spec.radius_median_m), spec.sigma_ln, spec.radius_min_m, spec.radius_max_m) <
-          1e-9)
+  if (spec.resample_out_of_range && in_range_probability(std::log(spec.radius_median_m), spec.sigma_ln,
+                                                         spec.radius_min_m, spec.radius_max_m) < 1e-9)
     invalid("resampling: [radius_min, radius_max] holds almost none of the distribution");
   if (spec.fit_d10_d50_d90_m) {
     const auto& d = *spec.fit_d10_d50_d90_m;
@@ -114,14 +115,16 @@ std::array<double, 3> volume_weighted_d10_d50_d90(std::span<const double> radii)
   const double q[3] = {0.1, 0.5, 0.9};
   for (int k = 0; k < 3; ++k) {
     const auto it = std::lower_bound(cumulative.begin(), cumulative.end(), q[k] * sum);
-    const auto idx = std::min<std::size_t>(static_cast<std::size_t>(it - cumulative.begin()), sorted.size() - 1);
+    const auto idx =
+        std::min<std::size_t>(static_cast<std::size_t>(it - cumulative.begin()), sorted.size() - 1);
     d[k] = 2.0 * sorted[idx];
   }
   return d;
 }
 
-std::array<double, 3> lognormal_volume_d10_d50_d90(double radius_median_m, double sigma_ln, double radius_min_m,
-                                                   double radius_max_m, bool resample_out_of_range) {
+std::array<double, 3> lognormal_volume_d10_d50_d90(double radius_median_m, double sigma_ln,
+                                                   double radius_min_m, double radius_max_m,
+                                                   bool resample_out_of_range) {
   check_distribution(radius_median_m, sigma_ln);
   check_bounds(radius_min_m, radius_max_m);
   const double mu = std::log(radius_median_m);
@@ -164,7 +167,8 @@ LognormalFit fit_lognormal_to_d10_d50_d90(const std::array<double, 3>& target, d
   check_bounds(radius_min_m, radius_max_m);
   for (double v : target)
     if (!std::isfinite(v) || v <= 0.0) invalid("fit D10/D50/D90 must be finite and > 0");
-  if (!(target[0] < target[1] && target[1] < target[2])) invalid("fit D10/D50/D90 must be strictly increasing");
+  if (!(target[0] < target[1] && target[1] < target[2]))
+    invalid("fit D10/D50/D90 must be strictly increasing");
 
   // Parameters p = (ln r_med, ln sigma): sigma stays positive without constraints.
   using Vec2 = Eigen::Vector2d;
@@ -234,8 +238,8 @@ LognormalFit fit_lognormal_to_d10_d50_d90(const std::array<double, 3>& target, d
   return fit;
 }
 
-std::vector<Vec3> allocate_on_grid(std::uint64_t seed, std::span<const double> radii, Vec3 box_min, Vec3 box_max,
-                                   double clearance_fraction) {
+std::vector<Vec3> allocate_on_grid(std::uint64_t seed, std::span<const double> radii, Vec3 box_min,
+                                   Vec3 box_max, double clearance_fraction) {
   if (!is_finite(box_min) || !is_finite(box_max)) invalid("allocate_on_grid: box corners must be finite");
   if (!(box_max.x > box_min.x && box_max.y > box_min.y && box_max.z > box_min.z))
     invalid("allocate_on_grid: box_max must exceed box_min on every axis");
@@ -254,8 +258,9 @@ std::vector<Vec3> allocate_on_grid(std::uint64_t seed, std::span<const double> r
   if (capacity < static_cast<double>(n)) {
     std::ostringstream msg;
     msg << "allocate_on_grid: " << n << " particles do not fit on the " << static_cast<std::int64_t>(capacity)
-        << " grid sites (" << nx << " x " << ny << " x " << nz << ") of spacing " << h << " m (largest diameter "
-        << d_max << " m) in the box of " << extent.x << " x " << extent.y << " x " << extent.z << " m";
+        << " grid sites (" << nx << " x " << ny << " x " << nz << ") of spacing " << h
+        << " m (largest diameter " << d_max << " m) in the box of " << extent.x << " x " << extent.y << " x "
+        << extent.z << " m";
     if (nx > 0 && ny > 0)
       msg << "; they need " << (n + nx * ny - 1) / (nx * ny) << " layers, i.e. a box height of at least "
           << static_cast<double>((n + nx * ny - 1) / (nx * ny)) * h << " m";
@@ -273,7 +278,8 @@ std::vector<Vec3> allocate_on_grid(std::uint64_t seed, std::span<const double> r
     std::iota(top.begin(), top.end(), full_layers * per_layer);
     // Partial Fisher-Yates: the first top_count entries become a uniform random subset.
     for (std::int64_t i = 0; i < top_count; ++i) {
-      const auto j = i + static_cast<std::int64_t>(shuffle_rng.uniform_index(static_cast<std::uint64_t>(per_layer - i)));
+      const auto j =
+          i + static_cast<std::int64_t>(shuffle_rng.uniform_index(static_cast<std::uint64_t>(per_layer - i)));
       std::swap(top[static_cast<std::size_t>(i)], top[static_cast<std::size_t>(j)]);
     }
     std::copy(top.begin(), top.begin() + top_count, sites.begin() + full_layers * per_layer);
@@ -286,7 +292,8 @@ std::vector<Vec3> allocate_on_grid(std::uint64_t seed, std::span<const double> r
 
   // Centre the grid in x and y; fill from the bottom in z.
   const Vec3 origin = {box_min.x + 0.5 * (extent.x - static_cast<double>(nx) * h) + 0.5 * h,
-                       box_min.y + 0.5 * (extent.y - static_cast<double>(ny) * h) + 0.5 * h, box_min.z + 0.5 * h};
+                       box_min.y + 0.5 * (extent.y - static_cast<double>(ny) * h) + 0.5 * h,
+                       box_min.z + 0.5 * h};
   Rng jitter_rng(seed, RngStream::GridJitter);
   std::vector<Vec3> positions(radii.size());
   for (std::size_t i = 0; i < radii.size(); ++i) {
@@ -318,9 +325,12 @@ std::vector<Vec3> allocate_random_sequential(std::uint64_t seed, std::span<const
   // A uniform grid of cells at least one largest diameter (with clearance) wide: a sphere's overlaps lie in
   // its own and the 26 neighbouring cells.
   const double cell = 2.0 * r_max * (1.0 + clearance_fraction);
-  const auto cells_along = [&](double len) { return std::max<std::int64_t>(1, static_cast<std::int64_t>(len / cell)); };
+  const auto cells_along = [&](double len) {
+    return std::max<std::int64_t>(1, static_cast<std::int64_t>(len / cell));
+  };
   const std::int64_t nx = cells_along(extent.x), ny = cells_along(extent.y), nz = cells_along(extent.z);
-  const Vec3 h{extent.x / static_cast<double>(nx), extent.y / static_cast<double>(ny), extent.z / static_cast<double>(nz)};
+  const Vec3 h{extent.x / static_cast<double>(nx), extent.y / static_cast<double>(ny),
+               extent.z / static_cast<double>(nz)};
   std::vector<std::vector<std::uint32_t>> grid(static_cast<std::size_t>(nx * ny * nz));
   const auto cell_of = [&](double v, double lo, double w, std::int64_t n) {
     return std::clamp<std::int64_t>(static_cast<std::int64_t>((v - lo) / w), 0, n - 1);
@@ -332,7 +342,8 @@ std::vector<Vec3> allocate_random_sequential(std::uint64_t seed, std::span<const
   // wide size distribution jams early in the other order).
   std::vector<std::size_t> order(radii.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return radii[a] > radii[b]; });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return radii[a] > radii[b]; });
   for (std::size_t i : order) {
     const double r = radii[i];
     bool placed = false;

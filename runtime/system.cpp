@@ -18,20 +18,21 @@ namespace spreadsim {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 // tmp is a kept buffer: after the swap it holds v's old storage, reused by the next field of its type (no
 // fresh zero-filled temporary per field and rebuild).
 template <class T>
 void permute(std::vector<T>& v, const std::vector<std::uint32_t>& order, std::vector<T>& tmp, Device& dev) {
   tmp.resize(v.size());
-  dev.launch("reorder.permute", v.size(), [&](std::size_t k) { tmp[k] = v[order[k]]; }, 4096);
+  dev.launch(
+      "reorder.permute", v.size(), [&](std::size_t k) { tmp[k] = v[order[k]]; }, 4096);
   v.swap(tmp);
 }
 
-std::uint64_t pair_key(std::uint64_t a, std::uint64_t b) {
-  return a < b ? (a << 32) | b : (b << 32) | a;
-}
+std::uint64_t pair_key(std::uint64_t a, std::uint64_t b) { return a < b ? (a << 32) | b : (b << 32) | a; }
 
 // Faults found inside kernels: the smallest offending stable id (deterministic whatever the threads).
 struct FaultFlags {
@@ -51,8 +52,7 @@ System::System(Device& device, SystemModel model, ParticleStore particles, std::
   const std::size_t m = static_cast<std::size_t>(model_.material_count);
   if (model_.material_count < 1 || model_.pair_params.size() != m * m)
     throw std::logic_error("System: pair parameter table must hold material_count^2 entries");
-  if (!(model_.dt_s > 0.0) || !std::isfinite(model_.dt_s))
-    throw InputError("System: time step must be > 0");
+  if (!(model_.dt_s > 0.0) || !std::isfinite(model_.dt_s)) throw InputError("System: time step must be > 0");
   if (!(model_.skin_m >= 0.0)) throw std::logic_error("System: neighbour skin must be >= 0");
   double r_max = 0.0;
   for (std::size_t i = 0; i < p_.size(); ++i) {
@@ -63,23 +63,25 @@ System::System(Device& device, SystemModel model, ParticleStore particles, std::
   p_.for_each_field([&](const char* name, const auto& field) {
     if (field.size() != p_.size())
       throw std::logic_error(std::string("System: particle field '") + name + "' has " +
-                                  std::to_string(field.size()) + " rows, not " + std::to_string(p_.size()));
+                             std::to_string(field.size()) + " rows, not " + std::to_string(p_.size()));
   });
-  if (model_.freeze.enabled && (model_.freeze.check_every < 1 || !(model_.freeze.speed_m_s > 0.0) ||
-                                !(model_.freeze.wake_speed_m_s >= model_.freeze.speed_m_s) ||
-                                !(model_.freeze.body_margin_m >= 0.0)))
+  if (model_.freeze.enabled &&
+      (model_.freeze.check_every < 1 || !(model_.freeze.speed_m_s > 0.0) ||
+       !(model_.freeze.wake_speed_m_s >= model_.freeze.speed_m_s) || !(model_.freeze.body_margin_m >= 0.0)))
     throw std::logic_error("System: freeze needs check_every >= 1, a speed > 0 and a body margin >= 0");
   if (walls_.size() > 32) throw InputError("System: at most 32 wall bodies");
   for (const auto& w : walls_) has_skin_ = has_skin_ || w.shape == WallShape::Deformable;
   for (const auto& w : walls_)
-    if (w.params.size() != m) throw std::logic_error("System: wall '" + w.name + "' lacks material parameters");
+    if (w.params.size() != m)
+      throw std::logic_error("System: wall '" + w.name + "' lacks material parameters");
   const double reach = 2.0 * r_max + model_.adhesion_reach_m + model_.skin_m;
   const std::array<double, 3> L{model_.box.length.x, model_.box.length.y, model_.box.length.z};
   for (int a = 0; a < 3; ++a) {
     if (model_.box.periodic[a] && !(L[a] > 2.0 * reach)) {
       std::ostringstream os;
-      os << "System: periodic length " << L[a] << " m along axis " << "xyz"[a]
-         << " must exceed twice the neighbour reach (2 x " << reach << " m = 2 r_max + adhesion cut-off + skin)";
+      os << "System: periodic length " << L[a] << " m along axis "
+         << "xyz"[a] << " must exceed twice the neighbour reach (2 x " << reach
+         << " m = 2 r_max + adhesion cut-off + skin)";
       throw InputError(os.str());
     }
   }
@@ -91,11 +93,14 @@ System::System(Device& device, SystemModel model, ParticleStore particles, std::
       &System::pair_forces<false, true, false>,  &System::pair_forces<false, true, true>,
       &System::pair_forces<true, false, false>,  &System::pair_forces<true, false, true>,
       &System::pair_forces<true, true, false>,   &System::pair_forces<true, true, true>};
-  static constexpr WallFn wall_table[8] = {
-      &System::wall_forces_and_gather<false, false, false>, &System::wall_forces_and_gather<false, false, true>,
-      &System::wall_forces_and_gather<false, true, false>,  &System::wall_forces_and_gather<false, true, true>,
-      &System::wall_forces_and_gather<true, false, false>,  &System::wall_forces_and_gather<true, false, true>,
-      &System::wall_forces_and_gather<true, true, false>,   &System::wall_forces_and_gather<true, true, true>};
+  static constexpr WallFn wall_table[8] = {&System::wall_forces_and_gather<false, false, false>,
+                                           &System::wall_forces_and_gather<false, false, true>,
+                                           &System::wall_forces_and_gather<false, true, false>,
+                                           &System::wall_forces_and_gather<false, true, true>,
+                                           &System::wall_forces_and_gather<true, false, false>,
+                                           &System::wall_forces_and_gather<true, false, true>,
+                                           &System::wall_forces_and_gather<true, true, false>,
+                                           &System::wall_forces_and_gather<true, true, true>};
   pair_fn_ = pair_table[code];
   wall_fn_ = wall_table[code];
   wall_hist_.assign(p_.size() * walls_.size(), ContactHistory{});
@@ -127,24 +132,28 @@ void System::step() {
   const double max_v2 = model_.max_speed_m_s > 0.0 ? model_.max_speed_m_s * model_.max_speed_m_s : 1e300;
   const bool freezing = freeze_active_;
   const std::uint8_t* __restrict asleep = p_.asleep.data();
-  const double max_d2 = dev_.reduce("integrate.kick_drift", n, 0.0, [&](std::size_t i) {
-    Vec3& x = p_.position[i];
-    if (!(freezing && asleep[i])) {  // a sleeper is held still: its velocities stay exactly zero
-      half_kick(p_.velocity[i], p_.angular_velocity[i], p_.force[i], p_.torque[i], g, p_.inv_mass[i],
-                p_.inv_inertia[i], half);
-      drift(x, p_.velocity[i], dt);
-    }
-    if (!is_finite(x) || !is_finite(p_.velocity[i]) || !is_finite(p_.angular_velocity[i]))
-      FaultFlags::record(nan_id, p_.id[i]);
-    else if (norm2(p_.velocity[i]) > max_v2)
-      FaultFlags::record(fast_id, p_.id[i]);
-    if (model_.outside(x)) escaped.store(true, std::memory_order_relaxed);
-    if (box.periodic[0]) x.x = wrap_periodic(x.x, box.lo.x, box.length.x);
-    if (box.periodic[1]) x.y = wrap_periodic(x.y, box.lo.y, box.length.y);
-    if (box.periodic[2]) x.z = wrap_periodic(x.z, box.lo.z, box.length.z);
-    const Vec3 d = x - x_at_rebuild_[i];
-    return norm2(Vec3{box.min_image(d.x, 0), box.min_image(d.y, 1), box.min_image(d.z, 2)});
-  }, [](double a, double b) { return std::max(a, b); }, 512);  // a max is exact: fine chunks, for the balance
+  const double max_d2 = dev_.reduce(
+      "integrate.kick_drift", n, 0.0,
+      [&](std::size_t i) {
+        Vec3& x = p_.position[i];
+        if (!(freezing && asleep[i])) {  // a sleeper is held still: its velocities stay exactly zero
+          half_kick(p_.velocity[i], p_.angular_velocity[i], p_.force[i], p_.torque[i], g, p_.inv_mass[i],
+                    p_.inv_inertia[i], half);
+          drift(x, p_.velocity[i], dt);
+        }
+        if (!is_finite(x) || !is_finite(p_.velocity[i]) || !is_finite(p_.angular_velocity[i]))
+          FaultFlags::record(nan_id, p_.id[i]);
+        else if (norm2(p_.velocity[i]) > max_v2)
+          FaultFlags::record(fast_id, p_.id[i]);
+        if (model_.outside(x)) escaped.store(true, std::memory_order_relaxed);
+        if (box.periodic[0]) x.x = wrap_periodic(x.x, box.lo.x, box.length.x);
+        if (box.periodic[1]) x.y = wrap_periodic(x.y, box.lo.y, box.length.y);
+        if (box.periodic[2]) x.z = wrap_periodic(x.z, box.lo.z, box.length.z);
+        const Vec3 d = x - x_at_rebuild_[i];
+        return norm2(Vec3{box.min_image(d.x, 0), box.min_image(d.y, 1), box.min_image(d.z, 2)});
+      },
+      [](double a, double b) { return std::max(a, b); },
+      512);  // a max is exact: fine chunks, for the balance
   if (const std::uint64_t bad = nan_id.load(); bad != UINT64_MAX) {
     std::ostringstream os;
     os << "step " << steps_ + 1 << ", t = " << time_ + dt << " s: particle id " << bad
@@ -170,8 +179,9 @@ void System::step() {
     w.update_pose(time_);
     wall_d2 = std::max(wall_d2, norm2(w.centre - wall_centre_at_rebuild_[b]));
     if (w.shape == WallShape::Deformable) {
-      // The skin goes to t + dt under the contact loads of the last evaluation; the particles then meet the new
-      // surface (physics.md section 9, one-way-per-step coupling; the skin subcycles if it needs a smaller step).
+      // The skin goes to t + dt under the contact loads of the last evaluation; the particles then meet the
+      // new surface (physics.md section 9, one-way-per-step coupling; the skin subcycles if it needs a
+      // smaller step).
       const auto t1 = Clock::now();
       w.skin->set_core_pose({w.centre.x, w.centre.z}, w.angle, {w.velocity.x, w.velocity.z}, w.omega);
       w.skin->step(dt);
@@ -189,8 +199,8 @@ void System::step() {
     refresh_wall_candidates();
     timers_.wall_forces_gather += seconds_since(t1);
   }
-  // Freeze: full evaluation on check steps (the decisions need every particle's net force); the sleepers are left
-  // out otherwise (their wall loads are still summed on the steps that record them).
+  // Freeze: full evaluation on check steps (the decisions need every particle's net force); the sleepers are
+  // left out otherwise (their wall loads are still summed on the steps that record them).
   const bool check_step = freezing && steps_ % model_.freeze.check_every == 0;
   skip_sleepers_ = freezing && !check_step;
   compute_forces(true);
@@ -235,43 +245,51 @@ void System::freeze_check() {
     return norm2(p_.velocity[j]) < v2 && norm2(p_.angular_velocity[j]) * p_.radius[j] * p_.radius[j] < v2;
   };
   freeze_next_.resize(n);
-  dev_.launch("freeze.decide", n, [&](std::size_t i) {
-    const Vec3 x = p_.position[i];
-    const double r = p_.radius[i];
-    bool near_body = false;
-    for (std::uint32_t mask = moving; mask != 0 && !near_body; mask &= mask - 1)
-      near_body = walls_[static_cast<std::size_t>(std::countr_zero(mask))].may_reach(x, r + fz.body_margin_m);
-    const Vec3 a = p_.inv_mass[i] * p_.force[i] + g;
-    const bool would_move =
-        !(norm2(a) <= dv_max * dv_max) || !(norm2(p_.torque[i]) * p_.inv_inertia[i] * p_.inv_inertia[i] * r * r <=
-                                             dv_max * dv_max);
-    // Hysteresis: a sleeper wakes for a partner faster than the wake speed (slower approaches show in its force
-    // within an interval), an awake particle sleeps only when all its partners are slower than the freeze speed.
-    const double partner2 = p_.asleep[i] ? wake2 : vs2;
-    bool partners_slow = true;
-    for (std::uint32_t k = pairs_.row_start[i], e = pairs_.row_start[i + 1]; k < e && partners_slow; ++k)
-      partners_slow = slower_than(pairs_.other[k], partner2);
-    for (std::uint32_t q = pairs_.rev_start[i], e = pairs_.rev_start[i + 1]; q < e && partners_slow; ++q)
-      partners_slow = slower_than(pair_owner_[pairs_.rev_pair[q]], partner2);
-    const bool settled = !near_body && !would_move && partners_slow;
-    if (p_.asleep[i]) {
-      freeze_next_[i] = settled;
-    } else {
-      const bool quiet = slower_than(i, vs2) && !would_move;
-      const std::uint32_t q = quiet ? std::min(p_.quiet_checks[i] + 1, fz.quiet_checks) : 0;
-      p_.quiet_checks[i] = q;  // read by no other particle's decision
-      freeze_next_[i] = settled && quiet && q >= fz.quiet_checks;
-    }
-  }, 512);
-  dev_.launch("freeze.apply", n, [&](std::size_t i) {
-    const bool sleep = freeze_next_[i] != 0;
-    if (sleep && !p_.asleep[i]) {
-      p_.velocity[i] = {};
-      p_.angular_velocity[i] = {};
-    }
-    if (!sleep && p_.asleep[i]) p_.quiet_checks[i] = 0;
-    p_.asleep[i] = sleep;
-  }, 4096);
+  dev_.launch(
+      "freeze.decide", n,
+      [&](std::size_t i) {
+        const Vec3 x = p_.position[i];
+        const double r = p_.radius[i];
+        bool near_body = false;
+        for (std::uint32_t mask = moving; mask != 0 && !near_body; mask &= mask - 1)
+          near_body =
+              walls_[static_cast<std::size_t>(std::countr_zero(mask))].may_reach(x, r + fz.body_margin_m);
+        const Vec3 a = p_.inv_mass[i] * p_.force[i] + g;
+        const bool would_move =
+            !(norm2(a) <= dv_max * dv_max) ||
+            !(norm2(p_.torque[i]) * p_.inv_inertia[i] * p_.inv_inertia[i] * r * r <= dv_max * dv_max);
+        // Hysteresis: a sleeper wakes for a partner faster than the wake speed (slower approaches show in its
+        // force within an interval), an awake particle sleeps only when all its partners are slower than the
+        // freeze speed.
+        const double partner2 = p_.asleep[i] ? wake2 : vs2;
+        bool partners_slow = true;
+        for (std::uint32_t k = pairs_.row_start[i], e = pairs_.row_start[i + 1]; k < e && partners_slow; ++k)
+          partners_slow = slower_than(pairs_.other[k], partner2);
+        for (std::uint32_t q = pairs_.rev_start[i], e = pairs_.rev_start[i + 1]; q < e && partners_slow; ++q)
+          partners_slow = slower_than(pair_owner_[pairs_.rev_pair[q]], partner2);
+        const bool settled = !near_body && !would_move && partners_slow;
+        if (p_.asleep[i]) {
+          freeze_next_[i] = settled;
+        } else {
+          const bool quiet = slower_than(i, vs2) && !would_move;
+          const std::uint32_t q = quiet ? std::min(p_.quiet_checks[i] + 1, fz.quiet_checks) : 0;
+          p_.quiet_checks[i] = q;  // read by no other particle's decision
+          freeze_next_[i] = settled && quiet && q >= fz.quiet_checks;
+        }
+      },
+      512);
+  dev_.launch(
+      "freeze.apply", n,
+      [&](std::size_t i) {
+        const bool sleep = freeze_next_[i] != 0;
+        if (sleep && !p_.asleep[i]) {
+          p_.velocity[i] = {};
+          p_.angular_velocity[i] = {};
+        }
+        if (!sleep && p_.asleep[i]) p_.quiet_checks[i] = 0;
+        p_.asleep[i] = sleep;
+      },
+      4096);
 }
 
 void System::compute_forces(bool update_history) {
@@ -324,50 +342,53 @@ void System::pair_forces() {
   const std::uint8_t* __restrict asleep = p_.asleep.data();
   const bool skip_sleepers = skip_sleepers_;
   std::atomic<std::uint64_t> overlap_id{UINT64_MAX};
-  dev_.launch("contacts.pairs", p_.size(), [&](std::size_t i) {
-    const Vec3 xi = x[i];
-    const double ri = r[i];
-    // Between two sleepers nothing changes: the pair keeps its history, flags and last forces.
-    const bool skip_sleeping_partners = skip_sleepers && asleep[i];
-    Vec3 F_own{}, T_own{};  // the owner's sum, in row (partner-id) order
-    for (std::uint32_t k = row[i], e = row[i + 1]; k < e; ++k) {
-      const std::uint32_t j = other[k];
-      if (skip_sleeping_partners && asleep[j]) continue;
-      Vec3 d = x[j] - xi;
-      // minimum image (positions are wrapped, so one correction suffices)
-      if (px) d.x = d.x > hLx ? d.x - Lx : (d.x < -hLx ? d.x + Lx : d.x);
-      if (py) d.y = d.y > hLy ? d.y - Ly : (d.y < -hLy ? d.y + Ly : d.y);
-      if (pz) d.z = d.z > hLz ? d.z - Lz : (d.z < -hLz ? d.z + Lz : d.z);
-      const double rj = r[j];
-      const double cut = ri + rj + reach;
-      const double dist2 = norm2(d);
-      if (dist2 >= cut * cut) {
-        if (state[k]) {  // the pair just separated: history restarts, its reverse slot returns to zero
-          hist[k] = ContactHistory{};
-          state[k] = 0;
-          rev_out[rev_pos[k]] = PairReverse{};
+  dev_.launch(
+      "contacts.pairs", p_.size(),
+      [&](std::size_t i) {
+        const Vec3 xi = x[i];
+        const double ri = r[i];
+        // Between two sleepers nothing changes: the pair keeps its history, flags and last forces.
+        const bool skip_sleeping_partners = skip_sleepers && asleep[i];
+        Vec3 F_own{}, T_own{};  // the owner's sum, in row (partner-id) order
+        for (std::uint32_t k = row[i], e = row[i + 1]; k < e; ++k) {
+          const std::uint32_t j = other[k];
+          if (skip_sleeping_partners && asleep[j]) continue;
+          Vec3 d = x[j] - xi;
+          // minimum image (positions are wrapped, so one correction suffices)
+          if (px) d.x = d.x > hLx ? d.x - Lx : (d.x < -hLx ? d.x + Lx : d.x);
+          if (py) d.y = d.y > hLy ? d.y - Ly : (d.y < -hLy ? d.y + Ly : d.y);
+          if (pz) d.z = d.z > hLz ? d.z - Lz : (d.z < -hLz ? d.z + Lz : d.z);
+          const double rj = r[j];
+          const double cut = ri + rj + reach;
+          const double dist2 = norm2(d);
+          if (dist2 >= cut * cut) {
+            if (state[k]) {  // the pair just separated: history restarts, its reverse slot returns to zero
+              hist[k] = ContactHistory{};
+              state[k] = 0;
+              rev_out[rev_pos[k]] = PairReverse{};
+            }
+            continue;
+          }
+          double dist = std::sqrt(dist2);
+          if (dist2 == 0.0) {  // coincident centres: push apart along +z rather than divide by zero
+            d = {0.0, 0.0, std::numeric_limits<double>::min()};
+            dist = std::numeric_limits<double>::min();
+          }
+          const ContactParams& prm = table[mat[i] * m + mat[j]];
+          const ContactKinematics c = pair_kinematics(d, dist, ri, rj, v[i], v[j], w[i], w[j], pconst[k]);
+          const ContactForces f = contact_forces<kT, kR, kA>(prm, c, hist[k], dt);
+          state[k] = kPairInteracting | (c.gap < 0.0 ? kPairInContact : 0);
+          if (-c.gap > max_overlap * rj) FaultFlags::record(overlap_id, std::min(ids[i], ids[j]));
+          const Vec3 force = f.contact + f.adhesion;
+          const double a_j = rj + 0.5 * c.gap;
+          F_own += force;
+          T_own += cross(c.lever_i, f.tangential) + f.rolling_moment;
+          // The non-owner's share goes to its slot in reverse-row order, so the gather reads it contiguously.
+          rev_out[rev_pos[k]] = {-force, cross(a_j * c.n, f.tangential) - f.rolling_moment};
         }
-        continue;
-      }
-      double dist = std::sqrt(dist2);
-      if (dist2 == 0.0) {  // coincident centres: push apart along +z rather than divide by zero
-        d = {0.0, 0.0, std::numeric_limits<double>::min()};
-        dist = std::numeric_limits<double>::min();
-      }
-      const ContactParams& prm = table[mat[i] * m + mat[j]];
-      const ContactKinematics c = pair_kinematics(d, dist, ri, rj, v[i], v[j], w[i], w[j], pconst[k]);
-      const ContactForces f = contact_forces<kT, kR, kA>(prm, c, hist[k], dt);
-      state[k] = kPairInteracting | (c.gap < 0.0 ? kPairInContact : 0);
-      if (-c.gap > max_overlap * rj) FaultFlags::record(overlap_id, std::min(ids[i], ids[j]));
-      const Vec3 force = f.contact + f.adhesion;
-      const double a_j = rj + 0.5 * c.gap;
-      F_own += force;
-      T_own += cross(c.lever_i, f.tangential) + f.rolling_moment;
-      // The non-owner's share goes to its slot in reverse-row order, so the gather reads it contiguously.
-      rev_out[rev_pos[k]] = {-force, cross(a_j * c.n, f.tangential) - f.rolling_moment};
-    }
-    own[i] = {F_own, T_own};
-  }, 128);
+        own[i] = {F_own, T_own};
+      },
+      128);
   if (const std::uint64_t bad = overlap_id.load(); bad != UINT64_MAX) throw_interpenetration(bad);
 }
 
@@ -382,8 +403,9 @@ void System::for_each_listed_pair(F&& f) const {
     }
 }
 
-// The guard's message says what happened: the deepest contact of the particle, how fast it closed, and whether
-// that was a slow squeeze by a body (a jam the contact stiffness cannot hold) or a fast, unphysical approach.
+// The guard's message says what happened: the deepest contact of the particle, how fast it closed, and
+// whether that was a slow squeeze by a body (a jam the contact stiffness cannot hold) or a fast, unphysical
+// approach.
 void System::throw_interpenetration(std::uint64_t id) const {
   double worst = -1.0, v_n = 0.0;
   std::uint64_t other_id = 0;
@@ -401,21 +423,24 @@ void System::throw_interpenetration(std::uint64_t id) const {
   });
   const double scene_speed = model_.speed_scale_m_s;
   std::ostringstream os;
-  os << "step " << steps_ << ", t = " << time_ << " s: particles " << id << " and " << other_id << " overlap by "
-     << worst << " of the smaller radius (" << r_small << " m), beyond numerics.max_overlap_fraction = "
-     << model_.max_overlap_fraction << ": they interpenetrate. Approach speed " << std::abs(v_n) << " m/s";
+  os << "step " << steps_ << ", t = " << time_ << " s: particles " << id << " and " << other_id
+     << " overlap by " << worst << " of the smaller radius (" << r_small
+     << " m), beyond numerics.max_overlap_fraction = " << model_.max_overlap_fraction
+     << ": they interpenetrate. Approach speed " << std::abs(v_n) << " m/s";
   if (steps_ == 0)
     os << "; they overlap this deep in the initial state: check the scene's particle positions";
   else if (scene_speed > 0.0 && std::abs(v_n) < scene_speed)
     os << ", slower than the scene's fastest body (" << scene_speed
-       << " m/s): a slow squeeze, not a blow-up; likely cause: a rigid tool or wall pressing the particle into "
+       << " m/s): a slow squeeze, not a blow-up; likely cause: a rigid tool or wall pressing the particle "
+          "into "
           "another harder than the contact stiffness can resist (a jam); raise the normal stiffness, or "
           "numerics.max_overlap_fraction to let the contact through";
   else if (scene_speed > 0.0)
     os << ", faster than anything in the scene moves: likely cause: time step too large for the contact "
           "stiffness, or velocities far beyond the scene's";
   else
-    os << "; likely cause: a body pressing the particle harder than the contact stiffness can resist, or a time "
+    os << "; likely cause: a body pressing the particle harder than the contact stiffness can resist, or a "
+          "time "
           "step too large for the contact stiffness";
   throw NumericalFailure(os.str());
 }
@@ -470,78 +495,87 @@ void System::wall_forces_and_gather(bool second_kick) {
   const std::uint8_t* __restrict asleep = p_.asleep.data();
   const bool skip_sleepers = skip_sleepers_, kick_sleepers = !freeze_active_;
   std::atomic<std::uint64_t> nan_id{UINT64_MAX};
-  dev_.launch("contacts.walls_gather_kick", chunks, [&](std::size_t c) {
-    FixedLoad* loads = chunk_loads_.data() + c * nw;
-    for (std::size_t i = c * chunk, e = std::min(n, (c + 1) * chunk); i < e; ++i) {
-      // A sleeper's force stays that of the last full evaluation; on a load-recording step its wall contacts are
-      // evaluated for the loads alone, on copies of their histories (outputs never change the state).
-      const bool held = skip_sleepers && asleep[i];
-      if (held && !loads_on) continue;
-      Vec3 F = own[i].force, T = own[i].torque;
-      for (std::uint32_t q = rev_row[i], qe = rev_row[i + 1]; q < qe; ++q) {
-        F += rev_out[q].force;
-        T += rev_out[q].torque;
-      }
-      const Vec3 xi = p_.position[i];
-      const double ri = p_.radius[i];
-      for (std::uint32_t mask = wall_mask_[i]; mask != 0; mask &= mask - 1) {
-        const std::size_t b = static_cast<std::size_t>(std::countr_zero(mask));
-        const WallBody& body = walls_[b];
-        const std::size_t slot = i * nw + b;
-        WallHit hit[4];
-        const int hits = wall_hits(body, xi, ri, reach, hit);
-        bool touching = false;
-        for (int h = 0; h < hits; ++h) {
-          // History belongs to (particle, body): the first (closest) contact carries it.
-          ContactHistory scratch = held && h == 0 ? wall_hist_[slot] : ContactHistory{};
-          ContactHistory& hist = h == 0 && !held ? wall_hist_[slot] : scratch;
-          const ContactParams& prm = body.params[p_.material[i]];
-          ContactKinematics kin =
-              wall_kinematics(hit[h].normal, hit[h].gap, ri, p_.velocity[i], p_.angular_velocity[i],
-                              body.hit_velocity(hit[h]), p_.inv_mass[i]);
-          kin.w_rel.y -= body.rolling_reference_omega;  // 0 unless the surface's rolling_spin is "relative"
-          const ContactForces f = contact_forces<kT, kR, kA>(prm, kin, hist, dt);
-          touching = touching || kin.gap < 0.0;
-          const Vec3 on_particle = f.contact + f.adhesion;
-          F += on_particle;
-          T += cross(kin.lever_i, f.tangential) + f.rolling_moment;
-          if (loads_on) {
-            loads[b].force.add(-on_particle);
-            loads[b].torque.add(-cross(hit[h].point - body.centre, on_particle));
+  dev_.launch(
+      "contacts.walls_gather_kick", chunks,
+      [&](std::size_t c) {
+        FixedLoad* loads = chunk_loads_.data() + c * nw;
+        for (std::size_t i = c * chunk, e = std::min(n, (c + 1) * chunk); i < e; ++i) {
+          // A sleeper's force stays that of the last full evaluation; on a load-recording step its wall
+          // contacts are evaluated for the loads alone, on copies of their histories (outputs never change
+          // the state).
+          const bool held = skip_sleepers && asleep[i];
+          if (held && !loads_on) continue;
+          Vec3 F = own[i].force, T = own[i].torque;
+          for (std::uint32_t q = rev_row[i], qe = rev_row[i + 1]; q < qe; ++q) {
+            F += rev_out[q].force;
+            T += rev_out[q].torque;
           }
-          if (body.shape == WallShape::Deformable)  // the reaction goes to the skin's nodes (physics.md 9)
-            skin_loads_[c].push_back(
-                {p_.id[i], static_cast<std::uint32_t>(b), hit[h].segment, hit[h].xi, -on_particle});
+          const Vec3 xi = p_.position[i];
+          const double ri = p_.radius[i];
+          for (std::uint32_t mask = wall_mask_[i]; mask != 0; mask &= mask - 1) {
+            const std::size_t b = static_cast<std::size_t>(std::countr_zero(mask));
+            const WallBody& body = walls_[b];
+            const std::size_t slot = i * nw + b;
+            WallHit hit[4];
+            const int hits = wall_hits(body, xi, ri, reach, hit);
+            bool touching = false;
+            for (int h = 0; h < hits; ++h) {
+              // History belongs to (particle, body): the first (closest) contact carries it.
+              ContactHistory scratch = held && h == 0 ? wall_hist_[slot] : ContactHistory{};
+              ContactHistory& hist = h == 0 && !held ? wall_hist_[slot] : scratch;
+              const ContactParams& prm = body.params[p_.material[i]];
+              ContactKinematics kin =
+                  wall_kinematics(hit[h].normal, hit[h].gap, ri, p_.velocity[i], p_.angular_velocity[i],
+                                  body.hit_velocity(hit[h]), p_.inv_mass[i]);
+              kin.w_rel.y -=
+                  body.rolling_reference_omega;  // 0 unless the surface's rolling_spin is "relative"
+              const ContactForces f = contact_forces<kT, kR, kA>(prm, kin, hist, dt);
+              touching = touching || kin.gap < 0.0;
+              const Vec3 on_particle = f.contact + f.adhesion;
+              F += on_particle;
+              T += cross(kin.lever_i, f.tangential) + f.rolling_moment;
+              if (loads_on) {
+                loads[b].force.add(-on_particle);
+                loads[b].torque.add(-cross(hit[h].point - body.centre, on_particle));
+              }
+              if (body.shape ==
+                  WallShape::Deformable)  // the reaction goes to the skin's nodes (physics.md 9)
+                skin_loads_[c].push_back(
+                    {p_.id[i], static_cast<std::uint32_t>(b), hit[h].segment, hit[h].xi, -on_particle});
+            }
+            if (held) continue;
+            if (!touching && wall_active_[slot]) wall_hist_[slot] = ContactHistory{};
+            wall_active_[slot] = touching;
+          }
+          if (held) continue;
+          // bodies that are no longer candidates: their contact has opened
+          for (std::uint32_t gone = wall_mask_prev_[i]; gone != 0; gone &= gone - 1) {
+            const std::size_t b = static_cast<std::size_t>(std::countr_zero(gone));
+            if (!(wall_mask_[i] >> b & 1u) && wall_active_[i * nw + b]) {
+              wall_hist_[i * nw + b] = ContactHistory{};
+              wall_active_[i * nw + b] = 0;
+            }
+          }
+          p_.force[i] = F;
+          p_.torque[i] = T;
+          if (!is_finite(F) || !is_finite(T) || !is_finite(xi)) FaultFlags::record(nan_id, p_.id[i]);
+          if (second_kick && (kick_sleepers || !asleep[i]))
+            half_kick(p_.velocity[i], p_.angular_velocity[i], F, T, g, p_.inv_mass[i], p_.inv_inertia[i],
+                      half);
         }
-        if (held) continue;
-        if (!touching && wall_active_[slot]) wall_hist_[slot] = ContactHistory{};
-        wall_active_[slot] = touching;
-      }
-      if (held) continue;
-      // bodies that are no longer candidates: their contact has opened
-      for (std::uint32_t gone = wall_mask_prev_[i]; gone != 0; gone &= gone - 1) {
-        const std::size_t b = static_cast<std::size_t>(std::countr_zero(gone));
-        if (!(wall_mask_[i] >> b & 1u) && wall_active_[i * nw + b]) {
-          wall_hist_[i * nw + b] = ContactHistory{};
-          wall_active_[i * nw + b] = 0;
-        }
-      }
-      p_.force[i] = F;
-      p_.torque[i] = T;
-      if (!is_finite(F) || !is_finite(T) || !is_finite(xi)) FaultFlags::record(nan_id, p_.id[i]);
-      if (second_kick && (kick_sleepers || !asleep[i]))
-        half_kick(p_.velocity[i], p_.angular_velocity[i], F, T, g, p_.inv_mass[i], p_.inv_inertia[i], half);
-    }
-  }, 1);
+      },
+      1);
   if (has_skin_) {
     // Applied serially in stable-id order (a stable sort keeps a particle's hits in order): the skin's nodal
     // loads do not depend on the thread count or on how the particles are indexed.
     std::vector<SkinLoad> all;
     for (const auto& list : skin_loads_) all.insert(all.end(), list.begin(), list.end());
-    std::stable_sort(all.begin(), all.end(), [](const SkinLoad& a, const SkinLoad& b) { return a.id < b.id; });
+    std::stable_sort(all.begin(), all.end(),
+                     [](const SkinLoad& a, const SkinLoad& b) { return a.id < b.id; });
     for (auto& w : walls_)
       if (w.shape == WallShape::Deformable) w.skin->clear_external();
-    for (const SkinLoad& l : all) walls_[l.body].skin->add_surface_load(l.segment, l.xi, {l.force.x, l.force.z});
+    for (const SkinLoad& l : all)
+      walls_[l.body].skin->add_surface_load(l.segment, l.xi, {l.force.x, l.force.z});
   }
   for (std::size_t b = 0; b < nw && loads_on; ++b) {
     FixedLoad sum{};
@@ -586,12 +620,15 @@ void System::rebuild() {
   const std::size_t n = p_.size();
   // 3. Wrap periodic axes.
   const PeriodicBox& box = model_.box;
-  dev_.launch("rebuild.wrap", n, [&](std::size_t i) {
-    Vec3& x = p_.position[i];
-    if (box.periodic[0]) x.x = wrap_periodic(x.x, box.lo.x, box.length.x);
-    if (box.periodic[1]) x.y = wrap_periodic(x.y, box.lo.y, box.length.y);
-    if (box.periodic[2]) x.z = wrap_periodic(x.z, box.lo.z, box.length.z);
-  }, 4096);
+  dev_.launch(
+      "rebuild.wrap", n,
+      [&](std::size_t i) {
+        Vec3& x = p_.position[i];
+        if (box.periodic[0]) x.x = wrap_periodic(x.x, box.lo.x, box.length.x);
+        if (box.periodic[1]) x.y = wrap_periodic(x.y, box.lo.y, box.length.y);
+        if (box.periodic[2]) x.z = wrap_periodic(x.z, box.lo.z, box.length.z);
+      },
+      4096);
   const double extra = model_.adhesion_reach_m + model_.skin_m;
   cells_.bin(dev_, p_.position, p_.radius, box, extra);
   timers_.binning += seconds_since(t0);
@@ -605,12 +642,15 @@ void System::rebuild() {
       std::vector<std::uint8_t>& wa = rb_.wall_active;
       wh.resize(n * nw);
       wa.resize(n * nw);
-      dev_.launch("reorder.wall_history", n, [&](std::size_t k) {
-        for (std::size_t b = 0; b < nw; ++b) {
-          wh[k * nw + b] = wall_hist_[order[k] * nw + b];
-          wa[k * nw + b] = wall_active_[order[k] * nw + b];
-        }
-      }, 2048);
+      dev_.launch(
+          "reorder.wall_history", n,
+          [&](std::size_t k) {
+            for (std::size_t b = 0; b < nw; ++b) {
+              wh[k * nw + b] = wall_hist_[order[k] * nw + b];
+              wa[k * nw + b] = wall_active_[order[k] * nw + b];
+            }
+          },
+          2048);
       wall_hist_.swap(wh);
       wall_active_.swap(wa);
     }
@@ -622,8 +662,8 @@ void System::rebuild() {
   timers_.neighbor_build += seconds_since(t0);
   t0 = Clock::now();
   // 5. Carry the histories over by a merge on stable ids: the sorted old keys (id_lo, id_hi) are indexed by
-  //    id_lo (direct addressing: ids are dense), so a new pair scans the two or three old contacts of its lower
-  //    id. Ownership depends only on radius and id, so a pair keeps its orientation.
+  //    id_lo (direct addressing: ids are dense), so a new pair scans the two or three old contacts of its
+  //    lower id. Ownership depends only on radius and id, so a pair keeps its orientation.
   const std::size_t np = pairs_.pairs();
   pair_hist_.assign(np, ContactHistory{});
   pair_active_.assign(np, 0);
@@ -632,40 +672,50 @@ void System::rebuild() {
     std::vector<std::uint32_t>& start = rb_.start;
     start.assign(max_lo + 2, 0);
     const std::size_t nk = old_keys.size();
-    dev_.launch("rebuild.history_index", nk, [&](std::size_t q) {
-      const std::uint64_t lo = old_keys[q] >> 32;
-      const std::uint64_t prev = q == 0 ? 0 : (old_keys[q - 1] >> 32) + 1;
-      if (q == 0 || (old_keys[q - 1] >> 32) != lo)
-        for (std::uint64_t c = prev; c <= lo; ++c) start[c] = static_cast<std::uint32_t>(q);
-      if (q + 1 == nk) start[max_lo + 1] = static_cast<std::uint32_t>(nk);
-    }, 4096);
-    dev_.launch("rebuild.history_merge", n, [&](std::size_t i) {
-      for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
-        const std::uint64_t key = pair_key(p_.id[i], p_.id[pairs_.other[k]]);
-        const std::uint64_t lo = key >> 32;
-        if (lo > max_lo) continue;
-        for (std::uint32_t q = start[lo], e = start[lo + 1]; q < e; ++q)
-          if (old_keys[q] == key) {
-            pair_hist_[k] = old_hist[old_index[q]];
-            pair_active_[k] = kPairInContact;
-            break;
+    dev_.launch(
+        "rebuild.history_index", nk,
+        [&](std::size_t q) {
+          const std::uint64_t lo = old_keys[q] >> 32;
+          const std::uint64_t prev = q == 0 ? 0 : (old_keys[q - 1] >> 32) + 1;
+          if (q == 0 || (old_keys[q - 1] >> 32) != lo)
+            for (std::uint64_t c = prev; c <= lo; ++c) start[c] = static_cast<std::uint32_t>(q);
+          if (q + 1 == nk) start[max_lo + 1] = static_cast<std::uint32_t>(nk);
+        },
+        4096);
+    dev_.launch(
+        "rebuild.history_merge", n,
+        [&](std::size_t i) {
+          for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
+            const std::uint64_t key = pair_key(p_.id[i], p_.id[pairs_.other[k]]);
+            const std::uint64_t lo = key >> 32;
+            if (lo > max_lo) continue;
+            for (std::uint32_t q = start[lo], e = start[lo + 1]; q < e; ++q)
+              if (old_keys[q] == key) {
+                pair_hist_[k] = old_hist[old_index[q]];
+                pair_active_[k] = kPairInContact;
+                break;
+              }
           }
-      }
-    }, 256);
+        },
+        256);
   }
   pair_rev_out_.assign(np, PairReverse{});
   pair_rev_pos_.resize(np);
   owner_sum_.resize(n);
-  dev_.launch("rebuild.reverse_positions", np, [&](std::size_t q) { pair_rev_pos_[pairs_.rev_pair[q]] = q; }, 4096);
+  dev_.launch(
+      "rebuild.reverse_positions", np, [&](std::size_t q) { pair_rev_pos_[pairs_.rev_pair[q]] = q; }, 4096);
   pair_const_.resize(np);
   pair_owner_.resize(np);
-  dev_.launch("rebuild.pair_constants", n, [&](std::size_t i) {
-    for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
-      const std::uint32_t j = pairs_.other[k];
-      pair_const_[k] = pair_constants(p_.radius[i], p_.radius[j], p_.inv_mass[i], p_.inv_mass[j]);
-      pair_owner_[k] = static_cast<std::uint32_t>(i);
-    }
-  }, 256);
+  dev_.launch(
+      "rebuild.pair_constants", n,
+      [&](std::size_t i) {
+        for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
+          const std::uint32_t j = pairs_.other[k];
+          pair_const_[k] = pair_constants(p_.radius[i], p_.radius[j], p_.inv_mass[i], p_.inv_mass[j]);
+          pair_owner_[k] = static_cast<std::uint32_t>(i);
+        }
+      },
+      256);
   refresh_wall_candidates();
   x_at_rebuild_ = p_.position;
   ++rebuilds_;
@@ -675,24 +725,27 @@ void System::rebuild() {
 
 // Wall candidates: the bodies whose surface (WallBody::may_reach: the exact distance for a body that does not
 // turn, the circle holding a turning one) comes within the particle's reach and two skins. Valid
-// while a particle has moved less than a skin from where it was then (half a skin since the pair-list rebuild,
-// on either side) and the body less than half a skin: 1.5 skins of relative motion.
+// while a particle has moved less than a skin from where it was then (half a skin since the pair-list
+// rebuild, on either side) and the body less than half a skin: 1.5 skins of relative motion.
 void System::refresh_wall_candidates() {
   const std::size_t n = p_.size(), nw = walls_.size();
   wall_mask_.resize(n);
   wall_mask_prev_.resize(n);
   const double reach = model_.adhesion_reach_m + 2.0 * model_.skin_m;
-  dev_.launch("walls.candidates", n, [&](std::size_t i) {
-    const Vec3 x = p_.position[i];
-    const double margin = p_.radius[i] + reach;
-    std::uint32_t mask = 0, prev = 0;
-    for (std::size_t b = 0; b < nw; ++b) {
-      if (walls_[b].may_reach(x, margin)) mask |= 1u << b;
-      if (wall_active_[i * nw + b]) prev |= 1u << b;
-    }
-    wall_mask_[i] = mask;
-    wall_mask_prev_[i] = prev & ~mask;  // touched before, no longer a candidate: its history is cleared
-  }, 1024);
+  dev_.launch(
+      "walls.candidates", n,
+      [&](std::size_t i) {
+        const Vec3 x = p_.position[i];
+        const double margin = p_.radius[i] + reach;
+        std::uint32_t mask = 0, prev = 0;
+        for (std::size_t b = 0; b < nw; ++b) {
+          if (walls_[b].may_reach(x, margin)) mask |= 1u << b;
+          if (wall_active_[i * nw + b]) prev |= 1u << b;
+        }
+        wall_mask_[i] = mask;
+        wall_mask_prev_[i] = prev & ~mask;  // touched before, no longer a candidate: its history is cleared
+      },
+      1024);
   wall_centre_at_rebuild_.resize(nw);
   for (std::size_t b = 0; b < nw; ++b) wall_centre_at_rebuild_[b] = walls_[b].centre;
 }
@@ -703,8 +756,8 @@ void System::remove_escaped_particles() {
   const std::size_t nw = walls_.size();
   const Vec3 hi = model_.keep_hi;
   auto outside = [&](const Vec3& x) { return model_.outside(x); };
-  // Cause: over the top of the domain, off the bed's end (beyond it, or fallen below the substrate past it), or
-  // elsewhere (behind the reservoir, below the floor, out in y).
+  // Cause: over the top of the domain, off the bed's end (beyond it, or fallen below the substrate past it),
+  // or elsewhere (behind the reservoir, below the floor, out in y).
   auto cause = [&](const Vec3& x) {
     if (x.z > hi.z) return RemovalCause::Top;
     if (x.x > hi.x || (x.x > model_.bed_end_x && x.z < model_.drop_z)) return RemovalCause::BedEnd;
@@ -747,9 +800,8 @@ std::vector<PairHistoryRecord> System::export_pair_history() const {
   for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
     for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k)
       if (pair_active_[k] & kPairInContact) out.push_back({p_.id[i], p_.id[pairs_.other[k]], pair_hist_[k]});
-  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) {
-    return pair_key(a.id_a, a.id_b) < pair_key(b.id_a, b.id_b);
-  });
+  std::sort(out.begin(), out.end(),
+            [](const auto& a, const auto& b) { return pair_key(a.id_a, a.id_b) < pair_key(b.id_a, b.id_b); });
   return out;
 }
 
@@ -758,15 +810,15 @@ std::vector<WallHistoryRecord> System::export_wall_history() const {
   const std::size_t nw = walls_.size();
   for (std::size_t i = 0; i < p_.size(); ++i)
     for (std::size_t b = 0; b < nw; ++b)
-      if (wall_active_[i * nw + b]) out.push_back({p_.id[i], static_cast<std::uint32_t>(b), wall_hist_[i * nw + b]});
-  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) {
-    return a.id != b.id ? a.id < b.id : a.body < b.body;
-  });
+      if (wall_active_[i * nw + b])
+        out.push_back({p_.id[i], static_cast<std::uint32_t>(b), wall_hist_[i * nw + b]});
+  std::sort(out.begin(), out.end(),
+            [](const auto& a, const auto& b) { return a.id != b.id ? a.id < b.id : a.body < b.body; });
   return out;
 }
 
-void System::import_state(ParticleStore particles, double time_s, std::uint64_t steps, const RemovalTally& removed,
-                          const std::vector<PairHistoryRecord>& pairs,
+void System::import_state(ParticleStore particles, double time_s, std::uint64_t steps,
+                          const RemovalTally& removed, const std::vector<PairHistoryRecord>& pairs,
                           const std::vector<WallHistoryRecord>& walls) {
   p_ = std::move(particles);
   time_ = time_s;
@@ -775,7 +827,8 @@ void System::import_state(ParticleStore particles, double time_s, std::uint64_t 
   const std::size_t n = p_.size(), nw = walls_.size();
   for (auto& w : walls_) {
     w.update_pose(time_);
-    if (w.shape == WallShape::Deformable) w.update_skin_reach();  // the skin's state was restored by the caller
+    if (w.shape == WallShape::Deformable)
+      w.update_skin_reach();  // the skin's state was restored by the caller
   }
   wall_hist_.assign(n * nw, ContactHistory{});
   wall_active_.assign(n * nw, 0);
@@ -788,7 +841,8 @@ void System::import_state(ParticleStore particles, double time_s, std::uint64_t 
   };
   for (const WallHistoryRecord& w : walls) {
     const std::int64_t i = index_of(w.id);
-    if (i < 0 || w.body >= nw) throw std::invalid_argument("checkpoint: wall history of an unknown particle or body");
+    if (i < 0 || w.body >= nw)
+      throw std::invalid_argument("checkpoint: wall history of an unknown particle or body");
     wall_hist_[static_cast<std::size_t>(i) * nw + w.body] = w.history;
     wall_active_[static_cast<std::size_t>(i) * nw + w.body] = 1;
   }
@@ -818,10 +872,13 @@ std::size_t System::contact_count() const {
 }
 
 double System::kinetic_energy_j() const {
-  return dev_.reduce("diag.kinetic_energy", p_.size(), 0.0, [&](std::size_t i) {
-    const double m = 1.0 / p_.inv_mass[i], I = 1.0 / p_.inv_inertia[i];
-    return 0.5 * m * norm2(p_.velocity[i]) + 0.5 * I * norm2(p_.angular_velocity[i]);
-  }, [](double a, double b) { return a + b; });
+  return dev_.reduce(
+      "diag.kinetic_energy", p_.size(), 0.0,
+      [&](std::size_t i) {
+        const double m = 1.0 / p_.inv_mass[i], I = 1.0 / p_.inv_inertia[i];
+        return 0.5 * m * norm2(p_.velocity[i]) + 0.5 * I * norm2(p_.angular_velocity[i]);
+      },
+      [](double a, double b) { return a + b; });
 }
 
 double System::max_overlap_fraction() const {

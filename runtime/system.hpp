@@ -1,6 +1,7 @@
 // The DEM system: model (immutable scene-derived parameters) and state (particles, pair list with contact
-// history, wall history, time), advanced by velocity Verlet on the device. Forces accumulate per particle in a
-// fixed order (owner rows, then reverse rows, then walls), so the state is bitwise identical for any thread count.
+// history, wall history, time), advanced by velocity Verlet on the device. Forces accumulate per particle in
+// a fixed order (owner rows, then reverse rows, then walls), so the state is bitwise identical for any thread
+// count.
 #pragma once
 #include <array>
 #include <chrono>
@@ -22,10 +23,11 @@ namespace spreadsim {
 // check_every steps all forces are evaluated in full and each particle decides, from that state alone (so any
 // thread count decides alike): an awake particle falls asleep when it has been slow (|v| and |w| r below
 // speed_m_s) for quiet_checks checks in a row, its net force would not make it that fast within a check
-// interval, every listed partner is slow, and no moving body comes within body_margin_m; a sleeper wakes when any
-// of these fails (a partner only when faster than wake_speed_m_s: the vibrations of a soft bed would otherwise
-// wake it all). A sleeper is held still (velocities exactly zero): the integrator, its walls and its gather skip
-// it, and so do the pairs between two sleepers, except on check steps and load-recording steps (full evaluation).
+// interval, every listed partner is slow, and no moving body comes within body_margin_m; a sleeper wakes when
+// any of these fails (a partner only when faster than wake_speed_m_s: the vibrations of a soft bed would
+// otherwise wake it all). A sleeper is held still (velocities exactly zero): the integrator, its walls and
+// its gather skip it, and so do the pairs between two sleepers, except on check steps and load-recording
+// steps (full evaluation).
 struct FreezeModel {
   bool enabled = false;
   double speed_m_s = 1e-3;
@@ -41,24 +43,25 @@ struct SystemModel {
   Vec3 gravity{0.0, 0.0, -9.81};  // the scene default (kDefaultGravity_m_s2); set from numerics.gravity
   PeriodicBox box;
   double skin_m = 8.1e-6;
-  int reorder_every = 1;        // reorder particles into cell order every N rebuilds (0: never)
+  int reorder_every = 1;  // reorder particles into cell order every N rebuilds (0: never)
   int material_count = 1;
   std::vector<ContactParams> pair_params;  // [material_count^2], symmetric
-  Features features;            // laws compiled into the pair and wall loops
+  Features features;                       // laws compiled into the pair and wall loops
   double adhesion_reach_m = 0.0;  // largest adhesion cut-off gap of any pair or wall (0 without adhesion)
-  // Removal: particles beyond these bounds are removed before the forces of the step they leave, and counted by
-  // cause (RemovalCause). A particle beyond bed_end_x whose centre is below drop_z has fallen off the bed's end.
+  // Removal: particles beyond these bounds are removed before the forces of the step they leave, and counted
+  // by cause (RemovalCause). A particle beyond bed_end_x whose centre is below drop_z has fallen off the
+  // bed's end.
   Vec3 keep_lo{-1e300, -1e300, -1e300};
   Vec3 keep_hi{1e300, 1e300, 1e300};
   double bed_end_x = 1e300;
   double drop_z = -1e300;
   bool outside(const Vec3& x) const {
-    return !(x.x >= keep_lo.x && x.x <= keep_hi.x && x.y >= keep_lo.y && x.y <= keep_hi.y && x.z >= keep_lo.z &&
-             x.z <= keep_hi.z) ||
+    return !(x.x >= keep_lo.x && x.x <= keep_hi.x && x.y >= keep_lo.y && x.y <= keep_hi.y &&
+             x.z >= keep_lo.z && x.z <= keep_hi.z) ||
            (x.x > bed_end_x && x.z < drop_z);
   }
   double max_overlap_fraction = 1.0;  // guard: overlap / smaller radius beyond this is interpenetration
-  double max_speed_m_s = 0.0;  // guard: a particle faster than this is a numerical failure (0: no guard)
+  double max_speed_m_s = 0.0;    // guard: a particle faster than this is a numerical failure (0: no guard)
   double speed_scale_m_s = 0.0;  // the scene's fastest physical speed (walls, free fall); 0: unknown
   FreezeModel freeze;
 };
@@ -68,8 +71,8 @@ struct KernelTimers {
   double integrate = 0.0, binning = 0.0, sort_reorder = 0.0, neighbor_build = 0.0, history_merge = 0.0,
          pair_forces = 0.0, wall_forces_gather = 0.0, fem = 0.0;
   double total() const {
-    return integrate + binning + sort_reorder + neighbor_build + history_merge + pair_forces + wall_forces_gather +
-           fem;
+    return integrate + binning + sort_reorder + neighbor_build + history_merge + pair_forces +
+           wall_forces_gather + fem;
   }
 };
 
@@ -172,14 +175,14 @@ class System {
   bool freeze_active() const { return freeze_active_; }
   std::size_t asleep_count() const;
 
-  // Checkpoint support: the contact histories by id, and their restoration (forces a rebuild at the next step).
+  // Checkpoint support: the contact histories by id, and their restoration (forces a rebuild at the next
+  // step).
   std::vector<PairHistoryRecord> export_pair_history() const;
   std::vector<WallHistoryRecord> export_wall_history() const;
   void import_state(ParticleStore particles, double time_s, std::uint64_t steps, const RemovalTally& removed,
-                    const std::vector<PairHistoryRecord>& pairs,
-                    const std::vector<WallHistoryRecord>& walls);
-  // Removes particles that left the domain now (normally done at rebuilds), so a finished run's particle set does
-  // not depend on when its last rebuild happened.
+                    const std::vector<PairHistoryRecord>& pairs, const std::vector<WallHistoryRecord>& walls);
+  // Removes particles that left the domain now (normally done at rebuilds), so a finished run's particle set
+  // does not depend on when its last rebuild happened.
   void remove_escaped();
 
   // Whether the pair of stable ids (a, b) is in the current pair list (for tests).
@@ -208,7 +211,7 @@ class System {
   std::vector<WallBody> walls_;
   CellList cells_;
   PairList pairs_;
-  std::vector<ContactHistory> pair_hist_;   // [pairs] in pair-list order
+  std::vector<ContactHistory> pair_hist_;  // [pairs] in pair-list order
   // [pairs] kPairInteracting: within interaction range at the last evaluation; kPairInContact: overlapping
   // (history kept)
   std::vector<std::uint8_t> pair_active_;
@@ -220,22 +223,24 @@ class System {
   struct OwnerSum {
     Vec3 force, torque;
   };
-  std::vector<PairReverse> pair_rev_out_;   // [pairs] in reverse-row order (zero when not interacting)
-  std::vector<std::uint32_t> pair_rev_pos_; // [pairs] pair -> its position in the reverse rows
-  std::vector<OwnerSum> owner_sum_;         // [N] each owner's sum over its row
-  std::vector<PairConstants> pair_const_;   // [pairs] sqrt(m_eff), R_eff of each pair
-  std::vector<std::uint32_t> pair_owner_;   // [pairs] the owner i of each pair (freeze: partners via reverse rows)
-  std::vector<ContactHistory> wall_hist_;   // [N x walls]
-  std::vector<std::uint8_t> wall_active_;   // [N x walls]
+  std::vector<PairReverse> pair_rev_out_;    // [pairs] in reverse-row order (zero when not interacting)
+  std::vector<std::uint32_t> pair_rev_pos_;  // [pairs] pair -> its position in the reverse rows
+  std::vector<OwnerSum> owner_sum_;          // [N] each owner's sum over its row
+  std::vector<PairConstants> pair_const_;    // [pairs] sqrt(m_eff), R_eff of each pair
+  std::vector<std::uint32_t>
+      pair_owner_;  // [pairs] the owner i of each pair (freeze: partners via reverse rows)
+  std::vector<ContactHistory> wall_hist_;  // [N x walls]
+  std::vector<std::uint8_t> wall_active_;  // [N x walls]
   std::vector<Vec3> x_at_rebuild_;
-  std::vector<std::uint32_t> wall_mask_;       // [N] candidate bodies of each particle (bit b = walls_[b])
-  std::vector<std::uint32_t> wall_mask_prev_;  // [N] bodies touched before the rebuild that are no candidates now
+  std::vector<std::uint32_t> wall_mask_;  // [N] candidate bodies of each particle (bit b = walls_[b])
+  std::vector<std::uint32_t>
+      wall_mask_prev_;  // [N] bodies touched before the rebuild that are no candidates now
   std::vector<Vec3> wall_centre_at_rebuild_;
   std::vector<WallLoad> wall_loads_;
   struct FixedLoad {
     FixedVec3 force, torque;
   };
-  std::vector<FixedLoad> chunk_loads_;      // [chunks x walls]
+  std::vector<FixedLoad> chunk_loads_;  // [chunks x walls]
   struct SkinLoad {
     std::uint64_t id;  // of the particle
     std::uint32_t body;
@@ -265,8 +270,9 @@ class System {
   bool has_skin_ = false;
   bool record_loads_ = true;
   bool freeze_active_ = false;
-  bool skip_sleepers_ = false;  // this step's forces leave out the sleepers (a freeze step that is no check step)
-  std::vector<std::uint8_t> freeze_next_;  // freeze_check: the decisions, applied after all are taken
+  // this step's forces leave out the sleepers (a freeze step that is no check step)
+  bool skip_sleepers_ = false;
+  std::vector<std::uint8_t> freeze_next_;         // freeze_check: the decisions, applied after all are taken
   static constexpr std::size_t kWallChunk = 256;  // particles per chunk of the walls-and-gather pass
   double time_ = 0.0;
   std::uint64_t steps_ = 0, rebuilds_ = 0;

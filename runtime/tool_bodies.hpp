@@ -8,9 +8,9 @@
 namespace spreadsim {
 
 struct ToolBuildContext {
-  Device& device;          // the flexible roller's skin runs its loops on it
-  double substrate_z_m;    // the tool's bottom is at substrate_z + gap
-  double width_y_m;        // the periodic width (the skin's forces are per this depth)
+  Device& device;        // the flexible roller's skin runs its loops on it
+  double substrate_z_m;  // the tool's bottom is at substrate_z + gap
+  double width_y_m;      // the periodic width (the skin's forces are per this depth)
 };
 
 // `base` carries the body's name and contact parameters; the result moves as the tool's motion says.

@@ -26,7 +26,8 @@ void WallBody::refresh_view() {
       break;
     case WallShape::Deformable:
       view_ = walls::polygon_view(skin->outer_nodes(), true);
-      bound_radius_ = radius_m * 1.25;  // the outer radius plus a generous allowance for the rubber's deformation
+      // the outer radius plus a generous allowance for the rubber's deformation
+      bound_radius_ = radius_m * 1.25;
       return;
   }
   double r2 = radius_m * radius_m;
@@ -53,8 +54,8 @@ void WallBody::update_pose(double t) {
     bound_x_hi = x_max;
     bound_z_lo = -1e300;
     bound_z_hi = plane_z;
-  } else if (shape != WallShape::Deformable &&
-             (motion_kind != WallMotionKind::Tool || (motion.omega == 0.0 && motion.osc_amplitude_rad == 0.0))) {
+  } else if (shape != WallShape::Deformable && (motion_kind != WallMotionKind::Tool ||
+                                                (motion.omega == 0.0 && motion.osc_amplitude_rad == 0.0))) {
     // not rotating: the vertices' own box
     bound_x_lo = bound_z_lo = 1e300;
     bound_x_hi = bound_z_hi = -1e300;
@@ -105,7 +106,8 @@ bool WallBody::may_reach(Vec3 x, double margin) const {
   const std::span<const walls::XZ> v = vertices;
   const double m2 = margin * margin;
   if (box_) {
-    const double dx = std::max({v[0].x - c.x, 0.0, c.x - v[2].x}), dz = std::max({v[0].z - c.z, 0.0, c.z - v[2].z});
+    const double dx = std::max({v[0].x - c.x, 0.0, c.x - v[2].x}),
+                 dz = std::max({v[0].z - c.z, 0.0, c.z - v[2].z});
     return dx * dx + dz * dz < m2;
   }
   if (closed && v.size() >= 3 && walls::inside_polygon(v, c)) return true;
@@ -120,7 +122,8 @@ bool WallBody::in_motion(double t, double horizon_s) const {
   if (!enabled) return false;
   if (shape == WallShape::Deformable) return true;
   if (motion_kind == WallMotionKind::Static || t + horizon_s < motion_start_s) return false;
-  if (rotating()) return true;  // an oscillation's rate passes through zero: rotating counts as moving throughout
+  if (rotating())
+    return true;  // an oscillation's rate passes through zero: rotating counts as moving throughout
   auto moving_at = [&](double tt) {
     if (tt < motion_start_s) return false;
     const walls::BodyState s = motion_kind == WallMotionKind::Tool
@@ -128,8 +131,8 @@ bool WallBody::in_motion(double t, double horizon_s) const {
                                    : walls::piston_state(piston, centre0, tt - motion_start_s);
     return s.velocity.x != 0.0 || s.velocity.y != 0.0 || s.velocity.z != 0.0 || s.omega != 0.0;
   };
-  // A motion with constant pieces (the piston's stroke, a tool's ramp and traverse) moves in between only if it
-  // moves at either end, or starts in between.
+  // A motion with constant pieces (the piston's stroke, a tool's ramp and traverse) moves in between only if
+  // it moves at either end, or starts in between.
   return moving_at(t) || moving_at(t + horizon_s) || (t < motion_start_s && motion_start_s <= t + horizon_s);
 }
 
@@ -158,7 +161,8 @@ int deformable_hits(const WallBody& body, Vec3 x, double r, double reach, WallHi
   walls::Contacts hits;
   const double ext = 2.0 * std::numbers::pi / n;
   const double span_angle = (r + reach) / std::max(d, 1e-300);
-  // A centre that may be inside the surface (a deep overlap) takes the whole-polygon path, which pushes it out.
+  // A centre that may be inside the surface (a deep overlap) takes the whole-polygon path, which pushes it
+  // out.
   if (d <= body.skin_reach_m || d < 0.8 * R || span_angle >= 0.5) {
     hits = walls::polygon_contacts(v, true, c, r, reach);
   } else {
@@ -205,8 +209,8 @@ int wall_hits(const WallBody& body, Vec3 x, double r, double reach, WallHit* out
   }
   const walls::XZ c_world{body.centre.x, body.centre.z};
   const walls::XZ c = walls::to_body_with({x.x, x.z}, c_world, body.rot_inv_);
-  const walls::Contacts hits =
-      body.box_ ? walls::box_contacts(body.view_, c, r, reach) : walls::shape_contacts(body.view_, c, r, reach);
+  const walls::Contacts hits = body.box_ ? walls::box_contacts(body.view_, c, r, reach)
+                                         : walls::shape_contacts(body.view_, c, r, reach);
   for (int k = 0; k < hits.count; ++k) {
     const walls::Contact w = walls::to_world_with(hits.items[k], c_world, body.rot_);
     out[k].normal = {w.normal.x, 0.0, w.normal.z};

@@ -1,6 +1,6 @@
 // Sweep helpers of the spreadsim CLI: --grid parsing, the Cartesian product of the grids, CSV cells, and the
-// concurrency-safe atomic file write (write_file_atomic_shared: job-array cases may finish at the same moment and
-// all write sweep.csv).
+// concurrency-safe atomic file write (write_file_atomic_shared: job-array cases may finish at the same moment
+// and all write sweep.csv).
 #pragma once
 #include <cstdio>
 #include <stdexcept>

@@ -1,20 +1,22 @@
 // spreadsim: the command-line front end. `run` a scene, `check` it (derived quantities, no run), `sweep` a
 // Cartesian grid of overrides over it (resumable, one case per job-array task with --case).
 //
-// Checkpoints: `run SCENE --checkpoint-every T` writes DIR/checkpoint.h5 (atomically) at the start, every T (simulated
-// time "5 ms", or wall time "wall:30s", "wall:10m", "wall:2h", "wall:1:30:00") and when stopped by SIGTERM/SIGINT
-// or --walltime (a stopped run always writes one); `run --resume DIR` continues from DIR/checkpoint.h5 with the
-// scene stored in it and finishes with the same result as an uninterrupted run (bitwise).
+// Checkpoints: `run SCENE --checkpoint-every T` writes DIR/checkpoint.h5 (atomically) at the start, every T
+// (simulated time "5 ms", or wall time "wall:30s", "wall:10m", "wall:2h", "wall:1:30:00") and when stopped by
+// SIGTERM/SIGINT or --walltime (a stopped run always writes one); `run --resume DIR` continues from
+// DIR/checkpoint.h5 with the scene stored in it and finishes with the same result as an uninterrupted run
+// (bitwise).
 //
-// Sweeps on a cluster: `sweep --slurm submit|script|status|collect` (tools/cli_slurm.hpp) writes and submits Slurm
-// job arrays whose tasks run `sweep --case K`; a sweep case resumes from DIR/case_K/checkpoint.h5 when one exists,
-// and one that cannot succeed on another attempt (bad input, numerical failure) leaves DIR/case_K/FAILED.
+// Sweeps on a cluster: `sweep --slurm submit|script|status|collect` (tools/cli_slurm.hpp) writes and submits
+// Slurm job arrays whose tasks run `sweep --case K`; a sweep case resumes from DIR/case_K/checkpoint.h5 when
+// one exists, and one that cannot succeed on another attempt (bad input, numerical failure) leaves
+// DIR/case_K/FAILED.
 //
 // Exit codes (runtime/errors.hpp maps the errors): 0 success; 1 other error (I/O); 2 bad input (scene,
 // override, option, checkpoint); 3 numerical failure (the result is still written, marked incomplete); 4 the
-// run ended incomplete (walltime, SIGTERM/SIGINT/SIGUSR1/SIGUSR2; result written, marked incomplete); 5 internal
-// error (a bug in spreadsim, whatever the input; the message says so). Bad input writes nothing: the scene is
-// parsed and the model built before DIR is created.
+// run ended incomplete (walltime, SIGTERM/SIGINT/SIGUSR1/SIGUSR2; result written, marked incomplete); 5
+// internal error (a bug in spreadsim, whatever the input; the message says so). Bad input writes nothing: the
+// scene is parsed and the model built before DIR is created.
 #include <signal.h>
 #include <unistd.h>
 
@@ -62,9 +64,9 @@ constexpr double kParticleStepsPerSecondPerThread = 3e6;
 
 const Clock::time_point g_start = Clock::now();
 
-// Set by SIGTERM/SIGINT/SIGUSR1/SIGUSR2 (batch systems warn with any of them); the progress callback sees it and
-// stops the run at the next step boundary. A second signal while the first is pending kills the process the
-// default way (an impatient Ctrl-C).
+// Set by SIGTERM/SIGINT/SIGUSR1/SIGUSR2 (batch systems warn with any of them); the progress callback sees it
+// and stops the run at the next step boundary. A second signal while the first is pending kills the process
+// the default way (an impatient Ctrl-C).
 std::atomic<int> g_signal{0};
 static_assert(std::atomic<int>::is_always_lock_free);
 
@@ -145,15 +147,16 @@ class ProgressPrinter {
       std::string bar(static_cast<std::size_t>(filled), '#');
       bar.resize(kBar, '.');
       std::fprintf(stderr, "\r%s[%s] %5.1f%% %-12s t = %s  ETA %s  %.3g p-steps/s\033[K", prefix_.c_str(),
-                   bar.c_str(), pct, stage_name(p.stage), fmt_sim_time(p.time_s).c_str(), fmt_hms(p.eta_s).c_str(),
-                   p.particle_steps_per_s);
+                   bar.c_str(), pct, stage_name(p.stage), fmt_sim_time(p.time_s).c_str(),
+                   fmt_hms(p.eta_s).c_str(), p.particle_steps_per_s);
       std::fflush(stderr);
       drawn_ = true;
     } else if (!printed_ || now - last_ >= std::chrono::seconds(10)) {
       // Plain lines for logs: one every ~10 s.
-      std::fprintf(stderr, "%sprogress: %5.1f %% | stage %s | t = %s | %llu steps | ETA %s | %.3g particle-steps/s\n",
-                   prefix_.c_str(), pct, stage_name(p.stage), fmt_sim_time(p.time_s).c_str(),
-                   static_cast<unsigned long long>(p.steps), fmt_hms(p.eta_s).c_str(), p.particle_steps_per_s);
+      std::fprintf(
+          stderr, "%sprogress: %5.1f %% | stage %s | t = %s | %llu steps | ETA %s | %.3g particle-steps/s\n",
+          prefix_.c_str(), pct, stage_name(p.stage), fmt_sim_time(p.time_s).c_str(),
+          static_cast<unsigned long long>(p.steps), fmt_hms(p.eta_s).c_str(), p.particle_steps_per_s);
       std::fflush(stderr);
       printed_ = true;
       last_ = now;
@@ -179,9 +182,9 @@ struct RunOptions {
   std::optional<Clock::time_point> deadline;
   bool quiet = false;
   std::optional<std::size_t> case_index;  // set by sweep: tagged onto status lines and messages
-  double checkpoint_sim_s = 0.0;   // > 0: a checkpoint every this much simulated time
-  double checkpoint_wall_s = 0.0;  // > 0: a checkpoint every this much wall time
-  bool resumed = false;            // the simulation came from DIR/checkpoint.h5
+  double checkpoint_sim_s = 0.0;          // > 0: a checkpoint every this much simulated time
+  double checkpoint_wall_s = 0.0;         // > 0: a checkpoint every this much wall time
+  bool resumed = false;                   // the simulation came from DIR/checkpoint.h5
 };
 
 struct RunOutcome {
@@ -231,20 +234,23 @@ void print_result_summary(const std::string& dir, const Json& s) {
   const std::string reason = summary_cell(s, "stop_reason");
   std::printf("result: %s (%s)\n", dir.c_str(),
               complete ? "complete" : ("incomplete: " + (reason.empty() ? "?" : reason)).c_str());
-  std::printf("  packing fraction: mean %.4f, std %.4f\n", num("packing_fraction_mean"), num("packing_fraction_std"));
+  std::printf("  packing fraction: mean %.4f, std %.4f\n", num("packing_fraction_mean"),
+              num("packing_fraction_std"));
   std::printf("  mean layer height: %s\n", fmt_length(num("mean_layer_height_m")).c_str());
   // Where every particle went: in the simulation (layer or left out of it) or removed, by cause.
-  std::printf("  particles: %s of %s kept (left out of the layer: %s on the tool, %s detached); ejected: %s "
-              "(bed end %s, top %s, other %s)\n",
-              summary_cell(s, "particles").c_str(), summary_cell(s, "particles_initial").c_str(),
-              summary_cell(s, "excluded_on_tool").c_str(), summary_cell(s, "excluded_detached").c_str(),
-              summary_cell(s, "ejected_particles").c_str(), summary_cell(s, "ejected_bed_end").c_str(),
-              summary_cell(s, "ejected_top").c_str(), summary_cell(s, "ejected_other").c_str());
+  std::printf(
+      "  particles: %s of %s kept (left out of the layer: %s on the tool, %s detached); ejected: %s "
+      "(bed end %s, top %s, other %s)\n",
+      summary_cell(s, "particles").c_str(), summary_cell(s, "particles_initial").c_str(),
+      summary_cell(s, "excluded_on_tool").c_str(), summary_cell(s, "excluded_detached").c_str(),
+      summary_cell(s, "ejected_particles").c_str(), summary_cell(s, "ejected_bed_end").c_str(),
+      summary_cell(s, "ejected_top").c_str(), summary_cell(s, "ejected_other").c_str());
   if (summary_flag(s, "pile_checked"))
     std::printf("  pile at the window's end: %.3g mm^3 of solid (%s)\n", num("pile_solid_volume_m3") * 1e9,
                 summary_flag(s, "pile_exhausted") ? "exhausted: the layer is starved" : "lasts");
   if (summary_flag(s, "layer_starved"))
-    std::printf("  the layer falls below half its mean from x = %s\n", fmt_length(num("layer_starved_from_x_m")).c_str());
+    std::printf("  the layer falls below half its mean from x = %s\n",
+                fmt_length(num("layer_starved_from_x_m")).c_str());
   std::printf("  deepest overlap: %.3g of the smaller radius (over the run %.3g)\n", num("overlap_max"),
               num("overlap_max_run"));
   std::printf("  wall time: %s\n", fmt_seconds(num("wall_time_s")).c_str());
@@ -259,10 +265,13 @@ std::string error_line(const std::exception& e, const std::string& where = "") {
   if (dynamic_cast<const SceneError*>(&e) != nullptr) return e.what();
   const std::string at = where.empty() ? "" : where + ": ";
   switch (error_kind(e)) {
-    case ErrorKind::Numerical: return at + "numerical failure: " + e.what();
-    case ErrorKind::Internal: return at + error_message(e);
+    case ErrorKind::Numerical:
+      return at + "numerical failure: " + e.what();
+    case ErrorKind::Internal:
+      return at + error_message(e);
     case ErrorKind::Input:
-    case ErrorKind::Other: break;
+    case ErrorKind::Other:
+      break;
   }
   return at + "error: " + e.what();
 }
@@ -308,7 +317,8 @@ RunOutcome run_simulation(std::unique_ptr<Simulation> sim, const std::string& di
 
   // Checkpoints: DIR/checkpoint.h5, replaced atomically, so a killed run always leaves a readable one.
   const std::string checkpoint_path = (fs::path(dir) / "checkpoint.h5").string();
-  const double ckpt_sim_s = opt.checkpoint_sim_s > 0 ? opt.checkpoint_sim_s : sim->spec().output.checkpoint_interval_s;
+  const double ckpt_sim_s =
+      opt.checkpoint_sim_s > 0 ? opt.checkpoint_sim_s : sim->spec().output.checkpoint_interval_s;
   const bool checkpointing = ckpt_sim_s > 0 || opt.checkpoint_wall_s > 0;
   double next_ckpt_sim_s = sim->system().time_s() + ckpt_sim_s;
   auto last_ckpt_wall = Clock::now();
@@ -331,7 +341,8 @@ RunOutcome run_simulation(std::unique_ptr<Simulation> sim, const std::string& di
       checkpoint();
     // With checkpoints the callback comes every few steps; progress output keeps its own pace.
     const auto now = Clock::now();
-    if (checkpointing && !sim->done() && std::chrono::duration<double>(now - last_progress).count() < progress_interval_s)
+    if (checkpointing && !sim->done() &&
+        std::chrono::duration<double>(now - last_progress).count() < progress_interval_s)
       return sim->done() || !stop_pending(opt, &stop_reason);
     last_progress = now;
     printer.update(p);
@@ -371,15 +382,15 @@ RunOutcome run_simulation(std::unique_ptr<Simulation> sim, const std::string& di
     code = kExitNumerical;
   } else if (!stop_reason.empty()) {
     sim->mark_stopped(stop_reason);
-    std::fprintf(stderr, "%sstopped (%s) at t = %s; writing a checkpoint and the incomplete result\n", tag.c_str(),
-                 stop_reason.c_str(), fmt_sim_time(sim->system().time_s()).c_str());
+    std::fprintf(stderr, "%sstopped (%s) at t = %s; writing a checkpoint and the incomplete result\n",
+                 tag.c_str(), stop_reason.c_str(), fmt_sim_time(sim->system().time_s()).c_str());
     try {
       sim->write_checkpoint(checkpoint_path);
       std::fprintf(stderr, "%scheckpoint: %s (continue with `spreadsim run --resume %s`)\n", tag.c_str(),
                    checkpoint_path.c_str(), dir.c_str());
     } catch (const std::exception& e) {
-      std::fprintf(stderr, "%swarning: cannot write the checkpoint %s: %s\n", tag.c_str(), checkpoint_path.c_str(),
-                   e.what());
+      std::fprintf(stderr, "%swarning: cannot write the checkpoint %s: %s\n", tag.c_str(),
+                   checkpoint_path.c_str(), e.what());
     }
   }
 
@@ -400,7 +411,9 @@ RunOutcome run_simulation(std::unique_ptr<Simulation> sim, const std::string& di
     write_file_atomic(complete_marker.string(), "complete\n");
     remove_quietly(incomplete_marker);
   } else {
-    std::string reason = !written ? "result not written" : st.stop_reason.empty() ? "incomplete" : st.stop_reason;
+    std::string reason = !written                 ? "result not written"
+                         : st.stop_reason.empty() ? "incomplete"
+                                                  : st.stop_reason;
     write_file_atomic(incomplete_marker.string(), reason + "\n");
   }
   if (code == kExitOk) code = !written ? kExitOther : out.complete ? kExitOk : kExitIncomplete;
@@ -483,14 +496,16 @@ struct CommonArgs {
   std::string walltime;
   bool quiet = false;
   std::string checkpoint_every;
-  std::string resume;            // run only: DIR
+  std::string resume;  // run only: DIR
 };
 
-// --checkpoint-every: simulated time with a unit ("5 ms") or "wall:" + wall time ("30s", "10m", "2h", "1:30:00").
+// --checkpoint-every: simulated time with a unit ("5 ms") or "wall:" + wall time ("30s", "10m", "2h",
+// "1:30:00").
 void parse_checkpoint_every(const std::string& text, RunOptions* opt) {
-  const std::string bad = "--checkpoint-every '" + text +
-                          "': expected a simulated time (\"5 ms\") or wall:TIME (wall:30s, wall:10m, wall:2h, "
-                          "wall:1:30:00)";
+  const std::string bad =
+      "--checkpoint-every '" + text +
+      "': expected a simulated time (\"5 ms\") or wall:TIME (wall:30s, wall:10m, wall:2h, "
+      "wall:1:30:00)";
   if (text.rfind("wall:", 0) == 0) {
     std::string w = text.substr(5);
     double scale = 1.0;
@@ -499,7 +514,8 @@ void parse_checkpoint_every(const std::string& text, RunOptions* opt) {
       w.pop_back();
       char* end = nullptr;
       const double v = std::strtod(w.c_str(), &end);
-      if (w.empty() || end != w.c_str() + w.size() || !std::isfinite(v) || v <= 0) throw std::invalid_argument(bad);
+      if (w.empty() || end != w.c_str() + w.size() || !std::isfinite(v) || v <= 0)
+        throw std::invalid_argument(bad);
       opt->checkpoint_wall_s = v * scale;
       return;
     }
@@ -555,8 +571,8 @@ int cmd_resume(const CommonArgs& a, RunOptions opt) {
     }
   }
   if (!opt.quiet) {
-    std::printf("resuming '%s' from %s at t = %s (step %llu, stage %s)\n", sim->spec().name.c_str(), path.c_str(),
-                fmt_sim_time(sim->system().time_s()).c_str(),
+    std::printf("resuming '%s' from %s at t = %s (step %llu, stage %s)\n", sim->spec().name.c_str(),
+                path.c_str(), fmt_sim_time(sim->system().time_s()).c_str(),
                 static_cast<unsigned long long>(sim->system().steps_done()), stage_name(sim->stage()));
     std::fflush(stdout);
   }
@@ -564,8 +580,8 @@ int cmd_resume(const CommonArgs& a, RunOptions opt) {
   return run_simulation(std::move(sim), dir_out, opt).exit_code;
 }
 
-// Threads when --threads is not given: SLURM_CPUS_PER_TASK inside a Slurm job (set by --cpus-per-task; the cores
-// the job owns), else 0 (all cores).
+// Threads when --threads is not given: SLURM_CPUS_PER_TASK inside a Slurm job (set by --cpus-per-task; the
+// cores the job owns), else 0 (all cores).
 int default_threads() {
   const char* env = std::getenv("SLURM_CPUS_PER_TASK");
   if (env == nullptr || *env == '\0') return 0;
@@ -621,14 +637,14 @@ int cmd_check(const CommonArgs& a) {
   }
   const SceneInfo& in = sim->info();
   const int threads = a.threads > 0 ? a.threads : std::max(1u, std::thread::hardware_concurrency());
-  const double est_s = static_cast<double>(in.particles) * in.estimated_steps /
-                       (kParticleStepsPerSecondPerThread * threads);
+  const double est_s =
+      static_cast<double>(in.particles) * in.estimated_steps / (kParticleStepsPerSecondPerThread * threads);
   std::printf("scene '%s' (%s): valid\n", sim->spec().name.c_str(), a.scene.c_str());
   std::printf("  particles: %zu\n", in.particles);
   std::printf("  time step: critical %.4g s, chosen %.4g s (%.3g x critical)\n", in.dt_critical_s, in.dt_s,
               in.dt_critical_s > 0 ? in.dt_s / in.dt_critical_s : std::nan(""));
-  std::printf("  k_max: %.4g N/m, m_min: %.4g kg, max adhesion stiffness: %.4g N/m\n", in.k_max_n_m, in.m_min_kg,
-              in.adhesion_stiffness_max_n_m);
+  std::printf("  k_max: %.4g N/m, m_min: %.4g kg, max adhesion stiffness: %.4g N/m\n", in.k_max_n_m,
+              in.m_min_kg, in.adhesion_stiffness_max_n_m);
   std::printf("  cohesion number: %.4g\n", in.cohesion_number);
   std::printf("  adhesion cut-off gap: %s\n", fmt_length(in.adhesion_cutoff_gap_m).c_str());
   std::printf("  contact terms: %s\n", in.terms.empty() ? "none" : join(in.terms, ", ").c_str());
@@ -636,15 +652,17 @@ int cmd_check(const CommonArgs& a) {
   std::printf("  powder: %.4g mm^3 of solid; the fill reaches z = %s\n", in.solid_volume_m3 * 1e9,
               fmt_length(in.fill_top_z_m).c_str());
   if (in.keep_hi.x < 1e299)
-    std::printf("  kept: x in [%s, %s], z in [%s, %s] (domain_top_z%s); beyond the bed's end below the substrate: "
-                "removed as ejected_bed_end\n",
-                fmt_length(in.keep_lo.x).c_str(), fmt_length(in.keep_hi.x).c_str(), fmt_length(in.keep_lo.z).c_str(),
-                fmt_length(in.keep_hi.z).c_str(), sim->spec().geometry.domain_top_auto ? " auto" : "");
+    std::printf(
+        "  kept: x in [%s, %s], z in [%s, %s] (domain_top_z%s); beyond the bed's end below the substrate: "
+        "removed as ejected_bed_end\n",
+        fmt_length(in.keep_lo.x).c_str(), fmt_length(in.keep_hi.x).c_str(), fmt_length(in.keep_lo.z).c_str(),
+        fmt_length(in.keep_hi.z).c_str(), sim->spec().geometry.domain_top_auto ? " auto" : "");
   std::printf("  estimated simulated time: %s\n", fmt_sim_time(in.estimated_simulated_time_s).c_str());
   std::printf("  estimated steps: %.4g\n", in.estimated_steps);
-  std::printf("  estimated run time: %s on %d thread%s (an estimate: particles x steps / (%.0e particle-steps/s "
-              "per thread x threads), not a measurement)\n",
-              fmt_seconds(est_s).c_str(), threads, threads == 1 ? "" : "s", kParticleStepsPerSecondPerThread);
+  std::printf(
+      "  estimated run time: %s on %d thread%s (an estimate: particles x steps / (%.0e particle-steps/s "
+      "per thread x threads), not a measurement)\n",
+      fmt_seconds(est_s).c_str(), threads, threads == 1 ? "" : "s", kParticleStepsPerSecondPerThread);
   return kExitOk;
 }
 
@@ -695,8 +713,13 @@ void write_cases_json(const fs::path& dir, const std::string& scene, const std::
 
 // One row per complete case (its COMPLETE marker and summary.json), columns as documented in cmd_sweep.
 void write_sweep_csv(const fs::path& dir, const std::vector<Grid>& grids) {
-  static const char* const kColumns[] = {"packing_fraction_mean", "packing_fraction_std", "mean_layer_height_m",
-                                         "wall_time_s", "particle_steps_per_s", "steps", "complete"};
+  static const char* const kColumns[] = {"packing_fraction_mean",
+                                         "packing_fraction_std",
+                                         "mean_layer_height_m",
+                                         "wall_time_s",
+                                         "particle_steps_per_s",
+                                         "steps",
+                                         "complete"};
   std::string csv = "case";
   for (const Grid& g : grids) csv += "," + csv_cell(g.key);
   for (const char* c : kColumns) csv += std::string(",") + c;
@@ -724,15 +747,15 @@ void write_sweep_csv(const fs::path& dir, const std::vector<Grid>& grids) {
   std::printf("sweep table: %s (%zu of %zu cases)\n", (dir / "sweep.csv").c_str(), rows, n);
 }
 
-// Writes CDIR/FAILED: this case cannot succeed by running it again (bad input, numerical failure), so a scheduler
-// does not resubmit it. Under Slurm the reason names the task's log.
+// Writes CDIR/FAILED: this case cannot succeed by running it again (bad input, numerical failure), so a
+// scheduler does not resubmit it. Under Slurm the reason names the task's log.
 void write_failed_marker(const fs::path& cdir, const std::string& kind, const std::string& error) {
   std::string why = kind + ": " + error.substr(0, error.find('\n'));
   const char* job = std::getenv("SLURM_ARRAY_JOB_ID");
   const char* task = std::getenv("SLURM_ARRAY_TASK_ID");
   if (job != nullptr && task != nullptr)
-    why += " (log: " + (cdir.parent_path() / "slurm" / "logs" / (std::string(job) + "_" + task + ".out")).string() +
-           ")";
+    why += " (log: " +
+           (cdir.parent_path() / "slurm" / "logs" / (std::string(job) + "_" + task + ".out")).string() + ")";
   try {
     fs::create_directories(cdir);
     write_file_atomic((cdir / "FAILED").string(), why + "\n");
@@ -757,19 +780,22 @@ RunOutcome run_sweep_case(SceneSpec spec, const fs::path& cdir, RunOptions opt) 
       sim = Simulation::from_checkpoint(ckpt.string(), opt.threads);
       if (scene_text_hash(sim->spec().source_text) != scene_text_hash(spec.source_text))
         out = {kExitBadInput, false, false,
-               "checkpoint " + ckpt.string() + " belongs to another scene (scene hash differs: the scene file or the "
-               "overrides changed); remove it to start the case afresh"};
+               "checkpoint " + ckpt.string() +
+                   " belongs to another scene (scene hash differs: the scene file or the "
+                   "overrides changed); remove it to start the case afresh"};
     } catch (const NumericalFailure& e) {
       out = {kExitNumerical, false, false, e.what()};
     } catch (const InputError& e) {  // CheckpointError, SceneError: unusable input
-      out = {kExitBadInput, false, false, std::string("cannot resume from ") + ckpt.string() + ": " + e.what()};
+      out = {kExitBadInput, false, false,
+             std::string("cannot resume from ") + ckpt.string() + ": " + e.what()};
     }
     if (!out.error.empty()) {
-      std::fprintf(stderr, "%s%s: %s\n", tag.c_str(), out.exit_code == kExitNumerical ? "numerical failure" : "error",
-                   out.error.c_str());
+      std::fprintf(stderr, "%s%s: %s\n", tag.c_str(),
+                   out.exit_code == kExitNumerical ? "numerical failure" : "error", out.error.c_str());
     } else {
       if (!opt.quiet) {
-        // How the last attempt ended, from its marker ("running": it had no chance to say: killed, node lost).
+        // How the last attempt ended, from its marker ("running": it had no chance to say: killed, node
+        // lost).
         std::string last;
         if (std::ifstream in(cdir / "INCOMPLETE"); in) std::getline(in, last);
         if (last == "running") last = "killed, no clean stop";
@@ -788,8 +814,10 @@ RunOutcome run_sweep_case(SceneSpec spec, const fs::path& cdir, RunOptions opt) 
   return out;
 }
 
-// `sweep --slurm MODE`: the cases are parsed and good. collect is the sweep table; the others are cli_slurm's.
-int cmd_sweep_slurm(const SweepArgs& a, const std::vector<Grid>& grids, const SceneSpec& base, const fs::path& dir) {
+// `sweep --slurm MODE`: the cases are parsed and good. collect is the sweep table; the others are
+// cli_slurm's.
+int cmd_sweep_slurm(const SweepArgs& a, const std::vector<Grid>& grids, const SceneSpec& base,
+                    const fs::path& dir) {
   const CommonArgs& c = a.common;
   const std::string& mode = a.slurm.mode;
   if (mode == "collect" || mode == "status") {
@@ -802,8 +830,8 @@ int cmd_sweep_slurm(const SweepArgs& a, const std::vector<Grid>& grids, const Sc
       return kExitOk;
     }
   }
-  // Case K must mean the same case in every round: DIR may not hold another sweep (cases.json lists the cases;
-  // the scene's path may be spelled differently, so "scene" is left out of the comparison).
+  // Case K must mean the same case in every round: DIR may not hold another sweep (cases.json lists the
+  // cases; the scene's path may be spelled differently, so "scene" is left out of the comparison).
   if (fs::exists(dir / "cases.json")) {
     Json old, now = cases_json(c.scene, c.sets, grids);
     try {
@@ -856,7 +884,8 @@ int cmd_sweep(const SweepArgs& a) {
   if (!a.slurm.mode.empty()) {
     std::string error = slurm::validate(a.slurm);
     const bool writes_jobs = a.slurm.mode == "submit" || a.slurm.mode == "script";
-    if (error.empty() && a.case_given) error = "--case runs one case here; it cannot be combined with --slurm";
+    if (error.empty() && a.case_given)
+      error = "--case runs one case here; it cannot be combined with --slurm";
     if (error.empty() && writes_jobs && c.threads > 0)
       error = "--threads with --slurm: a task's threads are its --cpus (SLURM_CPUS_PER_TASK)";
     if (error.empty() && writes_jobs && !c.walltime.empty())
@@ -867,15 +896,16 @@ int cmd_sweep(const SweepArgs& a) {
     }
   }
   if (a.case_given && (a.case_index < 0 || static_cast<std::size_t>(a.case_index) >= n)) {
-    std::fprintf(stderr, "error: --case %lld is out of range: the sweep has %zu cases (0 to %zu)\n", a.case_index,
-                 n, n - 1);
+    std::fprintf(stderr, "error: --case %lld is out of range: the sweep has %zu cases (0 to %zu)\n",
+                 a.case_index, n, n - 1);
     return kExitBadInput;
   }
   if (a.list) {
     std::printf("%zu cases", n);
     if (!c.sets.empty()) std::printf(" (each with --set %s first)", join(c.sets, " --set ").c_str());
     std::printf("\n");
-    for (std::size_t k = 0; k < n; ++k) std::printf("case %zu: %s\n", k, join(case_overrides(grids, k), " ").c_str());
+    for (std::size_t k = 0; k < n; ++k)
+      std::printf("case %zu: %s\n", k, join(case_overrides(grids, k), " ").c_str());
     return kExitOk;
   }
 
@@ -922,7 +952,8 @@ int cmd_sweep(const SweepArgs& a) {
   }
 
   bool all_complete = true;
-  for (std::size_t k = 0; k < n && all_complete; ++k) all_complete = fs::exists(dir / case_dir_name(k) / "COMPLETE");
+  for (std::size_t k = 0; k < n && all_complete; ++k)
+    all_complete = fs::exists(dir / case_dir_name(k) / "COMPLETE");
   if (!a.case_given || all_complete) write_sweep_csv(dir, grids);
   return code;
 }
@@ -933,9 +964,10 @@ int main(int argc, char** argv) {
   // First thing: a SIGTERM that comes while the scene is parsed or the model built is a clean stop too (it is
   // looked at before the first step), not a kill without a checkpoint.
   install_stop_handlers();
-  CLI::App app{"spreadsim: DEM simulation of powder spreading for metal additive manufacturing.\n"
-               "Exit codes: 0 success, 1 other error, 2 bad input, 3 numerical failure, 4 run incomplete "
-               "(walltime or signal), 5 internal error (a bug)."};
+  CLI::App app{
+      "spreadsim: DEM simulation of powder spreading for metal additive manufacturing.\n"
+      "Exit codes: 0 success, 1 other error, 2 bad input, 3 numerical failure, 4 run incomplete "
+      "(walltime or signal), 5 internal error (a bug)."};
   app.set_version_flag("--version", std::string("spreadsim ") + SPREADSIM_VERSION);
   app.require_subcommand(1);
 
@@ -952,18 +984,21 @@ int main(int argc, char** argv) {
   auto add_run_opts = [](CLI::App* sub, CommonArgs& a, const char* out_help) {
     sub->add_option("--out", a.out, out_help)->type_name("DIR");
     sub->add_option("--status", a.status_file, "append JSON progress lines to FILE")->type_name("FILE");
-    sub->add_option("--walltime", a.walltime, "stop cleanly after this wall time (H:MM:SS), result incomplete")
+    sub->add_option("--walltime", a.walltime,
+                    "stop cleanly after this wall time (H:MM:SS), result incomplete")
         ->type_name("H:MM:SS");
     sub->add_flag("--quiet,-q", a.quiet, "no progress output");
   };
 
-  CLI::App* run = app.add_subcommand("run", "run a scene; writes DIR/result.h5, DIR/summary.json and "
-                                            "DIR/COMPLETE (or DIR/INCOMPLETE with the reason)");
+  CLI::App* run = app.add_subcommand("run",
+                                     "run a scene; writes DIR/result.h5, DIR/summary.json and "
+                                     "DIR/COMPLETE (or DIR/INCOMPLETE with the reason)");
   add_scene(run, run_args, false);
   add_run_opts(run, run_args, "output directory (default: out/<scene name>; with --resume: the resumed DIR)");
-  run->add_option("--checkpoint-every", run_args.checkpoint_every,
-                  "write DIR/checkpoint.h5 every T of simulated time (\"5 ms\") or wall time (wall:30s, wall:10m, "
-                  "wall:2h, wall:H:MM:SS); also at the start and when stopped")
+  run->add_option(
+         "--checkpoint-every", run_args.checkpoint_every,
+         "write DIR/checkpoint.h5 every T of simulated time (\"5 ms\") or wall time (wall:30s, wall:10m, "
+         "wall:2h, wall:H:MM:SS); also at the start and when stopped")
       ->type_name("T");
   run->add_option("--resume", run_args.resume,
                   "continue the run from DIR/checkpoint.h5 (its scene; SCENE, if given, must match)")
@@ -974,35 +1009,44 @@ int main(int argc, char** argv) {
 
   CLI::App* sweep = app.add_subcommand("sweep", "run the Cartesian product of --grid values (resumable)");
   add_scene(sweep, sweep_args.common);
-  add_run_opts(sweep, sweep_args.common, "sweep directory, cases in DIR/case_<k> (default: out/<scene name>)");
+  add_run_opts(sweep, sweep_args.common,
+               "sweep directory, cases in DIR/case_<k> (default: out/<scene name>)");
   sweep->add_option("--grid", sweep_args.grid_texts, "KEY=V1,V2,... (repeatable; the first varies slowest)")
       ->allow_extra_args(false)
       ->required()
       ->type_name("KEY=V1,V2,...");
-  CLI::Option* case_opt = sweep->add_option("--case", sweep_args.case_index, "run only case K (0-based)")
-                              ->type_name("K");
+  CLI::Option* case_opt =
+      sweep->add_option("--case", sweep_args.case_index, "run only case K (0-based)")->type_name("K");
   sweep->add_flag("--list", sweep_args.list, "print the cases without running");
-  sweep->add_option("--checkpoint-every", sweep_args.common.checkpoint_every,
-                    "write DIR/case_K/checkpoint.h5 every T (as for run; with --slurm default wall:10m); a case "
-                    "resumes from its checkpoint")
+  sweep
+      ->add_option(
+          "--checkpoint-every", sweep_args.common.checkpoint_every,
+          "write DIR/case_K/checkpoint.h5 every T (as for run; with --slurm default wall:10m); a case "
+          "resumes from its checkpoint")
       ->type_name("T");
   slurm::Options& so = sweep_args.slurm;
-  sweep->add_option("--slurm", so.mode,
-                    "run the sweep as Slurm job arrays: submit, script (write DIR/slurm/array.sbatch only), status, "
-                    "collect (sweep.csv)")
+  sweep
+      ->add_option(
+          "--slurm", so.mode,
+          "run the sweep as Slurm job arrays: submit, script (write DIR/slurm/array.sbatch only), status, "
+          "collect (sweep.csv)")
       ->type_name("MODE");
-  sweep->add_option("--time", so.time, "--slurm: each task's time limit (default 2:00:00)")->type_name("[D-]H:MM:SS");
+  sweep->add_option("--time", so.time, "--slurm: each task's time limit (default 2:00:00)")
+      ->type_name("[D-]H:MM:SS");
   sweep->add_option("--cpus", so.cpus, "--slurm: cores and threads per case (default 4)")->type_name("N");
-  sweep->add_option("--partition", so.partition, "--slurm: the partition (default: the cluster's)")->type_name("P");
+  sweep->add_option("--partition", so.partition, "--slurm: the partition (default: the cluster's)")
+      ->type_name("P");
   sweep->add_option("--max-running", so.max_running, "--slurm: at most K tasks of an array at once")
       ->type_name("K");
-  sweep->add_option("--sbatch-arg", so.sbatch_args,
-                    "--slurm: one more sbatch option, written as an #SBATCH line (repeatable; "
-                    "--sbatch-arg=--account=NAME)")
+  sweep
+      ->add_option("--sbatch-arg", so.sbatch_args,
+                   "--slurm: one more sbatch option, written as an #SBATCH line (repeatable; "
+                   "--sbatch-arg=--account=NAME)")
       ->allow_extra_args(false)
       ->type_name("ARG");
-  sweep->add_option("--max-rounds", so.max_rounds,
-                    "--slurm submit: submissions in all, follow-up resubmissions included (default 3)")
+  sweep
+      ->add_option("--max-rounds", so.max_rounds,
+                   "--slurm submit: submissions in all, follow-up resubmissions included (default 3)")
       ->type_name("N");
   sweep->add_option("--slurm-round", so.round, "set by the follow-up job")->group("");
 

@@ -1,17 +1,19 @@
 // The 4-node bilinear quadrilateral in plane strain, total Lagrangian, Saint Venant-Kirchhoff (svk.hpp).
 //
-// Nodes are counter-clockwise in the (x, z) drawing (x right, z up); natural coordinates (xi, eta) in [-1, 1]^2 with
-// node 0 at (-1,-1), 1 at (1,-1), 2 at (1,1), 3 at (-1,1); N_a = (1 + xi_a xi)(1 + eta_a eta) / 4.
-// Internal force f_a = depth * integral over the reference element of P grad_X N_a, P = F S; it is the gradient of
-// the strain energy U = depth * integral W (tested by finite differences).
+// Nodes are counter-clockwise in the (x, z) drawing (x right, z up); natural coordinates (xi, eta) in [-1,
+// 1]^2 with node 0 at (-1,-1), 1 at (1,-1), 2 at (1,1), 3 at (-1,1); N_a = (1 + xi_a xi)(1 + eta_a eta) / 4.
+// Internal force f_a = depth * integral over the reference element of P grad_X N_a, P = F S; it is the
+// gradient of the strain energy U = depth * integral W (tested by finite differences).
 //
 // Integration rules:
 //  - Full: 2x2 Gauss for all of S.
-//  - Selective (default of the skin): 2x2 Gauss for the shear part 2 mu E, one centroid point for the volumetric part
-//    lambda tr(E) I. At nu = 0.45 (lambda = 9 mu) fully integrated bilinear quads stiffen in bending-like modes
-//    (volumetric locking: 2x2 points impose near-incompressibility at 4 places per element); the one-point
-//    volumetric term removes that while the fully integrated shear part keeps the element free of hourglass modes.
-//    Both parts are proper energies, so the scheme stays conservative, objective and passes the patch test.
+//  - Selective (default of the skin): 2x2 Gauss for the shear part 2 mu E, one centroid point for the
+//  volumetric part
+//    lambda tr(E) I. At nu = 0.45 (lambda = 9 mu) fully integrated bilinear quads stiffen in bending-like
+//    modes (volumetric locking: 2x2 points impose near-incompressibility at 4 places per element); the
+//    one-point volumetric term removes that while the fully integrated shear part keeps the element free of
+//    hourglass modes. Both parts are proper energies, so the scheme stays conservative, objective and passes
+//    the patch test.
 // Everything an element needs of its reference geometry is precomputed once (QuadRef). Pure, allocation-free.
 #pragma once
 #include <algorithm>
@@ -38,11 +40,11 @@ inline constexpr double shape(int a, double xi, double eta) {
 
 // Reference-configuration data of one element: shape-function gradients dN_a/dX and weights.
 struct QuadRef {
-  XZ grad[4][4];     // grad[g][a] = dN_a/dX at Gauss point g (1/m)
-  double wdet[4];    // Gauss weight (1) * det J0 at point g (m^2)
-  XZ grad_c[4];      // dN_a/dX at the centroid (1/m)
-  double area_m2;    // reference area (det J0 is linear in xi, eta, so 4 det J0(0) is exact)
-  bool valid;        // false if det J0 <= 0 anywhere checked (inverted or clockwise element)
+  XZ grad[4][4];   // grad[g][a] = dN_a/dX at Gauss point g (1/m)
+  double wdet[4];  // Gauss weight (1) * det J0 at point g (m^2)
+  XZ grad_c[4];    // dN_a/dX at the centroid (1/m)
+  double area_m2;  // reference area (det J0 is linear in xi, eta, so 4 det J0(0) is exact)
+  bool valid;      // false if det J0 <= 0 anywhere checked (inverted or clockwise element)
 };
 
 // dN/dX at (xi, eta) and det J0 (J0 = dX/d(xi, eta)).
@@ -100,8 +102,8 @@ inline M2 quad_deformation_gradient(const QuadRef& r, const Quad& x, int gp) {
 }
 
 struct QuadResponse {
-  XZ force[4];       // internal force on each node (N): the force the element's stress exerts is -force
-  double energy_j;   // strain energy of the element (J)
+  XZ force[4];      // internal force on each node (N): the force the element's stress exerts is -force
+  double energy_j;  // strain energy of the element (J)
 };
 
 // Internal nodal forces f_a = dU/dx_a and the strain energy, for an element of out-of-plane depth depth_m.
@@ -134,18 +136,21 @@ inline QuadResponse quad_internal_force(const QuadRef& r, const Quad& x, const S
 inline std::array<double, 4> quad_lumped_mass(const QuadRef& r, double density_kg_m3, double depth_m) {
   std::array<double, 4> m{};
   for (int gp = 0; gp < 4; ++gp)
-    for (int a = 0; a < 4; ++a) m[a] += density_kg_m3 * depth_m * r.wdet[gp] * shape(a, kGaussXi[gp], kGaussEta[gp]);
+    for (int a = 0; a < 4; ++a)
+      m[a] += density_kg_m3 * depth_m * r.wdet[gp] * shape(a, kGaussXi[gp], kGaussEta[gp]);
   return m;
 }
 
-// Critical step of an explicit central-difference update with lumped mass: dt = safety * h / c, c the dilatational
-// wave speed and h = 1 / sqrt(1/a^2 + 1/b^2), where a, b are the element's two heights (area / the longer of each
-// pair of opposite edges). For a rectangle hx x hz this is the classical bound 2/omega_max with
-// omega_max = 2 c sqrt(1/hx^2 + 1/hz^2) of the lumped bilinear element; it tends to the 1D bound h/c for a slender
-// element. safety < 1 covers distortion, damping and the softening of the current configuration.
+// Critical step of an explicit central-difference update with lumped mass: dt = safety * h / c, c the
+// dilatational wave speed and h = 1 / sqrt(1/a^2 + 1/b^2), where a, b are the element's two heights (area /
+// the longer of each pair of opposite edges). For a rectangle hx x hz this is the classical bound 2/omega_max
+// with omega_max = 2 c sqrt(1/hx^2 + 1/hz^2) of the lumped bilinear element; it tends to the 1D bound h/c for
+// a slender element. safety < 1 covers distortion, damping and the softening of the current configuration.
 inline double quad_critical_dt(const Quad& X, double wave_speed_m_s, double safety) {
-  const double area = 0.5 * std::abs((X[2].x - X[0].x) * (X[3].z - X[1].z) - (X[3].x - X[1].x) * (X[2].z - X[0].z));
-  const double l01 = norm(X[1] - X[0]), l12 = norm(X[2] - X[1]), l23 = norm(X[3] - X[2]), l30 = norm(X[0] - X[3]);
+  const double area =
+      0.5 * std::abs((X[2].x - X[0].x) * (X[3].z - X[1].z) - (X[3].x - X[1].x) * (X[2].z - X[0].z));
+  const double l01 = norm(X[1] - X[0]), l12 = norm(X[2] - X[1]), l23 = norm(X[3] - X[2]),
+               l30 = norm(X[0] - X[3]);
   const double a = area / std::max(l01, l23), b = area / std::max(l12, l30);
   const double h = 1.0 / std::sqrt(1.0 / (a * a) + 1.0 / (b * b));
   return safety * h / wave_speed_m_s;

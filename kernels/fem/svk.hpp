@@ -1,5 +1,6 @@
 // Saint Venant-Kirchhoff hyperelasticity in plane strain (x-z plane, extruded along y), total Lagrangian.
-//   E = (F^T F - I) / 2,   S = lambda tr(E) I + 2 mu E,   W = lambda/2 tr(E)^2 + mu E:E   (per reference volume)
+//   E = (F^T F - I) / 2,   S = lambda tr(E) I + 2 mu E,   W = lambda/2 tr(E)^2 + mu E:E   (per reference
+//   volume)
 // Plane strain: F_yy = 1, so E_yy = 0 and the in-plane 2x2 tensors carry everything the forces need
 // (S_yy = lambda tr(E) only enters the out-of-plane reaction). Pure, allocation-free.
 //
@@ -25,7 +26,9 @@ inline constexpr M2 operator*(const M2& a, const M2& b) {
   return {a.xx * b.xx + a.xz * b.zx, a.xx * b.xz + a.xz * b.zz, a.zx * b.xx + a.zz * b.zx,
           a.zx * b.xz + a.zz * b.zz};
 }
-inline constexpr XZ operator*(const M2& a, XZ v) { return {a.xx * v.x + a.xz * v.z, a.zx * v.x + a.zz * v.z}; }
+inline constexpr XZ operator*(const M2& a, XZ v) {
+  return {a.xx * v.x + a.xz * v.z, a.zx * v.x + a.zz * v.z};
+}
 inline constexpr M2 transpose(const M2& a) { return {a.xx, a.zx, a.xz, a.zz}; }
 inline constexpr double trace(const M2& a) { return a.xx + a.zz; }
 inline constexpr double ddot(const M2& a, const M2& b) {
@@ -41,8 +44,8 @@ struct SvkMaterial {
 };
 
 inline constexpr SvkMaterial svk_from_young(double youngs_pa, double poisson, double density_kg_m3) {
-  return {youngs_pa * poisson / ((1.0 + poisson) * (1.0 - 2.0 * poisson)), youngs_pa / (2.0 * (1.0 + poisson)),
-          density_kg_m3};
+  return {youngs_pa * poisson / ((1.0 + poisson) * (1.0 - 2.0 * poisson)),
+          youngs_pa / (2.0 * (1.0 + poisson)), density_kg_m3};
 }
 
 // Dilatational (P-) wave speed sqrt((lambda + 2 mu) / rho): the fastest wave, so it sets the explicit step.

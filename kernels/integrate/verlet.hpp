@@ -5,8 +5,8 @@
 
 namespace spreadsim {
 
-inline void half_kick(Vec3& v, Vec3& w, Vec3 force, Vec3 torque, Vec3 gravity, double inv_mass, double inv_inertia,
-                      double half_dt) {
+inline void half_kick(Vec3& v, Vec3& w, Vec3 force, Vec3 torque, Vec3 gravity, double inv_mass,
+                      double inv_inertia, double half_dt) {
   v += half_dt * (inv_mass * force + gravity);
   w += (half_dt * inv_inertia) * torque;
 }

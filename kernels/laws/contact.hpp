@@ -26,18 +26,19 @@ struct ContactHistory {
 
 // Geometry and kinematics of a contact seen from particle i.
 struct ContactKinematics {
-  Vec3 n;           // unit normal from i's centre towards the other body
-  double gap;       // < 0: overlap
-  Vec3 lever_i;     // contact point relative to i's centre
-  Vec3 v_rel;       // velocity of i minus velocity of the other body, at the contact point
-  Vec3 w_rel;       // w_i - w_j (against a wall: w_i)
-  double r_roll;    // rolling radius
+  Vec3 n;             // unit normal from i's centre towards the other body
+  double gap;         // < 0: overlap
+  Vec3 lever_i;       // contact point relative to i's centre
+  Vec3 v_rel;         // velocity of i minus velocity of the other body, at the contact point
+  Vec3 w_rel;         // w_i - w_j (against a wall: w_i)
+  double r_roll;      // rolling radius
   double sqrt_m_eff;  // square root of the effective mass (the damping is d_n = damping_sqrt_kn sqrt(m_eff))
   double r_adhesion;  // effective radius for the pull-off force
 };
 
-// Forces on particle i. `contact`: normal + tangential force; `tangential`: its tangential part (for moments);
-// `rolling_moment`: the rolling resistance moment on i; `adhesion`: attractive force on i (along n).
+// Forces on particle i. `contact`: normal + tangential force; `tangential`: its tangential part (for
+// moments); `rolling_moment`: the rolling resistance moment on i; `adhesion`: attractive force on i (along
+// n).
 struct ContactForces {
   Vec3 contact{};
   Vec3 tangential{};
@@ -91,8 +92,8 @@ inline PairConstants pair_constants(double r_i, double r_j, double inv_m_i, doub
 }
 
 // Particle-particle kinematics. d = x_j - x_i (minimum image), dist = |d| > 0.
-inline ContactKinematics pair_kinematics(Vec3 d, double dist, double r_i, double r_j, Vec3 v_i, Vec3 v_j, Vec3 w_i,
-                                         Vec3 w_j, PairConstants k) {
+inline ContactKinematics pair_kinematics(Vec3 d, double dist, double r_i, double r_j, Vec3 v_i, Vec3 v_j,
+                                         Vec3 w_i, Vec3 w_j, PairConstants k) {
   ContactKinematics c;
   const double inv_dist = 1.0 / dist;
   c.n = inv_dist * d;
@@ -108,8 +109,8 @@ inline ContactKinematics pair_kinematics(Vec3 d, double dist, double r_i, double
   c.r_adhesion = k.r_eff;
   return c;
 }
-inline ContactKinematics pair_kinematics(Vec3 d, double dist, double r_i, double r_j, Vec3 v_i, Vec3 v_j, Vec3 w_i,
-                                         Vec3 w_j, double inv_m_i, double inv_m_j) {
+inline ContactKinematics pair_kinematics(Vec3 d, double dist, double r_i, double r_j, Vec3 v_i, Vec3 v_j,
+                                         Vec3 w_i, Vec3 w_j, double inv_m_i, double inv_m_j) {
   return pair_kinematics(d, dist, r_i, r_j, v_i, v_j, w_i, w_j, pair_constants(r_i, r_j, inv_m_i, inv_m_j));
 }
 

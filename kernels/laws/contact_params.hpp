@@ -8,17 +8,18 @@
 namespace spreadsim {
 
 struct ContactParams {
-  double k_n = 0.0;             // normal stiffness [N/m]
-  double k_t = 0.0;             // tangential stiffness kappa k_n [N/m]
-  double k_r = 0.0;             // rolling stiffness kappa k_n [N/m]
-  double damping_sqrt_kn = 0.0; // d_n = damping_sqrt_kn sqrt(m_eff): 2|ln e| sqrt(k_n/(ln^2 e + pi^2)) [sqrt(N/m)]
-  double mu = 0.0;              // Coulomb friction (<= 0: no tangential force)
-  double mu_r = 0.0;            // rolling friction (<= 0: no rolling resistance)
+  double k_n = 0.0;  // normal stiffness [N/m]
+  double k_t = 0.0;  // tangential stiffness kappa k_n [N/m]
+  double k_r = 0.0;  // rolling stiffness kappa k_n [N/m]
+  double damping_sqrt_kn =
+      0.0;            // d_n = damping_sqrt_kn sqrt(m_eff): 2|ln e| sqrt(k_n/(ln^2 e + pi^2)) [sqrt(N/m)]
+  double mu = 0.0;    // Coulomb friction (<= 0: no tangential force)
+  double mu_r = 0.0;  // rolling friction (<= 0: no rolling resistance)
   double pulloff_per_radius = 0.0;  // 4 pi gamma [N/m]: F_po = pulloff_per_radius R
-  double hamaker_over_6 = 0.0;  // A/6 [J]
-  double g0 = 0.0;              // gap where A R/(6 g^2) = F_po [m]
-  double g_cut = 0.0;           // adhesion cut-off gap [m] (0: no adhesion)
-  bool tension_cutoff = true;   // the spring-dashpot never pulls
+  double hamaker_over_6 = 0.0;      // A/6 [J]
+  double g0 = 0.0;                  // gap where A R/(6 g^2) = F_po [m]
+  double g_cut = 0.0;               // adhesion cut-off gap [m] (0: no adhesion)
+  bool tension_cutoff = true;       // the spring-dashpot never pulls
   bool adhesive() const { return pulloff_per_radius > 0.0 && g_cut > 0.0; }
 };
 
@@ -37,8 +38,9 @@ inline double adhesion_g0(double hamaker_j, double gamma_j_m2) {
   return std::sqrt(hamaker_j / (24.0 * std::numbers::pi * gamma_j_m2));
 }
 
-inline ContactParams make_contact_params(double k_n, double poisson, double restitution, double mu, double mu_r,
-                                         double gamma_j_m2, double hamaker_j, double g_cut, bool tension_cutoff) {
+inline ContactParams make_contact_params(double k_n, double poisson, double restitution, double mu,
+                                         double mu_r, double gamma_j_m2, double hamaker_j, double g_cut,
+                                         bool tension_cutoff) {
   ContactParams p;
   const double kappa = stiffness_ratio_kappa(poisson);
   p.k_n = k_n;

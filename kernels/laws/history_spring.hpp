@@ -14,8 +14,8 @@ struct SpringHistory {
   bool stuck = true;
 };
 
-// Returns the force; `h` is updated. v_rel_t: the relative (tangential or rolling) velocity in the tangent plane,
-// k, d: stiffness and damping, limit: the Coulomb bound mu |F_n| (> 0).
+// Returns the force; `h` is updated. v_rel_t: the relative (tangential or rolling) velocity in the tangent
+// plane, k, d: stiffness and damping, limit: the Coulomb bound mu |F_n| (> 0).
 inline Vec3 history_spring_force(SpringHistory& h, Vec3 n, Vec3 v_rel_t, double dt, double k, double d,
                                  double limit) {
   // 1. Rotate the spring into the current tangent plane, keeping its length.

@@ -6,10 +6,10 @@
 // sphere plus three flat faces, so the divergence theorem gives
 //   vol = (S - a A_x - b A_y - c A_z) / 3,
 // with A_x the area of the flat face x = a (a disc quadrant, closed form) and S the spherical area, from
-// Gauss-Bonnet: S = sum of corner angles - pi - sum over arcs of (geodesic curvature x length) = a dphi_a + ...
-// Negative corner coordinates reduce to fewer planes by reflection (F3(a<0,b,c) = F2(b,c) - F3(-a,b,c)).
-// Every angle is written as atan2 of two non-negative terms, so there is no acos near +-1 (no loss of digits for
-// slivers); the absolute error is a few ulp of the sphere volume.
+// Gauss-Bonnet: S = sum of corner angles - pi - sum over arcs of (geodesic curvature x length) = a dphi_a +
+// ... Negative corner coordinates reduce to fewer planes by reflection (F3(a<0,b,c) = F2(b,c) - F3(-a,b,c)).
+// Every angle is written as atan2 of two non-negative terms, so there is no acos near +-1 (no loss of digits
+// for slivers); the absolute error is a few ulp of the sphere volume.
 #pragma once
 #include <algorithm>
 #include <cmath>
@@ -29,7 +29,8 @@ inline double ball_above_1(double c) {
   return kPi * (1.0 - c) * (1.0 - c) * (2.0 + c) / 3.0;
 }
 
-// Area of the disc of radius rho (centre at origin) with p > u and q > v, for u, v >= 0; w2 = rho^2 - u^2 - v^2.
+// Area of the disc of radius rho (centre at origin) with p > u and q > v, for u, v >= 0; w2 = rho^2 - u^2 -
+// v^2.
 inline double disc_quadrant(double rho2, double u, double v) {
   const double w2 = rho2 - u * u - v * v;
   if (w2 <= 0.0) return 0.0;
@@ -71,7 +72,8 @@ inline double ball_above_3(double a, double b, double c) {
   if (a * a + b * b + c * c >= 1.0) return 0.0;
   const double wab = std::sqrt(1.0 - a * a - b * b), wac = std::sqrt(1.0 - a * a - c * c),
                wbc = std::sqrt(1.0 - b * b - c * c);
-  // Corner angles between the circles x = a and y = b etc.: cos = ab / (rho_a rho_b), sin = w_ab / (rho_a rho_b).
+  // Corner angles between the circles x = a and y = b etc.: cos = ab / (rho_a rho_b), sin = w_ab / (rho_a
+  // rho_b).
   const double corners = std::atan2(wab, a * b) + std::atan2(wac, a * c) + std::atan2(wbc, b * c);
   // Arc on the circle x = a (radius rho_a) between its corners: acos(b/rho_a) - asin(c/rho_a).
   const double arc_a = std::atan2(wab, b) - std::atan2(c, wac);

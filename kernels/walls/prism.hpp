@@ -1,13 +1,16 @@
 // Particle-wall contact geometry for prisms extruded along the periodic y axis (physics.md section 5).
 // Everything here works in a body's own frame, in the x-z plane (a prism is the same in every y-slice):
-// the runtime maps the particle centre into the body frame (to_body), calls one of the *_contacts functions and
-// maps the result back (to_world). Pure, allocation-free, noexcept.
+// the runtime maps the particle centre into the body frame (to_body), calls one of the *_contacts functions
+// and maps the result back (to_world). Pure, allocation-free, noexcept.
 //
 // Contact convention (the same for every primitive):
 //   point_m : the closest surface point x_c (body frame)
-//   normal  : unit n from the particle centre towards x_c. The normal force on the particle is F_n n with F_n < 0
-//             (repulsive), so the particle is pushed along -n, out of the wall. Lever arm r_iw = (r + g) n = x_c - x_i.
-//   gap_m   : g = (signed distance of the centre from the surface) - r, negative when overlapping. A centre inside
+//   normal  : unit n from the particle centre towards x_c. The normal force on the particle is F_n n with F_n
+//   < 0
+//             (repulsive), so the particle is pushed along -n, out of the wall. Lever arm r_iw = (r + g) n =
+//             x_c - x_i.
+//   gap_m   : g = (signed distance of the centre from the surface) - r, negative when overlapping. A centre
+//   inside
 //             a closed body has a negative signed distance, so g < -r there and n = -(outward normal of the
 //             nearest face): deep penetration pushes out along that face's normal, never NaN.
 // Polygons: vertices counter-clockwise (xz.hpp); segment s joins vertex s and vertex s+1 (mod n when closed).
@@ -32,10 +35,10 @@ enum class Feature : std::uint8_t {
 };
 
 struct Contact {
-  XZ point_m;           // closest surface point, body frame
-  XZ normal;            // unit, from the particle centre towards point_m
-  double gap_m = 0.0;   // signed distance minus radius (< 0: overlap)
-  int element = -1;     // Face, Inside: segment index; Vertex: vertex index
+  XZ point_m;          // closest surface point, body frame
+  XZ normal;           // unit, from the particle centre towards point_m
+  double gap_m = 0.0;  // signed distance minus radius (< 0: overlap)
+  int element = -1;    // Face, Inside: segment index; Vertex: vertex index
   Feature feature = Feature::Face;
 };
 
@@ -70,8 +73,9 @@ inline XZ unit_outward(XZ a, XZ b) noexcept {
 
 }  // namespace detail
 
-// Closest point of the segment [a, b] to p. t is the segment parameter, clamped to [0, 1]; a clamped end returns the
-// vertex exactly (bit-identical for both segments that share it, which the duplicate test relies on).
+// Closest point of the segment [a, b] to p. t is the segment parameter, clamped to [0, 1]; a clamped end
+// returns the vertex exactly (bit-identical for both segments that share it, which the duplicate test relies
+// on).
 struct SegmentPoint {
   XZ point;
   double t = 0.0;
@@ -86,7 +90,8 @@ inline SegmentPoint closest_on_segment(XZ a, XZ b, XZ p) noexcept {
   return {a + t * e, t};
 }
 
-// Even-odd point-in-polygon test (half-open rule, so a point is never counted on both sides of a shared edge).
+// Even-odd point-in-polygon test (half-open rule, so a point is never counted on both sides of a shared
+// edge).
 inline bool inside_polygon(std::span<const XZ> v, XZ p) noexcept {
   bool inside = false;
   const std::size_t n = v.size();
@@ -119,15 +124,15 @@ inline Contact polygon_inside_contact(std::span<const XZ> v, XZ c, double r) noe
   return {best_p, -m, -std::sqrt(best_d2) - r, best, Feature::Inside};
 }
 
-// The outside part of polygon_contacts, over the segments first, first + 1, ..., first + count - 1 only (mod the
-// segment count for a closed polygon, clipped for an open chain). For a caller that knows the centre is outside a
-// closed polygon and which segments can be within reach (regular_polygon_contacts); the answer equals
-// polygon_contacts' when the window holds every segment within reach.
-// polygon_contacts_window_if: the same, but segments s with skip(s) true are not visited (a caller's proof that
-// they hold no point within reach: the answer is then unchanged).
+// The outside part of polygon_contacts, over the segments first, first + 1, ..., first + count - 1 only (mod
+// the segment count for a closed polygon, clipped for an open chain). For a caller that knows the centre is
+// outside a closed polygon and which segments can be within reach (regular_polygon_contacts); the answer
+// equals polygon_contacts' when the window holds every segment within reach. polygon_contacts_window_if: the
+// same, but segments s with skip(s) true are not visited (a caller's proof that they hold no point within
+// reach: the answer is then unchanged).
 template <class Skip>
-inline Contacts polygon_contacts_window_if(std::span<const XZ> v, bool closed, XZ c, double r, double max_gap_m,
-                                           int first, int count, Skip&& skip) noexcept;
+inline Contacts polygon_contacts_window_if(std::span<const XZ> v, bool closed, XZ c, double r,
+                                           double max_gap_m, int first, int count, Skip&& skip) noexcept;
 
 inline Contacts polygon_contacts_window(std::span<const XZ> v, bool closed, XZ c, double r, double max_gap_m,
                                         int first, int count) noexcept {
@@ -135,8 +140,8 @@ inline Contacts polygon_contacts_window(std::span<const XZ> v, bool closed, XZ c
 }
 
 template <class Skip>
-inline Contacts polygon_contacts_window_if(std::span<const XZ> v, bool closed, XZ c, double r, double max_gap_m,
-                                           int first, int count, Skip&& skip) noexcept {
+inline Contacts polygon_contacts_window_if(std::span<const XZ> v, bool closed, XZ c, double r,
+                                           double max_gap_m, int first, int count, Skip&& skip) noexcept {
   Contacts out;
   const int n = static_cast<int>(v.size());
   if (n < 2 || (closed && n < 3)) return out;
@@ -151,7 +156,8 @@ inline Contacts polygon_contacts_window_if(std::span<const XZ> v, bool closed, X
     if (first + count > n_seg) count = n_seg - first;
   }
 
-  // Candidates: at most one per segment within reach. A particle touches few segments; overflow only sets the flag.
+  // Candidates: at most one per segment within reach. A particle touches few segments; overflow only sets the
+  // flag.
   const double eps = 1e-9 * r;  // rounding tolerance of the side tests, far below any physical length
   constexpr int kMaxCandidates = 16;
   std::array<Contact, kMaxCandidates> cand{};
@@ -165,9 +171,9 @@ inline Contacts polygon_contacts_window_if(std::span<const XZ> v, bool closed, X
     const XZ m = detail::unit_outward(a, b);
     Contact k;
     if (sp.t > 0.0 && sp.t < 1.0) {
-      // Face: the exact perpendicular distance; n is the face normal, towards the face from the centre's side.
-      // A closed body's centre is outside here: a face seen from behind (beyond rounding) is skipped, one a hair
-      // behind (a centre on the face, rounded either way) counts as in front.
+      // Face: the exact perpendicular distance; n is the face normal, towards the face from the centre's
+      // side. A closed body's centre is outside here: a face seen from behind (beyond rounding) is skipped,
+      // one a hair behind (a centre on the face, rounded either way) counts as in front.
       double side = dot(c - a, m);
       if (closed) {
         if (side < -eps) continue;
@@ -211,7 +217,8 @@ inline Contacts polygon_contacts_window_if(std::span<const XZ> v, bool closed, X
         const Contact& f = cand[j];
         if (f.feature == Feature::Face) {
           if (k.element == f.element || k.element == vid(f.element + 1)) drop = true;
-          const double a2 = r * r - (r + f.gap_m) * (r + f.gap_m);  // contact circle radius^2 (> 0 iff overlap)
+          // contact circle radius^2 (> 0 iff overlap)
+          const double a2 = r * r - (r + f.gap_m) * (r + f.gap_m);
           if (f.gap_m < 0.0 && norm2(k.point_m - f.point_m) < a2) drop = true;
         } else if (j < i && f.element == k.element) {
           drop = true;  // the shared vertex, already reported by the previous segment
@@ -225,15 +232,19 @@ inline Contacts polygon_contacts_window_if(std::span<const XZ> v, bool closed, X
   return out;
 }
 
-// Contacts of a sphere (centre c in the body frame, radius r) with a polygon prism. Reports every distinct touching
-// point with gap < max_gap_m (0: contacts only; g_cut: also the adhesion range). The rule of physics.md section 5:
+// Contacts of a sphere (centre c in the body frame, radius r) with a polygon prism. Reports every distinct
+// touching point with gap < max_gap_m (0: contacts only; g_cut: also the adhesion range). The rule of
+// physics.md section 5:
 //  - each segment gives its closest point, a Face (interior) or a Vertex (clamped end);
-//  - a Vertex is dropped if it lies within the contact circle (radius sqrt(r^2 - (r + g)^2)) of a Face contact, or
-//    if it is an end of a segment that reports a Face: the same surface, already counted. (For g < 0 both tests
-//    agree; the second also keeps an adhesion-range sphere next to a vertex from counting the surface twice, so the
-//    summed force stays continuous when the closest point moves from a face through the vertex to the next face.)
+//  - a Vertex is dropped if it lies within the contact circle (radius sqrt(r^2 - (r + g)^2)) of a Face
+//  contact, or
+//    if it is an end of a segment that reports a Face: the same surface, already counted. (For g < 0 both
+//    tests agree; the second also keeps an adhesion-range sphere next to a vertex from counting the surface
+//    twice, so the summed force stays continuous when the closest point moves from a face through the vertex
+//    to the next face.)
 //  - a vertex reported by both of its segments is kept once;
-//  - closed polygon, centre outside: faces seen from behind (centre behind the face's line) and vertices behind both
+//  - closed polygon, centre outside: faces seen from behind (centre behind the face's line) and vertices
+//  behind both
 //    of their faces are not distinct touching points and are skipped;
 //  - closed polygon, centre inside: one Inside contact with the nearest segment (lowest index on ties).
 inline Contacts polygon_contacts(std::span<const XZ> v, bool closed, XZ c, double r,
@@ -242,8 +253,8 @@ inline Contacts polygon_contacts(std::span<const XZ> v, bool closed, XZ c, doubl
   if (n < 2 || (closed && n < 3)) return {};
   if (closed && inside_polygon(v, c)) {
     const Contact k = polygon_inside_contact(v, c, r);
-    // A centre on the boundary (within rounding; the crossing test may call it either way) takes the outside path,
-    // so it is pushed out along the face normal or a vertex's bisector whichever way it rounded.
+    // A centre on the boundary (within rounding; the crossing test may call it either way) takes the outside
+    // path, so it is pushed out along the face normal or a vertex's bisector whichever way it rounded.
     if (k.gap_m + r < -1e-9 * r) {
       Contacts out;
       out.items[0] = k;
@@ -254,10 +265,11 @@ inline Contacts polygon_contacts(std::span<const XZ> v, bool closed, XZ c, doubl
   return polygon_contacts_window(v, closed, c, r, max_gap_m, 0, closed ? n : n - 1);
 }
 
-// A regular N-gon as built by fill_regular_polygon (builders.hpp: vertex k at polar angle -pi/2 + 2 pi k/N on the
-// circle of radius circumradius_m about the body origin). The same answer as polygon_contacts, but it visits only the
-// few segments whose sector can hold a point within reach, instead of all N (125 for the roller). Falls back to
-// polygon_contacts for a centre behind its nearest face (inside: deep penetration) or a sphere as large as the polygon.
+// A regular N-gon as built by fill_regular_polygon (builders.hpp: vertex k at polar angle -pi/2 + 2 pi k/N on
+// the circle of radius circumradius_m about the body origin). The same answer as polygon_contacts, but it
+// visits only the few segments whose sector can hold a point within reach, instead of all N (125 for the
+// roller). Falls back to polygon_contacts for a centre behind its nearest face (inside: deep penetration) or
+// a sphere as large as the polygon.
 inline Contacts regular_polygon_contacts(std::span<const XZ> v, double circumradius_m, XZ c, double r,
                                          double max_gap_m = 0.0) noexcept {
   const int n = static_cast<int>(v.size());
@@ -283,8 +295,8 @@ inline Contacts segment_contacts(XZ a, XZ b, XZ c, double r, double max_gap_m = 
   return polygon_contacts(std::span<const XZ>(v), false, c, r, max_gap_m);
 }
 
-// An exact cylinder of radius R about the body origin (the exact roller). Inside it pushes out radially; a centre
-// exactly on the axis is pushed down (-z), a fixed choice.
+// An exact cylinder of radius R about the body origin (the exact roller). Inside it pushes out radially; a
+// centre exactly on the axis is pushed down (-z), a fixed choice.
 inline Contacts cylinder_contacts(double cylinder_radius_m, XZ c, double r, double max_gap_m = 0.0) noexcept {
   Contacts out;
   const double d = norm(c);
@@ -298,7 +310,8 @@ inline Contacts cylinder_contacts(double cylinder_radius_m, XZ c, double r, doub
 
 // A one-sided half-plane: the solid lies behind the line through p0 with outward normal m (the substrate:
 // p0 = (0, z_substrate), m = (0, 1)). A centre below the surface is pushed back out along m.
-inline Contacts halfplane_contacts(XZ p0, XZ outward_normal, XZ c, double r, double max_gap_m = 0.0) noexcept {
+inline Contacts halfplane_contacts(XZ p0, XZ outward_normal, XZ c, double r,
+                                   double max_gap_m = 0.0) noexcept {
   Contacts out;
   const double l = norm(outward_normal);
   const XZ m = l > 0.0 ? (1.0 / l) * outward_normal : XZ{0.0, 1.0};
@@ -310,28 +323,35 @@ inline Contacts halfplane_contacts(XZ p0, XZ outward_normal, XZ c, double r, dou
   return out;
 }
 
-// One wall shape, as the runtime stores it; shape_contacts dispatches on the kind (one wall loop for all shapes).
+// One wall shape, as the runtime stores it; shape_contacts dispatches on the kind (one wall loop for all
+// shapes).
 enum class ShapeKind : std::uint8_t { Polygon, RegularPolygon, Cylinder, HalfPlane };
 
 struct ShapeView {
   ShapeKind kind = ShapeKind::Polygon;
   std::span<const XZ> vertices;  // Polygon: counter-clockwise, body frame
   bool closed = true;            // Polygon: solid body (true) or open two-sided chain (false)
-  double radius_m = 0.0;         // Cylinder radius; RegularPolygon circumradius (vertices: fill_regular_polygon)
-  XZ plane_point;                // HalfPlane
-  XZ plane_normal{0.0, 1.0};     // HalfPlane: outward
-  double bound_radius_m = 0.0;   // Polygon: radius of a circle about bound_centre holding all vertices (0: none)
+  double radius_m = 0.0;      // Cylinder radius; RegularPolygon circumradius (vertices: fill_regular_polygon)
+  XZ plane_point;             // HalfPlane
+  XZ plane_normal{0.0, 1.0};  // HalfPlane: outward
+  // Polygon: radius of a circle about bound_centre holding all vertices (0: none)
+  double bound_radius_m = 0.0;
   XZ bound_centre;
 };
 
 inline Contacts shape_contacts(const ShapeView& s, XZ c, double r, double max_gap_m = 0.0) noexcept {
   switch (s.kind) {
-    case ShapeKind::RegularPolygon: return regular_polygon_contacts(s.vertices, s.radius_m, c, r, max_gap_m);
-    case ShapeKind::Cylinder: return cylinder_contacts(s.radius_m, c, r, max_gap_m);
-    case ShapeKind::HalfPlane: return halfplane_contacts(s.plane_point, s.plane_normal, c, r, max_gap_m);
-    case ShapeKind::Polygon: break;
+    case ShapeKind::RegularPolygon:
+      return regular_polygon_contacts(s.vertices, s.radius_m, c, r, max_gap_m);
+    case ShapeKind::Cylinder:
+      return cylinder_contacts(s.radius_m, c, r, max_gap_m);
+    case ShapeKind::HalfPlane:
+      return halfplane_contacts(s.plane_point, s.plane_normal, c, r, max_gap_m);
+    case ShapeKind::Polygon:
+      break;
   }
-  // Cheap reject: the whole polygon lies within the bounding circle, so a sphere out of its reach touches nothing.
+  // Cheap reject: the whole polygon lies within the bounding circle, so a sphere out of its reach touches
+  // nothing.
   if (s.bound_radius_m > 0.0 && norm(c - s.bound_centre) - s.bound_radius_m - r >= max_gap_m) return {};
   return polygon_contacts(s.vertices, s.closed, c, r, max_gap_m);
 }
@@ -339,8 +359,8 @@ inline Contacts shape_contacts(const ShapeView& s, XZ c, double r, double max_ga
 // Whether a closed polygon is an axis-aligned rectangle in the vertex order of box_polygon / blade_polygon
 // (builders.hpp): v0 = lo, v1 = (hi.x, lo.z), v2 = hi, v3 = (lo.x, hi.z), lo < hi.
 inline bool is_axis_aligned_box(std::span<const XZ> v, bool closed) noexcept {
-  return closed && v.size() == 4 && v[0].x < v[1].x && v[0].z < v[3].z && v[1].z == v[0].z && v[2].x == v[1].x &&
-         v[2].z == v[3].z && v[3].x == v[0].x;
+  return closed && v.size() == 4 && v[0].x < v[1].x && v[0].z < v[3].z && v[1].z == v[0].z &&
+         v[2].x == v[1].x && v[2].z == v[3].z && v[3].x == v[0].x;
 }
 
 // The fast path for an axis-aligned box (is_axis_aligned_box(s.vertices, s.closed)): bitwise the answer of
@@ -355,13 +375,16 @@ inline Contacts box_contacts(const ShapeView& s, XZ c, double r, double max_gap_
   const XZ lo = v[0], hi = v[2];
   if (!(c.x < lo.x || c.x > hi.x || c.z < lo.z || c.z > hi.z) || !(r + max_gap_m > 0.0))
     return polygon_contacts(v, true, c, r, max_gap_m);
-  const double reach = (r + max_gap_m) * (1.0 + 1e-6);  // a margin far above rounding: skip only the clearly far
+  // a margin far above rounding: skip only the clearly far
+  const double reach = (r + max_gap_m) * (1.0 + 1e-6);
   const double reach2 = reach * reach;
-  const double dx_out = std::max({lo.x - c.x, 0.0, c.x - hi.x}), dz_out = std::max({lo.z - c.z, 0.0, c.z - hi.z});
+  const double dx_out = std::max({lo.x - c.x, 0.0, c.x - hi.x}),
+               dz_out = std::max({lo.z - c.z, 0.0, c.z - hi.z});
   const double d_lo_z = c.z - lo.z, d_hi_x = c.x - hi.x, d_hi_z = c.z - hi.z, d_lo_x = c.x - lo.x;
   const double far[4] = {dx_out * dx_out + d_lo_z * d_lo_z, d_hi_x * d_hi_x + dz_out * dz_out,
                          dx_out * dx_out + d_hi_z * d_hi_z, d_lo_x * d_lo_x + dz_out * dz_out};
-  return polygon_contacts_window_if(v, true, c, r, max_gap_m, 0, 4, [&](int seg) { return far[seg] >= reach2; });
+  return polygon_contacts_window_if(v, true, c, r, max_gap_m, 0, 4,
+                                    [&](int seg) { return far[seg] >= reach2; });
 }
 
 // Frames: a body point p maps to the world as x = C + rotate_y(p, alpha); C is the body origin in the world.
@@ -374,7 +397,8 @@ inline Contact to_world(const Contact& k, XZ centre_world, double alpha_rad) noe
   w.normal = rotate_y(k.normal, alpha_rad);
   return w;
 }
-// The same with the rotations precomputed: to_body_with(x, C, rot_y(-alpha)), to_world_with(k, C, rot_y(alpha)).
+// The same with the rotations precomputed: to_body_with(x, C, rot_y(-alpha)), to_world_with(k, C,
+// rot_y(alpha)).
 inline XZ to_body_with(XZ x_world, XZ centre_world, RotY minus_alpha) noexcept {
   return rotate(x_world - centre_world, minus_alpha);
 }

@@ -7,17 +7,18 @@
  *    valid, from spreadsim_sim_last_error(sim). A successful call clears this thread's message.
  *  - No C++ exception and no signal crosses this boundary; nothing here exits or aborts the process.
  *  - A NULL handle or a NULL required pointer gives SPREADSIM_ERR_NULL. A handle that was never issued or was
- *    destroyed gives SPREADSIM_ERR_INVALID_HANDLE: handles are opaque tokens (not addresses; the library never
- *    dereferences them) and a destroyed handle is never issued again.
+ *    destroyed gives SPREADSIM_ERR_INVALID_HANDLE: handles are opaque tokens (not addresses; the library
+ * never dereferences them) and a destroyed handle is never issued again.
  *  - Units are SI (m, s, N, N m). Particle rows are in ascending particle id order.
  *  - Copy functions take the caller's buffer and its capacity in elements of the buffer's type; `needed`
  *    (optional, may be NULL) receives the number of elements required, also when the call fails with
  *    SPREADSIM_ERR_BUFFER_TOO_SMALL (then nothing is copied); (NULL, 0) is thus a size query. Strings are
  *    NUL-terminated; their capacity counts the NUL, and `needed` includes it.
- * Thread safety: one handle must be used by one thread at a time (calls on the same handle from two threads at
- * once are not allowed); different handles may be used from different threads in parallel. The library keeps
- * one process-wide, mutex-protected table of live handles (so a stale handle is detected) and nothing else.
- * Determinism: a scene gives bitwise identical results for any thread count and in parallel with other handles.
+ * Thread safety: one handle must be used by one thread at a time (calls on the same handle from two threads
+ * at once are not allowed); different handles may be used from different threads in parallel. The library
+ * keeps one process-wide, mutex-protected table of live handles (so a stale handle is detected) and nothing
+ * else. Determinism: a scene gives bitwise identical results for any thread count and in parallel with other
+ * handles.
  */
 #ifndef SPREADSIM_H
 #define SPREADSIM_H
@@ -26,22 +27,23 @@
 #include <stdint.h>
 
 #if defined(_WIN32)
-#  if defined(SPREADSIM_C_BUILDING)
-#    define SPREADSIM_API __declspec(dllexport)
-#  else
-#    define SPREADSIM_API __declspec(dllimport)
-#  endif
-#elif defined(__GNUC__) || defined(__clang__)
-#  define SPREADSIM_API __attribute__((visibility("default")))
+#if defined(SPREADSIM_C_BUILDING)
+#define SPREADSIM_API __declspec(dllexport)
 #else
-#  define SPREADSIM_API
+#define SPREADSIM_API __declspec(dllimport)
+#endif
+#elif defined(__GNUC__) || defined(__clang__)
+#define SPREADSIM_API __attribute__((visibility("default")))
+#else
+#define SPREADSIM_API
 #endif
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
-/* Version of this header; spreadsim_version_number() gives the library's (compare them to detect a mismatch). */
+/* Version of this header; spreadsim_version_number() gives the library's (compare them to detect a mismatch).
+ */
 #define SPREADSIM_VERSION_MAJOR 0
 #define SPREADSIM_VERSION_MINOR 1
 #define SPREADSIM_VERSION_PATCH 0
@@ -51,16 +53,16 @@ extern "C" {
 
 typedef enum spreadsim_status {
   SPREADSIM_OK = 0,
-  SPREADSIM_ERR_NULL = 1,              /* a NULL handle or a NULL required pointer */
-  SPREADSIM_ERR_INVALID_HANDLE = 2,    /* a handle never issued, or already destroyed */
-  SPREADSIM_ERR_BAD_INPUT = 3,         /* scene or override error (message: FILE:LINE:COL: error: KEY: ...), bad
-                                          argument value */
-  SPREADSIM_ERR_NUMERICAL = 4,         /* a numerical guard fired during a step (NaN, excessive overlap) */
-  SPREADSIM_ERR_BUFFER_TOO_SMALL = 5,  /* the caller's buffer is shorter than `needed` */
-  SPREADSIM_ERR_STATE = 6,             /* not allowed now (override after the first step, advance after a
-                                          numerical failure) */
-  SPREADSIM_ERR_INTERNAL = 7           /* anything else: out of memory, an I/O failure, or a library bug (the
-                                          message then begins "internal error (a bug in spreadsim") */
+  SPREADSIM_ERR_NULL = 1,           /* a NULL handle or a NULL required pointer */
+  SPREADSIM_ERR_INVALID_HANDLE = 2, /* a handle never issued, or already destroyed */
+  SPREADSIM_ERR_BAD_INPUT = 3,      /* scene or override error (message: FILE:LINE:COL: error: KEY: ...), bad
+                                       argument value */
+  SPREADSIM_ERR_NUMERICAL = 4,      /* a numerical guard fired during a step (NaN, excessive overlap) */
+  SPREADSIM_ERR_BUFFER_TOO_SMALL = 5, /* the caller's buffer is shorter than `needed` */
+  SPREADSIM_ERR_STATE = 6,            /* not allowed now (override after the first step, advance after a
+                                         numerical failure) */
+  SPREADSIM_ERR_INTERNAL = 7          /* anything else: out of memory, an I/O failure, or a library bug (the
+                                         message then begins "internal error (a bug in spreadsim") */
 } spreadsim_status;
 
 /* Stages of the run, as reported in spreadsim_progress.stage and by spreadsim_get_stage. */
@@ -77,7 +79,8 @@ typedef enum spreadsim_stage {
 /* The opaque simulation handle. */
 typedef struct spreadsim_sim spreadsim_sim;
 
-/* ---- Version and errors ------------------------------------------------------------------------------------ */
+/* ---- Version and errors
+ * ------------------------------------------------------------------------------------ */
 
 /* The library's version string ("0.1.0"); static storage, never freed. Thread-safe. */
 SPREADSIM_API const char* spreadsim_version(void);
@@ -85,37 +88,41 @@ SPREADSIM_API const char* spreadsim_version(void);
 SPREADSIM_API int spreadsim_version_number(void);
 /* Short constant name of a status ("SPREADSIM_ERR_NULL"); static storage. */
 SPREADSIM_API const char* spreadsim_status_name(spreadsim_status status);
-/* This thread's message of its last failed call, or "" when its last call succeeded. Owned by the library, valid
- * until this thread's next spreadsim call. Never NULL. */
+/* This thread's message of its last failed call, or "" when its last call succeeded. Owned by the library,
+ * valid until this thread's next spreadsim call. Never NULL. */
 SPREADSIM_API const char* spreadsim_last_error(void);
-/* The message of the last failed call on `sim` ("" if none failed since its last successful call). Owned by the
- * handle, valid until the next call on it. For a NULL or invalid handle: a constant text saying so. Never NULL. */
+/* The message of the last failed call on `sim` ("" if none failed since its last successful call). Owned by
+ * the handle, valid until the next call on it. For a NULL or invalid handle: a constant text saying so. Never
+ * NULL. */
 SPREADSIM_API const char* spreadsim_sim_last_error(const spreadsim_sim* sim);
 
-/* ---- Life cycle --------------------------------------------------------------------------------------------- */
+/* ---- Life cycle
+ * --------------------------------------------------------------------------------------------- */
 
 /* Parses the scene (TOML, layout in scenes/README.md) with `override_count` overrides "KEY.PATH=VALUE" (the
  * CLI's --set syntax; `overrides` may be NULL when the count is 0) and builds the model with `threads` worker
  * threads (0: all cores). On success *out receives a new handle, owned by the caller (free it with
- * spreadsim_destroy); on failure *out is set to NULL. The scene text is kept, so that later overrides re-parse it.
- * Scene errors give SPREADSIM_ERR_BAD_INPUT; the overlap guard firing on the initial state (particles placed
- * into each other) gives SPREADSIM_ERR_NUMERICAL. */
+ * spreadsim_destroy); on failure *out is set to NULL. The scene text is kept, so that later overrides
+ * re-parse it. Scene errors give SPREADSIM_ERR_BAD_INPUT; the overlap guard firing on the initial state
+ * (particles placed into each other) gives SPREADSIM_ERR_NUMERICAL. */
 SPREADSIM_API spreadsim_status spreadsim_create_from_file(const char* path, const char* const* overrides,
                                                           size_t override_count, int threads,
                                                           spreadsim_sim** out);
 /* As spreadsim_create_from_file, from scene text; `source_name` names it in messages (NULL: "<string>"). */
 SPREADSIM_API spreadsim_status spreadsim_create_from_string(const char* scene_text, const char* source_name,
-                                                            const char* const* overrides, size_t override_count,
-                                                            int threads, spreadsim_sim** out);
+                                                            const char* const* overrides,
+                                                            size_t override_count, int threads,
+                                                            spreadsim_sim** out);
 /* Destroys the handle and everything it owns. The handle is invalid afterwards (a second destroy gives
  * SPREADSIM_ERR_INVALID_HANDLE). Must not run while another thread uses the same handle. */
 SPREADSIM_API spreadsim_status spreadsim_destroy(spreadsim_sim* sim);
 
-/* ---- Configuration (before the first step) ------------------------------------------------------------------ */
+/* ---- Configuration (before the first step)
+ * ------------------------------------------------------------------ */
 
 /* Appends the override "KEY.PATH=VALUE" and re-parses the scene with all accumulated overrides, then rebuilds
- * the model. Only before the first step (else SPREADSIM_ERR_STATE). A bad override gives SPREADSIM_ERR_BAD_INPUT
- * and is not kept: the handle stays as it was. */
+ * the model. Only before the first step (else SPREADSIM_ERR_STATE). A bad override gives
+ * SPREADSIM_ERR_BAD_INPUT and is not kept: the handle stays as it was. */
 SPREADSIM_API spreadsim_status spreadsim_set_override(spreadsim_sim* sim, const char* key_equals_value);
 /* (set_override and set_threads rebuild the model, so they can also fail as spreadsim_create_* does.) */
 /* Sets the worker thread count (0: all cores; < 0 is SPREADSIM_ERR_BAD_INPUT) and rebuilds the model. Only
@@ -125,19 +132,19 @@ SPREADSIM_API spreadsim_status spreadsim_set_threads(spreadsim_sim* sim, int thr
 /* Progress reported to the callback during spreadsim_run. */
 typedef struct spreadsim_progress {
   spreadsim_stage stage;
-  const char* stage_name;       /* "fill", "settle", ... (static storage) */
-  double time_s;                /* simulated time */
+  const char* stage_name; /* "fill", "settle", ... (static storage) */
+  double time_s;          /* simulated time */
   uint64_t steps;
-  double stage_fraction;        /* 0..1 within the stage (spread: tool travel) */
-  double overall_fraction;      /* 0..1 estimate over the whole run */
+  double stage_fraction;   /* 0..1 within the stage (spread: tool travel) */
+  double overall_fraction; /* 0..1 estimate over the whole run */
   double particle_steps_per_s;
-  double eta_s;                 /* estimated wall time left */
+  double eta_s; /* estimated wall time left */
   uint64_t particles;
   double kinetic_energy_j;
 } spreadsim_progress;
 
-/* Return non-zero to stop the run cleanly at the next step boundary. `progress` is valid during the call only.
- * Called on the thread that called spreadsim_run; it must not call functions on the same handle. */
+/* Return non-zero to stop the run cleanly at the next step boundary. `progress` is valid during the call
+ * only. Called on the thread that called spreadsim_run; it must not call functions on the same handle. */
 typedef int (*spreadsim_progress_fn)(void* user, const spreadsim_progress* progress);
 
 /* Sets (or, with fn NULL, clears) the handle's progress callback, called about every `interval_s` seconds of
@@ -145,7 +152,8 @@ typedef int (*spreadsim_progress_fn)(void* user, const spreadsim_progress* progr
 SPREADSIM_API spreadsim_status spreadsim_set_progress_callback(spreadsim_sim* sim, spreadsim_progress_fn fn,
                                                                void* user, double interval_s);
 
-/* ---- Running ------------------------------------------------------------------------------------------------ */
+/* ---- Running
+ * ------------------------------------------------------------------------------------------------ */
 
 /* Runs all remaining stages to the end, or until the callback asks to stop (then SPREADSIM_OK and
  * spreadsim_is_done gives 0). A numerical failure gives SPREADSIM_ERR_NUMERICAL; the state stays readable and
@@ -156,7 +164,8 @@ SPREADSIM_API spreadsim_status spreadsim_advance_steps(spreadsim_sim* sim, uint6
 /* Advances by `seconds` (>= 0, finite) of simulated time; stops early when done. */
 SPREADSIM_API spreadsim_status spreadsim_advance_time(spreadsim_sim* sim, double seconds);
 
-/* ---- State -------------------------------------------------------------------------------------------------- */
+/* ---- State
+ * -------------------------------------------------------------------------------------------------- */
 
 /* *done = 1 when all stages are finished, else 0. */
 SPREADSIM_API spreadsim_status spreadsim_is_done(const spreadsim_sim* sim, int* done);
@@ -167,16 +176,16 @@ SPREADSIM_API spreadsim_status spreadsim_get_stage(const spreadsim_sim* sim, spr
 SPREADSIM_API spreadsim_status spreadsim_get_time(const spreadsim_sim* sim, double* time_s, uint64_t* steps,
                                                   double* dt_s);
 /* The run's stop reason ("complete", "stopped", "numerical failure: ...", "" while running) as a string. */
-SPREADSIM_API spreadsim_status spreadsim_get_stop_reason(const spreadsim_sim* sim, char* buffer, size_t capacity,
-                                                         size_t* needed);
+SPREADSIM_API spreadsim_status spreadsim_get_stop_reason(const spreadsim_sim* sim, char* buffer,
+                                                         size_t capacity, size_t* needed);
 /* Number of particles now (particles leaving the domain are removed). */
 SPREADSIM_API spreadsim_status spreadsim_particle_count(const spreadsim_sim* sim, size_t* count);
 /* Copies N x 3 doubles (x0 y0 z0 x1 ...) [m]; capacity in doubles, needed = 3 N. */
 SPREADSIM_API spreadsim_status spreadsim_get_positions(const spreadsim_sim* sim, double* xyz, size_t capacity,
                                                        size_t* needed);
 /* Copies N x 3 doubles [m/s]; capacity in doubles, needed = 3 N. */
-SPREADSIM_API spreadsim_status spreadsim_get_velocities(const spreadsim_sim* sim, double* vxyz, size_t capacity,
-                                                        size_t* needed);
+SPREADSIM_API spreadsim_status spreadsim_get_velocities(const spreadsim_sim* sim, double* vxyz,
+                                                        size_t capacity, size_t* needed);
 /* Copies N radii [m]; needed = N. */
 SPREADSIM_API spreadsim_status spreadsim_get_radii(const spreadsim_sim* sim, double* radius, size_t capacity,
                                                    size_t* needed);
@@ -184,24 +193,26 @@ SPREADSIM_API spreadsim_status spreadsim_get_radii(const spreadsim_sim* sim, dou
 SPREADSIM_API spreadsim_status spreadsim_get_ids(const spreadsim_sim* sim, uint64_t* ids, size_t capacity,
                                                  size_t* needed);
 
-/* ---- Packing fraction (physics.md section 8; window and bins from the scene's [packing]) --------------------- */
+/* ---- Packing fraction (physics.md section 8; window and bins from the scene's [packing])
+ * --------------------- */
 
 typedef struct spreadsim_packing_summary {
-  double packing_fraction_mean;  /* mean of Phi_b over the bins */
-  double packing_fraction_std;   /* population standard deviation */
-  double mean_layer_height_m;    /* H */
+  double packing_fraction_mean; /* mean of Phi_b over the bins */
+  double packing_fraction_std;  /* population standard deviation */
+  double mean_layer_height_m;   /* H */
   double layer_height_std_m;
   double empty_bin_fraction;
-  int nx, ny;                    /* bins along x and y */
+  int nx, ny; /* bins along x and y */
   int particles_in_window;
 } spreadsim_packing_summary;
 
 /* Evaluates the packing-fraction field of the current state (cached until the state changes). */
-SPREADSIM_API spreadsim_status spreadsim_packing_summary_get(spreadsim_sim* sim, spreadsim_packing_summary* out);
+SPREADSIM_API spreadsim_status spreadsim_packing_summary_get(spreadsim_sim* sim,
+                                                             spreadsim_packing_summary* out);
 
 typedef enum spreadsim_field {
-  SPREADSIM_FIELD_PACKING_FRACTION = 0,  /* Phi_b */
-  SPREADSIM_FIELD_LAYER_HEIGHT = 1       /* h_b [m] */
+  SPREADSIM_FIELD_PACKING_FRACTION = 0, /* Phi_b */
+  SPREADSIM_FIELD_LAYER_HEIGHT = 1      /* h_b [m] */
 } spreadsim_field;
 
 /* Copies a per-bin field, nx * ny doubles, bin (ix, iy) at iy * nx + ix; needed = nx * ny. `field` is a
@@ -210,7 +221,8 @@ typedef enum spreadsim_field {
 SPREADSIM_API spreadsim_status spreadsim_packing_field(spreadsim_sim* sim, int field, double* values,
                                                        size_t capacity, size_t* needed);
 
-/* ---- Tools (rollers, blades) -------------------------------------------------------------------------------- */
+/* ---- Tools (rollers, blades)
+ * -------------------------------------------------------------------------------- */
 
 /* Number of tools in the scene (indices 0 .. count-1 in scene order). */
 SPREADSIM_API spreadsim_status spreadsim_tool_count(const spreadsim_sim* sim, size_t* count);
@@ -218,14 +230,17 @@ SPREADSIM_API spreadsim_status spreadsim_tool_count(const spreadsim_sim* sim, si
 SPREADSIM_API spreadsim_status spreadsim_tool_name(const spreadsim_sim* sim, size_t index, char* buffer,
                                                    size_t capacity, size_t* needed);
 /* The last recorded sample of the tool's load: force of the particles on the tool [N] and torque about its
- * centre [N m] (either may be NULL), and the sample's simulated time (NULL allowed; NaN and zero loads when no
- * sample was recorded yet). Samples are taken every output.tool_force_interval. */
-SPREADSIM_API spreadsim_status spreadsim_tool_last_load(const spreadsim_sim* sim, size_t index, double force_n[3],
-                                                        double torque_nm[3], double* sample_time_s);
+ * centre [N m] (either may be NULL), and the sample's simulated time (NULL allowed; NaN and zero loads when
+ * no sample was recorded yet). Samples are taken every output.tool_force_interval. */
+SPREADSIM_API spreadsim_status spreadsim_tool_last_load(const spreadsim_sim* sim, size_t index,
+                                                        double force_n[3], double torque_nm[3],
+                                                        double* sample_time_s);
 
-/* ---- Output ------------------------------------------------------------------------------------------------- */
+/* ---- Output
+ * ------------------------------------------------------------------------------------------------- */
 
-/* Writes DIR/result.h5 and DIR/summary.json (atomically; creates DIR). I/O failures: SPREADSIM_ERR_INTERNAL. */
+/* Writes DIR/result.h5 and DIR/summary.json (atomically; creates DIR). I/O failures: SPREADSIM_ERR_INTERNAL.
+ */
 SPREADSIM_API spreadsim_status spreadsim_write_result(spreadsim_sim* sim, const char* directory);
 
 #ifdef __cplusplus

@@ -4,8 +4,6 @@
 // Handles are tokens, not addresses: a process-wide, mutex-protected table maps each live token to its state.
 // Tokens come from a counter and are never reused, so a destroyed (or invented) handle is always detected and
 // never dereferenced. The table is the library's only global besides the thread-local error text.
-#include "runtime/capi/spreadsim.h"
-
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -22,6 +20,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "runtime/capi/spreadsim.h"
 #include "runtime/errors.hpp"
 #include "runtime/packing.hpp"
 #include "runtime/scene/scene_parser.hpp"
@@ -110,10 +109,13 @@ spreadsim_status record(Handle* h, spreadsim_status s, const char* fn, const std
 
 spreadsim_status status_of(spreadsim::ErrorKind k) noexcept {
   switch (k) {
-    case spreadsim::ErrorKind::Input: return SPREADSIM_ERR_BAD_INPUT;
-    case spreadsim::ErrorKind::Numerical: return SPREADSIM_ERR_NUMERICAL;
+    case spreadsim::ErrorKind::Input:
+      return SPREADSIM_ERR_BAD_INPUT;
+    case spreadsim::ErrorKind::Numerical:
+      return SPREADSIM_ERR_NUMERICAL;
     case spreadsim::ErrorKind::Internal:
-    case spreadsim::ErrorKind::Other: break;
+    case spreadsim::ErrorKind::Other:
+      break;
   }
   return SPREADSIM_ERR_INTERNAL;
 }
@@ -148,7 +150,9 @@ spreadsim_status with_handle(const char* fn, const spreadsim_sim* sim, F&& body)
   } catch (...) {
     return record(nullptr, SPREADSIM_ERR_INTERNAL, fn, "handle table lookup failed");
   }
-  if (!h) return record(nullptr, SPREADSIM_ERR_INVALID_HANDLE, fn, "the handle is not live (destroyed or never created)");
+  if (!h)
+    return record(nullptr, SPREADSIM_ERR_INVALID_HANDLE, fn,
+                  "the handle is not live (destroyed or never created)");
   return guarded(fn, h.get(), [&] { return body(*h); });
 }
 
@@ -161,13 +165,20 @@ const char* stage_text(spreadsim::Stage s) { return spreadsim::stage_name(s); }
 spreadsim_stage to_c(spreadsim::Stage s) {
   using spreadsim::Stage;
   switch (s) {
-    case Stage::Fill: return SPREADSIM_STAGE_FILL;
-    case Stage::Settle: return SPREADSIM_STAGE_SETTLE;
-    case Stage::Piston: return SPREADSIM_STAGE_PISTON;
-    case Stage::Spread: return SPREADSIM_STAGE_SPREAD;
-    case Stage::FinalSettle: return SPREADSIM_STAGE_FINAL_SETTLE;
-    case Stage::FixedSteps: return SPREADSIM_STAGE_FIXED_STEPS;
-    case Stage::Done: return SPREADSIM_STAGE_DONE;
+    case Stage::Fill:
+      return SPREADSIM_STAGE_FILL;
+    case Stage::Settle:
+      return SPREADSIM_STAGE_SETTLE;
+    case Stage::Piston:
+      return SPREADSIM_STAGE_PISTON;
+    case Stage::Spread:
+      return SPREADSIM_STAGE_SPREAD;
+    case Stage::FinalSettle:
+      return SPREADSIM_STAGE_FINAL_SETTLE;
+    case Stage::FixedSteps:
+      return SPREADSIM_STAGE_FIXED_STEPS;
+    case Stage::Done:
+      return SPREADSIM_STAGE_DONE;
   }
   return SPREADSIM_STAGE_DONE;
 }
@@ -185,7 +196,8 @@ std::vector<std::string> collect_overrides(const char* const* overrides, std::si
 
 void check_threads(int threads) {
   if (threads < 0)
-    throw ApiError{SPREADSIM_ERR_BAD_INPUT, "threads = " + std::to_string(threads) + " (allowed: >= 0, 0 = all cores)"};
+    throw ApiError{SPREADSIM_ERR_BAD_INPUT,
+                   "threads = " + std::to_string(threads) + " (allowed: >= 0, 0 = all cores)"};
 }
 
 std::unique_ptr<Simulation> build(const Handle& h, const std::vector<std::string>& overrides, int threads) {
@@ -208,13 +220,15 @@ spreadsim_status create(const std::string& text, const std::string& name, const 
 
 void require_configurable(const Handle& h) {
   if (h.started())
-    throw ApiError{SPREADSIM_ERR_STATE, "the run has started (" + std::to_string(h.sim->system().steps_done()) +
-                                            " steps): overrides and threads can only change before the first step"};
+    throw ApiError{SPREADSIM_ERR_STATE,
+                   "the run has started (" + std::to_string(h.sim->system().steps_done()) +
+                       " steps): overrides and threads can only change before the first step"};
 }
 
 void require_advanceable(const Handle& h) {
   if (h.failed)
-    throw ApiError{SPREADSIM_ERR_STATE, "the run stopped on a numerical failure (" + h.sim->status().stop_reason +
+    throw ApiError{SPREADSIM_ERR_STATE, "the run stopped on a numerical failure (" +
+                                            h.sim->status().stop_reason +
                                             "); it can be read and written but not advanced"};
 }
 
@@ -257,8 +271,8 @@ void check_capacity(const void* buffer, std::size_t capacity, std::size_t requir
   if (required == 0) return;
   // (NULL, 0) is a size query: it reports BUFFER_TOO_SMALL with `needed` set.
   if (capacity < required)
-    throw ApiError{SPREADSIM_ERR_BUFFER_TOO_SMALL, "capacity " + std::to_string(capacity) + " < needed " +
-                                                      std::to_string(required)};
+    throw ApiError{SPREADSIM_ERR_BUFFER_TOO_SMALL,
+                   "capacity " + std::to_string(capacity) + " < needed " + std::to_string(required)};
   need(buffer, "buffer");
 }
 
@@ -293,7 +307,8 @@ const spreadsim::ToolSeries* series_of(const Simulation& sim, const std::string&
 const spreadsim::ToolSpec& tool_at(const Handle& h, std::size_t index) {
   const auto& tools = h.sim->spec().tools;
   if (index >= tools.size())
-    throw ApiError{SPREADSIM_ERR_BAD_INPUT, "tool index " + std::to_string(index) + " out of range (the scene has " +
+    throw ApiError{SPREADSIM_ERR_BAD_INPUT, "tool index " + std::to_string(index) +
+                                                " out of range (the scene has " +
                                                 std::to_string(tools.size()) + " tools)"};
   return tools[index];
 }
@@ -308,14 +323,22 @@ int spreadsim_version_number(void) { return SPREADSIM_VERSION_NUMBER; }
 
 const char* spreadsim_status_name(spreadsim_status status) {
   switch (status) {
-    case SPREADSIM_OK: return "SPREADSIM_OK";
-    case SPREADSIM_ERR_NULL: return "SPREADSIM_ERR_NULL";
-    case SPREADSIM_ERR_INVALID_HANDLE: return "SPREADSIM_ERR_INVALID_HANDLE";
-    case SPREADSIM_ERR_BAD_INPUT: return "SPREADSIM_ERR_BAD_INPUT";
-    case SPREADSIM_ERR_NUMERICAL: return "SPREADSIM_ERR_NUMERICAL";
-    case SPREADSIM_ERR_BUFFER_TOO_SMALL: return "SPREADSIM_ERR_BUFFER_TOO_SMALL";
-    case SPREADSIM_ERR_STATE: return "SPREADSIM_ERR_STATE";
-    case SPREADSIM_ERR_INTERNAL: return "SPREADSIM_ERR_INTERNAL";
+    case SPREADSIM_OK:
+      return "SPREADSIM_OK";
+    case SPREADSIM_ERR_NULL:
+      return "SPREADSIM_ERR_NULL";
+    case SPREADSIM_ERR_INVALID_HANDLE:
+      return "SPREADSIM_ERR_INVALID_HANDLE";
+    case SPREADSIM_ERR_BAD_INPUT:
+      return "SPREADSIM_ERR_BAD_INPUT";
+    case SPREADSIM_ERR_NUMERICAL:
+      return "SPREADSIM_ERR_NUMERICAL";
+    case SPREADSIM_ERR_BUFFER_TOO_SMALL:
+      return "SPREADSIM_ERR_BUFFER_TOO_SMALL";
+    case SPREADSIM_ERR_STATE:
+      return "SPREADSIM_ERR_STATE";
+    case SPREADSIM_ERR_INTERNAL:
+      return "SPREADSIM_ERR_INTERNAL";
   }
   return "SPREADSIM_(unknown status)";
 }
@@ -327,20 +350,22 @@ const char* spreadsim_sim_last_error(const spreadsim_sim* sim) {
   try {
     std::shared_ptr<Handle> h = lookup(sim);
     // The text lives in the handle, which the caller keeps alive until its next call on it.
-    return h ? h->last_error.c_str() : "spreadsim_sim_last_error: the handle is not live (destroyed or never created)";
+    return h ? h->last_error.c_str()
+             : "spreadsim_sim_last_error: the handle is not live (destroyed or never created)";
   } catch (...) {
     return "spreadsim_sim_last_error: handle table lookup failed";
   }
 }
 
-spreadsim_status spreadsim_create_from_file(const char* path, const char* const* overrides, size_t override_count,
-                                            int threads, spreadsim_sim** out) {
+spreadsim_status spreadsim_create_from_file(const char* path, const char* const* overrides,
+                                            size_t override_count, int threads, spreadsim_sim** out) {
   return guarded("spreadsim_create_from_file", nullptr, [&] {
     need(out, "out");
     *out = nullptr;
     need(path, "path");
     std::ifstream in(path, std::ios::binary);
-    if (!in) throw ApiError{SPREADSIM_ERR_BAD_INPUT, std::string(path) + ": error: cannot open the scene file"};
+    if (!in)
+      throw ApiError{SPREADSIM_ERR_BAD_INPUT, std::string(path) + ": error: cannot open the scene file"};
     std::ostringstream ss;
     ss << in.rdbuf();
     return create(ss.str(), path, overrides, override_count, threads, out);
@@ -348,13 +373,14 @@ spreadsim_status spreadsim_create_from_file(const char* path, const char* const*
 }
 
 spreadsim_status spreadsim_create_from_string(const char* scene_text, const char* source_name,
-                                              const char* const* overrides, size_t override_count, int threads,
-                                              spreadsim_sim** out) {
+                                              const char* const* overrides, size_t override_count,
+                                              int threads, spreadsim_sim** out) {
   return guarded("spreadsim_create_from_string", nullptr, [&] {
     need(out, "out");
     *out = nullptr;
     need(scene_text, "scene_text");
-    return create(scene_text, source_name ? source_name : "<string>", overrides, override_count, threads, out);
+    return create(scene_text, source_name ? source_name : "<string>", overrides, override_count, threads,
+                  out);
   });
 }
 
@@ -383,7 +409,8 @@ spreadsim_status spreadsim_set_override(spreadsim_sim* sim, const char* key_equa
     require_configurable(h);
     std::vector<std::string> next = h.overrides;
     next.emplace_back(key_equals_value);
-    std::unique_ptr<Simulation> rebuilt = build(h, next, h.threads);  // the handle is untouched until this works
+    // the handle is untouched until this works
+    std::unique_ptr<Simulation> rebuilt = build(h, next, h.threads);
     h.overrides = std::move(next);
     h.sim = std::move(rebuilt);
     h.failed = false;
@@ -469,7 +496,8 @@ spreadsim_status spreadsim_is_done(const spreadsim_sim* sim, int* done) {
   });
 }
 
-spreadsim_status spreadsim_get_stage(const spreadsim_sim* sim, spreadsim_stage* stage, const char** stage_name) {
+spreadsim_status spreadsim_get_stage(const spreadsim_sim* sim, spreadsim_stage* stage,
+                                     const char** stage_name) {
   return with_handle("spreadsim_get_stage", sim, [&](Handle& h) {
     need(stage, "stage");
     *stage = to_c(h.sim->stage());
@@ -488,7 +516,8 @@ spreadsim_status spreadsim_get_time(const spreadsim_sim* sim, double* time_s, ui
   });
 }
 
-spreadsim_status spreadsim_get_stop_reason(const spreadsim_sim* sim, char* buffer, size_t capacity, size_t* needed) {
+spreadsim_status spreadsim_get_stop_reason(const spreadsim_sim* sim, char* buffer, size_t capacity,
+                                           size_t* needed) {
   return with_handle("spreadsim_get_stop_reason", sim, [&](Handle& h) {
     copy_string(h.sim->status().stop_reason, buffer, capacity, needed);
     return SPREADSIM_OK;
@@ -503,17 +532,22 @@ spreadsim_status spreadsim_particle_count(const spreadsim_sim* sim, size_t* coun
   });
 }
 
-spreadsim_status spreadsim_get_positions(const spreadsim_sim* sim, double* xyz, size_t capacity, size_t* needed) {
-  return copy_vec3("spreadsim_get_positions", sim, xyz, capacity, needed,
-                   [](const spreadsim::ParticleStore& p) -> const auto& { return p.position; });
+spreadsim_status spreadsim_get_positions(const spreadsim_sim* sim, double* xyz, size_t capacity,
+                                         size_t* needed) {
+  return copy_vec3(
+      "spreadsim_get_positions", sim, xyz, capacity, needed,
+      [](const spreadsim::ParticleStore& p) -> const auto& { return p.position; });
 }
 
-spreadsim_status spreadsim_get_velocities(const spreadsim_sim* sim, double* vxyz, size_t capacity, size_t* needed) {
-  return copy_vec3("spreadsim_get_velocities", sim, vxyz, capacity, needed,
-                   [](const spreadsim::ParticleStore& p) -> const auto& { return p.velocity; });
+spreadsim_status spreadsim_get_velocities(const spreadsim_sim* sim, double* vxyz, size_t capacity,
+                                          size_t* needed) {
+  return copy_vec3(
+      "spreadsim_get_velocities", sim, vxyz, capacity, needed,
+      [](const spreadsim::ParticleStore& p) -> const auto& { return p.velocity; });
 }
 
-spreadsim_status spreadsim_get_radii(const spreadsim_sim* sim, double* radius, size_t capacity, size_t* needed) {
+spreadsim_status spreadsim_get_radii(const spreadsim_sim* sim, double* radius, size_t capacity,
+                                     size_t* needed) {
   return with_handle("spreadsim_get_radii", sim, [&](Handle& h) {
     const auto& r = h.sim->system().particles().radius;
     check_capacity(radius, capacity, r.size(), needed);
@@ -555,7 +589,8 @@ spreadsim_status spreadsim_packing_field(spreadsim_sim* sim, int field, double* 
     if (field != SPREADSIM_FIELD_PACKING_FRACTION && field != SPREADSIM_FIELD_LAYER_HEIGHT)
       throw ApiError{SPREADSIM_ERR_BAD_INPUT, "unknown field " + std::to_string(field)};
     const spreadsim::PackingField& f = packing(h);
-    const std::vector<double>& v = field == SPREADSIM_FIELD_PACKING_FRACTION ? f.packing_fraction : f.layer_height_m;
+    const std::vector<double>& v =
+        field == SPREADSIM_FIELD_PACKING_FRACTION ? f.packing_fraction : f.layer_height_m;
     check_capacity(values, capacity, v.size(), needed);
     std::copy(v.begin(), v.end(), values);
     return SPREADSIM_OK;

@@ -73,7 +73,8 @@ void checked_status(herr_t status, const std::string& what) {
 }
 
 void require_absolute(const std::string& p) {
-  if (p.empty() || p[0] != '/') throw std::invalid_argument("hdf5: object paths must be absolute, got '" + p + "'");
+  if (p.empty() || p[0] != '/')
+    throw std::invalid_argument("hdf5: object paths must be absolute, got '" + p + "'");
 }
 
 // True when every component of the absolute path exists (H5Lexists needs its parents to exist).
@@ -149,7 +150,8 @@ void write_dataset_impl(hid_t file, const std::string& path, std::span<const T> 
   if (options.gzip_level < 0 || options.gzip_level > 9)
     throw std::invalid_argument("hdf5: gzip level must be in 0..9");
   make_groups(file, parent_of(path));
-  if (path_exists(file, path)) checked_status(H5Ldelete(file, path.c_str(), H5P_DEFAULT), "cannot replace " + path);
+  if (path_exists(file, path))
+    checked_status(H5Ldelete(file, path.c_str(), H5P_DEFAULT), "cannot replace " + path);
 
   Handle space(checked(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), "dataspace"));
   Handle dcpl(checked(H5Pcreate(H5P_DATASET_CREATE), "property list"));
@@ -157,17 +159,20 @@ void write_dataset_impl(hid_t file, const std::string& path, std::span<const T> 
   if (chunked) {
     std::vector<hsize_t> chunk = dims;
     const hsize_t row = total / dims[0];
-    hsize_t rows = options.chunk_rows > 0 ? options.chunk_rows : std::max<hsize_t>(1, 65536 / std::max<hsize_t>(row, 1));
+    hsize_t rows =
+        options.chunk_rows > 0 ? options.chunk_rows : std::max<hsize_t>(1, 65536 / std::max<hsize_t>(row, 1));
     chunk[0] = std::min(rows, dims[0]);
     checked_status(H5Pset_chunk(dcpl, static_cast<int>(chunk.size()), chunk.data()), "chunking of " + path);
     if (options.gzip_level > 0) {
-      if (H5Zfilter_avail(H5Z_FILTER_DEFLATE) <= 0) throw std::runtime_error("hdf5: deflate filter not available");
+      if (H5Zfilter_avail(H5Z_FILTER_DEFLATE) <= 0)
+        throw std::runtime_error("hdf5: deflate filter not available");
       checked_status(H5Pset_shuffle(dcpl), "shuffle filter");
       checked_status(H5Pset_deflate(dcpl, static_cast<unsigned>(options.gzip_level)), "deflate filter");
     }
   }
-  Handle dset(checked(H5Dcreate2(file, path.c_str(), H5Types<T>::file(), space, H5P_DEFAULT, dcpl, H5P_DEFAULT),
-                      "cannot create dataset " + path));
+  Handle dset(
+      checked(H5Dcreate2(file, path.c_str(), H5Types<T>::file(), space, H5P_DEFAULT, dcpl, H5P_DEFAULT),
+              "cannot create dataset " + path));
   static const T dummy{};
   checked_status(H5Dwrite(dset, H5Types<T>::memory(), H5S_ALL, H5S_ALL, H5P_DEFAULT,
                           data.empty() ? &dummy : data.data()),
@@ -201,13 +206,13 @@ template <class T>
 void write_scalar_attribute(hid_t file, const std::string& obj_path, const std::string& name, hid_t file_type,
                             hid_t mem_type, const T* value) {
   Handle obj(open_object(file, obj_path, true));
-  if (H5Aexists(obj, name.c_str()) > 0) checked_status(H5Adelete(obj, name.c_str()), "cannot replace attribute");
+  if (H5Aexists(obj, name.c_str()) > 0)
+    checked_status(H5Adelete(obj, name.c_str()), "cannot replace attribute");
   Handle space(checked(H5Screate(H5S_SCALAR), "scalar dataspace"));
   Handle attr(checked(H5Acreate2(obj, name.c_str(), file_type, space, H5P_DEFAULT, H5P_DEFAULT),
                       "cannot create attribute " + name + " on " + obj_path));
   checked_status(H5Awrite(attr, mem_type, value), "cannot write attribute " + name + " on " + obj_path);
 }
-
 
 }  // namespace
 
@@ -224,7 +229,9 @@ H5File H5File::create(const std::string& path) {
 }
 
 H5File::H5File(H5File&& other) noexcept
-    : path_(std::move(other.path_)), file_id_(std::exchange(other.file_id_, -1)), committed_(other.committed_) {}
+    : path_(std::move(other.path_)),
+      file_id_(std::exchange(other.file_id_, -1)),
+      committed_(other.committed_) {}
 
 H5File& H5File::operator=(H5File&& other) noexcept {
   if (this != &other) {
@@ -266,8 +273,8 @@ bool H5File::exists(const std::string& object_path) const {
   return path_exists(require_open(), object_path);
 }
 
-void H5File::write_dataset(const std::string& p, std::span<const double> data, const std::vector<std::size_t>& shape,
-                           const H5WriteOptions& options) {
+void H5File::write_dataset(const std::string& p, std::span<const double> data,
+                           const std::vector<std::size_t>& shape, const H5WriteOptions& options) {
   ErrorSilencer quiet;
   write_dataset_impl(require_open(), p, data, shape, options);
 }
@@ -282,7 +289,8 @@ void H5File::write_dataset(const std::string& p, std::span<const std::uint64_t> 
   write_dataset_impl(require_open(), p, data, shape, options);
 }
 
-void H5File::write_dataset_vec3(const std::string& p, std::span<const Vec3> data, const H5WriteOptions& options) {
+void H5File::write_dataset_vec3(const std::string& p, std::span<const Vec3> data,
+                                const H5WriteOptions& options) {
   std::vector<double> flat;
   flat.reserve(3 * data.size());
   for (const Vec3& v : data) {
@@ -303,7 +311,8 @@ void H5File::write_attribute_int64(const std::string& obj, const std::string& na
   write_scalar_attribute(require_open(), obj, name, H5T_STD_I64LE, H5T_NATIVE_INT64, &value);
 }
 
-void H5File::write_attribute_string(const std::string& obj, const std::string& name, const std::string& value) {
+void H5File::write_attribute_string(const std::string& obj, const std::string& name,
+                                    const std::string& value) {
   ErrorSilencer quiet;
   Handle type(checked(H5Tcopy(H5T_C_S1), "string type"));
   checked_status(H5Tset_size(type, H5T_VARIABLE), "string size");
@@ -452,7 +461,8 @@ std::string H5Reader::read_attribute_string(const std::string& obj, const std::s
   ErrorSilencer quiet;
   Handle attr(open_attribute(file_id_, obj, name));
   Handle type(checked(H5Aget_type(attr), "attribute type"));
-  if (H5Tget_class(type) != H5T_STRING) throw std::runtime_error("hdf5: attribute " + name + " is not a string");
+  if (H5Tget_class(type) != H5T_STRING)
+    throw std::runtime_error("hdf5: attribute " + name + " is not a string");
   if (H5Tis_variable_str(type) > 0) {
     Handle mem(checked(H5Tcopy(H5T_C_S1), "string type"));
     H5Tset_size(mem, H5T_VARIABLE);
@@ -478,7 +488,8 @@ std::vector<double> read_dataset_double(const std::string& file_path, const std:
 std::vector<std::int64_t> read_dataset_int64(const std::string& file_path, const std::string& dataset_path) {
   return H5Reader(file_path).read_dataset_int64(dataset_path);
 }
-std::vector<std::uint64_t> read_dataset_uint64(const std::string& file_path, const std::string& dataset_path) {
+std::vector<std::uint64_t> read_dataset_uint64(const std::string& file_path,
+                                               const std::string& dataset_path) {
   return H5Reader(file_path).read_dataset_uint64(dataset_path);
 }
 

@@ -1,11 +1,13 @@
 // A small RAII wrapper over the HDF5 C API for spreadsim's outputs (result.h5, snapshots, checkpoints).
 //
-// Atomic commit: H5File::create(PATH) writes PATH.tmp; commit() flushes, closes, fsyncs the file, renames it to
-// PATH and fsyncs the directory. A run killed before commit() leaves at most PATH.tmp (an existing PATH stays
-// untouched); an H5File destroyed without commit() removes PATH.tmp. Objects are addressed by absolute paths
-// ("/particles/final/radius"); groups on the way are created as needed. Arrays are row-major (C order) with the
-// shape given; an empty shape means 1D of the data's length. Errors throw std::runtime_error with the HDF5 message.
-// HDF5 is not thread-safe in Debian's serial build: use one H5File/H5Reader at a time, from one thread.
+// Atomic commit: H5File::create(PATH) writes PATH.tmp; commit() flushes, closes, fsyncs the file, renames it
+// to PATH and fsyncs the directory. A run killed before commit() leaves at most PATH.tmp (an existing PATH
+// stays untouched); an H5File destroyed without commit() removes PATH.tmp. Objects are addressed by absolute
+// paths
+// ("/particles/final/radius"); groups on the way are created as needed. Arrays are row-major (C order) with
+// the shape given; an empty shape means 1D of the data's length. Errors throw std::runtime_error with the
+// HDF5 message. HDF5 is not thread-safe in Debian's serial build: use one H5File/H5Reader at a time, from one
+// thread.
 #pragma once
 #include <cstddef>
 #include <cstdint>
@@ -19,8 +21,9 @@
 namespace spreadsim {
 
 struct H5WriteOptions {
-  std::size_t chunk_rows = 0;  // chunk along the first dimension (0: contiguous, or automatic when gzip is on)
-  int gzip_level = 0;          // 1..9 enables deflate (needs chunking; chosen automatically if chunk_rows is 0)
+  std::size_t chunk_rows =
+      0;               // chunk along the first dimension (0: contiguous, or automatic when gzip is on)
+  int gzip_level = 0;  // 1..9 enables deflate (needs chunking; chosen automatically if chunk_rows is 0)
 };
 
 class H5File {
@@ -34,7 +37,7 @@ class H5File {
   H5File& operator=(const H5File&) = delete;
   ~H5File();  // without commit(): closes and removes PATH.tmp
 
-  const std::string& path() const { return path_; }            // the final PATH
+  const std::string& path() const { return path_; }  // the final PATH
   std::string temporary_path() const { return atomic_temporary_path(path_); }
   bool committed() const { return committed_; }
 
@@ -42,8 +45,8 @@ class H5File {
   void create_group(const std::string& group_path);
   bool exists(const std::string& object_path) const;
 
-  // Datasets (an existing dataset of that path is replaced). shape: {} = {data.size()}; its product must equal
-  // data.size().
+  // Datasets (an existing dataset of that path is replaced). shape: {} = {data.size()}; its product must
+  // equal data.size().
   void write_dataset(const std::string& dataset_path, std::span<const double> data,
                      const std::vector<std::size_t>& shape = {}, const H5WriteOptions& options = {});
   void write_dataset(const std::string& dataset_path, std::span<const std::int64_t> data,
@@ -54,11 +57,12 @@ class H5File {
   void write_dataset_vec3(const std::string& dataset_path, std::span<const Vec3> data,
                           const H5WriteOptions& options = {});
 
-  // Attributes on a group or dataset (created if absent, replaced if present). Strings are variable-length UTF-8
-  // (h5py reads them as str).
+  // Attributes on a group or dataset (created if absent, replaced if present). Strings are variable-length
+  // UTF-8 (h5py reads them as str).
   void write_attribute_double(const std::string& object_path, const std::string& name, double value);
   void write_attribute_int64(const std::string& object_path, const std::string& name, std::int64_t value);
-  void write_attribute_string(const std::string& object_path, const std::string& name, const std::string& value);
+  void write_attribute_string(const std::string& object_path, const std::string& name,
+                              const std::string& value);
 
   // Flush, close, fsync, rename PATH.tmp -> PATH, fsync the directory. Further writes throw.
   void commit();
@@ -69,7 +73,8 @@ class H5File {
   std::int64_t require_open() const;
 
   std::string path_;
-  std::int64_t file_id_ = -1;  // hid_t (int64 in HDF5 >= 1.10); kept as int64 so hdf5.h stays out of this header
+  // hid_t (int64 in HDF5 >= 1.10); kept as int64 so hdf5.h stays out of this header
+  std::int64_t file_id_ = -1;
   bool committed_ = false;
 };
 

@@ -1,7 +1,8 @@
 // JSON for spreadsim's outputs (summary.json, the CLI's status lines and sweep files), through nlohmann::json
 // (Debian's nlohmann-json3-dev).
 //
-// - Json is nlohmann::ordered_json: keys keep insertion order; setting a key again replaces its value in place.
+// - Json is nlohmann::ordered_json: keys keep insertion order; setting a key again replaces its value in
+// place.
 // - Doubles are written in the shortest form that parses back to the identical double ("0.1", "2.0",
 //   "1e+20", "-0.0"). NaN and +-Inf have no JSON spelling and are written as null (read back as null).
 // - Integers are exact (int64/uint64: a 64-bit hash survives). Strings are escaped per RFC 8259 (\" \\ \b
@@ -10,11 +11,10 @@
 #pragma once
 #include <concepts>
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <span>
 #include <string>
 #include <string_view>
-
-#include <nlohmann/json.hpp>
 
 namespace spreadsim {
 
@@ -36,10 +36,13 @@ class JsonObject {
   void set(std::string_view key, const char* value) { set(key, std::string_view(value)); }
   void set(std::string_view key, const std::string& value) { set(key, std::string_view(value)); }
   template <std::signed_integral T>
-  void set(std::string_view key, T value) { slot(key) = static_cast<std::int64_t>(value); }
+  void set(std::string_view key, T value) {
+    slot(key) = static_cast<std::int64_t>(value);
+  }
   template <std::unsigned_integral T>
-    requires(!std::same_as<T, bool>)
-  void set(std::string_view key, T value) { slot(key) = static_cast<std::uint64_t>(value); }
+  requires(!std::same_as<T, bool>) void set(std::string_view key, T value) {
+    slot(key) = static_cast<std::uint64_t>(value);
+  }
   void set(std::string_view key, float value) { set(key, static_cast<double>(value)); }
   void set_null(std::string_view key) { slot(key) = nullptr; }
   // An array of numbers (NaN/Inf as null), e.g. D10/D50/D90.

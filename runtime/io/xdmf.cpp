@@ -15,12 +15,23 @@ std::string xml_escape(const std::string& s) {
   std::string out;
   for (char c : s) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&apos;"; break;
-      default: out.push_back(c);
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&apos;";
+        break;
+      default:
+        out.push_back(c);
     }
   }
   return out;
@@ -34,12 +45,14 @@ std::string data_item(const std::string& dims, const char* number_type, const st
 
 }  // namespace
 
-void write_particle_snapshot(H5File& file, const std::string& group, double time_s, std::span<const Vec3> position_m,
-                             std::span<const double> radius_m, std::span<const Vec3> velocity_m_s,
-                             std::span<const std::int64_t> id, const H5WriteOptions& options) {
+void write_particle_snapshot(H5File& file, const std::string& group, double time_s,
+                             std::span<const Vec3> position_m, std::span<const double> radius_m,
+                             std::span<const Vec3> velocity_m_s, std::span<const std::int64_t> id,
+                             const H5WriteOptions& options) {
   const std::size_t n = position_m.size();
   if (radius_m.size() != n || velocity_m_s.size() != n || id.size() != n)
-    throw std::invalid_argument("write_particle_snapshot: position, radius, velocity and id differ in length");
+    throw std::invalid_argument(
+        "write_particle_snapshot: position, radius, velocity and id differ in length");
   file.create_group(group);
   file.write_dataset_vec3(group + "/position", position_m, options);
   file.write_dataset(group + "/radius", radius_m, {}, options);
@@ -89,7 +102,8 @@ std::string particle_series_xdmf(const std::string& h5_reference, std::span<cons
     const std::string n = std::to_string(s.count);
     x += "      <Grid Name=\"snapshot_" + std::to_string(k) + "\" GridType=\"Uniform\">\n";
     x += "        <Time Value=\"" + json_number(s.time_s) + "\"/>\n";
-    x += "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" + n + "\" NodesPerElement=\"1\">\n";
+    x += "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" + n +
+         "\" NodesPerElement=\"1\">\n";
     x += "          " + data_item(n, "Int", h5_reference, s.group + "/vertex") + "\n";
     x += "        </Topology>\n";
     x += "        <Geometry GeometryType=\"XYZ\">\n";

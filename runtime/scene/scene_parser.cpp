@@ -1,5 +1,7 @@
 #include "runtime/scene/scene_parser.hpp"
 
+#include <toml++/toml.h>
+
 #include <algorithm>
 #include <array>
 #include <cctype>
@@ -9,7 +11,6 @@
 #include <limits>
 #include <map>
 #include <sstream>
-#include <toml++/toml.h>
 #include <unordered_map>
 
 #include "runtime/scene/tool_kinds.hpp"
@@ -71,13 +72,20 @@ std::string join(const std::vector<std::string>& v) {
 
 const char* type_name(const toml::node& n) {
   switch (n.type()) {
-    case toml::node_type::table: return "a table";
-    case toml::node_type::array: return "an array";
-    case toml::node_type::string: return "a string";
-    case toml::node_type::integer: return "an integer";
-    case toml::node_type::floating_point: return "a float";
-    case toml::node_type::boolean: return "a boolean";
-    default: return "a date/time";
+    case toml::node_type::table:
+      return "a table";
+    case toml::node_type::array:
+      return "an array";
+    case toml::node_type::string:
+      return "a string";
+    case toml::node_type::integer:
+      return "an integer";
+    case toml::node_type::floating_point:
+      return "a float";
+    case toml::node_type::boolean:
+      return "a boolean";
+    default:
+      return "a date/time";
   }
 }
 
@@ -112,7 +120,7 @@ class Context {
  public:
   std::string source;
   std::unordered_map<const toml::node*, std::string> override_of;  // nodes an override created -> its text
-  std::map<std::string, std::string> where_key;                       // key path -> location, for cross-checks
+  std::map<std::string, std::string> where_key;                    // key path -> location, for cross-checks
 
   std::string where(const toml::node* n, const std::string& fallback) const {
     if (n) {
@@ -132,14 +140,15 @@ class Context {
     throw SceneError(m);
   }
   // For cross-checks after reading: the location recorded when KEY was read.
-  [[noreturn]] void fail_key(const std::string& key, const std::string& msg, const std::string& allowed = "") const {
+  [[noreturn]] void fail_key(const std::string& key, const std::string& msg,
+                             const std::string& allowed = "") const {
     auto it = where_key.find(key);
     fail_at(it != where_key.end() ? it->second : source, key, msg, allowed);
   }
 };
 
-// Reads one TOML table: typed getters with defaults and range checks, each of which declares its key as known;
-// finish() rejects keys no getter asked for.
+// Reads one TOML table: typed getters with defaults and range checks, each of which declares its key as
+// known; finish() rejects keys no getter asked for.
 class Reader {
  public:
   Reader(Context& ctx, const toml::table* t, std::string path, const std::string& parent_where)
@@ -186,8 +195,9 @@ class Reader {
         r.ctx_.fail_at(r.loc(&n), key_label, e.what(), describe_dimension(d));
       }
     } else {
-      r.ctx_.fail_at(r.loc(&n), key_label, std::string("wrong type: expected ") + describe_dimension(d) +
-                                               " (a number in SI or a string like \"1 mm\"), got " + type_name(n));
+      r.ctx_.fail_at(r.loc(&n), key_label,
+                     std::string("wrong type: expected ") + describe_dimension(d) +
+                         " (a number in SI or a string like \"1 mm\"), got " + type_name(n));
     }
     if (require_unit && !n.is_string())
       r.ctx_.fail_at(r.loc(&n), key_label, "give a unit, e.g. \"500 rpm\"", describe_dimension(d));
@@ -196,8 +206,7 @@ class Reader {
   }
 
   double checked(const toml::node* n, std::string_view k, double v, Dimension d, Range range) const {
-    if (!range.contains(v))
-      fail(n, k, "value " + with_unit(v, d) + " is out of range", range.text(d));
+    if (!range.contains(v)) fail(n, k, "value " + with_unit(v, d) + " is out of range", range.text(d));
     return v;
   }
 
@@ -231,8 +240,9 @@ class Reader {
     std::int64_t v = 0;
     if (const auto* i = n->as_integer()) {
       v = i->get();
-    } else if (const auto* f = n->as_floating_point();
-               f && std::isfinite(f->get()) && f->get() == std::floor(f->get()) && std::abs(f->get()) < 9e18) {
+    } else if (const auto* f = n->as_floating_point(); f && std::isfinite(f->get()) &&
+                                                       f->get() == std::floor(f->get()) &&
+                                                       std::abs(f->get()) < 9e18) {
       v = static_cast<std::int64_t>(f->get());  // 42e3 is a float in TOML
     } else {
       fail(n, k, std::string("wrong type: expected an integer, got ") + type_name(*n));
@@ -289,9 +299,10 @@ class Reader {
     }
     const auto* a = n->as_array();
     if (!a || a->size() != 3)
-      fail(n, k, std::string("wrong type: expected an array of 3 values ([x, y, z], each ") +
-                     describe_dimension(d) + (scalar_is_x ? ") or a single value for x" : ")") + ", got " +
-                     (a ? "an array of " + std::to_string(a->size()) : std::string(type_name(*n))));
+      fail(n, k,
+           std::string("wrong type: expected an array of 3 values ([x, y, z], each ") +
+               describe_dimension(d) + (scalar_is_x ? ") or a single value for x" : ")") + ", got " +
+               (a ? "an array of " + std::to_string(a->size()) : std::string(type_name(*n))));
     for (std::size_t i = 0; i < 3; ++i)
       out[i] = quantity_of(*this, *a->get(i), key_path(k) + "[" + std::to_string(i) + "]", d);
     return out;
@@ -311,8 +322,9 @@ class Reader {
     if (!n) return nullptr;
     const auto* a = n->as_array();
     if (!a || !a->is_array_of_tables())
-      fail(n, k, std::string("wrong type: expected an array of tables ([[") + std::string(k) + "]]), got " +
-                     type_name(*n));
+      fail(n, k,
+           std::string("wrong type: expected an array of tables ([[") + std::string(k) + "]]), got " +
+               type_name(*n));
     return a;
   }
 
@@ -323,11 +335,13 @@ class Reader {
       const std::string k(key.str());
       if (std::find(known_.begin(), known_.end(), k) != known_.end()) continue;
       std::string where = ctx_.where(&node, where_);
-      if (!ctx_.override_of.count(&node) && key.source().begin.line > 0) where = ctx_.position(key.source().begin);
+      if (!ctx_.override_of.count(&node) && key.source().begin.line > 0)
+        where = ctx_.position(key.source().begin);
       if (auto it = elsewhere.find(k); it != elsewhere.end())
         ctx_.fail_at(where, key_path(k), "key '" + k + "' " + it->second, join(known_));
       const std::string s = suggestion(k, known_);
-      ctx_.fail_at(where, key_path(k), "unknown key '" + k + "'" + (s.empty() ? "" : ", did you mean '" + s + "'?"),
+      ctx_.fail_at(where, key_path(k),
+                   "unknown key '" + k + "'" + (s.empty() ? "" : ", did you mean '" + s + "'?"),
                    join(known_));
     }
   }
@@ -342,7 +356,8 @@ class Reader {
   const toml::node* get_node(std::string_view k) const { return t_ ? t_->get(k) : nullptr; }
 };
 
-// ---- sections -------------------------------------------------------------------------------------------------
+// ---- sections
+// -------------------------------------------------------------------------------------------------
 
 MaterialSpec read_material(Reader& r) {
   MaterialSpec m;
@@ -354,8 +369,8 @@ MaterialSpec read_material(Reader& r) {
   m.restitution = r.number("restitution", m.restitution, Range::closed(0.0, 1.0));
   m.friction = r.number("friction", m.friction, Range::nonnegative());
   m.rolling_friction = r.number("rolling_friction", m.rolling_friction, Range::nonnegative());
-  m.surface_energy_j_m2 = r.quantity("surface_energy", dim::surface_energy, m.surface_energy_j_m2,
-                                     Range::nonnegative());
+  m.surface_energy_j_m2 =
+      r.quantity("surface_energy", dim::surface_energy, m.surface_energy_j_m2, Range::nonnegative());
   m.hamaker_j = r.quantity("hamaker", dim::energy, m.hamaker_j, Range::nonnegative());
   r.finish();
   return m;
@@ -386,12 +401,12 @@ struct SceneReader {
     SurfaceSpec s = def;
     s.friction = r.number("friction", def.friction, Range::nonnegative());
     s.rolling_friction = r.number("rolling_friction", def.rolling_friction, Range::nonnegative());
-    s.surface_energy_j_m2 = r.quantity("surface_energy", dim::surface_energy, def.surface_energy_j_m2,
-                                       Range::nonnegative());
-    if (auto e = r.opt_quantity("restitution", dim::dimensionless, Range::closed(0.0, 1.0))) s.restitution = e;
-    s.rolling_spin_relative =
-        r.choice("rolling_spin", def.rolling_spin_relative ? "relative" : "absolute", {"absolute", "relative"}) ==
-        "relative";
+    s.surface_energy_j_m2 =
+        r.quantity("surface_energy", dim::surface_energy, def.surface_energy_j_m2, Range::nonnegative());
+    if (auto e = r.opt_quantity("restitution", dim::dimensionless, Range::closed(0.0, 1.0)))
+      s.restitution = e;
+    s.rolling_spin_relative = r.choice("rolling_spin", def.rolling_spin_relative ? "relative" : "absolute",
+                                       {"absolute", "relative"}) == "relative";
     r.finish();
     return s;
   }
@@ -483,30 +498,35 @@ struct SceneReader {
     double unit = 1.0;
     if (const toml::node* n = r.get("unit")) {
       const auto* s = n->as_string();
-      if (!s) r.fail(n, "unit", std::string("wrong type: expected a length unit such as \"um\", got ") + type_name(*n));
-      unit = Reader::quantity_of(r, toml::value<std::string>("1 " + s->get()), r.key_path("unit"), dim::length);
+      if (!s)
+        r.fail(n, "unit",
+               std::string("wrong type: expected a length unit such as \"um\", got ") + type_name(*n));
+      unit =
+          Reader::quantity_of(r, toml::value<std::string>("1 " + s->get()), r.key_path("unit"), dim::length);
     }
     const std::string material = r.string("material", spec.materials.front().name);
     check_material(r, "material", material);
     const toml::node* n = r.get("xyzr");
     if (!n) r.missing("xyzr", "[[x, y, z, r], ...]");
     const auto* rows = n->as_array();
-    if (!rows) r.fail(n, "xyzr", std::string("wrong type: expected an array of [x, y, z, r], got ") + type_name(*n));
+    if (!rows)
+      r.fail(n, "xyzr", std::string("wrong type: expected an array of [x, y, z, r], got ") + type_name(*n));
     for (std::size_t i = 0; i < rows->size(); ++i) {
       const toml::node* row = rows->get(i);
       const std::string key = "xyzr[" + std::to_string(i) + "]";
       const auto* a = row->as_array();
-      if (!a || a->size() != 4)
-        r.fail(row, key, "wrong type: expected [x, y, z, r] (4 numbers)");
+      if (!a || a->size() != 4) r.fail(row, key, "wrong type: expected [x, y, z, r] (4 numbers)");
       std::array<double, 4> v{};
       for (std::size_t j = 0; j < 4; ++j) {
         const toml::node* e = a->get(j);
-        if (!e->is_number()) r.fail(e, key, std::string("wrong type: expected a number, got ") + type_name(*e));
+        if (!e->is_number())
+          r.fail(e, key, std::string("wrong type: expected a number, got ") + type_name(*e));
         v[j] = e->is_integer() ? static_cast<double>(e->as_integer()->get()) : e->as_floating_point()->get();
         if (!std::isfinite(v[j])) r.fail(e, key, "value is not a finite number");
         v[j] *= unit;
       }
-      if (!(v[3] > 0.0)) r.fail(row, key, "radius " + with_unit(v[3], dim::length) + " is out of range", "> 0 m");
+      if (!(v[3] > 0.0))
+        r.fail(row, key, "radius " + with_unit(v[3], dim::length) + " is out of range", "> 0 m");
       ExplicitParticle p;
       p.position_m = {v[0], v[1], v[2]};
       p.radius_m = v[3];
@@ -533,7 +553,8 @@ struct SceneReader {
     Reader r(ctx, root.subtable("geometry"), "geometry", root.where());
     GeometrySpec& g = spec.geometry;
     g.width_y_m = r.quantity("width_y", dim::length, g.width_y_m, Range::positive());
-    g.reservoir_length_m = r.quantity("reservoir_length", dim::length, g.reservoir_length_m, Range::positive());
+    g.reservoir_length_m =
+        r.quantity("reservoir_length", dim::length, g.reservoir_length_m, Range::positive());
     g.reservoir_x0_m = r.quantity("reservoir_x0", dim::length, -g.reservoir_length_m);
     g.reservoir_depth_m = r.quantity("reservoir_depth", dim::length, g.reservoir_depth_m, Range::positive());
     g.bed_length_m = r.quantity("bed_length", dim::length, g.bed_length_m, Range::positive());
@@ -549,12 +570,13 @@ struct SceneReader {
     g.walls = surface(r, "walls", def);
     r.finish();
     if (!g.domain_top_auto && !(g.domain_top_z_m > g.substrate_z_m))
-      ctx.fail_key("geometry.domain_top_z", "domain_top_z " + with_unit(g.domain_top_z_m, dim::length) +
-                                                " is not above the substrate",
+      ctx.fail_key("geometry.domain_top_z",
+                   "domain_top_z " + with_unit(g.domain_top_z_m, dim::length) + " is not above the substrate",
                    "> substrate_z = " + with_unit(g.substrate_z_m, dim::length));
     if (!g.floor_only && g.reservoir_x0_m + g.reservoir_length_m > 1e-12)
       ctx.fail_key("geometry.reservoir_x0",
-                   "the reservoir [" + fmt(g.reservoir_x0_m) + ", " + fmt(g.reservoir_x0_m + g.reservoir_length_m) +
+                   "the reservoir [" + fmt(g.reservoir_x0_m) + ", " +
+                       fmt(g.reservoir_x0_m + g.reservoir_length_m) +
                        "] m overlaps the bed, which starts at x = 0",
                    "reservoir_x0 + reservoir_length <= 0");
   }
@@ -563,18 +585,21 @@ struct SceneReader {
     Reader r(ctx, root.subtable("stages"), "stages", root.where());
     StagesSpec& s = spec.stages;
     s.fill_method = r.choice("fill", s.fill_method, {"random", "grid"});
-    s.fill_volume_fraction = r.number("fill_volume_fraction", s.fill_volume_fraction, Range::closed(0.01, 0.3));
+    s.fill_volume_fraction =
+        r.number("fill_volume_fraction", s.fill_volume_fraction, Range::closed(0.01, 0.3));
     s.settle_kinetic_energy_j =
         r.quantity("settle_kinetic_energy", dim::energy, s.settle_kinetic_energy_j, Range::positive());
     s.settle_max_time_s = r.quantity("settle_max_time", dim::time, s.settle_max_time_s, Range::nonnegative());
     s.piston_speed_m_s = r.quantity("piston_speed", dim::velocity, s.piston_speed_m_s, Range::positive());
     s.piston_stroke_m = r.quantity_or_auto("piston_stroke", dim::length, Range::positive()).value_or(-1.0);
-    s.spread_velocity_m_s = r.quantity("spread_velocity", dim::velocity, s.spread_velocity_m_s, Range::positive());
-    s.final_settle_time_s = r.quantity("final_settle_time", dim::time, s.final_settle_time_s, Range::nonnegative());
+    s.spread_velocity_m_s =
+        r.quantity("spread_velocity", dim::velocity, s.spread_velocity_m_s, Range::positive());
+    s.final_settle_time_s =
+        r.quantity("final_settle_time", dim::time, s.final_settle_time_s, Range::nonnegative());
     s.max_time_s = r.quantity("max_time", dim::time, s.max_time_s, Range::positive());
     if (r.has("fixed_steps"))
-      s.fixed_steps = static_cast<double>(
-          r.integer("fixed_steps", 0, 1, std::numeric_limits<std::int64_t>::max()));
+      s.fixed_steps =
+          static_cast<double>(r.integer("fixed_steps", 0, 1, std::numeric_limits<std::int64_t>::max()));
     else
       r.declare("fixed_steps");
     r.finish();
@@ -591,7 +616,8 @@ struct SceneReader {
     n.tension_cutoff = r.boolean("tension_cutoff", n.tension_cutoff);
     n.adhesion_cutoff_gap_m = r.quantity_or_auto("adhesion_cutoff_gap", dim::length, Range::positive());
     n.gravity_m_s2 = r.vec3("gravity", dim::acceleration, n.gravity_m_s2);
-    n.max_overlap_fraction = r.number("max_overlap_fraction", n.max_overlap_fraction, Range::left_open(0.0, 2.0));
+    n.max_overlap_fraction =
+        r.number("max_overlap_fraction", n.max_overlap_fraction, Range::left_open(0.0, 2.0));
     n.max_speed_factor = r.number("max_speed_factor", n.max_speed_factor, Range::positive());
     n.freeze = r.boolean("freeze", n.freeze);
     n.freeze_speed_m_s = r.quantity("freeze_speed", dim::velocity, n.freeze_speed_m_s, Range::positive());
@@ -617,13 +643,13 @@ struct SceneReader {
       if (!o.has("amplitude")) o.missing("amplitude", "the angle amplitude A of alpha(t) = A sin(2 pi f t)");
       m.oscillation_amplitude_rad = *o.opt_quantity("amplitude", dim::angle, Range::left_open(0.0, kPi));
       const std::optional<double> f = o.opt_quantity("frequency", dim::frequency, Range::positive());
-      const std::optional<double> w = o.opt_quantity("equivalent_rpm", dim::angular_velocity, Range::positive(), true);
+      const std::optional<double> w =
+          o.opt_quantity("equivalent_rpm", dim::angular_velocity, Range::positive(), true);
       if (f && w)
         o.fail(ot->get("equivalent_rpm"), "equivalent_rpm",
                "the oscillation is given both as frequency and as equivalent_rpm; give one",
                "frequency or equivalent_rpm");
-      if (!f && !w)
-        o.missing("frequency", "or equivalent_rpm: the oscillation needs one of them");
+      if (!f && !w) o.missing("frequency", "or equivalent_rpm: the oscillation needs one of them");
       m.oscillation_frequency_hz = f ? *f : oscillation_frequency_hz(*w, m.oscillation_amplitude_rad);
       o.finish();
     }
@@ -656,7 +682,8 @@ struct SceneReader {
       for (const ToolSpec& other : spec.tools)
         if (other.name == name)
           r.fail(tt->get("name") ? tt->get("name") : tt, "name",
-                 "duplicate tool name '" + name + "' (a tool without a name is named by its kind)", "unique names");
+                 "duplicate tool name '" + name + "' (a tool without a name is named by its kind)",
+                 "unique names");
 
       std::map<std::string, std::string> elsewhere;
       const auto only_for = [&](std::initializer_list<const char*> keys, const char* kinds_text) {
@@ -681,14 +708,16 @@ struct SceneReader {
       }
       if (t.kind == ToolKind::FlexibleRoller) {
         t.core_diameter_m = r.quantity("core_diameter", dim::length, t.core_diameter_m, Range::positive());
-        t.rubber_youngs_pa = r.quantity("rubber_youngs", dim::pressure, t.rubber_youngs_pa, Range::positive());
+        t.rubber_youngs_pa =
+            r.quantity("rubber_youngs", dim::pressure, t.rubber_youngs_pa, Range::positive());
         t.rubber_poisson = r.number("rubber_poisson", t.rubber_poisson, Range::open(-1.0, 0.5));
         t.rubber_density_kg_m3 =
             r.quantity("rubber_density", dim::density, t.rubber_density_kg_m3, Range::positive());
         t.rubber_layers = static_cast<int>(r.integer("rubber_layers", t.rubber_layers, 1, 1000));
         t.rubber_segments = static_cast<int>(r.integer("rubber_segments", t.rubber_segments, 3, 1000000));
         if (!(t.core_diameter_m < t.diameter_m))
-          r.fail(tt->get("core_diameter"), "core_diameter", "the core must be smaller than the outer diameter",
+          r.fail(tt->get("core_diameter"), "core_diameter",
+                 "the core must be smaller than the outer diameter",
                  "< diameter = " + with_unit(t.diameter_m, dim::length));
       } else {
         only_for({"core_diameter", "rubber_youngs", "rubber_poisson", "rubber_density", "rubber_layers",
@@ -697,7 +726,8 @@ struct SceneReader {
       }
       t.gap_m = r.quantity("gap", dim::length, t.gap_m, Range::positive());
       // Extent of the tool behind (x) its reference point: roller centre or blade front face.
-      const double behind_m = tool_kind_entry(t.kind).behind_m(t), ahead_m = tool_kind_entry(t.kind).ahead_m(t);
+      const double behind_m = tool_kind_entry(t.kind).behind_m(t),
+                   ahead_m = tool_kind_entry(t.kind).ahead_m(t);
       const GeometrySpec& g = spec.geometry;
       t.start_x_m = r.quantity("start_x", dim::length, g.reservoir_x0_m - kToolStartClearance_m - ahead_m);
       t.end_x_m = r.quantity("end_x", dim::length, g.bed_length_m + behind_m);
@@ -706,14 +736,17 @@ struct SceneReader {
       r.finish(elsewhere);
 
       if (!(t.end_x_m > t.start_x_m))
-        ctx.fail_key(r.key_path("end_x"), "end_x " + with_unit(t.end_x_m, dim::length) +
-                                              " is not ahead of start_x " + with_unit(t.start_x_m, dim::length),
+        ctx.fail_key(r.key_path("end_x"),
+                     "end_x " + with_unit(t.end_x_m, dim::length) + " is not ahead of start_x " +
+                         with_unit(t.start_x_m, dim::length),
                      "end_x > start_x (the tool travels in +x)");
       if (!g.floor_only && t.start_x_m >= g.bed_length_m)
-        ctx.fail_key(r.key_path("start_x"), "the tool is outside the domain: it starts beyond the end of the bed",
+        ctx.fail_key(r.key_path("start_x"),
+                     "the tool is outside the domain: it starts beyond the end of the bed",
                      "< bed_length = " + with_unit(g.bed_length_m, dim::length));
       if (!g.floor_only && !spec.stages.fixed_steps && !(t.motion.velocity_m_s[0] > 0.0))
-        ctx.fail_key(r.key_path("motion.velocity"), "the tool must move in +x to reach end_x", "velocity x > 0");
+        ctx.fail_key(r.key_path("motion.velocity"), "the tool must move in +x to reach end_x",
+                     "velocity x > 0");
       spec.tools.push_back(t);
     }
   }
@@ -731,12 +764,15 @@ struct SceneReader {
         r.quantity("pile_margin_length", dim::length, p.pile_margin_length_m, Range::nonnegative());
     r.finish();
     if (p.voxel_size_m > p.bin_size_m)
-      ctx.fail_key("packing.voxel_size", "voxel_size " + with_unit(p.voxel_size_m, dim::length) +
-                                             " is larger than bin_size " + with_unit(p.bin_size_m, dim::length),
+      ctx.fail_key("packing.voxel_size",
+                   "voxel_size " + with_unit(p.voxel_size_m, dim::length) + " is larger than bin_size " +
+                       with_unit(p.bin_size_m, dim::length),
                    "<= bin_size");
-    if (!spec.geometry.floor_only && p.window_start_m + p.window_length_m > spec.geometry.bed_length_m * (1 + 1e-12))
+    if (!spec.geometry.floor_only &&
+        p.window_start_m + p.window_length_m > spec.geometry.bed_length_m * (1 + 1e-12))
       ctx.fail_key("packing.window_length", "the window ends beyond the bed",
-                   "window_start + window_length <= bed_length = " + with_unit(spec.geometry.bed_length_m, dim::length));
+                   "window_start + window_length <= bed_length = " +
+                       with_unit(spec.geometry.bed_length_m, dim::length));
   }
 
   // Whole bins only (the packing field makes no partial bins): refused before the run, not after it.
@@ -745,8 +781,9 @@ struct SceneReader {
     const auto whole_bins = [&](const char* key, double length_m) {
       const double bins = length_m / p.bin_size_m;
       if (bins < 1.0 - 1e-9 || std::abs(bins - std::round(bins)) > 1e-9 * std::max(1.0, bins))
-        ctx.fail_key(key, with_unit(length_m, dim::length) + " is not a whole number (>= 1) of bins of " +
-                              with_unit(p.bin_size_m, dim::length),
+        ctx.fail_key(key,
+                     with_unit(length_m, dim::length) + " is not a whole number (>= 1) of bins of " +
+                         with_unit(p.bin_size_m, dim::length),
                      "a positive integer multiple of packing.bin_size");
     };
     if (!spec.geometry.floor_only) whole_bins("packing.window_length", p.window_length_m);  // else: box_x
@@ -755,9 +792,9 @@ struct SceneReader {
     if (p.method == "voxel") {
       const double q = p.bin_size_m / p.voxel_size_m;
       if (std::abs(q - std::round(q)) > 1e-9 * q)
-        ctx.fail_key("packing.voxel_size", "bin_size " + with_unit(p.bin_size_m, dim::length) +
-                                               " is not a whole number of voxels of " +
-                                               with_unit(p.voxel_size_m, dim::length),
+        ctx.fail_key("packing.voxel_size",
+                     "bin_size " + with_unit(p.bin_size_m, dim::length) +
+                         " is not a whole number of voxels of " + with_unit(p.voxel_size_m, dim::length),
                      "bin_size / voxel_size an integer");
     }
   }
@@ -765,7 +802,8 @@ struct SceneReader {
   void read_output(Reader& root) {
     Reader r(ctx, root.subtable("output"), "output", root.where());
     OutputSpec& o = spec.output;
-    o.snapshot_interval_s = r.quantity("snapshot_interval", dim::time, o.snapshot_interval_s, Range::nonnegative());
+    o.snapshot_interval_s =
+        r.quantity("snapshot_interval", dim::time, o.snapshot_interval_s, Range::nonnegative());
     o.tool_force_interval_s =
         r.quantity("tool_force_interval", dim::time, o.tool_force_interval_s, Range::nonnegative());
     o.checkpoint_interval_s =
@@ -799,15 +837,16 @@ struct SceneReader {
       const double top = tool_top_z(t, g.substrate_z_m);
       if (top >= g.domain_top_z_m)
         ctx.fail_key("geometry.domain_top_z",
-                     "domain_top_z " + with_unit(g.domain_top_z_m, dim::length) + " cuts through tool '" + t.name +
-                         "', whose top reaches " + with_unit(top, dim::length) + " (powder it carries would be deleted)",
+                     "domain_top_z " + with_unit(g.domain_top_z_m, dim::length) + " cuts through tool '" +
+                         t.name + "', whose top reaches " + with_unit(top, dim::length) +
+                         " (powder it carries would be deleted)",
                      "\"auto\" or > " + with_unit(top, dim::length) + " (auto gives " +
                          with_unit(std::max(g.substrate_z_m + 10e-3, needed), dim::length) + ")");
     }
   }
 
-  // The layer is evaluated where no tool is: at the end of the spread every tool's rear edge must lie past the
-  // window's end by the contact reach (two of the largest particles: powder hanging from the tool).
+  // The layer is evaluated where no tool is: at the end of the spread every tool's rear edge must lie past
+  // the window's end by the contact reach (two of the largest particles: powder hanging from the tool).
   void check_tools_leave_window(double d_max_m) {
     if (spec.geometry.floor_only || spec.stages.fixed_steps) return;
     const double window_end = spec.packing.window_start_m + spec.packing.window_length_m;
@@ -816,22 +855,26 @@ struct SceneReader {
       const double behind = tool_kind_entry(t.kind).behind_m(t);
       const double rear = t.end_x_m - behind;
       if (rear < window_end + reach)
-        ctx.fail_key("tool." + t.name + ".end_x",
-                     "at the end of the spread the tool's rear edge is at x = " + with_unit(rear, dim::length) +
-                         ", " + with_unit(window_end + reach - rear, dim::length) +
-                         " short of clearing the quality window (it ends at " + with_unit(window_end, dim::length) +
-                         ", plus a contact reach of " + with_unit(reach, dim::length) +
-                         "): the layer would be evaluated under the tool",
-                     ">= " + with_unit(window_end + reach + behind, dim::length));
+        ctx.fail_key(
+            "tool." + t.name + ".end_x",
+            "at the end of the spread the tool's rear edge is at x = " + with_unit(rear, dim::length) + ", " +
+                with_unit(window_end + reach - rear, dim::length) +
+                " short of clearing the quality window (it ends at " + with_unit(window_end, dim::length) +
+                ", plus a contact reach of " + with_unit(reach, dim::length) +
+                "): the layer would be evaluated under the tool",
+            ">= " + with_unit(window_end + reach + behind, dim::length));
     }
   }
 
   // Checks that need several sections.
   void cross_checks() {
     for (const ToolSpec& t : spec.tools)
-      if (!spec.geometry.domain_top_auto && spec.geometry.substrate_z_m + t.gap_m >= spec.geometry.domain_top_z_m)
-        ctx.fail_key("tool." + t.name + ".gap", "the tool is outside the domain: its bottom is at or above domain_top_z",
-                     "substrate_z + gap < domain_top_z = " + with_unit(spec.geometry.domain_top_z_m, dim::length));
+      if (!spec.geometry.domain_top_auto &&
+          spec.geometry.substrate_z_m + t.gap_m >= spec.geometry.domain_top_z_m)
+        ctx.fail_key(
+            "tool." + t.name + ".gap",
+            "the tool is outside the domain: its bottom is at or above domain_top_z",
+            "substrate_z + gap < domain_top_z = " + with_unit(spec.geometry.domain_top_z_m, dim::length));
     resolve_domain_top();
     double d_max_m = 0.0;
     if (spec.powder && spec.powder->count > 0) d_max_m = 2.0 * spec.powder->radius_max_m;
@@ -842,8 +885,8 @@ struct SceneReader {
         ctx.fail_key(key,
                      "periodic length " + with_unit(length_m, dim::length) +
                          " is smaller than twice the neighbour reach (largest particle diameter " +
-                         with_unit(d_max_m, dim::length) + " + skin " + with_unit(spec.numerics.skin_m, dim::length) +
-                         ")",
+                         with_unit(d_max_m, dim::length) + " + skin " +
+                         with_unit(spec.numerics.skin_m, dim::length) + ")",
                      ">= " + with_unit(2.0 * reach_m, dim::length));
     };
     periodic("geometry.width_y", spec.geometry.width_y_m);
@@ -851,8 +894,8 @@ struct SceneReader {
     for (const ToolSpec& t : spec.tools)
       if (t.gap_m < d_max_m)
         ctx.fail_key("tool." + t.name + ".gap",
-                     "gap " + with_unit(t.gap_m, dim::length) + " is smaller than the largest particle diameter " +
-                         with_unit(d_max_m, dim::length),
+                     "gap " + with_unit(t.gap_m, dim::length) +
+                         " is smaller than the largest particle diameter " + with_unit(d_max_m, dim::length),
                      ">= " + with_unit(d_max_m, dim::length));
     check_whole_bins();
     check_tools_leave_window(d_max_m);
@@ -875,7 +918,8 @@ struct SceneReader {
   }
 };
 
-// ---- overrides ------------------------------------------------------------------------------------------------
+// ---- overrides
+// ------------------------------------------------------------------------------------------------
 
 std::string trim(std::string_view s) {
   while (!s.empty() && std::isspace(static_cast<unsigned char>(s.front()))) s.remove_prefix(1);
@@ -894,8 +938,10 @@ std::string trim(std::string_view s) {
 std::vector<std::string> split_key(const std::string& text, const std::string& key) {
   std::string k;
   for (char c : key) {
-    if (c == '[') k += '.';
-    else if (c != ']') k += c;
+    if (c == '[')
+      k += '.';
+    else if (c != ']')
+      k += c;
   }
   std::vector<std::string> segs;
   std::size_t start = 0;
@@ -910,8 +956,9 @@ std::vector<std::string> split_key(const std::string& text, const std::string& k
       return std::isalnum(c) || c == '_' || c == '-';
     });
     if (!ok)
-      override_fail(text, "", "bad override syntax: bad key path '" + key + "'",
-                    "KEY.PATH=VALUE with keys of letters, digits, '_', '-', and [N] or .N for array elements");
+      override_fail(
+          text, "", "bad override syntax: bad key path '" + key + "'",
+          "KEY.PATH=VALUE with keys of letters, digits, '_', '-', and [N] or .N for array elements");
   }
   return segs;
 }
@@ -960,16 +1007,18 @@ void apply_override(toml::table& root, Context& ctx, const std::string& text) {
     if (!a || !a->is_array_of_tables())
       override_fail(text, key, "'" + path + "' is " + type_name(*n) + ", not a table");
     if (i + 2 >= segs.size())
-      override_fail(text, key, "name a key inside an element of '" + path + "'", path + ".NAME.KEY or " + path +
-                                                                                   ".INDEX.KEY");
+      override_fail(text, key, "name a key inside an element of '" + path + "'",
+                    path + ".NAME.KEY or " + path + ".INDEX.KEY");
     const std::string& sel = segs[++i];
     toml::table* found = nullptr;
     std::vector<std::string> names;
     for (std::size_t j = 0; j < a->size(); ++j) {
       toml::table* e = a->get(j)->as_table();
       std::string nm;
-      if (const auto* v = e->get_as<std::string>("name")) nm = v->get();
-      else if (const auto* kd = e->get_as<std::string>("kind"); kd && s == "tool") nm = kd->get();
+      if (const auto* v = e->get_as<std::string>("name"))
+        nm = v->get();
+      else if (const auto* kd = e->get_as<std::string>("kind"); kd && s == "tool")
+        nm = kd->get();
       if (!nm.empty()) names.push_back(nm);
       if (nm == sel || std::to_string(j) == sel) found = e;
     }
@@ -994,7 +1043,8 @@ void apply_override(toml::table& root, Context& ctx, const std::string& text) {
   const std::string& last = segs.back();
   toml::node* placed = nullptr;
   if (is_toml) {
-    parsed.get("v")->visit([&](auto&& v) { placed = &cur->insert_or_assign(last, std::move(v)).first->second; });
+    parsed.get("v")->visit(
+        [&](auto&& v) { placed = &cur->insert_or_assign(last, std::move(v)).first->second; });
   } else {
     placed = &cur->insert_or_assign(last, value).first->second;
   }

@@ -10,20 +10,20 @@
 
 namespace spreadsim {
 
-// The default of numerics.gravity (its magnitude); also the floor of the scales derived from gravity (the speed
-// guard's free-fall speed, the cohesion number) in a scene without it.
+// The default of numerics.gravity (its magnitude); also the floor of the scales derived from gravity (the
+// speed guard's free-fall speed, the cohesion number) in a scene without it.
 inline constexpr double kDefaultGravity_m_s2 = 9.81;
 
 struct MaterialSpec {
   std::string name = "ti64";
   double density_kg_m3 = 4430.0;
-  double stiffness_n_per_m = 0.34;     // normal contact stiffness k_n (the study's penalty parameter)
-  double poisson_ratio = 0.342;        // enters kappa = (1 - nu)/(1 - nu/2) for k_t and k_r
-  double restitution = 0.4;            // coefficient of restitution e, in [0, 1]
-  double friction = 0.4;               // Coulomb mu (particle-particle; <= 0 switches tangential off)
-  double rolling_friction = 0.07;      // mu_r (<= 0 switches rolling resistance off)
+  double stiffness_n_per_m = 0.34;       // normal contact stiffness k_n (the study's penalty parameter)
+  double poisson_ratio = 0.342;          // enters kappa = (1 - nu)/(1 - nu/2) for k_t and k_r
+  double restitution = 0.4;              // coefficient of restitution e, in [0, 1]
+  double friction = 0.4;                 // Coulomb mu (particle-particle; <= 0 switches tangential off)
+  double rolling_friction = 0.07;        // mu_r (<= 0 switches rolling resistance off)
   double surface_energy_j_m2 = 0.64e-3;  // gamma (<= 0 switches adhesion off)
-  double hamaker_j = 40e-20;           // Hamaker constant A
+  double hamaker_j = 40e-20;             // Hamaker constant A
 };
 
 // Size distribution of a generated powder: number-weighted lognormal in radius.
@@ -52,7 +52,7 @@ struct MotionSpec {
   std::array<double, 3> velocity_m_s{};  // translation velocity after the ramp
   double start_time_s = 0.0;             // relative to the start of the stage that moves the body
   double ramp_time_s = 0.0;              // linear ramp from 0 to velocity
-  double omega_rad_s = 0.0;              // rotation about the body's own axis (+y); negative = counter-rotation
+  double omega_rad_s = 0.0;  // rotation about the body's own axis (+y); negative = counter-rotation
   double oscillation_amplitude_rad = 0.0;  // A in alpha(t) = A sin(2 pi f t)
   double oscillation_frequency_hz = 0.0;   // f (given directly, or from an equivalent rpm: f = w_eq/(2 pi A))
 };
@@ -73,15 +73,15 @@ enum class ToolKind { Roller, Blade, FlexibleRoller };
 struct ToolSpec {
   std::string name = "roller";
   ToolKind kind = ToolKind::Roller;
-  double diameter_m = 10e-3;       // roller outer diameter
-  int segments = 125;              // roller facets
-  bool exact_cylinder = false;     // roller as an exact cylinder instead of a 125-gon
-  double thickness_m = 2e-3;       // blade thickness in x
-  double height_m = 5e-3;          // blade height in z
-  double gap_m = 100e-6;           // tool bottom above the substrate
-  double start_x_m = 0.0;          // x of the tool centre (roller) or front face (blade) at the start;
-                                   // default: 0.5 mm behind the reservoir's rear wall (set by the parser)
-  double end_x_m = 0.0;            // spreading stops when the tool passes this x; default: bed end + D/2
+  double diameter_m = 10e-3;    // roller outer diameter
+  int segments = 125;           // roller facets
+  bool exact_cylinder = false;  // roller as an exact cylinder instead of a 125-gon
+  double thickness_m = 2e-3;    // blade thickness in x
+  double height_m = 5e-3;       // blade height in z
+  double gap_m = 100e-6;        // tool bottom above the substrate
+  double start_x_m = 0.0;       // x of the tool centre (roller) or front face (blade) at the start;
+                                // default: 0.5 mm behind the reservoir's rear wall (set by the parser)
+  double end_x_m = 0.0;         // spreading stops when the tool passes this x; default: bed end + D/2
   MotionSpec motion;
   SurfaceSpec surface;
   // Flexible roller only (issue 8): core diameter, rubber.
@@ -95,23 +95,24 @@ struct ToolSpec {
 
 // Bed, reservoir and piston geometry (x is the spreading direction, z up, y periodic).
 struct GeometrySpec {
-  double width_y_m = 1e-3;           // periodic width
-  // Reservoir in x from reservoir_x0 to reservoir_x0 + length. 1 mm (not the study's unstated 3 mm): the layer
-  // left over the piston consumes powder in proportion to the length (issue 11, scenes/README.md "Amount of powder").
+  double width_y_m = 1e-3;  // periodic width
+  // Reservoir in x from reservoir_x0 to reservoir_x0 + length. 1 mm (not the study's unstated 3 mm): the
+  // layer left over the piston consumes powder in proportion to the length (issue 11, scenes/README.md
+  // "Amount of powder").
   double reservoir_length_m = 1e-3;
-  double reservoir_x0_m = -3e-3;     // the bed starts at x = 0, directly after the reservoir
-  double reservoir_depth_m = 2e-3;   // piston starts this far below the substrate
+  double reservoir_x0_m = -3e-3;    // the bed starts at x = 0, directly after the reservoir
+  double reservoir_depth_m = 2e-3;  // piston starts this far below the substrate
   double bed_length_m = 12e-3;
-  double substrate_z_m = 0.0;        // the bed's floor (reference height)
-  double reservoir_top_z_m = 0.0;    // height of the reservoir's rim (may differ from the substrate)
-  double domain_top_z_m = 10e-3;     // particles above this are removed as ejected ("auto": resolved by the
-                                     // parser above every tool's highest point plus a margin)
-  bool domain_top_auto = true;       // domain_top_z absent or "auto"
-  SurfaceSpec substrate;             // substrate and piston
-  SurfaceSpec walls;                 // reservoir side walls
+  double substrate_z_m = 0.0;      // the bed's floor (reference height)
+  double reservoir_top_z_m = 0.0;  // height of the reservoir's rim (may differ from the substrate)
+  double domain_top_z_m = 10e-3;   // particles above this are removed as ejected ("auto": resolved by the
+                                   // parser above every tool's highest point plus a margin)
+  bool domain_top_auto = true;     // domain_top_z absent or "auto"
+  SurfaceSpec substrate;           // substrate and piston
+  SurfaceSpec walls;               // reservoir side walls
   // Benchmark/simple scenes: only a floor at z = 0 in a periodic box (no reservoir, no bed).
   bool floor_only = false;
-  double box_x_m = 2e-3;             // periodic length in x for floor_only scenes
+  double box_x_m = 2e-3;  // periodic length in x for floor_only scenes
 };
 
 struct StagesSpec {
@@ -123,31 +124,33 @@ struct StagesSpec {
   double settle_kinetic_energy_j = 1e-12;  // settle until KE below this
   double settle_max_time_s = 0.1;
   double piston_speed_m_s = 0.02;
-  double piston_stroke_m = -1.0;     // < 0: until the piston top is level with the substrate
-  double spread_velocity_m_s = 0.05; // tool traverse velocity v (also motion.velocity_m_s[0] of the tool)
+  double piston_stroke_m = -1.0;      // < 0: until the piston top is level with the substrate
+  double spread_velocity_m_s = 0.05;  // tool traverse velocity v (also motion.velocity_m_s[0] of the tool)
   double final_settle_time_s = 20e-3;
-  double max_time_s = 10.0;          // hard limit of simulated time
-  std::optional<double> fixed_steps; // for benchmark scenes: run exactly this many steps, no stages
+  double max_time_s = 10.0;           // hard limit of simulated time
+  std::optional<double> fixed_steps;  // for benchmark scenes: run exactly this many steps, no stages
 };
 
 struct NumericsSpec {
-  std::optional<double> dt_s;        // nullopt: "auto"
-  double dt_safety = 1.0;            // dt = dt_safety x dt_crit for "auto"
-  bool force_dt = false;             // accept a dt above the stable limit
+  std::optional<double> dt_s;  // nullopt: "auto"
+  double dt_safety = 1.0;      // dt = dt_safety x dt_crit for "auto"
+  bool force_dt = false;       // accept a dt above the stable limit
   double skin_m = 8.1e-6;
-  int reorder_every = 1;             // reorder particles every N neighbour rebuilds (0: never)
+  int reorder_every = 1;  // reorder particles every N neighbour rebuilds (0: never)
   bool tension_cutoff = true;
   std::optional<double> adhesion_cutoff_gap_m;  // default 0.01 x median radius
   std::array<double, 3> gravity_m_s2{0.0, 0.0, -kDefaultGravity_m_s2};
   // Guard: overlap / smaller radius beyond this is interpenetration, not a deep contact (at 1 the smaller
-  // sphere's centre reaches the other's surface). Deep overlaps below it are reported in /summary, not stopped.
+  // sphere's centre reaches the other's surface). Deep overlaps below it are reported in /summary, not
+  // stopped.
   double max_overlap_fraction = 1.0;
-  double max_speed_factor = 10.0;    // guard: particle speed / max(fastest wall speed, free-fall speed)
-  // The freeze of settled particles (System's FreezeModel), active in the stages that move a tool. Off by default:
-  // it changes the physics (benchmarks/README.md measures by how much).
+  double max_speed_factor = 10.0;  // guard: particle speed / max(fastest wall speed, free-fall speed)
+  // The freeze of settled particles (System's FreezeModel), active in the stages that move a tool. Off by
+  // default: it changes the physics (benchmarks/README.md measures by how much).
   bool freeze = false;
-  double freeze_speed_m_s = 1e-3;        // slower than this (|v| and |w| r) counts as quiet
-  std::optional<double> freeze_wake_speed_m_s;  // a partner this fast wakes a sleeper; nullopt: 10 x freeze_speed
+  double freeze_speed_m_s = 1e-3;  // slower than this (|v| and |w| r) counts as quiet
+  std::optional<double>
+      freeze_wake_speed_m_s;             // a partner this fast wakes a sleeper; nullopt: 10 x freeze_speed
   double freeze_quiet_time_s = 1e-3;     // quiet for this long before it sleeps
   std::int64_t freeze_check_every = 25;  // steps between two decisions (each a full force evaluation)
   std::optional<double> freeze_body_margin_m;  // nullopt: "auto", 2 x the largest particle diameter
@@ -156,9 +159,9 @@ struct NumericsSpec {
 struct PackingSpec {
   double bin_size_m = 100e-6;
   double voxel_size_m = 2.5e-6;
-  double window_start_m = 3e-3;      // after the start of the bed
+  double window_start_m = 3e-3;  // after the start of the bed
   double window_length_m = 5e-3;
-  std::string method = "voxel";      // "voxel" or "exact"
+  std::string method = "voxel";  // "voxel" or "exact"
   // Particles left out of the layer: "tool_and_detached" (in contact with or adhering to a tool, and clusters
   // not connected to the substrate through contacts), "tool" (only the former), "none".
   std::string exclude = "tool_and_detached";
@@ -174,8 +177,8 @@ struct OutputSpec {
 };
 
 struct SceneSpec {
-  std::string source_path;           // file the scene came from ("<string>" for a scene string)
-  std::string source_text;           // the full scene text (after --set overrides), stored in /summary
+  std::string source_path;  // file the scene came from ("<string>" for a scene string)
+  std::string source_text;  // the full scene text (after --set overrides), stored in /summary
   std::string name = "scene";
   std::uint64_t seed = 1;
   std::vector<MaterialSpec> materials;  // at least one

@@ -1,7 +1,8 @@
 // The tool kinds: one registry entry per kind with its scene name and its extents about its reference point
 // (a roller's axis, a blade's front face; both at the gap above the substrate). The parser (names, default
-// start and end, the domain top, the window check), the runner (speed guard, domain bounds) and `check` all read
-// these, so a new kind is one entry here plus its body builder (runtime/tool_bodies.cpp), never a ternary.
+// start and end, the domain top, the window check), the runner (speed guard, domain bounds) and `check` all
+// read these, so a new kind is one entry here plus its body builder (runtime/tool_bodies.cpp), never a
+// ternary.
 #pragma once
 #include <cmath>
 #include <stdexcept>
@@ -12,20 +13,20 @@ namespace spreadsim {
 
 struct ToolKindEntry {
   ToolKind kind;
-  const char* name;                        // the scene's [[tool]] kind value
-  double (*behind_m)(const ToolSpec&);     // x extent behind (-x of) the reference point
-  double (*ahead_m)(const ToolSpec&);      // x extent ahead of it
-  double (*height_m)(const ToolSpec&);     // z extent above the tool's bottom
-  double (*rim_radius_m)(const ToolSpec&); // largest distance of a surface point from the rotation axis
-  bool can_rotate;                         // omega and oscillation are allowed
+  const char* name;                         // the scene's [[tool]] kind value
+  double (*behind_m)(const ToolSpec&);      // x extent behind (-x of) the reference point
+  double (*ahead_m)(const ToolSpec&);       // x extent ahead of it
+  double (*height_m)(const ToolSpec&);      // z extent above the tool's bottom
+  double (*rim_radius_m)(const ToolSpec&);  // largest distance of a surface point from the rotation axis
+  bool can_rotate;                          // omega and oscillation are allowed
 };
 
 inline constexpr ToolKindEntry kToolKinds[] = {
     {ToolKind::Roller, "roller", [](const ToolSpec& t) { return 0.5 * t.diameter_m; },
      [](const ToolSpec& t) { return 0.5 * t.diameter_m; }, [](const ToolSpec& t) { return t.diameter_m; },
      [](const ToolSpec& t) { return 0.5 * t.diameter_m; }, true},
-    {ToolKind::Blade, "blade", [](const ToolSpec& t) { return t.thickness_m; }, [](const ToolSpec&) { return 0.0; },
-     [](const ToolSpec& t) { return t.height_m; },
+    {ToolKind::Blade, "blade", [](const ToolSpec& t) { return t.thickness_m; },
+     [](const ToolSpec&) { return 0.0; }, [](const ToolSpec& t) { return t.height_m; },
      [](const ToolSpec& t) { return std::hypot(t.thickness_m, t.height_m); }, false},
     {ToolKind::FlexibleRoller, "flexible_roller", [](const ToolSpec& t) { return 0.5 * t.diameter_m; },
      [](const ToolSpec& t) { return 0.5 * t.diameter_m; }, [](const ToolSpec& t) { return t.diameter_m; },
@@ -50,8 +51,8 @@ inline double tool_rim_speed(const ToolSpec& t) {
   const MotionSpec& m = t.motion;
   return std::hypot(m.velocity_m_s[0], m.velocity_m_s[1], m.velocity_m_s[2]) +
          tool_kind_entry(t.kind).rim_radius_m(t) *
-             (std::abs(m.omega_rad_s) + 2.0 * 3.14159265358979323846 * m.oscillation_frequency_hz *
-                                            m.oscillation_amplitude_rad);
+             (std::abs(m.omega_rad_s) +
+              2.0 * 3.14159265358979323846 * m.oscillation_frequency_hz * m.oscillation_amplitude_rad);
 }
 
 }  // namespace spreadsim

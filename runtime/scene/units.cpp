@@ -85,9 +85,16 @@ struct Prefix {
   double factor;
 };
 constexpr std::array kPrefixes{
-    Prefix{"p", 1e-12}, Prefix{"n", 1e-9},         Prefix{"u", 1e-6}, Prefix{"\xC2\xB5", 1e-6},  // µ (micro sign)
-    Prefix{"\xCE\xBC", 1e-6} /* μ (Greek mu) */, Prefix{"m", 1e-3},  Prefix{"c", 1e-2}, Prefix{"k", 1e3},
-    Prefix{"M", 1e6},   Prefix{"G", 1e9},
+    Prefix{"p", 1e-12},
+    Prefix{"n", 1e-9},
+    Prefix{"u", 1e-6},
+    Prefix{"\xC2\xB5", 1e-6},  // µ (micro sign)
+    Prefix{"\xCE\xBC", 1e-6} /* μ (Greek mu) */,
+    Prefix{"m", 1e-3},
+    Prefix{"c", 1e-2},
+    Prefix{"k", 1e3},
+    Prefix{"M", 1e6},
+    Prefix{"G", 1e9},
 };
 
 constexpr const char* kKnownList =
@@ -211,8 +218,8 @@ class UnitParser {
       for (const UnitSymbol& u : kSymbols)
         if (u.prefixable && u.symbol == base) return {p.factor * u.factor, u.d};
     }
-    throw UnitError("unknown unit '" + std::string(sym) + "' in '" + std::string(whole_) + "' (" + kKnownList +
-                    ")");
+    throw UnitError("unknown unit '" + std::string(sym) + "' in '" + std::string(whole_) + "' (" +
+                    kKnownList + ")");
   }
 };
 
@@ -255,7 +262,8 @@ Parsed parse(std::string_view text) {
     p.has_unit = true;
     p.unit_text = std::string(unit);
   }
-  if (!std::isfinite(p.q.value_si)) throw UnitError("'" + std::string(t) + "' overflows to a non-finite value");
+  if (!std::isfinite(p.q.value_si))
+    throw UnitError("'" + std::string(t) + "' overflows to a non-finite value");
   return p;
 }
 

@@ -60,10 +60,11 @@ std::string describe_dimension(Dimension d);
 // The SI unit of a dimension as text: "m/s", "kg/m^3", "rad/s", "" for dimensionless.
 std::string si_unit(Dimension d);
 
-// Parses "NUMBER [UNIT]" to SI. UNIT: symbols with optional prefix (p n u µ m c k M G on m, g, s, Hz, N, Pa, J, W,
-// rad), joined by '*' or '.' (product) and '/' (quotient, binds to the next factor only: "m/s^2" = m s^-2), with
-// powers '^2', '^-1' (or ² ³) and parentheses; plus min, rev, rpm, rps, deg, degree(s), °. Without a unit the
-// number is SI. Throws UnitError on a malformed number, an unknown unit, a non-finite value or a wrong dimension.
+// Parses "NUMBER [UNIT]" to SI. UNIT: symbols with optional prefix (p n u µ m c k M G on m, g, s, Hz, N, Pa,
+// J, W, rad), joined by '*' or '.' (product) and '/' (quotient, binds to the next factor only: "m/s^2" = m
+// s^-2), with powers '^2', '^-1' (or ² ³) and parentheses; plus min, rev, rpm, rps, deg, degree(s), °.
+// Without a unit the number is SI. Throws UnitError on a malformed number, an unknown unit, a non-finite
+// value or a wrong dimension.
 double parse_quantity(std::string_view text, Dimension expected);
 // The same without a dimension check: the value in SI and its dimension.
 Quantity parse_quantity(std::string_view text);

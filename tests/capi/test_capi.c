@@ -1,13 +1,13 @@
 /* C consumer of the installed spreadsim C API (built by tests/capi/consumer against an install prefix).
  * Exit status 0 when every check passes; each failed check prints a line.
- * Checks: free fall of untouched particles (v_z = g t), particle read-back (count, finite, ids unique, radii in
- * the scene's range, no particle below the floor by more than the overlap guard), packing fraction in (0, 1),
- * overrides, progress callback and cancellation, tool queries, result file, misuse patterns, and two simulations
- * run in two threads giving the same bits as run one after the other and at another thread count. */
-#include <spreadsim/spreadsim.h>
-
+ * Checks: free fall of untouched particles (v_z = g t), particle read-back (count, finite, ids unique, radii
+ * in the scene's range, no particle below the floor by more than the overlap guard), packing fraction in (0,
+ * 1), overrides, progress callback and cancellation, tool queries, result file, misuse patterns, and two
+ * simulations run in two threads giving the same bits as run one after the other and at another thread count.
+ */
 #include <math.h>
 #include <pthread.h>
+#include <spreadsim/spreadsim.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -15,22 +15,22 @@
 
 static int failures = 0;
 
-#define CHECK(cond)                                                              \
-  do {                                                                           \
-    if (!(cond)) {                                                               \
-      fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #cond);   \
-      ++failures;                                                                \
-    }                                                                            \
+#define CHECK(cond)                                                            \
+  do {                                                                         \
+    if (!(cond)) {                                                             \
+      fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #cond); \
+      ++failures;                                                              \
+    }                                                                          \
   } while (0)
 
-#define CHECK_STATUS(call, expected)                                                                      \
-  do {                                                                                                    \
-    spreadsim_status s_ = (call);                                                                         \
-    if (s_ != (expected)) {                                                                               \
-      fprintf(stderr, "%s:%d: %s gave %s, expected %s (%s)\n", __FILE__, __LINE__, #call,                 \
-              spreadsim_status_name(s_), spreadsim_status_name(expected), spreadsim_last_error());        \
-      ++failures;                                                                                         \
-    }                                                                                                     \
+#define CHECK_STATUS(call, expected)                                                               \
+  do {                                                                                             \
+    spreadsim_status s_ = (call);                                                                  \
+    if (s_ != (expected)) {                                                                        \
+      fprintf(stderr, "%s:%d: %s gave %s, expected %s (%s)\n", __FILE__, __LINE__, #call,          \
+              spreadsim_status_name(s_), spreadsim_status_name(expected), spreadsim_last_error()); \
+      ++failures;                                                                                  \
+    }                                                                                              \
   } while (0)
 
 #define CHECK_OK(call) CHECK_STATUS(call, SPREADSIM_OK)
@@ -94,7 +94,8 @@ static void test_version(void) {
   CHECK(strcmp(spreadsim_version(), SPREADSIM_VERSION_STRING) == 0);
 }
 
-/* Particles start on a grid with gaps: until a particle touches something it falls freely, v = (0, 0, -g t). */
+/* Particles start on a grid with gaps: until a particle touches something it falls freely, v = (0, 0, -g t).
+ */
 static void test_free_fall(void) {
   spreadsim_sim* sim = make(2);
   if (!sim) return;
@@ -172,7 +173,7 @@ static void test_run_and_read_back(void) {
     for (int k = 0; k < 3; ++k) CHECK(isfinite(x[3 * i + k]) && isfinite(v[3 * i + k]));
     CHECK(r[i] >= kRadiusMin * (1 - 1e-12) && r[i] <= kRadiusMax * (1 + 1e-12));
     CHECK(x[3 * i + 0] >= 0 && x[3 * i + 0] <= 0.5e-3 && x[3 * i + 1] >= 0 && x[3 * i + 1] <= 0.5e-3);
-    CHECK(x[3 * i + 2] > 0.5 * r[i]); /* the overlap guard allows at most half a radius */
+    CHECK(x[3 * i + 2] > 0.5 * r[i]);      /* the overlap guard allows at most half a radius */
     if (i > 0) CHECK(ids[i] > ids[i - 1]); /* ascending, hence unique */
   }
   qsort(ids, n, sizeof ids[0], compare_u64);
@@ -183,7 +184,8 @@ static void test_run_and_read_back(void) {
   CHECK(ps.nx == 5 && ps.ny == 5);
   CHECK(ps.packing_fraction_mean > 0 && ps.packing_fraction_mean < 1);
   CHECK(ps.mean_layer_height_m > 0 && ps.mean_layer_height_m < 1e-3);
-  /* particles still falling at the end are not connected to the floor: left out of the layer (packing.exclude) */
+  /* particles still falling at the end are not connected to the floor: left out of the layer
+   * (packing.exclude) */
   CHECK(ps.particles_in_window > 0 && ps.particles_in_window <= (int)n);
   size_t needed = 0;
   CHECK_STATUS(spreadsim_packing_field(sim, SPREADSIM_FIELD_PACKING_FRACTION, NULL, 0, &needed),
@@ -301,7 +303,8 @@ static void test_misuse(void) {
   CHECK(strstr(spreadsim_last_error(), "floor_only") != NULL);
   CHECK_STATUS(spreadsim_create_from_string("[geometry\n", "bad", NULL, 0, 1, &sim), SPREADSIM_ERR_BAD_INPUT);
   CHECK(strstr(spreadsim_last_error(), "error") != NULL);
-  CHECK_STATUS(spreadsim_create_from_file("/nonexistent/scene.toml", NULL, 0, 1, &sim), SPREADSIM_ERR_BAD_INPUT);
+  CHECK_STATUS(spreadsim_create_from_file("/nonexistent/scene.toml", NULL, 0, 1, &sim),
+               SPREADSIM_ERR_BAD_INPUT);
   CHECK(strstr(spreadsim_last_error(), "/nonexistent/scene.toml") != NULL);
   CHECK_STATUS(spreadsim_create_from_string(kScene, NULL, NULL, 1, 1, &sim), SPREADSIM_ERR_NULL);
   CHECK_STATUS(spreadsim_create_from_string(kScene, NULL, NULL, 0, -2, &sim), SPREADSIM_ERR_BAD_INPUT);
@@ -345,15 +348,16 @@ static void test_misuse(void) {
   CHECK(strstr(spreadsim_sim_last_error(sim), "not live") != NULL);
 }
 
-/* Overlap guard: at set-up (two spheres 60 % into each other) and during a step (two spheres 1 um apart closing
- * at 4 m/s move ~14 um in one step of ~3.4 us, an overlap of ~0.6 radius). */
+/* Overlap guard: at set-up (two spheres 60 % into each other) and during a step (two spheres 1 um apart
+ * closing at 4 m/s move ~14 um in one step of ~3.4 us, an overlap of ~0.6 radius). */
 static void test_numerical_failure(void) {
-  const char* box = "[geometry]\nfloor_only = true\nbox_x = \"0.5 mm\"\nwidth_y = \"0.5 mm\"\n"
-                    "[stages]\nfixed_steps = 10\n";
+  const char* box =
+      "[geometry]\nfloor_only = true\nbox_x = \"0.5 mm\"\nwidth_y = \"0.5 mm\"\n"
+      "[stages]\nfixed_steps = 10\n";
   char scene[1024];
   spreadsim_sim* sim = NULL;
-  snprintf(scene, sizeof scene, "%s[particles]\nunit = \"um\"\nxyzr = [[100, 100, 100, 20], [116, 100, 100, 20]]\n",
-           box);
+  snprintf(scene, sizeof scene,
+           "%s[particles]\nunit = \"um\"\nxyzr = [[100, 100, 100, 20], [116, 100, 100, 20]]\n", box);
   CHECK_STATUS(spreadsim_create_from_string(scene, "overlap", NULL, 0, 1, &sim), SPREADSIM_ERR_NUMERICAL);
   CHECK(sim == NULL && strstr(spreadsim_last_error(), "overlap") != NULL);
   snprintf(scene, sizeof scene,

@@ -2,8 +2,8 @@
 //   cmake --install BUILD --prefix TMP --component spreadsim_capi
 //   cmake -S tests/capi/consumer -B TMP/consumer -DCMAKE_PREFIX_PATH=TMP && cmake --build TMP/consumer
 //   TMP/consumer/test_capi (exit status 0)
-// plus the same program built by hand with pkg-config flags, and a check that libspreadsim.so exports the C API
-// and nothing else.
+// plus the same program built by hand with pkg-config flags, and a check that libspreadsim.so exports the C
+// API and nothing else.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -98,7 +98,8 @@ TEST(CApi, InstalledPackageBuildsAndPassesTheCTest) {
 }
 
 TEST(CApi, PkgConfigBuildOfTheCTestPasses) {
-  ASSERT_EQ(sh("command -v pkg-config", "/dev/null"), 0) << "pkg-config is missing: apt-get install pkg-config (tools/setup.sh does)";
+  ASSERT_EQ(sh("command -v pkg-config", "/dev/null"), 0)
+      << "pkg-config is missing: apt-get install pkg-config (tools/setup.sh does)";
   Prefix p;
   ASSERT_NO_FATAL_FAILURE(install_into(p));
   const fs::path prefix = p.dir / "usr";
@@ -118,7 +119,8 @@ TEST(CApi, PkgConfigBuildOfTheCTestPasses) {
       << slurp(log);
   // pkg-config gives no run path: the loader finds the library through LD_LIBRARY_PATH.
   const fs::path run_log = p.dir / "run.log";
-  EXPECT_EQ(sh("LD_LIBRARY_PATH=" + quote(pc_dir.parent_path()) + " " + quote(exe), run_log), 0) << slurp(run_log);
+  EXPECT_EQ(sh("LD_LIBRARY_PATH=" + quote(pc_dir.parent_path()) + " " + quote(exe), run_log), 0)
+      << slurp(run_log);
   ASSERT_EQ(sh(pc + " --modversion spreadsim", log), 0);
   EXPECT_EQ(slurp(log), std::string(SPREADSIM_VERSION) + "\n");
 }
@@ -131,7 +133,8 @@ TEST(CApi, ExportsExactlyTheDeclaredApi) {
   {
     const std::string header = slurp(fs::path(SPREADSIM_SOURCE_DIR) / "runtime/capi/spreadsim.h");
     const std::regex decl(R"(SPREADSIM_API[^;(]*\b(spreadsim_\w+)\s*\()");
-    for (auto it = std::sregex_iterator(header.begin(), header.end(), decl); it != std::sregex_iterator(); ++it)
+    for (auto it = std::sregex_iterator(header.begin(), header.end(), decl); it != std::sregex_iterator();
+         ++it)
       declared.insert((*it)[1]);
   }
   ASSERT_GE(declared.size(), 25u);

@@ -1,7 +1,8 @@
-// The spreadsim CLI end to end: the built binary is run as a child process (SPREADSIM_BIN, or `spreadsim` next to
-// this test executable) on tiny scenes in tests/integration/data. Checked: the files and markers a run leaves,
-// exit codes, "bad input writes nothing", sweep products, resumption and job-array cases, and clean stops by
-// walltime and by SIGTERM. The numbers asserted are analytic (fixed step counts, particle mass, a resting layer).
+// The spreadsim CLI end to end: the built binary is run as a child process (SPREADSIM_BIN, or `spreadsim`
+// next to this test executable) on tiny scenes in tests/integration/data. Checked: the files and markers a
+// run leaves, exit codes, "bad input writes nothing", sweep products, resumption and job-array cases, and
+// clean stops by walltime and by SIGTERM. The numbers asserted are analytic (fixed step counts, particle
+// mass, a resting layer).
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -25,7 +26,9 @@ using namespace spreadsim::testing;
 
 constexpr double kPi = 3.14159265358979323846;
 
-std::string data(const std::string& name) { return std::string(SPREADSIM_SOURCE_DIR) + "/tests/integration/data/" + name; }
+std::string data(const std::string& name) {
+  return std::string(SPREADSIM_SOURCE_DIR) + "/tests/integration/data/" + name;
+}
 
 class CliTest : public ::testing::Test {
  protected:
@@ -67,8 +70,9 @@ TEST_F(CliTest, RunWritesResultSummaryAndCompleteMarker) {
   EXPECT_EQ(s.at("complete"), true);
   EXPECT_EQ(s.at("steps"), 2000);  // stages.fixed_steps of tiny.toml, exactly
   EXPECT_EQ(s.at("particles"), 6);
-  // Six spheres of r = 20 um resting on the floor, none on another (their x-y spacing is 100 um): the layer is one
-  // diameter high (to within a 5 um voxel), and the mean packing fraction is the solid volume over box area x H.
+  // Six spheres of r = 20 um resting on the floor, none on another (their x-y spacing is 100 um): the layer
+  // is one diameter high (to within a 5 um voxel), and the mean packing fraction is the solid volume over box
+  // area x H.
   const double r_m = 20e-6, h = s.at("mean_layer_height_m").get<double>();
   EXPECT_NEAR(h, 2 * r_m, 5e-6);
   const double phi = 6 * 4.0 / 3.0 * kPi * r_m * r_m * r_m / (0.4e-3 * 0.4e-3 * 2 * r_m);
@@ -84,7 +88,8 @@ TEST_F(CliTest, RunWritesResultSummaryAndCompleteMarker) {
   for (std::size_t i = 0; i + 1 < lines.size(); ++i) {
     const Json p = Json::parse(lines[i]);
     EXPECT_EQ(p.at("event"), "progress");
-    for (const char* k : {"stage", "time_s", "steps", "fraction", "eta_s", "particle_steps_per_s", "particles"})
+    for (const char* k :
+         {"stage", "time_s", "steps", "fraction", "eta_s", "particle_steps_per_s", "particles"})
       EXPECT_TRUE(p.contains(k)) << k << " in " << lines[i];
   }
   const Json fin = Json::parse(lines.back());
@@ -131,7 +136,8 @@ TEST_F(CliTest, BadInputExitsTwoAndWritesNothing) {
       {"run " + quote(data("tiny.toml")) + " --walltime 1:xx", "--walltime"},
       {"run " + quote(data("tiny.toml")) + " --no-such-option", "--no-such-option"},
       {"check " + quote(data("unknown_key.toml")), "geometry.box_length"},
-      {"run " + quote(data("empty.toml")), "empty.toml: error: the scene has no particles"},  // a zero-byte file
+      {"run " + quote(data("empty.toml")),
+       "empty.toml: error: the scene has no particles"},  // a zero-byte file
       {"check " + quote(data("empty.toml")), "nothing to simulate"},
       {"sweep " + quote(data("tiny.toml")) + " --grid stages.fixed_steps=1,oops", "case 1: override"},
       {"sweep " + quote(data("tiny.toml")) + " --grid stages.fixed_steps=", "empty value"},
@@ -151,7 +157,8 @@ TEST_F(CliTest, BadInputExitsTwoAndWritesNothing) {
 }
 
 TEST_F(CliTest, DefaultOutputDirectoryIsOutSceneName) {
-  const Result r = cli("run " + quote(data("tiny.toml")) + " --threads 1 --quiet --set stages.fixed_steps=10");
+  const Result r =
+      cli("run " + quote(data("tiny.toml")) + " --threads 1 --quiet --set stages.fixed_steps=10");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_TRUE(fs::exists(path("out/tiny/COMPLETE")));
 }
@@ -194,7 +201,8 @@ TEST_F(CliTest, SweepRunsTheProductWritesTableAndResumes) {
 
   // Rerun after un-completing case 3: cases 0..2 are skipped (their summaries untouched), case 3 runs again.
   std::vector<fs::file_time_type> before;
-  for (int k = 0; k < 3; ++k) before.push_back(fs::last_write_time(path("sw/case_" + std::to_string(k) + "/summary.json")));
+  for (int k = 0; k < 3; ++k)
+    before.push_back(fs::last_write_time(path("sw/case_" + std::to_string(k) + "/summary.json")));
   fs::remove(path("sw/case_3/COMPLETE"));
   const Result again = cli("sweep " + quote(data("tiny.toml")) + kGrid + " --out sw --threads 1 --quiet");
   ASSERT_EQ(again.code, 0) << again.output;
@@ -216,7 +224,8 @@ TEST_F(CliTest, SweepListAndSingleCase) {
   EXPECT_NE(list.output.find("case 3: stages.fixed_steps=200 numerics.dt_safety=1"), std::string::npos);
   EXPECT_FALSE(fs::exists(path("sw")));  // listing runs nothing
 
-  const Result one = cli("sweep " + quote(data("tiny.toml")) + kGrid + " --out sw --case 2 --threads 1 --quiet");
+  const Result one =
+      cli("sweep " + quote(data("tiny.toml")) + kGrid + " --out sw --case 2 --threads 1 --quiet");
   ASSERT_EQ(one.code, 0) << one.output;
   EXPECT_TRUE(fs::exists(path("sw/case_2/COMPLETE")));
   for (int k : {0, 1, 3}) EXPECT_FALSE(fs::exists(path("sw/case_" + std::to_string(k))));
@@ -225,7 +234,10 @@ TEST_F(CliTest, SweepListAndSingleCase) {
 
   // The last job-array case to finish writes the table.
   for (int k : {0, 1, 3})
-    ASSERT_EQ(cli("sweep " + quote(data("tiny.toml")) + kGrid + " --out sw --threads 1 -q --case " + std::to_string(k)).code, 0);
+    ASSERT_EQ(cli("sweep " + quote(data("tiny.toml")) + kGrid + " --out sw --threads 1 -q --case " +
+                  std::to_string(k))
+                  .code,
+              0);
   EXPECT_EQ(lines_of(slurp(path("sw/sweep.csv"))).size(), 5u);
 
   const Result out_of_range = cli("sweep " + quote(data("tiny.toml")) + kGrid + " --out sw --case 4");
@@ -250,7 +262,8 @@ void expect_incomplete(const fs::path& dir, const std::string& reason) {
 }
 
 TEST_F(CliTest, WalltimeStopsCleanlyAndMarksIncomplete) {
-  const Result r = cli("run " + quote(data("tiny.toml")) + kLong + " --walltime 0:00:01 --out wt --status st.jsonl");
+  const Result r =
+      cli("run " + quote(data("tiny.toml")) + kLong + " --walltime 0:00:01 --out wt --status st.jsonl");
   EXPECT_EQ(r.code, 4) << r.output;
   expect_incomplete(path("wt"), "walltime");
   const std::vector<std::string> lines = lines_of(slurp(path("st.jsonl")));
@@ -262,8 +275,9 @@ TEST_F(CliTest, WalltimeStopsCleanlyAndMarksIncomplete) {
 
 TEST_F(CliTest, SigtermStopsCleanlyAndMarksIncomplete) {
   // Started in the background, sent SIGTERM after a second; the exit status lands in rc.txt.
-  const std::string cmd = "cd " + quote(tmp_.string()) + " && (" + quote(bin_) + " run " + quote(data("tiny.toml")) +
-                          kLong + " --out sg > log.txt 2>&1 & pid=$!; sleep 1; kill -TERM $pid; wait $pid; "
+  const std::string cmd = "cd " + quote(tmp_.string()) + " && (" + quote(bin_) + " run " +
+                          quote(data("tiny.toml")) + kLong +
+                          " --out sg > log.txt 2>&1 & pid=$!; sleep 1; kill -TERM $pid; wait $pid; "
                           "echo $? > rc.txt)";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   EXPECT_EQ(slurp(path("rc.txt")), "4\n") << slurp(path("log.txt"));

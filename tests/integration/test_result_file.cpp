@@ -1,11 +1,12 @@
 // result.h5 holds what the README promises (issue 4): /summary attributes equal to summary.json's, the field
-// maps with 1D bin-centre axes of matching lengths, every particle field, the tool series, snapshots with XDMF.
+// maps with 1D bin-centre axes of matching lengths, every particle field, the tool series, snapshots with
+// XDMF.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 #include <sstream>
-#include <unistd.h>
 
 #include "../support/mini_spread_scene.hpp"
 #include "runtime/io/h5file.hpp"
@@ -18,9 +19,9 @@ namespace fs = std::filesystem;
 TEST(ResultFile, HoldsSummaryFieldParticlesToolsAndSnapshots) {
   const fs::path dir = fs::temp_directory_path() / ("spreadsim_result_" + std::to_string(::getpid()));
   fs::remove_all(dir);
-  Simulation sim(parse_scene_string(spreadsim::testing::kMiniSpreadScene, "mini",
-                                    {"output.snapshot_interval=\"5 ms\""}),
-                 2);
+  Simulation sim(
+      parse_scene_string(spreadsim::testing::kMiniSpreadScene, "mini", {"output.snapshot_interval=\"5 ms\""}),
+      2);
   sim.run();
   ASSERT_TRUE(sim.done());
   sim.write_result(dir.string());
@@ -30,7 +31,8 @@ TEST(ResultFile, HoldsSummaryFieldParticlesToolsAndSnapshots) {
   EXPECT_EQ(h5.read_attribute_double("/summary", "packing_fraction_mean"), field.packing_fraction_mean);
   EXPECT_EQ(h5.read_attribute_double("/summary", "packing_fraction_std"), field.packing_fraction_std);
   EXPECT_EQ(h5.read_attribute_int64("/summary", "complete"), 1);
-  EXPECT_EQ(h5.read_attribute_int64("/summary", "steps"), static_cast<std::int64_t>(sim.system().steps_done()));
+  EXPECT_EQ(h5.read_attribute_int64("/summary", "steps"),
+            static_cast<std::int64_t>(sim.system().steps_done()));
   EXPECT_NE(h5.read_attribute_string("/summary", "scene").find("mini_spread"), std::string::npos);
   std::ifstream js(dir / "summary.json");
   std::stringstream text;
@@ -42,8 +44,10 @@ TEST(ResultFile, HoldsSummaryFieldParticlesToolsAndSnapshots) {
   ASSERT_EQ(shape.size(), 2u);
   EXPECT_EQ(shape[0], static_cast<std::size_t>(field.ny));
   EXPECT_EQ(shape[1], static_cast<std::size_t>(field.nx));
-  EXPECT_EQ(h5.dataset_shape("/field/x_centre_m"), std::vector<std::size_t>{static_cast<std::size_t>(field.nx)});
-  EXPECT_EQ(h5.dataset_shape("/field/y_centre_m"), std::vector<std::size_t>{static_cast<std::size_t>(field.ny)});
+  EXPECT_EQ(h5.dataset_shape("/field/x_centre_m"),
+            std::vector<std::size_t>{static_cast<std::size_t>(field.nx)});
+  EXPECT_EQ(h5.dataset_shape("/field/y_centre_m"),
+            std::vector<std::size_t>{static_cast<std::size_t>(field.ny)});
   const auto x = h5.read_dataset_double("/field/x_centre_m");
   EXPECT_NEAR(x[1] - x[0], sim.spec().packing.bin_size_m, 1e-15);
   for (const char* f : {"layer_height", "top_surface_height_m", "effective_depth_m", "mean_diameter_m"})

@@ -9,8 +9,8 @@
 #include <chrono>
 #include <thread>
 
-#include "slurm_test_support.hpp"
 #include "runtime/io/json.hpp"
+#include "slurm_test_support.hpp"
 #include "tools/cli_slurm.hpp"
 
 namespace {
@@ -371,8 +371,8 @@ TEST_F(SlurmScriptTest, UserSignalsStopACaseCleanly) {
 TEST_F(SlurmScriptTest, ACaseResumesFromItsCheckpointAndRefusesAnotherScenes) {
   // Stopped by a signal mid-run, the case resumes from its checkpoint (not afresh) and finishes with the same
   // particles as an uninterrupted run of the same case.
-  // The signal must arrive before the case ends, however fast the machine: the run is lengthened until it does
-  // (a run that finished first is discarded with its directory).
+  // The signal must arrive before the case ends, however fast the machine: the run is lengthened until it
+  // does (a run that finished first is discarded with its directory).
   std::string grid;
   std::string steps;
   Result stopped;

@@ -39,7 +39,8 @@ inline WallBody floor_wall(const LawSettings& s, double z = 0.0) {
   return w;
 }
 
-inline ParticleInit sphere(std::uint64_t id, Vec3 x, double r, Vec3 v = {}, Vec3 w = {}, double rho = 4430.0) {
+inline ParticleInit sphere(std::uint64_t id, Vec3 x, double r, Vec3 v = {}, Vec3 w = {},
+                           double rho = 4430.0) {
   ParticleInit p;
   p.id = id;
   p.position = x;
@@ -50,10 +51,12 @@ inline ParticleInit sphere(std::uint64_t id, Vec3 x, double r, Vec3 v = {}, Vec3
   return p;
 }
 
-inline double sphere_mass(double r, double rho = 4430.0) { return rho * 4.0 / 3.0 * std::numbers::pi * r * r * r; }
+inline double sphere_mass(double r, double rho = 4430.0) {
+  return rho * 4.0 / 3.0 * std::numbers::pi * r * r * r;
+}
 
-// One sphere of radius r resting on the floor at its equilibrium overlap m g / k_n, launched with velocity v and
-// spin w; gravity on, dt = contact time / 100.
+// One sphere of radius r resting on the floor at its equilibrium overlap m g / k_n, launched with velocity v
+// and spin w; gravity on, dt = contact time / 100.
 inline System sphere_on_floor(Device& dev, const LawSettings& s, double r, Vec3 v, Vec3 w) {
   const double m = sphere_mass(r);
   SystemModel model = make_model(s, std::numbers::pi * std::sqrt(m / s.k_n) / 100);

@@ -159,8 +159,9 @@ System make_gas(Device& dev, double e, double mu, double mu_r, int n_side, doubl
     for (int j = 0; j < n_side; ++j)
       for (int k = 0; k < n_side; ++k) {
         const double r = kR * (0.8 + 0.4 * (rnd() + 0.5));
-        add_particle(p, sphere(id++, {(i + 0.5) * 3 * kR, (j + 0.5) * 3 * kR, (k + 0.5) * 3 * kR}, r,
-                               {0.05 * rnd(), 0.05 * rnd(), 0.05 * rnd()}, {1e3 * rnd(), 1e3 * rnd(), 1e3 * rnd()}));
+        add_particle(
+            p, sphere(id++, {(i + 0.5) * 3 * kR, (j + 0.5) * 3 * kR, (k + 0.5) * 3 * kR}, r,
+                      {0.05 * rnd(), 0.05 * rnd(), 0.05 * rnd()}, {1e3 * rnd(), 1e3 * rnd(), 1e3 * rnd()}));
       }
   return System(dev, model, std::move(p), {});
 }

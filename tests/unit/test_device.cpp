@@ -3,8 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <numeric>
 #include <cstring>
+#include <numeric>
 #include <random>
 #include <string>
 
@@ -69,8 +69,8 @@ TEST(Device, ReductionIsBitwiseIndependentOfThreads) {
   double first = 0.0;
   for (int threads : {1, 2, 3, 4}) {
     Device dev(threads);
-    const double s = dev.reduce("sum", v.size(), 0.0, [&](std::size_t i) { return v[i]; },
-                                [](double a, double b) { return a + b; });
+    const double s = dev.reduce(
+        "sum", v.size(), 0.0, [&](std::size_t i) { return v[i]; }, [](double a, double b) { return a + b; });
     if (threads == 1) first = s;
     EXPECT_EQ(std::memcmp(&s, &first, sizeof s), 0) << threads;
   }
@@ -79,7 +79,8 @@ TEST(Device, ReductionIsBitwiseIndependentOfThreads) {
 TEST(Device, LaunchVisitsEveryIndexOnce) {
   Device dev(3);
   std::vector<int> hits(12345, 0);
-  dev.launch("visit", hits.size(), [&](std::size_t i) { hits[i] += 1; }, 7);
+  dev.launch(
+      "visit", hits.size(), [&](std::size_t i) { hits[i] += 1; }, 7);
   EXPECT_TRUE(std::all_of(hits.begin(), hits.end(), [](int h) { return h == 1; }));
   EXPECT_THROW(Device(100000), InputError);
 }
@@ -94,8 +95,9 @@ TEST(Device, KernelTimesKeepTheirLabels) {
     dev.launch("test.small", 5, [&](std::size_t i) { v[i] += 1.0; });
     const std::string same_text = "test.scale";
     dev.launch(same_text.c_str(), v.size(), [&](std::size_t i) { v[i] *= 0.5; });
-    (void)dev.reduce("test.sum", v.size(), 0.0, [&](std::size_t i) { return v[i]; },
-                     [](double a, double b) { return a + b; });
+    (void)dev.reduce(
+        "test.sum", v.size(), 0.0, [&](std::size_t i) { return v[i]; },
+        [](double a, double b) { return a + b; });
     std::vector<std::uint32_t> in(100, 1), out(100);
     dev.exclusive_scan(in, out);
     dev.account("test.host", 0.25);

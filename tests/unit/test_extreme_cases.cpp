@@ -1,6 +1,6 @@
-// Extreme parameters and degenerate configurations (issue 6): stiff contacts and the time-step guard, the corners
-// of the study's parameter space, extreme tool kinematics, tiny and singular particle sets, adhesion at the auto
-// dt, and NaN detection. Small scenes (Simulation + parse_scene_string) or the System directly.
+// Extreme parameters and degenerate configurations (issue 6): stiff contacts and the time-step guard, the
+// corners of the study's parameter space, extreme tool kinematics, tiny and singular particle sets, adhesion
+// at the auto dt, and NaN detection. Small scenes (Simulation + parse_scene_string) or the System directly.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -24,14 +24,16 @@ const double kR = 13.5e-6;
 constexpr double kGamma0 = 0.08e-3;  // J/m^2, the study's unit of surface energy
 
 // A periodic floor-only box (0.15 mm x 0.15 mm) with explicit particles and a fixed step count.
-std::string floor_scene(const std::string& particles, const std::string& material, const std::string& numerics,
-                        long steps, double box = 0.15e-3) {
+std::string floor_scene(const std::string& particles, const std::string& material,
+                        const std::string& numerics, long steps, double box = 0.15e-3) {
   std::ostringstream os;
   os.precision(17);
-  os << "[scene]\nname = \"extreme\"\n[[material]]\nname = \"ti64\"\n" << material << "\n"
+  os << "[scene]\nname = \"extreme\"\n[[material]]\nname = \"ti64\"\n"
+     << material << "\n"
      << "[geometry]\nfloor_only = true\nbox_x = " << box << "\nwidth_y = " << box << "\n"
-     << "[stages]\nfixed_steps = " << steps << "\n[packing]\nbin_size = " << box << "\n[numerics]\n" << numerics
-     << "\n" << particles;
+     << "[stages]\nfixed_steps = " << steps << "\n[packing]\nbin_size = " << box << "\n[numerics]\n"
+     << numerics << "\n"
+     << particles;
   return os.str();
 }
 
@@ -46,7 +48,8 @@ std::string particle(Vec3 x, double r, Vec3 v = {}) {
 bool all_finite(const System& sys) {
   const auto& p = sys.particles();
   for (std::size_t i = 0; i < p.size(); ++i)
-    if (!is_finite(p.position[i]) || !is_finite(p.velocity[i]) || !is_finite(p.angular_velocity[i])) return false;
+    if (!is_finite(p.position[i]) || !is_finite(p.velocity[i]) || !is_finite(p.angular_velocity[i]))
+      return false;
   return true;
 }
 
@@ -54,7 +57,8 @@ bool all_finite(const System& sys) {
 double mechanical_energy(const System& sys) {
   const auto& p = sys.particles();
   double e = sys.kinetic_energy_j();
-  for (std::size_t i = 0; i < p.size(); ++i) e -= (1.0 / p.inv_mass[i]) * sys.model().gravity.z * p.position[i].z;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    e -= (1.0 / p.inv_mass[i]) * sys.model().gravity.z * p.position[i].z;
   return e;
 }
 
@@ -89,9 +93,11 @@ TEST(StiffContacts, RefusedAtExplicitDtAndStableAtAutoDt) {
   explicit_dt.precision(17);
   explicit_dt << "dt = " << dt_default;
   // the default stiffness accepts it
-  EXPECT_NO_THROW(Simulation(parse_scene_string(floor_scene(eight_particles(), soft, explicit_dt.str(), 10), "a")));
+  EXPECT_NO_THROW(
+      Simulation(parse_scene_string(floor_scene(eight_particles(), soft, explicit_dt.str(), 10), "a")));
   try {
-    Simulation s(parse_scene_string(floor_scene(eight_particles(), stiff, explicit_dt.str(), 10), "stiff.toml"));
+    Simulation s(
+        parse_scene_string(floor_scene(eight_particles(), stiff, explicit_dt.str(), 10), "stiff.toml"));
     ADD_FAILURE() << "stiff contacts at dt = " << dt_default << " s were accepted";
   } catch (const InputError& e) {
     const std::string msg = e.what();
@@ -100,7 +106,8 @@ TEST(StiffContacts, RefusedAtExplicitDtAndStableAtAutoDt) {
     lim << dt_default / std::sqrt(1000.0);
     EXPECT_NE(msg.find(lim.str().substr(0, 4)), std::string::npos) << msg << " (limit " << lim.str() << ")";
   }
-  Simulation sim(parse_scene_string(floor_scene(eight_particles(), stiff, "dt = \"auto\"", 20000), "stiff.toml"));
+  Simulation sim(
+      parse_scene_string(floor_scene(eight_particles(), stiff, "dt = \"auto\"", 20000), "stiff.toml"));
   EXPECT_NEAR(sim.info().dt_s, dt_default / std::sqrt(1000.0), 1e-12 * dt_default);
   const double e0 = mechanical_energy(sim.system());
   const double m = sphere_mass(kR);
@@ -118,14 +125,15 @@ TEST(StiffContacts, RefusedAtExplicitDtAndStableAtAutoDt) {
   EXPECT_LT(sim.system().kinetic_energy_j(), 0.5 * sim.system().kinetic_energy_j() + e0);  // finite, sane
 }
 
-// Corners of the parameter space: surface energy 0 and 32 gamma0, friction 0 and 1, rolling friction 0 and the
-// default 0.07. 40 particles of the study's powder fall from their grid (5 layers, 0.46 mm) onto the floor and
-// settle for 30 ms. Checks: no NaN; overlap below 0.1 r (the guard is 0.5; gravity + adhesion need F/k ~ 1e-6 r to
-// 3e-2 r); kinetic energy decays below 5 % of its peak (not further: without friction or rolling friction a
-// particle sliding or rolling on the flat floor keeps its horizontal energy, only collisions remove it: measured
-// 3 % frictionless, 0.5 % with mu = 1 and mu_r = 0, < 1e-5 cohesive); kinetic + gravitational energy never
-// exceeds its start without adhesion (1e-9 relative: measured equal to the start), and with adhesion by no more
-// than the adhesion work bound (F_a <= F_po over at most g_cut + overlap per interacting pair).
+// Corners of the parameter space: surface energy 0 and 32 gamma0, friction 0 and 1, rolling friction 0 and
+// the default 0.07. 40 particles of the study's powder fall from their grid (5 layers, 0.46 mm) onto the
+// floor and settle for 30 ms. Checks: no NaN; overlap below 0.1 r (the guard is 0.5; gravity + adhesion need
+// F/k ~ 1e-6 r to 3e-2 r); kinetic energy decays below 5 % of its peak (not further: without friction or
+// rolling friction a particle sliding or rolling on the flat floor keeps its horizontal energy, only
+// collisions remove it: measured 3 % frictionless, 0.5 % with mu = 1 and mu_r = 0, < 1e-5 cohesive); kinetic
+// + gravitational energy never exceeds its start without adhesion (1e-9 relative: measured equal to the
+// start), and with adhesion by no more than the adhesion work bound (F_a <= F_po over at most g_cut + overlap
+// per interacting pair).
 struct Corner {
   double gamma, mu, mu_r;
 };
@@ -159,8 +167,8 @@ TEST_P(ParameterCorners, CohesiveBedSettles) {
   if (c.gamma == 0.0) {
     EXPECT_LE(e_max, e0 + 1e-9 * std::abs(e0));
   } else {
-    // adhesion work: at most F_po (g_cut + deepest overlap) per interacting pair or wall contact (F_a <= F_po);
-    // g_cut = 0.01 r_med = 0.135 um, doubled for margin
+    // adhesion work: at most F_po (g_cut + deepest overlap) per interacting pair or wall contact (F_a <=
+    // F_po); g_cut = 0.01 r_med = 0.135 um, doubled for margin
     const double r_max = 44e-6;
     const double f_po = 4.0 * kPi * c.gamma * r_max;
     const double w_max = static_cast<double>(pairs_max + 40) * f_po * (6.75e-8 * 2 + worst_overlap * r_max);
@@ -168,22 +176,22 @@ TEST_P(ParameterCorners, CohesiveBedSettles) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Extremes, ParameterCorners,
-    ::testing::Values(Corner{0.0, 0.0, 0.0}, Corner{0.0, 1.0, 0.0}, Corner{32 * kGamma0, 0.0, 0.0},
-                      Corner{32 * kGamma0, 1.0, 0.0}, Corner{0.0, 1.0, 0.07}, Corner{32 * kGamma0, 1.0, 0.07}),
-    [](const auto& info) {
-      const Corner c = info.param;
-      return std::string(c.gamma > 0 ? "Gamma32" : "Gamma0") + (c.mu > 0 ? "_Mu1" : "_Mu0") +
-             (c.mu_r > 0 ? "_MuR007" : "_MuR0");
-    });
+INSTANTIATE_TEST_SUITE_P(Extremes, ParameterCorners,
+                         ::testing::Values(Corner{0.0, 0.0, 0.0}, Corner{0.0, 1.0, 0.0},
+                                           Corner{32 * kGamma0, 0.0, 0.0}, Corner{32 * kGamma0, 1.0, 0.0},
+                                           Corner{0.0, 1.0, 0.07}, Corner{32 * kGamma0, 1.0, 0.07}),
+                         [](const auto& info) {
+                           const Corner c = info.param;
+                           return std::string(c.gamma > 0 ? "Gamma32" : "Gamma0") +
+                                  (c.mu > 0 ? "_Mu1" : "_Mu0") + (c.mu_r > 0 ? "_MuR007" : "_MuR0");
+                         });
 
 // Extreme tool kinematics: a 5 mm roller (125-gon, mu = 0.8 surface) at 50 mm/s over a heap of 18 particles
-// (3 columns of 6, 0.16 mm high, gap 0.1 mm), for 16 ms. Motions: -1000 rpm; oscillation 0.08 deg at 11.9 kHz;
-// translation only; 10 deg at 0.955 Hz. The fastest wall point moves at u = |V| + (|omega| + 2 pi f A) R.
-// A particle struck by a wall point of speed u leaves at most at (1 + e) u <= 2 u, and friction drags a contact
-// point to at most u; gravity adds g t = 0.16 m/s: particle speeds must stay below 2 u + g t (a chain of
-// particles relays no more than the wall's speed with e < 1).
+// (3 columns of 6, 0.16 mm high, gap 0.1 mm), for 16 ms. Motions: -1000 rpm; oscillation 0.08 deg at 11.9
+// kHz; translation only; 10 deg at 0.955 Hz. The fastest wall point moves at u = |V| + (|omega| + 2 pi f A)
+// R. A particle struck by a wall point of speed u leaves at most at (1 + e) u <= 2 u, and friction drags a
+// contact point to at most u; gravity adds g t = 0.16 m/s: particle speeds must stay below 2 u + g t (a chain
+// of particles relays no more than the wall's speed with e < 1).
 struct ToolCase {
   const char* name;
   double omega, amplitude, frequency;
@@ -203,9 +211,9 @@ TEST_P(ExtremeTools, RunsWithBoundedParticleSpeeds) {
   std::uint64_t id = 1;
   for (int col = 0; col < 3; ++col)
     for (int layer = 0; layer < 6; ++layer)
-      add_particle(p, sphere(id++, {0.3e-3 + col * 28e-6 + 0.5e-6 * layer, 0.05e-3 + 1e-6 * col,
-                                    kR + layer * 27.5e-6},
-                             kR));
+      add_particle(
+          p, sphere(id++, {0.3e-3 + col * 28e-6 + 0.5e-6 * layer, 0.05e-3 + 1e-6 * col, kR + layer * 27.5e-6},
+                    kR));
   const double D = 5e-3, R = 0.5 * D, V = 0.05;
   WallBody tool;
   tool.name = "roller";
@@ -233,19 +241,20 @@ TEST_P(ExtremeTools, RunsWithBoundedParticleSpeeds) {
   }
   EXPECT_GT(sys.walls()[1].centre.x, 0.4e-3);  // the roller passed over the heap
   EXPECT_LT(v_max, bound) << "u = " << u;
-  EXPECT_GT(v_max, 0.1 * V);                   // and did push it
+  EXPECT_GT(v_max, 0.1 * V);  // and did push it
   RecordProperty("v_max_over_u", std::to_string(v_max / u));
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    StudyExtremes, ExtremeTools,
-    ::testing::Values(ToolCase{"Minus1000rpm", walls::rpm_to_rad_s(-1000.0), 0.0, 0.0},
-                      ToolCase{"Osc11900Hz_0p08deg", 0.0, walls::deg_to_rad(0.08), 11.9e3},
-                      ToolCase{"TranslationOnly", 0.0, 0.0, 0.0},
-                      ToolCase{"Osc0p955Hz_10deg", 0.0, walls::deg_to_rad(10.0), 0.955}),
-    [](const auto& info) { return std::string(info.param.name); });
+INSTANTIATE_TEST_SUITE_P(StudyExtremes, ExtremeTools,
+                         ::testing::Values(ToolCase{"Minus1000rpm", walls::rpm_to_rad_s(-1000.0), 0.0, 0.0},
+                                           ToolCase{"Osc11900Hz_0p08deg", 0.0, walls::deg_to_rad(0.08),
+                                                    11.9e3},
+                                           ToolCase{"TranslationOnly", 0.0, 0.0, 0.0},
+                                           ToolCase{"Osc0p955Hz_10deg", 0.0, walls::deg_to_rad(10.0), 0.955}),
+                         [](const auto& info) { return std::string(info.param.name); });
 
-// A single particle: free fall in a floor-only scene is the exact parabola (Verlet is exact for constant force).
+// A single particle: free fall in a floor-only scene is the exact parabola (Verlet is exact for constant
+// force).
 TEST(Degenerate, SingleParticleFreeFallExact) {
   const Vec3 x0{50e-6, 60e-6, 1e-3}, v0{0.01, -0.02, 0.03};
   Simulation sim(parse_scene_string(floor_scene(particle(x0, kR, v0), "", "dt = 1e-6", 400), "one.toml"));
@@ -273,17 +282,20 @@ TEST(Degenerate, NoParticlesIsRefused) {
 }
 
 // All particles in one cell: a cluster of 6 small spheres (r = 4 um, one 20 um sphere elsewhere sets the cell
-// size) with velocities, zero gravity, no walls touched. Every pair of the cluster is in the neighbour list, and
-// the total momentum is conserved to rounding (pair forces are equal and opposite) through the collisions.
+// size) with velocities, zero gravity, no walls touched. Every pair of the cluster is in the neighbour list,
+// and the total momentum is conserved to rounding (pair forces are equal and opposite) through the
+// collisions.
 TEST(Degenerate, AllParticlesInOneCell) {
   LawSettings s;
   SystemModel model = make_model(s, 1e-7);
   ParticleStore p;
   const double r = 4e-6;
   const Vec3 c{100e-6, 100e-6, 100e-6};
-  const Vec3 off[6] = {{0, 0, 0}, {8.2e-6, 0, 0}, {0, 8.3e-6, 0}, {0, 0, 8.4e-6}, {8.1e-6, 8.2e-6, 0}, {0, 8e-6, 8.5e-6}};
+  const Vec3 off[6] = {{0, 0, 0},      {8.2e-6, 0, 0},      {0, 8.3e-6, 0},
+                       {0, 0, 8.4e-6}, {8.1e-6, 8.2e-6, 0}, {0, 8e-6, 8.5e-6}};
   for (int k = 0; k < 6; ++k)
-    add_particle(p, sphere(k + 1, c + off[k], r, {0.01 * (k % 2 ? 1 : -1), 0.005 * (k - 2), 0.003 * (3 - k)}));
+    add_particle(p,
+                 sphere(k + 1, c + off[k], r, {0.01 * (k % 2 ? 1 : -1), 0.005 * (k - 2), 0.003 * (3 - k)}));
   add_particle(p, sphere(7, {400e-6, 100e-6, 100e-6}, 20e-6));
   Device dev(2);
   System sys(dev, model, std::move(p), {});
@@ -313,9 +325,10 @@ TEST(Degenerate, AllParticlesInOneCell) {
   EXPECT_LT(sys.max_overlap_fraction(), 0.5);
 }
 
-// Particles exactly on the periodic boundary (L = 0.15 mm): A at x = 0, B at x = L fall vertically onto the floor
-// (x stays on the boundary, modulo L); C at x = L and D at x = 2r - 0.2 um overlap across the boundary and push
-// each other apart along x with equal and opposite momenta (equal masses: v_C.x = -v_D.x to rounding).
+// Particles exactly on the periodic boundary (L = 0.15 mm): A at x = 0, B at x = L fall vertically onto the
+// floor (x stays on the boundary, modulo L); C at x = L and D at x = 2r - 0.2 um overlap across the boundary
+// and push each other apart along x with equal and opposite momenta (equal masses: v_C.x = -v_D.x to
+// rounding).
 TEST(Degenerate, ParticlesOnThePeriodicBoundary) {
   const double L = 0.15e-3;
   std::string parts = particle({0.0, 20e-6, 40e-6}, kR) + particle({L, 70e-6, 40e-6}, kR) +
@@ -339,7 +352,8 @@ TEST(Degenerate, ParticlesOnThePeriodicBoundary) {
     EXPECT_LT(std::abs(dx), 1e-18) << "particle " << id;
     EXPECT_GE(q.position[i].x, 0.0);
     EXPECT_LT(q.position[i].x, L);
-    // resting on the floor (default wall surface energy 0.64 mJ/m^2): overlap (m g + 4 pi gamma r) / k_n, to 1e-3
+    // resting on the floor (default wall surface energy 0.64 mJ/m^2): overlap (m g + 4 pi gamma r) / k_n, to
+    // 1e-3
     const double overlap = (m * 9.81 + 4.0 * kPi * 0.64e-3 * kR) / 0.34;
     EXPECT_NEAR(q.position[i].z, kR - overlap, 1e-3 * overlap) << "particle " << id;
   }
@@ -351,9 +365,9 @@ TEST(Degenerate, ParticlesOnThePeriodicBoundary) {
   EXPECT_GT(dx, 2 * kR - 0.2e-6);
 }
 
-// A particle pressed (gravity +z) against the bottom vertex of a static 125-gon: vertex 0 is exactly (0, -R), so
-// the contact normal is exactly vertical and the particle stays on the axis line x = 0; it comes to rest at the
-// overlap m g / k_n below the vertex.
+// A particle pressed (gravity +z) against the bottom vertex of a static 125-gon: vertex 0 is exactly (0, -R),
+// so the contact normal is exactly vertical and the particle stays on the axis line x = 0; it comes to rest
+// at the overlap m g / k_n below the vertex.
 TEST(Degenerate, ParticleOnARollerVertex) {
   LawSettings s;
   const double D = 5e-3, R = 0.5 * D;
@@ -385,15 +399,17 @@ TEST(Degenerate, ParticleOnARollerVertex) {
 }
 
 // Touching two walls at once: in the spreading geometry a particle in the corner of the reservoir between the
-// piston top (z = -depth) and the substrate block's face (x = 0, the reservoir's front wall), with gravity tilted
-// by 30 degrees towards +x and frictionless surfaces. At rest the substrate carries the x component of the
-// weight and the piston the z component: loads (m g_x, 0, 0) and (0, 0, m g_z) to 1e-3 (a settled particle).
+// piston top (z = -depth) and the substrate block's face (x = 0, the reservoir's front wall), with gravity
+// tilted by 30 degrees towards +x and frictionless surfaces. At rest the substrate carries the x component of
+// the weight and the piston the z component: loads (m g_x, 0, 0) and (0, 0, m g_z) to 1e-3 (a settled
+// particle).
 TEST(Degenerate, ParticleTouchingTwoWalls) {
   const double depth = 0.3e-3;
   const double gx = 9.81 * 0.5, gz = -9.81 * std::sqrt(3.0) / 2;
   std::ostringstream os;
   os.precision(17);
-  os << "[scene]\nname = \"corner\"\n[geometry]\nwidth_y = 0.1e-3\nreservoir_length = 0.5e-3\nreservoir_depth = "
+  os << "[scene]\nname = \"corner\"\n[geometry]\nwidth_y = 0.1e-3\nreservoir_length = "
+        "0.5e-3\nreservoir_depth = "
      << depth << "\nbed_length = 1e-3\ndomain_top_z = 1e-3\n"
      << "[geometry.substrate]\nfriction = 0.0\nrolling_friction = 0.0\nsurface_energy = 0.0\n"
      << "[geometry.walls]\nfriction = 0.0\nrolling_friction = 0.0\nsurface_energy = 0.0\n"
@@ -424,10 +440,11 @@ TEST(Degenerate, ParticleTouchingTwoWalls) {
 }
 
 // An adhesive pair (32 gamma0) resting in contact, zero gravity, at the auto dt. The adhesion law's largest
-// gradient A R/(3 g0^3) (info().adhesion_stiffness_max_n_m) is ~100 k_n, and dt x sqrt(k_adh / m_eff) > 2 (the
-// Verlet limit): if that gradient acted in contact the pair would blow up. In contact the adhesion force is the
-// constant F_po = 4 pi gamma R_eff, so the pair oscillates about delta_eq = F_po / k_n and settles there. Checks:
-// finite; overlap <= 2 delta_eq (the undamped peak from rest at gap 0) + 1 %; final overlap delta_eq to 1e-3.
+// gradient A R/(3 g0^3) (info().adhesion_stiffness_max_n_m) is ~100 k_n, and dt x sqrt(k_adh / m_eff) > 2
+// (the Verlet limit): if that gradient acted in contact the pair would blow up. In contact the adhesion force
+// is the constant F_po = 4 pi gamma R_eff, so the pair oscillates about delta_eq = F_po / k_n and settles
+// there. Checks: finite; overlap <= 2 delta_eq (the undamped peak from rest at gap 0) + 1 %; final overlap
+// delta_eq to 1e-3.
 TEST(Adhesion, AdhesivePairInContactIsStableAtAutoDt) {
   const double gamma = 32 * kGamma0;
   std::ostringstream mat;
@@ -457,8 +474,9 @@ TEST(Adhesion, AdhesivePairInContactIsStableAtAutoDt) {
 
 namespace {
 
-// Three particles in a row (ids 1..3, 1 and 2 within each other's neighbour reach, 3 far away); the particle with
-// stable id `bad` gets a NaN velocity. The next step must raise NumericalFailure naming "particle id <bad>" and NaN.
+// Three particles in a row (ids 1..3, 1 and 2 within each other's neighbour reach, 3 far away); the particle
+// with stable id `bad` gets a NaN velocity. The next step must raise NumericalFailure naming "particle id
+// <bad>" and NaN.
 std::string nan_message(std::uint64_t bad) {
   LawSettings s;
   SystemModel model = make_model(s, 1e-7);
@@ -482,8 +500,8 @@ std::string nan_message(std::uint64_t bad) {
 
 }  // namespace
 
-// An isolated particle (id 3) and a particle with a lower-id neighbour (id 2, neighbour 1): the message names the
-// particle whose state is NaN, not a neighbour that its NaN reached through a pair force.
+// An isolated particle (id 3) and a particle with a lower-id neighbour (id 2, neighbour 1): the message names
+// the particle whose state is NaN, not a neighbour that its NaN reached through a pair force.
 TEST(NaNGuard, NumericalFailureNamesTheParticle) {
   for (std::uint64_t bad : {3u, 2u}) {
     const std::string msg = nan_message(bad);

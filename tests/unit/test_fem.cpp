@@ -29,8 +29,8 @@ struct Patch {
 
 Patch irregular_patch(double h) {
   Patch p;
-  p.X = {{0, 0}, {1.15 * h, 0}, {2 * h, 0}, {0, 0.9 * h}, {1.1 * h, 0.93 * h}, {2 * h, 1.2 * h},
-         {0, 2 * h}, {0.8 * h, 2 * h}, {2 * h, 2 * h}};
+  p.X = {{0, 0},           {1.15 * h, 0}, {2 * h, 0},       {0, 0.9 * h},  {1.1 * h, 0.93 * h},
+         {2 * h, 1.2 * h}, {0, 2 * h},    {0.8 * h, 2 * h}, {2 * h, 2 * h}};
   p.elems = {{0, 1, 4, 3}, {1, 2, 5, 4}, {3, 4, 7, 6}, {4, 5, 8, 7}};
   return p;
 }
@@ -76,9 +76,9 @@ TEST_P(PatchTest, HomogeneousDeformationGivesExactStressAndNoInteriorForce) {
   const M2 P = F * S;
   const double scale = std::sqrt(ddot(P, P)) * h * kDepth;  // a typical nodal force
   EXPECT_LT(norm(f[p.interior]), 1e-12 * scale);
-  // Nodes on the right edge (X = 2h) carry the nominal traction P N of the boundary pieces they interpolate: the
-  // whole right edge (N = +x, length 2h), half of the last bottom piece (N = -z, 0.85 h), half of the last top
-  // piece (N = +z, 1.2 h).
+  // Nodes on the right edge (X = 2h) carry the nominal traction P N of the boundary pieces they interpolate:
+  // the whole right edge (N = +x, length 2h), half of the last bottom piece (N = -z, 0.85 h), half of the
+  // last top piece (N = +z, 1.2 h).
   const XZ right = f[2] + f[5] + f[8];
   const XZ expect = kDepth * (2 * h * XZ{P.xx, P.zx} - 0.425 * h * XZ{P.xz, P.zz} + 0.6 * h * XZ{P.xz, P.zz});
   EXPECT_NEAR(right.x, expect.x, 1e-12 * scale);
@@ -90,7 +90,8 @@ TEST_P(PatchTest, HomogeneousDeformationGivesExactStressAndNoInteriorForce) {
 
 TEST_P(PatchTest, InternalForceIsTheEnergyGradient) {
   const Quad X{XZ{0, 0}, XZ{3.1e-4, 0.2e-4}, XZ{2.7e-4, 1.3e-4}, XZ{-0.2e-4, 0.9e-4}};
-  Quad x{XZ{0.1e-4, 0.0}, XZ{3.4e-4, 0.5e-4}, XZ{2.5e-4, 1.6e-4}, XZ{-0.4e-4, 0.8e-4}};  // large, non-homogeneous
+  Quad x{XZ{0.1e-4, 0.0}, XZ{3.4e-4, 0.5e-4}, XZ{2.5e-4, 1.6e-4},
+         XZ{-0.4e-4, 0.8e-4}};  // large, non-homogeneous
   const QuadRef r = quad_reference(X);
   const QuadResponse q = quad_internal_force(r, x, kRubber, GetParam(), kDepth);
   const double d = 1e-10;
@@ -100,7 +101,8 @@ TEST_P(PatchTest, InternalForceIsTheEnergyGradient) {
       (c == 0 ? xp[a].x : xp[a].z) += d;
       (c == 0 ? xm[a].x : xm[a].z) -= d;
       const double fd = (quad_internal_force(r, xp, kRubber, GetParam(), kDepth).energy_j -
-                         quad_internal_force(r, xm, kRubber, GetParam(), kDepth).energy_j) / (2 * d);
+                         quad_internal_force(r, xm, kRubber, GetParam(), kDepth).energy_j) /
+                        (2 * d);
       const double fa = c == 0 ? q.force[a].x : q.force[a].z;
       EXPECT_NEAR(fa, fd, 1e-6 * std::abs(fa) + 1e-9);
     }
@@ -167,7 +169,8 @@ TEST(FemSkin, RigidMotionGivesNoInternalForce) {
   EXPECT_LT(s.strain_energy(), 1e-20);
 }
 
-// Free ring (no core, no damping): a breathing + ovalisation deformation and a non-rigid velocity, about 1 % strain.
+// Free ring (no core, no damping): a breathing + ovalisation deformation and a non-rigid velocity, about 1 %
+// strain.
 double energy_drift(double dt, double t_end) {
   Device dev(1);
   FemSkinParams p = small_ring();
@@ -199,9 +202,11 @@ TEST(FemSkin, FreeVibrationConservesEnergyToSecondOrder) {
   FemSkinParams p = small_ring();
   const double dtc = FemSkin(dev, p).critical_dt();
   const double t_end = 400 * dtc;
-  const double e1 = energy_drift(dtc, t_end), e2 = energy_drift(dtc / 2, t_end), e4 = energy_drift(dtc / 4, t_end);
-  std::printf("energy error max|E - E0|/E0 over %.3g s: dt_c %.3e, dt_c/2 %.3e, dt_c/4 %.3e (ratios %.2f, %.2f)\n",
-              t_end, e1, e2, e4, e1 / e2, e2 / e4);
+  const double e1 = energy_drift(dtc, t_end), e2 = energy_drift(dtc / 2, t_end),
+               e4 = energy_drift(dtc / 4, t_end);
+  std::printf(
+      "energy error max|E - E0|/E0 over %.3g s: dt_c %.3e, dt_c/2 %.3e, dt_c/4 %.3e (ratios %.2f, %.2f)\n",
+      t_end, e1, e2, e4, e1 / e2, e2 / e4);
   // Stable at the critical step: the error stays bounded. (Its size there is the Verlet phase error of the
   // through-thickness modes of this coarse 2-layer ring, omega dt ~ 1, (omega dt)^2 / 8 ~ 0.13.)
   EXPECT_LT(e1, 0.3);
@@ -252,14 +257,15 @@ LameResult lame(int layers, QuadRule rule) {
 
 TEST(FemSkin, PressurisedRingMatchesLame) {
   std::printf("Lame ring (a = 4 mm, b = 5 mm, p = 500 Pa, 232 segments): radial displacement at r = b\n");
-  std::printf("| layers | rule | u_fem [m] | u_exact [m] | rel. error | run time [s] |\n|---|---|---|---|---|---|\n");
+  std::printf(
+      "| layers | rule | u_fem [m] | u_exact [m] | rel. error | run time [s] |\n|---|---|---|---|---|---|\n");
   double err3 = 1, err6 = 1, err1 = 1;
   for (QuadRule rule : {QuadRule::Full, QuadRule::Selective})
     for (int layers : {1, 3, 6}) {
       const LameResult r = lame(layers, rule);
       const double err = (r.u_fem - r.u_exact) / r.u_exact;
-      std::printf("| %d | %s | %.6e | %.6e | %+.3e | %.3f |\n", layers, rule == QuadRule::Full ? "full" : "selective",
-                  r.u_fem, r.u_exact, err, r.seconds);
+      std::printf("| %d | %s | %.6e | %.6e | %+.3e | %.3f |\n", layers,
+                  rule == QuadRule::Full ? "full" : "selective", r.u_fem, r.u_exact, err, r.seconds);
       if (rule == QuadRule::Selective) (layers == 1 ? err1 : layers == 3 ? err3 : err6) = std::abs(err);
     }
   EXPECT_LT(err3, 1e-3);  // the skin's default mesh (measured 3e-5)
@@ -276,7 +282,10 @@ TEST(FemSkin, SurfaceLoadsSumToTheAppliedForceAndMoment) {
     double xi;
     XZ f;
   };
-  const Load loads[] = {{0, 0.0, {1.0, 2.0}}, {5, 0.3, {-0.5, 0.25}}, {N - 1, 0.75, {0.1, -3.0}}, {N - 1, 1.0, {2, 2}},
+  const Load loads[] = {{0, 0.0, {1.0, 2.0}},
+                        {5, 0.3, {-0.5, 0.25}},
+                        {N - 1, 0.75, {0.1, -3.0}},
+                        {N - 1, 1.0, {2, 2}},
                         {17, 0.5, {0.0, 1.5}}};
   XZ sum{};
   double moment = 0;  // about the origin: (x, z) x F, y component = z F_x - x F_z

@@ -1,6 +1,6 @@
-// DEM-FEM coupling (physics.md section 9): a heavy particle on the flexible roller's rubber skin. At every step
-// the contact reactions reach the skin's nodes exactly (node loads = the particles' force on the wall), the
-// particle never passes through the deforming surface, and on average the skin carries its weight.
+// DEM-FEM coupling (physics.md section 9): a heavy particle on the flexible roller's rubber skin. At every
+// step the contact reactions reach the skin's nodes exactly (node loads = the particles' force on the wall),
+// the particle never passes through the deforming surface, and on average the skin carries its weight.
 #include <gtest/gtest.h>
 
 #include <memory>
@@ -13,7 +13,8 @@ using namespace spreadsim::testing;
 
 TEST(FemCoupling, ParticleOnTheSkinLoadsItsNodesAndIsCarried) {
   LawSettings s;
-  s.k_n = 340.0;  // stiff enough that the heavy particle's contact overlap stays small (weight / k_n = 0.14 um)
+  // stiff enough that the heavy particle's contact overlap stays small (weight / k_n = 0.14 um)
+  s.k_n = 340.0;
   s.mu = 0.5;
   s.mu_r = 0.2;  // on top of a convex surface: rolling resistance keeps the rest state stable
   s.restitution = 0.1;
@@ -64,7 +65,8 @@ TEST(FemCoupling, ParticleOnTheSkinLoadsItsNodesAndIsCarried) {
     if (i >= steps - averaged) impulse_z += load.z;
   }
   EXPECT_GT(contact_steps, steps / 2);
-  // never through the skin: the particle stays above the undeformed surface minus a few microns of indentation
+  // never through the skin: the particle stays above the undeformed surface minus a few microns of
+  // indentation
   EXPECT_GT(lowest, fp.outer_radius_m + r - 20e-6);
   // on average the skin carries the weight (the bounce's momentum change over ~2 periods is small)
   EXPECT_NEAR(impulse_z / averaged, -mass * 9.81, 0.15 * mass * 9.81);

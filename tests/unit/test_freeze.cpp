@@ -1,13 +1,13 @@
 // The freeze of settled particles (numerics.freeze, issue 12): a sleeper is held at a state whose force
-// imbalance the criterion bounds (checked against the analytic rest position on a linear spring), it wakes for a
-// falling partner and for an approaching tool, and a frozen run stays bitwise the same for any thread count,
-// across a checkpoint, and whatever the output settings.
+// imbalance the criterion bounds (checked against the analytic rest position on a linear spring), it wakes
+// for a falling partner and for an approaching tool, and a frozen run stays bitwise the same for any thread
+// count, across a checkpoint, and whatever the output settings.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
 #include <string>
-#include <unistd.h>
 
 #include "../support/mini_spread_scene.hpp"
 #include "runtime/scene/scene_parser.hpp"
@@ -36,14 +36,17 @@ floor_only = true
 box_x = "0.5 mm"
 width_y = "0.5 mm"
 [stages]
-fixed_steps = )" + std::to_string(steps) + R"(
+fixed_steps = )" +
+         std::to_string(steps) + R"(
 [particles]
 unit = "um"
-xyzr = [)" + rows + R"(]
+xyzr = [)" +
+         rows + R"(]
 [packing]
 bin_size = "100 um"
 [numerics]
-freeze = )" + (freeze ? "true" : "false") + R"(
+freeze = )" +
+         (freeze ? "true" : "false") + R"(
 freeze_speed = "0.2 mm/s"
 freeze_quiet_time = "0.5 ms"
 freeze_check_every = 25
@@ -127,8 +130,9 @@ TEST(Freeze, AnApproachingToolWakesASleeperBeforeItArrives) {
   // A sphere asleep on the floor under a descending blade (margin 5 um): once pressed, it must sit halfway
   // between the floor and the blade's face (two equal springs in series), not stay frozen at its rest height
   // while the blade runs into it.
-  Simulation sim(parse_scene_string(freeze_scene("[250, 250, 40, 40]", 100000, true, kDescendingBlade), "freeze.toml"),
-                 1);
+  Simulation sim(
+      parse_scene_string(freeze_scene("[250, 250, 40, 40]", 100000, true, kDescendingBlade), "freeze.toml"),
+      1);
   sim.advance_time(20e-3);  // the face is still 20 um above the sphere
   ASSERT_EQ(sim.system().particles().asleep[0], 1);
   sim.advance_time(4.4e-3);  // 2 um of press at the end
@@ -160,8 +164,9 @@ TEST(Freeze, OffByDefaultAndRunsOnlyWhileAToolWorks) {
 }
 
 TEST(Freeze, BitwiseTheSameForAnyThreadCountAcrossACheckpointAndWhateverTheOutputs) {
-  const std::string text = std::string(spreadsim::testing::kMiniSpreadScene) +
-                           "\n[numerics]\nfreeze = true\nfreeze_quiet_time = \"0.2 ms\"\nfreeze_check_every = 7\n";
+  const std::string text =
+      std::string(spreadsim::testing::kMiniSpreadScene) +
+      "\n[numerics]\nfreeze = true\nfreeze_quiet_time = \"0.2 ms\"\nfreeze_check_every = 7\n";
   auto run = [&](int threads, const std::string& extra) {
     Simulation sim(parse_scene_string(text + extra, "mini.toml"), threads);
     sim.run();
@@ -173,9 +178,9 @@ TEST(Freeze, BitwiseTheSameForAnyThreadCountAcrossACheckpointAndWhateverTheOutpu
   // Tool loads recorded every step (each one a step with the sleepers' wall loads evaluated): the same state.
   EXPECT_EQ(run(2, "[output]\ntool_force_interval = 0\n"), one);
   // A checkpoint during the spread, resumed on another thread count.
-  const std::string ckpt = (std::filesystem::temp_directory_path() /
-                            ("spreadsim_freeze_" + std::to_string(::getpid()) + ".h5"))
-                               .string();
+  const std::string ckpt =
+      (std::filesystem::temp_directory_path() / ("spreadsim_freeze_" + std::to_string(::getpid()) + ".h5"))
+          .string();
   {
     Simulation sim(parse_scene_string(text, "mini.toml"), 2);
     while (!sim.done() && (sim.stage() != Stage::Spread || sim.system().asleep_count() == 0))
@@ -191,12 +196,13 @@ TEST(Freeze, BitwiseTheSameForAnyThreadCountAcrossACheckpointAndWhateverTheOutpu
 }
 
 TEST(Freeze, BadKeysAreRefusedWithTheirRange) {
-  for (const std::string& bad : {std::string("freeze_check_every = 0"), std::string("freeze_speed = \"-1 mm/s\""),
-                                 std::string("freeze = 3"),
-                                 std::string("freeze_wake_speed = \"0.1 mm/s\"")}) {  // below freeze_speed
+  for (const std::string& bad :
+       {std::string("freeze_check_every = 0"), std::string("freeze_speed = \"-1 mm/s\""),
+        std::string("freeze = 3"), std::string("freeze_wake_speed = \"0.1 mm/s\"")}) {  // below freeze_speed
     SCOPED_TRACE(bad);
     try {
-      parse_scene_string(std::string(spreadsim::testing::kMiniSpreadScene) + "\n[numerics]\n" + bad + "\n", "mini.toml");
+      parse_scene_string(std::string(spreadsim::testing::kMiniSpreadScene) + "\n[numerics]\n" + bad + "\n",
+                         "mini.toml");
       FAIL() << "accepted";
     } catch (const SceneError& e) {
       const std::string m = e.what();

@@ -1,5 +1,5 @@
-// Run-time guards (issue 6): an unstable time step forced past the refusal must end in a NumericalFailure that
-// names the step, the particle and the likely cause, not in NaN or a silent blow-up.
+// Run-time guards (issue 6): an unstable time step forced past the refusal must end in a NumericalFailure
+// that names the step, the particle and the likely cause, not in NaN or a silent blow-up.
 #include <gtest/gtest.h>
 
 #include <string>
@@ -41,7 +41,8 @@ TEST(Guards, ExplicitDtAboveTheLimitIsRefusedWithTheLimit) {
 TEST(Guards, ForcedUnstableDtStopsWithANamedFailure) {
   // 1000 x the study's stiffness at 27 x its stable step (omega dt = 4.3 for the smallest particle, beyond
   // the Verlet limit of 2): the contacts blow up within a few hundred steps.
-  Simulation sim(parse_scene_string(kPile, "unstable.toml", {"numerics.dt=\"1e-6 s\"", "numerics.force_dt=true"}), 1);
+  Simulation sim(
+      parse_scene_string(kPile, "unstable.toml", {"numerics.dt=\"1e-6 s\"", "numerics.force_dt=true"}), 1);
   ASSERT_GT(1e-6, 20.0 * sim.info().dt_critical_s);
   try {
     sim.run();

@@ -73,7 +73,8 @@ TEST(History, SurvivesReordering) {
   EXPECT_EQ(a.state_hash(), b.state_hash());
   // and the particle order really differs
   bool differs = false;
-  for (std::size_t i = 0; i < a.particles().size(); ++i) differs |= a.particles().id[i] != b.particles().id[i];
+  for (std::size_t i = 0; i < a.particles().size(); ++i)
+    differs |= a.particles().id[i] != b.particles().id[i];
   EXPECT_TRUE(differs);
 }
 

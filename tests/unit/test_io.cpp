@@ -31,8 +31,8 @@ class IoTest : public ::testing::Test {
  protected:
   void SetUp() override {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("spreadsim_test_io_" + std::to_string(::getpid()) + "_" + info->name());
+    dir_ =
+        fs::temp_directory_path() / ("spreadsim_test_io_" + std::to_string(::getpid()) + "_" + info->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
@@ -65,9 +65,11 @@ TEST_F(IoTest, DatasetsAndAttributesRoundTrip) {
     const std::vector<std::uint64_t> big = {0, (1ull << 53) + 1, std::numeric_limits<std::uint64_t>::max()};
     f.write_dataset("/meta/u", big);
     std::vector<double> long_series(10000);
-    for (std::size_t i = 0; i < long_series.size(); ++i) long_series[i] = std::sin(0.001 * static_cast<double>(i));
+    for (std::size_t i = 0; i < long_series.size(); ++i)
+      long_series[i] = std::sin(0.001 * static_cast<double>(i));
     f.write_dataset("/series/compressed", long_series, {}, H5WriteOptions{.chunk_rows = 0, .gzip_level = 6});
-    f.write_dataset("/series/chunked", long_series, {5000, 2}, H5WriteOptions{.chunk_rows = 128, .gzip_level = 0});
+    f.write_dataset("/series/chunked", long_series, {5000, 2},
+                    H5WriteOptions{.chunk_rows = 128, .gzip_level = 0});
     f.write_dataset("/empty", std::vector<double>{});
     f.write_dataset_vec3("/particles/final/position", std::vector<Vec3>{{1, 2, 3}, {4, 5, 6}});
     f.write_attribute_double("/summary", "packing_fraction_mean", 0.123456789012345678);
@@ -76,14 +78,15 @@ TEST_F(IoTest, DatasetsAndAttributesRoundTrip) {
     f.write_attribute_string("/summary", "empty", "");
     f.write_attribute_double("/field/packing_fraction", "bin_size_m", 100e-6);
     f.write_attribute_double("/summary", "packing_fraction_mean", 0.5);  // replaced
-    f.write_dataset("/meta/u", std::vector<std::uint64_t>{7});            // replaced
+    f.write_dataset("/meta/u", std::vector<std::uint64_t>{7});           // replaced
     EXPECT_TRUE(f.exists("/particles/final"));
     EXPECT_FALSE(f.exists("/particles/initial/id"));
     f.commit();
   }
   H5Reader r(p);
   EXPECT_EQ(r.dataset_shape("/field/packing_fraction"), (std::vector<std::size_t>{2, 3}));
-  EXPECT_EQ(r.read_dataset_double("/field/packing_fraction"), (std::vector<double>{0.1, 0.2, 0.3, 0.4, 0.5, 0.6}));
+  EXPECT_EQ(r.read_dataset_double("/field/packing_fraction"),
+            (std::vector<double>{0.1, 0.2, 0.3, 0.4, 0.5, 0.6}));
   EXPECT_EQ(r.read_dataset_int64("/particles/final/id"),
             (std::vector<std::int64_t>{std::numeric_limits<std::int64_t>::min(), -1, 0, 42,
                                        std::numeric_limits<std::int64_t>::max()}));
@@ -115,7 +118,8 @@ TEST_F(IoTest, InvalidWritesThrow) {
   const std::vector<double> v = {1, 2, 3};
   EXPECT_THROW(f.write_dataset("/a", v, {2, 2}), std::invalid_argument);
   EXPECT_THROW(f.write_dataset("relative", v), std::invalid_argument);
-  EXPECT_THROW(f.write_dataset("/a", v, {}, H5WriteOptions{.chunk_rows = 0, .gzip_level = 12}), std::invalid_argument);
+  EXPECT_THROW(f.write_dataset("/a", v, {}, H5WriteOptions{.chunk_rows = 0, .gzip_level = 12}),
+               std::invalid_argument);
   f.write_dataset("/ok", v);
   EXPECT_THROW(f.write_dataset("/ok/child", v), std::runtime_error);  // a dataset cannot hold children
   EXPECT_THROW(H5Reader(path("does_not_exist.h5")), std::runtime_error);
@@ -246,8 +250,9 @@ TEST_F(IoTest, JsonNestedValuesKeepOrderAndRoundTrip) {
   j["grids"].push_back(g);
   j["empty"] = Json::object();
   j["deep"]["er"]["est"] = Json::array({1, 2.5, nullptr, "x"});
-  EXPECT_EQ(json_dump(j), "{\"z_first\":1,\"grids\":[{\"key\":\"a.b\",\"values\":[\"1\",\"\\\"two\\\"\"]}],"
-                          "\"empty\":{},\"deep\":{\"er\":{\"est\":[1,2.5,null,\"x\"]}}}");
+  EXPECT_EQ(json_dump(j),
+            "{\"z_first\":1,\"grids\":[{\"key\":\"a.b\",\"values\":[\"1\",\"\\\"two\\\"\"]}],"
+            "\"empty\":{},\"deep\":{\"er\":{\"est\":[1,2.5,null,\"x\"]}}}");
   EXPECT_EQ(json_dump(Json::parse(json_dump(j, 2))), json_dump(j));  // pretty text parses back to the same
   const std::string p = path("nested.json");
   write_file_atomic(p, json_dump(j, 2));
@@ -296,17 +301,20 @@ TEST_F(IoTest, JsonObjectFlatSummary) {
   EXPECT_EQ(JsonObject{}.str(false), "{}");
   // Cross-check with a real parser where one is at hand (Python's json module, strict about NaN).
   if (fs::exists("/usr/bin/python3")) {
-    const std::string cmd = "/usr/bin/python3 -c \"import json,sys; d=json.load(open(sys.argv[1]), "
-                            "parse_constant=lambda c: sys.exit(3)); sys.exit(0 if d['particles']==2**64-1 and "
-                            "d['wall_time_s'] is None and d['name']=='roller \\\"A\\\"' else 4)\" " + p;
+    const std::string cmd =
+        "/usr/bin/python3 -c \"import json,sys; d=json.load(open(sys.argv[1]), "
+        "parse_constant=lambda c: sys.exit(3)); sys.exit(0 if d['particles']==2**64-1 and "
+        "d['wall_time_s'] is None and d['name']=='roller \\\"A\\\"' else 4)\" " +
+        p;
     EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
   }
 }
 
 TEST_F(IoTest, XdmfSeriesLoadsInVtk) {
-  // The reader: VTK's vtkXdmf3Reader from Debian's python3-paraview (python3-vtk9 9.1 lacks the Xdmf modules).
-  const int have_vtk =
-      std::system("/usr/bin/python3 -c 'import vtk; from vtkmodules.vtkIOXdmf3 import vtkXdmf3Reader' >/dev/null 2>&1");
+  // The reader: VTK's vtkXdmf3Reader from Debian's python3-paraview (python3-vtk9 9.1 lacks the Xdmf
+  // modules).
+  const int have_vtk = std::system(
+      "/usr/bin/python3 -c 'import vtk; from vtkmodules.vtkIOXdmf3 import vtkXdmf3Reader' >/dev/null 2>&1");
   ASSERT_EQ(have_vtk, 0) << "VTK's XDMF reader is not importable from /usr/bin/python3: install it with "
                             "`apt-get install -y python3-paraview` (Debian's python3-vtk9 has no vtkIOXdmf3)";
 
@@ -325,7 +333,8 @@ TEST_F(IoTest, XdmfSeriesLoadsInVtk) {
         rad[i] = 10e-6 + 1e-6 * static_cast<double>(i);
         id[i] = static_cast<std::int64_t>(100 + i);
       }
-      write_particle_snapshot(f, "/snapshots/" + std::to_string(k), 1e-3 * static_cast<double>(k), pos, rad, vel, id);
+      write_particle_snapshot(f, "/snapshots/" + std::to_string(k), 1e-3 * static_cast<double>(k), pos, rad,
+                              vel, id);
     }
     f.commit();
   }

@@ -1,11 +1,11 @@
 // Prescribed wall motion (kernels/walls/kinematics.hpp) against closed forms and finite differences.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <vector>
-#include <algorithm>
-#include <cstdio>
 
 #include "kernels/walls/builders.hpp"
 #include "kernels/walls/kinematics.hpp"
@@ -64,7 +64,8 @@ TEST(Kinematics, OscillationAngleIsExact) {
     EXPECT_NEAR(angle(m, t), A * std::sin(2.0 * kPi * f * t), 1e-18) << t;
     EXPECT_NEAR(angular_velocity(m, t), A * 2.0 * kPi * f * std::cos(2.0 * kPi * f * t), 1e-12) << t;
   }
-  // Quarter period: the angle peaks at A and the angular velocity crosses zero; its peak is the equivalent rpm.
+  // Quarter period: the angle peaks at A and the angular velocity crosses zero; its peak is the equivalent
+  // rpm.
   EXPECT_NEAR(angle(m, 0.25 / f), A, 1e-15);
   EXPECT_NEAR(angular_velocity(m, 0.25 / f), 0.0, 1e-12);
   EXPECT_NEAR(angular_velocity(m, 0.0), rpm_to_rad_s(500.0), 1e-12);
@@ -82,8 +83,8 @@ TEST(Kinematics, OscillationAngleIsExact) {
   EXPECT_NEAR(angle(m, 0.01 + 1e-4), m.omega * 1e-4 + A * std::sin(2.0 * kPi * f * 1e-4), 1e-15);
 }
 
-// Sign convention: omega < 0 with V_x > 0 is counter-rotation, the roller's bottom surface moves forward faster
-// than the roller; omega = V/R is rolling without slip.
+// Sign convention: omega < 0 with V_x > 0 is counter-rotation, the roller's bottom surface moves forward
+// faster than the roller; omega = V/R is rolling without slip.
 TEST(Kinematics, CounterRotationMovesTheBottomForward) {
   const double R = 5e-3, v = 0.05;
   const Vec3 C{0.0, 0.0, roller_axis_z(0.0, 100e-6, 2 * R)};
@@ -95,8 +96,8 @@ TEST(Kinematics, CounterRotationMovesTheBottomForward) {
   EXPECT_NEAR(vb.x, 0.3118, 1e-4);
   EXPECT_EQ(vb.z, 0.0);
   EXPECT_NEAR(contact_point_velocity({v, 0.0, 0.0}, v / R, C, bottom).x, 0.0, 1e-17);  // rolling
-  // The same from the motion of the vertices: the bottom vertex of a counter-rotating roller moves +x faster than
-  // the axis (finite difference of body_to_world over a short time).
+  // The same from the motion of the vertices: the bottom vertex of a counter-rotating roller moves +x faster
+  // than the axis (finite difference of body_to_world over a short time).
   Motion m;
   m.velocity = {v, 0.0, 0.0};
   m.omega = w;
@@ -105,14 +106,16 @@ TEST(Kinematics, CounterRotationMovesTheBottomForward) {
   const Vec3 x1 = body_to_world(body_state(m, C, t + h).centre, angle(m, t + h), p_body);
   const Vec3 x0 = body_to_world(body_state(m, C, t - h).centre, angle(m, t - h), p_body);
   const double fd = (x1.x - x0.x) / (2 * h);
-  // The point that was at the bottom has turned by omega t, so compare with the formula at its current position.
+  // The point that was at the bottom has turned by omega t, so compare with the formula at its current
+  // position.
   const BodyState b = body_state(m, C, t);
   const Vec3 xc = body_to_world(b.centre, b.angle, p_body);
   EXPECT_NEAR(fd, contact_point_velocity(b, xc).x, 1e-8);
   EXPECT_GT(fd, v);
 }
 
-// v_w = V + Omega x (x - C) equals the time derivative of a moving body point, for the full superposed motion.
+// v_w = V + Omega x (x - C) equals the time derivative of a moving body point, for the full superposed
+// motion.
 TEST(Kinematics, WallSurfaceVelocityIsTheDerivativeOfABodyPoint) {
   Motion m;
   m.velocity = {0.025, 0.0, 0.003};

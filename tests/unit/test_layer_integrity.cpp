@@ -1,8 +1,8 @@
-// Layer integrity (issue 11): what is measured must be the layer. Deep but physical overlaps are reported, not
-// stopped; interpenetration stops with a cause that matches; particles on a tool or lying loose above the bed are
-// left out of the field; the removal box holds the tools; the fill never places particles where they would be
-// removed; empty and degenerate scenes are refused; a co-rotating particle feels no rolling moment in the
-// relative-spin variant.
+// Layer integrity (issue 11): what is measured must be the layer. Deep but physical overlaps are reported,
+// not stopped; interpenetration stops with a cause that matches; particles on a tool or lying loose above the
+// bed are left out of the field; the removal box holds the tools; the fill never places particles where they
+// would be removed; empty and degenerate scenes are refused; a co-rotating particle feels no rolling moment
+// in the relative-spin variant.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -18,8 +18,9 @@ using namespace spreadsim;
 
 namespace {
 
-// A small sphere (r = 10 um) on a large one (r = 40 um) on the floor, under a blade whose bottom face descends
-// at 1 mm/s: a rigid tool squeezing a particle into a wedge (the jam of the headline scene, issue 11 item 0).
+// A small sphere (r = 10 um) on a large one (r = 40 um) on the floor, under a blade whose bottom face
+// descends at 1 mm/s: a rigid tool squeezing a particle into a wedge (the jam of the headline scene, issue 11
+// item 0).
 std::string jam_scene(int steps) {
   return R"(
 [scene]
@@ -32,7 +33,8 @@ floor_only = true
 box_x = "0.5 mm"
 width_y = "0.5 mm"
 [stages]
-fixed_steps = )" + std::to_string(steps) + R"(
+fixed_steps = )" +
+         std::to_string(steps) + R"(
 [[tool]]
 kind = "blade"
 name = "press"
@@ -56,8 +58,9 @@ bin_size = "100 um"
 }  // namespace
 
 TEST(LayerIntegrity, DeepOverlapUnderAToolIsReportedNotStopped) {
-  // 18.6 ms of descent: 18.6 um pressed into three contacts in series; the small sphere's contact with the large one
-  // ends deeper than 0.5 of its radius (the old guard's limit) but its centre stays outside the large one.
+  // 18.6 ms of descent: 18.6 um pressed into three contacts in series; the small sphere's contact with the
+  // large one ends deeper than 0.5 of its radius (the old guard's limit) but its centre stays outside the
+  // large one.
   Simulation sim(parse_scene_string(jam_scene(15000), "jam.toml"), 1);
   ASSERT_NO_THROW(sim.run());
   EXPECT_TRUE(sim.status().complete);
@@ -115,11 +118,13 @@ end_x = "1.3 mm"
 velocity = ["0 m/s", "0 m/s", "0 m/s"]
 [particles]
 unit = "um"
-xyzr = [)" + rows + R"(]
+xyzr = [)" +
+         rows + R"(]
 [packing]
 bin_size = "100 um"
 voxel_size = "5 um"
-exclude = ")" + exclude + R"("
+exclude = ")" +
+         exclude + R"("
 )";
 }
 
@@ -158,7 +163,8 @@ TEST(LayerIntegrity, ColumnProfilesShowWhereTheLayerStarves) {
       rows += "[" + std::to_string(50 + 100 * ix) + ", " + std::to_string(50 + 100 * iy) + ", 40, 40], ";
   std::string scene = bed_scene(false, false, "tool_and_detached");
   const std::size_t at = scene.find("xyzr = [");
-  scene = scene.substr(0, at) + "xyzr = [" + rows + "]\n[packing]\nbin_size = \"100 um\"\nvoxel_size = \"5 um\"\n";
+  scene = scene.substr(0, at) + "xyzr = [" + rows +
+          "]\n[packing]\nbin_size = \"100 um\"\nvoxel_size = \"5 um\"\n";
   const Simulation sim(parse_scene_string(scene, "starved.toml"), 1);
   const PackingField f = sim.evaluate_packing();
   ASSERT_EQ(f.column_effective_depth_m.size(), 5u);
@@ -272,13 +278,14 @@ TEST(LayerIntegrity, EmptyAndDegenerateScenesAreRefused) {
   }
 }
 
-// The pile is checked when the blade's contact line passes the window's end: 300 particles leave a pile in front
-// of it, 80 do not (the scene asked for too little powder: flagged). Every particle is accounted for.
+// The pile is checked when the blade's contact line passes the window's end: 300 particles leave a pile in
+// front of it, 80 do not (the scene asked for too little powder: flagged). Every particle is accounted for.
 TEST(LayerIntegrity, PileThatRunsOutIsFlaggedAndOneThatLastsIsNot) {
   auto run = [](int count) {
-    auto sim = std::make_unique<Simulation>(
-        parse_scene_string(spreadsim::testing::kMiniSpreadScene, "mini.toml", {"powder.count=" + std::to_string(count)}),
-        1);
+    auto sim =
+        std::make_unique<Simulation>(parse_scene_string(spreadsim::testing::kMiniSpreadScene, "mini.toml",
+                                                        {"powder.count=" + std::to_string(count)}),
+                                     1);
     sim->run();
     return sim;
   };
@@ -296,9 +303,9 @@ TEST(LayerIntegrity, PileThatRunsOutIsFlaggedAndOneThatLastsIsNot) {
   EXPECT_LT(short_pile->pile_check().solid_volume_m3, short_pile->pile_check().needed_volume_m3);
 }
 
-// The state hash (a checkpoint's integrity check) covers everything a step reads: the wall-contact history and
-// the stick flags too (issue 11). A sphere sliding on the floor has a wall spring; restoring its state without
-// that history, or with one stick flag flipped, must change the hash.
+// The state hash (a checkpoint's integrity check) covers everything a step reads: the wall-contact history
+// and the stick flags too (issue 11). A sphere sliding on the floor has a wall spring; restoring its state
+// without that history, or with one stick flag flipped, must change the hash.
 TEST(LayerIntegrity, StateHashSeesWallHistoryAndStickFlags) {
   using namespace spreadsim::testing;
   Device dev(1);

@@ -1,5 +1,6 @@
 // The packing-fraction field against known answers: exact sphere-box volumes (closed forms, partitions of a
-// sphere), a brute-force voxel oracle, simple cubic and FCC lattices, and the edge cases of runtime/packing.hpp.
+// sphere), a brute-force voxel oracle, simple cubic and FCC lattices, and the edge cases of
+// runtime/packing.hpp.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -69,7 +70,7 @@ TEST(SphereBoxVolume, ClosedFormPieces) {
     EXPECT_NEAR(box(-kInf, cx, -kInf, cy, cz + r - h, kInf), cap(r, h) / 4, 1e-13 * v) << h;
   }
   EXPECT_EQ(box(cx + r, kInf, -kInf, kInf, -kInf, kInf), 0.0);
-  EXPECT_EQ(box(2, 3, 2, 3, 2, 3), 0.0);   // corner region outside the ball
+  EXPECT_EQ(box(2, 3, 2, 3, 2, 3), 0.0);    // corner region outside the ball
   EXPECT_EQ(box(1, 0, -1, 1, -1, 1), 0.0);  // inverted box
 }
 
@@ -102,7 +103,8 @@ TEST(SphereBoxVolume, AgreesWithQuadrature) {
   for (int trial = 0; trial < 12; ++trial) {
     const double r = 1.0;
     const double x0 = u(rng), y0 = u(rng), z0 = u(rng);
-    const double x1 = x0 + 0.2 + std::abs(u(rng)), y1 = y0 + 0.2 + std::abs(u(rng)), z1 = z0 + 0.2 + std::abs(u(rng));
+    const double x1 = x0 + 0.2 + std::abs(u(rng)), y1 = y0 + 0.2 + std::abs(u(rng)),
+                 z1 = z0 + 0.2 + std::abs(u(rng));
     const int n = 1500;
     double q = 0.0;
     const double hx = (x1 - x0) / n, hy = (y1 - y0) / n;
@@ -127,10 +129,10 @@ TEST(SphereBoxVolume, TopOverRectangle) {
 
 TEST(VoxelColumn, UnionCountsEachVoxelOnce) {
   // dv = 1, z0 = 0: centres at 0.5, 1.5, ...
-  std::vector<metrics::VoxelRange> r = {metrics::voxel_range(3.2, 7.0, 0, 1),    // 3..6
-                                        metrics::voxel_range(-5, 1.0, 0, 1),     // 0..0
-                                        metrics::voxel_range(5.9, 9.6, 0, 1),    // 6..9
-                                        metrics::voxel_range(12.5, 13.5, 0, 1),  // (12.5, 13.5) open: none
+  std::vector<metrics::VoxelRange> r = {metrics::voxel_range(3.2, 7.0, 0, 1),     // 3..6
+                                        metrics::voxel_range(-5, 1.0, 0, 1),      // 0..0
+                                        metrics::voxel_range(5.9, 9.6, 0, 1),     // 6..9
+                                        metrics::voxel_range(12.5, 13.5, 0, 1),   // (12.5, 13.5) open: none
                                         metrics::voxel_range(20.0, 20.6, 0, 1)};  // 20
   EXPECT_EQ(r[0].lo, 3);
   EXPECT_EQ(r[0].hi, 6);
@@ -206,7 +208,8 @@ TEST(PackingVoxel, MatchesBruteForceOracle) {
     const BruteForce bf = brute_force(p, o);
     const double dv = 5 * um, dv3 = dv * dv * dv;
     for (int b = 0; b < f.nx * f.ny; ++b) {
-      EXPECT_EQ(std::llround(f.solid_volume_m3[b] / dv3), bf.solid[b]) << "bin " << b << " periodic " << periodic_x;
+      EXPECT_EQ(std::llround(f.solid_volume_m3[b] / dv3), bf.solid[b])
+          << "bin " << b << " periodic " << periodic_x;
       EXPECT_NEAR(f.layer_height_m[b], (bf.top[b] + 1) * dv, 1e-15) << "bin " << b;
     }
   }
@@ -229,8 +232,8 @@ TEST(Packing, DeterministicForAnyThreadCount) {
 }
 
 // ---------------------------------------------------------------------------------------------------------
-// Lattices. Every sphere of a lattice whose period is a multiple of the voxel sits identically relative to the
-// voxel grid, so the voxel method's prediction is exact: V_vox = (number of spheres) x N dv^3, with N the
+// Lattices. Every sphere of a lattice whose period is a multiple of the voxel sits identically relative to
+// the voxel grid, so the voxel method's prediction is exact: V_vox = (number of spheres) x N dv^3, with N the
 // voxel centres inside one sphere, counted here by brute force; the layer top is the top of the highest voxel
 // of the top sphere. Its distance to the analytic value is the discretisation error, bounded rigorously: only
 // voxels cut by the sphere surface can be misclassified, and they lie in the shell r +- (sqrt3/2) dv, so
@@ -273,7 +276,8 @@ Particles simple_cubic(int layers, double lx, double ly) {
   Particles p;
   for (int k = 0; k < layers; ++k)
     for (int j = 0; j < static_cast<int>(std::lround(ly / a)); ++j)
-      for (int i = 0; i < static_cast<int>(std::lround(lx / a)); ++i) p.add(r + i * a, r + j * a, r + k * a, r);
+      for (int i = 0; i < static_cast<int>(std::lround(lx / a)); ++i)
+        p.add(r + i * a, r + j * a, r + k * a, r);
   return p;
 }
 
@@ -310,10 +314,11 @@ TEST(PackingLattice, SimpleCubic) {
 }
 
 // FCC with cubic cell a = 50 um, (001) layers a/2 apart, r = a / (2 sqrt 2), n layers with the bottom one
-// touching the substrate. The top of a finite lattice is not flat, so Phi_b = V_b / (A H) is not pi/(3 sqrt2):
-// each layer holds 2 spheres per a^2, i.e. an effective depth pi a / (6 sqrt2) per layer, and H = 2r + (n-1)a/2,
-// so Phi = n pi a / (6 sqrt2) / (2r + (n-1) a / 2) (the lattice value only as n -> infinity). The lattice
-// value itself is the solid fraction of the slab of n periods: effective depth / (n a/2) = pi / (3 sqrt 2).
+// touching the substrate. The top of a finite lattice is not flat, so Phi_b = V_b / (A H) is not pi/(3
+// sqrt2): each layer holds 2 spheres per a^2, i.e. an effective depth pi a / (6 sqrt2) per layer, and H = 2r
+// + (n-1)a/2, so Phi = n pi a / (6 sqrt2) / (2r + (n-1) a / 2) (the lattice value only as n -> infinity). The
+// lattice value itself is the solid fraction of the slab of n periods: effective depth / (n a/2) = pi / (3
+// sqrt 2).
 TEST(PackingLattice, FaceCentredCubic) {
   const double a = 50 * um, r = a / (2.0 * std::sqrt(2.0));
   const int layers = 4;
@@ -382,8 +387,8 @@ TEST(Packing, SphereCutByBinsAndPeriodicBoundary) {
 }
 
 // Shifting the bin grid on a periodic sample. Invariant: the total solid volume (mean effective depth, and so
-// mean(Phi) x H). Not invariant in general: H (a mean of per-bin maxima) and therefore mean(Phi). For a lattice
-// whose period divides the bin, every bin is the same for any shift, so mean(Phi) is invariant there.
+// mean(Phi) x H). Not invariant in general: H (a mean of per-bin maxima) and therefore mean(Phi). For a
+// lattice whose period divides the bin, every bin is the same for any shift, so mean(Phi) is invariant there.
 TEST(Packing, BinGridShiftOnPeriodicSample) {
   const Particles p = random_overlapping(200, 400 * um, 300 * um, 9);
   PackingOptions o = window(400 * um, 300 * um, PackingOptions::Method::Exact);

@@ -137,7 +137,8 @@ TEST(Powder, ResamplingStaysInRangeWithNoPointMass) {
     ASSERT_LE(r, s.radius_max_m);
   }
   const auto d = volume_weighted_d10_d50_d90(radii);
-  const auto model = lognormal_volume_d10_d50_d90(s.radius_median_m, s.sigma_ln, s.radius_min_m, s.radius_max_m, true);
+  const auto model =
+      lognormal_volume_d10_d50_d90(s.radius_median_m, s.sigma_ln, s.radius_min_m, s.radius_max_m, true);
   for (int k = 0; k < 3; ++k) EXPECT_NEAR(d[k] / model[k], 1.0, 0.02);
 }
 
@@ -166,8 +167,8 @@ TEST(Powder, FitRecoversParametersFromItsOwnQuantiles) {
 }
 
 TEST(Powder, FitOfTheUnboundedLognormalIsItsClosedForm) {
-  // Without effective bounds the volume-weighted quantiles are D_q = 2 r_med exp(3 sigma^2 + z_q sigma): the fit
-  // must return sigma = ln(D90/D10) / (2 z_0.9) and r_med = D50/2 exp(-3 sigma^2), to rounding.
+  // Without effective bounds the volume-weighted quantiles are D_q = 2 r_med exp(3 sigma^2 + z_q sigma): the
+  // fit must return sigma = ln(D90/D10) / (2 z_0.9) and r_med = D50/2 exp(-3 sigma^2), to rounding.
   const double z90 = 1.2815515655446004;
   for (auto [rmed, sigma] : {std::pair{13.4968e-6, 0.2253}, std::pair{3e-6, 0.6}, std::pair{40e-6, 0.05}}) {
     const std::array<double, 3> d = {2.0 * rmed * std::exp(3.0 * sigma * sigma - z90 * sigma),
@@ -186,8 +187,9 @@ TEST(Powder, FitOfTheUnboundedLognormalIsItsClosedForm) {
 }
 
 TEST(Powder, FitWithoutAnExactSolutionIsALeastSquaresMinimum) {
-  // The study's stated quantiles have no exact solution in the clamped model: the fit must be a stationary point
-  // of the cost sum (D_model / D_target - 1)^2 over (ln r_med, ln sigma) and lower than every point around it.
+  // The study's stated quantiles have no exact solution in the clamped model: the fit must be a stationary
+  // point of the cost sum (D_model / D_target - 1)^2 over (ln r_med, ln sigma) and lower than every point
+  // around it.
   const std::array<double, 3> t = {23.4e-6, 31.5e-6, 43.4e-6};
   const double rmin = 10.1117e-6, rmax = 44e-6;
   const auto cost = [&](double ln_rmed, double ln_sigma) {

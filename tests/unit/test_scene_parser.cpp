@@ -180,7 +180,8 @@ end_x = 0.015
 motion = { omega = -52.0, oscillation = { amplitude = "10 deg", frequency = "1.2 kHz" } }
 [numerics]
 dt = "1 us"
-)", "f.toml");
+)",
+                                         "f.toml");
   expect_rel(s.tools[0].motion.oscillation_frequency_hz, 1200.0);
   expect_rel(s.tools[0].motion.omega_rad_s, -52.0);
   expect_rel(s.tools[0].start_x_m, -0.01);
@@ -223,7 +224,8 @@ TEST(SceneParser, ReadsFiles) {
     parse_scene_file(path);
     ADD_FAILURE() << "no SceneError";
   } catch (const SceneError& e) {
-    EXPECT_NE(std::string(e.what()).find(path + ":5:11: error: geometry.width_y:"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(path + ":5:11: error: geometry.width_y:"), std::string::npos)
+        << e.what();
   }
   EXPECT_EQ(parse_scene_file(path, {"geometry.width_y=2 mm"}).powder->count, 12);
   std::remove(path.c_str());
@@ -248,7 +250,8 @@ TEST(SceneParser, ReadmeExampleParses) {
   expect_rel(s.tools[0].surface.friction, 0.8);
 }
 
-// ---- bad input: each case must throw a SceneError whose message contains every listed substring ------------
+// ---- bad input: each case must throw a SceneError whose message contains every listed substring
+// ------------
 
 struct BadScene {
   const char* label;
@@ -281,105 +284,220 @@ TEST_P(BadInput, ThrowsSceneErrorWithMessage) {
   } catch (const SceneError& e) {
     const std::string m = e.what();
     if (std::getenv("SPREADSIM_PRINT_ERRORS")) std::printf("%s\n", m.c_str());
-    for (const std::string& want : c.expected) EXPECT_NE(m.find(want), std::string::npos) << c.label << ": " << m;
+    for (const std::string& want : c.expected)
+      EXPECT_NE(m.find(want), std::string::npos) << c.label << ": " << m;
   } catch (const std::exception& e) {
     ADD_FAILURE() << c.label << ": not a SceneError: " << e.what();
   }
 }
 
-// Line numbers: kBase has 6 lines after the opening newline, so the first extra line is line 7... the extra text
-// starts with a newline, so its first key is on line 8.
+// Line numbers: kBase has 6 lines after the opening newline, so the first extra line is line 7... the extra
+// text starts with a newline, so its first key is on line 8.
 const BadScene kBad[] = {
     {"syntax", "[powder\ncount = 1\n", {}, {"bad.toml:1:", "error: syntax:"}},
     {"syntax_value", "[scene]\nname = 'unterminated\n", {}, {"bad.toml:2:", "error: syntax:"}},
-    {"unknown_key", "[[material]]\nname = \"ti64\"\nfrction = 0.3\n", {},
-     {"bad.toml:3:1: error: material.ti64.frction: unknown key 'frction', did you mean 'friction'?", "allowed:"}},
-    {"unknown_table", "[powdr]\ncount = 5\n", {}, {"bad.toml:1:", "unknown key 'powdr', did you mean 'powder'?"}},
-    {"unknown_tool_key", "BASE\n[tool.motion]\nomgea = \"1 rpm\"\n", {},
+    {"unknown_key",
+     "[[material]]\nname = \"ti64\"\nfrction = 0.3\n",
+     {},
+     {"bad.toml:3:1: error: material.ti64.frction: unknown key 'frction', did you mean 'friction'?",
+      "allowed:"}},
+    {"unknown_table",
+     "[powdr]\ncount = 5\n",
+     {},
+     {"bad.toml:1:", "unknown key 'powdr', did you mean 'powder'?"}},
+    {"unknown_tool_key",
+     "BASE\n[tool.motion]\nomgea = \"1 rpm\"\n",
+     {},
      {"bad.toml:9:1:", "tool.r.motion.omgea", "did you mean 'omega'?"}},
-    {"key_of_other_kind", "[[tool]]\nkind = \"blade\"\ndiameter = \"10 mm\"\n", {},
+    {"key_of_other_kind",
+     "[[tool]]\nkind = \"blade\"\ndiameter = \"10 mm\"\n",
+     {},
      {"tool.blade.diameter", "applies to kind = \"roller\" or \"flexible_roller\" only"}},
-    {"wrong_type_count", "[powder]\ncount = \"many\"\n", {}, {"bad.toml:2:9: error: powder.count: wrong type", "integer"}},
+    {"wrong_type_count",
+     "[powder]\ncount = \"many\"\n",
+     {},
+     {"bad.toml:2:9: error: powder.count: wrong type", "integer"}},
     {"wrong_type_bool", "[geometry]\nfloor_only = 1\n", {}, {"geometry.floor_only: wrong type", "boolean"}},
-    {"wrong_type_quantity", "[geometry]\nwidth_y = true\n", {}, {"geometry.width_y: wrong type", "a length (m)"}},
-    {"wrong_type_vector", "[numerics]\ngravity = [0, -9.81]\n", {}, {"numerics.gravity: wrong type", "array of 3"}},
-    {"missing_kind", "[[tool]]\nname = \"r\"\n", {}, {"bad.toml:1:1: error: tool.0.kind: missing required key 'kind'"}},
+    {"wrong_type_quantity",
+     "[geometry]\nwidth_y = true\n",
+     {},
+     {"geometry.width_y: wrong type", "a length (m)"}},
+    {"wrong_type_vector",
+     "[numerics]\ngravity = [0, -9.81]\n",
+     {},
+     {"numerics.gravity: wrong type", "array of 3"}},
+    {"missing_kind",
+     "[[tool]]\nname = \"r\"\n",
+     {},
+     {"bad.toml:1:1: error: tool.0.kind: missing required key 'kind'"}},
     {"missing_count", "[powder]\nradius_max = \"40 um\"\n", {}, {"powder.count: missing required key"}},
-    {"missing_material_name", "[[material]]\ndensity = 1000\n", {}, {"material.0.name: missing required key"}},
-    {"missing_particle_radius", "[[particle]]\nposition = [0, 0, 1e-4]\n", {}, {"particle.0.radius: missing"}},
-    {"negative_radius", "[[particle]]\nposition = [0, 0, 1e-4]\nradius = \"-20 um\"\n", {},
+    {"missing_material_name",
+     "[[material]]\ndensity = 1000\n",
+     {},
+     {"material.0.name: missing required key"}},
+    {"missing_particle_radius",
+     "[[particle]]\nposition = [0, 0, 1e-4]\n",
+     {},
+     {"particle.0.radius: missing"}},
+    {"negative_radius",
+     "[[particle]]\nposition = [0, 0, 1e-4]\nradius = \"-20 um\"\n",
+     {},
      {"bad.toml:3:10: error: particle.0.radius: value -2e-05 m is out of range (allowed: > 0 m)"}},
-    {"zero_radius_compact", "[particles]\nxyzr = [[0, 0, 0, 0]]\n", {}, {"particles.xyzr[0]", "out of range"}},
-    {"nan_position", "[[particle]]\nposition = [nan, 0, 1e-4]\nradius = 1e-5\n", {},
+    {"zero_radius_compact",
+     "[particles]\nxyzr = [[0, 0, 0, 0]]\n",
+     {},
+     {"particles.xyzr[0]", "out of range"}},
+    {"nan_position",
+     "[[particle]]\nposition = [nan, 0, 1e-4]\nradius = 1e-5\n",
+     {},
      {"particle.0.position[0]: value is not a finite number"}},
-    {"restitution_above_1", "[[material]]\nname = \"ti64\"\nrestitution = 1.2\n", {},
+    {"restitution_above_1",
+     "[[material]]\nname = \"ti64\"\nrestitution = 1.2\n",
+     {},
      {"material.ti64.restitution: value 1.2 is out of range (allowed: [0, 1])"}},
-    {"count_negative", "[powder]\ncount = -5\n", {}, {"powder.count: value -5 is out of range (allowed: >= 0)"}},
-    {"friction_negative", "[[material]]\nname = \"ti64\"\nfriction = -0.1\n", {},
+    {"count_negative",
+     "[powder]\ncount = -5\n",
+     {},
+     {"powder.count: value -5 is out of range (allowed: >= 0)"}},
+    {"friction_negative",
+     "[[material]]\nname = \"ti64\"\nfriction = -0.1\n",
+     {},
      {"material.ti64.friction", "(allowed: >= 0)"}},
-    {"dt_zero", "[numerics]\ndt = \"0 s\"\n", {}, {"numerics.dt: value 0 s is out of range (allowed: > 0 s)"}},
-    {"voxel_larger_than_bin", "[packing]\nvoxel_size = \"200 um\"\n", {},
-     {"bad.toml:2:14: error: packing.voxel_size: voxel_size", "larger than bin_size", "(allowed: <= bin_size)"}},
-    {"unknown_unit", "[geometry]\nbed_length = \"12 furlong\"\n", {},
+    {"dt_zero",
+     "[numerics]\ndt = \"0 s\"\n",
+     {},
+     {"numerics.dt: value 0 s is out of range (allowed: > 0 s)"}},
+    {"voxel_larger_than_bin",
+     "[packing]\nvoxel_size = \"200 um\"\n",
+     {},
+     {"bad.toml:2:14: error: packing.voxel_size: voxel_size", "larger than bin_size",
+      "(allowed: <= bin_size)"}},
+    {"unknown_unit",
+     "[geometry]\nbed_length = \"12 furlong\"\n",
+     {},
      {"bad.toml:2:14: error: geometry.bed_length: unknown unit 'furlong'", "(allowed: a length (m))"}},
-    {"wrong_dimension", "[stages]\nspread_velocity = \"25 mm\"\n", {},
+    {"wrong_dimension",
+     "[stages]\nspread_velocity = \"25 mm\"\n",
+     {},
      {"stages.spread_velocity: expected a velocity (m/s), got 'mm' (a length)"}},
-    {"rpm_is_not_hz", "BASE\n[tool.motion]\noscillation = { amplitude = \"1 deg\", frequency = \"500 rpm\" }\n", {},
+    {"rpm_is_not_hz",
+     "BASE\n[tool.motion]\noscillation = { amplitude = \"1 deg\", frequency = \"500 rpm\" }\n",
+     {},
      {"tool.r.motion.oscillation.frequency: expected a frequency"}},
-    {"unknown_material", "[[material]]\nname = \"ti64\"\n[powder]\nmaterial = \"ti46\"\ncount = 10\n", {},
+    {"unknown_material",
+     "[[material]]\nname = \"ti64\"\n[powder]\nmaterial = \"ti46\"\ncount = 10\n",
+     {},
      {"bad.toml:4:12: error: powder.material: unknown material 'ti46', did you mean 'ti64'?"}},
-    {"duplicate_material", "[[material]]\nname = \"a\"\n[[material]]\nname = \"a\"\n", {},
+    {"duplicate_material",
+     "[[material]]\nname = \"a\"\n[[material]]\nname = \"a\"\n",
+     {},
      {"material.a.name: duplicate material name 'a'"}},
-    {"duplicate_tool", "[[tool]]\nkind = \"roller\"\n[[tool]]\nkind = \"roller\"\n", {},
+    {"duplicate_tool",
+     "[[tool]]\nkind = \"roller\"\n[[tool]]\nkind = \"roller\"\n",
+     {},
      {"bad.toml:3:1: error: tool.roller.name: duplicate tool name 'roller'"}},
-    {"unknown_kind", "[[tool]]\nkind = \"rollr\"\n", {}, {"tool.0.kind: unknown value 'rollr', did you mean 'roller'?"}},
-    {"gap_below_largest_particle", "BASE\ngap = \"50 um\"\n", {},
-     {"bad.toml:8:7: error: tool.r.gap: gap 5e-05 m is smaller than the largest particle diameter 8.8e-05 m"}},
-    {"tool_above_domain", "BASE\ngap = \"20 mm\"\n[geometry]\ndomain_top_z = \"10 mm\"\n", {},
+    {"unknown_kind",
+     "[[tool]]\nkind = \"rollr\"\n",
+     {},
+     {"tool.0.kind: unknown value 'rollr', did you mean 'roller'?"}},
+    {"gap_below_largest_particle",
+     "BASE\ngap = \"50 um\"\n",
+     {},
+     {"bad.toml:8:7: error: tool.r.gap: gap 5e-05 m is smaller than the largest particle diameter 8.8e-05 "
+      "m"}},
+    {"tool_above_domain",
+     "BASE\ngap = \"20 mm\"\n[geometry]\ndomain_top_z = \"10 mm\"\n",
+     {},
      {"tool.r.gap: the tool is outside the domain"}},
-    {"domain_top_through_tool", "BASE\n[geometry]\ndomain_top_z = \"10 mm\"\n", {},
+    {"domain_top_through_tool",
+     "BASE\n[geometry]\ndomain_top_z = \"10 mm\"\n",
+     {},
      {"geometry.domain_top_z", "cuts through tool 'r'", "(allowed: \"auto\" or > 0.0101 m"}},
     {"tool_ends_over_window", "BASE\nend_x = \"10 mm\"\n", {}, {"tool.r.end_x", "evaluated under the tool"}},
-    {"window_of_no_bins", "[packing]\nwindow_length = \"50 um\"\n", {}, {"packing.window_length", "whole number"}},
-    {"tool_starts_beyond_bed", "BASE\nstart_x = \"20 mm\"\nend_x = \"30 mm\"\n", {},
+    {"window_of_no_bins",
+     "[packing]\nwindow_length = \"50 um\"\n",
+     {},
+     {"packing.window_length", "whole number"}},
+    {"tool_starts_beyond_bed",
+     "BASE\nstart_x = \"20 mm\"\nend_x = \"30 mm\"\n",
+     {},
      {"tool.r.start_x: the tool is outside the domain"}},
     {"tool_end_behind_start", "BASE\nend_x = \"-20 mm\"\n", {}, {"tool.r.end_x", "end_x > start_x"}},
-    {"reservoir_length_zero", "[geometry]\nreservoir_length = 0\n", {},
+    {"reservoir_length_zero",
+     "[geometry]\nreservoir_length = 0\n",
+     {},
      {"geometry.reservoir_length: value 0 m is out of range (allowed: > 0 m)"}},
-    {"reservoir_overlaps_bed", "[geometry]\nreservoir_x0 = \"-0.5 mm\"\n", {}, {"geometry.reservoir_x0", "overlaps the bed"}},
-    {"periodic_width_too_small", "[powder]\ncount = 10\n[geometry]\nwidth_y = \"150 um\"\n", {},
-     {"bad.toml:4:11: error: geometry.width_y: periodic length 0.00015 m is smaller than twice the neighbour reach",
+    {"reservoir_overlaps_bed",
+     "[geometry]\nreservoir_x0 = \"-0.5 mm\"\n",
+     {},
+     {"geometry.reservoir_x0", "overlaps the bed"}},
+    {"periodic_width_too_small",
+     "[powder]\ncount = 10\n[geometry]\nwidth_y = \"150 um\"\n",
+     {},
+     {"bad.toml:4:11: error: geometry.width_y: periodic length 0.00015 m is smaller than twice the neighbour "
+      "reach",
       "(allowed: >= 0.0001922 m)"}},
-    {"radius_min_above_max", "[powder]\ncount = 10\nradius_min = \"50 um\"\n", {},
+    {"radius_min_above_max",
+     "[powder]\ncount = 10\nradius_min = \"50 um\"\n",
+     {},
      {"bad.toml:3:14: error: powder.radius_min: radius_min 5e-05 m is larger than radius_max 4.4e-05 m"}},
     {"oscillation_both",
-     "BASE\n[tool.motion.oscillation]\namplitude = \"1 deg\"\nfrequency = \"477 Hz\"\nequivalent_rpm = \"500 rpm\"\n",
-     {}, {"bad.toml:11:18: error: tool.r.motion.oscillation.equivalent_rpm: the oscillation is given both"}},
-    {"oscillation_neither", "BASE\n[tool.motion.oscillation]\namplitude = \"1 deg\"\n", {},
+     "BASE\n[tool.motion.oscillation]\namplitude = \"1 deg\"\nfrequency = \"477 Hz\"\nequivalent_rpm = \"500 "
+     "rpm\"\n",
+     {},
+     {"bad.toml:11:18: error: tool.r.motion.oscillation.equivalent_rpm: the oscillation is given both"}},
+    {"oscillation_neither",
+     "BASE\n[tool.motion.oscillation]\namplitude = \"1 deg\"\n",
+     {},
      {"tool.r.motion.oscillation.frequency: missing required key"}},
-    {"equivalent_rpm_without_unit", "BASE\n[tool.motion.oscillation]\namplitude = \"1 deg\"\nequivalent_rpm = 500\n",
-     {}, {"equivalent_rpm: give a unit"}},
-    {"blade_rotates", "[[tool]]\nkind = \"blade\"\nmotion = { omega = \"10 rpm\" }\n", {},
+    {"equivalent_rpm_without_unit",
+     "BASE\n[tool.motion.oscillation]\namplitude = \"1 deg\"\nequivalent_rpm = 500\n",
+     {},
+     {"equivalent_rpm: give a unit"}},
+    {"blade_rotates",
+     "[[tool]]\nkind = \"blade\"\nmotion = { omega = \"10 rpm\" }\n",
+     {},
      {"tool.blade.motion.omega: a blade does not rotate"}},
-    {"override_no_equals", kBase, {"powder.count"}, {"override 'powder.count': error: bad override syntax: no '='"}},
+    {"override_no_equals",
+     kBase,
+     {"powder.count"},
+     {"override 'powder.count': error: bad override syntax: no '='"}},
     {"override_empty_key", kBase, {"=5"}, {"override '=5': error: bad override syntax: empty key"}},
     {"override_bad_path", kBase, {"powder..count=5"}, {"bad override syntax: bad key path"}},
-    {"override_unknown_key", kBase, {"tool.r.motion.omgea=-250 rpm"},
-     {"override 'tool.r.motion.omgea=-250 rpm': error: tool.r.motion.omgea: unknown key 'omgea', did you mean "
+    {"override_unknown_key",
+     kBase,
+     {"tool.r.motion.omgea=-250 rpm"},
+     {"override 'tool.r.motion.omgea=-250 rpm': error: tool.r.motion.omgea: unknown key 'omgea', did you "
+      "mean "
       "'omega'?"}},
-    {"override_unknown_table", kBase, {"numerix.dt=1e-7"}, {"override 'numerix.dt=1e-7'", "did you mean 'numerics'?"}},
-    {"override_unknown_tool", kBase, {"tool.roler.gap=1e-4"}, {"no tool named 'roler'", "(allowed: names: r; or an index 0..0)"}},
-    {"override_unknown_unit", kBase, {"tool.r.motion.omega=-250 furlong"},
+    {"override_unknown_table",
+     kBase,
+     {"numerix.dt=1e-7"},
+     {"override 'numerix.dt=1e-7'", "did you mean 'numerics'?"}},
+    {"override_unknown_tool",
+     kBase,
+     {"tool.roler.gap=1e-4"},
+     {"no tool named 'roler'", "(allowed: names: r; or an index 0..0)"}},
+    {"override_unknown_unit",
+     kBase,
+     {"tool.r.motion.omega=-250 furlong"},
      {"override 'tool.r.motion.omega=-250 furlong': error: tool.r.motion.omega: unknown unit 'furlong'"}},
-    {"override_wrong_type", kBase, {"powder.count=many"}, {"override 'powder.count=many': error: powder.count: wrong type"}},
-    {"override_out_of_range", kBase, {"material.ti64.friction=-1"},
+    {"override_wrong_type",
+     kBase,
+     {"powder.count=many"},
+     {"override 'powder.count=many': error: powder.count: wrong type"}},
+    {"override_out_of_range",
+     kBase,
+     {"material.ti64.friction=-1"},
      {"override 'material.ti64.friction=-1': error: material.ti64.friction: value -1 is out of range"}},
     {"override_no_such_array", kBase, {"particle.0.radius=1e-5"}, {"the scene has no [[particle]] table"}},
     {"override_through_value", kBase, {"powder.count.x=1"}, {"'powder.count' is an integer, not a table"}},
 };
 
 INSTANTIATE_TEST_SUITE_P(Scenes, BadInput, ::testing::ValuesIn(kBad),
-                         [](const ::testing::TestParamInfo<BadScene>& info) { return std::string(info.param.label); });
+                         [](const ::testing::TestParamInfo<BadScene>& info) {
+                           return std::string(info.param.label);
+                         });
 
 TEST(SceneParser, AtLeastTwentyBadScenes) { EXPECT_GE(std::size(kBad), 20u); }
 

@@ -1,6 +1,6 @@
-// Tools as walls through the System (issue 3): friction drag by a rotating roller, the faceted roller's segment
-// boundaries against the exact cylinder, the momentum balance of wall_loads(), wall surface energy, and the
-// oscillating tool's pose.
+// Tools as walls through the System (issue 3): friction drag by a rotating roller, the faceted roller's
+// segment boundaries against the exact cylinder, the momentum balance of wall_loads(), wall surface energy,
+// and the oscillating tool's pose.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -32,7 +32,8 @@ WallBody roller(const LawSettings& s, bool exact, double diameter, Vec3 centre, 
   return w;
 }
 
-// Distance from c to the closed polygon v (c outside), brute force over every segment: the reference geometry.
+// Distance from c to the closed polygon v (c outside), brute force over every segment: the reference
+// geometry.
 double polygon_distance(const std::vector<walls::XZ>& v, walls::XZ c) {
   double best = 1e300;
   for (std::size_t s = 0; s < v.size(); ++s) {
@@ -47,12 +48,12 @@ double polygon_distance(const std::vector<walls::XZ>& v, walls::XZ c) {
 
 }  // namespace
 
-// A particle on top of a rotating roller, pressed on by gravity, mu = 0.8, no rolling friction: friction drags
-// its contact point to the surface velocity omega x (x_c - C). Sticking also fixes how the velocity splits
-// (flat-surface rigid body result, the top's curvature is 5 mm vs r = 13.5 um): v_centre = 2/7 of the surface
-// speed. The surface speed is 1 mm/s, so in 2 ms the particle moves 0.6 um over the top and the slope it
-// reaches (2e-4 rad) adds a tangential gravity of 2e-3 m/s^2: the residual slip is below 1e-2 of the surface
-// speed after the tangential spring has rung down (period ~40 us).
+// A particle on top of a rotating roller, pressed on by gravity, mu = 0.8, no rolling friction: friction
+// drags its contact point to the surface velocity omega x (x_c - C). Sticking also fixes how the velocity
+// splits (flat-surface rigid body result, the top's curvature is 5 mm vs r = 13.5 um): v_centre = 2/7 of the
+// surface speed. The surface speed is 1 mm/s, so in 2 ms the particle moves 0.6 um over the top and the slope
+// it reaches (2e-4 rad) adds a tangential gravity of 2e-3 m/s^2: the residual slip is below 1e-2 of the
+// surface speed after the tangential spring has rung down (period ~40 us).
 class RollerDrag : public ::testing::TestWithParam<bool> {};
 
 TEST_P(RollerDrag, ContactPointReachesSurfaceVelocity) {
@@ -95,9 +96,9 @@ struct SweepResult {
   std::vector<double> force, expected, angle;
 };
 
-// A particle held at a fixed world point (mass 1e30 kg: it does not move) at distance R + r - delta from the axis
-// of a roller rotating under it, so its facets and vertices pass beneath it. No friction, restitution 1 (no
-// dashpot): the force is k_n x overlap exactly, one value per step.
+// A particle held at a fixed world point (mass 1e30 kg: it does not move) at distance R + r - delta from the
+// axis of a roller rotating under it, so its facets and vertices pass beneath it. No friction, restitution 1
+// (no dashpot): the force is k_n x overlap exactly, one value per step.
 SweepResult sweep(bool exact, double delta, double omega, int steps, double dt) {
   LawSettings s;
   s.mu = 0.0;
@@ -135,10 +136,13 @@ SweepResult sweep(bool exact, double delta, double omega, int steps, double dt) 
 
 // The faceted roller rotates by 3.5 facets under a held particle that penetrates the exact circle by 2 um
 // (sagitta 1.58 um for D = 10 mm, N = 125). Checks:
-//  - the force is k_n x (r - distance to the polygon) at every step (reference: brute-force distance over all 125
-//    segments), to rounding (1e-9 relative: the overlap is a difference of lengths ~5 mm, 2e-16 x 5e-3 / 4e-7);
+//  - the force is k_n x (r - distance to the polygon) at every step (reference: brute-force distance over all
+//  125
+//    segments), to rounding (1e-9 relative: the overlap is a difference of lengths ~5 mm, 2e-16 x 5e-3 /
+//    4e-7);
 //  - k_n (delta - sagitta) <= F <= k_n delta: faceted and exact agree within k_n x sagitta;
-//  - continuity across the vertices: the distance to a convex body is 1-Lipschitz, so a step can change the force
+//  - continuity across the vertices: the distance to a convex body is 1-Lipschitz, so a step can change the
+//  force
 //    by at most k_n x (arc travelled per step); a vertex counted twice would jump by ~F.
 TEST(RollerFacets, ForceAcrossSegmentBoundariesIsContinuousAndWithinSagitta) {
   const double delta = 2e-6, dt = 1e-7, omega = 500.0;
@@ -167,7 +171,8 @@ TEST(RollerFacets, ForceAcrossSegmentBoundariesIsContinuousAndWithinSagitta) {
   }
   EXPECT_LE(worst_jump, max_jump);
   EXPECT_GE(vertex_crossings, 3);
-  // The force did reach both ends of the band: at a vertex (F = k_n delta) and mid-face (k_n (delta - sagitta)).
+  // The force did reach both ends of the band: at a vertex (F = k_n delta) and mid-face (k_n (delta -
+  // sagitta)).
   const auto [lo, hi] = std::minmax_element(poly.force.begin(), poly.force.end());
   EXPECT_NEAR(*hi, k_n * delta, 1e-3 * k_n * delta);
   EXPECT_NEAR(*lo, k_n * (delta - sag), 1e-3 * k_n * delta);
@@ -175,10 +180,10 @@ TEST(RollerFacets, ForceAcrossSegmentBoundariesIsContinuousAndWithinSagitta) {
 
 // Momentum balance of the wall loads: velocity Verlet gives, over one step,
 //   sum_i m_i (v_i(n+1) - v_i(n)) = (dt/2) sum_i (F_i(n) + F_i(n+1)) + M g dt,
-// and particle-particle forces cancel in the sum, so the momentum the particles of a group gain from a wall over
-// one step is -(dt/2) (L(n) + L(n+1)) with L = wall_loads()[b].force. Group A (two particles in contact, one on
-// the floor) touches only the floor, group B (one particle) only the static cylinder, with friction, rolling
-// friction and adhesion on. Tolerance: rounding of the momentum differences (1e-9 of the impulse).
+// and particle-particle forces cancel in the sum, so the momentum the particles of a group gain from a wall
+// over one step is -(dt/2) (L(n) + L(n+1)) with L = wall_loads()[b].force. Group A (two particles in contact,
+// one on the floor) touches only the floor, group B (one particle) only the static cylinder, with friction,
+// rolling friction and adhesion on. Tolerance: rounding of the momentum differences (1e-9 of the impulse).
 TEST(WallLoads, MomentumBalancePerBody) {
   LawSettings s;
   s.gamma = 0.64e-3;
@@ -228,9 +233,9 @@ TEST(WallLoads, MomentumBalancePerBody) {
   EXPECT_GT(checked, 100);  // both walls were loaded during most of the steps
 }
 
-// Torque of the wall load about the body centre: for the single particle on a static cylinder the contact point
-// lies on the cylinder, so torque = (x_c - C) x (force on the body); with the particle's known contact force
-// (particle 1 alone, its force is all from the wall) this is checked to rounding.
+// Torque of the wall load about the body centre: for the single particle on a static cylinder the contact
+// point lies on the cylinder, so torque = (x_c - C) x (force on the body); with the particle's known contact
+// force (particle 1 alone, its force is all from the wall) this is checked to rounding.
 TEST(WallLoads, SingleParticleForceAndTorque) {
   LawSettings s;
   SystemModel model = make_model(s, 2e-7);
@@ -239,8 +244,9 @@ TEST(WallLoads, SingleParticleForceAndTorque) {
   const double D = 5e-3;
   const Vec3 c{0.0, 0.0, 0.0};
   ParticleStore p;
-  add_particle(p, sphere(1, (0.5 * D + kR - 0.5e-6) * Vec3{std::cos(1.0), 0.0, std::sin(1.0)} + Vec3{0, 0.5e-3, 0}, kR,
-                         {1e-3, 0, -1e-3}, {0, 50.0, 0}));
+  add_particle(
+      p, sphere(1, (0.5 * D + kR - 0.5e-6) * Vec3{std::cos(1.0), 0.0, std::sin(1.0)} + Vec3{0, 0.5e-3, 0}, kR,
+                {1e-3, 0, -1e-3}, {0, 50.0, 0}));
   WallBody cyl = roller(s, true, D, c, 0.0);
   Device dev(1);
   System sys(dev, model, std::move(p), {cyl});
@@ -282,9 +288,10 @@ double pulled_particle(double gamma_wall, double& final_vz) {
 }  // namespace
 
 // Pull-off 4 pi gamma r = 1.09e-7 N against a pull of m g = 4.5e-10 N. With gamma_wall = gamma the particle
-// stays: the equilibrium overlap is (F_po - m g)/k_n = 3.2e-7 m (to 1e-3 after 14 contact periods with e = 0.4).
-// With gamma_wall = 0 the wall does not adhere (the pair table's gamma is not used for walls): the particle
-// starts at gap 0 and leaves in free flight, z - r = g t^2 / 2 exactly (Verlet is exact for a constant force).
+// stays: the equilibrium overlap is (F_po - m g)/k_n = 3.2e-7 m (to 1e-3 after 14 contact periods with e =
+// 0.4). With gamma_wall = 0 the wall does not adhere (the pair table's gamma is not used for walls): the
+// particle starts at gap 0 and leaves in free flight, z - r = g t^2 / 2 exactly (Verlet is exact for a
+// constant force).
 TEST(WallAdhesion, ZeroWallSurfaceEnergyDoesNotStick) {
   const double m = sphere_mass(kR), t = 2000 * 5e-7;
   double vz = 0.0;
@@ -297,10 +304,11 @@ TEST(WallAdhesion, ZeroWallSurfaceEnergyDoesNotStick) {
   EXPECT_LT(std::abs(vz), 1e-6);
 }
 
-// The oscillating tool's pose through the System: a WallBody with motion_kind Tool, A = 0.08 deg, f = 11.9 kHz
-// (the study's extreme oscillation), armed at motion_start_s = 10 us. At step n (t = n dt) the body's angle is
-// A sin(2 pi f (t - t0)) and its angular velocity 2 pi f A cos(...), 0 before the start. Tolerance: the System's
-// time is a sum of n steps (rounding n eps t), which shifts the phase by ~1e-16 x 2 pi f n dt: 1e-12 A.
+// The oscillating tool's pose through the System: a WallBody with motion_kind Tool, A = 0.08 deg, f = 11.9
+// kHz (the study's extreme oscillation), armed at motion_start_s = 10 us. At step n (t = n dt) the body's
+// angle is A sin(2 pi f (t - t0)) and its angular velocity 2 pi f A cos(...), 0 before the start. Tolerance:
+// the System's time is a sum of n steps (rounding n eps t), which shifts the phase by ~1e-16 x 2 pi f n dt:
+// 1e-12 A.
 TEST(ToolKinematics, OscillationAngleThroughTheSystem) {
   LawSettings s;
   const double dt = 1e-7, t0 = 1e-5;
@@ -331,8 +339,8 @@ TEST(ToolKinematics, OscillationAngleThroughTheSystem) {
 }
 
 // A particle carried round by a roller, rigidly co-rotating with it (its centre moves with the surface and it
-// spins at the roller's omega): the contact point does not slide, so no tangential force; physics.md's rolling
-// resistance from the absolute spin still sees a rolling velocity r (n x w_i) and gives a moment, the
+// spins at the roller's omega): the contact point does not slide, so no tangential force; physics.md's
+// rolling resistance from the absolute spin still sees a rolling velocity r (n x w_i) and gives a moment, the
 // frame-invariant variant (surface.rolling_spin = "relative") gives none (issue 11).
 TEST(RollingSpin, CoRotatingParticleFeelsNoRollingMomentInTheRelativeVariant) {
   LawSettings s;

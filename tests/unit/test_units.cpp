@@ -102,7 +102,8 @@ TEST(Units, WrongDimensionNamesExpectedAndGot) {
 TEST(Units, Rejections) {
   EXPECT_NE(error_of("3 furlong", dim::length).find("unknown unit 'furlong'"), std::string::npos);
   EXPECT_NE(error_of("3 xm", dim::length).find("unknown unit 'xm'"), std::string::npos);
-  EXPECT_NE(error_of("3 kdeg", dim::angle).find("unknown unit 'kdeg'"), std::string::npos);  // no prefix on deg
+  EXPECT_NE(error_of("3 kdeg", dim::angle).find("unknown unit 'kdeg'"),
+            std::string::npos);  // no prefix on deg
   EXPECT_NE(error_of("", dim::length).find("empty"), std::string::npos);
   EXPECT_NE(error_of("mm", dim::length).find("does not start with a number"), std::string::npos);
   EXPECT_NE(error_of("nan m", dim::length).find("not a finite number"), std::string::npos);

@@ -26,8 +26,8 @@ bool same(const Contacts& a, const Contacts& b) {
   for (int k = 0; k < a.count; ++k) {
     const Contact &p = a.items[k], &q = b.items[k];
     if (!same_bits(p.point_m.x, q.point_m.x) || !same_bits(p.point_m.z, q.point_m.z) ||
-        !same_bits(p.normal.x, q.normal.x) || !same_bits(p.normal.z, q.normal.z) || !same_bits(p.gap_m, q.gap_m) ||
-        p.element != q.element || p.feature != q.feature)
+        !same_bits(p.normal.x, q.normal.x) || !same_bits(p.normal.z, q.normal.z) ||
+        !same_bits(p.gap_m, q.gap_m) || p.element != q.element || p.feature != q.feature)
       return false;
   }
   return true;
@@ -51,8 +51,10 @@ TEST(BoxFastPath, BitwiseEqualToTheGeneralPolygonPath) {
   std::mt19937_64 rng(12);
   const struct {
     XZ lo, hi;
-  } boxes[] = {{{-3.6e-3, -0.8e-3}, {3.6e-3, 0.5e-3}}, {{-0.25e-3, -0.5e-3}, {0.25e-3, 0.5e-3}},
-               {{-7.5e-4, -2.5e-4}, {7.5e-4, 2.5e-4}}, {{-2e-3, 0.0}, {0.0, 5e-3}}};
+  } boxes[] = {{{-3.6e-3, -0.8e-3}, {3.6e-3, 0.5e-3}},
+               {{-0.25e-3, -0.5e-3}, {0.25e-3, 0.5e-3}},
+               {{-7.5e-4, -2.5e-4}, {7.5e-4, 2.5e-4}},
+               {{-2e-3, 0.0}, {0.0, 5e-3}}};
   std::uniform_real_distribution<double> u(0.0, 1.0);
   long compared = 0, touching = 0;
   for (const auto& bx : boxes) {
@@ -74,8 +76,8 @@ TEST(BoxFastPath, BitwiseEqualToTheGeneralPolygonPath) {
       if (where == 5) c = {fx, fz};
       if (k % 7 != 0) c = c + XZ{(u(rng) - 0.5) * 6.0 * r, (u(rng) - 0.5) * 6.0 * r};
       const Contacts a = shape_contacts(s, c, r, gap), b = box_contacts(s, c, r, gap);
-      ASSERT_TRUE(same(a, b)) << "box " << bx.lo.x << " " << bx.lo.z << " centre " << c.x << " " << c.z << " r "
-                              << r << " gap " << gap;
+      ASSERT_TRUE(same(a, b)) << "box " << bx.lo.x << " " << bx.lo.z << " centre " << c.x << " " << c.z
+                              << " r " << r << " gap " << gap;
       ++compared;
       touching += a.count > 0;
     }
@@ -134,7 +136,8 @@ TEST(ExactCandidates, RotatingRollerCornerIsNoCandidateItsSurfaceIs) {
     const Vec3 far{C.x + (R + 1.1 * margin) * std::cos(th), 0.0, C.z + (R + 1.1 * margin) * std::sin(th)};
     EXPECT_FALSE(w.may_reach(far, margin)) << k;
     const Vec3 inside{C.x + 0.5 * R * std::cos(th), 0.0, C.z + 0.5 * R * std::sin(th)};
-    EXPECT_TRUE(w.may_reach(inside, margin)) << k;  // a centre inside (a deep overlap) must still be pushed out
+    EXPECT_TRUE(w.may_reach(inside, margin))
+        << k;  // a centre inside (a deep overlap) must still be pushed out
   }
   // A disabled body is no candidate of anything.
   WallBody off = w;
@@ -142,7 +145,8 @@ TEST(ExactCandidates, RotatingRollerCornerIsNoCandidateItsSurfaceIs) {
   EXPECT_FALSE(off.may_reach({C.x, 0.0, C.z - R}, margin));
 }
 
-// A body that does not turn: the exact distance to its polygon (a box: the box distance, with rounded corners).
+// A body that does not turn: the exact distance to its polygon (a box: the box distance, with rounded
+// corners).
 TEST(ExactCandidates, StillBoxAndPolygonUseTheirDistance) {
   WallBody box;
   box.shape = WallShape::Polygon;
@@ -150,12 +154,12 @@ TEST(ExactCandidates, StillBoxAndPolygonUseTheirDistance) {
   box.centre0 = {2e-3, 0.0, -1e-3};
   box.update_pose(0.0);
   const double m = 20e-6;
-  EXPECT_TRUE(box.may_reach({2e-3, 0.0, -0.5e-3 + 0.9 * m}, m));        // above the top face
+  EXPECT_TRUE(box.may_reach({2e-3, 0.0, -0.5e-3 + 0.9 * m}, m));  // above the top face
   EXPECT_FALSE(box.may_reach({2e-3, 0.0, -0.5e-3 + 1.1 * m}, m));
-  EXPECT_TRUE(box.may_reach({2e-3, 0.0, -1e-3}, m));                    // inside
-  const double d = 0.8 * m / std::sqrt(2.0), e = 0.8 * m;               // off the corner (3e-3, -0.5e-3)
+  EXPECT_TRUE(box.may_reach({2e-3, 0.0, -1e-3}, m));       // inside
+  const double d = 0.8 * m / std::sqrt(2.0), e = 0.8 * m;  // off the corner (3e-3, -0.5e-3)
   EXPECT_TRUE(box.may_reach({3e-3 + d, 0.0, -0.5e-3 + d}, m));
-  EXPECT_FALSE(box.may_reach({3e-3 + e, 0.0, -0.5e-3 + e}, m));         // in the grown box, beyond the corner
+  EXPECT_FALSE(box.may_reach({3e-3 + e, 0.0, -0.5e-3 + e}, m));  // in the grown box, beyond the corner
   // A still (non-rotating) faceted roller: the polygon distance.
   WallBody still;
   still.shape = WallShape::RegularPolygon;
@@ -202,8 +206,8 @@ TEST(ExactCandidates, NeverDropsABodyWithAContact) {
 }
 
 // Loads summed only on the steps that record them: the same loads on those steps, bit for bit, and the same
-// state (the loads are outputs only). Particles resting on a box substrate and pressed on by a turning roller,
-// with adhesion, friction and rolling friction.
+// state (the loads are outputs only). Particles resting on a box substrate and pressed on by a turning
+// roller, with adhesion, friction and rolling friction.
 TEST(RecordLoads, SampledStepsGiveTheSameLoadsAndTheStateIsUnchanged) {
   ContactParams prm = make_contact_params(0.34, 0.342, 0.4, 0.8, 0.07, 0.64e-3, 40e-20, 0.135e-6, true);
   SystemModel model;

@@ -1,11 +1,11 @@
 // Wall geometry (kernels/walls/prism.hpp, builders.hpp) against analytic answers.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <random>
-#include <algorithm>
-#include <cstdio>
 #include <vector>
 
 #include "kernels/walls/builders.hpp"
@@ -80,8 +80,8 @@ TEST_F(BladeTest, VertexContactAtTheFrontEdgeIsReportedOnce) {
 }
 
 TEST_F(BladeTest, VertexInsideTheFaceContactCircleIsDropped) {
-  // Overlapping the bottom face 5 um from the edge: the edge (0, 0) is inside the sphere too (11.2 um < 15 um from the
-  // centre) but lies in the contact circle (radius 11.2 um about (-5 um, 0)): one contact.
+  // Overlapping the bottom face 5 um from the edge: the edge (0, 0) is inside the sphere too (11.2 um < 15 um
+  // from the centre) but lies in the contact circle (radius 11.2 um about (-5 um, 0)): one contact.
   const Contacts k = at({-5e-6, -10e-6});
   ASSERT_EQ(k.count, 1);
   EXPECT_EQ(k.items[0].feature, Feature::Face);
@@ -262,12 +262,12 @@ TEST(Roller, ParticleExactlyOnAVertexAndOnAFace) {
   EXPECT_NEAR(k.items[0].gap_m, -r, 1e-15);
 }
 
-// A sphere slides around the 125-gon at a fixed distance from the axis, across four vertices (face middle to face
-// middle), compared with the exact cylinder through the vertices.
+// A sphere slides around the 125-gon at a fixed distance from the axis, across four vertices (face middle to
+// face middle), compared with the exact cylinder through the vertices.
 struct SweepResult {
   int min_count = 99, max_count = -1;
   double max_gap_excess = -1.0, min_gap_excess = 1.0;  // g_poly - g_cyl
-  double max_normal_dev = 0.0;                          // angle(n_poly, n_cyl)
+  double max_normal_dev = 0.0;                         // angle(n_poly, n_cyl)
   double max_gap_step = 0.0, max_normal_step = 0.0;
   XZ n_first, n_last;
 };
@@ -318,28 +318,30 @@ TEST(Roller, SlidingAcrossVerticesIsContinuous) {
   const SweepResult s = sweep(rho, r, 0.0, 40000, dphi);
   EXPECT_EQ(s.min_count, 1);  // exactly one distinct touching point everywhere, never a duplicate
   EXPECT_EQ(s.max_count, 1);
-  // Faceted vs exact: the polygon lies inside the circle by at most the sagitta, the normals differ by at most half
-  // the exterior angle.
+  // Faceted vs exact: the polygon lies inside the circle by at most the sagitta, the normals differ by at
+  // most half the exterior angle.
   EXPECT_GE(s.min_gap_excess, -1e-15);
   EXPECT_LE(s.max_gap_excess, sag + 1e-15);
   EXPECT_NEAR(s.max_gap_excess, sag, 1e-3 * sag);
   EXPECT_LE(s.max_normal_dev, 0.5 * ext + 1e-9);
-  // Continuity: the gap is 1-Lipschitz in the centre's position (arc step rho dphi); in a vertex region the normal
-  // turns at most rho/|c - V| <= rho/(rho - R) times as fast as the polar angle; it never jumps by the exterior angle.
+  // Continuity: the gap is 1-Lipschitz in the centre's position (arc step rho dphi); in a vertex region the
+  // normal turns at most rho/|c - V| <= rho/(rho - R) times as fast as the polar angle; it never jumps by the
+  // exterior angle.
   EXPECT_LE(s.max_gap_step, rho * dphi * (1.0 + 1e-6));
   const double normal_bound = dphi * rho / (rho - R);
   EXPECT_LE(s.max_normal_step, normal_bound * 1.001);
   EXPECT_LT(s.max_normal_step, 0.1 * ext);
   // Over four vertices the normal has turned by exactly four exterior angles.
   EXPECT_NEAR(angle_between(s.n_first, s.n_last), 4.0 * ext, 1e-12);
-  std::printf("sweep: sagitta %.4g um, max gap excess %.4g um, max normal deviation %.4g rad (pi/N = %.4g), "
-              "max normal step %.3g rad (bound %.3g, 2pi/N = %.4g)\n",
-              sag * 1e6, s.max_gap_excess * 1e6, s.max_normal_dev, kPi / N, s.max_normal_step, normal_bound, ext);
+  std::printf(
+      "sweep: sagitta %.4g um, max gap excess %.4g um, max normal deviation %.4g rad (pi/N = %.4g), "
+      "max normal step %.3g rad (bound %.3g, 2pi/N = %.4g)\n",
+      sag * 1e6, s.max_gap_excess * 1e6, s.max_normal_dev, kPi / N, s.max_normal_step, normal_bound, ext);
 }
 
 TEST(Roller, SlidingInTheAdhesionRangeCountsTheSurfaceOnce) {
-  // Gap +0.05 um at the vertices, adhesion reach 0.135 um: near each vertex the sphere is within reach of a face and
-  // of the vertex; it must see one surface point, with a continuous gap.
+  // Gap +0.05 um at the vertices, adhesion reach 0.135 um: near each vertex the sphere is within reach of a
+  // face and of the vertex; it must see one surface point, with a continuous gap.
   const double R = 5e-3, r = 20e-6;
   const double rho = R + r + 0.05e-6;
   double dphi = 0.0;
@@ -359,7 +361,8 @@ TEST(Roller, RegularPolygonWindowEqualsFullSearch) {
   std::uniform_real_distribution<double> u01(0.0, 1.0);
   auto by_element = [](Contacts k) {
     for (int i = 1; i < k.count && i < kMaxWallContacts; ++i)
-      for (int j = i; j > 0 && k.items[j].element < k.items[j - 1].element; --j) std::swap(k.items[j], k.items[j - 1]);
+      for (int j = i; j > 0 && k.items[j].element < k.items[j - 1].element; --j)
+        std::swap(k.items[j], k.items[j - 1]);
     return k;
   };
   int n_contacts = 0, n_inside = 0;
@@ -388,7 +391,8 @@ TEST(Roller, RegularPolygonWindowEqualsFullSearch) {
 }
 
 TEST(Roller, RotatedRollerFramesAgree) {
-  // Contacts computed in the body frame and mapped to the world equal those of the rotated, translated vertices.
+  // Contacts computed in the body frame and mapped to the world equal those of the rotated, translated
+  // vertices.
   const std::vector<XZ> v = roller_polygon(10e-3, 125);
   const XZ C{1.5e-3, roller_axis_z(0.0, 100e-6, 10e-3)};
   const double alpha = 0.4321, r = 20e-6;

@@ -1,17 +1,18 @@
-// Study family 6 check (study.md): how well a point on the rubber surface follows the core's angular oscillation
-// alpha(t) = A sin(2 pi f t), A = 1 degree, f = 477.46 Hz (500 rpm equivalent), no particles, for E, E/10, E/100 and
-// E/1000, recorded between 133 and 155 ms.
+// Study family 6 check (study.md): how well a point on the rubber surface follows the core's angular
+// oscillation alpha(t) = A sin(2 pi f t), A = 1 degree, f = 477.46 Hz (500 rpm equivalent), no particles, for
+// E, E/10, E/100 and E/1000, recorded between 133 and 155 ms.
 //
-// Analytic reference: the steady in-plane torsional response of an elastic annulus a < r < b driven by a rigid core
-// (plane strain, linear). The circumferential displacement u(r) e^{i w t} solves u'' + u'/r - u/r^2 + k^2 u = 0,
-// k = w / c_s, c_s = sqrt(mu / rho), with u(a) = a A and a traction-free surface, u'(b) - u(b)/b = 0:
+// Analytic reference: the steady in-plane torsional response of an elastic annulus a < r < b driven by a
+// rigid core (plane strain, linear). The circumferential displacement u(r) e^{i w t} solves u'' + u'/r -
+// u/r^2 + k^2 u = 0, k = w / c_s, c_s = sqrt(mu / rho), with u(a) = a A and a traction-free surface, u'(b) -
+// u(b)/b = 0:
 //   u = P J1(k r) + Q Y1(k r).
-// The surface angle is G A sin(w t), G = u(b) / (b A): G -> 1 for a stiff layer, |G| > 1 below the first torsional
-// eigenfrequency f1 (the root of the determinant), G < 0 (anti-phase) above it. f1 scales with sqrt(E): 8.66 kHz
-// at E, 2.74 kHz at E/10, 0.87 kHz at E/100 and 0.27 kHz at E/1000, so f / f1 = 0.055, 0.17, 0.55 and 1.74.
-// The skin's damping (100 1/s, relative to the core) removes the start-up transient and changes G by < 1e-3 off
-// resonance; at E/1000 the shear strain reaches ~0.15 and SVK's nonlinearity shows, so the linear answer is checked
-// there at a small amplitude.
+// The surface angle is G A sin(w t), G = u(b) / (b A): G -> 1 for a stiff layer, |G| > 1 below the first
+// torsional eigenfrequency f1 (the root of the determinant), G < 0 (anti-phase) above it. f1 scales with
+// sqrt(E): 8.66 kHz at E, 2.74 kHz at E/10, 0.87 kHz at E/100 and 0.27 kHz at E/1000, so f / f1 = 0.055,
+// 0.17, 0.55 and 1.74. The skin's damping (100 1/s, relative to the core) removes the start-up transient and
+// changes G by < 1e-3 off resonance; at E/1000 the shear strain reaches ~0.15 and SVK's nonlinearity shows,
+// so the linear answer is checked there at a small amplitude.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -65,8 +66,8 @@ struct Annulus {
 };
 
 struct Following {
-  double factor;                   // E / E_study
-  std::vector<double> theta;       // surface angle (rad) at the window's samples
+  double factor;              // E / E_study
+  std::vector<double> theta;  // surface angle (rad) at the window's samples
   double gain_in_phase = 0, gain_quadrature = 0, max_error = 0;  // relative to A
   double gain_exact = 0, f1_hz = 0, seconds = 0, sim_ms = 0;
   int subcycles = 0;
@@ -74,8 +75,8 @@ struct Following {
 
 constexpr double kT0 = 133e-3, kT1 = 155e-3, kDtOut = 1e-5;
 
-Following run_case(double factor, std::vector<double>* times, std::vector<double>* alphas, double amplitude_deg = 1.0,
-                   double damping_1_s = FemSkinParams{}.mass_damping_1_s) {
+Following run_case(double factor, std::vector<double>* times, std::vector<double>* alphas,
+                   double amplitude_deg = 1.0, double damping_1_s = FemSkinParams{}.mass_damping_1_s) {
   Device dev(2);
   FemSkinParams p;
   p.youngs_modulus_pa *= factor;
@@ -125,8 +126,11 @@ TEST(FemFollowing, SurfacePointFollowsTheOscillationForStiffRubberOnly) {
   // E/1000 again in the linear regime (A = 0.01 degree, same f), where the linear annulus answer applies.
   const Following lin = run_case(0.001, nullptr, nullptr, 0.01);
 
-  std::printf("| E / 5.53 MPa | f1 [Hz] | f / f1 | gain exact | gain FEM (in phase) | quadrature | max|theta-alpha|/A "
-              "| subcycles per 10 us | run time [s] | s per simulated ms |\n|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "| E / 5.53 MPa | f1 [Hz] | f / f1 | gain exact | gain FEM (in phase) | quadrature | "
+      "max|theta-alpha|/A "
+      "| subcycles per 10 us | run time [s] | s per simulated ms "
+      "|\n|---|---|---|---|---|---|---|---|---|---|\n");
   for (const Following& c : cases)
     std::printf("| %g | %.1f | %.3f | %+.4f | %+.4f | %+.4f | %.4f | %d | %.2f | %.4f |\n", c.factor, c.f1_hz,
                 477.46 / c.f1_hz, c.gain_exact, c.gain_in_phase, c.gain_quadrature, c.max_error, c.subcycles,
@@ -147,8 +151,8 @@ TEST(FemFollowing, SurfacePointFollowsTheOscillationForStiffRubberOnly) {
     std::printf("wrote %s\n", path.c_str());
   }
 
-  // E and E/10 follow: the surface angle stays within 1 % (E) and 5 % (E/10) of A of the core's angle (the exact
-  // steady overshoot G - 1 is 0.36 % and 3.7 %), and the FEM reproduces the analytic gain to 0.01.
+  // E and E/10 follow: the surface angle stays within 1 % (E) and 5 % (E/10) of A of the core's angle (the
+  // exact steady overshoot G - 1 is 0.36 % and 3.7 %), and the FEM reproduces the analytic gain to 0.01.
   EXPECT_LT(cases[0].max_error, 0.01);
   EXPECT_LT(cases[1].max_error, 0.05);
   EXPECT_NEAR(cases[0].gain_in_phase, cases[0].gain_exact, 0.01);
@@ -156,11 +160,11 @@ TEST(FemFollowing, SurfacePointFollowsTheOscillationForStiffRubberOnly) {
   // E/100 (f / f1 ~ 0.5): visibly amplified, > 20 % of A away from the core, with the analytic gain to 5 %.
   EXPECT_GT(cases[2].max_error, 0.2);
   EXPECT_NEAR(cases[2].gain_in_phase, cases[2].gain_exact, 0.05 * std::abs(cases[2].gain_exact));
-  // E/1000 (above the first torsional resonance): the surface moves against the core (anti-phase), so it is more
-  // than A away from it. At A = 1 degree the shear strain reaches ~0.15 and SVK stiffens (its lambda tr(E) term
-  // grows as gamma^2 with lambda = 9 mu), so |gain| drops below the linear value (measured -0.71 vs -0.89); in the
-  // linear regime the FEM gives the annulus answer to 10 % (measured 5 %: the damping ratio of 2.9 % and the
-  // lumped-mass dispersion of 3 layers at k h ~ 2.7 both lower |G|).
+  // E/1000 (above the first torsional resonance): the surface moves against the core (anti-phase), so it is
+  // more than A away from it. At A = 1 degree the shear strain reaches ~0.15 and SVK stiffens (its lambda
+  // tr(E) term grows as gamma^2 with lambda = 9 mu), so |gain| drops below the linear value (measured -0.71
+  // vs -0.89); in the linear regime the FEM gives the annulus answer to 10 % (measured 5 %: the damping ratio
+  // of 2.9 % and the lumped-mass dispersion of 3 layers at k h ~ 2.7 both lower |G|).
   EXPECT_GT(cases[3].max_error, 1.0);
   EXPECT_LT(cases[3].gain_in_phase, 0.0);
   EXPECT_LT(lin.gain_in_phase, 0.0);
