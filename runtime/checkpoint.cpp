@@ -49,7 +49,8 @@ std::vector<Vec3> read_vec3(const H5Reader& r, const std::string& path) {
 }
 
 std::vector<ContactHistory> read_history(const H5Reader& r, const std::string& g, std::size_t n) {
-  const std::vector<Vec3> ts = read_vec3(r, g + "/tangential_spring"), rs = read_vec3(r, g + "/rolling_spring");
+  const std::vector<Vec3> ts = read_vec3(r, g + "/tangential_spring"),
+                          rs = read_vec3(r, g + "/rolling_spring");
   const std::vector<std::int64_t> tk = r.read_dataset_int64(g + "/tangential_stuck"),
                                   rk = r.read_dataset_int64(g + "/rolling_stuck");
   if (ts.size() != n || rs.size() != n || tk.size() != n || rk.size() != n)
@@ -70,7 +71,8 @@ std::uint64_t scene_text_hash(const std::string& text) {
   return hash.value;
 }
 
-void split_scene_source(const std::string& source_text, std::string* text, std::vector<std::string>* overrides) {
+void split_scene_source(const std::string& source_text, std::string* text,
+                        std::vector<std::string>* overrides) {
   overrides->clear();
   const std::size_t at = source_text.rfind(kOverrideMarker);
   if (at == std::string::npos) {
@@ -109,24 +111,20 @@ void write_checkpoint_file(const std::string& path, const SimulationState& s) {
   f.write_attribute_int64(c, "steps", as_i64(s.steps));
   for (int k = 0; k < kRemovalCauses; ++k) {
     f.write_attribute_int64(c, std::string("removed_") + kRemovalCauseNames[k], as_i64(s.removed.count[k]));
-    f.write_attribute_double(c, std::string("removed_mass_") + kRemovalCauseNames[k] + "_kg", s.removed.mass_kg[k]);
+    f.write_attribute_double(c, std::string("removed_mass_") + kRemovalCauseNames[k] + "_kg",
+                             s.removed.mass_kg[k]);
   }
-  f.write_attribute_int64(c, "stage", s.stage);
-  f.write_attribute_double(c, "stage_start_s", s.stage_start_s);
-  f.write_attribute_int64(c, "stage_start_step", as_i64(s.stage_start_step));
-  f.write_attribute_double(c, "next_sample_s", s.next_sample_s);
-  f.write_attribute_double(c, "next_snapshot_s", s.next_snapshot_s);
-  f.write_attribute_int64(c, "complete", s.status.complete);
-  f.write_attribute_string(c, "stop_reason", s.status.stop_reason);
-  f.write_attribute_int64(c, "pile_exhausted", s.status.pile_exhausted);
-  f.write_attribute_int64(c, "pile_checked", s.pile.checked);
-  f.write_attribute_double(c, "pile_time_s", s.pile.time_s);
-  f.write_attribute_double(c, "pile_contact_x_m", s.pile.contact_x_m);
-  f.write_attribute_int64(c, "pile_particles", as_i64(s.pile.particles));
-  f.write_attribute_double(c, "pile_solid_volume_m3", s.pile.solid_volume_m3);
-  f.write_attribute_double(c, "pile_needed_volume_m3", s.pile.needed_volume_m3);
-  f.write_attribute_double(c, "overlap_max_run", s.overlap_max_run);
-  f.write_attribute_double(c, "wall_time_s", s.status.wall_time_s);
+  for_each_run_scalar(s.run, [&](const char* name, const auto& v) {
+    using T = std::decay_t<decltype(v)>;
+    if constexpr (std::is_same_v<T, double>)
+      f.write_attribute_double(c, name, v);
+    else if constexpr (std::is_same_v<T, std::string>)
+      f.write_attribute_string(c, name, v);
+    else if constexpr (std::is_same_v<T, std::uint64_t>)
+      f.write_attribute_int64(c, name, as_i64(v));
+    else
+      f.write_attribute_int64(c, name, static_cast<std::int64_t>(v));  // Stage, bool
+  });
 
   f.create_group("/particles");
   s.particles.for_each_field([&](const char* name, const auto& field) {
@@ -210,12 +208,13 @@ SimulationState read_checkpoint_file(const std::string& path) {
   try {
     const H5Reader r(path);
     const std::string c = "/checkpoint";
-    if (!r.is_group(c) || !r.has_attribute(c, "magic") || r.read_attribute_string(c, "magic") != kCheckpointMagic)
+    if (!r.is_group(c) || !r.has_attribute(c, "magic") ||
+        r.read_attribute_string(c, "magic") != kCheckpointMagic)
       throw CheckpointError("not a spreadsim checkpoint (no '" + std::string(kCheckpointMagic) + "' magic)");
     const std::int64_t version = r.read_attribute_int64(c, "format_version");
     if (version != kCheckpointVersion)
-      throw CheckpointError("checkpoint format version " + std::to_string(version) + ", this build reads version " +
-                            std::to_string(kCheckpointVersion));
+      throw CheckpointError("checkpoint format version " + std::to_string(version) +
+                            ", this build reads version " + std::to_string(kCheckpointVersion));
     s.scene_text = r.read_attribute_string(c, "scene");
     s.scene_source = r.read_attribute_string(c, "scene_source");
     if (as_u64(r.read_attribute_int64(c, "scene_hash")) != scene_text_hash(s.scene_text))
@@ -232,22 +231,23 @@ SimulationState read_checkpoint_file(const std::string& path) {
       s.removed.mass_kg[k] =
           r.read_attribute_double(c, std::string("removed_mass_") + kRemovalCauseNames[k] + "_kg");
     }
-    s.stage = static_cast<int>(r.read_attribute_int64(c, "stage"));
-    s.stage_start_s = r.read_attribute_double(c, "stage_start_s");
-    s.stage_start_step = as_u64(r.read_attribute_int64(c, "stage_start_step"));
-    s.next_sample_s = r.read_attribute_double(c, "next_sample_s");
-    s.next_snapshot_s = r.read_attribute_double(c, "next_snapshot_s");
-    s.status.complete = r.read_attribute_int64(c, "complete") != 0;
-    s.status.stop_reason = r.read_attribute_string(c, "stop_reason");
-    s.status.pile_exhausted = r.read_attribute_int64(c, "pile_exhausted") != 0;
-    s.pile.checked = r.read_attribute_int64(c, "pile_checked") != 0;
-    s.pile.time_s = r.read_attribute_double(c, "pile_time_s");
-    s.pile.contact_x_m = r.read_attribute_double(c, "pile_contact_x_m");
-    s.pile.particles = as_u64(r.read_attribute_int64(c, "pile_particles"));
-    s.pile.solid_volume_m3 = r.read_attribute_double(c, "pile_solid_volume_m3");
-    s.pile.needed_volume_m3 = r.read_attribute_double(c, "pile_needed_volume_m3");
-    s.overlap_max_run = r.read_attribute_double(c, "overlap_max_run");
-    s.status.wall_time_s = r.read_attribute_double(c, "wall_time_s");
+    for_each_run_scalar(s.run, [&](const char* name, auto& v) {
+      using T = std::decay_t<decltype(v)>;
+      if constexpr (std::is_same_v<T, double>) {
+        v = r.read_attribute_double(c, name);
+      } else if constexpr (std::is_same_v<T, std::string>) {
+        v = r.read_attribute_string(c, name);
+      } else if constexpr (std::is_same_v<T, std::uint64_t>) {
+        v = as_u64(r.read_attribute_int64(c, name));
+      } else if constexpr (std::is_same_v<T, Stage>) {
+        const std::int64_t k = r.read_attribute_int64(c, name);
+        if (k < 0 || k > static_cast<std::int64_t>(Stage::Done))
+          throw CheckpointError("unknown stage " + std::to_string(k));
+        v = static_cast<Stage>(k);
+      } else {
+        v = r.read_attribute_int64(c, name) != 0;  // bool
+      }
+    });
 
     s.particles.for_each_field([&](const char* name, auto& field) {
       using T = typename std::decay_t<decltype(field)>::value_type;
@@ -260,8 +260,9 @@ SimulationState read_checkpoint_file(const std::string& path) {
         const std::vector<std::uint64_t> v = r.read_dataset_uint64(p);
         field.assign(v.begin(), v.end());
       }
-      if (field.size() != n) throw CheckpointError(p + ": " + std::to_string(field.size()) + " rows, expected " +
-                                                   std::to_string(n));
+      if (field.size() != n)
+        throw CheckpointError(p + ": " + std::to_string(field.size()) + " rows, expected " +
+                              std::to_string(n));
     });
 
     s.wall_motion_start_s = r.read_dataset_double("/walls/motion_start_s");
@@ -324,7 +325,9 @@ SimulationState read_checkpoint_file(const std::string& path) {
 
 // ---- Simulation members defined here (declared in simulation.hpp) ----
 
-void Simulation::write_checkpoint(const std::string& path) const { write_checkpoint_file(path, export_state()); }
+void Simulation::write_checkpoint(const std::string& path) const {
+  write_checkpoint_file(path, export_state());
+}
 
 void Simulation::load_checkpoint(const std::string& path) {
   const SimulationState s = read_checkpoint_file(path);

@@ -1,16 +1,17 @@
-// Checkpoints: the whole state of a Simulation in one HDF5 file, written atomically (PATH.tmp, fsync, rename),
-// from which a run continues bitwise identically (the pair list is rebuilt on load; trajectories do not depend on
-// when it is rebuilt).
+// Checkpoints: the whole state of a Simulation in one HDF5 file, written atomically (PATH.tmp, fsync,
+// rename), from which a run continues bitwise identically (the pair list is rebuilt on load; trajectories do
+// not depend on when it is rebuilt).
 //
 // File layout (format "spreadsim-checkpoint", version kCheckpointVersion):
-//   /checkpoint  attributes: magic, format_version, spreadsim_version, scene (the scene text as parsed, overrides
-//                appended as "# --set" lines), scene_source, scene_hash (FNV-1a of the scene text, as int64 bits),
-//                state_hash (System::state_hash() at the save, checked after the load), dt_s, particles_initial,
-//                wall_count, time_s, steps, removed_<cause>, removed_mass_<cause>_kg (cause: bed_end, top,
-//                other), stage, stage_start_s, stage_start_step, next_sample_s, next_snapshot_s, complete,
-//                stop_reason, pile_exhausted, pile_checked, pile_time_s, pile_contact_x_m, pile_particles,
-//                pile_solid_volume_m3, pile_needed_volume_m3, overlap_max_run, wall_time_s,
-//                rng = "none" (no random numbers are drawn after set-up: the powder comes from the seed)
+//   /checkpoint  attributes: magic, format_version, spreadsim_version, scene (the scene text as parsed,
+//   overrides
+//                appended as "# --set" lines), scene_source, scene_hash (FNV-1a of the scene text, as int64
+//                bits), state_hash (System::state_hash() at the save, checked after the load), dt_s,
+//                particles_initial, wall_count, time_s, steps, removed_<cause>, removed_mass_<cause>_kg
+//                (cause: bed_end, top, other), every run scalar (SPREADSIM_RUN_SCALARS in
+//                runtime/simulation.hpp: stage, stage_start_s, ..., overlap_max_run; strings as strings,
+//                doubles as doubles, the rest as int64), rng = "none" (no random numbers are drawn after
+//                set-up: the powder comes from the seed)
 //   /particles/<field>  every ParticleStore field in memory order (Vec3: N x 3 double, integers: uint64)
 //   /walls/motion_start_s, /walls/enabled           [walls]
 //   /history/pairs/{id_a,id_b,tangential_spring,tangential_stuck,rolling_spring,rolling_stuck}
@@ -32,7 +33,8 @@
 namespace spreadsim {
 
 inline constexpr const char* kCheckpointMagic = "spreadsim-checkpoint";
-inline constexpr std::int64_t kCheckpointVersion = 3;  // 2: removal by cause, the pile check, overlap maximum; 3: freeze flags
+// 2: removal by cause, the pile check, overlap maximum; 3: the freeze's fields (asleep, quiet_checks).
+inline constexpr std::int64_t kCheckpointVersion = 3;
 
 // A checkpoint that cannot be used: unreadable (truncated, garbage), foreign (other magic or version, another
 // scene) or inconsistent (state hash mismatch): bad input (runtime/errors.hpp), exit status 2.
@@ -43,11 +45,11 @@ class CheckpointError : public InputError {
 
 // The run state beyond the scene (what Simulation::export_state gives and import_state takes).
 struct SimulationState {
-  std::string scene_text;          // SceneSpec::source_text
-  std::string scene_source;        // SceneSpec::source_path
-  double dt_s = 0.0;               // consistency checks of the rebuilt model
+  std::string scene_text;    // SceneSpec::source_text
+  std::string scene_source;  // SceneSpec::source_path
+  double dt_s = 0.0;         // consistency checks of the rebuilt model
   std::uint64_t particles_initial = 0;
-  std::uint64_t state_hash = 0;    // System::state_hash() of the saved state
+  std::uint64_t state_hash = 0;  // System::state_hash() of the saved state
 
   ParticleStore particles;
   double time_s = 0.0;
@@ -56,16 +58,11 @@ struct SimulationState {
   std::vector<PairHistoryRecord> pair_history;
   std::vector<WallHistoryRecord> wall_history;
 
-  int stage = 0;  // Stage as int
-  double stage_start_s = 0.0;
-  std::uint64_t stage_start_step = 0;
-  double next_sample_s = 0.0, next_snapshot_s = 0.0;
-  RunStatus status;
-  PileCheck pile;
-  double overlap_max_run = 0.0;
+  RunScalars run;  // run.status.wall_time_s: the wall time so far
   std::vector<double> wall_motion_start_s;
   std::vector<std::uint8_t> wall_enabled;
-  std::vector<std::vector<double>> skin_states;  // [walls]: a flexible roller's FemSkin::save_state(), else empty
+  // [walls]: a flexible roller's FemSkin::save_state(), else empty
+  std::vector<std::vector<double>> skin_states;
   std::vector<ToolSeries> series;
   struct Snapshot {
     double time_s = 0.0;
@@ -86,6 +83,7 @@ SimulationState read_checkpoint_file(const std::string& path);
 
 // Splits a SceneSpec::source_text back into the scene text and its --set overrides (inverse of the parser's
 // appending), so parse_scene_string(text, source, overrides) rebuilds the same spec.
-void split_scene_source(const std::string& source_text, std::string* text, std::vector<std::string>* overrides);
+void split_scene_source(const std::string& source_text, std::string* text,
+                        std::vector<std::string>* overrides);
 
 }  // namespace spreadsim

@@ -23,13 +23,20 @@ namespace spreadsim {
 
 const char* stage_name(Stage s) {
   switch (s) {
-    case Stage::Fill: return "fill";
-    case Stage::Settle: return "settle";
-    case Stage::Piston: return "piston";
-    case Stage::Spread: return "spread";
-    case Stage::FinalSettle: return "final_settle";
-    case Stage::FixedSteps: return "fixed_steps";
-    case Stage::Done: return "done";
+    case Stage::Fill:
+      return "fill";
+    case Stage::Settle:
+      return "settle";
+    case Stage::Piston:
+      return "piston";
+    case Stage::Spread:
+      return "spread";
+    case Stage::FinalSettle:
+      return "final_settle";
+    case Stage::FixedSteps:
+      return "fixed_steps";
+    case Stage::Done:
+      return "done";
   }
   return "?";
 }
@@ -39,33 +46,36 @@ namespace {
 using Clock = std::chrono::steady_clock;
 constexpr double kPi = std::numbers::pi;
 constexpr double kWallThickness = 1e-3;  // solid walls are boxes this thick behind their surface
-constexpr int kCheckEvery = 100;         // steps between stage-condition checks (kinetic energy is a reduction)
+constexpr int kCheckEvery = 100;  // steps between stage-condition checks (kinetic energy is a reduction)
 
 // Combination rules for a pair of materials (physics.md has one powder material; these are spreadsim's
-// documented reading for mixtures): springs in series (harmonic mean) for k_n, arithmetic means for nu, e, mu,
-// mu_r, geometric means (Berthelot) for gamma and A.
+// documented reading for mixtures): springs in series (harmonic mean) for k_n, arithmetic means for nu, e,
+// mu, mu_r, geometric means (Berthelot) for gamma and A.
 ContactParams pair_params(const MaterialSpec& a, const MaterialSpec& b, double g_cut, bool tension_cutoff) {
-  const double k = 2.0 * a.stiffness_n_per_m * b.stiffness_n_per_m / (a.stiffness_n_per_m + b.stiffness_n_per_m);
-  return make_contact_params(k, 0.5 * (a.poisson_ratio + b.poisson_ratio), 0.5 * (a.restitution + b.restitution),
-                             0.5 * (a.friction + b.friction), 0.5 * (a.rolling_friction + b.rolling_friction),
-                             std::sqrt(std::max(0.0, a.surface_energy_j_m2) * std::max(0.0, b.surface_energy_j_m2)),
-                             std::sqrt(a.hamaker_j * b.hamaker_j), g_cut, tension_cutoff);
+  const double k =
+      2.0 * a.stiffness_n_per_m * b.stiffness_n_per_m / (a.stiffness_n_per_m + b.stiffness_n_per_m);
+  return make_contact_params(
+      k, 0.5 * (a.poisson_ratio + b.poisson_ratio), 0.5 * (a.restitution + b.restitution),
+      0.5 * (a.friction + b.friction), 0.5 * (a.rolling_friction + b.rolling_friction),
+      std::sqrt(std::max(0.0, a.surface_energy_j_m2) * std::max(0.0, b.surface_energy_j_m2)),
+      std::sqrt(a.hamaker_j * b.hamaker_j), g_cut, tension_cutoff);
 }
 
 // A wall surface against a particle material: the material's stiffness and Poisson ratio, the surface's
 // friction, rolling friction, surface energy and (optionally) restitution; R = r_i in the adhesion law.
 ContactParams wall_params(const MaterialSpec& m, const SurfaceSpec& s, double g_cut, bool tension_cutoff) {
-  return make_contact_params(m.stiffness_n_per_m, m.poisson_ratio, s.restitution.value_or(m.restitution), s.friction,
-                             s.rolling_friction, s.surface_energy_j_m2, m.hamaker_j, g_cut, tension_cutoff);
+  return make_contact_params(m.stiffness_n_per_m, m.poisson_ratio, s.restitution.value_or(m.restitution),
+                             s.friction, s.rolling_friction, s.surface_energy_j_m2, m.hamaker_j, g_cut,
+                             tension_cutoff);
 }
 
 double particle_mass(double r, double rho) { return rho * 4.0 / 3.0 * kPi * r * r * r; }
 
 // The fill: positions for the powder's radii. Spreading scenes: in the reservoir above the piston, by random
-// sequential addition at stages.fill_volume_fraction (default) or on the sparse grid; a column that would rise
-// out of the removal box is refused with the height it needs (no particle is ever placed where it would be
-// removed). Floor-only scenes: the grid over the periodic box (the benchmark beds).
-// An "auto" domain top rises above the fill's column (by 1 mm) instead.
+// sequential addition at stages.fill_volume_fraction (default) or on the sparse grid; a column that would
+// rise out of the removal box is refused with the height it needs (no particle is ever placed where it would
+// be removed). Floor-only scenes: the grid over the periodic box (the benchmark beds). An "auto" domain top
+// rises above the fill's column (by 1 mm) instead.
 std::vector<Vec3> fill_positions(SceneSpec& spec, const std::vector<double>& radii) {
   GeometrySpec& geo = spec.geometry;
   double r_max = 0.0, volume = 0.0;
@@ -94,15 +104,17 @@ std::vector<Vec3> fill_positions(SceneSpec& spec, const std::vector<double>& rad
   if (geo.domain_top_auto) geo.domain_top_z_m = std::max(geo.domain_top_z_m, top + 1e-3);
   if (top > geo.domain_top_z_m) {
     std::ostringstream os;
-    os << "geometry: the fill (" << spec.stages.fill_method << ", " << radii.size() << " particles) needs a column of "
-       << top - piston_top << " m above the piston, up to z = " << top << " m, above geometry.domain_top_z = "
-       << geo.domain_top_z_m << " m, where particles are removed; raise domain_top_z (or leave it \"auto\"), "
+    os << "geometry: the fill (" << spec.stages.fill_method << ", " << radii.size()
+       << " particles) needs a column of " << top - piston_top << " m above the piston, up to z = " << top
+       << " m, above geometry.domain_top_z = " << geo.domain_top_z_m
+       << " m, where particles are removed; raise domain_top_z (or leave it \"auto\"), "
        << (random ? "stages.fill_volume_fraction" : "use stages.fill = \"random\"")
        << ", or the reservoir's length";
     throw InputError(os.str());
   }
   const Vec3 lo{geo.reservoir_x0_m, 0.0, piston_top}, hi{geo.reservoir_x0_m + length, width, top};
-  return random ? allocate_random_sequential(spec.seed, radii, lo, hi, true) : allocate_on_grid(spec.seed, radii, lo, hi);
+  return random ? allocate_random_sequential(spec.seed, radii, lo, hi, true)
+                : allocate_on_grid(spec.seed, radii, lo, hi);
 }
 
 }  // namespace
@@ -112,15 +124,21 @@ struct Simulation::Impl {
   SceneInfo info;
   mutable Device device;  // evaluation runs parallel loops on a const simulation
   std::unique_ptr<System> sys;
-  Stage stage = Stage::Settle;
-  double stage_start_s = 0.0;
-  std::uint64_t stage_start_step = 0;
+  // The checkpointed scalars live in one RunScalars (the table in simulation.hpp); the names below are
+  // aliases.
+  RunScalars run;
+  Stage& stage = run.stage;
+  double& stage_start_s = run.stage_start_s;
+  std::uint64_t& stage_start_step = run.stage_start_step;
+  double& next_sample_s = run.next_sample_s;
+  double& next_snapshot_s = run.next_snapshot_s;
+  RunStatus& status = run.status;  // status.wall_time_s is written at export (wall_time_s below runs)
+  PileCheck& pile = run.pile;
+  double& overlap_max_run = run.overlap_max_run;
   std::vector<ToolSeries> series;
-  std::vector<std::size_t> tool_bodies;     // indices of the tools among the walls
-  std::vector<std::size_t> fill_bodies;     // containment walls used during the fill only
+  std::vector<std::size_t> tool_bodies;  // indices of the tools among the walls
+  std::vector<std::size_t> fill_bodies;  // containment walls used during the fill only
   std::size_t piston_body = SIZE_MAX;
-  double next_sample_s = 0.0;
-  double next_snapshot_s = 0.0;
   struct Snapshot {
     double time_s;
     std::vector<Vec3> position, velocity;
@@ -128,12 +146,9 @@ struct Simulation::Impl {
     std::vector<std::int64_t> id;
   };
   std::vector<Snapshot> snapshots;
-  RunStatus status;
   double wall_time_s = 0.0;
   bool spreading_scene = false;
   double window_end_x = 0.0;
-  PileCheck pile;                 // the free pile when the tool's contact line passed the window's end
-  double overlap_max_run = 0.0;   // deepest contact (of the smaller radius) seen at the stage checks
 
   explicit Impl(SceneSpec s, int threads) : spec(std::move(s)), device(threads) { build(); }
 
@@ -157,8 +172,9 @@ void Simulation::Impl::build() {
   const NumericsSpec& num = spec.numerics;
   if (spec.materials.empty()) throw InputError("scene has no material");
   if (!(spec.powder && spec.powder->count > 0) && spec.particles.empty())
-    throw InputError(spec.source_path + ": error: the scene has no particles (no [powder] with count > 0 and no "
-                                "[[particle]]): there is nothing to simulate");
+    throw InputError(spec.source_path +
+                     ": error: the scene has no particles (no [powder] with count > 0 and no "
+                     "[[particle]]): there is nothing to simulate");
   std::vector<std::string> names;
   for (const auto& m : spec.materials) names.push_back(m.name);
   auto material_index = [&](const std::string& n) {
@@ -202,7 +218,8 @@ void Simulation::Impl::build() {
     p.id = next_id++;
     p.position = {e.position_m[0], e.position_m[1], e.position_m[2]};
     p.velocity = {e.velocity_m_s[0], e.velocity_m_s[1], e.velocity_m_s[2]};
-    p.angular_velocity = {e.angular_velocity_rad_s[0], e.angular_velocity_rad_s[1], e.angular_velocity_rad_s[2]};
+    p.angular_velocity = {e.angular_velocity_rad_s[0], e.angular_velocity_rad_s[1],
+                          e.angular_velocity_rad_s[2]};
     p.radius = e.radius_m;
     p.material = material_index(e.material);
     p.density = spec.materials[p.material].density_kg_m3;
@@ -216,14 +233,16 @@ void Simulation::Impl::build() {
   model.pair_params.resize(nm * nm);
   for (std::size_t a = 0; a < nm; ++a)
     for (std::size_t b = 0; b < nm; ++b)
-      model.pair_params[a * nm + b] = pair_params(spec.materials[a], spec.materials[b], g_cut, num.tension_cutoff);
+      model.pair_params[a * nm + b] =
+          pair_params(spec.materials[a], spec.materials[b], g_cut, num.tension_cutoff);
 
   // Walls and tools.
   std::vector<WallBody> bodies;
   auto make_body = [&](const std::string& name, const SurfaceSpec& surface) {
     WallBody w;
     w.name = name;
-    for (const auto& m : spec.materials) w.params.push_back(wall_params(m, surface, g_cut, num.tension_cutoff));
+    for (const auto& m : spec.materials)
+      w.params.push_back(wall_params(m, surface, g_cut, num.tension_cutoff));
     for (const auto& p : w.params) w.adhesive = w.adhesive || p.adhesive();
     w.rolling_spin_relative = surface.rolling_spin_relative;
     return w;
@@ -250,13 +269,15 @@ void Simulation::Impl::build() {
     const double piston_top = z_sub - geo.reservoir_depth_m;
     const double bottom = piston_top - kWallThickness;
     // The substrate block also forms the reservoir's front wall (x = x1 = 0 by default, the bed's start).
-    bodies.push_back(box_body("substrate", geo.substrate, {x1, bottom - kWallThickness}, {geo.bed_length_m, z_sub}));
-    bodies.push_back(box_body("reservoir_rear_wall", geo.walls, {x0 - kWallThickness, bottom - kWallThickness},
-                              {x0, z_rim}));
+    bodies.push_back(
+        box_body("substrate", geo.substrate, {x1, bottom - kWallThickness}, {geo.bed_length_m, z_sub}));
+    bodies.push_back(box_body("reservoir_rear_wall", geo.walls,
+                              {x0 - kWallThickness, bottom - kWallThickness}, {x0, z_rim}));
     WallBody piston = box_body("piston", geo.substrate, {x0, bottom}, {x1, piston_top});
     piston.motion_kind = WallMotionKind::Piston;
     piston.piston.speed = spec.stages.piston_speed_m_s;
-    piston.piston.stroke_m = spec.stages.piston_stroke_m >= 0.0 ? spec.stages.piston_stroke_m : z_sub - piston_top;
+    piston.piston.stroke_m =
+        spec.stages.piston_stroke_m >= 0.0 ? spec.stages.piston_stroke_m : z_sub - piston_top;
     piston_body = bodies.size();
     bodies.push_back(piston);
     // Containment above the rim while the powder falls from its grid (removed before the piston rises).
@@ -355,15 +376,17 @@ void Simulation::Impl::build() {
   model.skin_m = num.skin_m;
   model.reorder_every = num.reorder_every;
   model.max_overlap_fraction = num.max_overlap_fraction;
-  // Speed guard: 10 x the fastest of the wall speeds (translation + rotation + oscillation at the tool's rim) and
-  // the free-fall speed over the domain's height (plus the particles' own initial speeds).
+  // Speed guard: 10 x the fastest of the wall speeds (translation + rotation + oscillation at the tool's rim)
+  // and the free-fall speed over the domain's height (plus the particles' own initial speeds).
   double v_wall = spec.stages.piston_speed_m_s;  // the fastest point of any moving body
   for (const ToolSpec& t : spec.tools) v_wall = std::max(v_wall, tool_rim_speed(t));
   {
     double top = geo.domain_top_z_m, v_init = 0.0;
     for (const Vec3& v : store.velocity) v_init = std::max(v_init, norm(v));
-    const double g = std::max(norm(model.gravity), kDefaultGravity_m_s2);  // a floor: zero-g scenes still get a guard
-    const double v_fall = std::sqrt(2.0 * g * std::max(top - (geo.substrate_z_m - geo.reservoir_depth_m), 1e-3));
+    // a floor: zero-g scenes still get a guard
+    const double g = std::max(norm(model.gravity), kDefaultGravity_m_s2);
+    const double v_fall =
+        std::sqrt(2.0 * g * std::max(top - (geo.substrate_z_m - geo.reservoir_depth_m), 1e-3));
     model.speed_scale_m_s = std::max({v_wall, v_fall, v_init});
     model.max_speed_m_s = num.max_speed_factor * model.speed_scale_m_s;
     info.max_speed_m_s = model.max_speed_m_s;
@@ -375,15 +398,19 @@ void Simulation::Impl::build() {
     fz.wake_speed_m_s = num.freeze_wake_speed_m_s.value_or(10.0 * num.freeze_speed_m_s);
     fz.check_every = static_cast<std::uint32_t>(num.freeze_check_every);
     const double interval_s = fz.check_every * info.dt_s;
-    fz.quiet_checks = static_cast<std::uint32_t>(std::max(1.0, std::ceil(num.freeze_quiet_time_s / interval_s)));
+    fz.quiet_checks =
+        static_cast<std::uint32_t>(std::max(1.0, std::ceil(num.freeze_quiet_time_s / interval_s)));
     double r_max = 0.0;
     for (double r : store.radius) r_max = std::max(r_max, r);
-    // The margin a sleeper keeps from every moving body, plus the way the fastest body can go in one interval.
+    // The margin a sleeper keeps from every moving body, plus the way the fastest body can go in one
+    // interval.
     fz.body_margin_m = num.freeze_body_margin_m.value_or(4.0 * r_max) + v_wall * interval_s;
   }
   const MaterialSpec& pm = spec.materials[powder_material];
-  info.cohesion_number = pm.surface_energy_j_m2 / (pm.density_kg_m3 * std::abs(model.gravity.z == 0 ? kDefaultGravity_m_s2 : model.gravity.z) *
-                                                   r_med * r_med);
+  info.cohesion_number =
+      pm.surface_energy_j_m2 /
+      (pm.density_kg_m3 * std::abs(model.gravity.z == 0 ? kDefaultGravity_m_s2 : model.gravity.z) * r_med *
+       r_med);
   info.particles = store.size();
   sys = std::make_unique<System>(device, model, std::move(store), std::move(bodies));
   info.estimated_simulated_time_s = estimate_total_time();
@@ -410,8 +437,11 @@ double Simulation::Impl::estimate_total_time() const {
   return std::min(t, spec.stages.max_time_s);
 }
 
-// The stages of a tool's work: where the freeze runs (numerics.freeze), once the bed and the pile have settled.
-static bool freeze_stage(Stage s) { return s == Stage::Spread || s == Stage::FinalSettle || s == Stage::FixedSteps; }
+// The stages of a tool's work: where the freeze runs (numerics.freeze), once the bed and the pile have
+// settled.
+static bool freeze_stage(Stage s) {
+  return s == Stage::Spread || s == Stage::FinalSettle || s == Stage::FixedSteps;
+}
 
 void Simulation::Impl::enter(Stage s) {
   stage = s;
@@ -424,10 +454,11 @@ void Simulation::Impl::enter(Stage s) {
   }
   if (s == Stage::Spread || s == Stage::FixedSteps)  // the stage that moves the tools
     for (std::size_t b : tool_bodies) bodies[b].motion_start_s = stage_start_s;
-  if (s != Stage::Done) sys->set_freeze_active(freeze_stage(s));  // Done keeps the sleepers' flags for the output
+  if (s != Stage::Done)
+    sys->set_freeze_active(freeze_stage(s));  // Done keeps the sleepers' flags for the output
   for (auto& b : bodies) b.update_pose(sys->time_s());
   if (s == Stage::Done) sys->remove_escaped();  // the final particle set must not depend on rebuild timing
-  sys->invalidate_neighbors();  // bodies were switched on or off: the wall candidates change
+  sys->invalidate_neighbors();                  // bodies were switched on or off: the wall candidates change
 }
 
 bool Simulation::Impl::stage_finished() {
@@ -438,7 +469,8 @@ bool Simulation::Impl::stage_finished() {
     case Stage::Settle:
     case Stage::Fill:
       return t >= spec.stages.settle_max_time_s ||
-             (t > 10 * info.dt_s * kCheckEvery && sys->kinetic_energy_j() < spec.stages.settle_kinetic_energy_j);
+             (t > 10 * info.dt_s * kCheckEvery &&
+              sys->kinetic_energy_j() < spec.stages.settle_kinetic_energy_j);
     case Stage::Piston: {
       const auto& p = sys->walls()[piston_body].piston;
       return t >= walls::piston_end_time(p);
@@ -500,13 +532,24 @@ void Simulation::Impl::step_once() {
     }
     while (stage != Stage::Done && stage_finished()) {
       switch (stage) {
-        case Stage::FixedSteps: enter(Stage::Done); break;
+        case Stage::FixedSteps:
+          enter(Stage::Done);
+          break;
         case Stage::Fill:
-        case Stage::Settle: enter(spreading_scene ? Stage::Piston : Stage::Done); break;
-        case Stage::Piston: enter(Stage::Spread); break;
-        case Stage::Spread: enter(Stage::FinalSettle); break;
-        case Stage::FinalSettle: enter(Stage::Done); break;
-        case Stage::Done: break;
+        case Stage::Settle:
+          enter(spreading_scene ? Stage::Piston : Stage::Done);
+          break;
+        case Stage::Piston:
+          enter(Stage::Spread);
+          break;
+        case Stage::Spread:
+          enter(Stage::FinalSettle);
+          break;
+        case Stage::FinalSettle:
+          enter(Stage::Done);
+          break;
+        case Stage::Done:
+          break;
       }
     }
     if (stage == Stage::Done && status.stop_reason.empty()) {
@@ -516,9 +559,9 @@ void Simulation::Impl::step_once() {
   }
 }
 
-// The contact line of the (first) tool: a roller's lowest point is under its axis, a blade's front face is its
-// reference point (centre.x for both). The free pile is the powder ahead of it that is part of the bed (connected
-// to the substrate through contacts, not on the tool); it is exhausted when it could not lay
+// The contact line of the (first) tool: a roller's lowest point is under its axis, a blade's front face is
+// its reference point (centre.x for both). The free pile is the powder ahead of it that is part of the bed
+// (connected to the substrate through contacts, not on the tool); it is exhausted when it could not lay
 // packing.pile_margin_length more of layer at half density.
 void Simulation::Impl::check_pile() {
   const double contact_x = sys->walls()[tool_bodies.front()].centre.x;
@@ -546,7 +589,8 @@ LayerMembership Simulation::Impl::layer_membership(LayerExclusion mode) const {
                         info.adhesion_cutoff_gap_m + 1e-9, mode);
 }
 
-Simulation::Simulation(SceneSpec spec, int threads) : impl_(std::make_unique<Impl>(std::move(spec), threads)) {}
+Simulation::Simulation(SceneSpec spec, int threads)
+    : impl_(std::make_unique<Impl>(std::move(spec), threads)) {}
 Simulation::~Simulation() = default;
 
 const SceneSpec& Simulation::spec() const { return impl_->spec; }
@@ -595,12 +639,15 @@ void Simulation::run(const ProgressFn& progress, double progress_interval_s) {
       p.asleep = m.sys->asleep_count();
       p.overall_fraction = std::min(1.0, p.time_s / total);
       p.particle_steps_per_s =
-          m.wall_time_s > 0 ? static_cast<double>(p.particles) * static_cast<double>(p.steps) / m.wall_time_s : 0.0;
-      p.eta_s = p.overall_fraction > 0 ? m.wall_time_s * (1.0 - p.overall_fraction) / p.overall_fraction : 0.0;
+          m.wall_time_s > 0 ? static_cast<double>(p.particles) * static_cast<double>(p.steps) / m.wall_time_s
+                            : 0.0;
+      p.eta_s =
+          p.overall_fraction > 0 ? m.wall_time_s * (1.0 - p.overall_fraction) / p.overall_fraction : 0.0;
       if (m.stage == Stage::Spread && !m.tool_bodies.empty()) {
         const ToolSpec& ts = m.spec.tools.front();
-        p.stage_fraction = std::clamp((m.sys->walls()[m.tool_bodies.front()].centre.x - ts.start_x_m) /
-                                          (ts.end_x_m - ts.start_x_m), 0.0, 1.0);
+        p.stage_fraction = std::clamp(
+            (m.sys->walls()[m.tool_bodies.front()].centre.x - ts.start_x_m) / (ts.end_x_m - ts.start_x_m),
+            0.0, 1.0);
       }
       if (!progress(p)) {
         mark_stopped("stopped");
@@ -666,7 +713,8 @@ void Simulation::write_result(const std::string& dir) const {
   const PackingField& field = layer.field;
   const System& sys = *m.sys;
   const ParticleStore& p = sys.particles();
-  const double pss = m.wall_time_s > 0 ? static_cast<double>(p.size()) * sys.steps_done() / m.wall_time_s : 0.0;
+  const double pss =
+      m.wall_time_s > 0 ? static_cast<double>(p.size()) * sys.steps_done() / m.wall_time_s : 0.0;
   // Mass left on the tools: particles touching or within the adhesion reach of a tool surface.
   const double mass_on_tool = m.layer_membership(LayerExclusion::Tool).on_tool_mass_kg;
   const OverlapStatistics overlaps = sys.overlap_statistics();
@@ -701,7 +749,8 @@ void Simulation::write_result(const std::string& dir) const {
   put("particles_initial", count(m.info.particles));
   put("ejected_particles", count(sys.removed_count()));
   put("ejected_mass_kg", sys.removed_mass_kg());
-  for (int c = 0; c < kRemovalCauses; ++c) {  // where the powder went: off the bed's end, over the top, elsewhere
+  for (int c = 0; c < kRemovalCauses;
+       ++c) {  // where the powder went: off the bed's end, over the top, elsewhere
     put((std::string("ejected_") + kRemovalCauseNames[c]).c_str(), count(sys.removed().count[c]));
     put((std::string("ejected_") + kRemovalCauseNames[c] + "_mass_kg").c_str(), sys.removed().mass_kg[c]);
   }
@@ -740,29 +789,37 @@ void Simulation::write_result(const std::string& dir) const {
   put("time_walls_gather_s", kt.wall_forces_gather);
   put("time_fem_s", kt.fem);
   // Per-kernel wall time by launch label (the device's own accounting: every parallel region of the run).
-  for (const KernelTime& k : m.device.kernel_times()) put(("time_kernel_" + k.label + "_s").c_str(), k.seconds);
+  for (const KernelTime& k : m.device.kernel_times())
+    put(("time_kernel_" + k.label + "_s").c_str(), k.seconds);
 
   H5File f = H5File::create(dir + "/result.h5");
   f.create_group("/summary");
   JsonObject summary;
   for (const auto& [key, value] : entries) {
-    std::visit([&, &k = key](const auto& v) {
-      using T = std::decay_t<decltype(v)>;
-      summary.set(k, v);
-      if constexpr (std::is_same_v<T, double>) f.write_attribute_double("/summary", k, v);
-      else if constexpr (std::is_same_v<T, std::string>) f.write_attribute_string("/summary", k, v);
-      else f.write_attribute_int64("/summary", k, static_cast<std::int64_t>(v));
-    }, value);
+    std::visit(
+        [&, &k = key](const auto& v) {
+          using T = std::decay_t<decltype(v)>;
+          summary.set(k, v);
+          if constexpr (std::is_same_v<T, double>)
+            f.write_attribute_double("/summary", k, v);
+          else if constexpr (std::is_same_v<T, std::string>)
+            f.write_attribute_string("/summary", k, v);
+          else
+            f.write_attribute_int64("/summary", k, static_cast<std::int64_t>(v));
+        },
+        value);
   }
   f.write_attribute_string("/summary", "scene", m.spec.source_text);  // the full scene text, with overrides
 
   // /field: 2D [ny][nx] maps with bin-centre coordinates.
-  const std::vector<std::size_t> shape{static_cast<std::size_t>(field.ny), static_cast<std::size_t>(field.nx)};
+  const std::vector<std::size_t> shape{static_cast<std::size_t>(field.ny),
+                                       static_cast<std::size_t>(field.nx)};
   f.create_group("/field");
   // Bin-centre axes (1D: x along the nx columns, y along the ny rows) for plotting and ParaView/h5py users.
   std::vector<double> x_axis(static_cast<std::size_t>(field.nx)), y_axis(static_cast<std::size_t>(field.ny));
   for (int ix = 0; ix < field.nx; ++ix) x_axis[ix] = field.x_centre_m[ix];
-  for (int iy = 0; iy < field.ny; ++iy) y_axis[iy] = field.y_centre_m[static_cast<std::size_t>(iy) * field.nx];
+  for (int iy = 0; iy < field.ny; ++iy)
+    y_axis[iy] = field.y_centre_m[static_cast<std::size_t>(iy) * field.nx];
   f.write_dataset("/field/x_centre_m", x_axis);
   f.write_dataset("/field/y_centre_m", y_axis);
   f.write_dataset("/field/packing_fraction", field.packing_fraction, shape);
@@ -820,7 +877,8 @@ void Simulation::write_result(const std::string& dir) const {
   if (!m.snapshots.empty()) {
     for (std::size_t k = 0; k < m.snapshots.size(); ++k) {
       const Impl::Snapshot& s = m.snapshots[k];
-      write_particle_snapshot(f, "/snapshots/" + std::to_string(k), s.time_s, s.position, s.radius, s.velocity, s.id);
+      write_particle_snapshot(f, "/snapshots/" + std::to_string(k), s.time_s, s.position, s.radius,
+                              s.velocity, s.id);
     }
   }
   f.commit();
@@ -845,15 +903,8 @@ SimulationState Simulation::export_state() const {
   s.removed = sys.removed();
   s.pair_history = sys.export_pair_history();
   s.wall_history = sys.export_wall_history();
-  s.stage = static_cast<int>(m.stage);
-  s.stage_start_s = m.stage_start_s;
-  s.stage_start_step = m.stage_start_step;
-  s.next_sample_s = m.next_sample_s;
-  s.next_snapshot_s = m.next_snapshot_s;
-  s.status = m.status;
-  s.status.wall_time_s = m.wall_time_s;
-  s.pile = m.pile;
-  s.overlap_max_run = m.overlap_max_run;
+  s.run = m.run;
+  s.run.status.wall_time_s = m.wall_time_s;
   for (const WallBody& w : sys.walls()) {
     s.wall_motion_start_s.push_back(w.motion_start_s);
     s.wall_enabled.push_back(w.enabled ? 1 : 0);
@@ -867,14 +918,16 @@ SimulationState Simulation::export_state() const {
 
 void Simulation::import_state(const SimulationState& s) {
   Impl& m = *impl_;
-  auto refuse = [](const std::string& why) { throw CheckpointError("checkpoint does not fit this scene: " + why); };
+  auto refuse = [](const std::string& why) {
+    throw CheckpointError("checkpoint does not fit this scene: " + why);
+  };
   if (s.scene_text != m.spec.source_text) refuse("the scene text differs");
   if (s.dt_s != m.info.dt_s) refuse("the time step differs (the scene was changed after parsing?)");
   if (s.particles_initial != m.info.particles) refuse("the initial particle count differs");
-  if (s.wall_motion_start_s.size() != m.sys->walls().size() || s.wall_enabled.size() != m.sys->walls().size() ||
-      s.series.size() != m.series.size())
+  if (s.wall_motion_start_s.size() != m.sys->walls().size() ||
+      s.wall_enabled.size() != m.sys->walls().size() || s.series.size() != m.series.size())
     refuse("the number of wall bodies differs");
-  if (s.stage < 0 || s.stage > static_cast<int>(Stage::Done)) refuse("unknown stage");
+  if (s.run.stage < Stage::Fill || s.run.stage > Stage::Done) refuse("unknown stage");
   for (std::uint32_t mat : s.particles.material)
     if (mat >= m.spec.materials.size()) refuse("a particle's material index is out of range");
   auto& walls = m.sys->mutable_walls();
@@ -899,16 +952,9 @@ void Simulation::import_state(const SimulationState& s) {
   } catch (const std::invalid_argument& e) {
     refuse(e.what());
   }
-  m.stage = static_cast<Stage>(s.stage);
+  m.run = s.run;
+  m.wall_time_s = s.run.status.wall_time_s;
   m.sys->set_freeze_active(freeze_stage(m.stage));
-  m.stage_start_s = s.stage_start_s;
-  m.stage_start_step = s.stage_start_step;
-  m.next_sample_s = s.next_sample_s;
-  m.next_snapshot_s = s.next_snapshot_s;
-  m.status = s.status;
-  m.wall_time_s = s.status.wall_time_s;
-  m.pile = s.pile;
-  m.overlap_max_run = s.overlap_max_run;
   m.series = s.series;
   m.snapshots.clear();
   for (const SimulationState::Snapshot& snap : s.snapshots)

@@ -21,20 +21,22 @@ const char* stage_name(Stage s);
 // Quantities derived from the scene at set-up (what `spreadsim check` prints).
 struct SceneInfo {
   std::size_t particles = 0;
-  double dt_critical_s = 0.0;   // 0.75 f sqrt(m_min / k_max), physics.md section 6
-  double dt_s = 0.0;            // the step in use
+  double dt_critical_s = 0.0;  // 0.75 f sqrt(m_min / k_max), physics.md section 6
+  double dt_s = 0.0;           // the step in use
   double k_max_n_m = 0.0, m_min_kg = 0.0;
   double adhesion_stiffness_max_n_m = 0.0;  // A R / (3 g_0^3) of the most adhesive pair (see dt note)
-  double cohesion_number = 0.0;  // gamma / (rho g r_med^2) of the powder material
+  double cohesion_number = 0.0;             // gamma / (rho g r_med^2) of the powder material
   double adhesion_cutoff_gap_m = 0.0;
   double fem_critical_dt_s = 0.0;
-  double max_speed_m_s = 0.0;       // the speed guard (numerics.max_speed_factor x the scene's fastest speed)   // the flexible roller's skin (it subcycles when this is below dt_s); 0: none
+  double max_speed_m_s = 0.0;  // the speed guard (numerics.max_speed_factor x the scene's fastest speed)   //
+                               // the flexible roller's skin (it subcycles when this is below dt_s); 0: none
   Features features;
-  std::vector<std::string> terms;   // contact terms in use ("normal", "tangential", "rolling", "adhesion")
-  std::vector<std::string> walls;   // wall and tool bodies in use
+  std::vector<std::string> terms;  // contact terms in use ("normal", "tangential", "rolling", "adhesion")
+  std::vector<std::string> walls;  // wall and tool bodies in use
   double estimated_simulated_time_s = 0.0;
   double estimated_steps = 0.0;
-  // Where particles are kept (outside: removed and counted by cause), the fill's top, the powder's solid volume.
+  // Where particles are kept (outside: removed and counted by cause), the fill's top, the powder's solid
+  // volume.
   Vec3 keep_lo{}, keep_hi{};
   double fill_top_z_m = 0.0;
   double solid_volume_m3 = 0.0;
@@ -66,7 +68,7 @@ struct ToolSeries {
 
 struct RunStatus {
   bool complete = false;
-  std::string stop_reason;      // "complete", "stopped", "walltime", "numerical failure: ..."
+  std::string stop_reason;  // "complete", "stopped", "walltime", "numerical failure: ..."
   double wall_time_s = 0.0;
   bool pile_exhausted = false;  // the powder ran out before the end of the quality window
 };
@@ -80,9 +82,52 @@ struct PileCheck {
   double needed_volume_m3 = 0.0;  // gap x width x packing.pile_margin_length x 0.5
 };
 
+// The runner's scalar state beyond the System: the stage clock, the output cadence, the status, the pile
+// check and the deepest overlap seen. SPREADSIM_RUN_SCALARS lists every one with its checkpoint attribute
+// name; the checkpoint's writer and reader iterate it, so a new scalar is a member here and one line in the
+// table.
+struct RunScalars {
+  Stage stage = Stage::Settle;
+  double stage_start_s = 0.0;
+  std::uint64_t stage_start_step = 0;
+  double next_sample_s = 0.0, next_snapshot_s = 0.0;
+  RunStatus status;
+  PileCheck pile;                // the free pile when the tool's contact line passed the window's end
+  double overlap_max_run = 0.0;  // deepest contact (of the smaller radius) seen at the stage checks
+};
+//  X(member, checkpoint attribute)
+// clang-format off
+#define SPREADSIM_RUN_SCALARS(X)                    \
+  X(stage, "stage")                                 \
+  X(stage_start_s, "stage_start_s")                 \
+  X(stage_start_step, "stage_start_step")           \
+  X(next_sample_s, "next_sample_s")                 \
+  X(next_snapshot_s, "next_snapshot_s")             \
+  X(status.complete, "complete")                    \
+  X(status.stop_reason, "stop_reason")              \
+  X(status.pile_exhausted, "pile_exhausted")        \
+  X(status.wall_time_s, "wall_time_s")              \
+  X(pile.checked, "pile_checked")                   \
+  X(pile.time_s, "pile_time_s")                     \
+  X(pile.contact_x_m, "pile_contact_x_m")           \
+  X(pile.particles, "pile_particles")               \
+  X(pile.solid_volume_m3, "pile_solid_volume_m3")   \
+  X(pile.needed_volume_m3, "pile_needed_volume_m3") \
+  X(overlap_max_run, "overlap_max_run")
+// clang-format on
+
+// Calls f(attribute name, member&) for every run scalar.
+template <class R, class F>
+void for_each_run_scalar(R& run, F&& f) {
+#define SPREADSIM_VISIT_RUN(member, name) f(name, run.member);
+  SPREADSIM_RUN_SCALARS(SPREADSIM_VISIT_RUN)
+#undef SPREADSIM_VISIT_RUN
+}
+
 class Simulation {
  public:
-  // Builds the model; throws InputError (SceneError for a bad scene) or NumericalFailure (runtime/errors.hpp).
+  // Builds the model; throws InputError (SceneError for a bad scene) or NumericalFailure
+  // (runtime/errors.hpp).
   Simulation(SceneSpec spec, int threads = 0);
   ~Simulation();
   Simulation(const Simulation&) = delete;
@@ -114,14 +159,16 @@ class Simulation {
   LayerReport evaluate_layer() const;
   PackingField evaluate_packing() const { return evaluate_layer().field; }
   const PileCheck& pile_check() const;
-  double overlap_max_run() const;  // deepest contact seen at the stage checks (every 100 steps) and at the end
+  double overlap_max_run()
+      const;  // deepest contact seen at the stage checks (every 100 steps) and at the end
   // Writes DIR/result.h5 and DIR/summary.json (atomically). Creates DIR.
   void write_result(const std::string& dir) const;
 
-  // Checkpoints (layout in runtime/checkpoint.hpp; defined in checkpoint.cpp). write_checkpoint: the whole run
-  // state to PATH, atomically; it reads the state only. load_checkpoint: replaces this simulation's state (its
-  // scene text must be the checkpoint's). from_checkpoint: the simulation a checkpoint holds, its scene re-parsed
-  // from the file. Both throw CheckpointError (a std::runtime_error) on a corrupt, foreign or inconsistent file.
+  // Checkpoints (layout in runtime/checkpoint.hpp; defined in checkpoint.cpp). write_checkpoint: the whole
+  // run state to PATH, atomically; it reads the state only. load_checkpoint: replaces this simulation's state
+  // (its scene text must be the checkpoint's). from_checkpoint: the simulation a checkpoint holds, its scene
+  // re-parsed from the file. Both throw CheckpointError (a std::runtime_error) on a corrupt, foreign or
+  // inconsistent file.
   void write_checkpoint(const std::string& path) const;
   void load_checkpoint(const std::string& path);
   static std::unique_ptr<Simulation> from_checkpoint(const std::string& path, int threads = 0);

@@ -1,17 +1,15 @@
 // Checkpoints lose nothing: a tiny spreading scene (300 particles: fill, settle, piston, blade spread, final
 // settle; about 4200 steps) run uninterrupted gives a state hash; restoring from checkpoints taken at several
-// points and running to the end gives the same hash, bitwise; outputs (snapshots, tool series, checkpoints) do not
-// change the state; the CLI killed with SIGKILL at random moments (often during a checkpoint write) and resumed
-// until complete writes the same /particles/final, bitwise; corrupt and foreign checkpoints are refused.
+// points and running to the end gives the same hash, bitwise; outputs (snapshots, tool series, checkpoints)
+// do not change the state; the CLI killed with SIGKILL at random moments (often during a checkpoint write)
+// and resumed until complete writes the same /particles/final, bitwise; corrupt and foreign checkpoints are
+// refused.
 #include <gtest/gtest.h>
-
-#include "../support/mini_spread_scene.hpp"
-#include "../support/process.hpp"
-#include "runtime/fem_skin.hpp"
 #include <signal.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -19,7 +17,10 @@
 #include <thread>
 #include <vector>
 
+#include "../support/mini_spread_scene.hpp"
+#include "../support/process.hpp"
 #include "runtime/checkpoint.hpp"
+#include "runtime/fem_skin.hpp"
 #include "runtime/io/h5file.hpp"
 #include "runtime/scene/scene_parser.hpp"
 #include "runtime/simulation.hpp"
@@ -65,7 +66,8 @@ std::uint64_t reference_hash() {
 // Checkpoints in every stage restore to the same final state, bitwise.
 TEST_F(CheckpointTest, RestoredRunsEndBitwiseIdentical) {
   const std::uint64_t ref = reference_hash();
-  // Checkpoints at steps in every stage (settle ~ step 400+, piston, spread, final settle), then run to the end.
+  // Checkpoints at steps in every stage (settle ~ step 400+, piston, spread, final settle), then run to the
+  // end.
   const std::vector<std::uint64_t> at = {1, 450, 1500, 2600, 3700, 4150};
   Simulation sim(scene(), 2);
   std::vector<std::string> files;
@@ -85,7 +87,8 @@ TEST_F(CheckpointTest, RestoredRunsEndBitwiseIdentical) {
 
   for (std::size_t k = 0; k < files.size(); ++k) {
     SCOPED_TRACE(files[k]);
-    auto restored = Simulation::from_checkpoint(files[k], 1 + static_cast<int>(k % 2));  // thread count is free
+    // thread count is free
+    auto restored = Simulation::from_checkpoint(files[k], 1 + static_cast<int>(k % 2));
     EXPECT_EQ(restored->system().steps_done(), at[k]);
     EXPECT_EQ(restored->stage(), stages[k]);
     restored->run();
@@ -112,8 +115,8 @@ TEST_F(CheckpointTest, RestoredRunsEndBitwiseIdentical) {
 }
 
 TEST_F(CheckpointTest, OutputsDoNotChangeTheState) {
-  // Outputs off: no snapshots, tool series sampled once a second (once in this run); on: snapshots every 0.2 ms,
-  // tool series every step, a checkpoint every 97 steps.
+  // Outputs off: no snapshots, tool series sampled once a second (once in this run); on: snapshots every 0.2
+  // ms, tool series every step, a checkpoint every 97 steps.
   Simulation off(scene({"output.snapshot_interval=0", "output.tool_force_interval=1 s"}), 2);
   off.run();
   Simulation on(scene({"output.snapshot_interval=0.2 ms", "output.tool_force_interval=0"}), 2);
@@ -149,7 +152,8 @@ TEST_F(CheckpointTest, CorruptAndForeignCheckpointsAreRefused) {
   EXPECT_THROW(Simulation::from_checkpoint(path("garbage.h5")), CheckpointError);
   EXPECT_THROW(Simulation::from_checkpoint(path("missing.h5")), CheckpointError);
   // Another format: wrong magic, wrong version (an HDF5 file that is otherwise empty).
-  for (const auto& [magic, version] : std::vector<std::pair<std::string, int>>{{"other", 1}, {kCheckpointMagic, 99}}) {
+  for (const auto& [magic, version] :
+       std::vector<std::pair<std::string, int>>{{"other", 1}, {kCheckpointMagic, 99}}) {
     H5File f = H5File::create(path("foreign.h5"));
     f.create_group("/checkpoint");
     f.write_attribute_string("/checkpoint", "magic", magic);
@@ -159,7 +163,8 @@ TEST_F(CheckpointTest, CorruptAndForeignCheckpointsAreRefused) {
       Simulation::from_checkpoint(path("foreign.h5"));
       ADD_FAILURE() << "accepted magic " << magic << " version " << version;
     } catch (const CheckpointError& e) {
-      EXPECT_NE(std::string(e.what()).find(version == 99 ? "version" : "magic"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(version == 99 ? "version" : "magic"), std::string::npos)
+          << e.what();
     }
   }
   // Another scene (another seed).
@@ -186,7 +191,9 @@ pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
   return spreadsim::testing::spawn(binary(), args, log);
 }
 
-int run_cli(const std::vector<std::string>& args, const std::string& log) { return wait_exit(spawn(args, log)); }
+int run_cli(const std::vector<std::string>& args, const std::string& log) {
+  return wait_exit(spawn(args, log));
+}
 
 void expect_same_final(const std::string& a, const std::string& b) {
   for (const char* f : {"position", "velocity", "angular_velocity", "force", "torque", "radius", "inv_mass"})
@@ -256,7 +263,8 @@ TEST_F(CheckpointTest, CliStopsWithACheckpointAndRefusesBadOnes) {
   const std::string status = path("status.jsonl");
   const pid_t pid = spawn({"run", scene_file, "--out", dir, "-q", "--threads", "1", "--status", status}, log);
   // The signal goes once the run has started (its status file exists), not after a fixed delay.
-  for (int w = 0; w < 3000 && !fs::exists(status); ++w) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  for (int w = 0; w < 3000 && !fs::exists(status); ++w)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
   ::kill(pid, SIGTERM);
   const int stopped = wait_exit(pid);
@@ -292,8 +300,8 @@ TEST_F(CheckpointTest, CliStopsWithACheckpointAndRefusesBadOnes) {
 
 }  // namespace
 
-// A flexible roller's skin state (nodes, velocities, the forces its next step starts from, poses) is part of the
-// checkpoint: a restored run ends bitwise where the uninterrupted one does.
+// A flexible roller's skin state (nodes, velocities, the forces its next step starts from, poses) is part of
+// the checkpoint: a restored run ends bitwise where the uninterrupted one does.
 TEST_F(CheckpointTest, FlexibleRollerRestoresBitwise) {
   std::string text = kScene;
   const std::size_t tool = text.find("[[tool]]");
@@ -338,4 +346,53 @@ window_length = "0.4 mm"
   const auto a = restored->system().walls().back().skin->save_state();
   const auto b = ref.system().walls().back().skin->save_state();
   EXPECT_EQ(a, b);
+}
+
+// Every run scalar (SPREADSIM_RUN_SCALARS) is written and read back exactly: each set to a value of its own.
+TEST_F(CheckpointTest, EveryRunScalarRoundTrips) {
+  Simulation sim(scene(), 1);
+  sim.advance_steps(20);
+  SimulationState s = sim.export_state();
+  int k = 0;
+  std::vector<std::string> written;
+  auto text = [](const auto& v) {
+    using T = std::decay_t<decltype(v)>;
+    if constexpr (std::is_same_v<T, std::string>)
+      return v;
+    else if constexpr (std::is_same_v<T, Stage>)
+      return std::string(stage_name(v));
+    else
+      return std::to_string(v);
+  };
+  for_each_run_scalar(s.run, [&](const char*, auto& v) {
+    using T = std::decay_t<decltype(v)>;
+    ++k;
+    if constexpr (std::is_same_v<T, std::string>)
+      v = "reason " + std::to_string(k);
+    else if constexpr (std::is_same_v<T, Stage>)
+      v = Stage::FinalSettle;
+    else if constexpr (std::is_same_v<T, bool>)
+      v = true;
+    else if constexpr (std::is_same_v<T, double>)
+      v = 0.1 * k + 1e-17;  // bits beyond 15 digits
+    else
+      v = (std::uint64_t{1} << 40) + k;
+    written.push_back(text(v));
+  });
+  EXPECT_EQ(k, 16);
+  write_checkpoint_file(path("scalars.h5"), s);
+  SimulationState back = read_checkpoint_file(path("scalars.h5"));
+  std::vector<std::string> read;
+  for_each_run_scalar(back.run, [&](const char*, const auto& v) { read.push_back(text(v)); });
+  EXPECT_EQ(read, written);
+  double a = 0, b = 0;  // and doubles bitwise, not only as text
+  for_each_run_scalar(s.run, [&](const char* name, const auto& v) {
+    if constexpr (std::is_same_v<std::decay_t<decltype(v)>, double>)
+      if (std::string(name) == "overlap_max_run") a = v;
+  });
+  for_each_run_scalar(back.run, [&](const char* name, const auto& v) {
+    if constexpr (std::is_same_v<std::decay_t<decltype(v)>, double>)
+      if (std::string(name) == "overlap_max_run") b = v;
+  });
+  EXPECT_EQ(std::memcmp(&a, &b, sizeof a), 0);
 }
