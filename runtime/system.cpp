@@ -527,8 +527,8 @@ void System::wall_forces_and_gather(bool second_kick) {
               ContactKinematics kin =
                   wall_kinematics(hit[h].normal, hit[h].gap, ri, p_.velocity[i], p_.angular_velocity[i],
                                   body.hit_velocity(hit[h]), p_.inv_mass[i]);
-              kin.w_rel.y -=
-                  body.rolling_reference_omega;  // 0 unless the surface's rolling_spin is "relative"
+              // 0 unless the surface's rolling_spin is "relative"
+              kin.w_rel.y -= body.rolling_reference_omega;
               const ContactForces f = contact_forces<kT, kR, kA>(prm, kin, hist, dt);
               touching = touching || kin.gap < 0.0;
               const Vec3 on_particle = f.contact + f.adhesion;
@@ -538,8 +538,8 @@ void System::wall_forces_and_gather(bool second_kick) {
                 loads[b].force.add(-on_particle);
                 loads[b].torque.add(-cross(hit[h].point - body.centre, on_particle));
               }
-              if (body.shape ==
-                  WallShape::Deformable)  // the reaction goes to the skin's nodes (physics.md 9)
+              // The reaction goes to the skin's nodes (physics.md 9).
+              if (body.shape == WallShape::Deformable)
                 skin_loads_[c].push_back(
                     {p_.id[i], static_cast<std::uint32_t>(b), hit[h].segment, hit[h].xi, -on_particle});
             }

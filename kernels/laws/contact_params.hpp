@@ -11,10 +11,10 @@ struct ContactParams {
   double k_n = 0.0;  // normal stiffness [N/m]
   double k_t = 0.0;  // tangential stiffness kappa k_n [N/m]
   double k_r = 0.0;  // rolling stiffness kappa k_n [N/m]
-  double damping_sqrt_kn =
-      0.0;            // d_n = damping_sqrt_kn sqrt(m_eff): 2|ln e| sqrt(k_n/(ln^2 e + pi^2)) [sqrt(N/m)]
-  double mu = 0.0;    // Coulomb friction (<= 0: no tangential force)
-  double mu_r = 0.0;  // rolling friction (<= 0: no rolling resistance)
+  // d_n = damping_sqrt_kn sqrt(m_eff): 2|ln e| sqrt(k_n/(ln^2 e + pi^2)) [sqrt(N/m)]
+  double damping_sqrt_kn = 0.0;
+  double mu = 0.0;                  // Coulomb friction (<= 0: no tangential force)
+  double mu_r = 0.0;                // rolling friction (<= 0: no rolling resistance)
   double pulloff_per_radius = 0.0;  // 4 pi gamma [N/m]: F_po = pulloff_per_radius R
   double hamaker_over_6 = 0.0;      // A/6 [J]
   double g0 = 0.0;                  // gap where A R/(6 g^2) = F_po [m]

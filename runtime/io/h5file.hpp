@@ -21,8 +21,8 @@
 namespace spreadsim {
 
 struct H5WriteOptions {
-  std::size_t chunk_rows =
-      0;               // chunk along the first dimension (0: contiguous, or automatic when gzip is on)
+  // chunk along the first dimension (0: contiguous, or automatic when gzip is on)
+  std::size_t chunk_rows = 0;
   int gzip_level = 0;  // 1..9 enables deflate (needs chunking; chosen automatically if chunk_rows is 0)
 };
 
