@@ -16,8 +16,9 @@
 #include "runtime/layer_membership.hpp"
 #include "runtime/powder.hpp"
 #include "runtime/scene/scene_parser.hpp"
-#include "runtime/scene/tool_kinds.hpp"
-#include "runtime/tool_bodies.hpp"
+#include "runtime/setup/body_setup.hpp"
+#include "runtime/setup/guards.hpp"
+#include "runtime/setup/particle_setup.hpp"
 
 namespace spreadsim {
 
@@ -45,7 +46,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 constexpr double kPi = std::numbers::pi;
-constexpr double kWallThickness = 1e-3;  // solid walls are boxes this thick behind their surface
 constexpr int kCheckEvery = 100;  // steps between stage-condition checks (kinetic energy is a reduction)
 
 // Combination rules for a pair of materials (physics.md has one powder material; these are spreadsim's
@@ -67,54 +67,6 @@ ContactParams wall_params(const MaterialSpec& m, const SurfaceSpec& s, double g_
   return make_contact_params(m.stiffness_n_per_m, m.poisson_ratio, s.restitution.value_or(m.restitution),
                              s.friction, s.rolling_friction, s.surface_energy_j_m2, m.hamaker_j, g_cut,
                              tension_cutoff);
-}
-
-double particle_mass(double r, double rho) { return rho * 4.0 / 3.0 * kPi * r * r * r; }
-
-// The fill: positions for the powder's radii. Spreading scenes: in the reservoir above the piston, by random
-// sequential addition at stages.fill_volume_fraction (default) or on the sparse grid; a column that would
-// rise out of the removal box is refused with the height it needs (no particle is ever placed where it would
-// be removed). Floor-only scenes: the grid over the periodic box (the benchmark beds). An "auto" domain top
-// rises above the fill's column (by 1 mm) instead.
-std::vector<Vec3> fill_positions(SceneSpec& spec, const std::vector<double>& radii) {
-  GeometrySpec& geo = spec.geometry;
-  double r_max = 0.0, volume = 0.0;
-  for (double r : radii) {
-    r_max = std::max(r_max, r);
-    volume += 4.0 / 3.0 * kPi * r * r * r;
-  }
-  const double spacing = 2.0 * r_max * 1.05;
-  if (geo.floor_only) {
-    const double per_layer = std::floor(geo.box_x_m / spacing) * std::floor(geo.width_y_m / spacing);
-    const double layers = std::ceil(static_cast<double>(radii.size()) / std::max(1.0, per_layer));
-    return allocate_on_grid(spec.seed, radii, {0.0, 0.0, geo.substrate_z_m},
-                            {geo.box_x_m, geo.width_y_m, geo.substrate_z_m + (layers + 1.0) * spacing});
-  }
-  const double piston_top = geo.substrate_z_m - geo.reservoir_depth_m;
-  const double length = geo.reservoir_length_m, width = geo.width_y_m;
-  const bool random = spec.stages.fill_method == "random";
-  double top = 0.0;
-  if (random) {
-    top = piston_top + std::max(volume / (length * width * spec.stages.fill_volume_fraction), 2.5 * r_max);
-  } else {
-    const double per_layer = std::floor(length / spacing) * std::floor(width / spacing);
-    if (per_layer < 1) throw InputError("reservoir too small for the largest particle");
-    top = piston_top + (std::ceil(static_cast<double>(radii.size()) / per_layer) + 1.0) * spacing;
-  }
-  if (geo.domain_top_auto) geo.domain_top_z_m = std::max(geo.domain_top_z_m, top + 1e-3);
-  if (top > geo.domain_top_z_m) {
-    std::ostringstream os;
-    os << "geometry: the fill (" << spec.stages.fill_method << ", " << radii.size()
-       << " particles) needs a column of " << top - piston_top << " m above the piston, up to z = " << top
-       << " m, above geometry.domain_top_z = " << geo.domain_top_z_m
-       << " m, where particles are removed; raise domain_top_z (or leave it \"auto\"), "
-       << (random ? "stages.fill_volume_fraction" : "use stages.fill = \"random\"")
-       << ", or the reservoir's length";
-    throw InputError(os.str());
-  }
-  const Vec3 lo{geo.reservoir_x0_m, 0.0, piston_top}, hi{geo.reservoir_x0_m + length, width, top};
-  return random ? allocate_random_sequential(spec.seed, radii, lo, hi, true)
-                : allocate_on_grid(spec.seed, radii, lo, hi);
 }
 
 }  // namespace
@@ -175,56 +127,15 @@ void Simulation::Impl::build() {
     throw InputError(spec.source_path +
                      ": error: the scene has no particles (no [powder] with count > 0 and no "
                      "[[particle]]): there is nothing to simulate");
-  std::vector<std::string> names;
-  for (const auto& m : spec.materials) names.push_back(m.name);
-  auto material_index = [&](const std::string& n) {
-    auto it = std::find(names.begin(), names.end(), n);
-    if (it == names.end()) throw InputError("unknown material '" + n + "'");
-    return static_cast<std::uint32_t>(it - names.begin());
-  };
   spreading_scene = !spec.geometry.floor_only;
 
-  // Particles: generated powder, then explicit ones.
-  std::vector<double> radii;
-  std::uint32_t powder_material = 0;
-  PowderSpec powder;
-  if (spec.powder && spec.powder->count > 0) {
-    powder = resolve_powder(*spec.powder);
-    powder_material = material_index(powder.material);
-    radii = generate_radii(spec.seed, powder.count, powder);
-  }
-  const double r_med = spec.powder ? powder.radius_median_m
-                                   : (spec.particles.empty() ? 13.4968e-6 : spec.particles.front().radius_m);
+  // Particles: generated powder, then explicit ones (runtime/setup/particle_setup).
+  InitialParticles initial = build_initial_particles(spec);
+  ParticleStore& store = initial.store;
+  const std::uint32_t powder_material = initial.powder_material;
+  const double r_med = initial.radius_median_m;
   const double g_cut = num.adhesion_cutoff_gap_m.value_or(0.01 * r_med);
   info.adhesion_cutoff_gap_m = g_cut;
-
-  const GeometrySpec& geo = spec.geometry;
-  ParticleStore store;
-  std::uint64_t next_id = 1;
-  if (!radii.empty()) {
-    const std::vector<Vec3> at = fill_positions(spec, radii);
-    for (std::size_t i = 0; i < radii.size(); ++i) {
-      ParticleInit p;
-      p.id = next_id++;
-      p.position = at[i];
-      p.radius = radii[i];
-      p.material = powder_material;
-      p.density = spec.materials[powder_material].density_kg_m3;
-      add_particle(store, p);
-    }
-  }
-  for (const ExplicitParticle& e : spec.particles) {
-    ParticleInit p;
-    p.id = next_id++;
-    p.position = {e.position_m[0], e.position_m[1], e.position_m[2]};
-    p.velocity = {e.velocity_m_s[0], e.velocity_m_s[1], e.velocity_m_s[2]};
-    p.angular_velocity = {e.angular_velocity_rad_s[0], e.angular_velocity_rad_s[1],
-                          e.angular_velocity_rad_s[2]};
-    p.radius = e.radius_m;
-    p.material = material_index(e.material);
-    p.density = spec.materials[p.material].density_kg_m3;
-    add_particle(store, p);
-  }
 
   // Material pair table.
   SystemModel model;
@@ -236,8 +147,7 @@ void Simulation::Impl::build() {
       model.pair_params[a * nm + b] =
           pair_params(spec.materials[a], spec.materials[b], g_cut, num.tension_cutoff);
 
-  // Walls and tools.
-  std::vector<WallBody> bodies;
+  // Walls and tools (runtime/setup/body_setup): the contact parameters come from make_body.
   auto make_body = [&](const std::string& name, const SurfaceSpec& surface) {
     WallBody w;
     w.name = name;
@@ -247,60 +157,15 @@ void Simulation::Impl::build() {
     w.rolling_spin_relative = surface.rolling_spin_relative;
     return w;
   };
-  auto box_body = [&](const std::string& name, const SurfaceSpec& surface, walls::XZ lo, walls::XZ hi) {
-    WallBody w = make_body(name, surface);
-    w.shape = WallShape::Polygon;
-    w.centre0 = {0.5 * (lo.x + hi.x), 0.0, 0.5 * (lo.z + hi.z)};
-    const walls::XZ c{w.centre0.x, w.centre0.z};
-    w.vertices = walls::box_polygon(lo - c, hi - c);
-    return w;
-  };
-  double domain_x_lo = 0.0, domain_x_hi = geo.box_x_m;
-  if (!spreading_scene) {
-    WallBody floor = make_body("substrate", geo.substrate);
-    floor.shape = WallShape::PlaneZ;
-    floor.plane_z = geo.substrate_z_m;
-    bodies.push_back(floor);
-    model.box.periodic = {true, true, false};
-    model.box.length = {geo.box_x_m, geo.width_y_m, 0.0};
-  } else {
-    const double x0 = geo.reservoir_x0_m, x1 = geo.reservoir_x0_m + geo.reservoir_length_m;
-    const double z_sub = geo.substrate_z_m, z_rim = geo.reservoir_top_z_m;
-    const double piston_top = z_sub - geo.reservoir_depth_m;
-    const double bottom = piston_top - kWallThickness;
-    // The substrate block also forms the reservoir's front wall (x = x1 = 0 by default, the bed's start).
-    bodies.push_back(
-        box_body("substrate", geo.substrate, {x1, bottom - kWallThickness}, {geo.bed_length_m, z_sub}));
-    bodies.push_back(box_body("reservoir_rear_wall", geo.walls,
-                              {x0 - kWallThickness, bottom - kWallThickness}, {x0, z_rim}));
-    WallBody piston = box_body("piston", geo.substrate, {x0, bottom}, {x1, piston_top});
-    piston.motion_kind = WallMotionKind::Piston;
-    piston.piston.speed = spec.stages.piston_speed_m_s;
-    piston.piston.stroke_m =
-        spec.stages.piston_stroke_m >= 0.0 ? spec.stages.piston_stroke_m : z_sub - piston_top;
-    piston_body = bodies.size();
-    bodies.push_back(piston);
-    // Containment above the rim while the powder falls from its grid (removed before the piston rises).
-    double fill_top = z_rim;
-    for (const Vec3& x : store.position) fill_top = std::max(fill_top, x.z + 50e-6);
-    fill_bodies.push_back(bodies.size());
-    bodies.push_back(box_body("fill_rear", geo.walls, {x0 - kWallThickness, z_rim}, {x0, fill_top}));
-    fill_bodies.push_back(bodies.size());
-    bodies.push_back(box_body("fill_front", geo.walls, {x1, z_sub}, {x1 + kWallThickness, fill_top}));
-    model.box.periodic = {false, true, false};
-    model.box.length = {0.0, geo.width_y_m, 0.0};
-    domain_x_lo = x0 - kWallThickness;
-    domain_x_hi = geo.bed_length_m;
-    window_end_x = spec.packing.window_start_m + spec.packing.window_length_m;
-  }
-  const ToolBuildContext tool_context{device, geo.substrate_z_m, geo.width_y_m};
-  for (const ToolSpec& t : spec.tools) {
-    WallBody w = build_tool_body(t, make_body(t.name, t.surface), tool_context);
-    if (w.skin) info.fem_critical_dt_s = w.skin->critical_dt();
-    domain_x_lo = std::min(domain_x_lo, t.start_x_m - tool_kind_entry(t.kind).behind_m(t));
-    tool_bodies.push_back(bodies.size());
-    bodies.push_back(w);
-  }
+  SceneBodies scene_bodies = build_scene_bodies(spec, store, device, make_body);
+  std::vector<WallBody>& bodies = scene_bodies.bodies;
+  tool_bodies = scene_bodies.tool_bodies;
+  fill_bodies = scene_bodies.fill_bodies;
+  piston_body = scene_bodies.piston_body;
+  model.box.periodic = scene_bodies.periodic;
+  model.box.length = scene_bodies.periodic_length;
+  window_end_x = scene_bodies.window_end_x_m;
+  info.fem_critical_dt_s = scene_bodies.fem_critical_dt_s;
   for (std::size_t b = 0; b < bodies.size(); ++b) {
     ToolSeries s;
     s.name = bodies[b].name;
@@ -308,13 +173,7 @@ void Simulation::Impl::build() {
   }
 
   // Removal bounds: what leaves them is ejected (counted in /summary).
-  const double z_floor = geo.substrate_z_m - geo.reservoir_depth_m - 3.0 * kWallThickness;
-  model.keep_lo = {spreading_scene ? domain_x_lo - 1e-3 : -1e300, -1e300, z_floor};
-  model.keep_hi = {spreading_scene ? domain_x_hi + 0.5e-3 : 1e300, 1e300, geo.domain_top_z_m};
-  if (spreading_scene) {  // past the bed's end and below its surface: fallen off the end
-    model.bed_end_x = geo.bed_length_m;
-    model.drop_z = geo.substrate_z_m;
-  }
+  set_removal_bounds(spec, scene_bodies, model);
   info.keep_lo = model.keep_lo;
   info.keep_hi = model.keep_hi;
   info.fill_top_z_m = -1e300;
@@ -376,36 +235,10 @@ void Simulation::Impl::build() {
   model.skin_m = num.skin_m;
   model.reorder_every = num.reorder_every;
   model.max_overlap_fraction = num.max_overlap_fraction;
-  // Speed guard: 10 x the fastest of the wall speeds (translation + rotation + oscillation at the tool's rim)
-  // and the free-fall speed over the domain's height (plus the particles' own initial speeds).
-  double v_wall = spec.stages.piston_speed_m_s;  // the fastest point of any moving body
-  for (const ToolSpec& t : spec.tools) v_wall = std::max(v_wall, tool_rim_speed(t));
-  {
-    double top = geo.domain_top_z_m, v_init = 0.0;
-    for (const Vec3& v : store.velocity) v_init = std::max(v_init, norm(v));
-    // a floor: zero-g scenes still get a guard
-    const double g = std::max(norm(model.gravity), kDefaultGravity_m_s2);
-    const double v_fall =
-        std::sqrt(2.0 * g * std::max(top - (geo.substrate_z_m - geo.reservoir_depth_m), 1e-3));
-    model.speed_scale_m_s = std::max({v_wall, v_fall, v_init});
-    model.max_speed_m_s = num.max_speed_factor * model.speed_scale_m_s;
-    info.max_speed_m_s = model.max_speed_m_s;
-  }
-  if (num.freeze) {
-    FreezeModel& fz = model.freeze;
-    fz.enabled = true;
-    fz.speed_m_s = num.freeze_speed_m_s;
-    fz.wake_speed_m_s = num.freeze_wake_speed_m_s.value_or(10.0 * num.freeze_speed_m_s);
-    fz.check_every = static_cast<std::uint32_t>(num.freeze_check_every);
-    const double interval_s = fz.check_every * info.dt_s;
-    fz.quiet_checks =
-        static_cast<std::uint32_t>(std::max(1.0, std::ceil(num.freeze_quiet_time_s / interval_s)));
-    double r_max = 0.0;
-    for (double r : store.radius) r_max = std::max(r_max, r);
-    // The margin a sleeper keeps from every moving body, plus the way the fastest body can go in one
-    // interval.
-    fz.body_margin_m = num.freeze_body_margin_m.value_or(4.0 * r_max) + v_wall * interval_s;
-  }
+  // Speed guard (numerics.max_speed_factor x the fastest body, free fall and initial speed) and the freeze.
+  set_speed_guard(spec, store, model);
+  info.max_speed_m_s = model.max_speed_m_s;
+  model.freeze = freeze_model(spec, store, info.dt_s);
   const MaterialSpec& pm = spec.materials[powder_material];
   info.cohesion_number =
       pm.surface_energy_j_m2 /

@@ -27,9 +27,9 @@ struct SceneInfo {
   double adhesion_stiffness_max_n_m = 0.0;  // A R / (3 g_0^3) of the most adhesive pair (see dt note)
   double cohesion_number = 0.0;             // gamma / (rho g r_med^2) of the powder material
   double adhesion_cutoff_gap_m = 0.0;
-  double fem_critical_dt_s = 0.0;
-  double max_speed_m_s = 0.0;  // the speed guard (numerics.max_speed_factor x the scene's fastest speed)   //
-                               // the flexible roller's skin (it subcycles when this is below dt_s); 0: none
+  double fem_critical_dt_s =
+      0.0;                     // the flexible roller's skin (it subcycles when this is below dt_s); 0: none
+  double max_speed_m_s = 0.0;  // the speed guard (numerics.max_speed_factor x the scene's fastest speed)
   Features features;
   std::vector<std::string> terms;  // contact terms in use ("normal", "tangential", "rolling", "adhesion")
   std::vector<std::string> walls;  // wall and tool bodies in use

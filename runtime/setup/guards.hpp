@@ -1,0 +1,24 @@
+// Set-up of the run's bounds and guards from the scene: where particles are kept (outside: removed and
+// counted by cause), the speed guard, and the freeze of settled particles (numerics.freeze).
+#pragma once
+#include "runtime/particles.hpp"
+#include "runtime/scene/scene_spec.hpp"
+#include "runtime/setup/body_setup.hpp"
+#include "runtime/system.hpp"
+
+namespace spreadsim {
+
+// keep_lo / keep_hi, and for spreading scenes the bed's end (beyond it and below the substrate: fallen off).
+void set_removal_bounds(const SceneSpec& spec, const SceneBodies& bodies, SystemModel& model);
+
+// The fastest point of any moving body: the piston and every tool's rim (translation, rotation, oscillation).
+double fastest_body_speed_m_s(const SceneSpec& spec);
+
+// Speed guard: numerics.max_speed_factor x the scene's fastest physical speed (the bodies, the free fall over
+// the domain's height under the scene's gravity, the particles' own initial speeds). Needs model.gravity.
+void set_speed_guard(const SceneSpec& spec, const ParticleStore& particles, SystemModel& model);
+
+// numerics.freeze's model; needs model.dt_s. Disabled when the scene does not ask for it.
+FreezeModel freeze_model(const SceneSpec& spec, const ParticleStore& particles, double dt_s);
+
+}  // namespace spreadsim
