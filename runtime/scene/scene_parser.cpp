@@ -13,26 +13,18 @@
 #include <sstream>
 #include <unordered_map>
 
-#include "runtime/scene/tool_kinds.hpp"
+#include "runtime/scene/key_reader.hpp"
 #include "runtime/scene/units.hpp"
+#include "runtime/setup/tool_registry.hpp"
 
 namespace spreadsim {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kPi = 3.14159265358979323846;
-constexpr double kToolStartClearance_m = 0.5e-3;  // the tool starts this far behind the reservoir's rear wall
 
-std::string fmt(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
-
-std::string with_unit(double v, Dimension d) {
-  const std::string u = si_unit(d);
-  return u.empty() ? fmt(v) : fmt(v) + " " + u;
-}
+using keys::fmt;
+using keys::with_unit;
 
 std::size_t edit_distance(std::string_view a, std::string_view b) {
   std::vector<std::size_t> row(b.size() + 1);
@@ -89,33 +81,6 @@ const char* type_name(const toml::node& n) {
   }
 }
 
-// Allowed interval of a number; text() gives the "(allowed: ...)" part.
-struct Range {
-  double lo = -kInf;
-  double hi = kInf;
-  bool lo_closed = true;
-  bool hi_closed = true;
-
-  static Range any() { return {}; }
-  static Range positive() { return {0.0, kInf, false, true}; }
-  static Range nonnegative() { return {0.0, kInf, true, true}; }
-  static Range closed(double a, double b) { return {a, b, true, true}; }
-  static Range open(double a, double b) { return {a, b, false, false}; }
-  static Range left_open(double a, double b) { return {a, b, false, true}; }
-
-  bool contains(double v) const {
-    const bool lo_ok = lo_closed ? v >= lo : v > lo;
-    const bool hi_ok = hi_closed ? v <= hi : v < hi;
-    return lo_ok && hi_ok;
-  }
-  std::string text(Dimension d) const {
-    const std::string u = si_unit(d).empty() ? "" : " " + si_unit(d);
-    if (hi == kInf) return (lo_closed ? ">= " : "> ") + fmt(lo) + u;
-    if (lo == -kInf) return (hi_closed ? "<= " : "< ") + fmt(hi) + u;
-    return std::string(lo_closed ? "[" : "(") + fmt(lo) + ", " + fmt(hi) + (hi_closed ? "]" : ")") + u;
-  }
-};
-
 class Context {
  public:
   std::string source;
@@ -149,14 +114,14 @@ class Context {
 
 // Reads one TOML table: typed getters with defaults and range checks, each of which declares its key as
 // known; finish() rejects keys no getter asked for.
-class Reader {
+class Reader final : public KeyReader {
  public:
   Reader(Context& ctx, const toml::table* t, std::string path, const std::string& parent_where)
       : ctx_(ctx), t_(t), path_(std::move(path)), where_(ctx.where(t, parent_where)) {}
 
   const std::string& where() const { return where_; }
   const std::string& path() const { return path_; }
-  std::string key_path(std::string_view k) const {
+  std::string key_path(std::string_view k) const override {
     return path_.empty() ? std::string(k) : path_ + "." + std::string(k);
   }
   bool has(std::string_view k) const { return t_ && t_->get(k) != nullptr; }
@@ -173,6 +138,10 @@ class Reader {
   [[noreturn]] void fail(const toml::node* n, std::string_view k, const std::string& msg,
                          const std::string& allowed = "") const {
     ctx_.fail_at(loc(n), key_path(k), msg, allowed);
+  }
+  [[noreturn]] void fail_at_key(std::string_view k, const std::string& msg,
+                                const std::string& allowed) override {
+    fail(t_ ? t_->get(k) : nullptr, k, msg, allowed);
   }
   [[noreturn]] void missing(std::string_view k, const std::string& what) const {
     ctx_.fail_at(where_, key_path(k), "missing required key '" + std::string(k) + "' (" + what + ")");
@@ -216,11 +185,11 @@ class Reader {
     if (!n) return std::nullopt;
     return checked(n, k, quantity_of(*this, *n, key_path(k), d, require_unit), d, range);
   }
-  double quantity(std::string_view k, Dimension d, double def, Range range = Range::any()) {
+  double quantity(std::string_view k, Dimension d, double def, Range range = Range::any()) override {
     const std::optional<double> v = opt_quantity(k, d, range);
     return v ? *v : def;
   }
-  double number(std::string_view k, double def, Range range = Range::any()) {
+  double number(std::string_view k, double def, Range range = Range::any()) override {
     return quantity(k, dim::dimensionless, def, range);
   }
   // "auto" or a quantity; nullopt for "auto" or absent.
@@ -231,7 +200,7 @@ class Reader {
     return checked(n, k, quantity_of(*this, *n, key_path(k), d), d, range);
   }
 
-  std::int64_t integer(std::string_view k, std::int64_t def, std::int64_t lo, std::int64_t hi) {
+  std::int64_t integer(std::string_view k, std::int64_t def, std::int64_t lo, std::int64_t hi) override {
     const toml::node* n = get(k);
     if (!n) return def;
     return integer_of(n, k, lo, hi);
@@ -256,7 +225,7 @@ class Reader {
     return v;
   }
 
-  bool boolean(std::string_view k, bool def) {
+  bool boolean(std::string_view k, bool def) override {
     const toml::node* n = get(k);
     if (!n) return def;
     if (const auto* b = n->as_boolean()) return b->get();
@@ -665,7 +634,7 @@ struct SceneReader {
     const toml::array* arr = root.table_array("tool");
     if (!arr) return;
     std::vector<std::string> kinds;
-    for (const ToolKindEntry& e : kToolKinds) kinds.emplace_back(e.name);
+    for (const ToolKindEntry* e : tool_kinds()) kinds.emplace_back(e->name);
     for (std::size_t i = 0; i < arr->size(); ++i) {
       const toml::table* tt = arr->get(i)->as_table();
       Reader first(ctx, tt, "tool." + std::to_string(i), root.where());
@@ -677,60 +646,34 @@ struct SceneReader {
       r.declare("name");
       ToolSpec t;
       t.name = name;
-      for (const ToolKindEntry& e : kToolKinds)
-        if (kind == e.name) t.kind = e.kind;
+      const ToolKindEntry* entry = nullptr;
+      for (const ToolKindEntry* e : tool_kinds())
+        if (kind == e->name) entry = e;
+      t.kind = entry->kind;
       for (const ToolSpec& other : spec.tools)
         if (other.name == name)
           r.fail(tt->get("name") ? tt->get("name") : tt, "name",
                  "duplicate tool name '" + name + "' (a tool without a name is named by its kind)",
                  "unique names");
 
+      // The kind's own keys (its registry entry); another kind's keys get a message that names their kinds.
+      entry->read_keys(r, t);
       std::map<std::string, std::string> elsewhere;
-      const auto only_for = [&](std::initializer_list<const char*> keys, const char* kinds_text) {
-        for (const char* k : keys) elsewhere[k] = std::string("applies to kind = ") + kinds_text + " only";
-      };
-      if (t.kind != ToolKind::Blade) {
-        t.diameter_m = r.quantity("diameter", dim::length, t.diameter_m, Range::positive());
-      } else {
-        only_for({"diameter"}, "\"roller\" or \"flexible_roller\"");
-      }
-      if (t.kind == ToolKind::Roller) {
-        t.segments = static_cast<int>(r.integer("segments", t.segments, 3, 1000000));
-        t.exact_cylinder = r.boolean("exact_cylinder", t.exact_cylinder);
-      } else {
-        only_for({"segments", "exact_cylinder"}, "\"roller\"");
-      }
-      if (t.kind == ToolKind::Blade) {
-        t.thickness_m = r.quantity("thickness", dim::length, t.thickness_m, Range::positive());
-        t.height_m = r.quantity("height", dim::length, t.height_m, Range::positive());
-      } else {
-        only_for({"thickness", "height"}, "\"blade\"");
-      }
-      if (t.kind == ToolKind::FlexibleRoller) {
-        t.core_diameter_m = r.quantity("core_diameter", dim::length, t.core_diameter_m, Range::positive());
-        t.rubber_youngs_pa =
-            r.quantity("rubber_youngs", dim::pressure, t.rubber_youngs_pa, Range::positive());
-        t.rubber_poisson = r.number("rubber_poisson", t.rubber_poisson, Range::open(-1.0, 0.5));
-        t.rubber_density_kg_m3 =
-            r.quantity("rubber_density", dim::density, t.rubber_density_kg_m3, Range::positive());
-        t.rubber_layers = static_cast<int>(r.integer("rubber_layers", t.rubber_layers, 1, 1000));
-        t.rubber_segments = static_cast<int>(r.integer("rubber_segments", t.rubber_segments, 3, 1000000));
-        if (!(t.core_diameter_m < t.diameter_m))
-          r.fail(tt->get("core_diameter"), "core_diameter",
-                 "the core must be smaller than the outer diameter",
-                 "< diameter = " + with_unit(t.diameter_m, dim::length));
-      } else {
-        only_for({"core_diameter", "rubber_youngs", "rubber_poisson", "rubber_density", "rubber_layers",
-                  "rubber_segments"},
-                 "\"flexible_roller\"");
-      }
+      for (const ToolKindEntry* e : tool_kinds())
+        for (const char* k : e->keys) {
+          if (std::find(entry->keys.begin(), entry->keys.end(), std::string_view(k)) != entry->keys.end() ||
+              elsewhere.count(k))
+            continue;
+          std::string owners;
+          for (const ToolKindEntry* o : tool_kinds())
+            if (std::find(o->keys.begin(), o->keys.end(), std::string_view(k)) != o->keys.end())
+              owners += (owners.empty() ? "\"" : " or \"") + std::string(o->name) + "\"";
+          elsewhere[k] = "applies to kind = " + owners + " only";
+        }
       t.gap_m = r.quantity("gap", dim::length, t.gap_m, Range::positive());
-      // Extent of the tool behind (x) its reference point: roller centre or blade front face.
-      const double behind_m = tool_kind_entry(t.kind).behind_m(t),
-                   ahead_m = tool_kind_entry(t.kind).ahead_m(t);
       const GeometrySpec& g = spec.geometry;
-      t.start_x_m = r.quantity("start_x", dim::length, g.reservoir_x0_m - kToolStartClearance_m - ahead_m);
-      t.end_x_m = r.quantity("end_x", dim::length, g.bed_length_m + behind_m);
+      t.start_x_m = r.quantity("start_x", dim::length, entry->default_start_x_m(t, g));
+      t.end_x_m = r.quantity("end_x", dim::length, entry->default_end_x_m(t, g));
       read_motion(r, t);
       t.surface = surface(r, "surface", default_surface());
       r.finish(elsewhere);

@@ -4,8 +4,7 @@
 
 #include "kernels/walls/builders.hpp"
 #include "runtime/fem_skin.hpp"
-#include "runtime/scene/tool_kinds.hpp"
-#include "runtime/tool_bodies.hpp"
+#include "runtime/setup/tool_registry.hpp"
 
 namespace spreadsim {
 

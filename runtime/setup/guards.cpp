@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "runtime/scene/tool_kinds.hpp"
+#include "runtime/setup/tool_registry.hpp"
 
 namespace spreadsim {
 
