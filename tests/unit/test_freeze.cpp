@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <string>
 
+#include "../support/floor_box_scene.hpp"
 #include "../support/mini_spread_scene.hpp"
 #include "runtime/scene/scene_parser.hpp"
 #include "runtime/simulation.hpp"
@@ -25,32 +26,15 @@ constexpr int kCheckEvery = 25;
 // Spheres of 40 um without adhesion on the floor of a periodic box, the freeze on (quiet 0.5 ms, checks every
 // 25 steps); `rows` are [x, y, z, r] in um; `extra` is appended (a tool, more numerics keys).
 std::string freeze_scene(const std::string& rows, int steps, bool freeze, const std::string& extra = "") {
-  return R"(
-[scene]
-name = "freeze"
-[[material]]
-name = "ti64"
-surface_energy = 0
-[geometry]
-floor_only = true
-box_x = "0.5 mm"
-width_y = "0.5 mm"
-[stages]
-fixed_steps = )" +
-         std::to_string(steps) + R"(
-[particles]
-unit = "um"
-xyzr = [)" +
-         rows + R"(]
-[packing]
-bin_size = "100 um"
-[numerics]
-freeze = )" +
-         (freeze ? "true" : "false") + R"(
-freeze_speed = "0.2 mm/s"
-freeze_quiet_time = "0.5 ms"
-freeze_check_every = 25
-)" + extra;
+  spreadsim::testing::FloorBoxScene scene;
+  scene.name = "freeze";
+  scene.adhesion = false;
+  scene.fixed_steps = steps;
+  scene.spheres_um = rows;
+  scene.tail = std::string("[numerics]\nfreeze = ") + (freeze ? "true" : "false") +
+               "\nfreeze_speed = \"0.2 mm/s\"\nfreeze_quiet_time = \"0.5 ms\"\nfreeze_check_every = 25\n" +
+               extra;
+  return scene.toml();
 }
 
 // A blade whose bottom face starts 200 um above the floor and descends at 5 mm/s (the jam scene's geometry).
@@ -156,7 +140,9 @@ TEST(Freeze, OffByDefaultAndRunsOnlyWhileAToolWorks) {
                 1);
   while (!on.done() && on.stage() != Stage::Spread) {
     on.advance_steps(10);
-    if (on.stage() != Stage::Spread) ASSERT_EQ(on.system().asleep_count(), 0u) << stage_name(on.stage());
+    if (on.stage() != Stage::Spread) {
+      ASSERT_EQ(on.system().asleep_count(), 0u) << stage_name(on.stage());
+    }
   }
   on.run();
   EXPECT_GT(on.system().asleep_count(), 0u);

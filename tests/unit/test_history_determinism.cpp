@@ -120,7 +120,9 @@ TEST(History, SurvivesPeriodicWrap) {
       sys.step();
       for (std::size_t k = 0; k < 2; ++k) wrapped |= sys.particles().position[k].x < x0 - 1e-4;
     }
-    if (check_wrap) EXPECT_TRUE(wrapped) << "the pair did not cross the boundary";
+    if (check_wrap) {
+      EXPECT_TRUE(wrapped) << "the pair did not cross the boundary";
+    }
     const ContactHistory* h = sys.pair_history(1, 2);
     EXPECT_NE(h, nullptr);
     return h ? *h : ContactHistory{};

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "../support/dem_fixture.hpp"
+#include "../support/floor_box_scene.hpp"
 #include "../support/mini_spread_scene.hpp"
 #include "runtime/powder.hpp"
 #include "runtime/scene/scene_parser.hpp"
@@ -22,20 +23,12 @@ namespace {
 // descends at 1 mm/s: a rigid tool squeezing a particle into a wedge (the jam of the headline scene, issue 11
 // item 0).
 std::string jam_scene(int steps) {
-  return R"(
-[scene]
-name = "jam"
-[[material]]
-name = "ti64"
-surface_energy = 0
-[geometry]
-floor_only = true
-box_x = "0.5 mm"
-width_y = "0.5 mm"
-[stages]
-fixed_steps = )" +
-         std::to_string(steps) + R"(
-[[tool]]
+  spreadsim::testing::FloorBoxScene scene;
+  scene.name = "jam";
+  scene.adhesion = false;
+  scene.fixed_steps = steps;
+  scene.spheres_um = "[250, 250, 40, 40], [250, 250, 90, 10]";
+  scene.tail = R"([[tool]]
 kind = "blade"
 name = "press"
 thickness = "0.2 mm"
@@ -47,12 +40,8 @@ end_x = "1.35 mm"
 velocity = ["0 m/s", "0 m/s", "-1 mm/s"]
 [tool.surface]
 surface_energy = 0
-[particles]
-unit = "um"
-xyzr = [[250, 250, 40, 40], [250, 250, 90, 10]]
-[packing]
-bin_size = "100 um"
 )";
+  return scene.toml();
 }
 
 }  // namespace
@@ -95,18 +84,11 @@ std::string bed_scene(bool loose_grain, bool grain_on_tool, const std::string& e
       rows += "[" + std::to_string(50 + 100 * ix) + ", " + std::to_string(50 + 100 * iy) + ", 40, 40], ";
   if (loose_grain) rows += "[250, 250, 1040, 30], ";
   if (grain_on_tool) rows += "[150, 150, 370, 30], ";
-  return R"(
-[scene]
-name = "bed"
-[[material]]
-name = "ti64"
-[geometry]
-floor_only = true
-box_x = "0.5 mm"
-width_y = "0.5 mm"
-[stages]
-fixed_steps = 1
-[[tool]]
+  spreadsim::testing::FloorBoxScene scene;
+  scene.name = "bed";
+  scene.spheres_um = rows;
+  scene.packing_keys = "voxel_size = \"5 um\"\nexclude = \"" + exclude + "\"\n";
+  scene.tail = R"([[tool]]
 kind = "blade"
 name = "blade"
 thickness = "0.2 mm"
@@ -116,16 +98,8 @@ start_x = "0.3 mm"
 end_x = "1.3 mm"
 [tool.motion]
 velocity = ["0 m/s", "0 m/s", "0 m/s"]
-[particles]
-unit = "um"
-xyzr = [)" +
-         rows + R"(]
-[packing]
-bin_size = "100 um"
-voxel_size = "5 um"
-exclude = ")" +
-         exclude + R"("
 )";
+  return scene.toml();
 }
 
 }  // namespace
