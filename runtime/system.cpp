@@ -103,8 +103,8 @@ System::System(Device& device, SystemModel model, ParticleStore particles, std::
                                            &System::wall_forces_and_gather<true, true, true>};
   pair_fn_ = pair_table[code];
   wall_fn_ = wall_table[code];
-  wall_hist_.assign(p_.size() * walls_.size(), ContactHistory{});
-  wall_active_.assign(p_.size() * walls_.size(), 0);
+  wall_mask_.assign(p_.size(), 0);  // no candidates yet: the first rebuild finds them
+  wall_row_.assign(p_.size() + 1, 0);
   wall_loads_.assign(walls_.size(), WallLoad{});
   for (auto& w : walls_) {
     w.update_pose(time_);
@@ -512,10 +512,10 @@ void System::wall_forces_and_gather(bool second_kick) {
           }
           const Vec3 xi = p_.position[i];
           const double ri = p_.radius[i];
-          for (std::uint32_t mask = wall_mask_[i]; mask != 0; mask &= mask - 1) {
+          std::uint32_t slot = wall_row_[i];
+          for (std::uint32_t mask = wall_mask_[i]; mask != 0; mask &= mask - 1, ++slot) {
             const std::size_t b = static_cast<std::size_t>(std::countr_zero(mask));
             const WallBody& body = walls_[b];
-            const std::size_t slot = i * nw + b;
             WallHit hit[4];
             const int hits = wall_hits(body, xi, ri, reach, hit);
             bool touching = false;
@@ -548,14 +548,6 @@ void System::wall_forces_and_gather(bool second_kick) {
             wall_active_[slot] = touching;
           }
           if (held) continue;
-          // bodies that are no longer candidates: their contact has opened
-          for (std::uint32_t gone = wall_mask_prev_[i]; gone != 0; gone &= gone - 1) {
-            const std::size_t b = static_cast<std::size_t>(std::countr_zero(gone));
-            if (!(wall_mask_[i] >> b & 1u) && wall_active_[i * nw + b]) {
-              wall_hist_[i * nw + b] = ContactHistory{};
-              wall_active_[i * nw + b] = 0;
-            }
-          }
           p_.force[i] = F;
           p_.torque[i] = T;
           if (!is_finite(F) || !is_finite(T) || !is_finite(xi)) FaultFlags::record(nan_id, p_.id[i]);
@@ -637,23 +629,7 @@ void System::rebuild() {
   if (model_.reorder_every > 0 && rebuilds_ % static_cast<std::uint64_t>(model_.reorder_every) == 0) {
     const auto& order = cells_.order();
     p_.for_each_field([&](const char*, auto& field) { permute(field, order, rb_.scratch_for(field), dev_); });
-    if (nw) {
-      std::vector<ContactHistory>& wh = rb_.wall_hist;
-      std::vector<std::uint8_t>& wa = rb_.wall_active;
-      wh.resize(n * nw);
-      wa.resize(n * nw);
-      dev_.launch(
-          "reorder.wall_history", n,
-          [&](std::size_t k) {
-            for (std::size_t b = 0; b < nw; ++b) {
-              wh[k * nw + b] = wall_hist_[order[k] * nw + b];
-              wa[k * nw + b] = wall_active_[order[k] * nw + b];
-            }
-          },
-          2048);
-      wall_hist_.swap(wh);
-      wall_active_.swap(wa);
-    }
+    if (nw) gather_wall_rows(order);
     cells_.mark_reordered();
   }
   timers_.sort_reorder += seconds_since(t0);
@@ -729,31 +705,96 @@ void System::rebuild() {
 // rebuild, on either side) and the body less than half a skin: 1.5 skins of relative motion.
 void System::refresh_wall_candidates() {
   const std::size_t n = p_.size(), nw = walls_.size();
-  wall_mask_.resize(n);
-  wall_mask_prev_.resize(n);
   const double reach = model_.adhesion_reach_m + 2.0 * model_.skin_m;
+  std::vector<std::uint32_t>& mask = rb_.wall_mask;
+  std::vector<std::uint32_t>& count = rb_.wall_slot_count;
+  std::vector<std::uint32_t>& row = rb_.wall_row;
+  mask.resize(n);
+  count.resize(n);
+  row.resize(n + 1);
   dev_.launch(
       "walls.candidates", n,
       [&](std::size_t i) {
         const Vec3 x = p_.position[i];
         const double margin = p_.radius[i] + reach;
-        std::uint32_t mask = 0, prev = 0;
-        for (std::size_t b = 0; b < nw; ++b) {
-          if (walls_[b].may_reach(x, margin)) mask |= 1u << b;
-          if (wall_active_[i * nw + b]) prev |= 1u << b;
-        }
-        wall_mask_[i] = mask;
-        wall_mask_prev_[i] = prev & ~mask;  // touched before, no longer a candidate: its history is cleared
+        std::uint32_t m = 0;
+        for (std::size_t b = 0; b < nw; ++b)
+          if (walls_[b].may_reach(x, margin)) m |= 1u << b;
+        mask[i] = m;
+        count[i] = static_cast<std::uint32_t>(std::popcount(m));
       },
       1024);
+  const std::uint64_t slots = dev_.exclusive_scan(count, std::span<std::uint32_t>(row.data(), n));
+  if (slots >= std::numeric_limits<std::uint32_t>::max())
+    throw std::logic_error("System: more than 2^32 wall contact slots");
+  row[n] = static_cast<std::uint32_t>(slots);
+  std::vector<ContactHistory>& hist = rb_.wall_hist;
+  std::vector<std::uint8_t>& active = rb_.wall_active;
+  hist.resize(slots);
+  active.resize(slots);
+  // A body that stays a candidate keeps its slot's history; a new candidate starts from zero.
+  dev_.launch(
+      "walls.carry_history", n,
+      [&](std::size_t i) {
+        const std::uint32_t old_mask = wall_mask_[i];
+        std::uint32_t q = row[i];
+        for (std::uint32_t m = mask[i]; m != 0; m &= m - 1, ++q) {
+          const std::uint32_t bit = m & (~m + 1u);
+          if (old_mask & bit) {
+            const std::uint32_t old =
+                wall_row_[i] + static_cast<std::uint32_t>(std::popcount(old_mask & (bit - 1u)));
+            hist[q] = wall_hist_[old];
+            active[q] = wall_active_[old];
+          } else {
+            hist[q] = ContactHistory{};
+            active[q] = 0;
+          }
+        }
+      },
+      1024);
+  wall_mask_.swap(mask);
+  wall_row_.swap(row);
+  wall_hist_.swap(hist);
+  wall_active_.swap(active);
   wall_centre_at_rebuild_.resize(nw);
   for (std::size_t b = 0; b < nw; ++b) wall_centre_at_rebuild_[b] = walls_[b].centre;
+}
+
+void System::gather_wall_rows(const std::vector<std::uint32_t>& src) {
+  const std::size_t n = src.size();
+  std::vector<std::uint32_t>& mask = rb_.wall_mask;
+  std::vector<std::uint32_t>& count = rb_.wall_slot_count;
+  std::vector<std::uint32_t>& row = rb_.wall_row;
+  mask.resize(n);
+  count.resize(n);
+  row.resize(n + 1);
+  for (std::size_t k = 0; k < n; ++k) {
+    mask[k] = wall_mask_[src[k]];
+    count[k] = wall_row_[src[k] + 1] - wall_row_[src[k]];
+  }
+  row[n] = static_cast<std::uint32_t>(dev_.exclusive_scan(count, std::span<std::uint32_t>(row.data(), n)));
+  std::vector<ContactHistory>& hist = rb_.wall_hist;
+  std::vector<std::uint8_t>& active = rb_.wall_active;
+  hist.resize(row[n]);
+  active.resize(row[n]);
+  dev_.launch(
+      "reorder.wall_history", n,
+      [&](std::size_t k) {
+        for (std::uint32_t q = 0; q < count[k]; ++q) {
+          hist[row[k] + q] = wall_hist_[wall_row_[src[k]] + q];
+          active[row[k] + q] = wall_active_[wall_row_[src[k]] + q];
+        }
+      },
+      2048);
+  wall_mask_.swap(mask);
+  wall_row_.swap(row);
+  wall_hist_.swap(hist);
+  wall_active_.swap(active);
 }
 
 // Particles that left the domain are removed, counted and their mass summed: never silently lost.
 // Indices change, so this runs only inside rebuild().
 void System::remove_escaped_particles() {
-  const std::size_t nw = walls_.size();
   const Vec3 hi = model_.keep_hi;
   auto outside = [&](const Vec3& x) { return model_.outside(x); };
   // Cause: over the top of the domain, off the bed's end (beyond it, or fallen below the substrate past it),
@@ -782,15 +823,7 @@ void System::remove_escaped_particles() {
     for (std::size_t k = 0; k < keep.size(); ++k) kept[k] = field[keep[k]];
     field.swap(kept);
   });
-  std::vector<ContactHistory> wh(keep.size() * nw);
-  std::vector<std::uint8_t> wa(keep.size() * nw);
-  for (std::size_t k = 0; k < keep.size(); ++k)
-    for (std::size_t b = 0; b < nw; ++b) {
-      wh[k * nw + b] = wall_hist_[keep[k] * nw + b];
-      wa[k * nw + b] = wall_active_[keep[k] * nw + b];
-    }
-  wall_hist_.swap(wh);
-  wall_active_.swap(wa);
+  gather_wall_rows(keep);
 }
 
 void System::remove_escaped() { rebuild(); }
@@ -807,11 +840,12 @@ std::vector<PairHistoryRecord> System::export_pair_history() const {
 
 std::vector<WallHistoryRecord> System::export_wall_history() const {
   std::vector<WallHistoryRecord> out;
-  const std::size_t nw = walls_.size();
-  for (std::size_t i = 0; i < p_.size(); ++i)
-    for (std::size_t b = 0; b < nw; ++b)
-      if (wall_active_[i * nw + b])
-        out.push_back({p_.id[i], static_cast<std::uint32_t>(b), wall_hist_[i * nw + b]});
+  for (std::size_t i = 0; i < p_.size(); ++i) {
+    std::uint32_t q = wall_row_[i];
+    for (std::uint32_t m = wall_mask_[i]; m != 0; m &= m - 1, ++q)
+      if (wall_active_[q])
+        out.push_back({p_.id[i], static_cast<std::uint32_t>(std::countr_zero(m)), wall_hist_[q]});
+  }
   std::sort(out.begin(), out.end(),
             [](const auto& a, const auto& b) { return a.id != b.id ? a.id < b.id : a.body < b.body; });
   return out;
@@ -830,27 +864,40 @@ void System::import_state(ParticleStore particles, double time_s, std::uint64_t 
     if (w.shape == WallShape::Deformable)
       w.update_skin_reach();  // the skin's state was restored by the caller
   }
-  wall_hist_.assign(n * nw, ContactHistory{});
-  wall_active_.assign(n * nw, 0);
   std::vector<std::pair<std::uint64_t, std::uint32_t>> by_id(n);
-  for (std::size_t i = 0; i < n; ++i) by_id[i] = {p_.id[i], static_cast<std::uint32_t>(i)};
-  std::sort(by_id.begin(), by_id.end());
+  auto index_by_id = [&] {
+    by_id.resize(p_.size());
+    for (std::size_t i = 0; i < p_.size(); ++i) by_id[i] = {p_.id[i], static_cast<std::uint32_t>(i)};
+    std::sort(by_id.begin(), by_id.end());
+  };
   auto index_of = [&](std::uint64_t id) -> std::int64_t {
     auto it = std::lower_bound(by_id.begin(), by_id.end(), std::pair<std::uint64_t, std::uint32_t>{id, 0});
     return it != by_id.end() && it->first == id ? it->second : -1;
   };
-  for (const WallHistoryRecord& w : walls) {
-    const std::int64_t i = index_of(w.id);
-    if (i < 0 || w.body >= nw)
+  index_by_id();
+  for (const WallHistoryRecord& w : walls)
+    if (index_of(w.id) < 0 || w.body >= nw)
       throw std::invalid_argument("checkpoint: wall history of an unknown particle or body");
-    wall_hist_[static_cast<std::size_t>(i) * nw + w.body] = w.history;
-    wall_active_[static_cast<std::size_t>(i) * nw + w.body] = 1;
-  }
   // Pair histories enter through the same id merge as at a rebuild: an empty old list plus these records.
   pairs_ = PairList{};
   pair_hist_.clear();
   pair_active_.clear();
+  wall_mask_.assign(n, 0);
+  wall_row_.assign(n + 1, 0);
+  wall_hist_.clear();
+  wall_active_.clear();
   rebuild();
+  // Wall histories go to the slots the rebuild made (a body that is no candidate: the contact has opened; a
+  // particle the rebuild removed: gone with it).
+  index_by_id();
+  for (const WallHistoryRecord& w : walls) {
+    const std::int64_t i = index_of(w.id);
+    if (i < 0 || !(wall_mask_[i] >> w.body & 1u)) continue;
+    const std::uint32_t q =
+        wall_row_[i] + static_cast<std::uint32_t>(std::popcount(wall_mask_[i] & ((1u << w.body) - 1u)));
+    wall_hist_[q] = w.history;
+    wall_active_[q] = 1;
+  }
   std::vector<std::pair<std::uint64_t, std::size_t>> keys;
   for (std::size_t r = 0; r < pairs.size(); ++r) keys.push_back({pair_key(pairs[r].id_a, pairs[r].id_b), r});
   std::sort(keys.begin(), keys.end());

@@ -198,6 +198,8 @@ class System {
   template <class F>
   void for_each_listed_pair(F&& f) const;
   void refresh_wall_candidates();
+  // The wall slots follow their particles when the store is permuted or compacted: row k becomes row src[k].
+  void gather_wall_rows(const std::vector<std::uint32_t>& src);
   void freeze_check();
   void compute_forces(bool update_history);
   template <bool kT, bool kR, bool kA>
@@ -229,12 +231,14 @@ class System {
   std::vector<PairConstants> pair_const_;    // [pairs] sqrt(m_eff), R_eff of each pair
   std::vector<std::uint32_t>
       pair_owner_;  // [pairs] the owner i of each pair (freeze: partners via reverse rows)
-  std::vector<ContactHistory> wall_hist_;  // [N x walls]
-  std::vector<std::uint8_t> wall_active_;  // [N x walls]
+  // Wall contacts, sparse: one slot per candidate (particle, body), rows in particle order, slots in body
+  // order; the slot of body b of particle i is wall_row_[i] + popcount(wall_mask_[i] below bit b). A body
+  // that stops being a candidate loses its slot (the contact has opened: its history restarts).
+  std::vector<std::uint32_t> wall_mask_;   // [N] candidate bodies of each particle (bit b = walls_[b])
+  std::vector<std::uint32_t> wall_row_;    // [N + 1] first slot of each particle
+  std::vector<ContactHistory> wall_hist_;  // [slots]
+  std::vector<std::uint8_t> wall_active_;  // [slots] 1 while touching
   std::vector<Vec3> x_at_rebuild_;
-  std::vector<std::uint32_t> wall_mask_;  // [N] candidate bodies of each particle (bit b = walls_[b])
-  std::vector<std::uint32_t>
-      wall_mask_prev_;  // [N] bodies touched before the rebuild that are no candidates now
   std::vector<Vec3> wall_centre_at_rebuild_;
   std::vector<WallLoad> wall_loads_;
   struct FixedLoad {
@@ -255,6 +259,7 @@ class System {
     std::vector<std::uint32_t> old_index, start;
     std::vector<ContactHistory> old_hist, wall_hist;
     std::vector<std::uint8_t> wall_active;
+    std::vector<std::uint32_t> wall_mask, wall_row, wall_slot_count;
     std::vector<Vec3> vec3;
     std::vector<double> f64;
     std::vector<std::uint32_t> u32;
