@@ -70,7 +70,15 @@ int main(int argc, char** argv) {
   const bool coh = law == "coh";
   const double gamma = coh ? 1e-4 : 0.0;
   const double g_cut = 0.135e-6;
-  const ContactParams prm = make_contact_params(0.34, 0.342, 0.4, 0.4, 0.07, gamma, 40e-20, g_cut, true);
+  const ContactParams prm = make_contact_params({.stiffness_n_per_m = 0.34,
+                                                 .poisson_ratio = 0.342,
+                                                 .restitution = 0.4,
+                                                 .friction = 0.4,
+                                                 .rolling_friction = 0.07,
+                                                 .surface_energy_j_m2 = gamma,
+                                                 .hamaker_j = 40e-20,
+                                                 .adhesion_cutoff_gap_m = g_cut,
+                                                 .tension_cutoff = true});
   SystemModel model;
   model.dt_s = 5e-7;
   model.gravity = {0, 0, -9.81};

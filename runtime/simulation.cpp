@@ -17,6 +17,7 @@
 #include "runtime/powder.hpp"
 #include "runtime/scene/scene_parser.hpp"
 #include "runtime/scene/tool_kinds.hpp"
+#include "runtime/setup/contact_table.hpp"
 #include "runtime/tool_bodies.hpp"
 
 namespace spreadsim {
@@ -48,28 +49,30 @@ constexpr double kPi = std::numbers::pi;
 constexpr double kWallThickness = 1e-3;  // solid walls are boxes this thick behind their surface
 constexpr int kCheckEvery = 100;  // steps between stage-condition checks (kinetic energy is a reduction)
 
-// Combination rules for a pair of materials (physics.md has one powder material; these are spreadsim's
-// documented reading for mixtures): springs in series (harmonic mean) for k_n, arithmetic means for nu, e,
-// mu, mu_r, geometric means (Berthelot) for gamma and A.
-ContactParams pair_params(const MaterialSpec& a, const MaterialSpec& b, double g_cut, bool tension_cutoff) {
-  const double k =
-      2.0 * a.stiffness_n_per_m * b.stiffness_n_per_m / (a.stiffness_n_per_m + b.stiffness_n_per_m);
-  return make_contact_params(
-      k, 0.5 * (a.poisson_ratio + b.poisson_ratio), 0.5 * (a.restitution + b.restitution),
-      0.5 * (a.friction + b.friction), 0.5 * (a.rolling_friction + b.rolling_friction),
-      std::sqrt(std::max(0.0, a.surface_energy_j_m2) * std::max(0.0, b.surface_energy_j_m2)),
-      std::sqrt(a.hamaker_j * b.hamaker_j), g_cut, tension_cutoff);
-}
-
-// A wall surface against a particle material: the material's stiffness and Poisson ratio, the surface's
-// friction, rolling friction, surface energy and (optionally) restitution; R = r_i in the adhesion law.
-ContactParams wall_params(const MaterialSpec& m, const SurfaceSpec& s, double g_cut, bool tension_cutoff) {
-  return make_contact_params(m.stiffness_n_per_m, m.poisson_ratio, s.restitution.value_or(m.restitution),
-                             s.friction, s.rolling_friction, s.surface_energy_j_m2, m.hamaker_j, g_cut,
-                             tension_cutoff);
-}
-
 double particle_mass(double r, double rho) { return rho * 4.0 / 3.0 * kPi * r * r * r; }
+
+// The scene's fastest physical speeds: of any wall point (translation, rotation and oscillation at the tool's
+// rim), and the largest of that, the free-fall speed over the domain's height and the particles' own initial
+// speeds (the speed guard's scale and the Hertz time step's impact speed).
+struct SceneSpeeds {
+  double wall_m_s = 0.0;
+  double scale_m_s = 0.0;
+};
+SceneSpeeds scene_speeds(const SceneSpec& spec, const ParticleStore& store) {
+  const GeometrySpec& geo = spec.geometry;
+  SceneSpeeds out;
+  out.wall_m_s = spec.stages.piston_speed_m_s;
+  for (const ToolSpec& t : spec.tools) out.wall_m_s = std::max(out.wall_m_s, tool_rim_speed(t));
+  double top = geo.domain_top_z_m, v_init = 0.0;
+  for (const Vec3& v : store.velocity) v_init = std::max(v_init, norm(v));
+  // a floor: zero-g scenes still get a guard
+  const auto& g_vec = spec.numerics.gravity_m_s2;
+  const double g = std::max(norm(Vec3{g_vec[0], g_vec[1], g_vec[2]}), kDefaultGravity_m_s2);
+  const double v_fall =
+      std::sqrt(2.0 * g * std::max(top - (geo.substrate_z_m - geo.reservoir_depth_m), 1e-3));
+  out.scale_m_s = std::max({out.wall_m_s, v_fall, v_init});
+  return out;
+}
 
 // The fill: positions for the powder's radii. Spreading scenes: in the reservoir above the piston, by random
 // sequential addition at stages.fill_volume_fraction (default) or on the sparse grid; a column that would
@@ -226,23 +229,18 @@ void Simulation::Impl::build() {
     add_particle(store, p);
   }
 
-  // Material pair table.
+  // Material pair table (runtime/setup/contact_table: the mixing rules).
   SystemModel model;
-  const std::size_t nm = spec.materials.size();
-  model.material_count = static_cast<int>(nm);
-  model.pair_params.resize(nm * nm);
-  for (std::size_t a = 0; a < nm; ++a)
-    for (std::size_t b = 0; b < nm; ++b)
-      model.pair_params[a * nm + b] =
-          pair_params(spec.materials[a], spec.materials[b], g_cut, num.tension_cutoff);
+  const ContactSettings contact{spec.contact.normal_law, g_cut, num.tension_cutoff};
+  model.material_count = static_cast<int>(spec.materials.size());
+  model.pair_params = material_pair_table(spec.materials, contact);
 
   // Walls and tools.
   std::vector<WallBody> bodies;
   auto make_body = [&](const std::string& name, const SurfaceSpec& surface) {
     WallBody w;
     w.name = name;
-    for (const auto& m : spec.materials)
-      w.params.push_back(wall_params(m, surface, g_cut, num.tension_cutoff));
+    w.params = wall_contact_table(spec.materials, surface, contact);
     for (const auto& p : w.params) w.adhesive = w.adhesive || p.adhesive();
     w.rolling_spin_relative = surface.rolling_spin_relative;
     return w;
@@ -323,42 +321,35 @@ void Simulation::Impl::build() {
     info.solid_volume_m3 += 4.0 / 3.0 * kPi * store.radius[i] * store.radius[i] * store.radius[i];
   }
 
-  // Laws in use: only what some pair or wall needs.
-  Features f{false, false, false};
-  auto consider = [&](const ContactParams& p) {
-    f.tangential = f.tangential || p.mu > 0.0;
-    f.rolling = f.rolling || p.mu_r > 0.0;
-    f.adhesion = f.adhesion || p.adhesive();
-  };
-  for (const auto& p : model.pair_params) consider(p);
-  for (const auto& b : bodies)
-    for (const auto& p : b.params) consider(p);
+  // Laws in use: only what some pair or wall needs (the feature rule of runtime/setup/contact_table).
+  const Features f = features_in_use(spec.contact.normal_law, model.pair_params, bodies);
   model.features = f;
   model.adhesion_reach_m = f.adhesion ? g_cut : 0.0;
   info.features = f;
-  info.terms = {"normal"};
-  if (f.tangential) info.terms.push_back("tangential");
-  if (f.rolling) info.terms.push_back("rolling");
-  if (f.adhesion) info.terms.push_back("adhesion");
+  info.terms = contact_term_names(f);
   for (const auto& b : bodies) info.walls.push_back(b.name);
 
   // Time step: physics.md section 6, from the stiffest contact and the lightest particle.
-  double k_max = 0.0, m_min = 1e300, adh_k = 0.0;
-  for (const auto& p : model.pair_params) k_max = std::max(k_max, p.k_n);
-  for (const auto& b : bodies)
-    for (const auto& p : b.params) k_max = std::max(k_max, p.k_n);
+  double m_min = 1e300, adh_k = 0.0;
   double r_min = 1e300;
   for (std::size_t i = 0; i < store.size(); ++i) {
     m_min = std::min(m_min, 1.0 / store.inv_mass[i]);
     r_min = std::min(r_min, store.radius[i]);
   }
-  if (store.size() == 0) m_min = particle_mass(r_med, spec.materials[0].density_kg_m3);
+  if (store.size() == 0) {
+    m_min = particle_mass(r_med, spec.materials[0].density_kg_m3);
+    r_min = r_med;
+  }
   for (const auto& p : model.pair_params) adh_k = std::max(adh_k, adhesion_stiffness(p, r_med));
-  const double factor = f.tangential ? 0.22 : 0.34;
+  const SceneSpeeds speeds = scene_speeds(spec, store);
+  const TimeStepLimit limit =
+      critical_time_step(f, model.pair_params, bodies, {m_min, r_min, speeds.scale_m_s});
+  const double factor = limit.factor, k_max = limit.k_max_n_m;
   info.k_max_n_m = k_max;
   info.m_min_kg = m_min;
   info.adhesion_stiffness_max_n_m = adh_k;
-  info.dt_critical_s = 0.75 * factor * std::sqrt(m_min / k_max);
+  info.dt_critical_s = limit.dt_critical_s;
+  info.impact_speed_m_s = limit.impact.approach_speed_m_s;
   if (num.dt_s) {
     if (*num.dt_s > info.dt_critical_s && !num.force_dt) {
       std::ostringstream os;
@@ -378,19 +369,10 @@ void Simulation::Impl::build() {
   model.max_overlap_fraction = num.max_overlap_fraction;
   // Speed guard: 10 x the fastest of the wall speeds (translation + rotation + oscillation at the tool's rim)
   // and the free-fall speed over the domain's height (plus the particles' own initial speeds).
-  double v_wall = spec.stages.piston_speed_m_s;  // the fastest point of any moving body
-  for (const ToolSpec& t : spec.tools) v_wall = std::max(v_wall, tool_rim_speed(t));
-  {
-    double top = geo.domain_top_z_m, v_init = 0.0;
-    for (const Vec3& v : store.velocity) v_init = std::max(v_init, norm(v));
-    // a floor: zero-g scenes still get a guard
-    const double g = std::max(norm(model.gravity), kDefaultGravity_m_s2);
-    const double v_fall =
-        std::sqrt(2.0 * g * std::max(top - (geo.substrate_z_m - geo.reservoir_depth_m), 1e-3));
-    model.speed_scale_m_s = std::max({v_wall, v_fall, v_init});
-    model.max_speed_m_s = num.max_speed_factor * model.speed_scale_m_s;
-    info.max_speed_m_s = model.max_speed_m_s;
-  }
+  const double v_wall = speeds.wall_m_s;  // the fastest point of any moving body
+  model.speed_scale_m_s = speeds.scale_m_s;
+  model.max_speed_m_s = num.max_speed_factor * model.speed_scale_m_s;
+  info.max_speed_m_s = model.max_speed_m_s;
   if (num.freeze) {
     FreezeModel& fz = model.freeze;
     fz.enabled = true;
@@ -743,6 +725,7 @@ void Simulation::write_result(const std::string& dir) const {
   put("particle_steps_per_s", pss);
   put("time_step_s", m.info.dt_s);
   put("critical_time_step_s", m.info.dt_critical_s);
+  put("normal_law", std::string(normal_law_name(m.info.features.normal_law)));
   put("steps", count(sys.steps_done()));
   put("simulated_time_s", sys.time_s());
   put("particles", count(p.size()));

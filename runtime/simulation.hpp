@@ -21,9 +21,10 @@ const char* stage_name(Stage s);
 // Quantities derived from the scene at set-up (what `spreadsim check` prints).
 struct SceneInfo {
   std::size_t particles = 0;
-  double dt_critical_s = 0.0;  // 0.75 f sqrt(m_min / k_max), physics.md section 6
-  double dt_s = 0.0;           // the step in use
-  double k_max_n_m = 0.0, m_min_kg = 0.0;
+  double dt_critical_s = 0.0;              // 0.75 f sqrt(m_min / k_max), physics.md section 6
+  double dt_s = 0.0;                       // the step in use
+  double k_max_n_m = 0.0, m_min_kg = 0.0;  // Hertz: k_max = S_n at the impact's deepest overlap
+  double impact_speed_m_s = 0.0;  // the approach speed of the Hertz time step's impact (the scene's fastest)
   double adhesion_stiffness_max_n_m = 0.0;  // A R / (3 g_0^3) of the most adhesive pair (see dt note)
   double cohesion_number = 0.0;             // gamma / (rho g r_med^2) of the powder material
   double adhesion_cutoff_gap_m = 0.0;

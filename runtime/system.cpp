@@ -85,24 +85,16 @@ System::System(Device& device, SystemModel model, ParticleStore particles, std::
       throw InputError(os.str());
     }
   }
-  const Features f = model_.features;
-  const int code = (f.tangential ? 4 : 0) | (f.rolling ? 2 : 0) | (f.adhesion ? 1 : 0);
-  // Dispatch once: the eight law combinations are compiled, the scene picks one.
-  static constexpr PairFn pair_table[8] = {
-      &System::pair_forces<false, false, false>, &System::pair_forces<false, false, true>,
-      &System::pair_forces<false, true, false>,  &System::pair_forces<false, true, true>,
-      &System::pair_forces<true, false, false>,  &System::pair_forces<true, false, true>,
-      &System::pair_forces<true, true, false>,   &System::pair_forces<true, true, true>};
-  static constexpr WallFn wall_table[8] = {&System::wall_forces_and_gather<false, false, false>,
-                                           &System::wall_forces_and_gather<false, false, true>,
-                                           &System::wall_forces_and_gather<false, true, false>,
-                                           &System::wall_forces_and_gather<false, true, true>,
-                                           &System::wall_forces_and_gather<true, false, false>,
-                                           &System::wall_forces_and_gather<true, false, true>,
-                                           &System::wall_forces_and_gather<true, true, false>,
-                                           &System::wall_forces_and_gather<true, true, true>};
+  // Dispatch once: every combination of normal law and optional terms is compiled (the law registry,
+  // kernels/laws/registry.hpp), the scene picks one.
+  static constexpr auto pair_table = dispatch_table([]<Features kF>() { return &System::pair_forces<kF>; });
+  static constexpr auto wall_table =
+      dispatch_table([]<Features kF>() { return &System::wall_forces_and_gather<kF>; });
+  const std::size_t code = feature_code(model_.features);
+  if (code >= kFeatureCodes) throw std::logic_error("System: unknown normal law");
   pair_fn_ = pair_table[code];
   wall_fn_ = wall_table[code];
+  dispatched_ = features_of_code(code);
   wall_hist_.assign(p_.size() * walls_.size(), ContactHistory{});
   wall_active_.assign(p_.size() * walls_.size(), 0);
   wall_loads_.assign(walls_.size(), WallLoad{});
@@ -313,14 +305,14 @@ void System::compute_forces(bool update_history) {
   }
 }
 
-template <bool kT, bool kR, bool kA>
+template <Features kF>
 void System::pair_forces() {
   const double dt = model_.dt_s;
   const PeriodicBox& box = model_.box;
   const double Lx = box.length.x, Ly = box.length.y, Lz = box.length.z;
   const double hLx = 0.5 * Lx, hLy = 0.5 * Ly, hLz = 0.5 * Lz;
   const bool px = box.periodic[0], py = box.periodic[1], pz = box.periodic[2];
-  const double reach = kA ? model_.adhesion_reach_m : 0.0;
+  const double reach = kF.adhesion ? model_.adhesion_reach_m : 0.0;
   const std::size_t m = static_cast<std::size_t>(model_.material_count);
   // Local restrict pointers: the compiler may keep them in registers across the history and output stores.
   const ContactParams* __restrict table = model_.pair_params.data();
@@ -376,7 +368,7 @@ void System::pair_forces() {
           }
           const ContactParams& prm = table[mat[i] * m + mat[j]];
           const ContactKinematics c = pair_kinematics(d, dist, ri, rj, v[i], v[j], w[i], w[j], pconst[k]);
-          const ContactForces f = contact_forces<kT, kR, kA>(prm, c, hist[k], dt);
+          const ContactForces f = contact_forces<kF>(prm, c, hist[k], dt);
           state[k] = kPairInteracting | (c.gap < 0.0 ? kPairInContact : 0);
           if (-c.gap > max_overlap * rj) FaultFlags::record(overlap_id, std::min(ids[i], ids[j]));
           const Vec3 force = f.contact + f.adhesion;
@@ -469,13 +461,13 @@ OverlapStatistics System::overlap_statistics() const {
   return st;
 }
 
-template <bool kT, bool kR, bool kA>
+template <Features kF>
 void System::wall_forces_and_gather(bool second_kick) {
   const std::size_t n = p_.size();
   const std::size_t nw = walls_.size();
   const double dt = model_.dt_s, half = 0.5 * dt;
   const Vec3 g = model_.gravity;
-  const double reach = kA ? model_.adhesion_reach_m : 0.0;
+  const double reach = kF.adhesion ? model_.adhesion_reach_m : 0.0;
   // Fixed chunks (the loads are exact integer sums, so the chunking changes nothing but the balance): small
   // enough that a few thousand particles still give every thread several.
   const std::size_t chunk = kWallChunk;
@@ -529,7 +521,7 @@ void System::wall_forces_and_gather(bool second_kick) {
                                   body.hit_velocity(hit[h]), p_.inv_mass[i]);
               // 0 unless the surface's rolling_spin is "relative"
               kin.w_rel.y -= body.rolling_reference_omega;
-              const ContactForces f = contact_forces<kT, kR, kA>(prm, kin, hist, dt);
+              const ContactForces f = contact_forces<kF>(prm, kin, hist, dt);
               touching = touching || kin.gap < 0.0;
               const Vec3 on_particle = f.contact + f.adhesion;
               F += on_particle;

@@ -46,7 +46,7 @@ struct SystemModel {
   int reorder_every = 1;  // reorder particles into cell order every N rebuilds (0: never)
   int material_count = 1;
   std::vector<ContactParams> pair_params;  // [material_count^2], symmetric
-  Features features;                       // laws compiled into the pair and wall loops
+  Features features;              // normal law and optional terms compiled into the pair and wall loops
   double adhesion_reach_m = 0.0;  // largest adhesion cut-off gap of any pair or wall (0 without adhesion)
   // Removal: particles beyond these bounds are removed before the forces of the step they leave, and counted
   // by cause (RemovalCause). A particle beyond bed_end_x whose centre is below drop_z has fallen off the
@@ -174,6 +174,8 @@ class System {
   void set_freeze_active(bool on);
   bool freeze_active() const { return freeze_active_; }
   std::size_t asleep_count() const;
+  // The law set the pair and wall loops were instantiated for (tests: a linear scene never runs Hertz).
+  Features dispatched_features() const { return dispatched_; }
 
   // Checkpoint support: the contact histories by id, and their restoration (forces a rebuild at the next
   // step).
@@ -200,9 +202,9 @@ class System {
   void refresh_wall_candidates();
   void freeze_check();
   void compute_forces(bool update_history);
-  template <bool kT, bool kR, bool kA>
+  template <Features kF>
   void pair_forces();
-  template <bool kT, bool kR, bool kA>
+  template <Features kF>
   void wall_forces_and_gather(bool second_kick);
 
   Device& dev_;
@@ -283,6 +285,7 @@ class System {
   using WallFn = void (System::*)(bool);
   PairFn pair_fn_ = nullptr;
   WallFn wall_fn_ = nullptr;
+  Features dispatched_{};  // the instantiation pair_fn_ and wall_fn_ point to
 };
 
 // Pair-parameter table of a single material.

@@ -645,6 +645,12 @@ int cmd_check(const CommonArgs& a) {
               in.dt_critical_s > 0 ? in.dt_s / in.dt_critical_s : std::nan(""));
   std::printf("  k_max: %.4g N/m, m_min: %.4g kg, max adhesion stiffness: %.4g N/m\n", in.k_max_n_m,
               in.m_min_kg, in.adhesion_stiffness_max_n_m);
+  if (in.features.normal_law == NormalLaw::HertzMindlin)
+    std::printf(
+        "  normal law: hertz_mindlin; k_max = S_n = 2 E* sqrt(R* delta_max) of the lightest particle hitting "
+        "a "
+        "wall at %.4g m/s (the scene's fastest speed)\n",
+        in.impact_speed_m_s);
   std::printf("  cohesion number: %.4g\n", in.cohesion_number);
   std::printf("  adhesion cut-off gap: %s\n", fmt_length(in.adhesion_cutoff_gap_m).c_str());
   std::printf("  contact terms: %s\n", in.terms.empty() ? "none" : join(in.terms, ", ").c_str());

@@ -1,22 +1,15 @@
 // One contact, particle-particle or particle-wall: normal, then tangential, then rolling, then adhesion
-// (physics.md section 0, steps 4-5). The law set is chosen at compile time (Features), once per scene,
-// so a scene without adhesion never runs the adhesion term.
+// (physics.md section 0, steps 4-5). The law set is chosen at compile time (Features: the normal law and the
+// optional terms, kernels/laws/registry.hpp), once per scene, so a scene without adhesion never runs the
+// adhesion term and a linear-law scene never runs Hertz-Mindlin.
 #pragma once
 #include "kernels/laws/adhesion.hpp"
 #include "kernels/laws/contact_params.hpp"
 #include "kernels/laws/history_spring.hpp"
-#include "kernels/laws/normal.hpp"
+#include "kernels/laws/registry.hpp"
 #include "kernels/math/vec3.hpp"
 
 namespace spreadsim {
-
-// Which terms a scene uses (decided once at set-up).
-struct Features {
-  bool tangential = true;
-  bool rolling = true;
-  bool adhesion = true;
-  friend constexpr bool operator==(Features, Features) = default;
-};
 
 // History of one contact (per particle pair, or per particle and wall body).
 struct ContactHistory {
@@ -33,7 +26,7 @@ struct ContactKinematics {
   Vec3 w_rel;         // w_i - w_j (against a wall: w_i)
   double r_roll;      // rolling radius
   double sqrt_m_eff;  // square root of the effective mass (the damping is d_n = damping_sqrt_kn sqrt(m_eff))
-  double r_adhesion;  // effective radius for the pull-off force
+  double r_adhesion;  // effective radius R* (the pull-off force and the Hertz law)
 };
 
 // Forces on particle i. `contact`: normal + tangential force; `tangential`: its tangential part (for
@@ -47,36 +40,39 @@ struct ContactForces {
   double normal = 0.0;  // F_n (<= 0 with tension cut-off)
 };
 
-template <bool kTangential, bool kRolling, bool kAdhesion>
+template <Features kF>
 inline ContactForces contact_forces(const ContactParams& p, const ContactKinematics& c, ContactHistory& h,
                                     double dt) {
+  using Law = NormalLawType<kF.normal_law>;
   ContactForces out;
   if (c.gap < 0.0) {
-    const double d_n = p.damping_sqrt_kn * c.sqrt_m_eff;
     const double v_n = dot(c.v_rel, c.n);
-    const double f_n = normal_force(p, c.gap, v_n, d_n);
+    const LawContact law = Law::evaluate(p, c.gap, v_n, c.r_adhesion, c.sqrt_m_eff);
+    const double f_n = law.normal_force;
     out.normal = f_n;
     out.contact = f_n * c.n;
     const double limit = -f_n;  // mu |F_n| with F_n <= 0; adhesion is not part of the Coulomb test
-    if constexpr (kTangential) {
+    if constexpr (kF.tangential) {
       if (p.mu > 0.0) {
         const Vec3 v_t = c.v_rel - v_n * c.n;
-        const Vec3 f_t = history_spring_force(h.tangential, c.n, v_t, dt, p.k_t, d_n, p.mu * std::abs(limit));
+        const Vec3 f_t =
+            history_spring_force(h.tangential, c.n, v_t, dt, law.k_t, law.d_t, p.mu * std::abs(limit));
         out.tangential = f_t;
         out.contact += f_t;
       }
     }
-    if constexpr (kRolling) {
+    if constexpr (kF.rolling) {
       if (p.mu_r > 0.0) {
         const Vec3 v_r = c.r_roll * cross(c.n, c.w_rel);
-        const Vec3 f_r = history_spring_force(h.rolling, c.n, v_r, dt, p.k_r, d_n, p.mu_r * std::abs(limit));
+        const Vec3 f_r =
+            history_spring_force(h.rolling, c.n, v_r, dt, law.k_r, law.d_r, p.mu_r * std::abs(limit));
         out.rolling_moment = c.r_roll * cross(f_r, c.n);
       }
     }
   } else {
     h = ContactHistory{};  // the contact is open: history restarts from zero
   }
-  if constexpr (kAdhesion) {
+  if constexpr (kF.adhesion) {
     if (p.g_cut > 0.0) out.adhesion = adhesion_force(p, c.gap, c.r_adhesion) * c.n;
   }
   return out;

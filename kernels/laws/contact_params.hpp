@@ -1,6 +1,6 @@
 // Parameters of one material pair (particle-particle) or of a particle material against a wall surface,
 // precomputed once at set-up so the inner loop never recomputes a logarithm or a constant square root
-// (../shared/docs/physics.md sections 1-4).
+// (../shared/docs/physics.md sections 1-4). Each normal law reads its own fields (kernels/laws/registry.hpp).
 #pragma once
 #include <cmath>
 #include <numbers>
@@ -8,6 +8,7 @@
 namespace spreadsim {
 
 struct ContactParams {
+  // Linear spring-dashpot (kernels/laws/normal.hpp).
   double k_n = 0.0;  // normal stiffness [N/m]
   double k_t = 0.0;  // tangential stiffness kappa k_n [N/m]
   double k_r = 0.0;  // rolling stiffness kappa k_n [N/m]
@@ -20,7 +21,28 @@ struct ContactParams {
   double g0 = 0.0;                  // gap where A R/(6 g^2) = F_po [m]
   double g_cut = 0.0;               // adhesion cut-off gap [m] (0: no adhesion)
   bool tension_cutoff = true;       // the spring-dashpot never pulls
+  // Hertz-Mindlin (kernels/laws/hertz_mindlin.hpp); 0 when the pair has no elastic constants.
+  double effective_young_pa = 0.0;  // E* = 1/((1 - nu_1^2)/E_1 + (1 - nu_2^2)/E_2)
+  double effective_shear_pa = 0.0;  // G* = 1/(2(2 - nu_1)(1 + nu_1)/E_1 + 2(2 - nu_2)(1 + nu_2)/E_2)
+  // gamma = hertz_damping sqrt(S m_eff) for S = S_n, S_t: 2 sqrt(5/6) |ln e|/sqrt(ln^2 e + pi^2)
+  double hertz_damping = 0.0;
   bool adhesive() const { return pulloff_per_radius > 0.0 && g_cut > 0.0; }
+};
+
+// What one material pair (or a material against a wall) is made of, by name: the input of
+// make_contact_params. Zero Young's moduli: the pair has no Hertz constants (a linear-law scene).
+struct ContactLawInput {
+  double stiffness_n_per_m = 0.0;  // linear law's k_n
+  double poisson_ratio = 0.0;      // mixed: enters kappa = (1 - nu)/(1 - nu/2) of the linear law
+  double restitution = 1.0;
+  double friction = 0.0;
+  double rolling_friction = 0.0;
+  double surface_energy_j_m2 = 0.0;
+  double hamaker_j = 0.0;
+  double adhesion_cutoff_gap_m = 0.0;
+  bool tension_cutoff = true;
+  double effective_young_pa = 0.0;  // E* of the pair (hertz_effective_young)
+  double effective_shear_pa = 0.0;  // G* of the pair (hertz_effective_shear)
 };
 
 // kappa = (1 - nu)/(1 - nu/2): ratio of tangential (and rolling) to normal stiffness.
@@ -38,24 +60,41 @@ inline double adhesion_g0(double hamaker_j, double gamma_j_m2) {
   return std::sqrt(hamaker_j / (24.0 * std::numbers::pi * gamma_j_m2));
 }
 
-inline ContactParams make_contact_params(double k_n, double poisson, double restitution, double mu,
-                                         double mu_r, double gamma_j_m2, double hamaker_j, double g_cut,
-                                         bool tension_cutoff) {
+// E* and G* of two bodies (Hertz; Mindlin's tangential modulus). A modulus <= 0 gives 0: no Hertz constants.
+inline double hertz_effective_young(double young_1_pa, double poisson_1, double young_2_pa,
+                                    double poisson_2) {
+  if (!(young_1_pa > 0.0 && young_2_pa > 0.0)) return 0.0;
+  return 1.0 / ((1.0 - poisson_1 * poisson_1) / young_1_pa + (1.0 - poisson_2 * poisson_2) / young_2_pa);
+}
+inline double hertz_effective_shear(double young_1_pa, double poisson_1, double young_2_pa,
+                                    double poisson_2) {
+  if (!(young_1_pa > 0.0 && young_2_pa > 0.0)) return 0.0;
+  return 1.0 / (2.0 * (2.0 - poisson_1) * (1.0 + poisson_1) / young_1_pa +
+                2.0 * (2.0 - poisson_2) * (1.0 + poisson_2) / young_2_pa);
+}
+
+inline ContactParams make_contact_params(const ContactLawInput& in) {
   ContactParams p;
-  const double kappa = stiffness_ratio_kappa(poisson);
+  const double k_n = in.stiffness_n_per_m;
+  const double kappa = stiffness_ratio_kappa(in.poisson_ratio);
   p.k_n = k_n;
   p.k_t = kappa * k_n;
   p.k_r = kappa * k_n;
-  p.damping_sqrt_kn = damping_factor(restitution) * std::sqrt(k_n);
-  p.mu = mu > 0.0 ? mu : 0.0;
-  p.mu_r = mu_r > 0.0 ? mu_r : 0.0;
-  if (gamma_j_m2 > 0.0 && hamaker_j > 0.0 && g_cut > 0.0) {
-    p.pulloff_per_radius = 4.0 * std::numbers::pi * gamma_j_m2;
-    p.hamaker_over_6 = hamaker_j / 6.0;
-    p.g0 = adhesion_g0(hamaker_j, gamma_j_m2);
+  p.damping_sqrt_kn = damping_factor(in.restitution) * std::sqrt(k_n);
+  p.mu = in.friction > 0.0 ? in.friction : 0.0;
+  p.mu_r = in.rolling_friction > 0.0 ? in.rolling_friction : 0.0;
+  const double gamma = in.surface_energy_j_m2, hamaker = in.hamaker_j, g_cut = in.adhesion_cutoff_gap_m;
+  if (gamma > 0.0 && hamaker > 0.0 && g_cut > 0.0) {
+    p.pulloff_per_radius = 4.0 * std::numbers::pi * gamma;
+    p.hamaker_over_6 = hamaker / 6.0;
+    p.g0 = adhesion_g0(hamaker, gamma);
     p.g_cut = g_cut;
   }
-  p.tension_cutoff = tension_cutoff;
+  p.tension_cutoff = in.tension_cutoff;
+  p.effective_young_pa = in.effective_young_pa;
+  p.effective_shear_pa = in.effective_shear_pa;
+  // LIGGGHTS' hertz/mindlin: gamma = -2 sqrt(5/6) beta sqrt(S m*), beta = ln e/sqrt(ln^2 e + pi^2).
+  p.hertz_damping = std::sqrt(5.0 / 6.0) * damping_factor(in.restitution);
   return p;
 }
 

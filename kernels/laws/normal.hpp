@@ -1,8 +1,10 @@
-// Normal contact: linear spring-dashpot with tension cut-off (physics.md section 1).
+// Normal contact: linear spring-dashpot with tension cut-off (physics.md section 1). One row of the law
+// registry (kernels/laws/registry.hpp).
 #pragma once
 #include <algorithm>
 
 #include "kernels/laws/contact_params.hpp"
+#include "kernels/laws/law_contact.hpp"
 
 namespace spreadsim {
 
@@ -11,5 +13,17 @@ inline double normal_force(const ContactParams& p, double gap, double v_n, doubl
   const double f = p.k_n * gap - d_n * v_n;
   return p.tension_cutoff ? std::min(f, 0.0) : f;
 }
+
+// Constant stiffnesses: k_t = k_r = kappa k_n, and one damping d_n for all three springs (physics.md 1-3).
+struct LinearSpringDashpot {
+  static constexpr const char* kSceneName = "linear";
+  static LawContact evaluate(const ContactParams& p, double gap, double v_n, double r_eff,
+                             double sqrt_m_eff) {
+    const double d_n = p.damping_sqrt_kn * sqrt_m_eff;
+    return {normal_force(p, gap, v_n, d_n), p.k_t, d_n, p.k_r, d_n};
+  }
+  // The largest contact stiffness of the pair, for the stable time step.
+  static double time_step_stiffness(const ContactParams& p, const ImpactScale&) { return p.k_n; }
+};
 
 }  // namespace spreadsim

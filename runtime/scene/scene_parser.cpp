@@ -372,6 +372,7 @@ MaterialSpec read_material(Reader& r) {
   m.surface_energy_j_m2 =
       r.quantity("surface_energy", dim::surface_energy, m.surface_energy_j_m2, Range::nonnegative());
   m.hamaker_j = r.quantity("hamaker", dim::energy, m.hamaker_j, Range::nonnegative());
+  m.young_modulus_pa = r.quantity("young_modulus", dim::pressure, m.young_modulus_pa, Range::positive());
   r.finish();
   return m;
 }
@@ -407,6 +408,9 @@ struct SceneReader {
       s.restitution = e;
     s.rolling_spin_relative = r.choice("rolling_spin", def.rolling_spin_relative ? "relative" : "absolute",
                                        {"absolute", "relative"}) == "relative";
+    if (auto e = r.opt_quantity("young_modulus", dim::pressure, Range::positive())) s.young_modulus_pa = e;
+    if (auto nu = r.opt_quantity("poisson_ratio", dim::dimensionless, Range::open(-1.0, 0.5)))
+      s.poisson_ratio = nu;
     r.finish();
     return s;
   }
@@ -628,6 +632,32 @@ struct SceneReader {
     n.freeze_check_every = r.integer("freeze_check_every", n.freeze_check_every, 1, 100000);
     n.freeze_body_margin_m = r.quantity_or_auto("freeze_body_margin", dim::length, Range::nonnegative());
     r.finish();
+  }
+
+  void read_contact(Reader& root) {
+    Reader r(ctx, root.subtable("contact"), "contact", root.where());
+    const std::vector<std::string> laws(kNormalLawNames.begin(), kNormalLawNames.end());
+    const std::string law =
+        r.choice("normal_law", std::string(normal_law_name(spec.contact.normal_law)), laws);
+    for (std::size_t k = 0; k < laws.size(); ++k)
+      if (law == laws[k]) spec.contact.normal_law = static_cast<NormalLaw>(k);
+    r.finish();
+  }
+
+  // Hertz-Mindlin needs every material's Young's modulus; the error points at the material's table (or, for
+  // the implicit default material, at the law's key).
+  void check_contact_law() {
+    if (spec.contact.normal_law != NormalLaw::HertzMindlin) return;
+    for (const MaterialSpec& m : spec.materials) {
+      if (m.young_modulus_pa > 0.0) continue;
+      const std::string key = "material." + m.name + ".young_modulus";
+      const auto at =
+          ctx.where_key.count(key) ? ctx.where_key.at(key) : ctx.where_key.at("contact.normal_law");
+      ctx.fail_at(at, key,
+                  "missing: contact.normal_law = \"" + std::string(normal_law_name(spec.contact.normal_law)) +
+                      "\" needs every material's Young's modulus",
+                  "> 0 Pa, e.g. young_modulus = \"110 GPa\"");
+    }
   }
 
   void read_motion(Reader& tool, ToolSpec& t) {
@@ -868,6 +898,7 @@ struct SceneReader {
 
   // Checks that need several sections.
   void cross_checks() {
+    check_contact_law();
     for (const ToolSpec& t : spec.tools)
       if (!spec.geometry.domain_top_auto &&
           spec.geometry.substrate_z_m + t.gap_m >= spec.geometry.domain_top_z_m)
@@ -910,6 +941,7 @@ struct SceneReader {
     read_geometry(root);
     read_stages(root);
     read_numerics(root);
+    read_contact(root);
     read_tools(root);
     read_packing(root);
     read_output(root);

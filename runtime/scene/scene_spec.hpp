@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "kernels/laws/registry.hpp"
+
 namespace spreadsim {
 
 // The default of numerics.gravity (its magnitude); also the floor of the scales derived from gravity (the
@@ -24,6 +26,7 @@ struct MaterialSpec {
   double rolling_friction = 0.07;        // mu_r (<= 0 switches rolling resistance off)
   double surface_energy_j_m2 = 0.64e-3;  // gamma (<= 0 switches adhesion off)
   double hamaker_j = 40e-20;             // Hamaker constant A
+  double young_modulus_pa = 0.0;         // E (Hertz-Mindlin only; 0: not given, required by that law)
 };
 
 // Size distribution of a generated powder: number-weighted lognormal in radius.
@@ -66,6 +69,10 @@ struct SurfaceSpec {
   // study's code) or from its spin relative to the surface's own rotation (frame-invariant: a particle
   // co-rotating with a roller feels no rolling moment). Key surface.rolling_spin = "absolute" | "relative".
   bool rolling_spin_relative = false;
+  // Hertz-Mindlin only: the wall's own elastic constants; default: the particle material's (a wall as soft
+  // as the powder).
+  std::optional<double> young_modulus_pa;
+  std::optional<double> poisson_ratio;
 };
 
 enum class ToolKind { Roller, Blade, FlexibleRoller };
@@ -156,6 +163,11 @@ struct NumericsSpec {
   std::optional<double> freeze_body_margin_m;  // nullopt: "auto", 2 x the largest particle diameter
 };
 
+// [contact]: the normal law of every contact (kernels/laws/registry.hpp lists them).
+struct ContactSpec {
+  NormalLaw normal_law = NormalLaw::Linear;
+};
+
 struct PackingSpec {
   double bin_size_m = 100e-6;
   double voxel_size_m = 2.5e-6;
@@ -188,6 +200,7 @@ struct SceneSpec {
   std::vector<ToolSpec> tools;
   StagesSpec stages;
   NumericsSpec numerics;
+  ContactSpec contact;
   PackingSpec packing;
   OutputSpec output;
 };

@@ -297,7 +297,7 @@ TEST(Adhesion, DmtPullOffIsFourPiGammaR) {
     ContactHistory h;
     ContactKinematics c = pair_kinematics({r1 + r2 + gap, 0, 0}, r1 + r2 + gap, r1, r2, {}, {}, {}, {},
                                           1.0 / sphere_mass(r1), 1.0 / sphere_mass(r2));
-    const ContactForces f = contact_forces<true, true, true>(prm, c, h, 1e-7);
+    const ContactForces f = contact_forces<Features{true, true, true}>(prm, c, h, 1e-7);
     strongest = std::max(strongest, dot(f.contact + f.adhesion, c.n));
   }
   const double F_po = 4 * kPi * s.gamma * R;

@@ -209,7 +209,15 @@ TEST(ExactCandidates, NeverDropsABodyWithAContact) {
 // state (the loads are outputs only). Particles resting on a box substrate and pressed on by a turning
 // roller, with adhesion, friction and rolling friction.
 TEST(RecordLoads, SampledStepsGiveTheSameLoadsAndTheStateIsUnchanged) {
-  ContactParams prm = make_contact_params(0.34, 0.342, 0.4, 0.8, 0.07, 0.64e-3, 40e-20, 0.135e-6, true);
+  ContactParams prm = make_contact_params({.stiffness_n_per_m = 0.34,
+                                           .poisson_ratio = 0.342,
+                                           .restitution = 0.4,
+                                           .friction = 0.8,
+                                           .rolling_friction = 0.07,
+                                           .surface_energy_j_m2 = 0.64e-3,
+                                           .hamaker_j = 40e-20,
+                                           .adhesion_cutoff_gap_m = 0.135e-6,
+                                           .tension_cutoff = true});
   SystemModel model;
   model.dt_s = 2e-7;
   model.gravity = {0.0, 0.0, -9.81};

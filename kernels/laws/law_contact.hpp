@@ -1,0 +1,21 @@
+// What a normal law gives the contact: its normal force and the springs and dampers of the tangential and
+// rolling history springs at this overlap (kernels/laws/registry.hpp lists the laws).
+#pragma once
+
+namespace spreadsim {
+
+struct LawContact {
+  double normal_force;  // F_n (<= 0 with tension cut-off)
+  double k_t, d_t;      // tangential spring [N/m] and damper [N s/m]
+  double k_r, d_r;      // rolling spring and damper
+};
+
+// The harshest contact a scene expects, for the time step: the lightest particle (mass and radius) hitting a
+// wall (R* = r, m* = m: the largest overlap it can reach) at the fastest approach speed.
+struct ImpactScale {
+  double mass_kg = 0.0;
+  double radius_m = 0.0;
+  double approach_speed_m_s = 0.0;
+};
+
+}  // namespace spreadsim
