@@ -89,6 +89,29 @@ TEST(HertzKernel, StaticForceOverlapAndStiffnessesAreTheClosedForms) {
   EXPECT_EQ(HertzMindlin::evaluate(p, -1e-9, -10.0, r_eff, std::sqrt(m_eff)).normal_force, 0.0);
 }
 
+// (3) In a System: a sphere resting on the floor under gravity settles at the Hertz overlap of its weight,
+// m g = (4/3) E* sqrt(r) delta^(3/2) (E* of the material against a wall of its own constants). A soft
+// modulus (0.1 MPa) so that the overlap (16 nm) is far above the rounding of the position.
+TEST(HertzStatic, ASphereOnTheFloorRestsAtTheHertzOverlapOfItsWeight) {
+  LawSettings s = hertz_settings(0.1);
+  s.young_modulus_pa = 1e5;
+  const double m = sphere_mass(kRadius), g = 9.81;
+  const double e_star = 1e5 / (2.0 * (1.0 - kPoisson * kPoisson));
+  const double overlap = std::pow(3.0 * m * g / (4.0 * e_star * std::sqrt(kRadius)), 2.0 / 3.0);
+  const double s_n = 2.0 * e_star * std::sqrt(kRadius * overlap);
+  const double period = 2.0 * std::numbers::pi * std::sqrt(m / s_n);
+  Device dev(1);
+  SystemModel model = make_model(s, period / 200);
+  model.gravity = {0, 0, -g};
+  ParticleStore p;
+  add_particle(p, sphere(1, {0, 0, kRadius + overlap}, kRadius));  // dropped from touching the floor
+  System sys(dev, model, std::move(p), {floor_wall(s)});
+  sys.run(200 * 40);  // 40 periods: the damped oscillation has died out
+  const double measured = kRadius - sys.particles().position[0].z;
+  EXPECT_NEAR(measured / overlap, 1.0, 1e-6) << measured << " m against " << overlap << " m";
+  std::printf("resting overlap %.9g m, Hertz %.9g m\n", measured, overlap);
+}
+
 // The full contact kernel under Hertz: a resting (v = 0) overlap gives the Hertz force along -n.
 TEST(HertzKernel, ContactForcesComposeTheHertzNormalForce) {
   LawSettings s = hertz_settings(0.4);
