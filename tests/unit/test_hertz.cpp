@@ -294,7 +294,7 @@ Impact run_impact(const LawSettings& s, double v0, bool on_wall, double steps_pe
     return q.velocity[1 - a].x - q.velocity[a].x;  // > 0: separating
   };
   double t_in = -1.0, t_out = -1.0, g_prev = gap(), t_prev = 0.0;
-  for (int k = 0; k < 20 * static_cast<int>(steps_per_contact) && t_out < 0.0; ++k) {
+  for (int k = 0; k < 20 * static_cast<int>(steps_per_contact) + 100 && t_out < 0.0; ++k) {
     sys.step();
     const double g = gap(), t = sys.time_s();
     if (t_in < 0.0 && g < 0.0) t_in = t_prev + (t - t_prev) * g_prev / (g_prev - g);
@@ -381,6 +381,28 @@ TEST(HertzImpact, DampedRestitutionIsIndependentOfSpeedAndMatchesTheDimensionles
         }
       if (cutoff) EXPECT_GT(e_rk4, e + 1e-3) << "the cut-off returns more than the nominal e = " << e;
     }
+}
+
+// The Hertz time step (runtime/setup/contact_table's critical_time_step): the impact it is built on (the
+// particle hitting a wall at the scene's speed) is resolved by it, elastic: restitution 1 and the Hertz
+// contact time within the interpolation error of the few steps the contact then has.
+TEST(HertzImpact, TheRuleTimeStepResolvesItsDefiningImpact) {
+  const LawSettings s = hertz_settings(1.0);
+  const double m = sphere_mass(kRadius);
+  const SystemModel model = make_model(s, 1.0);  // its pair table and features
+  for (double v : {0.05, 0.5, 5.0}) {
+    // No friction here: f = 0.34 (0.22 with tangential contact gives 1.5 x more steps per contact).
+    const TimeStepLimit limit =
+        critical_time_step(model.features, model.pair_params, {floor_wall(s)}, {m, kRadius, v});
+    const double t_c = HertzMindlin::hertz_contact_time(e_star_like(), kRadius, m, v);
+    const Impact r = run_impact(s, v, true, t_c / limit.dt_critical_s);
+    std::printf("rule dt at v = %g m/s: t_c / dt = %.1f, restitution %.6f, contact time error %+.2e\n", v,
+                t_c / limit.dt_critical_s, r.restitution, r.contact_time_s / t_c - 1.0);
+    EXPECT_EQ(limit.factor, 0.34);
+    EXPECT_GT(t_c / limit.dt_critical_s, 15.0);
+    EXPECT_NEAR(r.restitution, 1.0, 2e-3) << v;
+    EXPECT_NEAR(r.contact_time_s / t_c, 1.0, 1e-2) << v;
+  }
 }
 
 // ---- scene keys (5)
