@@ -30,7 +30,8 @@ struct ContactParams {
 };
 
 // What one material pair (or a material against a wall) is made of, by name: the input of
-// make_contact_params. Zero Young's moduli: the pair has no Hertz constants (a linear-law scene).
+// make_contact_params (runtime/setup/contact_table fills it by the mixing rules). The defaults are a contact
+// without damping, friction or adhesion; zero moduli: the pair has no Hertz constants (a linear-law scene).
 struct ContactLawInput {
   double stiffness_n_per_m = 0.0;  // linear law's k_n
   double poisson_ratio = 0.0;      // mixed: enters kappa = (1 - nu)/(1 - nu/2) of the linear law
