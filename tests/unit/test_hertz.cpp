@@ -337,8 +337,8 @@ double rk4_restitution(double restitution, bool tension_cutoff) {
 
 // (1) Elastic impact: the Hertz contact time 2.868 (m*^2/(R* E*^2 v0))^(1/5) and restitution 1, head on and
 // against the floor, over two decades of speed. dt = t_c/200: the zero crossings are interpolated, so the
-// error is the integrator's O((dt/t_c)^2) ~ 1e-4 plus the rounding of 2.868 (the exact constant is
-// 2.8682): 2e-3 is a bound that still catches a wrong power or a factor in E*, R* or m* (each >= 10 %).
+// error is the integrator's O((dt/t_c)^2) ~ 2.5e-5 plus the rounding of 2.868 (the exact constant is
+// 2.86827, 9e-5 above): 5e-4 bounds both and catches a wrong power or factor in E*, R* or m* (each >= 10 %).
 TEST(HertzImpact, ElasticContactTimeIsHertzAndRestitutionIsOne) {
   const LawSettings s = hertz_settings(1.0);
   for (bool on_wall : {false, true})
@@ -350,7 +350,7 @@ TEST(HertzImpact, ElasticContactTimeIsHertzAndRestitutionIsOne) {
                                ((on_wall ? kRadius : 0.5 * kRadius) * e_star_like() * e_star_like() * v0),
                            0.2);
       const double err = r.contact_time_s / t_c - 1.0;
-      EXPECT_LT(std::abs(err), 2e-3) << (on_wall ? "wall" : "pair") << " v0 = " << v0 << ": t_c "
+      EXPECT_LT(std::abs(err), 5e-4) << (on_wall ? "wall" : "pair") << " v0 = " << v0 << ": t_c "
                                      << r.contact_time_s << " s, Hertz " << t_c << " s";
       EXPECT_NEAR(r.restitution, 1.0, 1e-4) << (on_wall ? "wall" : "pair") << " v0 = " << v0;
       std::printf("elastic %s v0 = %g m/s: t_c = %.6g s (Hertz %.6g s, error %+.2e), e = %.8f\n",
