@@ -26,15 +26,23 @@ double fastest_body_speed_m_s(const SceneSpec& spec) {
   return v_wall;
 }
 
-void set_speed_guard(const SceneSpec& spec, const ParticleStore& particles, SystemModel& model) {
+SceneSpeeds scene_speeds(const SceneSpec& spec, const ParticleStore& particles) {
   const GeometrySpec& geo = spec.geometry;
+  SceneSpeeds out;
+  out.wall_m_s = fastest_body_speed_m_s(spec);
   double v_init = 0.0;
   for (const Vec3& v : particles.velocity) v_init = std::max(v_init, norm(v));
   // a floor: zero-g scenes still get a guard
-  const double g = std::max(norm(model.gravity), kDefaultGravity_m_s2);
+  const auto& g_vec = spec.numerics.gravity_m_s2;
+  const double g = std::max(norm(Vec3{g_vec[0], g_vec[1], g_vec[2]}), kDefaultGravity_m_s2);
   const double v_fall =
       std::sqrt(2.0 * g * std::max(geo.domain_top_z_m - (geo.substrate_z_m - geo.reservoir_depth_m), 1e-3));
-  model.speed_scale_m_s = std::max({fastest_body_speed_m_s(spec), v_fall, v_init});
+  out.scale_m_s = std::max({out.wall_m_s, v_fall, v_init});
+  return out;
+}
+
+void set_speed_guard(const SceneSpec& spec, const SceneSpeeds& speeds, SystemModel& model) {
+  model.speed_scale_m_s = speeds.scale_m_s;
   model.max_speed_m_s = spec.numerics.max_speed_factor * model.speed_scale_m_s;
 }
 
