@@ -164,7 +164,7 @@ struct Simulation::Impl {
   void sample();
   void step_once();
   void check_pile();
-  double estimate_total_time() const;
+  double estimate_total_time();  // fills info.estimated_stage_time_s
   LayerMembership layer_membership(LayerExclusion mode) const;
 };
 
@@ -420,20 +420,26 @@ void Simulation::Impl::build() {
   sample();
 }
 
-double Simulation::Impl::estimate_total_time() const {
-  if (spec.stages.fixed_steps) return *spec.stages.fixed_steps * info.dt_s;
-  double t = 0.0;
+double Simulation::Impl::estimate_total_time() {
+  std::array<double, kStageCount>& stage_s = info.estimated_stage_time_s;
+  stage_s.fill(0.0);
+  auto at = [&](Stage s) -> double& { return stage_s[static_cast<std::size_t>(s)]; };
+  if (spec.stages.fixed_steps) return at(Stage::FixedSteps) = *spec.stages.fixed_steps * info.dt_s;
   double top = spec.geometry.substrate_z_m;
   for (const Vec3& x : sys->particles().position) top = std::max(top, x.z);
   const double fall = top - (spec.geometry.substrate_z_m - spec.geometry.reservoir_depth_m);
   const double g = norm(sys->model().gravity) > 0.0 ? norm(sys->model().gravity) : kDefaultGravity_m_s2;
-  t += std::min(spec.stages.settle_max_time_s, std::sqrt(2.0 * std::max(fall, 0.0) / g) + 0.01);
+  at(Stage::Settle) =
+      std::min(spec.stages.settle_max_time_s, std::sqrt(2.0 * std::max(fall, 0.0) / g) + 0.01);
   if (spreading_scene) {
-    t += spec.geometry.reservoir_depth_m / std::max(spec.stages.piston_speed_m_s, 1e-9);
+    at(Stage::Piston) = spec.geometry.reservoir_depth_m / std::max(spec.stages.piston_speed_m_s, 1e-9);
     for (const ToolSpec& tool : spec.tools)
-      t += (tool.end_x_m - tool.start_x_m) / std::max(std::abs(tool.motion.velocity_m_s[0]), 1e-9);
-    t += spec.stages.final_settle_time_s;
+      at(Stage::Spread) +=
+          (tool.end_x_m - tool.start_x_m) / std::max(std::abs(tool.motion.velocity_m_s[0]), 1e-9);
+    at(Stage::FinalSettle) = spec.stages.final_settle_time_s;
   }
+  double t = 0.0;
+  for (double s : stage_s) t += s;
   return std::min(t, spec.stages.max_time_s);
 }
 
@@ -632,6 +638,8 @@ void Simulation::run(const ProgressFn& progress, double progress_interval_s) {
       last = t1;
       Progress p;
       p.stage = m.stage;
+      p.stage_start_time_s = m.stage_start_s;
+      p.stage_start_step = m.stage_start_step;
       p.time_s = m.sys->time_s();
       p.steps = m.sys->steps_done();
       p.particles = m.sys->particles().size();

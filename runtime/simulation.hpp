@@ -2,6 +2,7 @@
 // uses), the stages of the study's procedure (fill, settle, piston, spread, final settle), the tool force
 // series, and the packing-fraction evaluation. This is the one object the CLI and the C API drive.
 #pragma once
+#include <array>
 #include <functional>
 #include <memory>
 #include <string>
@@ -16,6 +17,7 @@ namespace spreadsim {
 struct SimulationState;  // runtime/checkpoint.hpp
 
 enum class Stage { Fill, Settle, Piston, Spread, FinalSettle, FixedSteps, Done };
+constexpr std::size_t kStageCount = 7;
 const char* stage_name(Stage s);
 
 // Quantities derived from the scene at set-up (what `spreadsim check` prints).
@@ -35,6 +37,9 @@ struct SceneInfo {
   std::vector<std::string> walls;  // wall and tool bodies in use
   double estimated_simulated_time_s = 0.0;
   double estimated_steps = 0.0;
+  // The simulated time each stage is expected to take, indexed by Stage (their sum, capped at max_time, is
+  // estimated_simulated_time_s). The settle's is a free-fall guess: it ends on kinetic energy.
+  std::array<double, kStageCount> estimated_stage_time_s{};
   // Where particles are kept (outside: removed and counted by cause), the fill's top, the powder's solid
   // volume.
   Vec3 keep_lo{}, keep_hi{};
@@ -46,10 +51,13 @@ struct Progress {
   Stage stage = Stage::Fill;
   double time_s = 0.0;
   std::uint64_t steps = 0;
-  double stage_fraction = 0.0;    // 0..1 progress within the stage (spread: tool travel)
-  double overall_fraction = 0.0;  // 0..1 estimate over the whole run
+  double stage_fraction = 0.0;         // 0..1 progress within the stage (spread: tool travel)
+  double stage_start_time_s = 0.0;     // simulated time at which the stage began
+  std::uint64_t stage_start_step = 0;  // steps done when it began
+  double overall_fraction = 0.0;       // 0..1 estimate over the whole run
   double particle_steps_per_s = 0.0;
-  double eta_s = 0.0;
+  double eta_s = 0.0;          // wall time left; runtime/run/eta.hpp's estimate when the run protocol reports
+  bool eta_uncertain = false;  // set by the run protocol's estimator: see runtime/run/eta.hpp
   std::size_t particles = 0;
   std::size_t asleep = 0;  // frozen by numerics.freeze
   double kinetic_energy_j = 0.0;

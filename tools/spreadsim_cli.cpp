@@ -40,6 +40,7 @@
 #include "runtime/errors.hpp"
 #include "runtime/io/atomic_file.hpp"
 #include "runtime/io/json.hpp"
+#include "runtime/run/run_protocol.hpp"
 #include "runtime/scene/scene_parser.hpp"
 #include "runtime/scene/units.hpp"
 #include "runtime/simulation.hpp"
@@ -53,14 +54,14 @@ using namespace spreadsim::cli;
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using Clock = run::Clock;
 
 // kExitOther (1), kExitBadInput (2), kExitNumerical (3), kExitInternal (5): runtime/errors.hpp.
 constexpr int kExitOk = 0;
 constexpr int kExitIncomplete = 4;
 
-// `check`'s run-time estimate: an assumed throughput, not a measurement.
-constexpr double kParticleStepsPerSecondPerThread = 3e6;
+// `check`'s run-time estimate: an assumed throughput, not a measurement (the ETA's prior too).
+constexpr double kParticleStepsPerSecondPerThread = run::kAssumedParticleStepsPerSecondPerThread;
 
 const Clock::time_point g_start = Clock::now();
 
@@ -137,30 +138,37 @@ class ProgressPrinter {
       : quiet_(quiet), tty_(::isatty(STDERR_FILENO) == 1), prefix_(std::move(prefix)) {}
   bool tty() const { return tty_; }
 
-  void update(const Progress& p) {
+  void update(const run::ProgressReport& r) {
     if (quiet_) return;
+    const Progress& p = r.progress;
     const auto now = Clock::now();
     const double pct = 100.0 * std::clamp(p.overall_fraction, 0.0, 1.0);
+    const std::string eta = eta_text(r.eta);
     if (tty_) {
       constexpr int kBar = 20;
       const int filled = static_cast<int>(pct / 100.0 * kBar);
       std::string bar(static_cast<std::size_t>(filled), '#');
       bar.resize(kBar, '.');
       std::fprintf(stderr, "\r%s[%s] %5.1f%% %-12s t = %s  ETA %s  %.3g p-steps/s\033[K", prefix_.c_str(),
-                   bar.c_str(), pct, stage_name(p.stage), fmt_sim_time(p.time_s).c_str(),
-                   fmt_hms(p.eta_s).c_str(), p.particle_steps_per_s);
+                   bar.c_str(), pct, stage_name(p.stage), fmt_sim_time(p.time_s).c_str(), eta.c_str(),
+                   p.particle_steps_per_s);
       std::fflush(stderr);
       drawn_ = true;
     } else if (!printed_ || now - last_ >= std::chrono::seconds(10)) {
       // Plain lines for logs: one every ~10 s.
-      std::fprintf(
-          stderr, "%sprogress: %5.1f %% | stage %s | t = %s | %llu steps | ETA %s | %.3g particle-steps/s\n",
-          prefix_.c_str(), pct, stage_name(p.stage), fmt_sim_time(p.time_s).c_str(),
-          static_cast<unsigned long long>(p.steps), fmt_hms(p.eta_s).c_str(), p.particle_steps_per_s);
+      std::fprintf(stderr,
+                   "%sprogress: %5.1f %% | stage %s | t = %s | %llu steps | ETA %s | %.3g particle-steps/s\n",
+                   prefix_.c_str(), pct, stage_name(p.stage), fmt_sim_time(p.time_s).c_str(),
+                   static_cast<unsigned long long>(p.steps), eta.c_str(), p.particle_steps_per_s);
       std::fflush(stderr);
       printed_ = true;
       last_ = now;
     }
+  }
+  // "0:12:34", or "~2:10:00 (uncertain: spread not yet started)" when the estimate rests on guesses.
+  static std::string eta_text(const run::EtaEstimate& e) {
+    if (!e.uncertain) return fmt_hms(e.eta_s);
+    return "~" + fmt_hms(e.eta_s) + " (uncertain: " + e.note + ")";
   }
   void finish() {
     if (tty_ && drawn_) std::fputc('\n', stderr);
@@ -182,28 +190,21 @@ struct RunOptions {
   std::optional<Clock::time_point> deadline;
   bool quiet = false;
   std::optional<std::size_t> case_index;  // set by sweep: tagged onto status lines and messages
-  double checkpoint_sim_s = 0.0;          // > 0: a checkpoint every this much simulated time
-  double checkpoint_wall_s = 0.0;         // > 0: a checkpoint every this much wall time
-  bool resumed = false;                   // the simulation came from DIR/checkpoint.h5
+  run::CheckpointCadence checkpoint_every;
+  bool resumed = false;  // the simulation came from DIR/checkpoint.h5
 };
 
-struct RunOutcome {
-  int exit_code = kExitOk;
-  bool complete = false;
-  bool stop_requested = false;  // walltime or signal: a sweep stops after this case
-  std::string error;            // bad input or numerical failure: what went wrong (one line)
-};
+using RunOutcome = run::DirectoryRunOutcome;
 
-bool stop_pending(const RunOptions& o, std::string* reason) {
-  if (g_signal.load() != 0) {
-    *reason = "signal";
-    return true;
-  }
-  if (o.deadline && Clock::now() >= *o.deadline) {
-    *reason = "walltime";
-    return true;
-  }
-  return false;
+// The run protocol's options for the CLI: the walltime, and the signals as its stop request.
+run::ProtocolOptions protocol_options(const RunOptions& o) {
+  run::ProtocolOptions p;
+  p.cadence = o.checkpoint_every;
+  p.deadline = o.deadline;
+  p.stop_requested = [] { return g_signal.load() != 0 ? std::string("signal") : std::string(); };
+  p.threads = o.threads;
+  p.wall_origin = g_start;
+  return p;
 }
 
 void remove_quietly(const fs::path& p) {
@@ -287,160 +288,57 @@ RunOutcome run_case(SceneSpec spec, const std::string& dir, const RunOptions& op
   } catch (const std::exception& e) {
     if (error_kind(e) == ErrorKind::Other) throw;  // I/O and the like: main's "error:", exit 1
     std::fprintf(stderr, "%s%s\n", tag.c_str(), error_line(e).c_str());
-    return {exit_code(error_kind(e)), false, false, error_message(e)};
+    return {exit_code(error_kind(e)), false, false, e.what()};
   }
   return run_simulation(std::move(sim), dir, opt);
 }
 
 RunOutcome run_simulation(std::unique_ptr<Simulation> sim, const std::string& dir, const RunOptions& opt) {
   const std::string tag = opt.case_index ? "case " + std::to_string(*opt.case_index) + ": " : "";
-  // The input is good: from here on DIR exists. INCOMPLETE stays until the run has finished and its result is
-  // written, so a killed process never leaves a stale COMPLETE.
-  fs::create_directories(dir);
-  const fs::path complete_marker = fs::path(dir) / "COMPLETE";
-  const fs::path incomplete_marker = fs::path(dir) / "INCOMPLETE";
-  remove_quietly(complete_marker);
-  write_file_atomic(incomplete_marker.string(), "running\n");
-
-  std::ofstream status;
-  if (!opt.status_file.empty()) {
-    status.open(opt.status_file, std::ios::app);
-    if (!status) throw std::runtime_error("cannot open the status file " + opt.status_file);
-  }
-
   const SceneInfo& info = sim->info();
   if (!opt.quiet) {
     std::printf("%srunning '%s': %zu particles, dt = %.4g s, about %.3g steps -> %s\n", tag.c_str(),
                 sim->spec().name.c_str(), info.particles, info.dt_s, info.estimated_steps, dir.c_str());
     std::fflush(stdout);
   }
-
-  // Checkpoints: DIR/checkpoint.h5, replaced atomically, so a killed run always leaves a readable one.
-  const std::string checkpoint_path = (fs::path(dir) / "checkpoint.h5").string();
-  const double ckpt_sim_s =
-      opt.checkpoint_sim_s > 0 ? opt.checkpoint_sim_s : sim->spec().output.checkpoint_interval_s;
-  const bool checkpointing = ckpt_sim_s > 0 || opt.checkpoint_wall_s > 0;
-  double next_ckpt_sim_s = sim->system().time_s() + ckpt_sim_s;
-  auto last_ckpt_wall = Clock::now();
-  auto checkpoint = [&] {
-    sim->write_checkpoint(checkpoint_path);
-    next_ckpt_sim_s = sim->system().time_s() + ckpt_sim_s;
-    last_ckpt_wall = Clock::now();
-  };
-  if (checkpointing && !opt.resumed) checkpoint();  // a run killed before its first interval can resume too
-
   ProgressPrinter printer(opt.quiet, tag);
-  std::string stop_reason;
-  const double progress_interval_s = printer.tty() ? 0.5 : 1.0;
-  auto last_progress = Clock::now() - std::chrono::hours(1);
-  const auto callback = [&](const Progress& p) -> bool {
-    if (checkpointing && !sim->done() &&
-        ((ckpt_sim_s > 0 && p.time_s >= next_ckpt_sim_s) ||
-         (opt.checkpoint_wall_s > 0 &&
-          std::chrono::duration<double>(Clock::now() - last_ckpt_wall).count() >= opt.checkpoint_wall_s)))
-      checkpoint();
-    // With checkpoints the callback comes every few steps; progress output keeps its own pace.
-    const auto now = Clock::now();
-    if (checkpointing && !sim->done() &&
-        std::chrono::duration<double>(now - last_progress).count() < progress_interval_s)
-      return sim->done() || !stop_pending(opt, &stop_reason);
-    last_progress = now;
-    printer.update(p);
-    if (status) {
-      JsonObject line;
-      line.set("event", "progress");
-      if (opt.case_index) line.set("case", *opt.case_index);
-      line.set("stage", stage_name(p.stage));
-      line.set("time_s", p.time_s);
-      line.set("steps", p.steps);
-      line.set("fraction", p.overall_fraction);
-      line.set("stage_fraction", p.stage_fraction);
-      line.set("eta_s", p.eta_s);
-      line.set("particle_steps_per_s", p.particle_steps_per_s);
-      line.set("particles", p.particles);
-      line.set("asleep", p.asleep);
-      line.set("kinetic_energy_j", p.kinetic_energy_j);
-      line.set("wall_s", std::chrono::duration<double>(Clock::now() - g_start).count());
-      status << line.str(false) << '\n' << std::flush;
-    }
-    return sim->done() || !stop_pending(opt, &stop_reason);  // a stop at the very end is no stop
-  };
-
-  int code = kExitOk;
-  std::string failure;
-  if (!stop_pending(opt, &stop_reason)) {  // a signal may have come while the model was built
-    try {
-      sim->run(callback, checkpointing ? 0.0 : progress_interval_s);
-    } catch (const NumericalFailure& e) {
-      failure = e.what();
-    }
-  }
-  printer.finish();
-  if (!failure.empty()) {
+  run::DirectoryRunOptions dro;
+  dro.protocol = protocol_options(opt);
+  dro.protocol.progress_interval_s = printer.tty() ? 0.5 : 1.0;
+  dro.status_file = opt.status_file;
+  dro.case_index = opt.case_index;
+  dro.resumed = opt.resumed;
+  run::DirectoryRunObserver obs;
+  obs.progress = [&](const run::ProgressReport& r) { printer.update(r); };
+  obs.numerical_failure = [&](const std::string& failure) {
+    printer.finish();
     std::fprintf(stderr, "%snumerical failure: %s\n", tag.c_str(), failure.c_str());
-    sim->mark_stopped("numerical failure: " + failure);
-    code = kExitNumerical;
-  } else if (!stop_reason.empty()) {
-    sim->mark_stopped(stop_reason);
+  };
+  obs.stopped = [&](const run::ProtocolOutcome& r, double time_s, const std::string& checkpoint_path) {
+    printer.finish();
     std::fprintf(stderr, "%sstopped (%s) at t = %s; writing a checkpoint and the incomplete result\n",
-                 tag.c_str(), stop_reason.c_str(), fmt_sim_time(sim->system().time_s()).c_str());
-    try {
-      sim->write_checkpoint(checkpoint_path);
+                 tag.c_str(), r.stop_reason.c_str(), fmt_sim_time(time_s).c_str());
+    if (r.final_checkpoint_written)
       std::fprintf(stderr, "%scheckpoint: %s (continue with `spreadsim run --resume %s`)\n", tag.c_str(),
                    checkpoint_path.c_str(), dir.c_str());
-    } catch (const std::exception& e) {
+    else
       std::fprintf(stderr, "%swarning: cannot write the checkpoint %s: %s\n", tag.c_str(),
-                   checkpoint_path.c_str(), e.what());
-    }
-  }
-
-  bool written = true;
-  try {
-    sim->write_result(dir);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "%serror: cannot write the result to %s: %s\n", tag.c_str(), dir.c_str(), e.what());
-    written = false;
-  }
-
-  const RunStatus& st = sim->status();
-  RunOutcome out;
-  out.stop_requested = !stop_reason.empty();
-  out.error = failure;
-  out.complete = written && code == kExitOk && st.complete;
-  if (out.complete) {
-    write_file_atomic(complete_marker.string(), "complete\n");
-    remove_quietly(incomplete_marker);
-  } else {
-    std::string reason = !written                 ? "result not written"
-                         : st.stop_reason.empty() ? "incomplete"
-                                                  : st.stop_reason;
-    write_file_atomic(incomplete_marker.string(), reason + "\n");
-  }
-  if (code == kExitOk) code = !written ? kExitOther : out.complete ? kExitOk : kExitIncomplete;
-  out.exit_code = code;
-
-  Json summary = Json::object();
-  bool have_summary = false;
-  if (written) {
-    try {
-      summary = read_json_file((fs::path(dir) / "summary.json").string());
-      have_summary = true;
-      print_result_summary(dir, summary);
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "%swarning: %s\n", tag.c_str(), e.what());
-    }
-  }
-  if (status) {
-    // {"event":"finished", ...the summary's values, copied as read: integers exact, doubles round-trip}
-    Json line = Json::object();
-    line["event"] = "finished";
-    if (opt.case_index) line["case"] = *opt.case_index;
-    line["exit_code"] = code;
-    line["result_dir"] = dir;
-    if (!have_summary) line["complete"] = false;
-    if (summary.is_object()) line.update(summary);
-    status << json_dump(line) << '\n' << std::flush;
-  }
+                   checkpoint_path.c_str(), r.checkpoint_error.c_str());
+  };
+  obs.result_not_written = [&](const std::string& error) {
+    printer.finish();
+    std::fprintf(stderr, "%serror: cannot write the result to %s: %s\n", tag.c_str(), dir.c_str(),
+                 error.c_str());
+  };
+  obs.result_written = [&](const Json& summary) {
+    printer.finish();
+    print_result_summary(dir, summary);
+  };
+  obs.warning = [&](const std::string& w) {
+    std::fprintf(stderr, "%swarning: %s\n", tag.c_str(), w.c_str());
+  };
+  const RunOutcome out = run::run_into_directory(*sim, dir, std::move(dro), obs);
+  printer.finish();
   return out;
 }
 
@@ -462,27 +360,6 @@ std::optional<SceneSpec> load_scene(const std::string& path, const std::vector<s
   return std::nullopt;
 }
 
-std::optional<Clock::time_point> parse_walltime(const std::string& text) {
-  // H:MM:SS, M:SS or S (seconds may have a fraction).
-  std::vector<double> parts;
-  std::size_t pos = 0;
-  for (;;) {
-    const std::size_t colon = text.find(':', pos);
-    const std::string piece = text.substr(pos, colon == std::string::npos ? std::string::npos : colon - pos);
-    char* end = nullptr;
-    const double v = std::strtod(piece.c_str(), &end);
-    if (piece.empty() || end != piece.c_str() + piece.size() || !std::isfinite(v) || v < 0)
-      throw std::invalid_argument("--walltime '" + text + "': expected H:MM:SS");
-    parts.push_back(v);
-    if (colon == std::string::npos) break;
-    pos = colon + 1;
-  }
-  if (parts.size() > 3) throw std::invalid_argument("--walltime '" + text + "': expected H:MM:SS");
-  double s = 0;
-  for (double p : parts) s = s * 60 + p;
-  return g_start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
-}
-
 std::string default_out_dir(const SceneSpec& spec) { return (fs::path("out") / spec.name).string(); }
 
 // ---- commands ----
@@ -498,42 +375,6 @@ struct CommonArgs {
   std::string checkpoint_every;
   std::string resume;  // run only: DIR
 };
-
-// --checkpoint-every: simulated time with a unit ("5 ms") or "wall:" + wall time ("30s", "10m", "2h",
-// "1:30:00").
-void parse_checkpoint_every(const std::string& text, RunOptions* opt) {
-  const std::string bad =
-      "--checkpoint-every '" + text +
-      "': expected a simulated time (\"5 ms\") or wall:TIME (wall:30s, wall:10m, wall:2h, "
-      "wall:1:30:00)";
-  if (text.rfind("wall:", 0) == 0) {
-    std::string w = text.substr(5);
-    double scale = 1.0;
-    if (!w.empty() && (w.back() == 's' || w.back() == 'm' || w.back() == 'h')) {
-      scale = w.back() == 'h' ? 3600.0 : w.back() == 'm' ? 60.0 : 1.0;
-      w.pop_back();
-      char* end = nullptr;
-      const double v = std::strtod(w.c_str(), &end);
-      if (w.empty() || end != w.c_str() + w.size() || !std::isfinite(v) || v <= 0)
-        throw std::invalid_argument(bad);
-      opt->checkpoint_wall_s = v * scale;
-      return;
-    }
-    try {
-      opt->checkpoint_wall_s = std::chrono::duration<double>(*parse_walltime(w) - g_start).count();
-    } catch (const std::invalid_argument&) {
-      throw std::invalid_argument(bad);
-    }
-    if (!(opt->checkpoint_wall_s > 0)) throw std::invalid_argument(bad);
-    return;
-  }
-  try {
-    opt->checkpoint_sim_s = parse_quantity(text, dim::time);
-  } catch (const std::exception&) {
-    throw std::invalid_argument(bad);
-  }
-  if (!(opt->checkpoint_sim_s > 0)) throw std::invalid_argument(bad);
-}
 
 // `run --resume DIR`: the simulation DIR/checkpoint.h5 holds (SCENE, if given, must be its scene).
 int cmd_resume(const CommonArgs& a, RunOptions opt) {
@@ -600,10 +441,13 @@ bool make_run_options(const CommonArgs& a, RunOptions& opt) {
   opt.threads = a.threads > 0 ? a.threads : default_threads();
   opt.status_file = a.status_file;
   opt.quiet = a.quiet;
+  // CLI11 has checked both texts with the same parsers (wall_time_option, cadence_option).
   try {
-    if (!a.walltime.empty()) opt.deadline = parse_walltime(a.walltime);
-    if (!a.checkpoint_every.empty()) parse_checkpoint_every(a.checkpoint_every, &opt);
-  } catch (const std::invalid_argument& e) {
+    if (!a.walltime.empty())
+      opt.deadline = g_start + std::chrono::duration_cast<Clock::duration>(
+                                   std::chrono::duration<double>(run::parse_wall_duration(a.walltime)));
+    if (!a.checkpoint_every.empty()) opt.checkpoint_every = run::parse_checkpoint_cadence(a.checkpoint_every);
+  } catch (const InputError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return false;
   }
@@ -747,18 +591,20 @@ void write_sweep_csv(const fs::path& dir, const std::vector<Grid>& grids) {
   std::printf("sweep table: %s (%zu of %zu cases)\n", (dir / "sweep.csv").c_str(), rows, n);
 }
 
-// Writes CDIR/FAILED: this case cannot succeed by running it again (bad input, numerical failure), so a
-// scheduler does not resubmit it. Under Slurm the reason names the task's log.
-void write_failed_marker(const fs::path& cdir, const std::string& kind, const std::string& error) {
-  std::string why = kind + ": " + error.substr(0, error.find('\n'));
+// Writes CDIR/FAILED (runtime/run/run_protocol.hpp) when this case cannot succeed by running it again (bad
+// input, numerical failure, internal error), so a scheduler does not resubmit it. Under Slurm the reason
+// names the task's log.
+void write_failed_marker(const fs::path& cdir, int exit_code, const std::string& error) {
+  const std::string kind = run::futile_retry_kind(exit_code);
+  if (kind.empty()) return;
+  std::string note;
   const char* job = std::getenv("SLURM_ARRAY_JOB_ID");
   const char* task = std::getenv("SLURM_ARRAY_TASK_ID");
   if (job != nullptr && task != nullptr)
-    why += " (log: " +
+    note = "(log: " +
            (cdir.parent_path() / "slurm" / "logs" / (std::string(job) + "_" + task + ".out")).string() + ")";
   try {
-    fs::create_directories(cdir);
-    write_file_atomic((cdir / "FAILED").string(), why + "\n");
+    run::write_failed_marker(cdir.string(), kind, error, note);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "warning: cannot write %s: %s\n", (cdir / "FAILED").c_str(), e.what());
   }
@@ -766,7 +612,7 @@ void write_failed_marker(const fs::path& cdir, const std::string& kind, const st
 
 // One case of a sweep. An earlier attempt's checkpoint (a job cut off by its time limit, killed, stopped) is
 // resumed, never overwritten by a fresh start: a checkpoint of another scene is refused (bad input).
-RunOutcome run_sweep_case(SceneSpec spec, const fs::path& cdir, RunOptions opt) {
+RunOutcome run_sweep_case_attempt(SceneSpec spec, const fs::path& cdir, RunOptions opt) {
   const std::string tag = "case " + std::to_string(*opt.case_index) + ": ";
   remove_quietly(cdir / "FAILED");
   const fs::path ckpt = cdir / "checkpoint.h5";
@@ -809,9 +655,19 @@ RunOutcome run_sweep_case(SceneSpec spec, const fs::path& cdir, RunOptions opt) 
       out = run_simulation(std::move(sim), cdir.string(), opt);
     }
   }
-  if (out.exit_code == kExitBadInput) write_failed_marker(cdir, "bad input", out.error);
-  if (out.exit_code == kExitNumerical) write_failed_marker(cdir, "numerical failure", out.error);
+  write_failed_marker(cdir, out.exit_code, out.error);
   return out;
+}
+
+// An internal error thrown during the case (a bug: exit 5 from main) fails the same way on every attempt:
+// FAILED too, so that Slurm does not resubmit it.
+RunOutcome run_sweep_case(SceneSpec spec, const fs::path& cdir, const RunOptions& opt) {
+  try {
+    return run_sweep_case_attempt(std::move(spec), cdir, opt);
+  } catch (const std::exception& e) {
+    if (error_kind(e) == ErrorKind::Internal) write_failed_marker(cdir, kExitInternal, e.what());
+    throw;
+  }
 }
 
 // `sweep --slurm MODE`: the cases are parsed and good. collect is the sweep table; the others are
@@ -938,8 +794,8 @@ int cmd_sweep(const SweepArgs& a) {
       std::printf("case %zu: complete, skipped (%s)\n", k, cdir.c_str());
       continue;
     }
-    std::string reason;
-    if (stop_pending(opt, &reason)) {
+    const std::string reason = run::pending_stop(protocol_options(opt));
+    if (!reason.empty()) {
       std::fprintf(stderr, "sweep stopped (%s) before case %zu\n", reason.c_str(), k);
       code = kExitIncomplete;
       break;
@@ -957,6 +813,33 @@ int cmd_sweep(const SweepArgs& a) {
   if (!a.case_given || all_complete) write_sweep_csv(dir, grids);
   return code;
 }
+
+// CLI11 validators over the run protocol's parsers: a bad value is refused as CLI11 refuses any other (the
+// option, the value and what is allowed; exit 2), before anything is read or written.
+CLI::Validator protocol_validator(void (*parse)(const std::string&), const char* description) {
+  return CLI::Validator(
+      [parse](std::string& text) {
+        try {
+          parse(text);
+        } catch (const InputError& e) {
+          return std::string(e.what());
+        }
+        return std::string();
+      },
+      description);
+}
+const CLI::Validator& wall_time_option() {
+  static const CLI::Validator v =
+      protocol_validator([](const std::string& t) { (void)run::parse_wall_duration(t); }, "H:MM:SS");
+  return v;
+}
+const CLI::Validator& cadence_option() {
+  static const CLI::Validator v =
+      protocol_validator([](const std::string& t) { (void)run::parse_checkpoint_cadence(t); }, "T");
+  return v;
+}
+// Threads: 0 (all cores) to 4096, as SLURM_CPUS_PER_TASK is read.
+const CLI::Validator kThreadCount = CLI::Range(0, 4096);
 
 }  // namespace
 
@@ -979,13 +862,14 @@ int main(int argc, char** argv) {
     sub->add_option("--set", a.sets, "override KEY=VALUE (repeatable, applied in order)")
         ->allow_extra_args(false)
         ->type_name("KEY=VALUE");
-    sub->add_option("--threads", a.threads, "worker threads (0: all cores)")->check(CLI::NonNegativeNumber);
+    sub->add_option("--threads", a.threads, "worker threads (0: all cores)")->check(kThreadCount);
   };
   auto add_run_opts = [](CLI::App* sub, CommonArgs& a, const char* out_help) {
     sub->add_option("--out", a.out, out_help)->type_name("DIR");
     sub->add_option("--status", a.status_file, "append JSON progress lines to FILE")->type_name("FILE");
     sub->add_option("--walltime", a.walltime,
                     "stop cleanly after this wall time (H:MM:SS), result incomplete")
+        ->check(wall_time_option())
         ->type_name("H:MM:SS");
     sub->add_flag("--quiet,-q", a.quiet, "no progress output");
   };
@@ -998,7 +882,8 @@ int main(int argc, char** argv) {
   run->add_option(
          "--checkpoint-every", run_args.checkpoint_every,
          "write DIR/checkpoint.h5 every T of simulated time (\"5 ms\") or wall time (wall:30s, wall:10m, "
-         "wall:2h, wall:H:MM:SS); also at the start and when stopped")
+         "wall:2h, wall:H:MM:SS) or steps (steps:N); also at the start and when stopped")
+      ->check(cadence_option())
       ->type_name("T");
   run->add_option("--resume", run_args.resume,
                   "continue the run from DIR/checkpoint.h5 (its scene; SCENE, if given, must match)")
@@ -1023,6 +908,7 @@ int main(int argc, char** argv) {
           "--checkpoint-every", sweep_args.common.checkpoint_every,
           "write DIR/case_K/checkpoint.h5 every T (as for run; with --slurm default wall:10m); a case "
           "resumes from its checkpoint")
+      ->check(cadence_option())
       ->type_name("T");
   slurm::Options& so = sweep_args.slurm;
   sweep

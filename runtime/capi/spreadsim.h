@@ -46,8 +46,8 @@ extern "C" {
  */
 #define SPREADSIM_VERSION_MAJOR 0
 #define SPREADSIM_VERSION_MINOR 1
-#define SPREADSIM_VERSION_PATCH 0
-#define SPREADSIM_VERSION_STRING "0.1.0"
+#define SPREADSIM_VERSION_PATCH 1
+#define SPREADSIM_VERSION_STRING "0.1.1"
 #define SPREADSIM_VERSION_NUMBER \
   (SPREADSIM_VERSION_MAJOR * 10000 + SPREADSIM_VERSION_MINOR * 100 + SPREADSIM_VERSION_PATCH)
 
@@ -82,7 +82,7 @@ typedef struct spreadsim_sim spreadsim_sim;
 /* ---- Version and errors
  * ------------------------------------------------------------------------------------ */
 
-/* The library's version string ("0.1.0"); static storage, never freed. Thread-safe. */
+/* The library's version string ("0.1.1"); static storage, never freed. Thread-safe. */
 SPREADSIM_API const char* spreadsim_version(void);
 /* The library's version as MAJOR * 10000 + MINOR * 100 + PATCH (compare with SPREADSIM_VERSION_NUMBER). */
 SPREADSIM_API int spreadsim_version_number(void);

@@ -1,0 +1,96 @@
+#include "runtime/run/eta.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace spreadsim::run {
+
+namespace {
+
+// The order the stages run in (a fixed-steps scene has only its one stage).
+constexpr Stage kOrder[] = {Stage::Fill, Stage::Settle, Stage::Piston, Stage::Spread, Stage::FinalSettle};
+
+std::size_t index_of(Stage s) { return static_cast<std::size_t>(s); }
+
+}  // namespace
+
+EtaEstimator::EtaEstimator(const std::array<double, kStageCount>& stage_time_s, double dt_s,
+                           double prior_steps_per_s)
+    : stage_time_s_(stage_time_s), dt_s_(dt_s), prior_steps_per_s_(prior_steps_per_s) {}
+
+double EtaEstimator::measured_rate() const {
+  const double wall = last_wall_ - stage_wall0_;
+  const std::uint64_t steps = last_steps_ - stage_steps0_;
+  if (!have_stage_ || wall < kMinMeasuredWallS || steps < kMinMeasuredSteps) return 0.0;
+  return static_cast<double>(steps) / wall;
+}
+
+EtaEstimate EtaEstimator::update(const EtaSample& s) {
+  if (!have_stage_ || s.stage != stage_) {
+    // A new stage: the old one's rate, if trusted, bounds the guesses for the stages still to come.
+    const double finished = measured_rate();
+    if (finished > 0)
+      slowest_measured_ = slowest_measured_ > 0 ? std::min(slowest_measured_, finished) : finished;
+    have_stage_ = true;
+    stage_ = s.stage;
+    stage_wall0_ = s.wall_s;
+    stage_steps0_ = s.steps;
+  }
+  last_wall_ = s.wall_s;
+  last_steps_ = s.steps;
+
+  EtaEstimate out;
+  if (s.stage == Stage::Done) {
+    out.uncertain = false;
+    return out;
+  }
+  const double guess_rate =
+      slowest_measured_ > 0 ? std::min(slowest_measured_, prior_steps_per_s_) : prior_steps_per_s_;
+  const double measured = measured_rate();
+  const double rate = measured > 0 ? measured : guess_rate;
+  const double dt = dt_s_ > 0 ? dt_s_ : 1.0;
+
+  // The current stage: what is left of its simulated time (the spread's from the tool's travel).
+  const double planned_s = stage_time_s_[index_of(s.stage)];
+  double left_s = std::max(0.0, planned_s - (s.time_s - s.stage_start_time_s));
+  if (s.stage == Stage::Spread) left_s = planned_s * (1.0 - std::clamp(s.stage_fraction, 0.0, 1.0));
+  out.stage_eta_s = rate > 0 ? left_s / dt / rate : 0.0;
+  double guessed_s = 0.0;  // the part of the estimate that rests on a guess
+  std::string guessed_why;
+  double largest_guess_s = -1.0;
+  auto note_guess = [&](double seconds, const std::string& why) {
+    guessed_s += seconds;
+    if (seconds > largest_guess_s) {
+      largest_guess_s = seconds;
+      guessed_why = why;
+    }
+  };
+  if (measured <= 0)
+    note_guess(out.stage_eta_s, std::string("rate not yet measured in ") + stage_name(s.stage));
+  else if (s.stage == Stage::Settle)
+    note_guess(out.stage_eta_s, "settle ends on kinetic energy");  // its planned time is a free-fall guess
+  // A settle past its planned time has no known end (short of settle_max_time): nothing measured helps.
+  const bool open_ended = s.stage == Stage::Settle && s.time_s - s.stage_start_time_s > planned_s;
+
+  // The stages still to come, at the guessed rate.
+  double later_s = 0.0;
+  bool after = false;
+  for (Stage st : kOrder) {
+    if (st == s.stage) {
+      after = true;
+      continue;
+    }
+    if (!after || s.stage == Stage::FixedSteps) continue;
+    const double planned = stage_time_s_[index_of(st)];
+    if (planned <= 0) continue;
+    const double eta = guess_rate > 0 ? planned / dt / guess_rate : 0.0;
+    later_s += eta;
+    note_guess(eta, std::string(stage_name(st)) + " not yet started");
+  }
+  out.eta_s = out.stage_eta_s + later_s;
+  out.uncertain = open_ended || (guessed_s > 0 && guessed_s > kUncertainShare * out.eta_s);
+  if (out.uncertain) out.note = open_ended ? "settle longer than estimated" : guessed_why;
+  return out;
+}
+
+}  // namespace spreadsim::run

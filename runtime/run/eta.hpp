@@ -1,0 +1,69 @@
+// The run's estimated wall time left, stage by stage (issue 13). A whole-run average misleads: the first
+// stages are sparse and fast and the rate falls as the tool works the pile, so an ETA taken from the fill and
+// the settle promised minutes for a run of hours. Here each stage's remaining steps (from SceneInfo's
+// per-stage simulated times) are divided by a rate that belongs to it:
+//   - the current stage: the rate measured since it began (once measured long enough; until then the best
+//     guess below);
+//   - a stage not yet started: the slower of `check`'s a priori rate and the slowest stage rate measured so
+//     far (later stages are not faster than earlier ones in a spreading run).
+// The estimate says it is uncertain, and why, while a guessed part (an unstarted stage, an unmeasured rate,
+// the settle's end, which comes on kinetic energy) carries more than a tenth of it.
+#pragma once
+#include <array>
+#include <cstdint>
+#include <string>
+
+#include "runtime/simulation.hpp"
+
+namespace spreadsim::run {
+
+// What the estimator is told at one progress report.
+struct EtaSample {
+  Stage stage = Stage::Settle;
+  double time_s = 0.0;              // simulated time
+  double stage_start_time_s = 0.0;  // simulated time at which the stage began
+  std::uint64_t steps = 0;          // steps done in all
+  double stage_fraction = 0.0;      // the spread's tool travel, 0..1 (other stages: unused)
+  double wall_s = 0.0;              // wall time on any monotonic clock (only differences count)
+};
+
+struct EtaEstimate {
+  double eta_s = 0.0;        // wall time left for the whole run
+  double stage_eta_s = 0.0;  // of it, the current stage's
+  bool uncertain = true;
+  std::string note;  // why it is uncertain ("spread not yet started"); "" when it is not
+};
+
+class EtaEstimator {
+ public:
+  // Below these a stage's own rate is not yet trusted: too little wall time or too few steps measured.
+  static constexpr double kMinMeasuredWallS = 5.0;
+  static constexpr std::uint64_t kMinMeasuredSteps = 200;
+  // A guessed part below this share of the estimate does not make it uncertain.
+  static constexpr double kUncertainShare = 0.1;
+
+  // stage_time_s: SceneInfo::estimated_stage_time_s; dt_s: the time step; prior_steps_per_s: the step rate
+  // assumed before any is measured (`check`'s particle-steps/s over the particle count).
+  EtaEstimator(const std::array<double, kStageCount>& stage_time_s, double dt_s, double prior_steps_per_s);
+
+  EtaEstimate update(const EtaSample& s);
+
+  // The rate of the current stage as measured so far (0 until it is trusted).
+  double measured_steps_per_s() const { return measured_rate(); }
+
+ private:
+  double measured_rate() const;
+
+  std::array<double, kStageCount> stage_time_s_;
+  double dt_s_, prior_steps_per_s_;
+  bool have_stage_ = false;
+  Stage stage_ = Stage::Settle;
+  double stage_wall0_ = 0.0, last_wall_ = 0.0;
+  std::uint64_t stage_steps0_ = 0, last_steps_ = 0;
+  double slowest_measured_ = 0.0;  // steps/s of the slowest finished stage whose rate was trusted; 0: none
+};
+
+// `check`'s a priori throughput: an assumption, not a measurement.
+inline constexpr double kAssumedParticleStepsPerSecondPerThread = 3e6;
+
+}  // namespace spreadsim::run

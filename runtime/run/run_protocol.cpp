@@ -1,0 +1,334 @@
+#include "runtime/run/run_protocol.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+#include <thread>
+#include <vector>
+
+#include "runtime/errors.hpp"
+#include "runtime/io/atomic_file.hpp"
+#include "runtime/scene/units.hpp"
+#include "runtime/system.hpp"
+
+namespace fs = std::filesystem;
+
+namespace spreadsim::run {
+
+namespace {
+
+double seconds_since(Clock::time_point t0, Clock::time_point t1) {
+  return std::chrono::duration<double>(t1 - t0).count();
+}
+
+// A finite number >= 0 that is all of `piece` (strtod accepts a prefix).
+bool parse_nonnegative(const std::string& piece, double* out) {
+  if (piece.empty() || piece.find_first_of(" \t") != std::string::npos) return false;
+  char* end = nullptr;
+  const double v = std::strtod(piece.c_str(), &end);
+  if (end != piece.c_str() + piece.size() || !std::isfinite(v) || v < 0) return false;
+  *out = v;
+  return true;
+}
+
+void remove_quietly(const fs::path& p) {
+  std::error_code ec;
+  fs::remove(p, ec);
+}
+
+}  // namespace
+
+double parse_wall_duration(std::string_view text_view) {
+  const std::string text(text_view);
+  const std::string bad = "'" + text + "' is not a wall time: expected H:MM:SS, M:SS or S (seconds, >= 0)";
+  std::vector<double> parts;
+  std::size_t pos = 0;
+  for (;;) {
+    const std::size_t colon = text.find(':', pos);
+    double v = 0.0;
+    if (!parse_nonnegative(text.substr(pos, colon == std::string::npos ? std::string::npos : colon - pos),
+                           &v))
+      throw InputError(bad);
+    parts.push_back(v);
+    if (colon == std::string::npos) break;
+    pos = colon + 1;
+  }
+  if (parts.size() > 3) throw InputError(bad);
+  double s = 0;
+  for (double p : parts) s = s * 60 + p;
+  return s;
+}
+
+CheckpointCadence parse_checkpoint_cadence(std::string_view text_view) {
+  const std::string text(text_view);
+  const std::string bad = "'" + text +
+                          "' is not a checkpoint interval: expected a simulated time (\"5 ms\"), wall:TIME "
+                          "(wall:30s, wall:10m, wall:2h, wall:1:30:00) or steps:N, each > 0";
+  CheckpointCadence c;
+  if (text.rfind("steps:", 0) == 0) {
+    const std::string n = text.substr(6);
+    char* end = nullptr;
+    const unsigned long long v = n.empty() || n[0] == '-' ? 0 : std::strtoull(n.c_str(), &end, 10);
+    if (v == 0 || end != n.c_str() + n.size()) throw InputError(bad);
+    c.steps = v;
+    return c;
+  }
+  if (text.rfind("wall:", 0) == 0) {
+    std::string w = text.substr(5);
+    if (!w.empty() && (w.back() == 's' || w.back() == 'm' || w.back() == 'h')) {
+      const double scale = w.back() == 'h' ? 3600.0 : w.back() == 'm' ? 60.0 : 1.0;
+      w.pop_back();
+      double v = 0.0;
+      if (!parse_nonnegative(w, &v)) throw InputError(bad);
+      c.wall_s = v * scale;
+    } else {
+      try {
+        c.wall_s = parse_wall_duration(w);
+      } catch (const InputError&) {
+        throw InputError(bad);
+      }
+    }
+    if (!(c.wall_s > 0)) throw InputError(bad);
+    return c;
+  }
+  try {
+    c.simulated_s = parse_quantity(text, dim::time);
+  } catch (const std::exception&) {
+    throw InputError(bad);
+  }
+  if (!(c.simulated_s > 0) || !std::isfinite(c.simulated_s)) throw InputError(bad);
+  return c;
+}
+
+std::string pending_stop(const ProtocolOptions& opt) {
+  if (opt.stop_requested) {
+    std::string reason = opt.stop_requested();
+    if (!reason.empty()) return reason;
+  }
+  if (opt.deadline && Clock::now() >= *opt.deadline) return "walltime";
+  return "";
+}
+
+EtaEstimator make_eta_estimator(const Simulation& sim, int threads) {
+  const SceneInfo& info = sim.info();
+  const int n = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const double prior = kAssumedParticleStepsPerSecondPerThread * n /
+                       static_cast<double>(std::max<std::size_t>(info.particles, 1));
+  return EtaEstimator(info.estimated_stage_time_s, info.dt_s, prior);
+}
+
+ProtocolOutcome run_protocol(Simulation& sim, const ProtocolOptions& opt, const ProtocolObserver& observer) {
+  ProtocolOutcome out;
+  const bool checkpointing = !opt.checkpoint_path.empty();
+  const CheckpointCadence& cad = opt.cadence;
+  const double every_sim_s = cad.simulated_s > 0 ? cad.simulated_s : sim.spec().output.checkpoint_interval_s;
+  // Only with a cadence do checkpoints come during the run (the final one of a stop comes regardless).
+  const bool periodic = checkpointing && (every_sim_s > 0 || cad.wall_s > 0 || cad.steps > 0);
+  double next_sim_s = sim.system().time_s() + every_sim_s;
+  std::uint64_t next_step = sim.system().steps_done() + cad.steps;
+  auto last_wall = Clock::now();
+  auto checkpoint = [&] {
+    sim.write_checkpoint(opt.checkpoint_path);
+    next_sim_s = sim.system().time_s() + every_sim_s;
+    next_step = sim.system().steps_done() + cad.steps;
+    last_wall = Clock::now();
+    if (observer.checkpoint_written) observer.checkpoint_written(opt.checkpoint_path);
+  };
+  // A run killed before its first interval can resume too.
+  if (checkpointing && opt.checkpoint_at_start) checkpoint();
+
+  EtaEstimator eta = make_eta_estimator(sim, opt.threads);
+  std::string stop_reason;
+  auto last_progress = Clock::now() - std::chrono::hours(1);
+  const auto callback = [&](const Progress& p) -> bool {
+    if (periodic && !sim.done() &&
+        ((every_sim_s > 0 && p.time_s >= next_sim_s) || (cad.steps > 0 && p.steps >= next_step) ||
+         (cad.wall_s > 0 && seconds_since(last_wall, Clock::now()) >= cad.wall_s)))
+      checkpoint();
+    // A stop at the very end is no stop.
+    auto go_on = [&] {
+      if (sim.done()) return true;
+      stop_reason = pending_stop(opt);
+      return stop_reason.empty();
+    };
+    // With checkpoints the callback comes every 50 steps; progress reports keep their own pace.
+    const auto now = Clock::now();
+    if (periodic && !sim.done() && seconds_since(last_progress, now) < opt.progress_interval_s)
+      return go_on();
+    last_progress = now;
+    ProgressReport r;
+    r.progress = p;
+    r.wall_s = seconds_since(opt.wall_origin, now);
+    r.eta = eta.update({p.stage, p.time_s, p.stage_start_time_s, p.steps, p.stage_fraction, r.wall_s});
+    r.progress.eta_s = r.eta.eta_s;
+    r.progress.eta_uncertain = r.eta.uncertain;
+    if (observer.progress && !observer.progress(r) && !sim.done()) {
+      stop_reason = "stopped";
+      return false;
+    }
+    return go_on();
+  };
+
+  stop_reason = pending_stop(opt);  // a stop may have come while the model was built
+  if (stop_reason.empty() && !sim.done()) {
+    try {
+      sim.run(callback, periodic ? 0.0 : opt.progress_interval_s);
+    } catch (const NumericalFailure& e) {
+      out.end = RunEnd::NumericalFailure;
+      out.failure = e.what();
+      sim.mark_stopped("numerical failure: " + out.failure);
+      return out;
+    }
+  }
+  if (stop_reason.empty() && sim.done()) return out;
+  out.end = RunEnd::Stopped;
+  out.stop_reason = stop_reason.empty() ? "stopped" : stop_reason;
+  sim.mark_stopped(out.stop_reason);
+  if (checkpointing) {
+    try {
+      sim.write_checkpoint(opt.checkpoint_path);
+      out.final_checkpoint_written = true;
+      if (observer.checkpoint_written) observer.checkpoint_written(opt.checkpoint_path);
+    } catch (const std::exception& e) {
+      out.checkpoint_error = e.what();
+    }
+  }
+  return out;
+}
+
+DirectoryRunOutcome run_into_directory(Simulation& sim, const std::string& dir, DirectoryRunOptions opt,
+                                       const DirectoryRunObserver& observer) {
+  // The input is good: from here on DIR exists. INCOMPLETE stays until the run has finished and its result is
+  // written, so a killed process never leaves a stale COMPLETE.
+  fs::create_directories(dir);
+  const fs::path complete_marker = fs::path(dir) / "COMPLETE";
+  const fs::path incomplete_marker = fs::path(dir) / "INCOMPLETE";
+  remove_quietly(complete_marker);
+  write_file_atomic(incomplete_marker.string(), "running\n");
+
+  std::ofstream status;
+  if (!opt.status_file.empty()) {
+    status.open(opt.status_file, std::ios::app);
+    if (!status) throw std::runtime_error("cannot open the status file " + opt.status_file);
+  }
+
+  // Checkpoints: DIR/checkpoint.h5, replaced atomically, so a killed run always leaves a readable one. A
+  // stopped run always writes one; with a cadence (or the scene's interval) also one at the start.
+  const std::string checkpoint_path = (fs::path(dir) / "checkpoint.h5").string();
+  ProtocolOptions& po = opt.protocol;
+  po.checkpoint_path = checkpoint_path;
+  po.checkpoint_at_start = (po.cadence.any() || sim.spec().output.checkpoint_interval_s > 0) && !opt.resumed;
+
+  ProtocolObserver proto_observer;
+  proto_observer.checkpoint_written = observer.checkpoint_written;
+  proto_observer.progress = [&](const ProgressReport& r) {
+    if (observer.progress) observer.progress(r);
+    if (status) {
+      const Progress& p = r.progress;
+      JsonObject line;
+      line.set("event", "progress");
+      if (opt.case_index) line.set("case", *opt.case_index);
+      line.set("stage", stage_name(p.stage));
+      line.set("time_s", p.time_s);
+      line.set("steps", p.steps);
+      line.set("fraction", p.overall_fraction);
+      line.set("stage_fraction", p.stage_fraction);
+      line.set("eta_s", r.eta.eta_s);
+      line.set("eta_uncertain", r.eta.uncertain);
+      line.set("eta_note", r.eta.note);
+      line.set("stage_eta_s", r.eta.stage_eta_s);
+      line.set("particle_steps_per_s", p.particle_steps_per_s);
+      line.set("particles", p.particles);
+      line.set("asleep", p.asleep);
+      line.set("kinetic_energy_j", p.kinetic_energy_j);
+      line.set("wall_s", r.wall_s);
+      status << line.str(false) << '\n' << std::flush;
+    }
+    return true;
+  };
+
+  const ProtocolOutcome run = run_protocol(sim, po, proto_observer);
+
+  int code = kExitOk;
+  if (run.end == RunEnd::NumericalFailure) {
+    if (observer.numerical_failure) observer.numerical_failure(run.failure);
+    code = kExitNumerical;
+  } else if (run.end == RunEnd::Stopped) {
+    if (observer.stopped) observer.stopped(run, sim.system().time_s(), checkpoint_path);
+  }
+
+  bool written = true;
+  try {
+    sim.write_result(dir);
+  } catch (const std::exception& e) {
+    if (observer.result_not_written) observer.result_not_written(e.what());
+    written = false;
+  }
+
+  const RunStatus& st = sim.status();
+  DirectoryRunOutcome out;
+  out.stop_requested = run.end == RunEnd::Stopped;
+  out.error = run.failure;
+  out.complete = written && code == kExitOk && st.complete;
+  if (out.complete) {
+    write_file_atomic(complete_marker.string(), "complete\n");
+    remove_quietly(incomplete_marker);
+  } else {
+    const std::string reason = !written                 ? "result not written"
+                               : st.stop_reason.empty() ? "incomplete"
+                                                        : st.stop_reason;
+    write_file_atomic(incomplete_marker.string(), reason + "\n");
+  }
+  if (code == kExitOk) code = !written ? kExitOther : out.complete ? kExitOk : kExitIncomplete;
+  out.exit_code = code;
+
+  Json summary = Json::object();
+  bool have_summary = false;
+  if (written) {
+    try {
+      summary = read_json_file((fs::path(dir) / "summary.json").string());
+      have_summary = true;
+      if (observer.result_written) observer.result_written(summary);
+    } catch (const std::exception& e) {
+      if (observer.warning) observer.warning(e.what());
+    }
+  }
+  if (status) {
+    // {"event":"finished", ...the summary's values, copied as read: integers exact, doubles round-trip}
+    Json line = Json::object();
+    line["event"] = "finished";
+    if (opt.case_index) line["case"] = *opt.case_index;
+    line["exit_code"] = code;
+    line["result_dir"] = dir;
+    if (!have_summary) line["complete"] = false;
+    if (summary.is_object()) line.update(summary);
+    status << json_dump(line) << '\n' << std::flush;
+  }
+  return out;
+}
+
+std::string futile_retry_kind(int exit_code) {
+  switch (exit_code) {
+    case kExitBadInput:
+      return "bad input";
+    case kExitNumerical:
+      return "numerical failure";
+    case kExitInternal:
+      return "internal error";
+    default:
+      return "";
+  }
+}
+
+void write_failed_marker(const std::string& dir, const std::string& kind, const std::string& error,
+                         const std::string& note) {
+  std::string why = kind + ": " + error.substr(0, error.find('\n'));
+  if (!note.empty()) why += " " + note;
+  fs::create_directories(dir);
+  write_file_atomic((fs::path(dir) / "FAILED").string(), why + "\n");
+}
+
+}  // namespace spreadsim::run
