@@ -138,9 +138,15 @@ typedef struct spreadsim_progress {
   double stage_fraction;   /* 0..1 within the stage (spread: tool travel) */
   double overall_fraction; /* 0..1 estimate over the whole run */
   double particle_steps_per_s;
-  double eta_s; /* estimated wall time left */
+  double eta_s; /* estimated wall time left: each stage's remaining steps at a rate of its own (measured in
+                   the current stage, assumed for those to come; README "Progress and ETA") */
   uint64_t particles;
   double kinetic_energy_j;
+  /* Since 0.1.1 (appended: the library owns the struct, so older callers are unaffected). */
+  double stage_eta_s;   /* of eta_s, the current stage's part */
+  int eta_uncertain;    /* 1: eta_s rests on guesses for much of it (a stage not yet started, a rate not yet
+                           measured, the settle's end); eta_note says which */
+  const char* eta_note; /* "spread not yet started", ...; "" when eta_uncertain is 0. Valid during the call */
 } spreadsim_progress;
 
 /* Return non-zero to stop the run cleanly at the next step boundary. `progress` is valid during the call
@@ -152,13 +158,68 @@ typedef int (*spreadsim_progress_fn)(void* user, const spreadsim_progress* progr
 SPREADSIM_API spreadsim_status spreadsim_set_progress_callback(spreadsim_sim* sim, spreadsim_progress_fn fn,
                                                                void* user, double interval_s);
 
+/* Events of a run reported to the status callback (since 0.1.1). */
+typedef enum spreadsim_event {
+  SPREADSIM_EVENT_PROGRESS = 0,   /* a progress report, as the progress callback gets it */
+  SPREADSIM_EVENT_CHECKPOINT = 1, /* a checkpoint was written (checkpoint_path) */
+  SPREADSIM_EVENT_STOPPED = 2,    /* the run stopped early (stop_reason: "walltime", "stopped") */
+  SPREADSIM_EVENT_FINISHED = 3    /* spreadsim_run returns (stop_reason: "complete", "walltime", ...) */
+} spreadsim_event;
+
+typedef struct spreadsim_status_event {
+  spreadsim_event event;
+  const spreadsim_progress* progress; /* the run's state at the event */
+  double wall_s;                      /* wall time since spreadsim_run began [s] */
+  const char* checkpoint_path;        /* CHECKPOINT: the file written; else NULL */
+  const char* stop_reason;            /* STOPPED, FINISHED: as spreadsim_get_stop_reason; else NULL */
+} spreadsim_status_event;
+
+/* Called on the thread that called spreadsim_run; `event` and its strings are valid during the call only. It
+ * must not call functions on the same handle. */
+typedef void (*spreadsim_status_fn)(void* user, const spreadsim_status_event* event);
+
+/* Sets (or, with fn NULL, clears) the handle's status callback: the run's events during spreadsim_run,
+ * progress at the progress callback's interval (spreadsim_set_progress_callback; 1 s when none is set).
+ * Since 0.1.1. */
+SPREADSIM_API spreadsim_status spreadsim_set_status_callback(spreadsim_sim* sim, spreadsim_status_fn fn,
+                                                             void* user);
+
 /* ---- Running
  * ------------------------------------------------------------------------------------------------ */
 
-/* Runs all remaining stages to the end, or until the callback asks to stop (then SPREADSIM_OK and
- * spreadsim_is_done gives 0). A numerical failure gives SPREADSIM_ERR_NUMERICAL; the state stays readable and
- * writable (spreadsim_write_result) but cannot be advanced any more. Returns at once when already done. */
+/* Runs all remaining stages to the end, or until the callback asks to stop or the walltime
+ * (spreadsim_set_walltime) is reached (then SPREADSIM_OK, spreadsim_is_done gives 0 and the stop reason is
+ * "stopped" or "walltime"; with checkpointing on, a checkpoint of the stopped state is written). A numerical
+ * failure gives SPREADSIM_ERR_NUMERICAL; the state stays readable and writable (spreadsim_write_result) but
+ * cannot be advanced any more. Returns at once when already done. A later spreadsim_run continues. */
 SPREADSIM_API spreadsim_status spreadsim_run(spreadsim_sim* sim);
+
+/* The walltime of each spreadsim_run call: it stops cleanly at the first step boundary after `seconds`
+ * (finite, >= 0; 0: no limit, the default) of wall time. Since 0.1.1. */
+SPREADSIM_API spreadsim_status spreadsim_set_walltime(spreadsim_sim* sim, double seconds);
+
+/* Checkpoints during spreadsim_run into `path` (replaced atomically, so a killed process leaves a readable
+ * one): at the start of a run from step 0, every `every_steps` steps, every `every_sim_s` of simulated time
+ * (0: the scene's output.checkpoint_interval) and every `every_wall_s` of wall time (each 0: not by that
+ * measure; whichever comes first), and when the run stops early. `path` NULL turns checkpointing off (the
+ * default). Negative or non-finite intervals: SPREADSIM_ERR_BAD_INPUT. Since 0.1.1. */
+SPREADSIM_API spreadsim_status spreadsim_set_checkpointing(spreadsim_sim* sim, const char* path,
+                                                           uint64_t every_steps, double every_sim_s,
+                                                           double every_wall_s);
+
+/* ---- Checkpoints (since 0.1.1)
+ * ------------------------------------------------------------------------------ */
+
+/* Writes the whole run state to `path` (HDF5, atomically; the state is only read). Continuing from it
+ * (spreadsim_create_from_checkpoint) gives bitwise the result of the uninterrupted run, at any thread count.
+ * I/O failures: SPREADSIM_ERR_INTERNAL. */
+SPREADSIM_API spreadsim_status spreadsim_write_checkpoint(spreadsim_sim* sim, const char* path);
+/* A new handle holding the simulation a checkpoint file holds (its scene, with its overrides, is stored in
+ * the file), with `threads` worker threads (0: all cores). A missing, corrupt or foreign file:
+ * SPREADSIM_ERR_BAD_INPUT, *out NULL. Overrides and threads cannot be changed on such a handle
+ * (SPREADSIM_ERR_STATE); callbacks, walltime and checkpointing start unset. */
+SPREADSIM_API spreadsim_status spreadsim_create_from_checkpoint(const char* path, int threads,
+                                                                spreadsim_sim** out);
 /* Advances by `steps` time steps (stages advance as their conditions are met); stops early when done. */
 SPREADSIM_API spreadsim_status spreadsim_advance_steps(spreadsim_sim* sim, uint64_t steps);
 /* Advances by `seconds` (>= 0, finite) of simulated time; stops early when done. */

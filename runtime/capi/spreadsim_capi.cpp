@@ -5,8 +5,10 @@
 // Tokens come from a counter and are never reused, so a destroyed (or invented) handle is always detected and
 // never dereferenced. The table is the library's only global besides the thread-local error text.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <memory>
@@ -23,6 +25,7 @@
 #include "runtime/capi/spreadsim.h"
 #include "runtime/errors.hpp"
 #include "runtime/packing.hpp"
+#include "runtime/run/run_protocol.hpp"
 #include "runtime/scene/scene_parser.hpp"
 #include "runtime/simulation.hpp"
 #include "runtime/system.hpp"
@@ -53,6 +56,14 @@ struct Handle {
   spreadsim_progress_fn progress_fn = nullptr;
   void* progress_user = nullptr;
   double progress_interval_s = 1.0;
+  spreadsim_status_fn status_fn = nullptr;
+  void* status_user = nullptr;
+
+  // The run protocol's settings for spreadsim_run (runtime/run/run_protocol.hpp).
+  double walltime_s = 0.0;      // 0: none
+  std::string checkpoint_path;  // "": no checkpoints
+  spreadsim::run::CheckpointCadence checkpoint_every;
+  bool from_checkpoint = false;  // made by spreadsim_create_from_checkpoint: no scene text to rebuild from
 
   // Caches of derived data, valid while `version` is unchanged (bumped by every mutation).
   std::uint64_t version = 0;
@@ -219,6 +230,9 @@ spreadsim_status create(const std::string& text, const std::string& name, const 
 }
 
 void require_configurable(const Handle& h) {
+  if (h.from_checkpoint)
+    throw ApiError{SPREADSIM_ERR_STATE,
+                   "the simulation comes from a checkpoint: its scene, overrides and state are fixed"};
   if (h.started())
     throw ApiError{SPREADSIM_ERR_STATE,
                    "the run has started (" + std::to_string(h.sim->system().steps_done()) +
@@ -296,6 +310,38 @@ spreadsim_status copy_vec3(const char* fn, const spreadsim_sim* sim, double* out
     }
     return SPREADSIM_OK;
   });
+}
+
+spreadsim_progress to_c(const spreadsim::Progress& p, double stage_eta_s, const std::string& eta_note) {
+  spreadsim_progress c{};
+  c.stage = to_c(p.stage);
+  c.stage_name = stage_text(p.stage);
+  c.time_s = p.time_s;
+  c.steps = p.steps;
+  c.stage_fraction = p.stage_fraction;
+  c.overall_fraction = p.overall_fraction;
+  c.particle_steps_per_s = p.particle_steps_per_s;
+  c.eta_s = p.eta_s;
+  c.particles = p.particles;
+  c.kinetic_energy_j = p.kinetic_energy_j;
+  c.stage_eta_s = stage_eta_s;
+  c.eta_uncertain = p.eta_uncertain ? 1 : 0;
+  c.eta_note = eta_note.c_str();
+  return c;
+}
+
+// The state now, for the events outside a progress report (no rates, no estimate).
+spreadsim::Progress progress_now(const Simulation& sim) {
+  spreadsim::Progress p;
+  p.stage = sim.stage();
+  p.time_s = sim.system().time_s();
+  p.steps = sim.system().steps_done();
+  p.particles = sim.system().particles().size();
+  p.kinetic_energy_j = sim.system().kinetic_energy_j();
+  p.overall_fraction =
+      std::min(1.0, p.time_s / std::max(sim.info().estimated_simulated_time_s, sim.info().dt_s));
+  p.eta_uncertain = !sim.done();
+  return p;
 }
 
 const spreadsim::ToolSeries* series_of(const Simulation& sim, const std::string& name) {
@@ -444,28 +490,130 @@ spreadsim_status spreadsim_set_progress_callback(spreadsim_sim* sim, spreadsim_p
   });
 }
 
+spreadsim_status spreadsim_set_status_callback(spreadsim_sim* sim, spreadsim_status_fn fn, void* user) {
+  return with_handle("spreadsim_set_status_callback", sim, [&](Handle& h) {
+    h.status_fn = fn;
+    h.status_user = fn ? user : nullptr;
+    return SPREADSIM_OK;
+  });
+}
+
+spreadsim_status spreadsim_set_walltime(spreadsim_sim* sim, double seconds) {
+  return with_handle("spreadsim_set_walltime", sim, [&](Handle& h) {
+    if (!(seconds >= 0.0) || !std::isfinite(seconds))
+      throw ApiError{SPREADSIM_ERR_BAD_INPUT,
+                     "seconds = " + std::to_string(seconds) + " (allowed: finite and >= 0, 0 = no walltime)"};
+    h.walltime_s = seconds;
+    return SPREADSIM_OK;
+  });
+}
+
+spreadsim_status spreadsim_set_checkpointing(spreadsim_sim* sim, const char* path, uint64_t every_steps,
+                                             double every_sim_s, double every_wall_s) {
+  return with_handle("spreadsim_set_checkpointing", sim, [&](Handle& h) {
+    for (const auto& [name, v] :
+         {std::pair{"every_sim_s", every_sim_s}, std::pair{"every_wall_s", every_wall_s}})
+      if (!(v >= 0.0) || !std::isfinite(v))
+        throw ApiError{SPREADSIM_ERR_BAD_INPUT, std::string(name) + " = " + std::to_string(v) +
+                                                    " (allowed: finite and >= 0, 0 = not by this measure)"};
+    if (path && *path == '\0')
+      throw ApiError{SPREADSIM_ERR_BAD_INPUT, "path is empty (NULL turns checkpoints off)"};
+    h.checkpoint_path = path ? path : "";
+    h.checkpoint_every = {path ? every_steps : 0, path ? every_sim_s : 0.0, path ? every_wall_s : 0.0};
+    return SPREADSIM_OK;
+  });
+}
+
 spreadsim_status spreadsim_run(spreadsim_sim* sim) {
   return with_handle("spreadsim_run", sim, [&](Handle& h) {
     require_advanceable(h);
     if (h.sim->done()) return SPREADSIM_OK;
-    spreadsim::ProgressFn progress;
-    if (h.progress_fn) {
-      progress = [&h](const spreadsim::Progress& p) {
-        spreadsim_progress c;
-        c.stage = to_c(p.stage);
-        c.stage_name = stage_text(p.stage);
-        c.time_s = p.time_s;
-        c.steps = p.steps;
-        c.stage_fraction = p.stage_fraction;
-        c.overall_fraction = p.overall_fraction;
-        c.particle_steps_per_s = p.particle_steps_per_s;
-        c.eta_s = p.eta_s;
-        c.particles = p.particles;
-        c.kinetic_energy_j = p.kinetic_energy_j;
-        return h.progress_fn(h.progress_user, &c) == 0;
+    namespace run = spreadsim::run;
+    run::ProtocolOptions opt;
+    opt.wall_origin = run::Clock::now();
+    if (h.walltime_s > 0)
+      opt.deadline = opt.wall_origin + std::chrono::duration_cast<run::Clock::duration>(
+                                           std::chrono::duration<double>(h.walltime_s));
+    opt.checkpoint_path = h.checkpoint_path;
+    opt.cadence = h.checkpoint_every;
+    opt.checkpoint_at_start = !h.checkpoint_path.empty() && !h.started();
+    opt.progress_interval_s = h.progress_interval_s;
+    opt.threads = h.threads;
+    auto emit = [&](spreadsim_event kind, const spreadsim_progress& p, const char* checkpoint,
+                    const char* reason) {
+      if (!h.status_fn) return;
+      const spreadsim_status_event e{
+          kind, &p, std::chrono::duration<double>(run::Clock::now() - opt.wall_origin).count(), checkpoint,
+          reason};
+      h.status_fn(h.status_user, &e);
+    };
+    auto emit_now = [&](spreadsim_event kind, const char* checkpoint, const char* reason) {
+      if (!h.status_fn) return;
+      const spreadsim::Progress p = progress_now(*h.sim);
+      const std::string note = p.eta_uncertain ? "no estimate outside a progress report" : "";
+      emit(kind, to_c(p, 0.0, note), checkpoint, reason);
+    };
+    run::ProtocolObserver observer;
+    if (h.progress_fn || h.status_fn)
+      observer.progress = [&](const run::ProgressReport& r) {
+        const spreadsim_progress c = to_c(r.progress, r.eta.stage_eta_s, r.eta.note);
+        emit(SPREADSIM_EVENT_PROGRESS, c, nullptr, nullptr);
+        return !h.progress_fn || h.progress_fn(h.progress_user, &c) == 0;
       };
+    if (h.status_fn)
+      observer.checkpoint_written = [&](const std::string& path) {
+        emit_now(SPREADSIM_EVENT_CHECKPOINT, path.c_str(), nullptr);
+      };
+    ++h.version;
+    run::ProtocolOutcome out;
+    try {
+      out = run::run_protocol(*h.sim, opt, observer);
+    } catch (...) {
+      ++h.version;
+      throw;
     }
-    mutate(h, [&] { h.sim->run(progress, h.progress_interval_s); });
+    ++h.version;
+    if (out.end == run::RunEnd::NumericalFailure) {
+      h.failed = true;  // the protocol has marked the run stopped with the failure
+      emit_now(SPREADSIM_EVENT_FINISHED, nullptr, h.sim->status().stop_reason.c_str());
+      throw ApiError{SPREADSIM_ERR_NUMERICAL, out.failure};
+    }
+    if (out.end == run::RunEnd::Stopped) {
+      emit_now(SPREADSIM_EVENT_STOPPED, nullptr, out.stop_reason.c_str());
+      if (!out.checkpoint_error.empty())
+        throw ApiError{SPREADSIM_ERR_INTERNAL, "stopped (" + out.stop_reason + "), but the checkpoint " +
+                                                   h.checkpoint_path +
+                                                   " could not be written: " + out.checkpoint_error};
+    }
+    emit_now(SPREADSIM_EVENT_FINISHED, nullptr, h.sim->status().stop_reason.c_str());
+    return SPREADSIM_OK;
+  });
+}
+
+spreadsim_status spreadsim_write_checkpoint(spreadsim_sim* sim, const char* path) {
+  return with_handle("spreadsim_write_checkpoint", sim, [&](Handle& h) {
+    need(path, "path");
+    h.sim->write_checkpoint(path);
+    return SPREADSIM_OK;
+  });
+}
+
+spreadsim_status spreadsim_create_from_checkpoint(const char* path, int threads, spreadsim_sim** out) {
+  return guarded("spreadsim_create_from_checkpoint", nullptr, [&] {
+    need(out, "out");
+    *out = nullptr;
+    need(path, "path");
+    check_threads(threads);
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(path, ec))
+      throw ApiError{SPREADSIM_ERR_BAD_INPUT, std::string(path) + ": error: no such checkpoint file"};
+    auto h = std::make_shared<Handle>();
+    h->sim = Simulation::from_checkpoint(path, threads);
+    h->scene_text = h->sim->spec().source_text;
+    h->source_name = path;
+    h->threads = threads;
+    h->from_checkpoint = true;
+    *out = register_handle(std::move(h));
     return SPREADSIM_OK;
   });
 }

@@ -18,35 +18,40 @@ EtaEstimator::EtaEstimator(const std::array<double, kStageCount>& stage_time_s, 
                            double prior_steps_per_s)
     : stage_time_s_(stage_time_s), dt_s_(dt_s), prior_steps_per_s_(prior_steps_per_s) {}
 
-double EtaEstimator::measured_rate() const {
-  const double wall = last_wall_ - stage_wall0_;
-  const std::uint64_t steps = last_steps_ - stage_steps0_;
+double EtaEstimator::rate_since(const Mark& m) const {
+  const double wall = last_.wall_s - m.wall_s;
+  const std::uint64_t steps = last_.steps - m.steps;
   if (!have_stage_ || wall < kMinMeasuredWallS || steps < kMinMeasuredSteps) return 0.0;
   return static_cast<double>(steps) / wall;
 }
 
 EtaEstimate EtaEstimator::update(const EtaSample& s) {
   if (!have_stage_ || s.stage != stage_) {
-    // A new stage: the old one's rate, if trusted, bounds the guesses for the stages still to come.
-    const double finished = measured_rate();
+    // A new stage: the old one's recent rate, if trusted, bounds the guesses for the stages still to come.
+    const double finished = have_stage_ ? measured_steps_per_s() : 0.0;
     if (finished > 0)
       slowest_measured_ = slowest_measured_ > 0 ? std::min(slowest_measured_, finished) : finished;
     have_stage_ = true;
     stage_ = s.stage;
-    stage_wall0_ = s.wall_s;
-    stage_steps0_ = s.steps;
+    stage_start_ = {s.wall_s, s.steps};
+    window_.clear();
   }
-  last_wall_ = s.wall_s;
-  last_steps_ = s.steps;
+  last_ = {s.wall_s, s.steps};
+  window_.push_back(last_);
+  // Keep one sample at or before the window's start, so that the window spans it in full.
+  while (window_.size() > 2 && window_[1].wall_s <= s.wall_s - kRecentWindowS) window_.pop_front();
 
   EtaEstimate out;
   if (s.stage == Stage::Done) {
     out.uncertain = false;
     return out;
   }
-  const double guess_rate =
-      slowest_measured_ > 0 ? std::min(slowest_measured_, prior_steps_per_s_) : prior_steps_per_s_;
-  const double measured = measured_rate();
+  const double measured = measured_steps_per_s();
+  // Stages to come are not faster than any measured so far (the current one included), nor than `check`'s.
+  double guess_rate = prior_steps_per_s_;
+  if (slowest_measured_ > 0) guess_rate = std::min(guess_rate, slowest_measured_);
+  if (measured > 0) guess_rate = std::min(guess_rate, measured);
+  const double stage_average = rate_since(stage_start_);
   const double rate = measured > 0 ? measured : guess_rate;
   const double dt = dt_s_ > 0 ? dt_s_ : 1.0;
 
@@ -69,6 +74,12 @@ EtaEstimate EtaEstimator::update(const EtaSample& s) {
     note_guess(out.stage_eta_s, std::string("rate not yet measured in ") + stage_name(s.stage));
   else if (s.stage == Stage::Settle)
     note_guess(out.stage_eta_s, "settle ends on kinetic energy");  // its planned time is a free-fall guess
+  // A rate still changing (the tool engaging the pile) makes the whole stage's estimate a guess.
+  const bool rate_changing = measured > 0 && stage_average > 0 &&
+                             std::abs(measured - stage_average) > kRateChangeShare * stage_average;
+  if (rate_changing)
+    note_guess(out.stage_eta_s, std::string("rate in ") + stage_name(s.stage) +
+                                    (measured < stage_average ? " falling" : " rising"));
   // A settle past its planned time has no known end (short of settle_max_time): nothing measured helps.
   const bool open_ended = s.stage == Stage::Settle && s.time_s - s.stage_start_time_s > planned_s;
 

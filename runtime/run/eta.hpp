@@ -2,15 +2,18 @@
 // stages are sparse and fast and the rate falls as the tool works the pile, so an ETA taken from the fill and
 // the settle promised minutes for a run of hours. Here each stage's remaining steps (from SceneInfo's
 // per-stage simulated times) are divided by a rate that belongs to it:
-//   - the current stage: the rate measured since it began (once measured long enough; until then the best
-//     guess below);
+//   - the current stage: the rate measured over its last kRecentWindowS of wall time (the rate falls as the
+//     tool engages the pile, and a shared machine slows down: the stage's average would lag); until it is
+//     measured long enough, the best guess below;
 //   - a stage not yet started: the slower of `check`'s a priori rate and the slowest stage rate measured so
 //     far (later stages are not faster than earlier ones in a spreading run).
 // The estimate says it is uncertain, and why, while a guessed part (an unstarted stage, an unmeasured rate,
-// the settle's end, which comes on kinetic energy) carries more than a tenth of it.
+// the settle's end, which comes on kinetic energy) carries more than a tenth of it, or while the stage's
+// recent rate differs from its average by more than kRateChangeShare (the rate is still changing).
 #pragma once
 #include <array>
 #include <cstdint>
+#include <deque>
 #include <string>
 
 #include "runtime/simulation.hpp"
@@ -41,6 +44,10 @@ class EtaEstimator {
   static constexpr std::uint64_t kMinMeasuredSteps = 200;
   // A guessed part below this share of the estimate does not make it uncertain.
   static constexpr double kUncertainShare = 0.1;
+  // The window of the current stage's rate, and the change of rate (recent against the stage's average) that
+  // makes the estimate uncertain.
+  static constexpr double kRecentWindowS = 30.0;
+  static constexpr double kRateChangeShare = 0.3;
 
   // stage_time_s: SceneInfo::estimated_stage_time_s; dt_s: the time step; prior_steps_per_s: the step rate
   // assumed before any is measured (`check`'s particle-steps/s over the particle count).
@@ -48,18 +55,22 @@ class EtaEstimator {
 
   EtaEstimate update(const EtaSample& s);
 
-  // The rate of the current stage as measured so far (0 until it is trusted).
-  double measured_steps_per_s() const { return measured_rate(); }
+  // The current stage's recent rate in steps/s (0 until it is trusted).
+  double measured_steps_per_s() const { return rate_since(window_.empty() ? Mark{} : window_.front()); }
 
  private:
-  double measured_rate() const;
+  struct Mark {
+    double wall_s = 0.0;
+    std::uint64_t steps = 0;
+  };
+  double rate_since(const Mark& m) const;  // steps/s from m to the last sample; 0 if too little is measured
 
   std::array<double, kStageCount> stage_time_s_;
   double dt_s_, prior_steps_per_s_;
   bool have_stage_ = false;
   Stage stage_ = Stage::Settle;
-  double stage_wall0_ = 0.0, last_wall_ = 0.0;
-  std::uint64_t stage_steps0_ = 0, last_steps_ = 0;
+  Mark stage_start_, last_;
+  std::deque<Mark> window_;        // the current stage's samples of the last kRecentWindowS (and one before)
   double slowest_measured_ = 0.0;  // steps/s of the slowest finished stage whose rate was trusted; 0: none
 };
 

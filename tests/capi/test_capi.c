@@ -2,8 +2,11 @@
  * Exit status 0 when every check passes; each failed check prints a line.
  * Checks: free fall of untouched particles (v_z = g t), particle read-back (count, finite, ids unique, radii
  * in the scene's range, no particle below the floor by more than the overlap guard), packing fraction in (0,
- * 1), overrides, progress callback and cancellation, tool queries, result file, misuse patterns, and two
- * simulations run in two threads giving the same bits as run one after the other and at another thread count.
+ * 1), overrides, progress callback and cancellation, tool queries, result file, misuse patterns, two
+ * simulations run in two threads giving the same bits as run one after the other and at another thread count,
+ * and the run protocol (0.1.1): a checkpoint written and resumed gives bitwise the uninterrupted run, the
+ * walltime stops cleanly with a checkpoint that resumes to the same bits, checkpoints come at their step
+ * cadence, and the status callback sees the run's events.
  */
 #include <math.h>
 #include <pthread.h>
@@ -433,6 +436,219 @@ static void test_threads(void) {
   }
 }
 
+/* ---- The run protocol: checkpoints, walltime, status events (0.1.1) ---- */
+
+/* The final positions of kScene run to its end from a fresh handle (threads 2). */
+static double* uninterrupted_positions(size_t* n) {
+  spreadsim_sim* sim = make(2);
+  if (!sim) return NULL;
+  CHECK_OK(spreadsim_run(sim));
+  double* x = positions_of(sim, n);
+  CHECK_OK(spreadsim_destroy(sim));
+  return x;
+}
+
+/* Runs the checkpoint at `path` to its end (threads 1) and compares with `ref` bit for bit. */
+static void expect_resumes_to(const char* path, const double* ref, size_t n_ref) {
+  spreadsim_sim* sim = NULL;
+  CHECK_OK(spreadsim_create_from_checkpoint(path, 1, &sim));
+  if (!sim) return;
+  /* The scene and state come from the file: no reconfiguration. */
+  CHECK_STATUS(spreadsim_set_override(sim, "powder.count=10"), SPREADSIM_ERR_STATE);
+  CHECK_STATUS(spreadsim_set_threads(sim, 2), SPREADSIM_ERR_STATE);
+  CHECK_OK(spreadsim_run(sim));
+  int done = 0;
+  uint64_t steps = 0;
+  CHECK_OK(spreadsim_is_done(sim, &done));
+  CHECK_OK(spreadsim_get_time(sim, NULL, &steps, NULL));
+  CHECK(done == 1 && steps == 1500);
+  size_t n = 0;
+  double* x = positions_of(sim, &n);
+  CHECK(n == n_ref && ref != NULL && memcmp(x, ref, sizeof(double) * 3 * n) == 0);
+  free(x);
+  CHECK_OK(spreadsim_destroy(sim));
+}
+
+static void remove_dir(const char* dir, const char* file) {
+  char path[512];
+  snprintf(path, sizeof path, "%s/%s", dir, file);
+  remove(path);
+  rmdir(dir);
+}
+
+static void test_checkpoint_resume(void) {
+  size_t n_ref = 0;
+  double* ref = uninterrupted_positions(&n_ref);
+  char dir[] = "/tmp/spreadsim_capi_ckpt_XXXXXX";
+  CHECK(mkdtemp(dir) != NULL);
+  char path[512];
+  snprintf(path, sizeof path, "%s/checkpoint.h5", dir);
+
+  spreadsim_sim* sim = make(2);
+  if (!sim) return;
+  CHECK_OK(spreadsim_advance_steps(sim, 613));
+  CHECK_OK(spreadsim_write_checkpoint(sim, path));
+  CHECK_STATUS(spreadsim_write_checkpoint(sim, NULL), SPREADSIM_ERR_NULL);
+  size_t n_mid = 0;
+  double* mid = positions_of(sim, &n_mid);
+  CHECK(n_mid == n_ref && memcmp(mid, ref, sizeof(double) * 3 * n_mid) != 0); /* not yet the end */
+  free(mid);
+  CHECK_OK(spreadsim_destroy(sim));
+  expect_resumes_to(path, ref, n_ref);
+
+  /* Unusable files are bad input, and *out is NULL. */
+  spreadsim_sim* bad = (spreadsim_sim*)1;
+  CHECK_STATUS(spreadsim_create_from_checkpoint("/nonexistent/checkpoint.h5", 1, &bad),
+               SPREADSIM_ERR_BAD_INPUT);
+  CHECK(bad == NULL);
+  FILE* f = fopen(path, "wb");
+  CHECK(f != NULL);
+  if (f) {
+    fputs("not a checkpoint", f);
+    fclose(f);
+  }
+  CHECK_STATUS(spreadsim_create_from_checkpoint(path, 1, &bad), SPREADSIM_ERR_BAD_INPUT);
+  CHECK(bad == NULL && strlen(spreadsim_last_error()) > 0);
+  CHECK_STATUS(spreadsim_create_from_checkpoint(path, -1, &bad), SPREADSIM_ERR_BAD_INPUT);
+  CHECK_STATUS(spreadsim_create_from_checkpoint(NULL, 1, &bad), SPREADSIM_ERR_NULL);
+  remove_dir(dir, "checkpoint.h5");
+  free(ref);
+}
+
+typedef struct {
+  int progress, checkpoints, stopped, finished, bad_order;
+  int eta_fields_ok;
+  char last_reason[64];
+  char checkpoint_path[512];
+  uint64_t checkpoint_steps[8];
+} events;
+
+static void on_status(void* user, const spreadsim_status_event* e) {
+  events* ev = (events*)user;
+  if (ev->finished) ev->bad_order = 1; /* nothing after FINISHED */
+  if (!e->progress) ev->bad_order = 1;
+  switch (e->event) {
+    case SPREADSIM_EVENT_PROGRESS:
+      ++ev->progress;
+      if (e->progress->eta_note == NULL ||
+          (e->progress->eta_uncertain != 0 && e->progress->eta_uncertain != 1) ||
+          !(e->progress->eta_s >= 0) || !(e->progress->stage_eta_s <= e->progress->eta_s))
+        ev->eta_fields_ok = 0;
+      if (e->progress->eta_uncertain == 0 && e->progress->eta_note[0] != '\0') ev->eta_fields_ok = 0;
+      break;
+    case SPREADSIM_EVENT_CHECKPOINT:
+      if (ev->checkpoints < 8) ev->checkpoint_steps[ev->checkpoints] = e->progress->steps;
+      ++ev->checkpoints;
+      snprintf(ev->checkpoint_path, sizeof ev->checkpoint_path, "%s",
+               e->checkpoint_path ? e->checkpoint_path : "");
+      break;
+    case SPREADSIM_EVENT_STOPPED:
+      ++ev->stopped;
+      snprintf(ev->last_reason, sizeof ev->last_reason, "%s", e->stop_reason ? e->stop_reason : "(null)");
+      break;
+    case SPREADSIM_EVENT_FINISHED:
+      ++ev->finished;
+      snprintf(ev->last_reason, sizeof ev->last_reason, "%s", e->stop_reason ? e->stop_reason : "(null)");
+      break;
+  }
+}
+
+static int keep_going(void* user, const spreadsim_progress* p) {
+  (void)user;
+  (void)p;
+  return 0;
+}
+
+/* A walltime over before the run's first step boundary (1 ns) stops it there: after 300 steps advanced by
+ * hand, spreadsim_run stops at once with stop reason "walltime" and a checkpoint of that state (no start
+ * checkpoint: the run had begun), which resumes to the uninterrupted run's bits; the handle itself continues
+ * to them too once the walltime is lifted. No clock is compared. */
+static void test_walltime_stop(void) {
+  size_t n_ref = 0;
+  double* ref = uninterrupted_positions(&n_ref);
+  char dir[] = "/tmp/spreadsim_capi_wall_XXXXXX";
+  CHECK(mkdtemp(dir) != NULL);
+  char path[512];
+  snprintf(path, sizeof path, "%s/checkpoint.h5", dir);
+  spreadsim_sim* sim = make(2);
+  if (!sim) return;
+  CHECK_STATUS(spreadsim_set_walltime(sim, -1.0), SPREADSIM_ERR_BAD_INPUT);
+  CHECK(strstr(spreadsim_last_error(), "-1") != NULL);
+  CHECK_STATUS(spreadsim_set_walltime(sim, NAN), SPREADSIM_ERR_BAD_INPUT);
+  CHECK_STATUS(spreadsim_set_checkpointing(sim, path, 0, -1.0, 0), SPREADSIM_ERR_BAD_INPUT);
+  CHECK_STATUS(spreadsim_set_checkpointing(sim, "", 0, 0, 0), SPREADSIM_ERR_BAD_INPUT);
+  CHECK_OK(spreadsim_advance_steps(sim, 300));
+  CHECK_OK(spreadsim_set_walltime(sim, 1e-9));
+  CHECK_OK(spreadsim_set_checkpointing(sim, path, 0, 0, 0));
+  CHECK_OK(spreadsim_set_progress_callback(sim, keep_going, NULL, 0.0));
+  events ev;
+  memset(&ev, 0, sizeof ev);
+  ev.eta_fields_ok = 1;
+  CHECK_OK(spreadsim_set_status_callback(sim, on_status, &ev));
+  CHECK_OK(spreadsim_run(sim));
+  int done = 1;
+  uint64_t steps = 0;
+  CHECK_OK(spreadsim_is_done(sim, &done));
+  CHECK_OK(spreadsim_get_time(sim, NULL, &steps, NULL));
+  CHECK(done == 0 && steps == 300);
+  char reason[64];
+  CHECK_OK(spreadsim_get_stop_reason(sim, reason, sizeof reason, NULL));
+  CHECK(strcmp(reason, "walltime") == 0);
+  CHECK(ev.checkpoints == 1 && ev.checkpoint_steps[0] == 300);
+  CHECK(strcmp(ev.checkpoint_path, path) == 0);
+  CHECK(ev.stopped == 1 && ev.finished == 1 && ev.bad_order == 0);
+  CHECK(strcmp(ev.last_reason, "walltime") == 0);
+  CHECK(ev.eta_fields_ok);
+  expect_resumes_to(path, ref, n_ref);
+  /* The same handle, walltime lifted: on to the end, the same bits. */
+  CHECK_OK(spreadsim_set_walltime(sim, 0.0));
+  CHECK_OK(spreadsim_set_status_callback(sim, NULL, NULL));
+  CHECK_OK(spreadsim_run(sim));
+  CHECK_OK(spreadsim_get_stop_reason(sim, reason, sizeof reason, NULL));
+  CHECK(strcmp(reason, "complete") == 0);
+  size_t n = 0;
+  double* x = positions_of(sim, &n);
+  CHECK(n == n_ref && memcmp(x, ref, sizeof(double) * 3 * n) == 0);
+  free(x);
+  CHECK_OK(spreadsim_destroy(sim));
+  remove_dir(dir, "checkpoint.h5");
+  free(ref);
+}
+
+/* Checkpoints every 500 steps of a 1500-step run: at the start, at 500 and at 1000 (none at the end: the run
+ * is complete), each a state that resumes to the same bits; the run finishes "complete" with no STOPPED. */
+static void test_checkpoint_cadence_and_status(void) {
+  size_t n_ref = 0;
+  double* ref = uninterrupted_positions(&n_ref);
+  char dir[] = "/tmp/spreadsim_capi_cad_XXXXXX";
+  CHECK(mkdtemp(dir) != NULL);
+  char path[512];
+  snprintf(path, sizeof path, "%s/checkpoint.h5", dir);
+  spreadsim_sim* sim = make(1);
+  if (!sim) return;
+  CHECK_OK(spreadsim_set_checkpointing(sim, path, 500, 0, 0));
+  events ev;
+  memset(&ev, 0, sizeof ev);
+  ev.eta_fields_ok = 1;
+  CHECK_OK(spreadsim_set_status_callback(sim, on_status, &ev));
+  CHECK_OK(spreadsim_run(sim));
+  CHECK(ev.checkpoints == 3 && ev.checkpoint_steps[0] == 0 && ev.checkpoint_steps[1] == 500 &&
+        ev.checkpoint_steps[2] == 1000);
+  CHECK(ev.stopped == 0 && ev.finished == 1 && ev.bad_order == 0 && ev.progress >= 1 && ev.eta_fields_ok);
+  CHECK(strcmp(ev.last_reason, "complete") == 0);
+  size_t n = 0;
+  double* x = positions_of(sim, &n);
+  CHECK(n == n_ref && memcmp(x, ref, sizeof(double) * 3 * n) == 0); /* checkpointing changes nothing */
+  free(x);
+  /* The status callback can be cleared; a done run returns at once. */
+  CHECK_OK(spreadsim_set_status_callback(sim, NULL, NULL));
+  CHECK_OK(spreadsim_set_checkpointing(sim, NULL, 0, 0, 0));
+  CHECK_OK(spreadsim_destroy(sim));
+  expect_resumes_to(path, ref, n_ref); /* the one at step 1000 */
+  remove_dir(dir, "checkpoint.h5");
+  free(ref);
+}
+
 int main(void) {
   test_version();
   test_misuse();
@@ -441,6 +657,9 @@ int main(void) {
   test_cancel_and_overrides();
   test_numerical_failure();
   test_threads();
+  test_checkpoint_resume();
+  test_walltime_stop();
+  test_checkpoint_cadence_and_status();
   if (failures) {
     fprintf(stderr, "test_capi: %d check(s) failed\n", failures);
     return 1;
