@@ -1,16 +1,18 @@
 // spreadsim: the command-line front end. `run` a scene, `check` it (derived quantities, no run), `sweep` a
-// Cartesian grid of overrides over it (resumable, one case per job-array task with --case).
+// Cartesian grid of overrides over it (resumable, one case per job-array task with --case). The run protocol
+// (checkpoints, walltime, markers, status lines, ETA) is the runtime's (runtime/run/run_protocol.hpp); this
+// file handles the arguments, the signals and the printing.
 //
 // Checkpoints: `run SCENE --checkpoint-every T` writes DIR/checkpoint.h5 (atomically) at the start, every T
-// (simulated time "5 ms", or wall time "wall:30s", "wall:10m", "wall:2h", "wall:1:30:00") and when stopped by
-// SIGTERM/SIGINT or --walltime (a stopped run always writes one); `run --resume DIR` continues from
-// DIR/checkpoint.h5 with the scene stored in it and finishes with the same result as an uninterrupted run
-// (bitwise).
+// (simulated time "5 ms", wall time "wall:30s", "wall:10m", "wall:2h", "wall:1:30:00", or "steps:N") and when
+// stopped by SIGTERM/SIGINT or --walltime (a stopped run always writes one); `run --resume DIR` continues
+// from DIR/checkpoint.h5 with the scene stored in it and finishes with the same result as an uninterrupted
+// run (bitwise).
 //
 // Sweeps on a cluster: `sweep --slurm submit|script|status|collect` (tools/cli_slurm.hpp) writes and submits
 // Slurm job arrays whose tasks run `sweep --case K`; a sweep case resumes from DIR/case_K/checkpoint.h5 when
-// one exists, and one that cannot succeed on another attempt (bad input, numerical failure) leaves
-// DIR/case_K/FAILED.
+// one exists, and one that cannot succeed on another attempt (bad input, numerical failure, internal error)
+// leaves DIR/case_K/FAILED.
 //
 // Exit codes (runtime/errors.hpp maps the errors): 0 success; 1 other error (I/O); 2 bad input (scene,
 // override, option, checkpoint); 3 numerical failure (the result is still written, marked incomplete); 4 the
@@ -57,8 +59,8 @@ namespace {
 using Clock = run::Clock;
 
 // kExitOther (1), kExitBadInput (2), kExitNumerical (3), kExitInternal (5): runtime/errors.hpp.
-constexpr int kExitOk = 0;
-constexpr int kExitIncomplete = 4;
+using run::kExitIncomplete;  // 4, and kExitOk 0: runtime/run/run_protocol.hpp
+using run::kExitOk;
 
 // `check`'s run-time estimate: an assumed throughput, not a measurement (the ETA's prior too).
 constexpr double kParticleStepsPerSecondPerThread = run::kAssumedParticleStepsPerSecondPerThread;

@@ -61,8 +61,8 @@ TEST(RunProtocolOptions, CheckpointCadences) {
   EXPECT_EQ(c.simulated_s, 0.0);
   EXPECT_TRUE(c.any());
   EXPECT_FALSE(CheckpointCadence{}.any());
-  for (const std::string bad : {"5 m", "wall:x", "wall:0", "wall:0s", "wall:-1m", "steps:0", "steps:-1", "steps:1.5",
-                                "steps:", "0 ms", "-5 ms", ""}) {
+  for (const std::string bad : {"5 m", "wall:x", "wall:0", "wall:0s", "wall:-1m", "steps:0", "steps:-1",
+                                "steps:1.5", "steps:", "0 ms", "-5 ms", ""}) {
     const std::string msg = refusal(cadence, bad);
     EXPECT_NE(msg.find("'" + bad + "'"), std::string::npos) << bad << ": " << msg;
     EXPECT_NE(msg.find("wall:10m"), std::string::npos) << msg;  // what is allowed
@@ -77,7 +77,7 @@ TEST(RunProtocolMarkers, FailedMarkerKinds) {
   EXPECT_EQ(futile_retry_kind(kExitNumerical), "numerical failure");
   EXPECT_EQ(futile_retry_kind(kExitInternal), "internal error");
   EXPECT_EQ(futile_retry_kind(kExitOk), "");
-  EXPECT_EQ(futile_retry_kind(kExitOther), "");        // I/O: another node may do
+  EXPECT_EQ(futile_retry_kind(kExitOther), "");       // I/O: another node may do
   EXPECT_EQ(futile_retry_kind(kExitIncomplete), "");  // stopped: resumable
 
   const fs::path dir = fs::temp_directory_path() / ("spreadsim_failed_" + std::to_string(::getpid()));
