@@ -88,9 +88,11 @@ TEST_F(CliTest, RunWritesResultSummaryAndCompleteMarker) {
   for (std::size_t i = 0; i + 1 < lines.size(); ++i) {
     const Json p = Json::parse(lines[i]);
     EXPECT_EQ(p.at("event"), "progress");
-    for (const char* k :
-         {"stage", "time_s", "steps", "fraction", "eta_s", "particle_steps_per_s", "particles"})
+    for (const char* k : {"stage", "time_s", "steps", "fraction", "eta_s", "eta_uncertain", "eta_note",
+                          "stage_eta_s", "particle_steps_per_s", "particles"})
       EXPECT_TRUE(p.contains(k)) << k << " in " << lines[i];
+    // A note exactly when the estimate is uncertain.
+    EXPECT_EQ(p.at("eta_uncertain").get<bool>(), !p.at("eta_note").get<std::string>().empty()) << lines[i];
   }
   const Json fin = Json::parse(lines.back());
   EXPECT_EQ(fin.at("event"), "finished");
@@ -100,6 +102,20 @@ TEST_F(CliTest, RunWritesResultSummaryAndCompleteMarker) {
   EXPECT_EQ(fin.at("exit_code"), 0);
   EXPECT_EQ(fin.at("result_dir"), "run");
   for (const auto& item : s.items()) EXPECT_EQ(fin.at(item.key()), item.value()) << item.key();
+}
+
+// A checkpoint every 500 of tiny's 2000 steps: the run is as without (the summary's values), and the last
+// periodic checkpoint is left.
+TEST_F(CliTest, CheckpointsEveryNSteps) {
+  ASSERT_EQ(cli("run " + quote(data("tiny.toml")) + " --out plain -q").code, 0);
+  const Result r = cli("run " + quote(data("tiny.toml")) + " --out ckpt -q --checkpoint-every steps:500");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(path("ckpt/checkpoint.h5")));
+  EXPECT_FALSE(fs::exists(path("plain/checkpoint.h5")));
+  const Json a = read_json_file(path("plain/summary.json").string());
+  const Json b = read_json_file(path("ckpt/summary.json").string());
+  for (const char* k : {"steps", "packing_fraction_mean", "mean_layer_height_m", "particles"})
+    EXPECT_EQ(a.at(k), b.at(k)) << k;
 }
 
 TEST_F(CliTest, CheckPrintsTimeStepTermsAndEstimate) {
@@ -133,7 +149,13 @@ TEST_F(CliTest, BadInputExitsTwoAndWritesNothing) {
       {"run " + quote(data("tiny.toml")) + " --set geometry.nope=3", "override 'geometry.nope=3': error"},
       {"run " + quote(data("tiny.toml")) + " --set garbage", "override 'garbage'"},
       {"run " + quote(data("no_such_scene.toml")), "no such scene file"},
-      {"run " + quote(data("tiny.toml")) + " --walltime 1:xx", "--walltime"},
+      {"run " + quote(data("tiny.toml")) + " --walltime 1:xx",
+       "--walltime: '1:xx' is not a wall time: expected H:MM:SS"},
+      {"run " + quote(data("tiny.toml")) + " --checkpoint-every steps:0", "--checkpoint-every: 'steps:0'"},
+      {"run " + quote(data("tiny.toml")) + " --checkpoint-every wall:0s", "wall:10m"},  // what is allowed
+      {"sweep " + quote(data("tiny.toml")) + " --grid stages.fixed_steps=1 --checkpoint-every '5 m'",
+       "'5 m' is not a checkpoint interval"},
+      {"run " + quote(data("tiny.toml")) + " --threads=-1", "--threads: Value -1 not in range 0 to 4096"},
       {"run " + quote(data("tiny.toml")) + " --no-such-option", "--no-such-option"},
       {"check " + quote(data("unknown_key.toml")), "geometry.box_length"},
       {"run " + quote(data("empty.toml")),
