@@ -80,6 +80,14 @@ EtaEstimate EtaEstimator::update(const EtaSample& s) {
   if (rate_changing)
     note_guess(out.stage_eta_s, std::string("rate in ") + stage_name(s.stage) +
                                     (measured < stage_average ? " falling" : " rising"));
+  // Early in a stage its rate says little of the rest (the tool has not reached the pile yet).
+  const double done_share = s.stage == Stage::Spread ? std::clamp(s.stage_fraction, 0.0, 1.0)
+                            : planned_s > 0
+                                ? std::clamp((s.time_s - s.stage_start_time_s) / planned_s, 0.0, 1.0)
+                                : 1.0;
+  if (measured > 0 && done_share < kMinStageShare)
+    note_guess(out.stage_eta_s, std::string(stage_name(s.stage)) + " only " +
+                                    std::to_string(static_cast<int>(100.0 * done_share)) + " % done");
   // A settle past its planned time has no known end (short of settle_max_time): nothing measured helps.
   const bool open_ended = s.stage == Stage::Settle && s.time_s - s.stage_start_time_s > planned_s;
 

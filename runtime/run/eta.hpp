@@ -9,7 +9,9 @@
 //     far (later stages are not faster than earlier ones in a spreading run).
 // The estimate says it is uncertain, and why, while a guessed part (an unstarted stage, an unmeasured rate,
 // the settle's end, which comes on kinetic energy) carries more than a tenth of it, or while the stage's
-// recent rate differs from its average by more than kRateChangeShare (the rate is still changing).
+// recent rate differs from its average by more than kRateChangeShare (the rate is still changing), or while
+// less than kMinStageShare of the stage is done (on roller_small the spread's rate fell fivefold when the
+// roller reached the pile, 7 % into its travel).
 #pragma once
 #include <array>
 #include <cstdint>
@@ -48,6 +50,7 @@ class EtaEstimator {
   // makes the estimate uncertain.
   static constexpr double kRecentWindowS = 30.0;
   static constexpr double kRateChangeShare = 0.3;
+  static constexpr double kMinStageShare = 0.15;
 
   // stage_time_s: SceneInfo::estimated_stage_time_s; dt_s: the time step; prior_steps_per_s: the step rate
   // assumed before any is measured (`check`'s particle-steps/s over the particle count).

@@ -199,6 +199,24 @@ TEST(Eta, AFallingRateIsFollowedAndFlagged) {
   EXPECT_EQ(e.note, "rate in spread falling");
 }
 
+// A steady rate early in the spread is used, but the estimate stays uncertain: the tool may not have reached
+// the pile yet.
+TEST(Eta, EarlyInAStageTheEstimateIsUncertain) {
+  std::array<double, kStageCount> only_spread{};
+  only_spread[static_cast<std::size_t>(Stage::Spread)] = 0.2;  // 20000 steps
+  Driver d{EtaEstimator(only_spread, kDt, 1000.0)};
+  d.enter(Stage::Spread);
+  d.run(100.0, 10, 20000);  // 1000 steps: 5 %
+  EtaEstimate e = d.sample(20000);
+  EXPECT_NEAR(e.eta_s, 19000.0 / 100.0, 1e-6);
+  EXPECT_TRUE(e.uncertain);
+  EXPECT_EQ(e.note, "spread only 5 % done");
+  d.run(100.0, 20, 20000);  // 3000 steps: 15 %
+  e = d.sample(20000);
+  EXPECT_FALSE(e.uncertain) << e.note;
+  EXPECT_NEAR(e.eta_s, 17000.0 / 100.0, 1e-6);
+}
+
 TEST(Eta, ASettleLongerThanPlannedIsOpenEnded) {
   Driver d{EtaEstimator(plan(), kDt, 1000.0)};
   d.run(1000.0, 3);  // 3000 steps: 30 ms of a settle planned at 20 ms
