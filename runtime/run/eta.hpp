@@ -10,8 +10,8 @@
 // The estimate says it is uncertain, and why, while a guessed part (an unstarted stage, an unmeasured rate,
 // the settle's end, which comes on kinetic energy) carries more than a tenth of it, or while the stage's
 // recent rate differs from its average by more than kRateChangeShare (the rate is still changing), or while
-// less than kMinStageShare of the stage is done (on roller_small the spread's rate fell fivefold when the
-// roller reached the pile, 7 % into its travel).
+// less than kMinStageShare of the stage is done (roller_small's spread, on a shared machine, lost half to
+// four fifths of its first rate within its first tenth of travel).
 #pragma once
 #include <array>
 #include <cstdint>

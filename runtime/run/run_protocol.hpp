@@ -72,10 +72,11 @@ struct ProtocolObserver {
   std::function<void(const std::string& path)> checkpoint_written;
 };
 
-enum class RunEnd { Complete, Stopped, NumericalFailure };
+// Finished: the stages ran out (complete, or "max_time reached": see Simulation::status()).
+enum class RunEnd { Finished, Stopped, NumericalFailure };
 
 struct ProtocolOutcome {
-  RunEnd end = RunEnd::Complete;
+  RunEnd end = RunEnd::Finished;
   std::string stop_reason;  // Stopped: "walltime", "stopped" or the stop request's reason
   std::string failure;      // NumericalFailure: the guard's message
   // Stopped with a checkpoint path: the final checkpoint, or why it could not be written.
