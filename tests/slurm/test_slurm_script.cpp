@@ -311,7 +311,7 @@ TEST_F(SlurmScriptTest, BadInputExitsTwoAndWritesNothing) {
       {"--slurm submit --threads 2", "--threads with --slurm"},
       {"--slurm submit --walltime 1:00:00", "--walltime with --slurm"},
       {"--slurm submit --case 1", "--case runs one case here"},
-      {"--slurm submit --checkpoint-every '5 m'", "--checkpoint-every '5 m'"},
+      {"--slurm submit --checkpoint-every '5 m'", "--checkpoint-every: '5 m' is not a checkpoint interval"},
       {"--slurm submit --set stages.nope=1", "override 'stages.nope=1'"},
       {"--slurm status", "no sweep in sw"},
       {"--slurm collect", "no sweep in sw"},
