@@ -390,7 +390,7 @@ int cmd_resume(const CommonArgs& a, RunOptions opt) {
     std::printf("%s: the run is complete, nothing to resume\n", dir_out.c_str());
     return kExitOk;
   }
-  const std::string path = (dir / "checkpoint.h5").string();
+  const std::string path = run::checkpoint_path_in(dir.string());
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) {
     std::fprintf(stderr, "error: --resume %s: no checkpoint %s\n", dir.c_str(), path.c_str());
@@ -617,7 +617,7 @@ void write_failed_marker(const fs::path& cdir, int exit_code, const std::string&
 RunOutcome run_sweep_case_attempt(SceneSpec spec, const fs::path& cdir, RunOptions opt) {
   const std::string tag = "case " + std::to_string(*opt.case_index) + ": ";
   remove_quietly(cdir / "FAILED");
-  const fs::path ckpt = cdir / "checkpoint.h5";
+  const fs::path ckpt = run::checkpoint_path_in(cdir.string());
   RunOutcome out;
   std::error_code ec;
   if (!fs::exists(ckpt, ec)) {
@@ -642,11 +642,7 @@ RunOutcome run_sweep_case_attempt(SceneSpec spec, const fs::path& cdir, RunOptio
                    out.exit_code == kExitNumerical ? "numerical failure" : "error", out.error.c_str());
     } else {
       if (!opt.quiet) {
-        // How the last attempt ended, from its marker ("running": it had no chance to say: killed, node
-        // lost).
-        std::string last;
-        if (std::ifstream in(cdir / "INCOMPLETE"); in) std::getline(in, last);
-        if (last == "running") last = "killed, no clean stop";
+        const std::string last = run::last_attempt(cdir.string());
         std::printf("%sresuming from %s at t = %s (step %llu, stage %s; last attempt: %s)\n", tag.c_str(),
                     ckpt.c_str(), fmt_sim_time(sim->system().time_s()).c_str(),
                     static_cast<unsigned long long>(sim->system().steps_done()), stage_name(sim->stage()),

@@ -217,7 +217,7 @@ DirectoryRunOutcome run_into_directory(Simulation& sim, const std::string& dir, 
 
   // Checkpoints: DIR/checkpoint.h5, replaced atomically, so a killed run always leaves a readable one. A
   // stopped run always writes one; with a cadence (or the scene's interval) also one at the start.
-  const std::string checkpoint_path = (fs::path(dir) / "checkpoint.h5").string();
+  const std::string checkpoint_path = checkpoint_path_in(dir);
   ProtocolOptions& po = opt.protocol;
   po.checkpoint_path = checkpoint_path;
   po.checkpoint_at_start = (po.cadence.any() || sim.spec().output.checkpoint_interval_s > 0) && !opt.resumed;
@@ -308,6 +308,14 @@ DirectoryRunOutcome run_into_directory(Simulation& sim, const std::string& dir, 
     status << json_dump(line) << '\n' << std::flush;
   }
   return out;
+}
+
+std::string checkpoint_path_in(const std::string& dir) { return (fs::path(dir) / "checkpoint.h5").string(); }
+
+std::string last_attempt(const std::string& dir) {
+  std::string last;
+  if (std::ifstream in(fs::path(dir) / "INCOMPLETE"); in) std::getline(in, last);
+  return last == "running" ? "killed, no clean stop" : last;
 }
 
 std::string futile_retry_kind(int exit_code) {

@@ -128,6 +128,13 @@ struct DirectoryRunOutcome {
 DirectoryRunOutcome run_into_directory(Simulation& sim, const std::string& dir, DirectoryRunOptions opt,
                                        const DirectoryRunObserver& observer = {});
 
+// DIR/checkpoint.h5: where a run into DIR keeps its checkpoint.
+std::string checkpoint_path_in(const std::string& dir);
+
+// How the last attempt of a run into DIR ended, from its INCOMPLETE marker: the stop reason, "killed, no
+// clean stop" when it was still "running" (killed, node lost), "" without a marker.
+std::string last_attempt(const std::string& dir);
+
 // ---- the FAILED marker ----
 
 // What failed, when another attempt of the same run cannot succeed, so that a scheduler does not resubmit it:

@@ -89,6 +89,20 @@ TEST(RunProtocolMarkers, FailedMarkerKinds) {
   fs::remove_all(dir);
 }
 
+// The CLI's "last attempt" of a resumed sweep case, from the INCOMPLETE marker the protocol leaves.
+TEST(RunProtocolMarkers, LastAttempt) {
+  const fs::path dir = fs::temp_directory_path() / ("spreadsim_last_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  EXPECT_EQ(last_attempt(dir.string()), "");
+  std::ofstream(dir / "INCOMPLETE") << "running\n";  // the marker while a run is under way: it was killed
+  EXPECT_EQ(last_attempt(dir.string()), "killed, no clean stop");
+  std::ofstream(dir / "INCOMPLETE") << "walltime\n";
+  EXPECT_EQ(last_attempt(dir.string()), "walltime");
+  EXPECT_EQ(checkpoint_path_in(dir.string()), (dir / "checkpoint.h5").string());
+  fs::remove_all(dir);
+}
+
 // ---- the ETA ----
 
 namespace {
