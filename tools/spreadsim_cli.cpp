@@ -504,6 +504,14 @@ int cmd_check(const CommonArgs& a) {
         fmt_length(in.keep_lo.x).c_str(), fmt_length(in.keep_hi.x).c_str(), fmt_length(in.keep_lo.z).c_str(),
         fmt_length(in.keep_hi.z).c_str(), sim->spec().geometry.domain_top_auto ? " auto" : "");
   std::printf("  estimated simulated time: %s\n", fmt_sim_time(in.estimated_simulated_time_s).c_str());
+  // The stage plan the ETA divides by each stage's own rate (runtime/run/eta.hpp).
+  std::vector<std::string> plan;
+  for (std::size_t k = 0; k < kStageCount; ++k)
+    if (in.estimated_stage_time_s[k] > 0)
+      plan.push_back(std::string(stage_name(static_cast<Stage>(k))) + " " +
+                     fmt_sim_time(in.estimated_stage_time_s[k]) + " (" +
+                     fmt("%.3g", in.estimated_stage_time_s[k] / in.dt_s) + " steps)");
+  std::printf("  estimated stages: %s\n", plan.empty() ? "none" : join(plan, ", ").c_str());
   std::printf("  estimated steps: %.4g\n", in.estimated_steps);
   std::printf(
       "  estimated run time: %s on %d thread%s (an estimate: particles x steps / (%.0e particle-steps/s "

@@ -127,6 +127,8 @@ TEST_F(CliTest, CheckPrintsTimeStepTermsAndEstimate) {
   EXPECT_NE(r.output.find("walls: substrate"), std::string::npos);
   EXPECT_NE(r.output.find("cohesion number"), std::string::npos);
   EXPECT_NE(r.output.find("estimated steps: 2000"), std::string::npos);
+  EXPECT_NE(r.output.find("estimated stages: fixed_steps 6.895 ms (2e+03 steps)"), std::string::npos)
+      << r.output;
   EXPECT_NE(r.output.find("estimate"), std::string::npos);
   // The smallest mass is that of one r = 20 um sphere of 4430 kg/m^3.
   std::smatch m;
