@@ -14,6 +14,10 @@
  *    (optional, may be NULL) receives the number of elements required, also when the call fails with
  *    SPREADSIM_ERR_BUFFER_TOO_SMALL (then nothing is copied); (NULL, 0) is thus a size query. Strings are
  *    NUL-terminated; their capacity counts the NUL, and `needed` includes it.
+ *  - Structs the library hands to callbacks (spreadsim_progress, spreadsim_status_event) may gain fields at
+ *    their end in later versions; read them through the pointer given (do not keep copies of them).
+ *  - The run protocol (walltime, checkpoints, status events) is the CLI's (runtime/run/run_protocol.hpp);
+ *    signals are the caller's: a handler may set a flag that the progress callback returns.
  * Thread safety: one handle must be used by one thread at a time (calls on the same handle from two threads
  * at once are not allowed); different handles may be used from different threads in parallel. The library
  * keeps one process-wide, mutex-protected table of live handles (so a stale handle is detected) and nothing
