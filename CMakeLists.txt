@@ -52,7 +52,7 @@ list(FILTER SPREADSIM_RUNTIME_SOURCES EXCLUDE REGEX "runtime/capi/")
 add_library(spreadsim_runtime STATIC ${SPREADSIM_RUNTIME_SOURCES})
 set_target_properties(spreadsim_runtime PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(spreadsim_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
-# Eigen: the powder fit's least-squares algebra (runtime/powder.cpp); no header of the runtime includes it.
+# Eigen: the powder fit's least-squares algebra (runtime/setup/powder.cpp); no header of the runtime includes it.
 target_link_libraries(spreadsim_runtime PUBLIC spreadsim_kernels nlohmann_json::nlohmann_json
   PRIVATE TBB::tbb tomlplusplus::tomlplusplus Eigen3::Eigen ${HDF5_C_LIBRARIES})
 target_compile_definitions(spreadsim_runtime PUBLIC SPREADSIM_VERSION="${PROJECT_VERSION}"

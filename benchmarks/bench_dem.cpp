@@ -10,7 +10,7 @@
 #include <iostream>
 #include <sstream>
 
-#include "runtime/system.hpp"
+#include "runtime/engine/system.hpp"
 
 using namespace spreadsim;
 

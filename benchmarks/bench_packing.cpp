@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "runtime/packing.hpp"
+#include "runtime/analysis/packing.hpp"
 
 namespace {
 

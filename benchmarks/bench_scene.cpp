@@ -9,8 +9,8 @@
 #include <chrono>
 #include <cstdio>
 
+#include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
-#include "runtime/simulation.hpp"
 
 using namespace spreadsim;
 

@@ -38,15 +38,15 @@
 #include <thread>
 #include <vector>
 
-#include "runtime/checkpoint.hpp"
+#include "runtime/engine/system.hpp"
 #include "runtime/errors.hpp"
 #include "runtime/io/atomic_file.hpp"
 #include "runtime/io/json.hpp"
+#include "runtime/run/checkpoint.hpp"
 #include "runtime/run/run_protocol.hpp"
+#include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
 #include "runtime/scene/units.hpp"
-#include "runtime/simulation.hpp"
-#include "runtime/system.hpp"
 #include "tools/cli_slurm.hpp"
 #include "tools/cli_sweep.hpp"
 

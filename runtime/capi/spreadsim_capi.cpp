@@ -22,13 +22,13 @@
 #include <unordered_map>
 #include <vector>
 
+#include "runtime/analysis/packing.hpp"
 #include "runtime/capi/spreadsim.h"
+#include "runtime/engine/system.hpp"
 #include "runtime/errors.hpp"
-#include "runtime/packing.hpp"
 #include "runtime/run/run_protocol.hpp"
+#include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
-#include "runtime/simulation.hpp"
-#include "runtime/system.hpp"
 
 // The header's version is the project's version (SPREADSIM_VERSION comes from the build).
 static_assert(std::string_view(SPREADSIM_VERSION) == SPREADSIM_VERSION_STRING,

@@ -18,7 +18,7 @@
 #include <deque>
 #include <string>
 
-#include "runtime/simulation.hpp"
+#include "runtime/run/simulation.hpp"
 
 namespace spreadsim::run {
 

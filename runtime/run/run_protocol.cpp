@@ -9,10 +9,10 @@
 #include <thread>
 #include <vector>
 
+#include "runtime/engine/system.hpp"
 #include "runtime/errors.hpp"
 #include "runtime/io/atomic_file.hpp"
 #include "runtime/scene/units.hpp"
-#include "runtime/system.hpp"
 
 namespace fs = std::filesystem;
 

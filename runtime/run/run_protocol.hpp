@@ -18,7 +18,7 @@
 
 #include "runtime/io/json.hpp"
 #include "runtime/run/eta.hpp"
-#include "runtime/simulation.hpp"
+#include "runtime/run/simulation.hpp"
 
 namespace spreadsim::run {
 

@@ -3,7 +3,7 @@
 #include <algorithm>
 
 #include "kernels/walls/builders.hpp"
-#include "runtime/fem_skin.hpp"
+#include "runtime/engine/fem_skin.hpp"
 #include "runtime/setup/tool_registry.hpp"
 
 namespace spreadsim {

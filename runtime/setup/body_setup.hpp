@@ -8,10 +8,10 @@
 #include <string>
 #include <vector>
 
-#include "runtime/device.hpp"
-#include "runtime/particles.hpp"
+#include "runtime/engine/device.hpp"
+#include "runtime/engine/particles.hpp"
+#include "runtime/engine/walls.hpp"
 #include "runtime/scene/scene_spec.hpp"
-#include "runtime/walls.hpp"
 
 namespace spreadsim {
 

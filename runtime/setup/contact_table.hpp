@@ -7,8 +7,8 @@
 #include <vector>
 
 #include "kernels/laws/contact.hpp"
+#include "runtime/engine/walls.hpp"
 #include "runtime/scene/scene_spec.hpp"
-#include "runtime/walls.hpp"
 
 namespace spreadsim {
 

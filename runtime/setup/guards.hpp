@@ -1,10 +1,10 @@
 // Set-up of the run's bounds and guards from the scene: where particles are kept (outside: removed and
 // counted by cause), the speed guard, and the freeze of settled particles (numerics.freeze).
 #pragma once
-#include "runtime/particles.hpp"
+#include "runtime/engine/particles.hpp"
+#include "runtime/engine/system.hpp"
 #include "runtime/scene/scene_spec.hpp"
 #include "runtime/setup/body_setup.hpp"
-#include "runtime/system.hpp"
 
 namespace spreadsim {
 

@@ -6,7 +6,7 @@
 #include <sstream>
 
 #include "runtime/errors.hpp"
-#include "runtime/powder.hpp"
+#include "runtime/setup/powder.hpp"
 
 namespace spreadsim {
 

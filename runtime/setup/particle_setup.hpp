@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "runtime/particles.hpp"
+#include "runtime/engine/particles.hpp"
 #include "runtime/scene/scene_spec.hpp"
 
 namespace spreadsim {

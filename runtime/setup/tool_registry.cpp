@@ -2,7 +2,7 @@
 
 #include <stdexcept>
 
-#include "runtime/walls.hpp"
+#include "runtime/engine/walls.hpp"
 
 namespace spreadsim {
 

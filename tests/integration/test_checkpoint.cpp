@@ -19,11 +19,11 @@
 
 #include "../support/mini_spread_scene.hpp"
 #include "../support/process.hpp"
-#include "runtime/checkpoint.hpp"
-#include "runtime/fem_skin.hpp"
+#include "runtime/engine/fem_skin.hpp"
 #include "runtime/io/h5file.hpp"
+#include "runtime/run/checkpoint.hpp"
+#include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
-#include "runtime/simulation.hpp"
 
 namespace fs = std::filesystem;
 using namespace spreadsim;

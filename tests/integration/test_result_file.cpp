@@ -10,8 +10,8 @@
 
 #include "../support/mini_spread_scene.hpp"
 #include "runtime/io/h5file.hpp"
+#include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
-#include "runtime/simulation.hpp"
 
 using namespace spreadsim;
 namespace fs = std::filesystem;

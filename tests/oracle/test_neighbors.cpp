@@ -6,7 +6,7 @@
 #include <set>
 
 #include "kernels/binning/cells.hpp"
-#include "runtime/neighbors.hpp"
+#include "runtime/engine/neighbors.hpp"
 
 using namespace spreadsim;
 

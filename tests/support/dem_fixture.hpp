@@ -3,8 +3,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "runtime/engine/system.hpp"
 #include "runtime/setup/contact_table.hpp"
-#include "runtime/system.hpp"
 
 namespace spreadsim::testing {
 

@@ -8,7 +8,7 @@
 #include <random>
 #include <string>
 
-#include "runtime/device.hpp"
+#include "runtime/engine/device.hpp"
 #include "runtime/errors.hpp"
 
 using namespace spreadsim;

@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
-#include "runtime/checkpoint.hpp"
-#include "runtime/device.hpp"
+#include "runtime/engine/device.hpp"
 #include "runtime/errors.hpp"
+#include "runtime/run/checkpoint.hpp"
 #include "runtime/scene/scene_parser.hpp"
 #include "runtime/scene/units.hpp"
 

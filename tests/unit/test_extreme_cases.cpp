@@ -11,8 +11,8 @@
 #include <string>
 
 #include "../support/dem_fixture.hpp"
+#include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
-#include "runtime/simulation.hpp"
 
 using namespace spreadsim;
 using namespace spreadsim::testing;

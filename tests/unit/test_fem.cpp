@@ -1,6 +1,6 @@
-// The rubber skin's finite elements (kernels/fem/) and the explicit skin (runtime/fem_skin) against analytic
-// answers: patch test, F = dU/dx, objectivity, energy conservation at order dt^2, the Lame pressurised ring,
-// load distribution and thread-count determinism.
+// The rubber skin's finite elements (kernels/fem/) and the explicit skin (runtime/engine/fem_skin) against
+// analytic answers: patch test, F = dU/dx, objectivity, energy conservation at order dt^2, the Lame
+// pressurised ring, load distribution and thread-count determinism.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "kernels/fem/quad.hpp"
-#include "runtime/fem_skin.hpp"
+#include "runtime/engine/fem_skin.hpp"
 
 namespace spreadsim::fem {
 namespace {

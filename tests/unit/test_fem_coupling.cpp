@@ -6,7 +6,7 @@
 #include <memory>
 
 #include "../support/dem_fixture.hpp"
-#include "runtime/fem_skin.hpp"
+#include "runtime/engine/fem_skin.hpp"
 
 using namespace spreadsim;
 using namespace spreadsim::testing;

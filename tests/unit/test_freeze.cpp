@@ -11,9 +11,9 @@
 
 #include "../support/floor_box_scene.hpp"
 #include "../support/mini_spread_scene.hpp"
+#include "runtime/engine/walls.hpp"
+#include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
-#include "runtime/simulation.hpp"
-#include "runtime/walls.hpp"
 
 using namespace spreadsim;
 

@@ -4,8 +4,8 @@
 
 #include <string>
 
+#include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
-#include "runtime/simulation.hpp"
 
 using namespace spreadsim;
 

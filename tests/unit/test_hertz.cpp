@@ -13,8 +13,8 @@
 
 #include "kernels/laws/contact.hpp"
 #include "kernels/random/rng.hpp"
+#include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
-#include "runtime/simulation.hpp"
 #include "tests/support/dem_fixture.hpp"
 
 using namespace spreadsim;

@@ -6,8 +6,8 @@
 
 #include "../support/dem_fixture.hpp"
 #include "../support/mini_spread_scene.hpp"
+#include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
-#include "runtime/simulation.hpp"
 
 using namespace spreadsim;
 using namespace spreadsim::testing;

@@ -14,12 +14,12 @@
 #include <string>
 #include <vector>
 
-#include "runtime/checkpoint.hpp"
 #include "runtime/hash.hpp"
 #include "runtime/io/atomic_file.hpp"
 #include "runtime/io/h5file.hpp"
 #include "runtime/io/json.hpp"
 #include "runtime/io/xdmf.hpp"
+#include "runtime/run/checkpoint.hpp"
 
 using namespace spreadsim;
 namespace fs = std::filesystem;

@@ -11,9 +11,9 @@
 #include "../support/dem_fixture.hpp"
 #include "../support/floor_box_scene.hpp"
 #include "../support/mini_spread_scene.hpp"
-#include "runtime/powder.hpp"
+#include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
-#include "runtime/simulation.hpp"
+#include "runtime/setup/powder.hpp"
 
 using namespace spreadsim;
 

@@ -1,6 +1,6 @@
 // The packing-fraction field against known answers: exact sphere-box volumes (closed forms, partitions of a
 // sphere), a brute-force voxel oracle, simple cubic and FCC lattices, and the edge cases of
-// runtime/packing.hpp.
+// runtime/analysis/packing.hpp.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -13,8 +13,8 @@
 
 #include "kernels/metrics/sphere_box_volume.hpp"
 #include "kernels/metrics/voxel_column.hpp"
+#include "runtime/analysis/packing.hpp"
 #include "runtime/errors.hpp"
-#include "runtime/packing.hpp"
 
 namespace spreadsim {
 namespace {

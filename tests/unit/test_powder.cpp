@@ -10,7 +10,7 @@
 
 #include "kernels/random/rng.hpp"
 #include "runtime/errors.hpp"
-#include "runtime/powder.hpp"
+#include "runtime/setup/powder.hpp"
 
 using namespace spreadsim;
 

@@ -10,10 +10,10 @@
 #include <set>
 #include <string>
 
-#include "runtime/device.hpp"
+#include "runtime/engine/device.hpp"
+#include "runtime/engine/walls.hpp"
 #include "runtime/scene/scene_parser.hpp"
 #include "runtime/setup/tool_registry.hpp"
-#include "runtime/walls.hpp"
 
 namespace spreadsim {
 namespace {

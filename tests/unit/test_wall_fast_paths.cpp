@@ -11,8 +11,8 @@
 
 #include "kernels/walls/builders.hpp"
 #include "kernels/walls/prism.hpp"
-#include "runtime/system.hpp"
-#include "runtime/walls.hpp"
+#include "runtime/engine/system.hpp"
+#include "runtime/engine/walls.hpp"
 
 using namespace spreadsim;
 using namespace spreadsim::walls;

@@ -24,7 +24,7 @@
 #include <vector>
 
 #include "kernels/walls/kinematics.hpp"
-#include "runtime/fem_skin.hpp"
+#include "runtime/engine/fem_skin.hpp"
 
 namespace spreadsim {
 namespace {

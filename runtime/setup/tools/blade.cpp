@@ -2,8 +2,8 @@
 #include <cmath>
 
 #include "kernels/walls/builders.hpp"
+#include "runtime/engine/walls.hpp"
 #include "runtime/setup/tool_registry.hpp"
-#include "runtime/walls.hpp"
 
 namespace spreadsim {
 namespace {

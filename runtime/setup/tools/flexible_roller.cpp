@@ -1,9 +1,9 @@
 // The flexible roller: a rigid core with prescribed motion under an FEM rubber skin (physics.md section 9).
 #include <memory>
 
-#include "runtime/fem_skin.hpp"
+#include "runtime/engine/fem_skin.hpp"
+#include "runtime/engine/walls.hpp"
 #include "runtime/setup/tool_registry.hpp"
-#include "runtime/walls.hpp"
 
 namespace spreadsim {
 namespace {

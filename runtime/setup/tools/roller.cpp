@@ -1,7 +1,7 @@
 // The rigid roller: the study's regular polygon (125 facets) or an exact cylinder, its axis above the gap.
 #include "kernels/walls/builders.hpp"
+#include "runtime/engine/walls.hpp"
 #include "runtime/setup/tool_registry.hpp"
-#include "runtime/walls.hpp"
 
 namespace spreadsim {
 namespace {

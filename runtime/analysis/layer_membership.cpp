@@ -1,4 +1,4 @@
-#include "runtime/layer_membership.hpp"
+#include "runtime/analysis/layer_membership.hpp"
 
 #include <algorithm>
 #include <cmath>

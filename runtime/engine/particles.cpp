@@ -1,4 +1,4 @@
-#include "runtime/particles.hpp"
+#include "runtime/engine/particles.hpp"
 
 #include <cmath>
 #include <numbers>

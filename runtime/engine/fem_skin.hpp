@@ -32,7 +32,7 @@
 
 #include "kernels/fem/quad.hpp"
 #include "kernels/walls/xz.hpp"
-#include "runtime/device.hpp"
+#include "runtime/engine/device.hpp"
 
 namespace spreadsim {
 

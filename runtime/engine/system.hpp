@@ -11,11 +11,11 @@
 #include <vector>
 
 #include "kernels/laws/contact.hpp"
-#include "runtime/device.hpp"
+#include "runtime/engine/device.hpp"
+#include "runtime/engine/neighbors.hpp"
+#include "runtime/engine/particles.hpp"
+#include "runtime/engine/walls.hpp"
 #include "runtime/errors.hpp"
-#include "runtime/neighbors.hpp"
-#include "runtime/particles.hpp"
-#include "runtime/walls.hpp"
 
 namespace spreadsim {
 

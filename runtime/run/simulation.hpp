@@ -8,13 +8,13 @@
 #include <string>
 #include <vector>
 
-#include "runtime/packing.hpp"
+#include "runtime/analysis/packing.hpp"
+#include "runtime/engine/system.hpp"
 #include "runtime/scene/scene_spec.hpp"
-#include "runtime/system.hpp"
 
 namespace spreadsim {
 
-struct SimulationState;  // runtime/checkpoint.hpp
+struct SimulationState;  // runtime/run/checkpoint.hpp
 
 enum class Stage { Fill, Settle, Piston, Spread, FinalSettle, FixedSteps, Done };
 constexpr std::size_t kStageCount = 7;
@@ -173,10 +173,10 @@ class Simulation {
   // Writes DIR/result.h5 and DIR/summary.json (atomically). Creates DIR.
   void write_result(const std::string& dir) const;
 
-  // Checkpoints (layout in runtime/checkpoint.hpp; defined in checkpoint.cpp). write_checkpoint: the whole
-  // run state to PATH, atomically; it reads the state only. load_checkpoint: replaces this simulation's state
-  // (its scene text must be the checkpoint's). from_checkpoint: the simulation a checkpoint holds, its scene
-  // re-parsed from the file. Both throw CheckpointError (a std::runtime_error) on a corrupt, foreign or
+  // Checkpoints (layout in runtime/run/checkpoint.hpp; defined in checkpoint.cpp). write_checkpoint: the
+  // whole run state to PATH, atomically; it reads the state only. load_checkpoint: replaces this simulation's
+  // state (its scene text must be the checkpoint's). from_checkpoint: the simulation a checkpoint holds, its
+  // scene re-parsed from the file. Both throw CheckpointError (a std::runtime_error) on a corrupt, foreign or
   // inconsistent file.
   void write_checkpoint(const std::string& path) const;
   void load_checkpoint(const std::string& path);

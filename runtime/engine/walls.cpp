@@ -1,10 +1,10 @@
-#include "runtime/walls.hpp"
+#include "runtime/engine/walls.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <numbers>
 
-#include "runtime/fem_skin.hpp"
+#include "runtime/engine/fem_skin.hpp"
 
 namespace spreadsim {
 

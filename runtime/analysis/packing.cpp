@@ -1,4 +1,4 @@
-#include "runtime/packing.hpp"
+#include "runtime/analysis/packing.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -9,7 +9,7 @@
 //                bits), state_hash (System::state_hash() at the save, checked after the load), dt_s,
 //                particles_initial, wall_count, time_s, steps, removed_<cause>, removed_mass_<cause>_kg
 //                (cause: bed_end, top, other), every run scalar (SPREADSIM_RUN_SCALARS in
-//                runtime/simulation.hpp: stage, stage_start_s, ..., overlap_max_run; strings as strings,
+//                runtime/run/simulation.hpp: stage, stage_start_s, ..., overlap_max_run; strings as strings,
 //                doubles as doubles, the rest as int64), rng = "none" (no random numbers are drawn after
 //                set-up: the powder comes from the seed)
 //   /particles/<field>  every ParticleStore field in memory order (Vec3: N x 3 double, integers: uint64)
@@ -25,10 +25,10 @@
 #include <string>
 #include <vector>
 
+#include "runtime/engine/particles.hpp"
+#include "runtime/engine/system.hpp"
 #include "runtime/errors.hpp"
-#include "runtime/particles.hpp"
-#include "runtime/simulation.hpp"
-#include "runtime/system.hpp"
+#include "runtime/run/simulation.hpp"
 
 namespace spreadsim {
 

@@ -1,4 +1,4 @@
-#include "runtime/device.hpp"
+#include "runtime/engine/device.hpp"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>

@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "kernels/math/vec3.hpp"
-#include "runtime/device.hpp"
+#include "runtime/engine/device.hpp"
 
 namespace spreadsim {
 

@@ -1,11 +1,10 @@
-#include "runtime/checkpoint.hpp"
+#include "runtime/run/checkpoint.hpp"
 
 #include <cstring>
 #include <type_traits>
 
 #include "runtime/hash.hpp"
 #include "runtime/io/h5file.hpp"
-#include "runtime/scene/scene_parser.hpp"
 
 namespace spreadsim {
 
@@ -321,45 +320,6 @@ SimulationState read_checkpoint_file(const std::string& path) {
     throw CheckpointError("checkpoint " + path + ": unreadable or incomplete (" + e.what() + ")");
   }
   return s;
-}
-
-// ---- Simulation members defined here (declared in simulation.hpp) ----
-
-void Simulation::write_checkpoint(const std::string& path) const {
-  write_checkpoint_file(path, export_state());
-}
-
-void Simulation::load_checkpoint(const std::string& path) {
-  const SimulationState s = read_checkpoint_file(path);
-  if (scene_text_hash(s.scene_text) != scene_text_hash(spec().source_text))
-    throw CheckpointError("checkpoint " + path + " belongs to another scene (scene hash differs)");
-  try {
-    import_state(s);
-  } catch (const CheckpointError& e) {
-    throw CheckpointError("checkpoint " + path + ": " + e.what());
-  }
-}
-
-std::unique_ptr<Simulation> Simulation::from_checkpoint(const std::string& path, int threads) {
-  const SimulationState s = read_checkpoint_file(path);
-  std::string text;
-  std::vector<std::string> overrides;
-  split_scene_source(s.scene_text, &text, &overrides);
-  SceneSpec spec;
-  try {
-    spec = parse_scene_string(text, s.scene_source, overrides);
-  } catch (const std::exception& e) {
-    throw CheckpointError("checkpoint " + path + ": its scene no longer parses: " + e.what());
-  }
-  if (spec.source_text != s.scene_text)
-    throw CheckpointError("checkpoint " + path + ": its scene text cannot be rebuilt from the stored source");
-  auto sim = std::make_unique<Simulation>(std::move(spec), threads);
-  try {
-    sim->import_state(s);
-  } catch (const CheckpointError& e) {
-    throw CheckpointError("checkpoint " + path + ": " + e.what());
-  }
-  return sim;
 }
 
 }  // namespace spreadsim

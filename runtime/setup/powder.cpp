@@ -1,4 +1,4 @@
-#include "runtime/powder.hpp"
+#include "runtime/setup/powder.hpp"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>

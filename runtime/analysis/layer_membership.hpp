@@ -15,9 +15,9 @@
 #include <cstdint>
 #include <vector>
 
-#include "runtime/neighbors.hpp"
-#include "runtime/particles.hpp"
-#include "runtime/walls.hpp"
+#include "runtime/engine/neighbors.hpp"
+#include "runtime/engine/particles.hpp"
+#include "runtime/engine/walls.hpp"
 
 namespace spreadsim {
 

@@ -1,4 +1,4 @@
-#include "runtime/neighbors.hpp"
+#include "runtime/engine/neighbors.hpp"
 
 #include <algorithm>
 #include <chrono>

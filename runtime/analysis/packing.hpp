@@ -39,7 +39,7 @@
 #include <span>
 #include <vector>
 
-#include "runtime/device.hpp"
+#include "runtime/engine/device.hpp"
 
 namespace spreadsim {
 

@@ -1,4 +1,4 @@
-#include "runtime/system.hpp"
+#include "runtime/engine/system.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -10,7 +10,7 @@
 
 #include "kernels/binning/cells.hpp"
 #include "kernels/integrate/verlet.hpp"
-#include "runtime/fem_skin.hpp"
+#include "runtime/engine/fem_skin.hpp"
 #include "runtime/hash.hpp"
 
 namespace spreadsim {

@@ -1,4 +1,4 @@
-#include "runtime/simulation.hpp"
+#include "runtime/run/simulation.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -8,18 +8,18 @@
 #include <sstream>
 #include <variant>
 
-#include "runtime/checkpoint.hpp"
-#include "runtime/fem_skin.hpp"
+#include "runtime/analysis/layer_membership.hpp"
+#include "runtime/engine/fem_skin.hpp"
 #include "runtime/io/h5file.hpp"
 #include "runtime/io/json.hpp"
 #include "runtime/io/xdmf.hpp"
-#include "runtime/layer_membership.hpp"
-#include "runtime/powder.hpp"
+#include "runtime/run/checkpoint.hpp"
 #include "runtime/scene/scene_parser.hpp"
 #include "runtime/setup/body_setup.hpp"
 #include "runtime/setup/contact_table.hpp"
 #include "runtime/setup/guards.hpp"
 #include "runtime/setup/particle_setup.hpp"
+#include "runtime/setup/powder.hpp"
 
 namespace spreadsim {
 
@@ -696,7 +696,7 @@ void Simulation::write_result(const std::string& dir) const {
   summary.write(dir + "/summary.json");
 }
 
-// ---- checkpoint support: the Impl state out and in (the file itself is runtime/checkpoint.cpp) ----
+// ---- checkpoint support: the Impl state out and in (the file itself is runtime/run/checkpoint.cpp) ----
 
 SimulationState Simulation::export_state() const {
   const Impl& m = *impl_;
@@ -771,6 +771,44 @@ void Simulation::import_state(const SimulationState& s) {
     m.snapshots.push_back({snap.time_s, snap.position, snap.velocity, snap.radius, snap.id});
   if (m.sys->state_hash() != s.state_hash)
     throw CheckpointError("checkpoint is inconsistent: the restored state's hash differs from the saved one");
+}
+
+// Checkpoints: the file format is runtime/run/checkpoint; these check the scene and carry the state.
+void Simulation::write_checkpoint(const std::string& path) const {
+  write_checkpoint_file(path, export_state());
+}
+
+void Simulation::load_checkpoint(const std::string& path) {
+  const SimulationState s = read_checkpoint_file(path);
+  if (scene_text_hash(s.scene_text) != scene_text_hash(spec().source_text))
+    throw CheckpointError("checkpoint " + path + " belongs to another scene (scene hash differs)");
+  try {
+    import_state(s);
+  } catch (const CheckpointError& e) {
+    throw CheckpointError("checkpoint " + path + ": " + e.what());
+  }
+}
+
+std::unique_ptr<Simulation> Simulation::from_checkpoint(const std::string& path, int threads) {
+  const SimulationState s = read_checkpoint_file(path);
+  std::string text;
+  std::vector<std::string> overrides;
+  split_scene_source(s.scene_text, &text, &overrides);
+  SceneSpec spec;
+  try {
+    spec = parse_scene_string(text, s.scene_source, overrides);
+  } catch (const std::exception& e) {
+    throw CheckpointError("checkpoint " + path + ": its scene no longer parses: " + e.what());
+  }
+  if (spec.source_text != s.scene_text)
+    throw CheckpointError("checkpoint " + path + ": its scene text cannot be rebuilt from the stored source");
+  auto sim = std::make_unique<Simulation>(std::move(spec), threads);
+  try {
+    sim->import_state(s);
+  } catch (const CheckpointError& e) {
+    throw CheckpointError("checkpoint " + path + ": " + e.what());
+  }
+  return sim;
 }
 
 }  // namespace spreadsim

@@ -1,4 +1,4 @@
-#include "runtime/fem_skin.hpp"
+#include "runtime/engine/fem_skin.hpp"
 
 #include <algorithm>
 #include <cmath>
