@@ -91,6 +91,12 @@ struct Simulation::Impl {
   }
 
   void build();
+  // The parts of build(), in its order.
+  void require_something_to_simulate() const;
+  void adopt_bodies(const SceneBodies& bodies, SystemModel& model);
+  void describe_particles(const ParticleStore& store);
+  double choose_time_step(const Features& f, const SystemModel& model, const std::vector<WallBody>& bodies,
+                          const ParticleStore& store, double r_med, const SceneSpeeds& speeds);
   void enter(Stage s);
   bool stage_finished();
   void sample();
@@ -100,40 +106,16 @@ struct Simulation::Impl {
   LayerMembership layer_membership(LayerExclusion mode) const;
 };
 
-void Simulation::Impl::build() {
-  const NumericsSpec& num = spec.numerics;
+void Simulation::Impl::require_something_to_simulate() const {
   if (spec.materials.empty()) throw InputError("scene has no material");
   if (!(spec.powder && spec.powder->count > 0) && spec.particles.empty())
     throw InputError(spec.source_path +
                      ": error: the scene has no particles (no [powder] with count > 0 and no "
                      "[[particle]]): there is nothing to simulate");
-  spreading_scene = !spec.geometry.floor_only;
+}
 
-  // Particles: generated powder, then explicit ones (runtime/setup/particle_setup).
-  InitialParticles initial = build_initial_particles(spec);
-  ParticleStore& store = initial.store;
-  const std::uint32_t powder_material = initial.powder_material;
-  const double r_med = initial.radius_median_m;
-  const double g_cut = num.adhesion_cutoff_gap_m.value_or(0.01 * r_med);
-  info.adhesion_cutoff_gap_m = g_cut;
-
-  // Material pair table (runtime/setup/contact_table: the mixing rules).
-  SystemModel model;
-  const ContactSettings contact{spec.contact.normal_law, g_cut, num.tension_cutoff};
-  model.material_count = static_cast<int>(spec.materials.size());
-  model.pair_params = material_pair_table(spec.materials, contact);
-
-  // Walls and tools (runtime/setup/body_setup): the contact parameters come from make_body.
-  auto make_body = [&](const std::string& name, const SurfaceSpec& surface) {
-    WallBody w;
-    w.name = name;
-    w.params = wall_contact_table(spec.materials, surface, contact);
-    for (const auto& p : w.params) w.adhesive = w.adhesive || p.adhesive();
-    w.rolling_spin_relative = surface.rolling_spin_relative;
-    return w;
-  };
-  SceneBodies scene_bodies = build_scene_bodies(spec, store, device, make_body);
-  std::vector<WallBody>& bodies = scene_bodies.bodies;
+// The bodies' roles (tools, fill walls, piston), the periodic box and one load series per body.
+void Simulation::Impl::adopt_bodies(const SceneBodies& scene_bodies, SystemModel& model) {
   tool_bodies = scene_bodies.tool_bodies;
   fill_bodies = scene_bodies.fill_bodies;
   piston_body = scene_bodies.piston_body;
@@ -141,31 +123,30 @@ void Simulation::Impl::build() {
   model.box.length = scene_bodies.periodic_length;
   window_end_x = scene_bodies.window_end_x_m;
   info.fem_critical_dt_s = scene_bodies.fem_critical_dt_s;
-  for (std::size_t b = 0; b < bodies.size(); ++b) {
+  for (const WallBody& body : scene_bodies.bodies) {
     ToolSeries s;
-    s.name = bodies[b].name;
+    s.name = body.name;
     series.push_back(s);
+    info.walls.push_back(body.name);
   }
+}
 
-  // Removal bounds: what leaves them is ejected (counted in /summary).
-  set_removal_bounds(spec, scene_bodies, model);
-  info.keep_lo = model.keep_lo;
-  info.keep_hi = model.keep_hi;
+// The fill's top and the powder's solid volume (for check and the summary).
+void Simulation::Impl::describe_particles(const ParticleStore& store) {
   info.fill_top_z_m = -1e300;
   for (std::size_t i = 0; i < store.size(); ++i) {
     info.fill_top_z_m = std::max(info.fill_top_z_m, store.position[i].z + store.radius[i]);
     info.solid_volume_m3 += 4.0 / 3.0 * kPi * store.radius[i] * store.radius[i] * store.radius[i];
   }
+  info.particles = store.size();
+}
 
-  // Laws in use: only what some pair or wall needs (the feature rule of runtime/setup/contact_table).
-  const Features f = features_in_use(spec.contact.normal_law, model.pair_params, bodies);
-  model.features = f;
-  model.adhesion_reach_m = f.adhesion ? g_cut : 0.0;
-  info.features = f;
-  info.terms = contact_term_names(f);
-  for (const auto& b : bodies) info.walls.push_back(b.name);
-
-  // Time step: physics.md section 6, from the stiffest contact and the lightest particle.
+// Time step: physics.md section 6, from the stiffest contact and the lightest particle
+// (runtime/setup/contact_table's critical_time_step); numerics.dt above the limit needs numerics.force_dt.
+double Simulation::Impl::choose_time_step(const Features& f, const SystemModel& model,
+                                          const std::vector<WallBody>& bodies, const ParticleStore& store,
+                                          double r_med, const SceneSpeeds& speeds) {
+  const NumericsSpec& num = spec.numerics;
   double m_min = 1e300, adh_k = 0.0;
   double r_min = 1e300;
   for (std::size_t i = 0; i < store.size(); ++i) {
@@ -177,7 +158,6 @@ void Simulation::Impl::build() {
     r_min = r_med;
   }
   for (const auto& p : model.pair_params) adh_k = std::max(adh_k, adhesion_stiffness(p, r_med));
-  const SceneSpeeds speeds = scene_speeds(spec, store);
   const TimeStepLimit limit =
       critical_time_step(f, model.pair_params, bodies, {m_min, r_min, speeds.scale_m_s});
   const double factor = limit.factor, k_max = limit.k_max_n_m;
@@ -198,7 +178,54 @@ void Simulation::Impl::build() {
   } else {
     info.dt_s = num.dt_safety * info.dt_critical_s;
   }
-  model.dt_s = info.dt_s;
+  return info.dt_s;
+}
+
+// Scene -> model (runtime/setup/) -> System, then the first stage.
+void Simulation::Impl::build() {
+  const NumericsSpec& num = spec.numerics;
+  require_something_to_simulate();
+  spreading_scene = !spec.geometry.floor_only;
+
+  // Particles: generated powder, then explicit ones.
+  InitialParticles initial = build_initial_particles(spec);
+  ParticleStore& store = initial.store;
+  const double r_med = initial.radius_median_m;
+  const double g_cut = num.adhesion_cutoff_gap_m.value_or(0.01 * r_med);
+  info.adhesion_cutoff_gap_m = g_cut;
+
+  // Material pair table and the walls' parameters (the mixing rules), then the bodies.
+  SystemModel model;
+  const ContactSettings contact{spec.contact.normal_law, g_cut, num.tension_cutoff};
+  model.material_count = static_cast<int>(spec.materials.size());
+  model.pair_params = material_pair_table(spec.materials, contact);
+  auto make_body = [&](const std::string& name, const SurfaceSpec& surface) {
+    WallBody w;
+    w.name = name;
+    w.params = wall_contact_table(spec.materials, surface, contact);
+    for (const auto& p : w.params) w.adhesive = w.adhesive || p.adhesive();
+    w.rolling_spin_relative = surface.rolling_spin_relative;
+    return w;
+  };
+  SceneBodies scene_bodies = build_scene_bodies(spec, store, device, make_body);
+  std::vector<WallBody>& bodies = scene_bodies.bodies;
+  adopt_bodies(scene_bodies, model);
+
+  // Removal bounds: what leaves them is ejected (counted in /summary).
+  set_removal_bounds(spec, scene_bodies, model);
+  info.keep_lo = model.keep_lo;
+  info.keep_hi = model.keep_hi;
+  describe_particles(store);
+
+  // Laws in use: only what some pair or wall needs (the feature rule).
+  const Features f = features_in_use(spec.contact.normal_law, model.pair_params, bodies);
+  model.features = f;
+  model.adhesion_reach_m = f.adhesion ? g_cut : 0.0;
+  info.features = f;
+  info.terms = contact_term_names(f);
+
+  const SceneSpeeds speeds = scene_speeds(spec, store);
+  model.dt_s = choose_time_step(f, model, bodies, store, r_med, speeds);
   model.gravity = {num.gravity_m_s2[0], num.gravity_m_s2[1], num.gravity_m_s2[2]};
   model.skin_m = num.skin_m;
   model.reorder_every = num.reorder_every;
@@ -207,12 +234,11 @@ void Simulation::Impl::build() {
   set_speed_guard(spec, speeds, model);
   info.max_speed_m_s = model.max_speed_m_s;
   model.freeze = freeze_model(spec, store, info.dt_s);
-  const MaterialSpec& pm = spec.materials[powder_material];
+  const MaterialSpec& pm = spec.materials[initial.powder_material];
   info.cohesion_number =
       pm.surface_energy_j_m2 /
       (pm.density_kg_m3 * std::abs(model.gravity.z == 0 ? kDefaultGravity_m_s2 : model.gravity.z) * r_med *
        r_med);
-  info.particles = store.size();
   sys = std::make_unique<System>(device, model, std::move(store), std::move(bodies));
   info.estimated_simulated_time_s = estimate_total_time();
   info.estimated_steps = info.estimated_simulated_time_s / info.dt_s;
