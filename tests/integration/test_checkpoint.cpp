@@ -379,7 +379,7 @@ TEST_F(CheckpointTest, EveryRunScalarRoundTrips) {
       v = (std::uint64_t{1} << 40) + k;
     written.push_back(text(v));
   });
-  EXPECT_EQ(k, 16);
+  EXPECT_GT(k, 0);  // the table itself: a new scalar needs no change here
   write_checkpoint_file(path("scalars.h5"), s);
   SimulationState back = read_checkpoint_file(path("scalars.h5"));
   std::vector<std::string> read;
