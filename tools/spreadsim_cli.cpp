@@ -734,11 +734,10 @@ int cmd_sweep_slurm(const SweepArgs& a, const std::vector<Grid>& grids, const Sc
   return slurm::run(s, a.slurm);
 }
 
-int cmd_sweep(const SweepArgs& a) {
-  const CommonArgs& c = a.common;
-  std::vector<Grid> grids;
+// The --grid options, each parsed; false (the error printed) when one is bad or a key is given twice.
+bool parse_grids(const std::vector<std::string>& grid_texts, std::vector<Grid>& grids) {
   try {
-    for (const std::string& t : a.grid_texts) {
+    for (const std::string& t : grid_texts) {
       grids.push_back(parse_grid(t));
       for (std::size_t g = 0; g + 1 < grids.size(); ++g)
         if (grids[g].key == grids.back().key)
@@ -746,9 +745,15 @@ int cmd_sweep(const SweepArgs& a) {
     }
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
-    return kExitBadInput;
+    return false;
   }
-  const std::size_t n = case_count(grids);
+  return true;
+}
+
+// The options that cannot go together (--slurm with --case, --threads or --walltime) and a --case outside
+// the sweep's n cases; false with the error printed.
+bool check_sweep_options(const SweepArgs& a, std::size_t n) {
+  const CommonArgs& c = a.common;
   if (!a.slurm.mode.empty()) {
     std::string error = slurm::validate(a.slurm);
     const bool writes_jobs = a.slurm.mode == "submit" || a.slurm.mode == "script";
@@ -760,43 +765,45 @@ int cmd_sweep(const SweepArgs& a) {
       error = "--walltime with --slurm: the script sets each task's --walltime from --time";
     if (!error.empty()) {
       std::fprintf(stderr, "error: %s\n", error.c_str());
-      return kExitBadInput;
+      return false;
     }
   }
   if (a.case_given && (a.case_index < 0 || static_cast<std::size_t>(a.case_index) >= n)) {
     std::fprintf(stderr, "error: --case %lld is out of range: the sweep has %zu cases (0 to %zu)\n",
                  a.case_index, n, n - 1);
-    return kExitBadInput;
+    return false;
   }
-  if (a.list) {
-    std::printf("%zu cases", n);
-    if (!c.sets.empty()) std::printf(" (each with --set %s first)", join(c.sets, " --set ").c_str());
-    std::printf("\n");
-    for (std::size_t k = 0; k < n; ++k)
-      std::printf("case %zu: %s\n", k, join(case_overrides(grids, k), " ").c_str());
-    return kExitOk;
-  }
+  return true;
+}
 
-  RunOptions opt;
-  if (!make_run_options(c, opt)) return kExitBadInput;
+// `sweep --list`.
+void print_sweep_cases(const CommonArgs& c, const std::vector<Grid>& grids) {
+  const std::size_t n = case_count(grids);
+  std::printf("%zu cases", n);
+  if (!c.sets.empty()) std::printf(" (each with --set %s first)", join(c.sets, " --set ").c_str());
+  std::printf("\n");
+  for (std::size_t k = 0; k < n; ++k)
+    std::printf("case %zu: %s\n", k, join(case_overrides(grids, k), " ").c_str());
+}
 
-  // Every case must parse before anything is written (a bad grid value is bad input for the whole sweep).
-  std::optional<SceneSpec> base = load_scene(c.scene, c.sets);
-  if (!base) return kExitBadInput;
-  std::vector<SceneSpec> specs;
+// Every case's scene (the --set overrides, then the case's grid values), parsed; false when one is bad (a
+// bad grid value is bad input for the whole sweep, found before anything is written).
+bool load_case_scenes(const CommonArgs& c, const std::vector<Grid>& grids, std::vector<SceneSpec>& specs) {
+  const std::size_t n = case_count(grids);
   for (std::size_t k = 0; k < n; ++k) {
     std::vector<std::string> all = c.sets;
     for (std::string& o : case_overrides(grids, k)) all.push_back(std::move(o));
     std::optional<SceneSpec> s = load_scene(c.scene, all, "case " + std::to_string(k) + ": ");
-    if (!s) return kExitBadInput;
+    if (!s) return false;
     specs.push_back(std::move(*s));
   }
+  return true;
+}
 
-  const fs::path dir = c.out.empty() ? fs::path(default_out_dir(*base)) : fs::path(c.out);
-  if (!a.slurm.mode.empty()) return cmd_sweep_slurm(a, grids, *base, dir);
-  fs::create_directories(dir);
-  write_cases_json(dir, c.scene, c.sets, grids);
-
+// Runs the cases here (all, or --case K's), skipping the complete ones; a stop request ends the sweep.
+int run_sweep_cases(const SweepArgs& a, const fs::path& dir, const std::vector<Grid>& grids,
+                    std::vector<SceneSpec>& specs, RunOptions& opt) {
+  const std::size_t n = case_count(grids);
   int code = kExitOk;
   const std::size_t first = a.case_given ? static_cast<std::size_t>(a.case_index) : 0;
   const std::size_t last = a.case_given ? first + 1 : n;
@@ -818,11 +825,43 @@ int cmd_sweep(const SweepArgs& a) {
     if (code == kExitOk) code = r.exit_code;
     if (r.stop_requested) break;
   }
+  return code;
+}
 
+bool all_cases_complete(const fs::path& dir, std::size_t n) {
   bool all_complete = true;
   for (std::size_t k = 0; k < n && all_complete; ++k)
     all_complete = fs::exists(dir / case_dir_name(k) / "COMPLETE");
-  if (!a.case_given || all_complete) write_sweep_csv(dir, grids);
+  return all_complete;
+}
+
+int cmd_sweep(const SweepArgs& a) {
+  const CommonArgs& c = a.common;
+  std::vector<Grid> grids;
+  if (!parse_grids(a.grid_texts, grids)) return kExitBadInput;
+  const std::size_t n = case_count(grids);
+  if (!check_sweep_options(a, n)) return kExitBadInput;
+  if (a.list) {
+    print_sweep_cases(c, grids);
+    return kExitOk;
+  }
+
+  RunOptions opt;
+  if (!make_run_options(c, opt)) return kExitBadInput;
+
+  // Every case must parse before anything is written.
+  std::optional<SceneSpec> base = load_scene(c.scene, c.sets);
+  if (!base) return kExitBadInput;
+  std::vector<SceneSpec> specs;
+  if (!load_case_scenes(c, grids, specs)) return kExitBadInput;
+
+  const fs::path dir = c.out.empty() ? fs::path(default_out_dir(*base)) : fs::path(c.out);
+  if (!a.slurm.mode.empty()) return cmd_sweep_slurm(a, grids, *base, dir);
+  fs::create_directories(dir);
+  write_cases_json(dir, c.scene, c.sets, grids);
+
+  const int code = run_sweep_cases(a, dir, grids, specs, opt);
+  if (!a.case_given || all_cases_complete(dir, n)) write_sweep_csv(dir, grids);
   return code;
 }
 
@@ -853,76 +892,52 @@ const CLI::Validator& cadence_option() {
 // Threads: 0 (all cores) to 4096, as SLURM_CPUS_PER_TASK is read.
 const CLI::Validator kThreadCount = CLI::Range(0, 4096);
 
-}  // namespace
+// The scene and its overrides, and the threads (run, check, sweep).
+void add_scene_options(CLI::App* sub, CommonArgs& a, bool required = true) {
+  CLI::Option* o = sub->add_option("scene", a.scene, "scene file (TOML, see scenes/README.md)");
+  if (required) o->required();
+  sub->add_option("--set", a.sets, "override KEY=VALUE (repeatable, applied in order)")
+      ->allow_extra_args(false)
+      ->type_name("KEY=VALUE");
+  sub->add_option("--threads", a.threads, "worker threads (0: all cores)")->check(kThreadCount);
+}
 
-int main(int argc, char** argv) {
-  // First thing: a SIGTERM that comes while the scene is parsed or the model built is a clean stop too (it is
-  // looked at before the first step), not a kill without a checkpoint.
-  install_stop_handlers();
-  CLI::App app{
-      "spreadsim: DEM simulation of powder spreading for metal additive manufacturing.\n"
-      "Exit codes: 0 success, 1 other error, 2 bad input, 3 numerical failure, 4 run incomplete "
-      "(walltime or signal), 5 internal error (a bug)."};
-  app.set_version_flag("--version", std::string("spreadsim ") + SPREADSIM_VERSION);
-  app.require_subcommand(1);
+// Where a run writes and how it reports and stops (run, sweep).
+void add_run_options(CLI::App* sub, CommonArgs& a, const char* out_help) {
+  sub->add_option("--out", a.out, out_help)->type_name("DIR");
+  sub->add_option("--status", a.status_file, "append JSON progress lines to FILE")->type_name("FILE");
+  sub->add_option("--walltime", a.walltime, "stop cleanly after this wall time (H:MM:SS), result incomplete")
+      ->check(wall_time_option())
+      ->type_name("H:MM:SS");
+  sub->add_flag("--quiet,-q", a.quiet, "no progress output");
+}
 
-  CommonArgs run_args, check_args;
-  SweepArgs sweep_args;
-  auto add_scene = [](CLI::App* sub, CommonArgs& a, bool required = true) {
-    CLI::Option* o = sub->add_option("scene", a.scene, "scene file (TOML, see scenes/README.md)");
-    if (required) o->required();
-    sub->add_option("--set", a.sets, "override KEY=VALUE (repeatable, applied in order)")
-        ->allow_extra_args(false)
-        ->type_name("KEY=VALUE");
-    sub->add_option("--threads", a.threads, "worker threads (0: all cores)")->check(kThreadCount);
-  };
-  auto add_run_opts = [](CLI::App* sub, CommonArgs& a, const char* out_help) {
-    sub->add_option("--out", a.out, out_help)->type_name("DIR");
-    sub->add_option("--status", a.status_file, "append JSON progress lines to FILE")->type_name("FILE");
-    sub->add_option("--walltime", a.walltime,
-                    "stop cleanly after this wall time (H:MM:SS), result incomplete")
-        ->check(wall_time_option())
-        ->type_name("H:MM:SS");
-    sub->add_flag("--quiet,-q", a.quiet, "no progress output");
-  };
-
+CLI::App* add_run_command(CLI::App& app, CommonArgs& a) {
   CLI::App* run = app.add_subcommand("run",
                                      "run a scene; writes DIR/result.h5, DIR/summary.json and "
                                      "DIR/COMPLETE (or DIR/INCOMPLETE with the reason)");
-  add_scene(run, run_args, false);
-  add_run_opts(run, run_args, "output directory (default: out/<scene name>; with --resume: the resumed DIR)");
+  add_scene_options(run, a, false);
+  add_run_options(run, a, "output directory (default: out/<scene name>; with --resume: the resumed DIR)");
   run->add_option(
-         "--checkpoint-every", run_args.checkpoint_every,
+         "--checkpoint-every", a.checkpoint_every,
          "write DIR/checkpoint.h5 every T of simulated time (\"5 ms\") or wall time (wall:30s, wall:10m, "
          "wall:2h, wall:H:MM:SS) or steps (steps:N); also at the start and when stopped")
       ->check(cadence_option())
       ->type_name("T");
-  run->add_option("--resume", run_args.resume,
+  run->add_option("--resume", a.resume,
                   "continue the run from DIR/checkpoint.h5 (its scene; SCENE, if given, must match)")
       ->type_name("DIR");
+  return run;
+}
 
+CLI::App* add_check_command(CLI::App& app, CommonArgs& a) {
   CLI::App* check = app.add_subcommand("check", "validate a scene and print its derived quantities");
-  add_scene(check, check_args);
+  add_scene_options(check, a);
+  return check;
+}
 
-  CLI::App* sweep = app.add_subcommand("sweep", "run the Cartesian product of --grid values (resumable)");
-  add_scene(sweep, sweep_args.common);
-  add_run_opts(sweep, sweep_args.common,
-               "sweep directory, cases in DIR/case_<k> (default: out/<scene name>)");
-  sweep->add_option("--grid", sweep_args.grid_texts, "KEY=V1,V2,... (repeatable; the first varies slowest)")
-      ->allow_extra_args(false)
-      ->required()
-      ->type_name("KEY=V1,V2,...");
-  CLI::Option* case_opt =
-      sweep->add_option("--case", sweep_args.case_index, "run only case K (0-based)")->type_name("K");
-  sweep->add_flag("--list", sweep_args.list, "print the cases without running");
-  sweep
-      ->add_option(
-          "--checkpoint-every", sweep_args.common.checkpoint_every,
-          "write DIR/case_K/checkpoint.h5 every T (as for run; with --slurm default wall:10m); a case "
-          "resumes from its checkpoint")
-      ->check(cadence_option())
-      ->type_name("T");
-  slurm::Options& so = sweep_args.slurm;
+// `sweep --slurm MODE` and the job arrays' settings (tools/cli_slurm.hpp).
+void add_slurm_options(CLI::App* sweep, slurm::Options& so) {
   sweep
       ->add_option(
           "--slurm", so.mode,
@@ -947,6 +962,49 @@ int main(int argc, char** argv) {
                    "--slurm submit: submissions in all, follow-up resubmissions included (default 3)")
       ->type_name("N");
   sweep->add_option("--slurm-round", so.round, "set by the follow-up job")->group("");
+}
+
+// *case_opt: the --case option (its count says whether it was given: any K, even out of range, is).
+CLI::App* add_sweep_command(CLI::App& app, SweepArgs& a, CLI::Option** case_opt) {
+  CLI::App* sweep = app.add_subcommand("sweep", "run the Cartesian product of --grid values (resumable)");
+  add_scene_options(sweep, a.common);
+  add_run_options(sweep, a.common, "sweep directory, cases in DIR/case_<k> (default: out/<scene name>)");
+  sweep->add_option("--grid", a.grid_texts, "KEY=V1,V2,... (repeatable; the first varies slowest)")
+      ->allow_extra_args(false)
+      ->required()
+      ->type_name("KEY=V1,V2,...");
+  *case_opt = sweep->add_option("--case", a.case_index, "run only case K (0-based)")->type_name("K");
+  sweep->add_flag("--list", a.list, "print the cases without running");
+  sweep
+      ->add_option(
+          "--checkpoint-every", a.common.checkpoint_every,
+          "write DIR/case_K/checkpoint.h5 every T (as for run; with --slurm default wall:10m); a case "
+          "resumes from its checkpoint")
+      ->check(cadence_option())
+      ->type_name("T");
+  add_slurm_options(sweep, a.slurm);
+  return sweep;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // First thing: a SIGTERM that comes while the scene is parsed or the model built is a clean stop too (it is
+  // looked at before the first step), not a kill without a checkpoint.
+  install_stop_handlers();
+  CLI::App app{
+      "spreadsim: DEM simulation of powder spreading for metal additive manufacturing.\n"
+      "Exit codes: 0 success, 1 other error, 2 bad input, 3 numerical failure, 4 run incomplete "
+      "(walltime or signal), 5 internal error (a bug)."};
+  app.set_version_flag("--version", std::string("spreadsim ") + SPREADSIM_VERSION);
+  app.require_subcommand(1);
+
+  CommonArgs run_args, check_args;
+  SweepArgs sweep_args;
+  CLI::App* run = add_run_command(app, run_args);
+  CLI::App* check = add_check_command(app, check_args);
+  CLI::Option* case_opt = nullptr;
+  CLI::App* sweep = add_sweep_command(app, sweep_args, &case_opt);
 
   try {
     app.parse(argc, argv);

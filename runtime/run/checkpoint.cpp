@@ -90,10 +90,15 @@ void split_scene_source(const std::string& source_text, std::string* text,
   }
 }
 
-void write_checkpoint_file(const std::string& path, const SimulationState& s) {
-  H5File f = H5File::create(path);
-  const std::string c = "/checkpoint";
-  f.create_group(c);
+// ---- the checkpoint's groups: each group's writer and reader side by side (same names, same order) ----
+
+namespace {
+
+const std::string kHeader = "/checkpoint";
+
+// /checkpoint attributes: what the file is (magic, version) and which scene and state it holds.
+void write_identity(H5File& f, const SimulationState& s) {
+  const std::string& c = kHeader;
   f.write_attribute_string(c, "magic", kCheckpointMagic);
   f.write_attribute_int64(c, "format_version", kCheckpointVersion);
   f.write_attribute_string(c, "spreadsim_version", SPREADSIM_VERSION);
@@ -102,6 +107,31 @@ void write_checkpoint_file(const std::string& path, const SimulationState& s) {
   f.write_attribute_int64(c, "scene_hash", as_i64(scene_text_hash(s.scene_text)));
   f.write_attribute_int64(c, "state_hash", as_i64(s.state_hash));
   f.write_attribute_string(c, "rng", "none");
+}
+
+void read_identity(const H5Reader& r, SimulationState& s) {
+  const std::string& c = kHeader;
+  if (!r.is_group(c) || !r.has_attribute(c, "magic") ||
+      r.read_attribute_string(c, "magic") != kCheckpointMagic)
+    throw CheckpointError("not a spreadsim checkpoint (no '" + std::string(kCheckpointMagic) + "' magic)");
+  const std::int64_t version = r.read_attribute_int64(c, "format_version");
+  if (version != kCheckpointVersion)
+    throw CheckpointError("checkpoint format version " + std::to_string(version) +
+                          ", this build reads version " + std::to_string(kCheckpointVersion));
+  s.scene_text = r.read_attribute_string(c, "scene");
+  s.scene_source = r.read_attribute_string(c, "scene_source");
+  if (as_u64(r.read_attribute_int64(c, "scene_hash")) != scene_text_hash(s.scene_text))
+    throw CheckpointError("the stored scene text does not match its hash (corrupt checkpoint)");
+  s.state_hash = as_u64(r.read_attribute_int64(c, "state_hash"));
+}
+
+// /checkpoint attributes: the step, the sizes of the tables below, and the removed particles by cause.
+struct TableSizes {
+  std::size_t particles = 0, walls = 0;
+};
+
+void write_step_scalars(H5File& f, const SimulationState& s) {
+  const std::string& c = kHeader;
   f.write_attribute_double(c, "dt_s", s.dt_s);
   f.write_attribute_int64(c, "particles_initial", as_i64(s.particles_initial));
   f.write_attribute_int64(c, "particles", static_cast<std::int64_t>(s.particles.size()));
@@ -113,20 +143,64 @@ void write_checkpoint_file(const std::string& path, const SimulationState& s) {
     f.write_attribute_double(c, std::string("removed_mass_") + kRemovalCauseNames[k] + "_kg",
                              s.removed.mass_kg[k]);
   }
-  for_each_run_scalar(s.run, [&](const char* name, const auto& v) {
+}
+
+TableSizes read_step_scalars(const H5Reader& r, SimulationState& s) {
+  const std::string& c = kHeader;
+  s.dt_s = r.read_attribute_double(c, "dt_s");
+  s.particles_initial = as_u64(r.read_attribute_int64(c, "particles_initial"));
+  TableSizes sizes;
+  sizes.particles = static_cast<std::size_t>(r.read_attribute_int64(c, "particles"));
+  sizes.walls = static_cast<std::size_t>(r.read_attribute_int64(c, "wall_count"));
+  s.time_s = r.read_attribute_double(c, "time_s");
+  s.steps = as_u64(r.read_attribute_int64(c, "steps"));
+  for (int k = 0; k < kRemovalCauses; ++k) {
+    s.removed.count[k] = as_u64(r.read_attribute_int64(c, std::string("removed_") + kRemovalCauseNames[k]));
+    s.removed.mass_kg[k] =
+        r.read_attribute_double(c, std::string("removed_mass_") + kRemovalCauseNames[k] + "_kg");
+  }
+  return sizes;
+}
+
+// /checkpoint attributes: the Simulation's run scalars (RunScalars, simulation.hpp).
+void write_run_scalars(H5File& f, const RunScalars& run) {
+  for_each_run_scalar(run, [&](const char* name, const auto& v) {
     using T = std::decay_t<decltype(v)>;
     if constexpr (std::is_same_v<T, double>)
-      f.write_attribute_double(c, name, v);
+      f.write_attribute_double(kHeader, name, v);
     else if constexpr (std::is_same_v<T, std::string>)
-      f.write_attribute_string(c, name, v);
+      f.write_attribute_string(kHeader, name, v);
     else if constexpr (std::is_same_v<T, std::uint64_t>)
-      f.write_attribute_int64(c, name, as_i64(v));
+      f.write_attribute_int64(kHeader, name, as_i64(v));
     else
-      f.write_attribute_int64(c, name, static_cast<std::int64_t>(v));  // Stage, bool
+      f.write_attribute_int64(kHeader, name, static_cast<std::int64_t>(v));  // Stage, bool
   });
+}
 
+void read_run_scalars(const H5Reader& r, RunScalars& run) {
+  for_each_run_scalar(run, [&](const char* name, auto& v) {
+    using T = std::decay_t<decltype(v)>;
+    if constexpr (std::is_same_v<T, double>) {
+      v = r.read_attribute_double(kHeader, name);
+    } else if constexpr (std::is_same_v<T, std::string>) {
+      v = r.read_attribute_string(kHeader, name);
+    } else if constexpr (std::is_same_v<T, std::uint64_t>) {
+      v = as_u64(r.read_attribute_int64(kHeader, name));
+    } else if constexpr (std::is_same_v<T, Stage>) {
+      const std::int64_t k = r.read_attribute_int64(kHeader, name);
+      if (k < 0 || k > static_cast<std::int64_t>(Stage::Done))
+        throw CheckpointError("unknown stage " + std::to_string(k));
+      v = static_cast<Stage>(k);
+    } else {
+      v = r.read_attribute_int64(kHeader, name) != 0;  // bool
+    }
+  });
+}
+
+// /particles: every field of the particle table, in the table's order.
+void write_particles(H5File& f, const ParticleStore& particles) {
   f.create_group("/particles");
-  s.particles.for_each_field([&](const char* name, const auto& field) {
+  particles.for_each_field([&](const char* name, const auto& field) {
     using T = typename std::decay_t<decltype(field)>::value_type;
     const std::string p = std::string("/particles/") + name;
     if constexpr (std::is_same_v<T, Vec3>) {
@@ -138,7 +212,27 @@ void write_checkpoint_file(const std::string& path, const SimulationState& s) {
       f.write_dataset(p, std::span<const std::uint64_t>(v));
     }
   });
+}
 
+void read_particles(const H5Reader& r, std::size_t n, ParticleStore& particles) {
+  particles.for_each_field([&](const char* name, auto& field) {
+    using T = typename std::decay_t<decltype(field)>::value_type;
+    const std::string p = std::string("/particles/") + name;
+    if constexpr (std::is_same_v<T, Vec3>) {
+      field = read_vec3(r, p);
+    } else if constexpr (std::is_same_v<T, double>) {
+      field = r.read_dataset_double(p);
+    } else {
+      const std::vector<std::uint64_t> v = r.read_dataset_uint64(p);
+      field.assign(v.begin(), v.end());
+    }
+    if (field.size() != n)
+      throw CheckpointError(p + ": " + std::to_string(field.size()) + " rows, expected " + std::to_string(n));
+  });
+}
+
+// /walls: each body's motion start and enabled flag, and the FEM skin state of the flexible ones.
+void write_walls(H5File& f, const SimulationState& s) {
   f.create_group("/walls");
   f.write_dataset("/walls/motion_start_s", std::span<const double>(s.wall_motion_start_s));
   std::vector<std::int64_t> en(s.wall_enabled.begin(), s.wall_enabled.end());
@@ -146,38 +240,72 @@ void write_checkpoint_file(const std::string& path, const SimulationState& s) {
   for (std::size_t b = 0; b < s.skin_states.size(); ++b)
     if (!s.skin_states[b].empty())
       f.write_dataset("/walls/skin_" + std::to_string(b), std::span<const double>(s.skin_states[b]));
+}
 
-  {
-    std::vector<std::uint64_t> a, b;
-    std::vector<ContactHistory> h;
-    for (const PairHistoryRecord& r : s.pair_history) {
-      a.push_back(r.id_a);
-      b.push_back(r.id_b);
-      h.push_back(r.history);
-    }
-    f.create_group("/history/pairs");
-    f.write_dataset("/history/pairs/id_a", std::span<const std::uint64_t>(a));
-    f.write_dataset("/history/pairs/id_b", std::span<const std::uint64_t>(b));
-    write_history(f, "/history/pairs", h);
-  }
-  {
-    std::vector<std::uint64_t> id, body;
-    std::vector<ContactHistory> h;
-    for (const WallHistoryRecord& r : s.wall_history) {
-      id.push_back(r.id);
-      body.push_back(r.body);
-      h.push_back(r.history);
-    }
-    f.create_group("/history/walls");
-    f.write_dataset("/history/walls/id", std::span<const std::uint64_t>(id));
-    f.write_dataset("/history/walls/body", std::span<const std::uint64_t>(body));
-    write_history(f, "/history/walls", h);
-  }
+void read_walls(const H5Reader& r, std::size_t nw, SimulationState& s) {
+  s.wall_motion_start_s = r.read_dataset_double("/walls/motion_start_s");
+  for (std::int64_t e : r.read_dataset_int64("/walls/enabled")) s.wall_enabled.push_back(e != 0);
+  if (s.wall_motion_start_s.size() != nw || s.wall_enabled.size() != nw)
+    throw CheckpointError("/walls: expected " + std::to_string(nw) + " bodies");
+  s.skin_states.assign(nw, {});
+  for (std::size_t b = 0; b < nw; ++b)
+    if (r.exists("/walls/skin_" + std::to_string(b)))
+      s.skin_states[b] = r.read_dataset_double("/walls/skin_" + std::to_string(b));
+}
 
+// /history/pairs: the contact history of every particle pair, by stable ids.
+void write_pair_history(H5File& f, const std::vector<PairHistoryRecord>& pairs) {
+  std::vector<std::uint64_t> a, b;
+  std::vector<ContactHistory> h;
+  for (const PairHistoryRecord& r : pairs) {
+    a.push_back(r.id_a);
+    b.push_back(r.id_b);
+    h.push_back(r.history);
+  }
+  f.create_group("/history/pairs");
+  f.write_dataset("/history/pairs/id_a", std::span<const std::uint64_t>(a));
+  f.write_dataset("/history/pairs/id_b", std::span<const std::uint64_t>(b));
+  write_history(f, "/history/pairs", h);
+}
+
+void read_pair_history(const H5Reader& r, std::vector<PairHistoryRecord>& pairs) {
+  const std::vector<std::uint64_t> a = r.read_dataset_uint64("/history/pairs/id_a"),
+                                   b = r.read_dataset_uint64("/history/pairs/id_b");
+  if (a.size() != b.size()) throw CheckpointError("/history/pairs: arrays of different lengths");
+  const std::vector<ContactHistory> h = read_history(r, "/history/pairs", a.size());
+  for (std::size_t i = 0; i < a.size(); ++i) pairs.push_back({a[i], b[i], h[i]});
+}
+
+// /history/walls: the contact history of every particle-wall contact (stable id, body index).
+void write_wall_history(H5File& f, const std::vector<WallHistoryRecord>& contacts) {
+  std::vector<std::uint64_t> id, body;
+  std::vector<ContactHistory> h;
+  for (const WallHistoryRecord& r : contacts) {
+    id.push_back(r.id);
+    body.push_back(r.body);
+    h.push_back(r.history);
+  }
+  f.create_group("/history/walls");
+  f.write_dataset("/history/walls/id", std::span<const std::uint64_t>(id));
+  f.write_dataset("/history/walls/body", std::span<const std::uint64_t>(body));
+  write_history(f, "/history/walls", h);
+}
+
+void read_wall_history(const H5Reader& r, std::vector<WallHistoryRecord>& contacts) {
+  const std::vector<std::uint64_t> id = r.read_dataset_uint64("/history/walls/id"),
+                                   body = r.read_dataset_uint64("/history/walls/body");
+  if (id.size() != body.size()) throw CheckpointError("/history/walls: arrays of different lengths");
+  const std::vector<ContactHistory> h = read_history(r, "/history/walls", id.size());
+  for (std::size_t i = 0; i < id.size(); ++i)
+    contacts.push_back({id[i], static_cast<std::uint32_t>(body[i]), h[i]});
+}
+
+// /series/<b>: the force, torque and position series of every tool so far.
+void write_series(H5File& f, const std::vector<ToolSeries>& series) {
   f.create_group("/series");
-  f.write_attribute_int64("/series", "count", static_cast<std::int64_t>(s.series.size()));
-  for (std::size_t b = 0; b < s.series.size(); ++b) {
-    const ToolSeries& t = s.series[b];
+  f.write_attribute_int64("/series", "count", static_cast<std::int64_t>(series.size()));
+  for (std::size_t b = 0; b < series.size(); ++b) {
+    const ToolSeries& t = series[b];
     const std::string g = "/series/" + std::to_string(b);
     f.create_group(g);
     f.write_attribute_string(g, "name", t.name);
@@ -186,11 +314,31 @@ void write_checkpoint_file(const std::string& path, const SimulationState& s) {
     f.write_dataset_vec3(g + "/torque_nm", t.torque_nm);
     f.write_dataset_vec3(g + "/position_m", t.position_m);
   }
+}
 
+void read_series(const H5Reader& r, std::vector<ToolSeries>& series) {
+  const auto ns = static_cast<std::size_t>(r.read_attribute_int64("/series", "count"));
+  for (std::size_t b = 0; b < ns; ++b) {
+    const std::string g = "/series/" + std::to_string(b);
+    ToolSeries t;
+    t.name = r.read_attribute_string(g, "name");
+    t.time_s = r.read_dataset_double(g + "/time_s");
+    t.force_n = read_vec3(r, g + "/force_n");
+    t.torque_nm = read_vec3(r, g + "/torque_nm");
+    t.position_m = read_vec3(r, g + "/position_m");
+    if (t.force_n.size() != t.time_s.size() || t.torque_nm.size() != t.time_s.size() ||
+        t.position_m.size() != t.time_s.size())
+      throw CheckpointError(g + ": arrays of different lengths");
+    series.push_back(std::move(t));
+  }
+}
+
+// /snapshots/<k>: the particle snapshots taken so far (the result's /snapshots, written at the end).
+void write_snapshots(H5File& f, const std::vector<SimulationState::Snapshot>& snapshots) {
   f.create_group("/snapshots");
-  f.write_attribute_int64("/snapshots", "count", static_cast<std::int64_t>(s.snapshots.size()));
-  for (std::size_t k = 0; k < s.snapshots.size(); ++k) {
-    const SimulationState::Snapshot& n = s.snapshots[k];
+  f.write_attribute_int64("/snapshots", "count", static_cast<std::int64_t>(snapshots.size()));
+  for (std::size_t k = 0; k < snapshots.size(); ++k) {
+    const SimulationState::Snapshot& n = snapshots[k];
     const std::string g = "/snapshots/" + std::to_string(k);
     f.create_group(g);
     f.write_attribute_double(g, "time_s", n.time_s);
@@ -199,6 +347,36 @@ void write_checkpoint_file(const std::string& path, const SimulationState& s) {
     f.write_dataset(g + "/radius", std::span<const double>(n.radius));
     f.write_dataset(g + "/id", std::span<const std::int64_t>(n.id));
   }
+}
+
+void read_snapshots(const H5Reader& r, std::vector<SimulationState::Snapshot>& snapshots) {
+  const auto nsnap = static_cast<std::size_t>(r.read_attribute_int64("/snapshots", "count"));
+  for (std::size_t k = 0; k < nsnap; ++k) {
+    const std::string g = "/snapshots/" + std::to_string(k);
+    SimulationState::Snapshot n;
+    n.time_s = r.read_attribute_double(g, "time_s");
+    n.position = read_vec3(r, g + "/position");
+    n.velocity = read_vec3(r, g + "/velocity");
+    n.radius = r.read_dataset_double(g + "/radius");
+    n.id = r.read_dataset_int64(g + "/id");
+    snapshots.push_back(std::move(n));
+  }
+}
+
+}  // namespace
+
+void write_checkpoint_file(const std::string& path, const SimulationState& s) {
+  H5File f = H5File::create(path);
+  f.create_group(kHeader);
+  write_identity(f, s);
+  write_step_scalars(f, s);
+  write_run_scalars(f, s.run);
+  write_particles(f, s.particles);
+  write_walls(f, s);
+  write_pair_history(f, s.pair_history);
+  write_wall_history(f, s.wall_history);
+  write_series(f, s.series);
+  write_snapshots(f, s.snapshots);
   f.commit();
 }
 
@@ -206,114 +384,15 @@ SimulationState read_checkpoint_file(const std::string& path) {
   SimulationState s;
   try {
     const H5Reader r(path);
-    const std::string c = "/checkpoint";
-    if (!r.is_group(c) || !r.has_attribute(c, "magic") ||
-        r.read_attribute_string(c, "magic") != kCheckpointMagic)
-      throw CheckpointError("not a spreadsim checkpoint (no '" + std::string(kCheckpointMagic) + "' magic)");
-    const std::int64_t version = r.read_attribute_int64(c, "format_version");
-    if (version != kCheckpointVersion)
-      throw CheckpointError("checkpoint format version " + std::to_string(version) +
-                            ", this build reads version " + std::to_string(kCheckpointVersion));
-    s.scene_text = r.read_attribute_string(c, "scene");
-    s.scene_source = r.read_attribute_string(c, "scene_source");
-    if (as_u64(r.read_attribute_int64(c, "scene_hash")) != scene_text_hash(s.scene_text))
-      throw CheckpointError("the stored scene text does not match its hash (corrupt checkpoint)");
-    s.state_hash = as_u64(r.read_attribute_int64(c, "state_hash"));
-    s.dt_s = r.read_attribute_double(c, "dt_s");
-    s.particles_initial = as_u64(r.read_attribute_int64(c, "particles_initial"));
-    const auto n = static_cast<std::size_t>(r.read_attribute_int64(c, "particles"));
-    const auto nw = static_cast<std::size_t>(r.read_attribute_int64(c, "wall_count"));
-    s.time_s = r.read_attribute_double(c, "time_s");
-    s.steps = as_u64(r.read_attribute_int64(c, "steps"));
-    for (int k = 0; k < kRemovalCauses; ++k) {
-      s.removed.count[k] = as_u64(r.read_attribute_int64(c, std::string("removed_") + kRemovalCauseNames[k]));
-      s.removed.mass_kg[k] =
-          r.read_attribute_double(c, std::string("removed_mass_") + kRemovalCauseNames[k] + "_kg");
-    }
-    for_each_run_scalar(s.run, [&](const char* name, auto& v) {
-      using T = std::decay_t<decltype(v)>;
-      if constexpr (std::is_same_v<T, double>) {
-        v = r.read_attribute_double(c, name);
-      } else if constexpr (std::is_same_v<T, std::string>) {
-        v = r.read_attribute_string(c, name);
-      } else if constexpr (std::is_same_v<T, std::uint64_t>) {
-        v = as_u64(r.read_attribute_int64(c, name));
-      } else if constexpr (std::is_same_v<T, Stage>) {
-        const std::int64_t k = r.read_attribute_int64(c, name);
-        if (k < 0 || k > static_cast<std::int64_t>(Stage::Done))
-          throw CheckpointError("unknown stage " + std::to_string(k));
-        v = static_cast<Stage>(k);
-      } else {
-        v = r.read_attribute_int64(c, name) != 0;  // bool
-      }
-    });
-
-    s.particles.for_each_field([&](const char* name, auto& field) {
-      using T = typename std::decay_t<decltype(field)>::value_type;
-      const std::string p = std::string("/particles/") + name;
-      if constexpr (std::is_same_v<T, Vec3>) {
-        field = read_vec3(r, p);
-      } else if constexpr (std::is_same_v<T, double>) {
-        field = r.read_dataset_double(p);
-      } else {
-        const std::vector<std::uint64_t> v = r.read_dataset_uint64(p);
-        field.assign(v.begin(), v.end());
-      }
-      if (field.size() != n)
-        throw CheckpointError(p + ": " + std::to_string(field.size()) + " rows, expected " +
-                              std::to_string(n));
-    });
-
-    s.wall_motion_start_s = r.read_dataset_double("/walls/motion_start_s");
-    for (std::int64_t e : r.read_dataset_int64("/walls/enabled")) s.wall_enabled.push_back(e != 0);
-    if (s.wall_motion_start_s.size() != nw || s.wall_enabled.size() != nw)
-      throw CheckpointError("/walls: expected " + std::to_string(nw) + " bodies");
-    s.skin_states.assign(nw, {});
-    for (std::size_t b = 0; b < nw; ++b)
-      if (r.exists("/walls/skin_" + std::to_string(b)))
-        s.skin_states[b] = r.read_dataset_double("/walls/skin_" + std::to_string(b));
-
-    {
-      const std::vector<std::uint64_t> a = r.read_dataset_uint64("/history/pairs/id_a"),
-                                       b = r.read_dataset_uint64("/history/pairs/id_b");
-      if (a.size() != b.size()) throw CheckpointError("/history/pairs: arrays of different lengths");
-      const std::vector<ContactHistory> h = read_history(r, "/history/pairs", a.size());
-      for (std::size_t i = 0; i < a.size(); ++i) s.pair_history.push_back({a[i], b[i], h[i]});
-    }
-    {
-      const std::vector<std::uint64_t> id = r.read_dataset_uint64("/history/walls/id"),
-                                       body = r.read_dataset_uint64("/history/walls/body");
-      if (id.size() != body.size()) throw CheckpointError("/history/walls: arrays of different lengths");
-      const std::vector<ContactHistory> h = read_history(r, "/history/walls", id.size());
-      for (std::size_t i = 0; i < id.size(); ++i)
-        s.wall_history.push_back({id[i], static_cast<std::uint32_t>(body[i]), h[i]});
-    }
-
-    const auto ns = static_cast<std::size_t>(r.read_attribute_int64("/series", "count"));
-    for (std::size_t b = 0; b < ns; ++b) {
-      const std::string g = "/series/" + std::to_string(b);
-      ToolSeries t;
-      t.name = r.read_attribute_string(g, "name");
-      t.time_s = r.read_dataset_double(g + "/time_s");
-      t.force_n = read_vec3(r, g + "/force_n");
-      t.torque_nm = read_vec3(r, g + "/torque_nm");
-      t.position_m = read_vec3(r, g + "/position_m");
-      if (t.force_n.size() != t.time_s.size() || t.torque_nm.size() != t.time_s.size() ||
-          t.position_m.size() != t.time_s.size())
-        throw CheckpointError(g + ": arrays of different lengths");
-      s.series.push_back(std::move(t));
-    }
-    const auto nsnap = static_cast<std::size_t>(r.read_attribute_int64("/snapshots", "count"));
-    for (std::size_t k = 0; k < nsnap; ++k) {
-      const std::string g = "/snapshots/" + std::to_string(k);
-      SimulationState::Snapshot n;
-      n.time_s = r.read_attribute_double(g, "time_s");
-      n.position = read_vec3(r, g + "/position");
-      n.velocity = read_vec3(r, g + "/velocity");
-      n.radius = r.read_dataset_double(g + "/radius");
-      n.id = r.read_dataset_int64(g + "/id");
-      s.snapshots.push_back(std::move(n));
-    }
+    read_identity(r, s);  // first: what is not a checkpoint of this format is refused as such
+    const TableSizes sizes = read_step_scalars(r, s);
+    read_run_scalars(r, s.run);
+    read_particles(r, sizes.particles, s.particles);
+    read_walls(r, sizes.walls, s);
+    read_pair_history(r, s.pair_history);
+    read_wall_history(r, s.wall_history);
+    read_series(r, s.series);
+    read_snapshots(r, s.snapshots);
   } catch (const CheckpointError& e) {
     throw CheckpointError("checkpoint " + path + ": " + e.what());
   } catch (const std::exception& e) {  // HDF5 errors: truncated, garbage, missing objects

@@ -25,7 +25,70 @@ double EtaEstimator::rate_since(const Mark& m) const {
   return static_cast<double>(steps) / wall;
 }
 
-EtaEstimate EtaEstimator::update(const EtaSample& s) {
+namespace {
+
+// The part of an estimate that rests on guesses, and why: the largest guess's reason is the estimate's note.
+struct Guesses {
+  double total_s = 0.0;
+  double largest_s = -1.0;
+  std::string largest_why;
+
+  void note(double seconds, const std::string& why) {
+    total_s += seconds;
+    if (seconds > largest_s) {
+      largest_s = seconds;
+      largest_why = why;
+    }
+  }
+};
+
+// What the current stage's rate cannot yet be trusted for: each reason makes its whole estimate a guess.
+void note_current_stage_guesses(const EtaSample& s, double planned_s, double measured, double stage_average,
+                                double stage_eta_s, Guesses& guesses) {
+  if (measured <= 0)
+    guesses.note(stage_eta_s, std::string("rate not yet measured in ") + stage_name(s.stage));
+  else if (s.stage == Stage::Settle)
+    guesses.note(stage_eta_s, "settle ends on kinetic energy");  // its planned time is a free-fall guess
+  // A rate still changing (the tool engaging the pile) makes the whole stage's estimate a guess.
+  const bool rate_changing =
+      measured > 0 && stage_average > 0 &&
+      std::abs(measured - stage_average) > EtaEstimator::kRateChangeShare * stage_average;
+  if (rate_changing)
+    guesses.note(stage_eta_s, std::string("rate in ") + stage_name(s.stage) +
+                                  (measured < stage_average ? " falling" : " rising"));
+  // Early in a stage its rate says little of the rest (the tool has not reached the pile yet).
+  const double done_share = s.stage == Stage::Spread ? std::clamp(s.stage_fraction, 0.0, 1.0)
+                            : planned_s > 0
+                                ? std::clamp((s.time_s - s.stage_start_time_s) / planned_s, 0.0, 1.0)
+                                : 1.0;
+  if (measured > 0 && done_share < EtaEstimator::kMinStageShare)
+    guesses.note(stage_eta_s, std::string(stage_name(s.stage)) + " only " +
+                                  std::to_string(static_cast<int>(100.0 * done_share)) + " % done");
+}
+
+// The stages still to come after the current one, at the guessed rate (all of it a guess).
+double later_stages_eta_s(const std::array<double, kStageCount>& stage_time_s, Stage current, double dt,
+                          double guess_rate, Guesses& guesses) {
+  double later_s = 0.0;
+  bool after = false;
+  for (Stage st : kOrder) {
+    if (st == current) {
+      after = true;
+      continue;
+    }
+    if (!after || current == Stage::FixedSteps) continue;
+    const double planned = stage_time_s[index_of(st)];
+    if (planned <= 0) continue;
+    const double eta = guess_rate > 0 ? planned / dt / guess_rate : 0.0;
+    later_s += eta;
+    guesses.note(eta, std::string(stage_name(st)) + " not yet started");
+  }
+  return later_s;
+}
+
+}  // namespace
+
+void EtaEstimator::record(const EtaSample& s) {
   if (!have_stage_ || s.stage != stage_) {
     // A new stage: the old one's recent rate, if trusted, bounds the guesses for the stages still to come.
     const double finished = have_stage_ ? measured_steps_per_s() : 0.0;
@@ -40,7 +103,10 @@ EtaEstimate EtaEstimator::update(const EtaSample& s) {
   window_.push_back(last_);
   // Keep one sample at or before the window's start, so that the window spans it in full.
   while (window_.size() > 2 && window_[1].wall_s <= s.wall_s - kRecentWindowS) window_.pop_front();
+}
 
+EtaEstimate EtaEstimator::update(const EtaSample& s) {
+  record(s);
   EtaEstimate out;
   if (s.stage == Stage::Done) {
     out.uncertain = false;
@@ -60,55 +126,14 @@ EtaEstimate EtaEstimator::update(const EtaSample& s) {
   double left_s = std::max(0.0, planned_s - (s.time_s - s.stage_start_time_s));
   if (s.stage == Stage::Spread) left_s = planned_s * (1.0 - std::clamp(s.stage_fraction, 0.0, 1.0));
   out.stage_eta_s = rate > 0 ? left_s / dt / rate : 0.0;
-  double guessed_s = 0.0;  // the part of the estimate that rests on a guess
-  std::string guessed_why;
-  double largest_guess_s = -1.0;
-  auto note_guess = [&](double seconds, const std::string& why) {
-    guessed_s += seconds;
-    if (seconds > largest_guess_s) {
-      largest_guess_s = seconds;
-      guessed_why = why;
-    }
-  };
-  if (measured <= 0)
-    note_guess(out.stage_eta_s, std::string("rate not yet measured in ") + stage_name(s.stage));
-  else if (s.stage == Stage::Settle)
-    note_guess(out.stage_eta_s, "settle ends on kinetic energy");  // its planned time is a free-fall guess
-  // A rate still changing (the tool engaging the pile) makes the whole stage's estimate a guess.
-  const bool rate_changing = measured > 0 && stage_average > 0 &&
-                             std::abs(measured - stage_average) > kRateChangeShare * stage_average;
-  if (rate_changing)
-    note_guess(out.stage_eta_s, std::string("rate in ") + stage_name(s.stage) +
-                                    (measured < stage_average ? " falling" : " rising"));
-  // Early in a stage its rate says little of the rest (the tool has not reached the pile yet).
-  const double done_share = s.stage == Stage::Spread ? std::clamp(s.stage_fraction, 0.0, 1.0)
-                            : planned_s > 0
-                                ? std::clamp((s.time_s - s.stage_start_time_s) / planned_s, 0.0, 1.0)
-                                : 1.0;
-  if (measured > 0 && done_share < kMinStageShare)
-    note_guess(out.stage_eta_s, std::string(stage_name(s.stage)) + " only " +
-                                    std::to_string(static_cast<int>(100.0 * done_share)) + " % done");
+  Guesses guesses;
+  note_current_stage_guesses(s, planned_s, measured, stage_average, out.stage_eta_s, guesses);
   // A settle past its planned time has no known end (short of settle_max_time): nothing measured helps.
   const bool open_ended = s.stage == Stage::Settle && s.time_s - s.stage_start_time_s > planned_s;
 
-  // The stages still to come, at the guessed rate.
-  double later_s = 0.0;
-  bool after = false;
-  for (Stage st : kOrder) {
-    if (st == s.stage) {
-      after = true;
-      continue;
-    }
-    if (!after || s.stage == Stage::FixedSteps) continue;
-    const double planned = stage_time_s_[index_of(st)];
-    if (planned <= 0) continue;
-    const double eta = guess_rate > 0 ? planned / dt / guess_rate : 0.0;
-    later_s += eta;
-    note_guess(eta, std::string(stage_name(st)) + " not yet started");
-  }
-  out.eta_s = out.stage_eta_s + later_s;
-  out.uncertain = open_ended || (guessed_s > 0 && guessed_s > kUncertainShare * out.eta_s);
-  if (out.uncertain) out.note = open_ended ? "settle longer than estimated" : guessed_why;
+  out.eta_s = out.stage_eta_s + later_stages_eta_s(stage_time_s_, s.stage, dt, guess_rate, guesses);
+  out.uncertain = open_ended || (guesses.total_s > 0 && guesses.total_s > kUncertainShare * out.eta_s);
+  if (out.uncertain) out.note = open_ended ? "settle longer than estimated" : guesses.largest_why;
   return out;
 }
 

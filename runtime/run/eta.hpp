@@ -67,6 +67,7 @@ class EtaEstimator {
     std::uint64_t steps = 0;
   };
   double rate_since(const Mark& m) const;  // steps/s from m to the last sample; 0 if too little is measured
+  void record(const EtaSample& s);         // the sample into the stage's marks and the rate window
 
   std::array<double, kStageCount> stage_time_s_;
   double dt_s_, prior_steps_per_s_;

@@ -199,6 +199,62 @@ ProtocolOutcome run_protocol(Simulation& sim, const ProtocolOptions& opt, const 
   return out;
 }
 
+namespace {
+
+// A --status "progress" line: {"event":"progress", "case" (a sweep's), the stage, time, ETA, rate...}.
+void write_progress_status_line(std::ostream& status, const ProgressReport& r,
+                                const std::optional<std::size_t>& case_index) {
+  const Progress& p = r.progress;
+  JsonObject line;
+  line.set("event", "progress");
+  if (case_index) line.set("case", *case_index);
+  line.set("stage", stage_name(p.stage));
+  line.set("time_s", p.time_s);
+  line.set("steps", p.steps);
+  line.set("fraction", p.overall_fraction);
+  line.set("stage_fraction", p.stage_fraction);
+  line.set("eta_s", r.eta.eta_s);
+  line.set("eta_uncertain", r.eta.uncertain);
+  line.set("eta_note", r.eta.note);
+  line.set("stage_eta_s", r.eta.stage_eta_s);
+  line.set("particle_steps_per_s", p.particle_steps_per_s);
+  line.set("particles", p.particles);
+  line.set("asleep", p.asleep);
+  line.set("kinetic_energy_j", p.kinetic_energy_j);
+  line.set("wall_s", r.wall_s);
+  status << line.str(false) << '\n' << std::flush;
+}
+
+// The --status "finished" line: {"event":"finished", ...the summary's values, copied as read: integers
+// exact, doubles round-trip}.
+void write_finished_status_line(std::ostream& status, const std::optional<std::size_t>& case_index, int code,
+                                const std::string& dir, bool have_summary, const Json& summary) {
+  Json line = Json::object();
+  line["event"] = "finished";
+  if (case_index) line["case"] = *case_index;
+  line["exit_code"] = code;
+  line["result_dir"] = dir;
+  if (!have_summary) line["complete"] = false;
+  if (summary.is_object()) line.update(summary);
+  status << json_dump(line) << '\n' << std::flush;
+}
+
+// DIR/COMPLETE when the run is complete and its result written, else DIR/INCOMPLETE with the reason.
+void write_end_marker(const fs::path& complete_marker, const fs::path& incomplete_marker, bool complete,
+                      bool written, const RunStatus& st) {
+  if (complete) {
+    write_file_atomic(complete_marker.string(), "complete\n");
+    remove_quietly(incomplete_marker);
+  } else {
+    const std::string reason = !written                 ? "result not written"
+                               : st.stop_reason.empty() ? "incomplete"
+                                                        : st.stop_reason;
+    write_file_atomic(incomplete_marker.string(), reason + "\n");
+  }
+}
+
+}  // namespace
+
 DirectoryRunOutcome run_into_directory(Simulation& sim, const std::string& dir, DirectoryRunOptions opt,
                                        const DirectoryRunObserver& observer) {
   // The input is good: from here on DIR exists. INCOMPLETE stays until the run has finished and its result is
@@ -226,27 +282,7 @@ DirectoryRunOutcome run_into_directory(Simulation& sim, const std::string& dir, 
   proto_observer.checkpoint_written = observer.checkpoint_written;
   proto_observer.progress = [&](const ProgressReport& r) {
     if (observer.progress) observer.progress(r);
-    if (status) {
-      const Progress& p = r.progress;
-      JsonObject line;
-      line.set("event", "progress");
-      if (opt.case_index) line.set("case", *opt.case_index);
-      line.set("stage", stage_name(p.stage));
-      line.set("time_s", p.time_s);
-      line.set("steps", p.steps);
-      line.set("fraction", p.overall_fraction);
-      line.set("stage_fraction", p.stage_fraction);
-      line.set("eta_s", r.eta.eta_s);
-      line.set("eta_uncertain", r.eta.uncertain);
-      line.set("eta_note", r.eta.note);
-      line.set("stage_eta_s", r.eta.stage_eta_s);
-      line.set("particle_steps_per_s", p.particle_steps_per_s);
-      line.set("particles", p.particles);
-      line.set("asleep", p.asleep);
-      line.set("kinetic_energy_j", p.kinetic_energy_j);
-      line.set("wall_s", r.wall_s);
-      status << line.str(false) << '\n' << std::flush;
-    }
+    if (status) write_progress_status_line(status, r, opt.case_index);
     return true;
   };
 
@@ -273,15 +309,7 @@ DirectoryRunOutcome run_into_directory(Simulation& sim, const std::string& dir, 
   out.stop_requested = run.end == RunEnd::Stopped;
   out.error = run.failure;
   out.complete = written && code == kExitOk && st.complete;
-  if (out.complete) {
-    write_file_atomic(complete_marker.string(), "complete\n");
-    remove_quietly(incomplete_marker);
-  } else {
-    const std::string reason = !written                 ? "result not written"
-                               : st.stop_reason.empty() ? "incomplete"
-                                                        : st.stop_reason;
-    write_file_atomic(incomplete_marker.string(), reason + "\n");
-  }
+  write_end_marker(complete_marker, incomplete_marker, out.complete, written, st);
   if (code == kExitOk) code = !written ? kExitOther : out.complete ? kExitOk : kExitIncomplete;
   out.exit_code = code;
 
@@ -296,17 +324,7 @@ DirectoryRunOutcome run_into_directory(Simulation& sim, const std::string& dir, 
       if (observer.warning) observer.warning(e.what());
     }
   }
-  if (status) {
-    // {"event":"finished", ...the summary's values, copied as read: integers exact, doubles round-trip}
-    Json line = Json::object();
-    line["event"] = "finished";
-    if (opt.case_index) line["case"] = *opt.case_index;
-    line["exit_code"] = code;
-    line["result_dir"] = dir;
-    if (!have_summary) line["complete"] = false;
-    if (summary.is_object()) line.update(summary);
-    status << json_dump(line) << '\n' << std::flush;
-  }
+  if (status) write_finished_status_line(status, opt.case_index, code, dir, have_summary, summary);
   return out;
 }
 

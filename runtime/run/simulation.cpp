@@ -515,97 +515,144 @@ Simulation::LayerReport Simulation::evaluate_layer() const {
   return report;
 }
 
-void Simulation::write_result(const std::string& dir) const {
-  const Impl& m = *impl_;
-  std::filesystem::create_directories(dir);
-  const LayerReport layer = evaluate_layer();
-  const PackingField& field = layer.field;
-  const System& sys = *m.sys;
+// ---- the result files: write_result's parts, one per output group ----
+
+namespace {
+
+// The summary, written as /summary attributes of result.h5 and as summary.json (the same keys and values;
+// booleans are 0/1 integers in HDF5). The entries keep their order: it is the order of both files.
+using SummaryValue = std::variant<double, std::int64_t, bool, std::string>;
+
+struct SummaryEntries {
+  std::vector<std::pair<std::string, SummaryValue>> entries;
+  void put(const char* key, SummaryValue v) { entries.emplace_back(key, std::move(v)); }
+};
+
+SummaryValue as_count(std::uint64_t v) { return SummaryValue(static_cast<std::int64_t>(v)); }
+
+// What the summary is made of (write_result gathers it once: the layer evaluation is not cheap).
+struct ResultInputs {
+  const SceneSpec& spec;
+  const SceneInfo& info;
+  const RunScalars& run;
+  const System& sys;
+  const Device& device;
+  double wall_time_s;
+  const Simulation::LayerReport& layer;
+  double mass_on_tool_kg;  // particles touching or within the adhesion reach of a tool surface
+  const OverlapStatistics& overlaps;
+};
+
+void put_run_identity(SummaryEntries& e, const ResultInputs& in) {
+  e.put("spreadsim_version", std::string(SPREADSIM_VERSION));
+  e.put("scene_name", in.spec.name);
+  e.put("complete", in.run.status.complete);
+  e.put("stop_reason",
+        in.run.status.stop_reason.empty() ? std::string("incomplete") : in.run.status.stop_reason);
+  e.put("stage", std::string(stage_name(in.run.stage)));
+}
+
+void put_layer_quality(SummaryEntries& e, const PackingField& field) {
+  e.put("packing_fraction_mean", field.packing_fraction_mean);
+  e.put("packing_fraction_std", field.packing_fraction_std);
+  e.put("mean_layer_height_m", field.mean_layer_height_m);
+  e.put("layer_height_std_m", field.layer_height_std_m);
+  e.put("roughness_sa_m", field.roughness_sa_m);
+  e.put("roughness_sq_m", field.roughness_sq_m);
+  e.put("empty_bin_fraction", field.empty_bin_fraction);
+  e.put("mean_effective_depth_m", field.mean_effective_depth_m);
+  e.put("particles_in_window", as_count(static_cast<std::uint64_t>(field.particles_in_window)));
+}
+
+void put_run_progress(SummaryEntries& e, const ResultInputs& in) {
+  const System& sys = in.sys;
   const ParticleStore& p = sys.particles();
   const double pss =
-      m.wall_time_s > 0 ? static_cast<double>(p.size()) * sys.steps_done() / m.wall_time_s : 0.0;
-  // Mass left on the tools: particles touching or within the adhesion reach of a tool surface.
-  const double mass_on_tool = m.layer_membership(LayerExclusion::Tool).on_tool_mass_kg;
-  const OverlapStatistics overlaps = sys.overlap_statistics();
-
-  // The summary, written as /summary attributes of result.h5 and as summary.json (the same keys and values;
-  // booleans are 0/1 integers in HDF5).
-  using SummaryValue = std::variant<double, std::int64_t, bool, std::string>;
-  std::vector<std::pair<std::string, SummaryValue>> entries;
-  auto put = [&](const char* key, SummaryValue v) { entries.emplace_back(key, std::move(v)); };
-  auto count = [](std::uint64_t v) { return SummaryValue(static_cast<std::int64_t>(v)); };
-  put("spreadsim_version", std::string(SPREADSIM_VERSION));
-  put("scene_name", m.spec.name);
-  put("complete", m.status.complete);
-  put("stop_reason", m.status.stop_reason.empty() ? std::string("incomplete") : m.status.stop_reason);
-  put("stage", std::string(stage_name(m.stage)));
-  put("packing_fraction_mean", field.packing_fraction_mean);
-  put("packing_fraction_std", field.packing_fraction_std);
-  put("mean_layer_height_m", field.mean_layer_height_m);
-  put("layer_height_std_m", field.layer_height_std_m);
-  put("roughness_sa_m", field.roughness_sa_m);
-  put("roughness_sq_m", field.roughness_sq_m);
-  put("empty_bin_fraction", field.empty_bin_fraction);
-  put("mean_effective_depth_m", field.mean_effective_depth_m);
-  put("particles_in_window", count(static_cast<std::uint64_t>(field.particles_in_window)));
-  put("wall_time_s", m.wall_time_s);
-  put("particle_steps_per_s", pss);
-  put("time_step_s", m.info.dt_s);
-  put("critical_time_step_s", m.info.dt_critical_s);
-  put("normal_law", std::string(normal_law_name(m.info.features.normal_law)));
-  put("steps", count(sys.steps_done()));
-  put("simulated_time_s", sys.time_s());
-  put("particles", count(p.size()));
-  put("particles_initial", count(m.info.particles));
-  put("ejected_particles", count(sys.removed_count()));
-  put("ejected_mass_kg", sys.removed_mass_kg());
+      in.wall_time_s > 0 ? static_cast<double>(p.size()) * sys.steps_done() / in.wall_time_s : 0.0;
+  e.put("wall_time_s", in.wall_time_s);
+  e.put("particle_steps_per_s", pss);
+  e.put("time_step_s", in.info.dt_s);
+  e.put("critical_time_step_s", in.info.dt_critical_s);
+  e.put("normal_law", std::string(normal_law_name(in.info.features.normal_law)));
+  e.put("steps", as_count(sys.steps_done()));
+  e.put("simulated_time_s", sys.time_s());
+  e.put("particles", as_count(p.size()));
+  e.put("particles_initial", as_count(in.info.particles));
+  e.put("ejected_particles", as_count(sys.removed_count()));
+  e.put("ejected_mass_kg", sys.removed_mass_kg());
   for (int c = 0; c < kRemovalCauses;
        ++c) {  // where the powder went: off the bed's end, over the top, elsewhere
-    put((std::string("ejected_") + kRemovalCauseNames[c]).c_str(), count(sys.removed().count[c]));
-    put((std::string("ejected_") + kRemovalCauseNames[c] + "_mass_kg").c_str(), sys.removed().mass_kg[c]);
+    e.put((std::string("ejected_") + kRemovalCauseNames[c]).c_str(), as_count(sys.removed().count[c]));
+    e.put((std::string("ejected_") + kRemovalCauseNames[c] + "_mass_kg").c_str(), sys.removed().mass_kg[c]);
   }
-  put("mass_on_tool_kg", mass_on_tool);
-  put("layer_exclusion", m.spec.packing.exclude);
-  put("excluded_on_tool", count(layer.excluded_on_tool));
-  put("excluded_on_tool_mass_kg", layer.excluded_on_tool_mass_kg);
-  put("excluded_detached", count(layer.excluded_detached));
-  put("excluded_detached_mass_kg", layer.excluded_detached_mass_kg);
-  put("layer_starved", !std::isnan(field.starved_from_x_m));
-  put("layer_starved_from_x_m", field.starved_from_x_m);
-  put("pile_exhausted", m.status.pile_exhausted);
-  put("pile_checked", m.pile.checked);
-  put("pile_check_time_s", m.pile.time_s);
-  put("pile_contact_x_m", m.pile.contact_x_m);
-  put("pile_particles", count(m.pile.particles));
-  put("pile_solid_volume_m3", m.pile.solid_volume_m3);
-  put("pile_needed_volume_m3", m.pile.needed_volume_m3);
-  put("overlap_max", overlaps.max);
-  put("overlap_p999", overlaps.p999);
-  put("overlap_contacts", count(overlaps.contacts));
-  put("overlap_above_0_2", count(overlaps.above_0_2));
-  put("overlap_max_run", std::max(m.overlap_max_run, overlaps.max));
-  put("freeze", m.spec.numerics.freeze);
-  put("asleep_final", count(sys.asleep_count()));  // frozen particles at the end (numerics.freeze)
-  put("threads", count(static_cast<std::uint64_t>(m.device.threads())));
-  put("seed", count(m.spec.seed));
-  put("neighbor_rebuilds", count(sys.rebuilds()));
-  const KernelTimers& kt = sys.timers();  // wall-clock seconds per part of the step
-  put("time_integrate_s", kt.integrate);
-  put("time_binning_s", kt.binning);
-  put("time_sort_reorder_s", kt.sort_reorder);
-  put("time_neighbor_build_s", kt.neighbor_build);
-  put("time_history_merge_s", kt.history_merge);
-  put("time_pair_forces_s", kt.pair_forces);
-  put("time_walls_gather_s", kt.wall_forces_gather);
-  put("time_fem_s", kt.fem);
-  // Per-kernel wall time by launch label (the device's own accounting: every parallel region of the run).
-  for (const KernelTime& k : m.device.kernel_times())
-    put(("time_kernel_" + k.label + "_s").c_str(), k.seconds);
+}
 
-  H5File f = H5File::create(dir + "/result.h5");
+void put_layer_exclusion_and_pile(SummaryEntries& e, const ResultInputs& in) {
+  const Simulation::LayerReport& layer = in.layer;
+  const PileCheck& pile = in.run.pile;
+  e.put("mass_on_tool_kg", in.mass_on_tool_kg);
+  e.put("layer_exclusion", in.spec.packing.exclude);
+  e.put("excluded_on_tool", as_count(layer.excluded_on_tool));
+  e.put("excluded_on_tool_mass_kg", layer.excluded_on_tool_mass_kg);
+  e.put("excluded_detached", as_count(layer.excluded_detached));
+  e.put("excluded_detached_mass_kg", layer.excluded_detached_mass_kg);
+  e.put("layer_starved", !std::isnan(layer.field.starved_from_x_m));
+  e.put("layer_starved_from_x_m", layer.field.starved_from_x_m);
+  e.put("pile_exhausted", in.run.status.pile_exhausted);
+  e.put("pile_checked", pile.checked);
+  e.put("pile_check_time_s", pile.time_s);
+  e.put("pile_contact_x_m", pile.contact_x_m);
+  e.put("pile_particles", as_count(pile.particles));
+  e.put("pile_solid_volume_m3", pile.solid_volume_m3);
+  e.put("pile_needed_volume_m3", pile.needed_volume_m3);
+}
+
+void put_numerics(SummaryEntries& e, const ResultInputs& in) {
+  const OverlapStatistics& overlaps = in.overlaps;
+  e.put("overlap_max", overlaps.max);
+  e.put("overlap_p999", overlaps.p999);
+  e.put("overlap_contacts", as_count(overlaps.contacts));
+  e.put("overlap_above_0_2", as_count(overlaps.above_0_2));
+  e.put("overlap_max_run", std::max(in.run.overlap_max_run, overlaps.max));
+  e.put("freeze", in.spec.numerics.freeze);
+  e.put("asleep_final", as_count(in.sys.asleep_count()));  // frozen particles at the end (numerics.freeze)
+  e.put("threads", as_count(static_cast<std::uint64_t>(in.device.threads())));
+  e.put("seed", as_count(in.spec.seed));
+  e.put("neighbor_rebuilds", as_count(in.sys.rebuilds()));
+}
+
+void put_timings(SummaryEntries& e, const ResultInputs& in) {
+  const KernelTimers& kt = in.sys.timers();  // wall-clock seconds per part of the step
+  e.put("time_integrate_s", kt.integrate);
+  e.put("time_binning_s", kt.binning);
+  e.put("time_sort_reorder_s", kt.sort_reorder);
+  e.put("time_neighbor_build_s", kt.neighbor_build);
+  e.put("time_history_merge_s", kt.history_merge);
+  e.put("time_pair_forces_s", kt.pair_forces);
+  e.put("time_walls_gather_s", kt.wall_forces_gather);
+  e.put("time_fem_s", kt.fem);
+  // Per-kernel wall time by launch label (the device's own accounting: every parallel region of the run).
+  for (const KernelTime& k : in.device.kernel_times())
+    e.put(("time_kernel_" + k.label + "_s").c_str(), k.seconds);
+}
+
+SummaryEntries summary_entries(const ResultInputs& in) {
+  SummaryEntries e;
+  put_run_identity(e, in);
+  put_layer_quality(e, in.layer.field);
+  put_run_progress(e, in);
+  put_layer_exclusion_and_pile(e, in);
+  put_numerics(e, in);
+  put_timings(e, in);
+  return e;
+}
+
+// /summary: the entries as attributes, and the full scene text (with overrides). Returns the same entries as
+// the summary.json object.
+JsonObject write_summary_group(H5File& f, const SummaryEntries& e, const std::string& scene_text) {
   f.create_group("/summary");
   JsonObject summary;
-  for (const auto& [key, value] : entries) {
+  for (const auto& [key, value] : e.entries) {
     std::visit(
         [&, &k = key](const auto& v) {
           using T = std::decay_t<decltype(v)>;
@@ -619,9 +666,13 @@ void Simulation::write_result(const std::string& dir) const {
         },
         value);
   }
-  f.write_attribute_string("/summary", "scene", m.spec.source_text);  // the full scene text, with overrides
+  f.write_attribute_string("/summary", "scene", scene_text);
+  return summary;
+}
 
-  // /field: 2D [ny][nx] maps with bin-centre coordinates.
+// /field: 2D [ny][nx] maps with bin-centre coordinates.
+void write_field_group(H5File& f, const PackingField& field, const PackingSpec& packing,
+                       double ejected_mass_kg, double mass_on_tool_kg) {
   const std::vector<std::size_t> shape{static_cast<std::size_t>(field.ny),
                                        static_cast<std::size_t>(field.nx)};
   f.create_group("/field");
@@ -644,13 +695,15 @@ void Simulation::write_result(const std::string& dir) const {
   f.write_dataset("/field/column_packing_fraction", field.column_packing_fraction);
   f.write_dataset("/field/column_layer_height_m", field.column_layer_height_m);
   f.write_dataset("/field/column_effective_depth_m", field.column_effective_depth_m);
-  f.write_attribute_double("/field", "ejected_mass_kg", sys.removed_mass_kg());
-  f.write_attribute_double("/field", "mass_on_tool_kg", mass_on_tool);
-  f.write_attribute_double("/field", "bin_size_m", m.spec.packing.bin_size_m);
-  f.write_attribute_double("/field", "voxel_size_m", m.spec.packing.voxel_size_m);
-  f.write_attribute_string("/field", "method", m.spec.packing.method);
+  f.write_attribute_double("/field", "ejected_mass_kg", ejected_mass_kg);
+  f.write_attribute_double("/field", "mass_on_tool_kg", mass_on_tool_kg);
+  f.write_attribute_double("/field", "bin_size_m", packing.bin_size_m);
+  f.write_attribute_double("/field", "voxel_size_m", packing.voxel_size_m);
+  f.write_attribute_string("/field", "method", packing.method);
+}
 
-  // /particles/final: every field of the particle table, in stable-id order.
+// /particles/final: every field of the particle table, in stable-id order.
+void write_final_particles_group(H5File& f, const ParticleStore& p) {
   std::vector<std::uint32_t> order(p.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<std::uint32_t>(i);
   std::sort(order.begin(), order.end(), [&](auto a, auto b) { return p.id[a] < p.id[b]; });
@@ -672,10 +725,12 @@ void Simulation::write_result(const std::string& dir) const {
       f.write_dataset(path, v);
     }
   });
+}
 
-  // /tools/<name>: force and torque series of every body.
+// /tools/<name>: force and torque series of every body.
+void write_tools_group(H5File& f, const std::vector<ToolSeries>& series) {
   f.create_group("/tools");
-  for (const ToolSeries& s : m.series) {
+  for (const ToolSeries& s : series) {
     const std::string g = "/tools/" + s.name;
     f.create_group(g);
     f.write_dataset(g + "/time_s", s.time_s);
@@ -683,13 +738,30 @@ void Simulation::write_result(const std::string& dir) const {
     f.write_dataset_vec3(g + "/torque_nm", s.torque_nm);
     f.write_dataset_vec3(g + "/position_m", s.position_m);
   }
+}
 
-  if (!m.snapshots.empty()) {
-    for (std::size_t k = 0; k < m.snapshots.size(); ++k) {
-      const Impl::Snapshot& s = m.snapshots[k];
-      write_particle_snapshot(f, "/snapshots/" + std::to_string(k), s.time_s, s.position, s.radius,
-                              s.velocity, s.id);
-    }
+}  // namespace
+
+void Simulation::write_result(const std::string& dir) const {
+  const Impl& m = *impl_;
+  std::filesystem::create_directories(dir);
+  const LayerReport layer = evaluate_layer();
+  const System& sys = *m.sys;
+  const double mass_on_tool = m.layer_membership(LayerExclusion::Tool).on_tool_mass_kg;
+  const OverlapStatistics overlaps = sys.overlap_statistics();
+  const ResultInputs in{m.spec, m.info, m.run, sys, m.device, m.wall_time_s, layer, mass_on_tool, overlaps};
+
+  H5File f = H5File::create(dir + "/result.h5");
+  const JsonObject summary = write_summary_group(f, summary_entries(in), m.spec.source_text);
+  write_field_group(f, layer.field, m.spec.packing, sys.removed_mass_kg(), mass_on_tool);
+  write_final_particles_group(f, sys.particles());
+  write_tools_group(f, m.series);
+  // /snapshots/<k>: the particles every output.snapshot_interval, with particles.xdmf to open them in
+  // ParaView.
+  for (std::size_t k = 0; k < m.snapshots.size(); ++k) {
+    const Impl::Snapshot& s = m.snapshots[k];
+    write_particle_snapshot(f, "/snapshots/" + std::to_string(k), s.time_s, s.position, s.radius, s.velocity,
+                            s.id);
   }
   f.commit();
   if (!m.snapshots.empty()) write_particle_series_xdmf_for(dir + "/particles.xdmf", dir + "/result.h5");

@@ -938,7 +938,8 @@ std::vector<std::string> split_key(const std::string& text, const std::string& k
   return segs;
 }
 
-void apply_override(toml::table& root, Context& ctx, const std::string& text) {
+// "KEY.PATH = VALUE" -> the trimmed key and value (both required).
+std::pair<std::string, std::string> split_override(const std::string& text) {
   const std::size_t eq = text.find('=');
   if (eq == std::string::npos)
     override_fail(text, "", "bad override syntax: no '='", "KEY.PATH=VALUE, e.g. powder.count=5000");
@@ -946,8 +947,51 @@ void apply_override(toml::table& root, Context& ctx, const std::string& text) {
   const std::string value = trim(std::string_view(text).substr(eq + 1));
   if (key.empty()) override_fail(text, "", "bad override syntax: empty key", "KEY.PATH=VALUE");
   if (value.empty()) override_fail(text, key, "bad override syntax: empty value", "KEY.PATH=VALUE");
-  const std::vector<std::string> segs = split_key(text, key);
+  return {key, value};
+}
 
+// The implicit default material can be overridden like a declared one: an override of
+// material.<default name> creates its [[material]] entry (marked as the override's).
+toml::node* insert_default_material(toml::table& cur, Context& ctx, const std::string& text) {
+  toml::array arr;
+  arr.push_back(toml::table{{"name", MaterialSpec{}.name}});
+  auto [it, inserted] = cur.insert_or_assign("material", std::move(arr));
+  toml::node* n = &it->second;
+  ctx.override_of[n] = text;
+  ctx.override_of[n->as_array()->get(0)] = text;
+  ctx.override_of[n->as_array()->get(0)->as_table()->get("name")] = text;
+  return n;
+}
+
+// The element of the array of tables `a` (key segment `s`: tool, material, particle) that `sel` names: by
+// its name (a tool's kind too) or by its index.
+toml::table* select_element(toml::array& a, const std::string& s, const std::string& sel,
+                            const std::string& text, const std::string& key) {
+  toml::table* found = nullptr;
+  std::vector<std::string> names;
+  for (std::size_t j = 0; j < a.size(); ++j) {
+    toml::table* e = a.get(j)->as_table();
+    std::string nm;
+    if (const auto* v = e->get_as<std::string>("name"))
+      nm = v->get();
+    else if (const auto* kd = e->get_as<std::string>("kind"); kd && s == "tool")
+      nm = kd->get();
+    if (!nm.empty()) names.push_back(nm);
+    if (nm == sel || std::to_string(j) == sel) found = e;
+  }
+  if (!found) {
+    const std::string sug = suggestion(sel, names);
+    override_fail(text, key,
+                  "no " + s + " named '" + sel + "'" + (sug.empty() ? "" : ", did you mean '" + sug + "'?"),
+                  "names: " + join(names) + "; or an index 0.." + std::to_string(a.size() - 1));
+  }
+  return found;
+}
+
+// Walks the key's segments but the last from the root, creating the tables that are missing (marked as the
+// override's), and returns the table the last segment goes into.
+toml::table* table_for_override(toml::table& root, Context& ctx, const std::string& text,
+                                const std::string& key, const std::vector<std::string>& segs) {
   toml::table* cur = &root;
   std::string path;
   for (std::size_t i = 0; i + 1 < segs.size(); ++i) {
@@ -955,18 +999,10 @@ void apply_override(toml::table& root, Context& ctx, const std::string& text) {
     path += (path.empty() ? "" : ".") + s;
     toml::node* n = cur->get(s);
     if (!n) {
-      if (s == "material" && segs[i + 1] == MaterialSpec{}.name) {
-        // The implicit default material can be overridden like a declared one.
-        toml::array arr;
-        arr.push_back(toml::table{{"name", MaterialSpec{}.name}});
-        auto [it, inserted] = cur->insert_or_assign(s, std::move(arr));
-        n = &it->second;
-        ctx.override_of[n] = text;
-        ctx.override_of[n->as_array()->get(0)] = text;
-        ctx.override_of[n->as_array()->get(0)->as_table()->get("name")] = text;
-      } else if (s == "tool" || s == "material" || s == "particle") {
+      if (s == "material" && segs[i + 1] == MaterialSpec{}.name)
+        n = insert_default_material(*cur, ctx, text);
+      else if (s == "tool" || s == "material" || s == "particle")
         override_fail(text, key, "the scene has no [[" + s + "]] table to select from");
-      }
     }
     if (!n) {
       auto [it, inserted] = cur->insert_or_assign(s, toml::table{});
@@ -985,29 +1021,15 @@ void apply_override(toml::table& root, Context& ctx, const std::string& text) {
       override_fail(text, key, "name a key inside an element of '" + path + "'",
                     path + ".NAME.KEY or " + path + ".INDEX.KEY");
     const std::string& sel = segs[++i];
-    toml::table* found = nullptr;
-    std::vector<std::string> names;
-    for (std::size_t j = 0; j < a->size(); ++j) {
-      toml::table* e = a->get(j)->as_table();
-      std::string nm;
-      if (const auto* v = e->get_as<std::string>("name"))
-        nm = v->get();
-      else if (const auto* kd = e->get_as<std::string>("kind"); kd && s == "tool")
-        nm = kd->get();
-      if (!nm.empty()) names.push_back(nm);
-      if (nm == sel || std::to_string(j) == sel) found = e;
-    }
-    if (!found) {
-      const std::string sug = suggestion(sel, names);
-      override_fail(text, key,
-                    "no " + s + " named '" + sel + "'" + (sug.empty() ? "" : ", did you mean '" + sug + "'?"),
-                    "names: " + join(names) + "; or an index 0.." + std::to_string(a->size() - 1));
-    }
+    cur = select_element(*a, s, sel, text, key);
     path += "." + sel;
-    cur = found;
   }
+  return cur;
+}
 
-  // The value: a TOML value if it parses as one, else a string (so -250 rpm needs no quotes).
+// Sets table[name] to the value: a TOML value if it parses as one, else a string (so -250 rpm needs no
+// quotes). Returns the node placed.
+toml::node* place_override_value(toml::table& table, const std::string& name, const std::string& value) {
   toml::table parsed;
   bool is_toml = false;
   try {
@@ -1015,23 +1037,30 @@ void apply_override(toml::table& root, Context& ctx, const std::string& text) {
     is_toml = parsed.size() == 1 && parsed.contains("v");
   } catch (const toml::parse_error&) {
   }
-  const std::string& last = segs.back();
   toml::node* placed = nullptr;
   if (is_toml) {
     parsed.get("v")->visit(
-        [&](auto&& v) { placed = &cur->insert_or_assign(last, std::move(v)).first->second; });
+        [&](auto&& v) { placed = &table.insert_or_assign(name, std::move(v)).first->second; });
   } else {
-    placed = &cur->insert_or_assign(last, value).first->second;
+    placed = &table.insert_or_assign(name, value).first->second;
   }
-  // Mark the value and everything inside it (array elements) as coming from this override.
-  const auto mark = [&](auto&& self, toml::node& n) -> void {
-    ctx.override_of[&n] = text;
-    if (toml::array* arr = n.as_array())
-      for (toml::node& e : *arr) self(self, e);
-    if (toml::table* t = n.as_table())
-      for (auto&& [k, e] : *t) self(self, e);
-  };
-  mark(mark, *placed);
+  return placed;
+}
+
+// Marks the node and everything inside it (array elements, table values) as coming from the override.
+void mark_as_override(Context& ctx, toml::node& node, const std::string& text) {
+  ctx.override_of[&node] = text;
+  if (toml::array* arr = node.as_array())
+    for (toml::node& e : *arr) mark_as_override(ctx, e, text);
+  if (toml::table* t = node.as_table())
+    for (auto&& [k, e] : *t) mark_as_override(ctx, e, text);
+}
+
+void apply_override(toml::table& root, Context& ctx, const std::string& text) {
+  const auto [key, value] = split_override(text);
+  const std::vector<std::string> segs = split_key(text, key);
+  toml::table* table = table_for_override(root, ctx, text, key, segs);
+  mark_as_override(ctx, *place_override_value(*table, segs.back(), value), text);
 }
 
 }  // namespace
