@@ -54,12 +54,8 @@ void image_range(double lo, double hi, double w0, double w1, double period, long
   k1 = static_cast<long>(std::ceil((w1 - lo) / period));
 }
 
-}  // namespace
-
-PackingField evaluate_packing(Device& device, std::span<const double> x, std::span<const double> y,
-                              std::span<const double> z, std::span<const double> radius,
-                              const PackingOptions& o) {
-  validate(o);
+void validate_particles(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                        std::span<const double> radius) {
   const std::size_t n = x.size();
   if (y.size() != n || z.size() != n || radius.size() != n) fail("x, y, z and radius differ in length");
   for (std::size_t p = 0; p < n; ++p) {
@@ -68,26 +64,56 @@ PackingField evaluate_packing(Device& device, std::span<const double> x, std::sp
     if (!std::isfinite(x[p]) || !std::isfinite(y[p]) || !std::isfinite(z[p]))
       fail("position of particle " + std::to_string(p) + " is not finite");
   }
-  const bool voxel = o.method == PackingOptions::Method::Voxel;
-  const double b = o.bin_size_m;
-  const int nx =
-      integer_ratio(o.window_length_m, b, "window_length_m is not an integer multiple of bin_size_m");
-  const int ny = integer_ratio(o.width_y_m, b, "width_y_m is not an integer multiple of bin_size_m");
-  const int m =
-      voxel ? integer_ratio(b, o.voxel_size_m, "bin_size_m is not an integer multiple of voxel_size_m") : 0;
-  const double dv = voxel ? b / m : 0.0;  // the voxel edge used: exactly bin / m
-  const double x0 = o.window_x0_m, x1 = x0 + o.window_length_m, y0 = o.y0_m, wy = o.width_y_m;
-  const double z0 = o.substrate_z_m;
-  const std::size_t nbins = static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny);
+}
 
-  auto kept = [&](std::size_t p) { return !o.max_height_m || z[p] - radius[p] - z0 <= *o.max_height_m; };
+// The window's bins (and, with the voxel method, each bin's m x m voxel columns).
+struct BinGrid {
+  bool voxel = false;
+  double b = 0.0;  // the bin edge
+  int nx = 0, ny = 0;
+  int m = 0;        // voxel columns per bin edge (voxel method)
+  double dv = 0.0;  // the voxel edge used: exactly bin / m
+  double x0 = 0.0, x1 = 0.0, y0 = 0.0, wy = 0.0, z0 = 0.0;
+  std::size_t nbins = 0;
+};
 
-  // Bucket sphere images by bin (count, scan, scatter; serial, in particle order, so bin lists are in a fixed
-  // order whatever the thread count).
+BinGrid bin_grid(const PackingOptions& o) {
+  BinGrid g;
+  g.voxel = o.method == PackingOptions::Method::Voxel;
+  g.b = o.bin_size_m;
+  g.nx = integer_ratio(o.window_length_m, g.b, "window_length_m is not an integer multiple of bin_size_m");
+  g.ny = integer_ratio(o.width_y_m, g.b, "width_y_m is not an integer multiple of bin_size_m");
+  g.m = g.voxel ? integer_ratio(g.b, o.voxel_size_m, "bin_size_m is not an integer multiple of voxel_size_m")
+                : 0;
+  g.dv = g.voxel ? g.b / g.m : 0.0;
+  g.x0 = o.window_x0_m;
+  g.x1 = g.x0 + o.window_length_m;
+  g.y0 = o.y0_m;
+  g.wy = o.width_y_m;
+  g.z0 = o.substrate_z_m;
+  g.nbins = static_cast<std::size_t>(g.nx) * static_cast<std::size_t>(g.ny);
+  return g;
+}
+
+// The sphere images of each bin: bin k's are list[start[k] .. start[k + 1]).
+struct BinLists {
+  std::vector<std::uint32_t> start;
+  std::vector<BinSphere> list;
+};
+
+// Buckets the kept spheres' images by bin (count, scan, scatter; serial, in particle order, so bin lists are
+// in a fixed order whatever the thread count).
+template <class Kept>
+BinLists bucket_sphere_images(const BinGrid& g, std::span<const double> x, std::span<const double> y,
+                              std::span<const double> z, std::span<const double> radius,
+                              const PackingOptions& o, const Kept& kept) {
+  const std::size_t n = x.size();
+  const double b = g.b, x0 = g.x0, y0 = g.y0, wy = g.wy;
+  const int nx = g.nx, ny = g.ny;
   auto for_each_image_bin = [&](std::size_t p, auto&& emit) {
     const double r = radius[p];
     long kx0 = 0, kx1 = 0, ky0, ky1;
-    if (o.period_x_m) image_range(x[p] - r, x[p] + r, x0, x1, *o.period_x_m, kx0, kx1);
+    if (o.period_x_m) image_range(x[p] - r, x[p] + r, x0, g.x1, *o.period_x_m, kx0, kx1);
     image_range(y[p] - r, y[p] + r, y0, y0 + wy, wy, ky0, ky1);
     for (long kx = kx0; kx <= kx1; ++kx) {
       const double xi = x[p] + (o.period_x_m ? kx * *o.period_x_m : 0.0);
@@ -105,20 +131,102 @@ PackingField evaluate_packing(Device& device, std::span<const double> x, std::sp
       }
     }
   };
-  std::vector<std::uint32_t> start(nbins + 1, 0);
+  BinLists out;
+  std::vector<std::uint32_t>& start = out.start;
+  start.assign(g.nbins + 1, 0);
   for (std::size_t p = 0; p < n; ++p)
     if (kept(p)) for_each_image_bin(p, [&](std::size_t bin, const BinSphere&) { ++start[bin + 1]; });
-  for (std::size_t i = 0; i < nbins; ++i) start[i + 1] += start[i];
-  std::vector<BinSphere> list(start[nbins]);
-  {
-    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
-    for (std::size_t p = 0; p < n; ++p)
-      if (kept(p)) for_each_image_bin(p, [&](std::size_t bin, const BinSphere& s) { list[fill[bin]++] = s; });
-  }
+  for (std::size_t i = 0; i < g.nbins; ++i) start[i + 1] += start[i];
+  out.list.resize(start[g.nbins]);
+  std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+  for (std::size_t p = 0; p < n; ++p)
+    if (kept(p))
+      for_each_image_bin(p, [&](std::size_t bin, const BinSphere& s) { out.list[fill[bin]++] = s; });
+  return out;
+}
 
-  PackingField f;
-  f.nx = nx;
-  f.ny = ny;
+// One bin's measures: the solid volume, the layer height, and the volume-weighted diameter's sums.
+struct BinMeasure {
+  double volume = 0.0, height = 0.0, wsum = 0.0, wd = 0.0;
+};
+
+// Exact: each sphere's volume inside the bin's column, the top from each sphere's highest point over it.
+BinMeasure measure_bin_exact(std::span<const BinSphere> s, const BinGrid& g, double bx0, double by0) {
+  const double b = g.b, z0 = g.z0;
+  BinMeasure out;
+  double top = -INFINITY;
+  for (const BinSphere& e : s) {
+    const double v = metrics::sphere_box_volume(e.x, e.y, e.z, e.r, bx0, bx0 + b, by0, by0 + b, z0, INFINITY);
+    out.volume += v;
+    out.wsum += v;
+    out.wd += v * 2.0 * e.r;
+    top = std::max(top, metrics::sphere_top_over_rect(e.x, e.y, e.z, e.r, bx0, bx0 + b, by0, by0 + b));
+  }
+  out.height = out.volume > 0.0 ? std::max(0.0, top - z0) : 0.0;
+  return out;
+}
+
+// Voxel: row by row of voxel columns, first the spheres that reach the row (with their squared half-chord in
+// the row's x-z plane), then per column the chord intervals of those spheres.
+BinMeasure measure_bin_voxel(std::span<const BinSphere> s, const BinGrid& g, double bx0, double by0) {
+  const int m = g.m;
+  const double dv = g.dv, z0 = g.z0;
+  std::vector<std::int64_t> own(s.size(), 0);  // voxels inside each sphere (for the mean diameter)
+  std::vector<std::uint32_t> row;
+  std::vector<double> row_r2;
+  std::vector<metrics::VoxelRange> ranges;
+  row.reserve(s.size());
+  row_r2.reserve(s.size());
+  ranges.reserve(s.size());
+  std::int64_t solid = 0;
+  std::int32_t top = -1;
+  for (int j = 0; j < m; ++j) {
+    const double yc = by0 + (j + 0.5) * dv;
+    row.clear();
+    row_r2.clear();
+    for (std::size_t e = 0; e < s.size(); ++e) {
+      const double dy = yc - s[e].y, r2 = s[e].r * s[e].r - dy * dy;
+      if (r2 > 0.0) {
+        row.push_back(static_cast<std::uint32_t>(e));
+        row_r2.push_back(r2);
+      }
+    }
+    if (row.empty()) continue;
+    for (int i = 0; i < m; ++i) {
+      const double xc = bx0 + (i + 0.5) * dv;
+      ranges.clear();
+      for (std::size_t k = 0; k < row.size(); ++k) {
+        const BinSphere& e = s[row[k]];
+        const double dx = xc - e.x;
+        const metrics::VoxelRange vr = metrics::sphere_column_range(e.z, row_r2[k], dx * dx, z0, dv);
+        if (vr.hi < vr.lo) continue;
+        own[row[k]] += vr.hi - vr.lo + 1;
+        ranges.push_back(vr);
+      }
+      if (ranges.empty()) continue;
+      const metrics::ColumnCount c = metrics::union_count(ranges);
+      solid += c.solid;
+      top = std::max(top, c.top);
+    }
+  }
+  BinMeasure out;
+  const double dv3 = dv * dv * dv;
+  out.volume = static_cast<double>(solid) * dv3;
+  out.height = (top + 1) * dv;
+  for (std::size_t e = 0; e < s.size(); ++e) {
+    const double v = static_cast<double>(own[e]) * dv3;
+    out.wsum += v;
+    out.wd += v * 2.0 * s[e].r;
+  }
+  return out;
+}
+
+// The per-bin maps (parallel over bins; each bin's result depends on its own list only).
+void measure_bins(Device& device, const BinGrid& g, const BinLists& lists, PackingField& f) {
+  const double b = g.b, x0 = g.x0, y0 = g.y0;
+  const std::size_t nx = static_cast<std::size_t>(g.nx), nbins = g.nbins;
+  f.nx = g.nx;
+  f.ny = g.ny;
   f.x_centre_m.resize(nbins);
   f.y_centre_m.resize(nbins);
   f.packing_fraction.assign(nbins, 0.0);
@@ -127,7 +235,6 @@ PackingField evaluate_packing(Device& device, std::span<const double> x, std::sp
   f.mean_diameter_m.assign(nbins, std::numeric_limits<double>::quiet_NaN());
   f.solid_volume_m3.assign(nbins, 0.0);
   const double area = b * b;
-
   device.launch(
       "packing.bins", nbins,
       [&](std::size_t bin) {
@@ -135,79 +242,22 @@ PackingField evaluate_packing(Device& device, std::span<const double> x, std::sp
         const double bx0 = x0 + static_cast<double>(ix) * b, by0 = y0 + static_cast<double>(iy) * b;
         f.x_centre_m[bin] = bx0 + 0.5 * b;
         f.y_centre_m[bin] = by0 + 0.5 * b;
-        const std::span<const BinSphere> s(list.data() + start[bin], start[bin + 1] - start[bin]);
+        const std::span<const BinSphere> s(lists.list.data() + lists.start[bin],
+                                           lists.start[bin + 1] - lists.start[bin]);
         if (s.empty()) return;
-        double volume = 0.0, height = 0.0, wsum = 0.0, wd = 0.0;
-        if (!voxel) {
-          double top = -INFINITY;
-          for (const BinSphere& e : s) {
-            const double v =
-                metrics::sphere_box_volume(e.x, e.y, e.z, e.r, bx0, bx0 + b, by0, by0 + b, z0, INFINITY);
-            volume += v;
-            wsum += v;
-            wd += v * 2.0 * e.r;
-            top =
-                std::max(top, metrics::sphere_top_over_rect(e.x, e.y, e.z, e.r, bx0, bx0 + b, by0, by0 + b));
-          }
-          height = volume > 0.0 ? std::max(0.0, top - z0) : 0.0;
-        } else {
-          // Row by row of voxel columns: first the spheres that reach the row (with their squared half-chord
-          // in the row's x-z plane), then per column the chord intervals of those spheres.
-          std::vector<std::int64_t> own(s.size(), 0);  // voxels inside each sphere (for the mean diameter)
-          std::vector<std::uint32_t> row;
-          std::vector<double> row_r2;
-          std::vector<metrics::VoxelRange> ranges;
-          row.reserve(s.size());
-          row_r2.reserve(s.size());
-          ranges.reserve(s.size());
-          std::int64_t solid = 0;
-          std::int32_t top = -1;
-          for (int j = 0; j < m; ++j) {
-            const double yc = by0 + (j + 0.5) * dv;
-            row.clear();
-            row_r2.clear();
-            for (std::size_t e = 0; e < s.size(); ++e) {
-              const double dy = yc - s[e].y, r2 = s[e].r * s[e].r - dy * dy;
-              if (r2 > 0.0) {
-                row.push_back(static_cast<std::uint32_t>(e));
-                row_r2.push_back(r2);
-              }
-            }
-            if (row.empty()) continue;
-            for (int i = 0; i < m; ++i) {
-              const double xc = bx0 + (i + 0.5) * dv;
-              ranges.clear();
-              for (std::size_t k = 0; k < row.size(); ++k) {
-                const BinSphere& e = s[row[k]];
-                const double dx = xc - e.x;
-                const metrics::VoxelRange vr = metrics::sphere_column_range(e.z, row_r2[k], dx * dx, z0, dv);
-                if (vr.hi < vr.lo) continue;
-                own[row[k]] += vr.hi - vr.lo + 1;
-                ranges.push_back(vr);
-              }
-              if (ranges.empty()) continue;
-              const metrics::ColumnCount c = metrics::union_count(ranges);
-              solid += c.solid;
-              top = std::max(top, c.top);
-            }
-          }
-          const double dv3 = dv * dv * dv;
-          volume = static_cast<double>(solid) * dv3;
-          height = (top + 1) * dv;
-          for (std::size_t e = 0; e < s.size(); ++e) {
-            const double v = static_cast<double>(own[e]) * dv3;
-            wsum += v;
-            wd += v * 2.0 * s[e].r;
-          }
-        }
-        f.solid_volume_m3[bin] = volume;
-        f.effective_depth_m[bin] = volume / area;
-        f.layer_height_m[bin] = height;
-        if (wsum > 0.0) f.mean_diameter_m[bin] = wd / wsum;
+        const BinMeasure mb = g.voxel ? measure_bin_voxel(s, g, bx0, by0) : measure_bin_exact(s, g, bx0, by0);
+        f.solid_volume_m3[bin] = mb.volume;
+        f.effective_depth_m[bin] = mb.volume / area;
+        f.layer_height_m[bin] = mb.height;
+        if (mb.wsum > 0.0) f.mean_diameter_m[bin] = mb.wd / mb.wsum;
       },
       1);
+}
 
-  // Summaries, serially in bin order.
+// The window's means, roughness and packing fraction per bin (serially, in bin order).
+void summarize_bins(const BinGrid& g, PackingField& f) {
+  const std::size_t nbins = g.nbins;
+  const double area = g.b * g.b;
   const double inv = 1.0 / static_cast<double>(nbins);
   double hsum = 0.0, dsum = 0.0;
   std::size_t empty = 0;
@@ -238,18 +288,11 @@ PackingField evaluate_packing(Device& device, std::span<const double> x, std::sp
     pvar += d * d;
   }
   f.packing_fraction_std = std::sqrt(pvar * inv);
+}
 
-  int inside = 0;
-  for (std::size_t p = 0; p < n; ++p) {
-    if (!kept(p)) continue;
-    double xp = x[p];
-    if (o.period_x_m) xp = x0 + (xp - x0) - *o.period_x_m * std::floor((xp - x0) / *o.period_x_m);
-    if (xp >= x0 && xp < x1) ++inside;
-  }
-  f.particles_in_window = inside;
-
-  // Per-x-column profiles (means over the ny bins of each column) and where the layer starves: the first
-  // column, from the window's start, whose solid volume per area falls below half the window's mean.
+// Per-x-column profiles (means over the ny bins of each column) and where the layer starves: the first
+// column, from the window's start, whose solid volume per area falls below half the window's mean.
+void column_profiles(double b, PackingField& f) {
   const std::size_t ncol = static_cast<std::size_t>(f.nx);
   f.column_x_centre_m.assign(ncol, 0.0);
   f.column_packing_fraction.assign(ncol, 0.0);
@@ -274,6 +317,34 @@ PackingField evaluate_packing(Device& device, std::span<const double> x, std::sp
       f.starved_from_x_m = f.x_centre_m[ix] - 0.5 * b;
       break;
     }
+}
+
+}  // namespace
+
+PackingField evaluate_packing(Device& device, std::span<const double> x, std::span<const double> y,
+                              std::span<const double> z, std::span<const double> radius,
+                              const PackingOptions& o) {
+  validate(o);
+  validate_particles(x, y, z, radius);
+  const std::size_t n = x.size();
+  const BinGrid g = bin_grid(o);
+  const double x0 = g.x0, x1 = g.x1, z0 = g.z0;
+  auto kept = [&](std::size_t p) { return !o.max_height_m || z[p] - radius[p] - z0 <= *o.max_height_m; };
+
+  PackingField f;
+  measure_bins(device, g, bucket_sphere_images(g, x, y, z, radius, o, kept), f);
+  summarize_bins(g, f);
+
+  int inside = 0;
+  for (std::size_t p = 0; p < n; ++p) {
+    if (!kept(p)) continue;
+    double xp = x[p];
+    if (o.period_x_m) xp = x0 + (xp - x0) - *o.period_x_m * std::floor((xp - x0) / *o.period_x_m);
+    if (xp >= x0 && xp < x1) ++inside;
+  }
+  f.particles_in_window = inside;
+
+  column_profiles(g.b, f);
   return f;
 }
 

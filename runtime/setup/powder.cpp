@@ -309,6 +309,20 @@ std::vector<Vec3> allocate_on_grid(std::uint64_t seed, std::span<const double> r
   return positions;
 }
 
+namespace {
+
+// The random fill jammed: particle i (of n) found no free place at the solid fraction reached.
+[[noreturn]] void fail_no_free_place(std::size_t i, std::size_t n, double r, int max_attempts,
+                                     double solid_fraction) {
+  std::ostringstream msg;
+  msg << "powder: the random fill found no free place for particle " << i << " of " << n << " (radius " << r
+      << " m) after " << max_attempts << " attempts, at a solid fraction of " << solid_fraction
+      << " of the fill box; lower stages.fill_volume_fraction or enlarge the reservoir";
+  throw InputError(msg.str());
+}
+
+}  // namespace
+
 std::vector<Vec3> allocate_random_sequential(std::uint64_t seed, std::span<const double> radii, Vec3 box_min,
                                              Vec3 box_max, bool periodic_y, double clearance_fraction,
                                              int max_attempts) {
@@ -381,14 +395,8 @@ std::vector<Vec3> allocate_random_sequential(std::uint64_t seed, std::span<const
         placed = true;
       }
     }
-    if (!placed) {
-      std::ostringstream msg;
-      msg << "powder: the random fill found no free place for particle " << i << " of " << radii.size()
-          << " (radius " << r << " m) after " << max_attempts << " attempts, at a solid fraction of "
-          << placed_volume / (extent.x * extent.y * extent.z)
-          << " of the fill box; lower stages.fill_volume_fraction or enlarge the reservoir";
-      throw InputError(msg.str());
-    }
+    if (!placed)
+      fail_no_free_place(i, radii.size(), r, max_attempts, placed_volume / (extent.x * extent.y * extent.z));
   }
   return at;
 }
