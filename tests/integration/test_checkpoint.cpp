@@ -261,11 +261,12 @@ TEST_F(CheckpointTest, CliStopsWithACheckpointAndRefusesBadOnes) {
   const std::string dir = path("run");
   // SIGTERM: a clean stop (exit 4) with a checkpoint; resuming finishes with the uninterrupted result.
   const std::string status = path("status.jsonl");
-  const pid_t pid = spawn({"run", scene_file, "--out", dir, "-q", "--threads", "1", "--status", status}, log);
-  // The signal goes once the run has started (its status file exists), not after a fixed delay.
-  for (int w = 0; w < 3000 && !fs::exists(status); ++w)
+  const pid_t pid = spawn({"run", scene_file, "--out", dir, "-q", "--threads", "1", "--status", status,
+                           "--checkpoint-every", "steps:200"},
+                          log);
+  // The signal goes once the run has written a checkpoint (keyed to the file, not to the clock).
+  for (int w = 0; w < 3000 && !fs::exists(fs::path(dir) / "checkpoint.h5"); ++w)
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  std::this_thread::sleep_for(std::chrono::milliseconds(50));
   ::kill(pid, SIGTERM);
   const int stopped = wait_exit(pid);
   ASSERT_TRUE(stopped == 4 || stopped == 0) << slurp(log);
