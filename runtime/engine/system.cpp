@@ -473,14 +473,7 @@ void System::wall_forces_and_gather(bool second_kick) {
   const std::size_t chunk = kWallChunk;
   const std::size_t chunks = (n + chunk - 1) / chunk;
   const bool loads_on = record_loads_;
-  if (loads_on)
-    chunk_loads_.assign(chunks * nw, FixedLoad{});
-  else
-    chunk_loads_.resize(chunks * nw);
-  if (has_skin_) {
-    skin_loads_.resize(chunks);
-    for (auto& l : skin_loads_) l.clear();
-  }
+  clear_load_buffers(chunks);
   const PairReverse* __restrict rev_out = pair_rev_out_.data();
   const OwnerSum* __restrict own = owner_sum_.data();
   const std::uint32_t* __restrict rev_row = pairs_.rev_start.data();
@@ -549,19 +542,39 @@ void System::wall_forces_and_gather(bool second_kick) {
         }
       },
       1);
+  if (has_skin_) apply_skin_loads();
+  if (loads_on) sum_wall_loads(chunks);
+  if (const std::uint64_t bad = nan_id.load(); bad != UINT64_MAX) throw_non_finite_force(bad);
+}
+
+// Per chunk: the bodies' fixed-point loads (zeroed only on the steps that record them) and the skins' loads.
+void System::clear_load_buffers(std::size_t chunks) {
+  if (record_loads_)
+    chunk_loads_.assign(chunks * walls_.size(), FixedLoad{});
+  else
+    chunk_loads_.resize(chunks * walls_.size());
   if (has_skin_) {
-    // Applied serially in stable-id order (a stable sort keeps a particle's hits in order): the skin's nodal
-    // loads do not depend on the thread count or on how the particles are indexed.
-    std::vector<SkinLoad> all;
-    for (const auto& list : skin_loads_) all.insert(all.end(), list.begin(), list.end());
-    std::stable_sort(all.begin(), all.end(),
-                     [](const SkinLoad& a, const SkinLoad& b) { return a.id < b.id; });
-    for (auto& w : walls_)
-      if (w.shape == WallShape::Deformable) w.skin->clear_external();
-    for (const SkinLoad& l : all)
-      walls_[l.body].skin->add_surface_load(l.segment, l.xi, {l.force.x, l.force.z});
+    skin_loads_.resize(chunks);
+    for (auto& l : skin_loads_) l.clear();
   }
-  for (std::size_t b = 0; b < nw && loads_on; ++b) {
+}
+
+// Applied serially in stable-id order (a stable sort keeps a particle's hits in order): the skin's nodal
+// loads do not depend on the thread count or on how the particles are indexed.
+void System::apply_skin_loads() {
+  std::vector<SkinLoad> all;
+  for (const auto& list : skin_loads_) all.insert(all.end(), list.begin(), list.end());
+  std::stable_sort(all.begin(), all.end(), [](const SkinLoad& a, const SkinLoad& b) { return a.id < b.id; });
+  for (auto& w : walls_)
+    if (w.shape == WallShape::Deformable) w.skin->clear_external();
+  for (const SkinLoad& l : all)
+    walls_[l.body].skin->add_surface_load(l.segment, l.xi, {l.force.x, l.force.z});
+}
+
+// Each body's load: the chunks' exact fixed-point sums, added in chunk order (the same for any thread count).
+void System::sum_wall_loads(std::size_t chunks) {
+  const std::size_t nw = walls_.size();
+  for (std::size_t b = 0; b < nw; ++b) {
     FixedLoad sum{};
     for (std::size_t c = 0; c < chunks; ++c) {
       sum.force.add(chunk_loads_[c * nw + b].force);
@@ -569,14 +582,14 @@ void System::wall_forces_and_gather(bool second_kick) {
     }
     wall_loads_[b] = {sum.force.value(), sum.torque.value()};
   }
-  const std::uint64_t bad = nan_id.load();
-  if (bad != UINT64_MAX) {
-    std::ostringstream os;
-    os << "step " << steps_ << ", t = " << time_ << " s: particle id " << bad
-       << ": NaN or Inf in position, force or torque; likely cause: time step too large for the contact "
-          "stiffness (or the adhesion force gradient)";
-    throw NumericalFailure(os.str());
-  }
+}
+
+void System::throw_non_finite_force(std::uint64_t id) const {
+  std::ostringstream os;
+  os << "step " << steps_ << ", t = " << time_ << " s: particle id " << id
+     << ": NaN or Inf in position, force or torque; likely cause: time step too large for the contact "
+        "stiffness (or the adhesion force gradient)";
+  throw NumericalFailure(os.str());
 }
 
 void System::rebuild() {

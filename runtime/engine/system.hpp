@@ -196,6 +196,10 @@ class System {
   void rebuild();
   void remove_escaped_particles();
   [[noreturn]] void throw_interpenetration(std::uint64_t id) const;
+  [[noreturn]] void throw_non_finite_force(std::uint64_t id) const;
+  void clear_load_buffers(std::size_t chunks);
+  void apply_skin_loads();                  // the deformable skins' nodal loads from this step's contacts
+  void sum_wall_loads(std::size_t chunks);  // wall_loads_ from the chunks' exact sums
   // f(i, j, d, dist) for every listed pair: d = x_j - x_i (minimum image), dist = |d| (diagnostics, serial).
   template <class F>
   void for_each_listed_pair(F&& f) const;
