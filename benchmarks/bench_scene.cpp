@@ -36,6 +36,14 @@ int main(int argc, char** argv) {
   app.add_option(
       "--reorder-every", reorder_every,
       "reorder into cell order every K rebuilds (0: never; default: the scene's numerics.reorder_every)");
+  std::string skin_mode;
+  double skin_target_steps = 50.0, skin_max_um = 0.0;
+  app.add_option("--skin-mode", skin_mode,
+                 "neighbour skins: uniform or per_particle (default: the scene's numerics.skin_mode)")
+      ->check(CLI::IsMember({"uniform", "per_particle"}));
+  app.add_option("--skin-target-steps", skin_target_steps, "with --skin-mode per_particle: target steps");
+  app.add_option("--skin-max-um", skin_max_um,
+                 "with --skin-mode per_particle: largest skin, um (0: 4 x skin)");
   CLI11_PARSE(app, argc, argv);
 
   using Clock = std::chrono::steady_clock;
@@ -63,6 +71,11 @@ int main(int argc, char** argv) {
   const System& sys = sim->system();
   // The System is the benchmark's own (non-const) object; Simulation only hands it out const.
   if (reorder_every >= 0) const_cast<System&>(sys).set_reorder_every(reorder_every);
+  if (!skin_mode.empty()) {
+    const double skin_m = sys.model().skin_m;
+    const_cast<System&>(sys).set_skins(skin_mode == "per_particle", skin_target_steps,
+                                       skin_max_um > 0.0 ? skin_max_um * 1e-6 : 4.0 * skin_m);
+  }
   const KernelTimers t0 = sys.timers();
   const std::uint64_t rebuilds0 = sys.rebuilds(), steps0 = sys.steps_done();
   sys.device().reset_kernel_times();

@@ -22,23 +22,25 @@ void CellList::bin(Device& dev, std::span<const Vec3> x, std::span<const double>
             std::numeric_limits<double>::max()};
     Vec3 hi{-std::numeric_limits<double>::max(), -std::numeric_limits<double>::max(),
             -std::numeric_limits<double>::max()};
-    double r_sum = 0.0;
+    double r_sum = 0.0, r_max = 0.0;
   };
   const Bounds b = dev.reduce(
       "cells.bounds", n, Bounds{},
       [&](std::size_t i) {
         Bounds o;
         o.lo = o.hi = x[i];
-        o.r_sum = radius[i];
+        o.r_sum = o.r_max = radius[i];
         return o;
       },
       [](Bounds a, const Bounds& c) {
         a.lo = {std::min(a.lo.x, c.lo.x), std::min(a.lo.y, c.lo.y), std::min(a.lo.z, c.lo.z)};
         a.hi = {std::max(a.hi.x, c.hi.x), std::max(a.hi.y, c.hi.y), std::max(a.hi.z, c.hi.z)};
         a.r_sum += c.r_sum;
+        a.r_max = std::max(a.r_max, c.r_max);
         return a;
       });
   const double r_mean = n ? b.r_sum / static_cast<double>(n) : 1.0;
+  r_max_ = b.r_max;
   double cell = r_mean + 0.5 * extra_reach;
   // Keep the dense cell arrays bounded (16 cells a particle): a sparse spreading domain gets larger cells.
   // (Measured, benchmarks/README.md: keeping the designed cells in roller_small's late spread, 1.95x smaller,
@@ -106,72 +108,156 @@ void CellList::mark_reordered() {
 void CellList::build_pairs(Device& dev, std::span<const Vec3> x, std::span<const double> radius,
                            std::span<const std::uint64_t> id, const PeriodicBox& box, double extra_reach,
                            PairList& out) {
+  search_and_fill<false>(dev, x, radius, id, box, extra_reach, HalfSkins{}, out);
+}
+
+void CellList::build_pairs(Device& dev, std::span<const Vec3> x, std::span<const double> radius,
+                           std::span<const std::uint64_t> id, const PeriodicBox& box, double adhesion_reach,
+                           const HalfSkins& skins, PairList& out) {
+  if (skins.half_skin.size() != x.size() || !(skins.max_m >= skins.min_m))
+    throw std::logic_error("CellList::build_pairs: one half-skin a particle, max >= min");
+  if (skins.max_m == skins.min_m)  // nobody fast: the uniform list, bitwise (min + min = the whole skin)
+    search_and_fill<false>(dev, x, radius, id, box, adhesion_reach + (skins.min_m + skins.min_m), HalfSkins{},
+                           out);
+  else
+    search_and_fill<true>(dev, x, radius, id, box, adhesion_reach, skins, out);
+}
+
+// Every particle index j in the cells of the stencil of reach `reach` around xi, f(j).
+template <class F>
+void CellList::for_stencil(const Vec3& xi, double reach, const PeriodicBox& box, F&& f) const {
+  const std::array<double, 3> p{xi.x, xi.y, xi.z};
+  const std::array<double, 3> lo{lo_.x, lo_.y, lo_.z};
+  std::array<std::int64_t, 3> c0, c1;
+  std::array<bool, 3> all;
+  for (int a = 0; a < 3; ++a) {
+    const std::int64_t c = cell_coordinate(p[a], lo[a], inv_cell_[a], n_[a]);
+    const auto s = static_cast<std::int64_t>(std::ceil(reach * inv_cell_[a]));
+    all[a] = box.periodic[a] && 2 * s + 1 >= n_[a];
+    if (all[a]) {
+      c0[a] = 0;
+      c1[a] = n_[a] - 1;
+    } else if (box.periodic[a]) {
+      c0[a] = c - s;
+      c1[a] = c + s;
+    } else {
+      c0[a] = std::max<std::int64_t>(0, c - s);
+      c1[a] = std::min<std::int64_t>(n_[a] - 1, c + s);
+    }
+  }
+  auto wrap = [&](std::int64_t c, int a) {
+    if (!box.periodic[a] || all[a]) return c;
+    return c < 0 ? c + n_[a] : (c >= n_[a] ? c - n_[a] : c);
+  };
+  // The particles in cells cx in [x0, x1] of one row (x0 <= x1, no wrap): one contiguous sorted range.
+  auto scan = [&](std::int64_t row, std::int64_t x0, std::int64_t x1) {
+    for (std::uint32_t k = cell_start_[row + x0], e = cell_start_[row + x1 + 1]; k < e; ++k) f(order_[k]);
+  };
+  for (std::int64_t cz = c0[2]; cz <= c1[2]; ++cz) {
+    const std::int64_t wz = wrap(cz, 2);
+    for (std::int64_t cy = c0[1]; cy <= c1[1]; ++cy) {
+      const std::int64_t row = (wz * n_[1] + wrap(cy, 1)) * n_[0];
+      if (c0[0] < 0) {  // periodic x, the stencil wraps below 0
+        scan(row, c0[0] + n_[0], n_[0] - 1);
+        scan(row, 0, c1[0]);
+      } else if (c1[0] >= n_[0]) {  // wraps above n - 1
+        scan(row, c0[0], n_[0] - 1);
+        scan(row, 0, c1[0] - n_[0]);
+      } else {
+        scan(row, c0[0], c1[0]);
+      }
+    }
+  }
+}
+
+// kPerParticle = false: one reach for all (extra_reach = adhesion + skin; skins unused). kPerParticle = true:
+// pair (i, j) listed when dist < r_i + r_j + (a + (h_i + h_j)), a = extra_reach. The owners search with their
+// own half-skin plus the smallest (h_j = min for all but a few); the pairs with a fast non-owner j
+// (h_j > min) are found by j itself, searching for its owners with the largest half-skin, and added to the
+// owners' rows. The cut-off has the same expression in both searches, with (owner, non-owner) in that order.
+template <bool kPerParticle>
+void CellList::search_and_fill(Device& dev, std::span<const Vec3> x, std::span<const double> radius,
+                               std::span<const std::uint64_t> id, const PeriodicBox& box, double extra_reach,
+                               const HalfSkins& skins, PairList& out) {
   const std::size_t n = x.size();
   const std::array<double, 3> period{box.length.x, box.length.y, box.length.z};
   const std::array<double, 3> half_period{0.5 * box.length.x, 0.5 * box.length.y, 0.5 * box.length.z};
-  // visit(i, f): f(j) for every j owned by i within reach.
+  const double* h = kPerParticle ? skins.half_skin.data() : nullptr;
+  const double h_min = kPerParticle ? skins.min_m : 0.0;
+  // The reach beyond r_i + r_j: the uniform one, or a + (h_i + h_j).
+  auto beyond = [&](std::size_t i, std::size_t j) {
+    if constexpr (kPerParticle) return extra_reach + (h[i] + h[j]);
+    return extra_reach;
+  };
+  // positions are wrapped into the box: one minimum-image correction suffices
+  auto dist2 = [&](const Vec3& xi, const Vec3& xj) {
+    double dx = xj.x - xi.x, dy = xj.y - xi.y, dz = xj.z - xi.z;
+    if (box.periodic[0])
+      dx = dx > half_period[0] ? dx - period[0] : (dx < -half_period[0] ? dx + period[0] : dx);
+    if (box.periodic[1])
+      dy = dy > half_period[1] ? dy - period[1] : (dy < -half_period[1] ? dy + period[1] : dy);
+    if (box.periodic[2])
+      dz = dz > half_period[2] ? dz - period[2] : (dz < -half_period[2] ? dz + period[2] : dz);
+    return dx * dx + dy * dy + dz * dz;
+  };
+  // The pair of owner i and non-owner j is listed (the same expression in both searches).
+  auto listed = [&](std::size_t i, std::size_t j) {
+    const double cut = radius[i] + radius[j] + beyond(i, j);
+    return dist2(x[i], x[j]) < cut * cut;
+  };
+  // visit(i, f): f(j) for every j owned by i within reach (per-particle: every such j that is not fast).
   auto visit = [&](std::size_t i, auto&& f) {
-    const Vec3 xi = x[i];
     const double ri = radius[i];
     const std::uint64_t idi = id[i];
-    const double reach = 2.0 * ri + extra_reach;
-    const std::array<double, 3> p{xi.x, xi.y, xi.z};
-    const std::array<double, 3> lo{lo_.x, lo_.y, lo_.z};
-    std::array<std::int64_t, 3> c0, c1;
-    std::array<bool, 3> all;
-    for (int a = 0; a < 3; ++a) {
-      const std::int64_t c = cell_coordinate(p[a], lo[a], inv_cell_[a], n_[a]);
-      const auto s = static_cast<std::int64_t>(std::ceil(reach * inv_cell_[a]));
-      all[a] = box.periodic[a] && 2 * s + 1 >= n_[a];
-      if (all[a]) {
-        c0[a] = 0;
-        c1[a] = n_[a] - 1;
-      } else if (box.periodic[a]) {
-        c0[a] = c - s;
-        c1[a] = c + s;
-      } else {
-        c0[a] = std::max<std::int64_t>(0, c - s);
-        c1[a] = std::min<std::int64_t>(n_[a] - 1, c + s);
-      }
-    }
-    auto wrap = [&](std::int64_t c, int a) {
-      if (!box.periodic[a] || all[a]) return c;
-      return c < 0 ? c + n_[a] : (c >= n_[a] ? c - n_[a] : c);
-    };
-    // Sorted positions [b, e) of the particles in cells cx in [x0, x1] of one row (x0 <= x1, no wrap).
-    auto scan = [&](std::int64_t row, std::int64_t x0, std::int64_t x1) {
-      for (std::uint32_t k = cell_start_[row + x0], e = cell_start_[row + x1 + 1]; k < e; ++k) {
-        const std::uint32_t j = order_[k];
-        const double rj = radius[j];
-        if (rj > ri || (rj == ri && id[j] <= idi)) continue;  // owned by j (or j == i)
-        double dx = x[j].x - xi.x, dy = x[j].y - xi.y, dz = x[j].z - xi.z;
-        // positions are wrapped into the box: one minimum-image correction suffices
-        if (box.periodic[0])
-          dx = dx > half_period[0] ? dx - period[0] : (dx < -half_period[0] ? dx + period[0] : dx);
-        if (box.periodic[1])
-          dy = dy > half_period[1] ? dy - period[1] : (dy < -half_period[1] ? dy + period[1] : dy);
-        if (box.periodic[2])
-          dz = dz > half_period[2] ? dz - period[2] : (dz < -half_period[2] ? dz + period[2] : dz);
-        const double cut = ri + rj + extra_reach;
-        if (dx * dx + dy * dy + dz * dz < cut * cut) f(j);
-      }
-    };
-    for (std::int64_t cz = c0[2]; cz <= c1[2]; ++cz) {
-      const std::int64_t wz = wrap(cz, 2);
-      for (std::int64_t cy = c0[1]; cy <= c1[1]; ++cy) {
-        const std::int64_t row = (wz * n_[1] + wrap(cy, 1)) * n_[0];
-        if (c0[0] < 0) {  // periodic x, the stencil wraps below 0
-          scan(row, c0[0] + n_[0], n_[0] - 1);
-          scan(row, 0, c1[0]);
-        } else if (c1[0] >= n_[0]) {  // wraps above n - 1
-          scan(row, c0[0], n_[0] - 1);
-          scan(row, 0, c1[0] - n_[0]);
-        } else {
-          scan(row, c0[0], c1[0]);
-        }
-      }
-    }
+    double reach = 2.0 * ri + extra_reach;
+    if constexpr (kPerParticle) reach = 2.0 * ri + (extra_reach + (h[i] + h_min));
+    for_stencil(x[i], reach, box, [&](std::uint32_t j) {
+      const double rj = radius[j];
+      if (rj > ri || (rj == ri && id[j] <= idi)) return;  // owned by j (or j == i)
+      if (kPerParticle && h[j] > h_min) return;           // found by j's own search below
+      if (listed(i, j)) f(j);
+    });
   };
+  // Per-particle: the pairs of the fast particles with their owners, grouped by owner (extra_start_ /
+  // extra_other_), in an order that depends only on the positions and their order.
+  if constexpr (kPerParticle) {
+    extra_start_.assign(n + 1, 0);
+    extra_other_.clear();
+    fast_.clear();
+    for (std::size_t j = 0; j < n; ++j)
+      if (h[j] > h_min) fast_.push_back(static_cast<std::uint32_t>(j));
+    constexpr std::size_t kFastBlock = 32;
+    const std::size_t fast_blocks = (fast_.size() + kFastBlock - 1) / kFastBlock;
+    if (fast_found_.size() < fast_blocks) fast_found_.resize(fast_blocks);
+    dev.launch(
+        "pairs.search_fast", fast_blocks,
+        [&](std::size_t blk) {
+          std::vector<std::pair<std::uint32_t, std::uint32_t>>& buf = fast_found_[blk];
+          buf.clear();
+          for (std::size_t q = blk * kFastBlock, e = std::min(fast_.size(), (blk + 1) * kFastBlock); q < e;
+               ++q) {
+            const std::uint32_t j = fast_[q];
+            const double rj = radius[j];
+            const std::uint64_t idj = id[j];
+            // an owner is at least as large: r_i + r_j + a + h_i + h_j <= r_max + r_j + a + h_max + h_j
+            const double reach = r_max_ + rj + (extra_reach + (h[j] + skins.max_m));
+            for_stencil(x[j], reach, box, [&](std::uint32_t i) {
+              const double ri = radius[i];
+              if (!(ri > rj || (ri == rj && id[i] < idj))) return;  // i does not own j (or i == j)
+              if (listed(i, j)) buf.push_back({i, j});
+            });
+          }
+        },
+        1);
+    for (std::size_t blk = 0; blk < fast_blocks; ++blk)
+      for (const auto& [i, j] : fast_found_[blk]) ++extra_start_[i + 1];
+    for (std::size_t i = 0; i < n; ++i) extra_start_[i + 1] += extra_start_[i];
+    extra_other_.resize(extra_start_[n]);
+    std::vector<std::uint32_t>& cursor = scratch_;
+    cursor.assign(extra_start_.begin(), extra_start_.begin() + static_cast<std::ptrdiff_t>(n));
+    for (std::size_t blk = 0; blk < fast_blocks; ++blk)
+      for (const auto& [i, j] : fast_found_[blk]) extra_other_[cursor[i]++] = j;
+  }
   // One search pass: fixed blocks of particles (independent of the thread count) collect their rows into
   // block-local buffers, then the rows are copied into place after a scan of the counts.
   constexpr std::size_t kBlock = 256;
@@ -189,6 +275,9 @@ void CellList::build_pairs(Device& dev, std::span<const Vec3> x, std::span<const
         for (std::size_t i = blk * kBlock, e = std::min(n, (blk + 1) * kBlock); i < e; ++i) {
           const std::size_t before = buf.size();
           visit(i, [&](std::uint32_t j) { buf.push_back(j); });
+          if constexpr (kPerParticle)
+            buf.insert(buf.end(), extra_other_.begin() + extra_start_[i],
+                       extra_other_.begin() + extra_start_[i + 1]);
           scratch_[i] = static_cast<std::uint32_t>(buf.size() - before);
         }
       },

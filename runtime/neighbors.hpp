@@ -12,6 +12,7 @@
 #include <array>
 #include <cstdint>
 #include <span>
+#include <utility>
 #include <vector>
 
 #include "kernels/math/vec3.hpp"
@@ -40,6 +41,14 @@ struct PairList {
   std::size_t pairs() const { return other.size(); }
 };
 
+// Per-particle half-skins (numerics.skin_mode = "per_particle", kernels/binning/skins.hpp): pair (i, j) is
+// listed when dist < r_i + r_j + adhesion_reach + h_i + h_j.
+struct HalfSkins {
+  std::span<const double> half_skin;  // [N] h_i, each in [min_m, max_m]
+  double min_m = 0.0;                 // the smallest: most particles have it
+  double max_m = 0.0;                 // the largest
+};
+
 class CellList {
  public:
   // Bins the (wrapped) positions; afterwards order() is the permutation of particle indices in cell order.
@@ -52,11 +61,23 @@ class CellList {
   void build_pairs(Device& dev, std::span<const Vec3> x, std::span<const double> radius,
                    std::span<const std::uint64_t> id, const PeriodicBox& box, double extra_reach,
                    PairList& out);
+  // The same with per-particle half-skins; with max_m == min_m it is the list above for
+  // extra_reach = adhesion_reach + 2 min_m, bitwise.
+  void build_pairs(Device& dev, std::span<const Vec3> x, std::span<const double> radius,
+                   std::span<const std::uint64_t> id, const PeriodicBox& box, double adhesion_reach,
+                   const HalfSkins& skins, PairList& out);
   double cell_size(int axis) const { return 1.0 / inv_cell_[axis]; }
   std::size_t cell_count() const { return cell_start_.empty() ? 0 : cell_start_.size() - 1; }
 
  private:
+  template <class F>
+  void for_stencil(const Vec3& xi, double reach, const PeriodicBox& box, F&& f) const;
+  template <bool kPerParticle>
+  void search_and_fill(Device& dev, std::span<const Vec3> x, std::span<const double> radius,
+                       std::span<const std::uint64_t> id, const PeriodicBox& box, double extra_reach,
+                       const HalfSkins& skins, PairList& out);
   std::array<std::int64_t, 3> n_{};
+  double r_max_ = 0.0;  // the largest radius binned
   std::array<double, 3> inv_cell_{};
   Vec3 lo_{};
   std::vector<std::uint64_t> keys_;
@@ -65,6 +86,11 @@ class CellList {
   std::vector<std::uint32_t> scratch_;
   std::vector<std::vector<std::uint32_t>> found_;  // build_pairs: each block's rows (kept between rebuilds)
   std::vector<std::uint32_t> rev_ids_;             // build_pairs: the owner id of each reverse-row slot
+  // Per-particle skins: the fast particles (h > min), their blocks' (owner, fast non-owner) pairs, and those
+  // pairs grouped by owner.
+  std::vector<std::uint32_t> fast_;
+  std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> fast_found_;
+  std::vector<std::uint32_t> extra_start_, extra_other_;
 };
 
 }  // namespace spreadsim

@@ -201,6 +201,9 @@ void Simulation::Impl::build() {
   model.dt_s = info.dt_s;
   model.gravity = {num.gravity_m_s2[0], num.gravity_m_s2[1], num.gravity_m_s2[2]};
   model.skin_m = num.skin_m;
+  model.per_particle_skins = num.per_particle_skins;
+  model.skin_target_steps = num.skin_target_steps;
+  model.skin_max_m = num.skin_max_m.value_or(4.0 * num.skin_m);
   model.reorder_every = num.reorder_every;
   model.max_overlap_fraction = num.max_overlap_fraction;
   // Speed guard (numerics.max_speed_factor x the fastest body, free fall and initial speed) and the freeze.

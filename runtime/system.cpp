@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "kernels/binning/cells.hpp"
+#include "kernels/binning/skins.hpp"
 #include "kernels/integrate/verlet.hpp"
 #include "runtime/fem_skin.hpp"
 #include "runtime/hash.hpp"
@@ -85,6 +86,7 @@ System::System(Device& device, SystemModel model, ParticleStore particles, std::
       throw InputError(os.str());
     }
   }
+  set_skins(model_.per_particle_skins, model_.skin_target_steps, model_.skin_max_m);
   // Dispatch once: every combination of normal law and optional terms is compiled (the law registry,
   // kernels/laws/registry.hpp), the scene picks one.
   static constexpr auto pair_table = dispatch_table([]<Features kF>() { return &System::pair_forces<kF>; });
@@ -106,6 +108,33 @@ System::System(Device& device, SystemModel model, ParticleStore particles, std::
   compute_forces(false);
 }
 
+// Per-particle skins: the pair cut-off grows to 2 r_max + a + 2 h_max, which must stay below half of each
+// period (one minimum image); the cap costs only rebuilds. Switching keeps the current list: it is valid for
+// h_i = skin / 2 (what every particle gets until the next rebuild), and a per-particle list is valid for the
+// uniform rule (each h_i >= skin / 2, the wall margins too).
+void System::set_skins(bool per_particle, double target_steps, double skin_max_m) {
+  if (per_particle && (!(skin_max_m >= model_.skin_m) || !(target_steps > 0.0)))
+    throw std::logic_error("System: per-particle skins need skin_max >= skin and target steps > 0");
+  model_.per_particle_skins = per_particle;
+  model_.skin_target_steps = target_steps;
+  model_.skin_max_m = skin_max_m;
+  const double h_min = 0.5 * model_.skin_m;
+  max_half_skin_ = h_min;
+  if (per_particle) {
+    double r_max = 0.0;
+    for (double r : p_.radius) r_max = std::max(r_max, r);
+    double cap = 0.5 * skin_max_m;
+    const std::array<double, 3> L{model_.box.length.x, model_.box.length.y, model_.box.length.z};
+    for (int a = 0; a < 3; ++a)
+      if (model_.box.periodic[a])
+        cap = std::min(cap, 0.5 * (1.0 - 1e-9) * (0.5 * L[a] - 2.0 * r_max - model_.adhesion_reach_m));
+    max_half_skin_ = std::max(h_min, cap);
+  }
+  half_skin_.assign(p_.size(), h_min);
+  half_skin2_.assign(p_.size(), h_min * h_min);
+  half_skin_max_now_ = h_min;
+}
+
 void System::run(std::uint64_t steps) {
   for (std::uint64_t s = 0; s < steps; ++s) step();
 }
@@ -124,6 +153,9 @@ void System::step() {
   const double max_v2 = model_.max_speed_m_s > 0.0 ? model_.max_speed_m_s * model_.max_speed_m_s : 1e300;
   const bool freezing = freeze_active_;
   const std::uint8_t* __restrict asleep = p_.asleep.data();
+  // The rebuild trigger: uniform, the largest squared displacement against (skin / 2)^2; per particle, the
+  // largest excess d_i^2 - h_i^2 against 0.
+  const double* __restrict skin2 = model_.per_particle_skins ? half_skin2_.data() : nullptr;
   const double max_d2 = dev_.reduce(
       "integrate.kick_drift", n, 0.0,
       [&](std::size_t i) {
@@ -142,7 +174,8 @@ void System::step() {
         if (box.periodic[1]) x.y = wrap_periodic(x.y, box.lo.y, box.length.y);
         if (box.periodic[2]) x.z = wrap_periodic(x.z, box.lo.z, box.length.z);
         const Vec3 d = x - x_at_rebuild_[i];
-        return norm2(Vec3{box.min_image(d.x, 0), box.min_image(d.y, 1), box.min_image(d.z, 2)});
+        const double d2 = norm2(Vec3{box.min_image(d.x, 0), box.min_image(d.y, 1), box.min_image(d.z, 2)});
+        return skin2 ? d2 - skin2[i] : d2;
       },
       [](double a, double b) { return std::max(a, b); },
       512);  // a max is exact: fine chunks, for the balance
@@ -184,7 +217,8 @@ void System::step() {
   const double half_skin = 0.5 * model_.skin_m;
   // A particle that left the domain is removed before this step's forces (by the rebuild), whenever it
   // happens: the trajectory must not depend on when the pair list would otherwise have been rebuilt.
-  if (need_rebuild_ || escaped.load() || !(max_d2 <= half_skin * half_skin)) {
+  const double trigger = model_.per_particle_skins ? 0.0 : half_skin * half_skin;
+  if (need_rebuild_ || escaped.load() || !(max_d2 <= trigger)) {
     rebuild();
   } else if (!(wall_d2 <= half_skin * half_skin)) {
     const auto t1 = Clock::now();
@@ -626,7 +660,13 @@ void System::rebuild() {
   }
   timers_.sort_reorder += seconds_since(t0);
   t0 = Clock::now();
-  cells_.build_pairs(dev_, p_.position, p_.radius, p_.id, box, extra, pairs_);
+  if (model_.per_particle_skins) {
+    assign_half_skins();
+    const HalfSkins skins{half_skin_, 0.5 * model_.skin_m, half_skin_max_now_};
+    cells_.build_pairs(dev_, p_.position, p_.radius, p_.id, box, model_.adhesion_reach_m, skins, pairs_);
+  } else {
+    cells_.build_pairs(dev_, p_.position, p_.radius, p_.id, box, extra, pairs_);
+  }
   timers_.neighbor_build += seconds_since(t0);
   t0 = Clock::now();
   // 5. Carry the histories over by a merge on stable ids: the sorted old keys (id_lo, id_hi) are indexed by
@@ -691,13 +731,34 @@ void System::rebuild() {
   timers_.history_merge += seconds_since(t0);
 }
 
+// Per-particle skins from the velocities at this rebuild (after any reorder: indexed like the particles).
+void System::assign_half_skins() {
+  const std::size_t n = p_.size();
+  const double dt = model_.dt_s, steps = model_.skin_target_steps, h_min = 0.5 * model_.skin_m;
+  half_skin_.resize(n);
+  half_skin2_.resize(n);
+  half_skin_max_now_ = dev_.reduce(
+      "rebuild.half_skins", n, h_min,
+      [&](std::size_t i) {
+        const double h =
+            per_particle_half_skin(std::sqrt(norm2(p_.velocity[i])), dt, steps, h_min, max_half_skin_);
+        half_skin_[i] = h;
+        half_skin2_[i] = h * h;
+        return h;
+      },
+      [](double a, double b) { return std::max(a, b); }, 4096);
+}
+
 // Wall candidates: the bodies whose surface (WallBody::may_reach: the exact distance for a body that does not
 // turn, the circle holding a turning one) comes within the particle's reach and two skins. Valid
 // while a particle has moved less than a skin from where it was then (half a skin since the pair-list
-// rebuild, on either side) and the body less than half a skin: 1.5 skins of relative motion.
+// rebuild, on either side) and the body less than half a skin: 1.5 skins of relative motion. Per-particle
+// skins: the particle moves less than 2 h_i between rebuilds, so its margin is a + 2 h_i + skin (the uniform
+// one for h_i = skin / 2); the body's trigger (half a skin) is the same.
 void System::refresh_wall_candidates() {
   const std::size_t n = p_.size(), nw = walls_.size();
   const double reach = model_.adhesion_reach_m + 2.0 * model_.skin_m;
+  const double* per_particle = model_.per_particle_skins ? half_skin_.data() : nullptr;
   std::vector<std::uint32_t>& mask = rb_.wall_mask;
   std::vector<std::uint32_t>& count = rb_.wall_slot_count;
   std::vector<std::uint32_t>& row = rb_.wall_row;
@@ -708,7 +769,9 @@ void System::refresh_wall_candidates() {
       "walls.candidates", n,
       [&](std::size_t i) {
         const Vec3 x = p_.position[i];
-        const double margin = p_.radius[i] + reach;
+        const double margin =
+            per_particle ? p_.radius[i] + (model_.adhesion_reach_m + (2.0 * per_particle[i] + model_.skin_m))
+                         : p_.radius[i] + reach;
         std::uint32_t m = 0;
         for (std::size_t b = 0; b < nw; ++b)
           if (walls_[b].may_reach(x, margin)) m |= 1u << b;
@@ -847,6 +910,7 @@ void System::import_state(ParticleStore particles, double time_s, std::uint64_t 
                           const RemovalTally& removed, const std::vector<PairHistoryRecord>& pairs,
                           const std::vector<WallHistoryRecord>& walls) {
   p_ = std::move(particles);
+  set_skins(model_.per_particle_skins, model_.skin_target_steps, model_.skin_max_m);  // new radii, new cap
   time_ = time_s;
   steps_ = steps;
   removed_ = removed;

@@ -43,6 +43,13 @@ struct SystemModel {
   Vec3 gravity{0.0, 0.0, -9.81};  // the scene default (kDefaultGravity_m_s2); set from numerics.gravity
   PeriodicBox box;
   double skin_m = 8.1e-6;
+  // Per-particle skins (numerics.skin_mode = "per_particle", kernels/binning/skins.hpp): at each rebuild a
+  // particle's half-skin is the travel of skin_target_steps steps at its speed, within
+  // [skin_m / 2, skin_max_m / 2], so the few fast particles do not force a rebuild every few steps. Off:
+  // skin_m for all.
+  bool per_particle_skins = false;
+  double skin_target_steps = 50.0;
+  double skin_max_m = 4.0 * 8.1e-6;
   int reorder_every = 1;  // reorder particles into cell order every N rebuilds (0: never)
   int material_count = 1;
   std::vector<ContactParams> pair_params;  // [material_count^2], symmetric
@@ -169,6 +176,9 @@ class System {
   void set_time(double t) { time_ = t; }
   void set_gravity(Vec3 g) { model_.gravity = g; }
   void set_reorder_every(int n) { model_.reorder_every = n; }
+  // Neighbour skins (SystemModel::per_particle_skins); for benchmarks, also mid-run (the trajectory does not
+  // depend on them).
+  void set_skins(bool per_particle, double target_steps, double skin_max_m);
   // The freeze runs only while active (the runner switches it on for the stages that move a tool) and only if
   // the model enables it; switched off, every sleeper wakes (with zero velocity).
   void set_freeze_active(bool on);
@@ -241,6 +251,11 @@ class System {
   std::vector<ContactHistory> wall_hist_;  // [slots]
   std::vector<std::uint8_t> wall_active_;  // [slots] 1 while touching
   std::vector<Vec3> x_at_rebuild_;
+  // Per-particle skins: each particle's half-skin h_i from the last rebuild and h_i^2 (the step's trigger:
+  // a rebuild when a particle moved h_i), the largest allowed (capped by the periodic lengths).
+  std::vector<double> half_skin_, half_skin2_;
+  double max_half_skin_ = 0.0, half_skin_max_now_ = 0.0;  // allowed; the largest at the last rebuild
+  void assign_half_skins();
   std::vector<Vec3> wall_centre_at_rebuild_;
   std::vector<WallLoad> wall_loads_;
   struct FixedLoad {

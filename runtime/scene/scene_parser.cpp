@@ -585,6 +585,11 @@ struct SceneReader {
     n.dt_safety = r.number("dt_safety", n.dt_safety, Range::left_open(0.0, 1.0));
     n.force_dt = r.boolean("force_dt", n.force_dt);
     n.skin_m = r.quantity("skin", dim::length, n.skin_m, Range::positive());
+    n.per_particle_skins =
+        r.choice("skin_mode", std::string(n.per_particle_skins ? "per_particle" : "uniform"),
+                 {"uniform", "per_particle"}) == "per_particle";
+    n.skin_target_steps = r.number("skin_target_steps", n.skin_target_steps, Range::closed(1.0, 1e6));
+    n.skin_max_m = r.quantity_or_auto("skin_max", dim::length, Range::closed(n.skin_m, kInf));
     n.reorder_every = static_cast<int>(r.integer("reorder_every", n.reorder_every, 0, 1000000));
     n.tension_cutoff = r.boolean("tension_cutoff", n.tension_cutoff);
     n.adhesion_cutoff_gap_m = r.quantity_or_auto("adhesion_cutoff_gap", dim::length, Range::positive());

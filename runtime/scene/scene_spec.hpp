@@ -143,6 +143,11 @@ struct NumericsSpec {
   double dt_safety = 1.0;      // dt = dt_safety x dt_crit for "auto"
   bool force_dt = false;       // accept a dt above the stable limit
   double skin_m = 8.1e-6;
+  // Neighbour skins: "uniform" (skin_m for every particle) or "per_particle" (a particle's skin covers
+  // skin_target_steps steps at its speed at the rebuild, between skin_m and skin_max_m; nullopt: 4 x skin).
+  bool per_particle_skins = false;
+  double skin_target_steps = 50.0;
+  std::optional<double> skin_max_m;
   int reorder_every = 1;  // reorder particles every N neighbour rebuilds (0: never)
   bool tension_cutoff = true;
   std::optional<double> adhesion_cutoff_gap_m;  // default 0.01 x median radius

@@ -126,3 +126,80 @@ TEST(Neighbors, WrapPeriodicIsExactInsideAndMapsBoundary) {
   EXPECT_DOUBLE_EQ(wrap_periodic(2.75, 0.0, 1.0), 0.75);
   EXPECT_DOUBLE_EQ(wrap_periodic(-0.25, 0.0, 1.0), 0.75);
 }
+
+TEST(Neighbors, PerParticleSkinsMatchBruteForce) {
+  // A few fast particles with large half-skins, the rest at the smallest: pair (i, j) listed when
+  // dist < r_i + r_j + a + h_i + h_j. Fast owners, fast non-owners and fast pairs of both; periodic and open.
+  for (bool periodic : {true, false}) {
+    PeriodicBox box;
+    if (periodic) {
+      box.periodic = {true, true, false};
+      box.lo = {-1e-4, 0.0, 0.0};
+      box.length = {4e-4, 3e-4, 0.0};
+    }
+    const Sample s = random_sample(1500, box, {4e-4, 3e-4, 3e-4}, 11);
+    const double a = 0.135e-6, h_min = 4.05e-6, h_max = 16.2e-6;
+    std::vector<double> h(s.x.size(), h_min);
+    for (std::size_t i = 0; i < h.size(); i += 37)
+      h[i] = h_min + (h_max - h_min) * static_cast<double>(i % 5) / 4.0;
+    h[5] = h[6] = h_max;  // the equal-radius pair
+    std::set<std::pair<std::uint64_t, std::uint64_t>> expected;
+    for (std::size_t i = 0; i < s.x.size(); ++i)
+      for (std::size_t j = i + 1; j < s.x.size(); ++j) {
+        const Vec3 d{box.min_image(s.x[j].x - s.x[i].x, 0), box.min_image(s.x[j].y - s.x[i].y, 1),
+                     box.min_image(s.x[j].z - s.x[i].z, 2)};
+        const double cut = s.r[i] + s.r[j] + a + h[i] + h[j];
+        if (norm2(d) < cut * cut) expected.insert({std::min(s.id[i], s.id[j]), std::max(s.id[i], s.id[j])});
+      }
+    std::vector<std::uint32_t> first_rows;
+    for (int threads : {1, 3}) {
+      Device dev(threads);
+      CellList cells;
+      PairList list;
+      cells.bin(dev, s.x, s.r, box, a + 2.0 * h_min);
+      cells.build_pairs(dev, s.x, s.r, s.id, box, a, HalfSkins{h, h_min, h_max}, list);
+      std::set<std::pair<std::uint64_t, std::uint64_t>> found;
+      for (std::size_t i = 0; i < s.x.size(); ++i)
+        for (std::uint32_t k = list.row_start[i]; k < list.row_start[i + 1]; ++k) {
+          const std::uint32_t j = list.other[k];
+          EXPECT_TRUE(s.r[i] > s.r[j] || (s.r[i] == s.r[j] && s.id[i] < s.id[j]));
+          if (k > list.row_start[i]) {
+            EXPECT_LT(s.id[list.other[k - 1]], s.id[j]) << "rows in id order";
+          }
+          found.insert({std::min(s.id[i], s.id[j]), std::max(s.id[i], s.id[j])});
+        }
+      EXPECT_EQ(list.pairs(), found.size()) << "a pair appears twice";
+      EXPECT_EQ(found, expected);
+      if (first_rows.empty())
+        first_rows = list.other;
+      else
+        EXPECT_EQ(list.other, first_rows) << "the list depends on the threads";
+      std::vector<int> seen(list.pairs(), 0);
+      for (std::size_t j = 0; j < s.x.size(); ++j)
+        for (std::uint32_t q = list.rev_start[j]; q < list.rev_start[j + 1]; ++q) {
+          EXPECT_EQ(list.other[list.rev_pair[q]], j);
+          ++seen[list.rev_pair[q]];
+        }
+      for (int c : seen) EXPECT_EQ(c, 1);
+    }
+  }
+}
+
+TEST(Neighbors, PerParticleSkinsAllAtTheMinimumAreTheUniformList) {
+  PeriodicBox box;
+  box.periodic = {true, true, false};
+  box.lo = {-1e-4, 0.0, 0.0};
+  box.length = {4e-4, 3e-4, 0.0};
+  const Sample s = random_sample(1500, box, {4e-4, 3e-4, 3e-4}, 12);
+  const double a = 0.135e-6, skin = 8.1e-6;
+  const std::vector<double> h(s.x.size(), 0.5 * skin);
+  Device dev(2);
+  CellList cells;
+  PairList uniform, per_particle;
+  cells.bin(dev, s.x, s.r, box, a + skin);
+  cells.build_pairs(dev, s.x, s.r, s.id, box, a + skin, uniform);
+  cells.build_pairs(dev, s.x, s.r, s.id, box, a, HalfSkins{h, 0.5 * skin, 0.5 * skin}, per_particle);
+  EXPECT_EQ(uniform.row_start, per_particle.row_start);
+  EXPECT_EQ(uniform.other, per_particle.other);
+  EXPECT_EQ(uniform.rev_pair, per_particle.rev_pair);
+}
