@@ -735,13 +735,16 @@ void System::rebuild() {
 void System::assign_half_skins() {
   const std::size_t n = p_.size();
   const double dt = model_.dt_s, steps = model_.skin_target_steps, h_min = 0.5 * model_.skin_m;
+  const Vec3 g = model_.gravity;
   half_skin_.resize(n);
   half_skin2_.resize(n);
   half_skin_max_now_ = dev_.reduce(
       "rebuild.half_skins", n, h_min,
       [&](std::size_t i) {
+        // the acceleration of the last force evaluation (what the next kick applies)
+        const double accel = std::sqrt(norm2(p_.inv_mass[i] * p_.force[i] + g));
         const double h =
-            per_particle_half_skin(std::sqrt(norm2(p_.velocity[i])), dt, steps, h_min, max_half_skin_);
+            per_particle_half_skin(std::sqrt(norm2(p_.velocity[i])), accel, dt, steps, h_min, max_half_skin_);
         half_skin_[i] = h;
         half_skin2_[i] = h * h;
         return h;

@@ -2,6 +2,9 @@
 // one (only the far pairs listed and the rebuild times change), and the list is rebuilt less often.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
+
 #include "../support/mini_spread_scene.hpp"
 #include "kernels/binning/skins.hpp"
 #include "runtime/scene/scene_parser.hpp"
@@ -10,10 +13,11 @@
 using namespace spreadsim;
 
 TEST(Skins, HalfSkinIsTheTravelOfTheTargetStepsWithinItsBounds) {
-  EXPECT_EQ(per_particle_half_skin(0.0, 1e-7, 50, 4e-6, 16e-6), 4e-6);
-  EXPECT_DOUBLE_EQ(per_particle_half_skin(2.0, 1e-7, 50, 4e-6, 16e-6), 10e-6);
-  EXPECT_EQ(per_particle_half_skin(10.0, 1e-7, 50, 4e-6, 16e-6), 16e-6);
-  EXPECT_EQ(per_particle_half_skin(std::nan(""), 1e-7, 50, 4e-6, 16e-6), 4e-6);
+  EXPECT_EQ(per_particle_half_skin(0.0, 0.0, 1e-7, 50, 4e-6, 16e-6), 4e-6);
+  EXPECT_DOUBLE_EQ(per_particle_half_skin(2.0, 0.0, 1e-7, 50, 4e-6, 16e-6), 10e-6);
+  EXPECT_DOUBLE_EQ(per_particle_half_skin(0.0, 8e5, 1e-7, 50, 4e-6, 16e-6), 10e-6);  // a T^2 / 2
+  EXPECT_EQ(per_particle_half_skin(10.0, 0.0, 1e-7, 50, 4e-6, 16e-6), 16e-6);
+  EXPECT_EQ(per_particle_half_skin(std::nan(""), 0.0, 1e-7, 50, 4e-6, 16e-6), 4e-6);
 }
 
 TEST(Skins, PerParticleSkinsGiveTheUniformTrajectoryWithFewerRebuilds) {
@@ -39,6 +43,7 @@ TEST(Skins, PerParticleSkinsGiveTheUniformTrajectoryWithFewerRebuilds) {
   EXPECT_EQ(per_particle_1.hash, uniform.hash) << "1 thread";
   EXPECT_EQ(per_particle_1.rebuilds, per_particle.rebuilds);
   EXPECT_LT(per_particle.rebuilds, uniform.rebuilds);
-  std::printf("rebuilds: uniform %llu, per-particle %llu\n", static_cast<unsigned long long>(uniform.rebuilds),
+  std::printf("rebuilds: uniform %llu, per-particle %llu\n",
+              static_cast<unsigned long long>(uniform.rebuilds),
               static_cast<unsigned long long>(per_particle.rebuilds));
 }
