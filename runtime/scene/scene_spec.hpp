@@ -144,8 +144,9 @@ struct NumericsSpec {
   bool force_dt = false;       // accept a dt above the stable limit
   double skin_m = 8.1e-6;
   // Neighbour skins: "uniform" (skin_m for every particle) or "per_particle" (a particle's skin covers
-  // skin_target_steps steps at its speed at the rebuild, between skin_m and skin_max_m; nullopt: 4 x skin).
-  bool per_particle_skins = false;
+  // skin_target_steps steps of its travel at the rebuild, between skin_m and skin_max_m; nullopt: 4 x skin).
+  // per_particle by default: the same trajectory, bitwise, and fewer rebuilds (benchmarks/README.md).
+  bool per_particle_skins = true;
   double skin_target_steps = 50.0;
   std::optional<double> skin_max_m;
   int reorder_every = 1;  // reorder particles every N neighbour rebuilds (0: never)
