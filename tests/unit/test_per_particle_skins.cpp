@@ -7,8 +7,8 @@
 
 #include "../support/mini_spread_scene.hpp"
 #include "kernels/binning/skins.hpp"
+#include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
-#include "runtime/simulation.hpp"
 
 using namespace spreadsim;
 
