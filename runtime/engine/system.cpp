@@ -179,41 +179,13 @@ void System::step() {
       },
       [](double a, double b) { return std::max(a, b); },
       512);  // a max is exact: fine chunks, for the balance
-  if (const std::uint64_t bad = nan_id.load(); bad != UINT64_MAX) {
-    std::ostringstream os;
-    os << "step " << steps_ + 1 << ", t = " << time_ + dt << " s: particle id " << bad
-       << ": NaN or Inf in position or velocity; likely cause: time step too large for the contact stiffness";
-    throw NumericalFailure(os.str());
-  }
-  if (const std::uint64_t bad = fast_id.load(); bad != UINT64_MAX) {
-    std::ostringstream os;
-    os << "step " << steps_ + 1 << ", t = " << time_ + dt << " s: particle id " << bad << ": speed above "
-       << model_.max_speed_m_s
-       << " m/s (the guard: a multiple of the fastest wall speed and the free-fall speed); kinetic energy is "
-          "growing without a source; likely cause: time step too large for the contact stiffness or the "
-          "adhesion force gradient";
-    throw NumericalFailure(os.str());
-  }
+  if (const std::uint64_t bad = nan_id.load(); bad != UINT64_MAX) throw_non_finite_motion(bad);
+  if (const std::uint64_t bad = fast_id.load(); bad != UINT64_MAX) throw_too_fast(bad);
   time_ += dt;
   ++steps_;
   timers_.integrate += seconds_since(t0);
   // A wall that moved half a skin since the candidates were found invalidates them (not the pair list).
-  double wall_d2 = 0.0;
-  for (std::size_t b = 0; b < walls_.size(); ++b) {
-    WallBody& w = walls_[b];
-    w.update_pose(time_);
-    wall_d2 = std::max(wall_d2, norm2(w.centre - wall_centre_at_rebuild_[b]));
-    if (w.shape == WallShape::Deformable) {
-      // The skin goes to t + dt under the contact loads of the last evaluation; the particles then meet the
-      // new surface (physics.md section 9, one-way-per-step coupling; the skin subcycles if it needs a
-      // smaller step).
-      const auto t1 = Clock::now();
-      w.skin->set_core_pose({w.centre.x, w.centre.z}, w.angle, {w.velocity.x, w.velocity.z}, w.omega);
-      w.skin->step(dt);
-      w.update_skin_reach();
-      timers_.fem += seconds_since(t1);
-    }
-  }
+  const double wall_d2 = move_walls(dt);
   const double half_skin = 0.5 * model_.skin_m;
   // A particle that left the domain is removed before this step's forces (by the rebuild), whenever it
   // happens: the trajectory must not depend on when the pair list would otherwise have been rebuilt.
@@ -236,6 +208,45 @@ void System::step() {
     freeze_check();
     timers_.integrate += seconds_since(t1);
   }
+}
+
+// The bodies to their poses at the new time (a deformable skin steps under the last contact loads); returns
+// the largest squared displacement of a body since the wall candidates were found.
+double System::move_walls(double dt) {
+  double wall_d2 = 0.0;
+  for (std::size_t b = 0; b < walls_.size(); ++b) {
+    WallBody& w = walls_[b];
+    w.update_pose(time_);
+    wall_d2 = std::max(wall_d2, norm2(w.centre - wall_centre_at_rebuild_[b]));
+    if (w.shape == WallShape::Deformable) {
+      // The skin goes to t + dt under the contact loads of the last evaluation; the particles then meet the
+      // new surface (physics.md section 9, one-way-per-step coupling; the skin subcycles if it needs a
+      // smaller step).
+      const auto t1 = Clock::now();
+      w.skin->set_core_pose({w.centre.x, w.centre.z}, w.angle, {w.velocity.x, w.velocity.z}, w.omega);
+      w.skin->step(dt);
+      w.update_skin_reach();
+      timers_.fem += seconds_since(t1);
+    }
+  }
+  return wall_d2;
+}
+
+void System::throw_non_finite_motion(std::uint64_t id) const {
+  std::ostringstream os;
+  os << "step " << steps_ + 1 << ", t = " << time_ + model_.dt_s << " s: particle id " << id
+     << ": NaN or Inf in position or velocity; likely cause: time step too large for the contact stiffness";
+  throw NumericalFailure(os.str());
+}
+
+void System::throw_too_fast(std::uint64_t id) const {
+  std::ostringstream os;
+  os << "step " << steps_ + 1 << ", t = " << time_ + model_.dt_s << " s: particle id " << id
+     << ": speed above " << model_.max_speed_m_s
+     << " m/s (the guard: a multiple of the fastest wall speed and the free-fall speed); kinetic energy is "
+        "growing without a source; likely cause: time step too large for the contact stiffness or the "
+        "adhesion force gradient";
+  throw NumericalFailure(os.str());
 }
 
 void System::set_freeze_active(bool on) {
@@ -626,33 +637,17 @@ void System::throw_non_finite_force(std::uint64_t id) const {
   throw NumericalFailure(os.str());
 }
 
+// The stages of a rebuild, each timed: remember the contacts, remove the escaped, wrap and bin, reorder,
+// build the list, carry the histories over, then the per-pair constants and the wall candidates.
 void System::rebuild() {
   auto t0 = Clock::now();
-  const std::size_t nw = walls_.size();
-  // 1. Remember the active pair histories by stable-id key (kept buffers: no allocation per rebuild).
-  std::vector<std::uint64_t>& old_keys = rb_.old_keys;
-  std::vector<std::uint32_t>& old_index = rb_.old_index;
-  old_keys.clear();
-  old_index.clear();
-  {
-    for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
-      for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k)
-        if (pair_active_[k] & kPairInContact) {
-          old_keys.push_back(pair_key(p_.id[i], p_.id[pairs_.other[k]]));
-          old_index.push_back(k);
-        }
-    dev_.sort_pairs(old_keys, old_index);
-  }
-  std::vector<ContactHistory>& old_hist = rb_.old_hist;
-  old_hist.swap(pair_hist_);  // pair_hist_ takes the buffer of the rebuild before: assign() below reuses it
+  remember_active_pairs();
   timers_.history_merge += seconds_since(t0);
   t0 = Clock::now();
   remove_escaped_particles();
-  const std::size_t n = p_.size();
-  // 3. Wrap periodic axes.
   const PeriodicBox& box = model_.box;
   dev_.launch(
-      "rebuild.wrap", n,
+      "rebuild.wrap", p_.size(),
       [&](std::size_t i) {
         Vec3& x = p_.position[i];
         if (box.periodic[0]) x.x = wrap_periodic(x.x, box.lo.x, box.length.x);
@@ -664,11 +659,11 @@ void System::rebuild() {
   cells_.bin(dev_, p_.position, p_.radius, box, extra);
   timers_.binning += seconds_since(t0);
   t0 = Clock::now();
-  // 4. Reorder into cell order every reorder_every rebuilds; everything keyed to particles follows.
+  // Reorder into cell order every reorder_every rebuilds; everything keyed to particles follows.
   if (model_.reorder_every > 0 && rebuilds_ % static_cast<std::uint64_t>(model_.reorder_every) == 0) {
     const auto& order = cells_.order();
     p_.for_each_field([&](const char*, auto& field) { permute(field, order, rb_.scratch_for(field), dev_); });
-    if (nw) gather_wall_rows(order);
+    if (!walls_.empty()) gather_wall_rows(order);
     cells_.mark_reordered();
   }
   timers_.sort_reorder += seconds_since(t0);
@@ -682,44 +677,79 @@ void System::rebuild() {
   }
   timers_.neighbor_build += seconds_since(t0);
   t0 = Clock::now();
-  // 5. Carry the histories over by a merge on stable ids: the sorted old keys (id_lo, id_hi) are indexed by
-  //    id_lo (direct addressing: ids are dense), so a new pair scans the two or three old contacts of its
-  //    lower id. Ownership depends only on radius and id, so a pair keeps its orientation.
+  carry_pair_histories();
+  prepare_pair_buffers();
+  refresh_wall_candidates();
+  x_at_rebuild_ = p_.position;
+  ++rebuilds_;
+  need_rebuild_ = false;
+  timers_.history_merge += seconds_since(t0);
+}
+
+// The active pair histories by stable-id key, sorted (kept buffers: no allocation per rebuild); the histories
+// themselves move to rb_.old_hist, and pair_hist_ takes the buffer of the rebuild before (assign() reuses
+// it).
+void System::remember_active_pairs() {
+  std::vector<std::uint64_t>& old_keys = rb_.old_keys;
+  std::vector<std::uint32_t>& old_index = rb_.old_index;
+  old_keys.clear();
+  old_index.clear();
+  for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
+    for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k)
+      if (pair_active_[k] & kPairInContact) {
+        old_keys.push_back(pair_key(p_.id[i], p_.id[pairs_.other[k]]));
+        old_index.push_back(k);
+      }
+  dev_.sort_pairs(old_keys, old_index);
+  rb_.old_hist.swap(pair_hist_);
+}
+
+// Carry the histories over by a merge on stable ids: the sorted old keys (id_lo, id_hi) are indexed by id_lo
+// (direct addressing: ids are dense), so a new pair scans the two or three old contacts of its lower id.
+// Ownership depends only on radius and id, so a pair keeps its orientation.
+void System::carry_pair_histories() {
+  const std::vector<std::uint64_t>& old_keys = rb_.old_keys;
+  const std::vector<std::uint32_t>& old_index = rb_.old_index;
+  const std::vector<ContactHistory>& old_hist = rb_.old_hist;
   const std::size_t np = pairs_.pairs();
   pair_hist_.assign(np, ContactHistory{});
   pair_active_.assign(np, 0);
-  if (!old_keys.empty()) {
-    const std::uint64_t max_lo = old_keys.back() >> 32;
-    std::vector<std::uint32_t>& start = rb_.start;
-    start.assign(max_lo + 2, 0);
-    const std::size_t nk = old_keys.size();
-    dev_.launch(
-        "rebuild.history_index", nk,
-        [&](std::size_t q) {
-          const std::uint64_t lo = old_keys[q] >> 32;
-          const std::uint64_t prev = q == 0 ? 0 : (old_keys[q - 1] >> 32) + 1;
-          if (q == 0 || (old_keys[q - 1] >> 32) != lo)
-            for (std::uint64_t c = prev; c <= lo; ++c) start[c] = static_cast<std::uint32_t>(q);
-          if (q + 1 == nk) start[max_lo + 1] = static_cast<std::uint32_t>(nk);
-        },
-        4096);
-    dev_.launch(
-        "rebuild.history_merge", n,
-        [&](std::size_t i) {
-          for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
-            const std::uint64_t key = pair_key(p_.id[i], p_.id[pairs_.other[k]]);
-            const std::uint64_t lo = key >> 32;
-            if (lo > max_lo) continue;
-            for (std::uint32_t q = start[lo], e = start[lo + 1]; q < e; ++q)
-              if (old_keys[q] == key) {
-                pair_hist_[k] = old_hist[old_index[q]];
-                pair_active_[k] = kPairInContact;
-                break;
-              }
-          }
-        },
-        256);
-  }
+  if (old_keys.empty()) return;
+  const std::uint64_t max_lo = old_keys.back() >> 32;
+  std::vector<std::uint32_t>& start = rb_.start;
+  start.assign(max_lo + 2, 0);
+  const std::size_t nk = old_keys.size();
+  dev_.launch(
+      "rebuild.history_index", nk,
+      [&](std::size_t q) {
+        const std::uint64_t lo = old_keys[q] >> 32;
+        const std::uint64_t prev = q == 0 ? 0 : (old_keys[q - 1] >> 32) + 1;
+        if (q == 0 || (old_keys[q - 1] >> 32) != lo)
+          for (std::uint64_t c = prev; c <= lo; ++c) start[c] = static_cast<std::uint32_t>(q);
+        if (q + 1 == nk) start[max_lo + 1] = static_cast<std::uint32_t>(nk);
+      },
+      4096);
+  dev_.launch(
+      "rebuild.history_merge", p_.size(),
+      [&](std::size_t i) {
+        for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
+          const std::uint64_t key = pair_key(p_.id[i], p_.id[pairs_.other[k]]);
+          const std::uint64_t lo = key >> 32;
+          if (lo > max_lo) continue;
+          for (std::uint32_t q = start[lo], e = start[lo + 1]; q < e; ++q)
+            if (old_keys[q] == key) {
+              pair_hist_[k] = old_hist[old_index[q]];
+              pair_active_[k] = kPairInContact;
+              break;
+            }
+        }
+      },
+      256);
+}
+
+// The per-pair buffers of the new list: reverse slots, owner sums, constants and owners.
+void System::prepare_pair_buffers() {
+  const std::size_t n = p_.size(), np = pairs_.pairs();
   pair_rev_out_.assign(np, PairReverse{});
   pair_rev_pos_.resize(np);
   owner_sum_.resize(n);
@@ -737,11 +767,6 @@ void System::rebuild() {
         }
       },
       256);
-  refresh_wall_candidates();
-  x_at_rebuild_ = p_.position;
-  ++rebuilds_;
-  need_rebuild_ = false;
-  timers_.history_merge += seconds_since(t0);
 }
 
 // Per-particle skins from the velocities at this rebuild (after any reorder: indexed like the particles).

@@ -207,12 +207,18 @@ class System {
   void remove_escaped_particles();
   [[noreturn]] void throw_interpenetration(std::uint64_t id) const;
   [[noreturn]] void throw_non_finite_force(std::uint64_t id) const;
+  [[noreturn]] void throw_non_finite_motion(std::uint64_t id) const;  // after the drift of step steps_ + 1
+  [[noreturn]] void throw_too_fast(std::uint64_t id) const;           // the speed guard, same step
+  double move_walls(double dt);
   void clear_load_buffers(std::size_t chunks);
   void apply_skin_loads();                  // the deformable skins' nodal loads from this step's contacts
   void sum_wall_loads(std::size_t chunks);  // wall_loads_ from the chunks' exact sums
   // f(i, j, d, dist) for every listed pair: d = x_j - x_i (minimum image), dist = |d| (diagnostics, serial).
   template <class F>
   void for_each_listed_pair(F&& f) const;
+  void remember_active_pairs();  // rebuild, before the list changes
+  void carry_pair_histories();   // rebuild, after the new list
+  void prepare_pair_buffers();   // rebuild: the new list's per-pair buffers
   void refresh_wall_candidates();
   // The wall slots follow their particles when the store is permuted or compacted: row k becomes row src[k].
   void gather_wall_rows(const std::vector<std::uint32_t>& src);
