@@ -170,6 +170,53 @@ void CellList::for_stencil(const Vec3& xi, double reach, const PeriodicBox& box,
   }
 }
 
+// The fast particles (h_j above the minimum) search for their owners with the largest half-skin; the pairs
+// found are grouped by owner in extra_start_ / extra_other_.
+template <class Listed>
+void CellList::find_fast_owners(Device& dev, std::span<const Vec3> x, std::span<const double> radius,
+                                std::span<const std::uint64_t> id, const PeriodicBox& box, double extra_reach,
+                                const HalfSkins& skins, const Listed& listed) {
+  const std::size_t n = x.size();
+  const double* h = skins.half_skin.data();
+  const double h_min = skins.min_m;
+  extra_start_.assign(n + 1, 0);
+  extra_other_.clear();
+  fast_.clear();
+  for (std::size_t j = 0; j < n; ++j)
+    if (h[j] > h_min) fast_.push_back(static_cast<std::uint32_t>(j));
+  constexpr std::size_t kFastBlock = 32;
+  const std::size_t fast_blocks = (fast_.size() + kFastBlock - 1) / kFastBlock;
+  if (fast_found_.size() < fast_blocks) fast_found_.resize(fast_blocks);
+  dev.launch(
+      "pairs.search_fast", fast_blocks,
+      [&](std::size_t blk) {
+        std::vector<std::pair<std::uint32_t, std::uint32_t>>& buf = fast_found_[blk];
+        buf.clear();
+        for (std::size_t q = blk * kFastBlock, e = std::min(fast_.size(), (blk + 1) * kFastBlock); q < e;
+             ++q) {
+          const std::uint32_t j = fast_[q];
+          const double rj = radius[j];
+          const std::uint64_t idj = id[j];
+          // an owner is at least as large: r_i + r_j + a + h_i + h_j <= r_max + r_j + a + h_max + h_j
+          const double reach = r_max_ + rj + (extra_reach + (h[j] + skins.max_m));
+          for_stencil(x[j], reach, box, [&](std::uint32_t i) {
+            const double ri = radius[i];
+            if (!(ri > rj || (ri == rj && id[i] < idj))) return;  // i does not own j (or i == j)
+            if (listed(i, j)) buf.push_back({i, j});
+          });
+        }
+      },
+      1);
+  for (std::size_t blk = 0; blk < fast_blocks; ++blk)
+    for (const auto& [i, j] : fast_found_[blk]) ++extra_start_[i + 1];
+  for (std::size_t i = 0; i < n; ++i) extra_start_[i + 1] += extra_start_[i];
+  extra_other_.resize(extra_start_[n]);
+  std::vector<std::uint32_t>& cursor = scratch_;
+  cursor.assign(extra_start_.begin(), extra_start_.begin() + static_cast<std::ptrdiff_t>(n));
+  for (std::size_t blk = 0; blk < fast_blocks; ++blk)
+    for (const auto& [i, j] : fast_found_[blk]) extra_other_[cursor[i]++] = j;
+}
+
 // kPerParticle = false: one reach for all (extra_reach = adhesion + skin; skins unused). kPerParticle = true:
 // pair (i, j) listed when dist < r_i + r_j + (a + (h_i + h_j)), a = extra_reach. The owners search with their
 // own half-skin plus the smallest (h_j = min for all but a few); the pairs with a fast non-owner j
@@ -220,44 +267,7 @@ void CellList::search_and_fill(Device& dev, std::span<const Vec3> x, std::span<c
   };
   // Per-particle: the pairs of the fast particles with their owners, grouped by owner (extra_start_ /
   // extra_other_), in an order that depends only on the positions and their order.
-  if constexpr (kPerParticle) {
-    extra_start_.assign(n + 1, 0);
-    extra_other_.clear();
-    fast_.clear();
-    for (std::size_t j = 0; j < n; ++j)
-      if (h[j] > h_min) fast_.push_back(static_cast<std::uint32_t>(j));
-    constexpr std::size_t kFastBlock = 32;
-    const std::size_t fast_blocks = (fast_.size() + kFastBlock - 1) / kFastBlock;
-    if (fast_found_.size() < fast_blocks) fast_found_.resize(fast_blocks);
-    dev.launch(
-        "pairs.search_fast", fast_blocks,
-        [&](std::size_t blk) {
-          std::vector<std::pair<std::uint32_t, std::uint32_t>>& buf = fast_found_[blk];
-          buf.clear();
-          for (std::size_t q = blk * kFastBlock, e = std::min(fast_.size(), (blk + 1) * kFastBlock); q < e;
-               ++q) {
-            const std::uint32_t j = fast_[q];
-            const double rj = radius[j];
-            const std::uint64_t idj = id[j];
-            // an owner is at least as large: r_i + r_j + a + h_i + h_j <= r_max + r_j + a + h_max + h_j
-            const double reach = r_max_ + rj + (extra_reach + (h[j] + skins.max_m));
-            for_stencil(x[j], reach, box, [&](std::uint32_t i) {
-              const double ri = radius[i];
-              if (!(ri > rj || (ri == rj && id[i] < idj))) return;  // i does not own j (or i == j)
-              if (listed(i, j)) buf.push_back({i, j});
-            });
-          }
-        },
-        1);
-    for (std::size_t blk = 0; blk < fast_blocks; ++blk)
-      for (const auto& [i, j] : fast_found_[blk]) ++extra_start_[i + 1];
-    for (std::size_t i = 0; i < n; ++i) extra_start_[i + 1] += extra_start_[i];
-    extra_other_.resize(extra_start_[n]);
-    std::vector<std::uint32_t>& cursor = scratch_;
-    cursor.assign(extra_start_.begin(), extra_start_.begin() + static_cast<std::ptrdiff_t>(n));
-    for (std::size_t blk = 0; blk < fast_blocks; ++blk)
-      for (const auto& [i, j] : fast_found_[blk]) extra_other_[cursor[i]++] = j;
-  }
+  if constexpr (kPerParticle) find_fast_owners(dev, x, radius, id, box, extra_reach, skins, listed);
   // One search pass: fixed blocks of particles (independent of the thread count) collect their rows into
   // block-local buffers, then the rows are copied into place after a scan of the counts.
   constexpr std::size_t kBlock = 256;
@@ -285,6 +295,16 @@ void CellList::search_and_fill(Device& dev, std::span<const Vec3> x, std::span<c
   const std::uint64_t total = dev.exclusive_scan(scratch_, std::span(out.row_start).first(n));
   out.row_start[n] = static_cast<std::uint32_t>(total);
   out.other.resize(total);
+  finish_rows(dev, id, blocks, kBlock, out);
+}
+
+// The rows into place (each block's buffer at its scanned offset), each row in the partners' stable-id order,
+// then the reverse rows.
+void CellList::finish_rows(Device& dev, std::span<const std::uint64_t> id, std::size_t blocks,
+                           std::size_t block_size, PairList& out) {
+  const std::size_t n = out.row_start.size() - 1;
+  const std::uint32_t total = out.row_start[n];
+  std::vector<std::vector<std::uint32_t>>& found = found_;
   // Reverse rows: the pairs grouped by their non-owner (a counting sort), each group in the owner's stable-id
   // order (an insertion sort: groups are short), the order a stable sort of (non-owner, owner id) keys gives.
   // Rows and reverse rows are both in stable-id order, so the force sums do not depend on how the particles
@@ -293,7 +313,7 @@ void CellList::search_and_fill(Device& dev, std::span<const Vec3> x, std::span<c
   dev.launch(
       "pairs.fill", blocks,
       [&](std::size_t blk) {
-        const std::size_t first = blk * kBlock;
+        const std::size_t first = blk * block_size;
         std::copy(found[blk].begin(), found[blk].end(), out.other.begin() + out.row_start[first]);
       },
       1);

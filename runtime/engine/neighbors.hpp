@@ -72,6 +72,12 @@ class CellList {
  private:
   template <class F>
   void for_stencil(const Vec3& xi, double reach, const PeriodicBox& box, F&& f) const;
+  template <class Listed>
+  void find_fast_owners(Device& dev, std::span<const Vec3> x, std::span<const double> radius,
+                        std::span<const std::uint64_t> id, const PeriodicBox& box, double extra_reach,
+                        const HalfSkins& skins, const Listed& listed);
+  void finish_rows(Device& dev, std::span<const std::uint64_t> id, std::size_t blocks, std::size_t block_size,
+                   PairList& out);
   template <bool kPerParticle>
   void search_and_fill(Device& dev, std::span<const Vec3> x, std::span<const double> radius,
                        std::span<const std::uint64_t> id, const PeriodicBox& box, double extra_reach,
