@@ -173,6 +173,12 @@ class System {
   // FNV-1a hash of every particle field and the contact history, in stable-id order.
   std::uint64_t state_hash() const;
   void invalidate_neighbors() { need_rebuild_ = true; }
+  // Bodies were switched on or off, or their motion armed: their wall candidates (and the contact slots of a
+  // switched-off body) change now, so a checkpoint taken before the next step holds what the next step uses.
+  void bodies_changed() {
+    refresh_wall_candidates();
+    need_rebuild_ = true;
+  }
   void set_time(double t) { time_ = t; }
   void set_gravity(Vec3 g) { model_.gravity = g; }
   void set_reorder_every(int n) { model_.reorder_every = n; }

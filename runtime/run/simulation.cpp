@@ -294,7 +294,7 @@ void Simulation::Impl::enter(Stage s) {
     sys->set_freeze_active(freeze_stage(s));  // Done keeps the sleepers' flags for the output
   for (auto& b : bodies) b.update_pose(sys->time_s());
   if (s == Stage::Done) sys->remove_escaped();  // the final particle set must not depend on rebuild timing
-  sys->invalidate_neighbors();                  // bodies were switched on or off: the wall candidates change
+  sys->bodies_changed();                        // bodies were switched on or off: the wall candidates change
 }
 
 bool Simulation::Impl::stage_finished() {
