@@ -800,12 +800,10 @@ void System::refresh_wall_candidates() {
   const std::size_t n = p_.size(), nw = walls_.size();
   const double reach = model_.adhesion_reach_m + 2.0 * model_.skin_m;
   const double* per_particle = model_.per_particle_skins ? half_skin_.data() : nullptr;
+  size_wall_row_buffers(n);
   std::vector<std::uint32_t>& mask = rb_.wall_mask;
   std::vector<std::uint32_t>& count = rb_.wall_slot_count;
-  std::vector<std::uint32_t>& row = rb_.wall_row;
-  mask.resize(n);
-  count.resize(n);
-  row.resize(n + 1);
+  const std::vector<std::uint32_t>& row = rb_.wall_row;
   dev_.launch(
       "walls.candidates", n,
       [&](std::size_t i) {
@@ -820,14 +818,9 @@ void System::refresh_wall_candidates() {
         count[i] = static_cast<std::uint32_t>(std::popcount(m));
       },
       1024);
-  const std::uint64_t slots = dev_.exclusive_scan(count, std::span<std::uint32_t>(row.data(), n));
-  if (slots >= std::numeric_limits<std::uint32_t>::max())
-    throw std::logic_error("System: more than 2^32 wall contact slots");
-  row[n] = static_cast<std::uint32_t>(slots);
+  lay_out_wall_slots();
   std::vector<ContactHistory>& hist = rb_.wall_hist;
   std::vector<std::uint8_t>& active = rb_.wall_active;
-  hist.resize(slots);
-  active.resize(slots);
   // A body that stays a candidate keeps its slot's history; a new candidate starts from zero.
   dev_.launch(
       "walls.carry_history", n,
@@ -848,31 +841,23 @@ void System::refresh_wall_candidates() {
         }
       },
       1024);
-  wall_mask_.swap(mask);
-  wall_row_.swap(row);
-  wall_hist_.swap(hist);
-  wall_active_.swap(active);
+  swap_in_wall_rows();
   wall_centre_at_rebuild_.resize(nw);
   for (std::size_t b = 0; b < nw; ++b) wall_centre_at_rebuild_[b] = walls_[b].centre;
 }
 
 void System::gather_wall_rows(const std::vector<std::uint32_t>& src) {
   const std::size_t n = src.size();
-  std::vector<std::uint32_t>& mask = rb_.wall_mask;
+  size_wall_row_buffers(n);
   std::vector<std::uint32_t>& count = rb_.wall_slot_count;
-  std::vector<std::uint32_t>& row = rb_.wall_row;
-  mask.resize(n);
-  count.resize(n);
-  row.resize(n + 1);
   for (std::size_t k = 0; k < n; ++k) {
-    mask[k] = wall_mask_[src[k]];
+    rb_.wall_mask[k] = wall_mask_[src[k]];
     count[k] = wall_row_[src[k] + 1] - wall_row_[src[k]];
   }
-  row[n] = static_cast<std::uint32_t>(dev_.exclusive_scan(count, std::span<std::uint32_t>(row.data(), n)));
+  lay_out_wall_slots();
+  const std::vector<std::uint32_t>& row = rb_.wall_row;
   std::vector<ContactHistory>& hist = rb_.wall_hist;
   std::vector<std::uint8_t>& active = rb_.wall_active;
-  hist.resize(row[n]);
-  active.resize(row[n]);
   dev_.launch(
       "reorder.wall_history", n,
       [&](std::size_t k) {
@@ -882,10 +867,32 @@ void System::gather_wall_rows(const std::vector<std::uint32_t>& src) {
         }
       },
       2048);
-  wall_mask_.swap(mask);
-  wall_row_.swap(row);
-  wall_hist_.swap(hist);
-  wall_active_.swap(active);
+  swap_in_wall_rows();
+}
+
+void System::size_wall_row_buffers(std::size_t n) {
+  rb_.wall_mask.resize(n);
+  rb_.wall_slot_count.resize(n);
+  rb_.wall_row.resize(n + 1);
+}
+
+// Row i's first slot is the sum of the counts before it; the history buffers get one entry per slot.
+void System::lay_out_wall_slots() {
+  const std::size_t n = rb_.wall_slot_count.size();
+  const std::uint64_t slots =
+      dev_.exclusive_scan(rb_.wall_slot_count, std::span<std::uint32_t>(rb_.wall_row.data(), n));
+  if (slots >= std::numeric_limits<std::uint32_t>::max())
+    throw std::logic_error("System: more than 2^32 wall contact slots");
+  rb_.wall_row[n] = static_cast<std::uint32_t>(slots);
+  rb_.wall_hist.resize(slots);
+  rb_.wall_active.resize(slots);
+}
+
+void System::swap_in_wall_rows() {
+  wall_mask_.swap(rb_.wall_mask);
+  wall_row_.swap(rb_.wall_row);
+  wall_hist_.swap(rb_.wall_hist);
+  wall_active_.swap(rb_.wall_active);
 }
 
 // Particles that left the domain are removed, counted and their mass summed: never silently lost.

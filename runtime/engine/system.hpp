@@ -228,6 +228,11 @@ class System {
   void refresh_wall_candidates();
   // The wall slots follow their particles when the store is permuted or compacted: row k becomes row src[k].
   void gather_wall_rows(const std::vector<std::uint32_t>& src);
+  // The two above fill the rebuild buffers (rb_.wall_*) and then swap them in: sized for n particles,
+  // the slots laid out from rb_.wall_slot_count, and finally exchanged with the live rows.
+  void size_wall_row_buffers(std::size_t n);
+  void lay_out_wall_slots();
+  void swap_in_wall_rows();
   void freeze_check();
   void compute_forces(bool update_history);
   template <Features kF>

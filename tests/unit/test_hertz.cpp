@@ -368,7 +368,9 @@ TEST(HertzImpact, DampedRestitutionIsIndependentOfSpeedAndMatchesTheDimensionles
   for (bool cutoff : {false, true})
     for (double e : {0.9, 0.5, 0.1}) {
       const double e_rk4 = rk4_restitution(e, cutoff);
-      if (!cutoff) EXPECT_NEAR(e_rk4, e, 1e-5) << "RK4 without cut-off, e = " << e;
+      if (!cutoff) {
+        EXPECT_NEAR(e_rk4, e, 1e-5) << "RK4 without cut-off, e = " << e;
+      }
       LawSettings s = hertz_settings(e);
       s.tension_cutoff = cutoff;
       for (bool on_wall : {false, true})
@@ -379,7 +381,9 @@ TEST(HertzImpact, DampedRestitutionIsIndependentOfSpeedAndMatchesTheDimensionles
           std::printf("damped e = %.2f, tension cut-off %d, %s v0 = %g m/s: restitution %.6f (RK4 %.6f)\n", e,
                       cutoff, on_wall ? "wall" : "pair", v0, r.restitution, e_rk4);
         }
-      if (cutoff) EXPECT_GT(e_rk4, e + 1e-3) << "the cut-off returns more than the nominal e = " << e;
+      if (cutoff) {
+        EXPECT_GT(e_rk4, e + 1e-3) << "the cut-off returns more than the nominal e = " << e;
+      }
     }
 }
 
