@@ -379,6 +379,8 @@ void System::pair_forces() {
   const std::uint8_t* __restrict asleep = p_.asleep.data();
   const bool skip_sleepers = skip_sleepers_;
   std::atomic<std::uint64_t> overlap_id{UINT64_MAX};
+  const std::size_t last_pair = pairs_.pairs() > 0 ? pairs_.pairs() - 1 : 0;
+  constexpr std::size_t kPairPrefetchAhead = 8;
   dev_.launch(
       "contacts.pairs", p_.size(),
       [&](std::size_t i) {
@@ -389,6 +391,15 @@ void System::pair_forces() {
         Vec3 F_own{}, T_own{};  // the owner's sum, in row (partner-id) order
         for (std::uint32_t k = row[i], e = row[i + 1]; k < e; ++k) {
           const std::uint32_t j = other[k];
+          {  // the partner of a pair a few ahead (in later rows too): its state arrives while this one
+             // computes
+            const std::size_t kp = std::min<std::size_t>(k + kPairPrefetchAhead, last_pair);
+            const std::uint32_t jp = other[kp];
+            __builtin_prefetch(&x[jp]);
+            __builtin_prefetch(&v[jp]);
+            __builtin_prefetch(&w[jp]);
+            __builtin_prefetch(&rev_out[rev_pos[kp]], 1);  // its reverse slot, for writing
+          }
           if (skip_sleeping_partners && asleep[j]) continue;
           Vec3 d = x[j] - xi;
           // minimum image (positions are wrapped, so one correction suffices)
