@@ -102,6 +102,17 @@ TEST_F(CliTest, RunWritesResultSummaryAndCompleteMarker) {
   EXPECT_EQ(fin.at("exit_code"), 0);
   EXPECT_EQ(fin.at("result_dir"), "run");
   for (const auto& item : s.items()) EXPECT_EQ(fin.at(item.key()), item.value()) << item.key();
+
+  // tools/layer_report.py reads the result: the accounting (six asked for, six kept, none lost) and the
+  // per-column profile (one line per column of the field).
+  const Result rep =
+      sh("/usr/bin/python3 " + quote(std::string(SPREADSIM_SOURCE_DIR) + "/tools/layer_report.py") + " " +
+         quote(path("run/result.h5").string()));
+  ASSERT_EQ(rep.code, 0) << rep.output;
+  EXPECT_NE(rep.output.find("particles: 6 asked for, 6 in the domain, ejected 0"), std::string::npos)
+      << rep.output;
+  EXPECT_NE(rep.output.find("unaccounted: 0\n"), std::string::npos) << rep.output;
+  EXPECT_NE(rep.output.find("per-column profile"), std::string::npos) << rep.output;
 }
 
 // A checkpoint every 500 of tiny's 2000 steps: the run is as without (the summary's values), and the last

@@ -1,0 +1,76 @@
+#!/usr/bin/python3
+"""Print what a spreadsim result says about its layer, beyond the mean: the per-column profile along the spread
+direction (/field/column_*), the starvation and pile decision, where every particle of the scene went (the
+/summary accounting), and where the particles kept in the domain lie along x (/particles/final).
+
+    /usr/bin/python3 tools/layer_report.py out/roller_counter_rotation/result.h5
+
+Reads only; works on complete and incomplete results (a run stopped by a signal or walltime writes one too).
+"""
+import argparse
+import sys
+
+import h5py
+import numpy as np
+
+
+def summary(f):
+    out = {}
+    if "summary" in f:
+        for k, v in f["summary"].attrs.items():
+            out[k] = v.decode("utf-8", "replace") if isinstance(v, bytes) else v
+    return out
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("result", help="result.h5 of a run")
+    ap.add_argument("--bin-mm", type=float, default=1.0, help="x bins of the particle census, mm (default 1)")
+    a = ap.parse_args(argv)
+    with h5py.File(a.result, "r") as f:
+        s = summary(f)
+        print(f"scene {s.get('scene_name', '?')}: complete {s.get('complete', '?')}, stage {s.get('stage', '?')}, "
+              f"t = {s.get('simulated_time_s', float('nan')):.4f} s, {s.get('steps', '?')} steps")
+        print(f"layer: phi {s.get('packing_fraction_mean', float('nan')):.4f} +- "
+              f"{s.get('packing_fraction_std', float('nan')):.4f}, H {1e6 * s.get('mean_layer_height_m', float('nan')):.1f} um, "
+              f"empty bins {s.get('empty_bin_fraction', float('nan')):.3f}")
+        print(f"starved {s.get('layer_starved', '?')} (from x = {1e3 * s.get('layer_starved_from_x_m', float('nan')):.2f} mm), "
+              f"pile exhausted {s.get('pile_exhausted', '?')} (checked {s.get('pile_checked', '?')})")
+        initial = int(s.get("particles_initial", 0))
+        kept = int(s.get("particles", 0))
+        print(f"particles: {initial} asked for, {kept} in the domain, ejected {s.get('ejected_particles', 0)} "
+              f"(bed end {s.get('ejected_bed_end', 0)}, top {s.get('ejected_top', 0)}, other {s.get('ejected_other', 0)}); "
+              f"in the window {s.get('particles_in_window', '?')}, left out of the layer: on the tool "
+              f"{s.get('excluded_on_tool', 0)}, detached {s.get('excluded_detached', 0)}")
+        missing = initial - kept - int(s.get("ejected_particles", 0))
+        print(f"  unaccounted: {missing}" + ("" if missing == 0 else "  <-- particles lost without a cause"))
+        print(f"overlap: max {s.get('overlap_max', float('nan')):.3f} of the smaller radius, 99.9th pct "
+              f"{s.get('overlap_p999', float('nan')):.3f}, above 0.2: {s.get('overlap_above_0_2', '?')}, "
+              f"deepest over the run {s.get('overlap_max_run', float('nan')):.3f}")
+        if "field/column_packing_fraction" in f:
+            x = f["field/column_x_centre_m"][()]
+            phi = f["field/column_packing_fraction"][()]
+            h = f["field/column_layer_height_m"][()]
+            depth = f["field/column_effective_depth_m"][()]
+            print("\nper-column profile (x centre mm, phi, h um, effective depth um):")
+            for xi, p, hi, di in zip(x, phi, h, depth):
+                bar = "#" * int(round(40 * min(max(p, 0.0), 1.0)))
+                print(f"  {1e3 * xi:7.2f}  {p:6.3f}  {1e6 * hi:7.1f}  {1e6 * di:7.1f}  {bar}")
+        if "particles/final/position" in f:
+            pos = f["particles/final/position"][()]
+            r = f["particles/final/radius"][()]
+            edges = np.arange(np.floor(pos[:, 0].min() * 1e3 / a.bin_mm) * a.bin_mm,
+                              pos[:, 0].max() * 1e3 + a.bin_mm, a.bin_mm)
+            counts, _ = np.histogram(pos[:, 0] * 1e3, edges)
+            vol, _ = np.histogram(pos[:, 0] * 1e3, edges, weights=4.0 / 3.0 * np.pi * r ** 3)
+            print(f"\nparticles along x ({a.bin_mm:g} mm bins: count, solid volume mm^3, top z mm):")
+            for lo, c, v in zip(edges[:-1], counts, vol):
+                if c == 0:
+                    continue
+                sel = (pos[:, 0] * 1e3 >= lo) & (pos[:, 0] * 1e3 < lo + a.bin_mm)
+                print(f"  [{lo:6.1f}, {lo + a.bin_mm:6.1f})  {c:6d}  {v * 1e9:8.4f}  {pos[sel, 2].max() * 1e3:6.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
