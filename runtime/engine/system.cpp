@@ -391,8 +391,7 @@ void System::pair_forces() {
         Vec3 F_own{}, T_own{};  // the owner's sum, in row (partner-id) order
         for (std::uint32_t k = row[i], e = row[i + 1]; k < e; ++k) {
           const std::uint32_t j = other[k];
-          {  // the partner of a pair a few ahead (in later rows too): its state arrives while this one
-             // computes
+          {  // prefetch the partner of the pair 8 ahead (later rows too): the loop waits on memory
             const std::size_t kp = std::min<std::size_t>(k + kPairPrefetchAhead, last_pair);
             const std::uint32_t jp = other[kp];
             __builtin_prefetch(&x[jp]);
