@@ -53,6 +53,17 @@ std::set<std::pair<std::uint64_t, std::uint64_t>> brute_force(const Sample& s, c
   return pairs;
 }
 
+// Reverse rows hold every pair exactly once, under its non-owner.
+void expect_reverse_rows_hold_each_pair_once(const PairList& list, std::size_t particles) {
+  std::vector<int> seen(list.pairs(), 0);
+  for (std::size_t j = 0; j < particles; ++j)
+    for (std::uint32_t q = list.rev_start[j]; q < list.rev_start[j + 1]; ++q) {
+      EXPECT_EQ(list.other[list.rev_pair[q]], j);
+      ++seen[list.rev_pair[q]];
+    }
+  for (int c : seen) EXPECT_EQ(c, 1);
+}
+
 void check_against_brute_force(const Sample& s, const PeriodicBox& box, double extra, int threads) {
   Device dev(threads);
   CellList cells;
@@ -71,14 +82,7 @@ void check_against_brute_force(const Sample& s, const PeriodicBox& box, double e
     }
   EXPECT_EQ(count, found.size()) << "a pair appears twice";
   EXPECT_EQ(found, brute_force(s, box, extra));
-  // Reverse rows hold every pair exactly once, under its non-owner.
-  std::vector<int> seen(list.pairs(), 0);
-  for (std::size_t j = 0; j < s.x.size(); ++j)
-    for (std::uint32_t q = list.rev_start[j]; q < list.rev_start[j + 1]; ++q) {
-      EXPECT_EQ(list.other[list.rev_pair[q]], j);
-      ++seen[list.rev_pair[q]];
-    }
-  for (int c : seen) EXPECT_EQ(c, 1);
+  expect_reverse_rows_hold_each_pair_once(list, s.x.size());
 }
 
 }  // namespace
@@ -174,13 +178,7 @@ TEST(Neighbors, PerParticleSkinsMatchBruteForce) {
         first_rows = list.other;
       else
         EXPECT_EQ(list.other, first_rows) << "the list depends on the threads";
-      std::vector<int> seen(list.pairs(), 0);
-      for (std::size_t j = 0; j < s.x.size(); ++j)
-        for (std::uint32_t q = list.rev_start[j]; q < list.rev_start[j + 1]; ++q) {
-          EXPECT_EQ(list.other[list.rev_pair[q]], j);
-          ++seen[list.rev_pair[q]];
-        }
-      for (int c : seen) EXPECT_EQ(c, 1);
+      expect_reverse_rows_hold_each_pair_once(list, s.x.size());
     }
   }
 }
