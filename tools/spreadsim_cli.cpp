@@ -153,15 +153,17 @@ class ProgressPrinter {
       bar.resize(kBar, '.');
       std::fprintf(stderr, "\r%s[%s] %5.1f%% %-12s t = %s  ETA %s  %.3g p-steps/s\033[K", prefix_.c_str(),
                    bar.c_str(), pct, stage_name(p.stage), fmt_sim_time(p.time_s).c_str(), eta.c_str(),
-                   p.particle_steps_per_s);
+                   p.recent_particle_steps_per_s);
       std::fflush(stderr);
       drawn_ = true;
     } else if (!printed_ || now - last_ >= std::chrono::seconds(10)) {
       // Plain lines for logs: one every ~10 s.
       std::fprintf(stderr,
-                   "%sprogress: %5.1f %% | stage %s | t = %s | %llu steps | ETA %s | %.3g particle-steps/s\n",
+                   "%sprogress: %5.1f %% | stage %s | t = %s | %llu steps | ETA %s | %.3g particle-steps/s "
+                   "(run average %.3g)\n",
                    prefix_.c_str(), pct, stage_name(p.stage), fmt_sim_time(p.time_s).c_str(),
-                   static_cast<unsigned long long>(p.steps), eta.c_str(), p.particle_steps_per_s);
+                   static_cast<unsigned long long>(p.steps), eta.c_str(), p.recent_particle_steps_per_s,
+                   p.particle_steps_per_s);
       std::fflush(stderr);
       printed_ = true;
       last_ = now;

@@ -151,6 +151,8 @@ typedef struct spreadsim_progress {
   int eta_uncertain;    /* 1: eta_s rests on guesses for much of it (a stage not yet started, a rate not yet
                            measured, the settle's end); eta_note says which */
   const char* eta_note; /* "spread not yet started", ...; "" when eta_uncertain is 0. Valid during the call */
+  double recent_particle_steps_per_s; /* since the previous report (particle_steps_per_s is the run's average,
+                                         over every segment of a resumed run) */
 } spreadsim_progress;
 
 /* Return non-zero to stop the run cleanly at the next step boundary. `progress` is valid during the call

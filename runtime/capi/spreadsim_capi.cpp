@@ -327,6 +327,7 @@ spreadsim_progress to_c(const spreadsim::Progress& p, double stage_eta_s, const 
   c.stage_eta_s = stage_eta_s;
   c.eta_uncertain = p.eta_uncertain ? 1 : 0;
   c.eta_note = eta_note.c_str();
+  c.recent_particle_steps_per_s = p.recent_particle_steps_per_s;
   return c;
 }
 

@@ -692,6 +692,7 @@ void System::rebuild() {
   refresh_wall_candidates();
   x_at_rebuild_ = p_.position;
   ++rebuilds_;
+  pair_count_max_ = std::max(pair_count_max_, pairs_.pairs());
   need_rebuild_ = false;
   timers_.history_merge += seconds_since(t0);
 }

@@ -163,6 +163,9 @@ class System {
   Device& device() const { return dev_; }  // its per-label launch times (kernel_times)
   std::uint64_t rebuilds() const { return rebuilds_; }
   std::size_t pair_count() const { return pairs_.pairs(); }
+  // The longest pair list since this System was made (a resumed run's: since the resume): with the
+  // particle count, what sizes the memory.
+  std::size_t pair_count_max() const { return pair_count_max_; }
   std::size_t contact_count() const;  // overlapping particle pairs
   std::uint64_t removed_count() const { return removed_.total_count(); }
   double removed_mass_kg() const { return removed_.total_mass_kg(); }
@@ -319,6 +322,7 @@ class System {
   static constexpr std::size_t kWallChunk = 256;  // particles per chunk of the walls-and-gather pass
   double time_ = 0.0;
   std::uint64_t steps_ = 0, rebuilds_ = 0;
+  std::size_t pair_count_max_ = 0;
   RemovalTally removed_;
   bool need_rebuild_ = true;
   KernelTimers timers_;

@@ -218,6 +218,7 @@ void write_progress_status_line(std::ostream& status, const ProgressReport& r,
   line.set("eta_note", r.eta.note);
   line.set("stage_eta_s", r.eta.stage_eta_s);
   line.set("particle_steps_per_s", p.particle_steps_per_s);
+  line.set("recent_particle_steps_per_s", p.recent_particle_steps_per_s);
   line.set("particles", p.particles);
   line.set("asleep", p.asleep);
   line.set("kinetic_energy_j", p.kinetic_energy_j);

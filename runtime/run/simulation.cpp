@@ -1,5 +1,7 @@
 #include "runtime/run/simulation.hpp"
 
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -453,6 +455,10 @@ void Simulation::run(const ProgressFn& progress, double progress_interval_s) {
   Impl& m = *impl_;
   if (!done() && !m.status.complete) m.status.stop_reason.clear();  // resuming after a stop
   auto last = Clock::now();
+  // The recent rate's reference: the previous report, or where this call began (a resumed run's average
+  // includes the earlier segments, whose machine and load may have been other).
+  std::uint64_t last_steps = m.sys->steps_done();
+  double last_wall_s = m.wall_time_s;
   const double total = std::max(m.info.estimated_simulated_time_s, m.info.dt_s);
   while (!done()) {
     const auto t0 = Clock::now();
@@ -479,6 +485,13 @@ void Simulation::run(const ProgressFn& progress, double progress_interval_s) {
       p.particle_steps_per_s =
           m.wall_time_s > 0 ? static_cast<double>(p.particles) * static_cast<double>(p.steps) / m.wall_time_s
                             : 0.0;
+      const double recent_wall_s = m.wall_time_s - last_wall_s;
+      p.recent_particle_steps_per_s =
+          recent_wall_s > 0
+              ? static_cast<double>(p.particles) * static_cast<double>(p.steps - last_steps) / recent_wall_s
+              : 0.0;
+      last_steps = p.steps;
+      last_wall_s = m.wall_time_s;
       p.eta_s =
           p.overall_fraction > 0 ? m.wall_time_s * (1.0 - p.overall_fraction) / p.overall_fraction : 0.0;
       if (m.stage == Stage::Spread && !m.tool_bodies.empty()) {
@@ -558,6 +571,13 @@ struct SummaryEntries {
 };
 
 SummaryValue as_count(std::uint64_t v) { return SummaryValue(static_cast<std::int64_t>(v)); }
+
+// This process's peak resident set size (getrusage reports KiB on Linux); 0 where it cannot tell.
+std::uint64_t peak_resident_bytes() {
+  rusage u{};
+  if (::getrusage(RUSAGE_SELF, &u) != 0 || u.ru_maxrss < 0) return 0;
+  return static_cast<std::uint64_t>(u.ru_maxrss) * 1024u;
+}
 
 // What the summary is made of (write_result gathers it once: the layer evaluation is not cheap).
 struct ResultInputs {
@@ -648,6 +668,11 @@ void put_numerics(SummaryEntries& e, const ResultInputs& in) {
   e.put("threads", as_count(static_cast<std::uint64_t>(in.device.threads())));
   e.put("seed", as_count(in.spec.seed));
   e.put("neighbor_rebuilds", as_count(in.sys.rebuilds()));
+  // What sizes the memory: the listed pairs (about 140 B each) now and at most, and the process's peak
+  // resident set. A resumed run's maxima are its last segment's (they are not part of the checkpoint).
+  e.put("listed_pairs", as_count(in.sys.pair_count()));
+  e.put("listed_pairs_max", as_count(in.sys.pair_count_max()));
+  e.put("peak_rss_bytes", as_count(peak_resident_bytes()));
 }
 
 void put_timings(SummaryEntries& e, const ResultInputs& in) {

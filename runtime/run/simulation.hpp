@@ -52,11 +52,12 @@ struct Progress {
   Stage stage = Stage::Fill;
   double time_s = 0.0;
   std::uint64_t steps = 0;
-  double stage_fraction = 0.0;         // 0..1 progress within the stage (spread: tool travel)
-  double stage_start_time_s = 0.0;     // simulated time at which the stage began
-  std::uint64_t stage_start_step = 0;  // steps done when it began
-  double overall_fraction = 0.0;       // 0..1 estimate over the whole run
-  double particle_steps_per_s = 0.0;
+  double stage_fraction = 0.0;               // 0..1 progress within the stage (spread: tool travel)
+  double stage_start_time_s = 0.0;           // simulated time at which the stage began
+  std::uint64_t stage_start_step = 0;        // steps done when it began
+  double overall_fraction = 0.0;             // 0..1 estimate over the whole run
+  double particle_steps_per_s = 0.0;         // the run's average (all its segments)
+  double recent_particle_steps_per_s = 0.0;  // since the previous report (this segment's first: its start)
   double eta_s = 0.0;          // wall time left; runtime/run/eta.hpp's estimate when the run protocol reports
   bool eta_uncertain = false;  // set by the run protocol's estimator: see runtime/run/eta.hpp
   std::size_t particles = 0;

@@ -133,25 +133,28 @@ typedef struct {
   int calls;
   int stop_at; /* stop on this call (0: never) */
   double last_time_s;
+  int rate_missing; /* reports whose rate since the previous one was not positive and finite */
 } progress_state;
 
 static int on_progress(void* user, const spreadsim_progress* p) {
   progress_state* st = (progress_state*)user;
   ++st->calls;
   st->last_time_s = p->time_s;
+  if (!(p->recent_particle_steps_per_s > 0.0 && p->recent_particle_steps_per_s < 1e300)) ++st->rate_missing;
   return st->stop_at != 0 && st->calls >= st->stop_at;
 }
 
 static void test_run_and_read_back(void) {
   spreadsim_sim* sim = make(0);
   if (!sim) return;
-  progress_state st = {0, 0, 0.0};
+  progress_state st = {0, 0, 0.0, 0};
   CHECK_OK(spreadsim_set_progress_callback(sim, on_progress, &st, 0.0));
   CHECK_OK(spreadsim_run(sim));
   int done = 0;
   CHECK_OK(spreadsim_is_done(sim, &done));
   CHECK(done == 1);
   CHECK(st.calls >= 1);
+  CHECK(st.rate_missing == 0);
   spreadsim_stage stage;
   const char* stage_name = NULL;
   CHECK_OK(spreadsim_get_stage(sim, &stage, &stage_name));
@@ -263,7 +266,7 @@ static void test_cancel_and_overrides(void) {
   CHECK_OK(spreadsim_set_threads(sim, 2));
   CHECK_STATUS(spreadsim_set_threads(sim, -1), SPREADSIM_ERR_BAD_INPUT);
 
-  progress_state st = {0, 1, 0.0};
+  progress_state st = {0, 1, 0.0, 0};
   CHECK_OK(spreadsim_set_progress_callback(sim, on_progress, &st, 0.0));
   CHECK_STATUS(spreadsim_set_progress_callback(sim, on_progress, &st, -1.0), SPREADSIM_ERR_BAD_INPUT);
   CHECK_OK(spreadsim_run(sim));

@@ -70,6 +70,12 @@ TEST_F(CliTest, RunWritesResultSummaryAndCompleteMarker) {
   EXPECT_EQ(s.at("complete"), true);
   EXPECT_EQ(s.at("steps"), 2000);  // stages.fixed_steps of tiny.toml, exactly
   EXPECT_EQ(s.at("particles"), 6);
+  // 100 um apart, 40 um wide: no two are within reach of each other, so none is ever listed.
+  EXPECT_EQ(s.at("listed_pairs"), 0);
+  EXPECT_EQ(s.at("listed_pairs_max"), 0);
+  // The process's own peak: more than its code and libraries, far less than a gigabyte for six spheres.
+  EXPECT_GT(s.at("peak_rss_bytes").get<double>(), 1e6);
+  EXPECT_LT(s.at("peak_rss_bytes").get<double>(), 1e9);
   // Six spheres of r = 20 um resting on the floor, none on another (their x-y spacing is 100 um): the layer
   // is one diameter high (to within a 5 um voxel), and the mean packing fraction is the solid volume over box
   // area x H.
@@ -89,8 +95,10 @@ TEST_F(CliTest, RunWritesResultSummaryAndCompleteMarker) {
     const Json p = Json::parse(lines[i]);
     EXPECT_EQ(p.at("event"), "progress");
     for (const char* k : {"stage", "time_s", "steps", "fraction", "eta_s", "eta_uncertain", "eta_note",
-                          "stage_eta_s", "particle_steps_per_s", "particles"})
+                          "stage_eta_s", "particle_steps_per_s", "recent_particle_steps_per_s", "particles"})
       EXPECT_TRUE(p.contains(k)) << k << " in " << lines[i];
+    // Every report follows at least one batch of steps, so the rate since the previous one is measured.
+    EXPECT_GT(p.at("recent_particle_steps_per_s").get<double>(), 0.0) << lines[i];
     // A note exactly when the estimate is uncertain.
     EXPECT_EQ(p.at("eta_uncertain").get<bool>(), !p.at("eta_note").get<std::string>().empty()) << lines[i];
   }

@@ -160,6 +160,9 @@ TEST_P(ParameterCorners, CohesiveBedSettles) {
     pairs_max = std::max(pairs_max, sys.pair_count());
   }
   EXPECT_GT(sys.time_s(), 0.0299);
+  // The list only changes at a rebuild, so every length sampled here is one the maximum has seen.
+  EXPECT_GE(sys.pair_count_max(), pairs_max);
+  EXPECT_GE(sys.pair_count_max(), sys.pair_count());
   EXPECT_EQ(sys.removed_count(), 0u);
   EXPECT_LT(worst_overlap, 0.1);
   EXPECT_GT(ke_peak, 0.0);
