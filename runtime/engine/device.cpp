@@ -11,6 +11,7 @@
 #include <mutex>
 #include <stdexcept>
 
+#include "runtime/engine/kept_buffers.hpp"
 #include "runtime/errors.hpp"
 
 namespace spreadsim {
@@ -134,8 +135,8 @@ void Device::sort_pairs(std::span<std::uint64_t> keys, std::span<std::uint32_t> 
   std::vector<std::uint64_t>& keys_tmp = impl_->sort_keys;
   std::vector<std::uint32_t>& values_tmp = impl_->sort_values;
   std::vector<std::array<std::uint32_t, kRadix>>& hist = impl_->sort_hist;
-  if (keys_tmp.size() < n) keys_tmp.resize(n);
-  if (values_tmp.size() < n) values_tmp.resize(n);
+  if (keys_tmp.size() < n) resize_kept(keys_tmp, n);
+  if (values_tmp.size() < n) resize_kept(values_tmp, n);
   if (hist.size() < chunks) hist.resize(chunks);
   std::uint64_t* ks = keys.data();
   std::uint32_t* vs = values.data();

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "kernels/binning/cells.hpp"
+#include "runtime/engine/kept_buffers.hpp"
 
 namespace spreadsim {
 
@@ -294,7 +295,7 @@ void CellList::search_and_fill(Device& dev, std::span<const Vec3> x, std::span<c
       1);
   const std::uint64_t total = dev.exclusive_scan(scratch_, std::span(out.row_start).first(n));
   out.row_start[n] = static_cast<std::uint32_t>(total);
-  out.other.resize(total);
+  resize_kept(out.other, total);
   finish_rows(dev, id, blocks, kBlock, out);
 }
 
@@ -309,7 +310,7 @@ void CellList::finish_rows(Device& dev, std::span<const std::uint64_t> id, std::
   // order (an insertion sort: groups are short), the order a stable sort of (non-owner, owner id) keys gives.
   // Rows and reverse rows are both in stable-id order, so the force sums do not depend on how the particles
   // are indexed (reordering is invisible).
-  out.rev_pair.resize(total);
+  resize_kept(out.rev_pair, total);
   dev.launch(
       "pairs.fill", blocks,
       [&](std::size_t blk) {
@@ -336,7 +337,7 @@ void CellList::finish_rows(Device& dev, std::span<const std::uint64_t> id, std::
   std::vector<std::uint32_t>& cursor = scratch_;  // free again after the scan above
   std::copy(out.rev_start.begin(), out.rev_start.begin() + static_cast<std::ptrdiff_t>(n), cursor.begin());
   std::vector<std::uint32_t>& owner_id = rev_ids_;
-  owner_id.resize(total);
+  resize_kept(owner_id, total);
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint32_t idi = static_cast<std::uint32_t>(id[i]);  // ids are < 2^32 (System checks)
     for (std::uint32_t k = out.row_start[i]; k < out.row_start[i + 1]; ++k) {

@@ -12,6 +12,7 @@
 #include "kernels/binning/skins.hpp"
 #include "kernels/integrate/verlet.hpp"
 #include "runtime/engine/fem_skin.hpp"
+#include "runtime/engine/kept_buffers.hpp"
 #include "runtime/hash.hpp"
 
 namespace spreadsim {
@@ -697,22 +698,29 @@ void System::rebuild() {
   timers_.history_merge += seconds_since(t0);
 }
 
-// The active pair histories by stable-id key, sorted (kept buffers: no allocation per rebuild); the histories
-// themselves move to rb_.old_hist, and pair_hist_ takes the buffer of the rebuild before (assign() reuses
-// it).
+// The active pair histories by stable-id key, sorted, and copied in that order into rb_.old_hist: only the
+// contacts (about 60 % of the listed pairs), so the rebuild holds one full-length history buffer, not two
+// (kept buffers: no allocation per rebuild once they have grown).
 void System::remember_active_pairs() {
   std::vector<std::uint64_t>& old_keys = rb_.old_keys;
   std::vector<std::uint32_t>& old_index = rb_.old_index;
-  old_keys.clear();
-  old_index.clear();
+  const std::size_t contacts = static_cast<std::size_t>(std::count_if(
+      pair_active_.begin(), pair_active_.end(), [](std::uint8_t s) { return (s & kPairInContact) != 0; }));
+  resize_kept(old_keys, contacts);
+  resize_kept(old_index, contacts);
+  std::size_t q = 0;
   for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
     for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k)
       if (pair_active_[k] & kPairInContact) {
-        old_keys.push_back(pair_key(p_.id[i], p_.id[pairs_.other[k]]));
-        old_index.push_back(k);
+        old_keys[q] = pair_key(p_.id[i], p_.id[pairs_.other[k]]);
+        old_index[q++] = k;
       }
   dev_.sort_pairs(old_keys, old_index);
-  rb_.old_hist.swap(pair_hist_);
+  std::vector<ContactHistory>& old_hist = rb_.old_hist;
+  resize_kept(old_hist, contacts);
+  dev_.launch(
+      "rebuild.history_compact", old_keys.size(),
+      [&](std::size_t q) { old_hist[q] = pair_hist_[old_index[q]]; }, 4096);
 }
 
 // Carry the histories over by a merge on stable ids: the sorted old keys (id_lo, id_hi) are indexed by id_lo
@@ -720,11 +728,10 @@ void System::remember_active_pairs() {
 // Ownership depends only on radius and id, so a pair keeps its orientation.
 void System::carry_pair_histories() {
   const std::vector<std::uint64_t>& old_keys = rb_.old_keys;
-  const std::vector<std::uint32_t>& old_index = rb_.old_index;
-  const std::vector<ContactHistory>& old_hist = rb_.old_hist;
+  const std::vector<ContactHistory>& old_hist = rb_.old_hist;  // in key order
   const std::size_t np = pairs_.pairs();
-  pair_hist_.assign(np, ContactHistory{});
-  pair_active_.assign(np, 0);
+  assign_kept(pair_hist_, np, ContactHistory{});  // the old histories are in old_hist now
+  assign_kept(pair_active_, np, std::uint8_t{0});
   if (old_keys.empty()) return;
   const std::uint64_t max_lo = old_keys.back() >> 32;
   std::vector<std::uint32_t>& start = rb_.start;
@@ -749,7 +756,7 @@ void System::carry_pair_histories() {
           if (lo > max_lo) continue;
           for (std::uint32_t q = start[lo], e = start[lo + 1]; q < e; ++q)
             if (old_keys[q] == key) {
-              pair_hist_[k] = old_hist[old_index[q]];
+              pair_hist_[k] = old_hist[q];
               pair_active_[k] = kPairInContact;
               break;
             }
@@ -761,20 +768,20 @@ void System::carry_pair_histories() {
 // The per-pair buffers of the new list: reverse slots, owner sums, constants and owners.
 void System::prepare_pair_buffers() {
   const std::size_t n = p_.size(), np = pairs_.pairs();
-  pair_rev_out_.assign(np, PairReverse{});
-  pair_rev_pos_.resize(np);
+  assign_kept(pair_rev_out_, np, PairReverse{});
+  resize_kept(pair_rev_pos_, np);
   owner_sum_.resize(n);
   dev_.launch(
       "rebuild.reverse_positions", np, [&](std::size_t q) { pair_rev_pos_[pairs_.rev_pair[q]] = q; }, 4096);
-  pair_const_.resize(np);
-  pair_owner_.resize(np);
+  resize_kept(pair_const_, np);
+  if (model_.freeze.enabled) resize_kept(pair_owner_, np);  // only the freeze reads the owners
   dev_.launch(
       "rebuild.pair_constants", n,
       [&](std::size_t i) {
         for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
           const std::uint32_t j = pairs_.other[k];
           pair_const_[k] = pair_constants(p_.radius[i], p_.radius[j], p_.inv_mass[i], p_.inv_mass[j]);
-          pair_owner_[k] = static_cast<std::uint32_t>(i);
+          if (model_.freeze.enabled) pair_owner_[k] = static_cast<std::uint32_t>(i);
         }
       },
       256);

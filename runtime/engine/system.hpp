@@ -266,7 +266,7 @@ class System {
   std::vector<OwnerSum> owner_sum_;          // [N] each owner's sum over its row
   std::vector<PairConstants> pair_const_;    // [pairs] sqrt(m_eff), R_eff of each pair
   std::vector<std::uint32_t>
-      pair_owner_;  // [pairs] the owner i of each pair (freeze: partners via reverse rows)
+      pair_owner_;  // [pairs] the owner i of each pair (only with the freeze: partners via reverse rows)
   // Wall contacts, sparse: one slot per candidate (particle, body), rows in particle order, slots in body
   // order; the slot of body b of particle i is wall_row_[i] + popcount(wall_mask_[i] below bit b). A body
   // that stops being a candidate loses its slot (the contact has opened: its history restarts).
