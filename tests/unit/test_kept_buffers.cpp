@@ -1,10 +1,10 @@
 // runtime/engine/kept_buffers.hpp: growth by an eighth (not doubling), no reallocation within the capacity.
-#include "runtime/engine/kept_buffers.hpp"
-
 #include <gtest/gtest.h>
 
 #include <cstdint>
 #include <vector>
+
+#include "runtime/engine/kept_buffers.hpp"
 
 namespace spreadsim {
 namespace {
