@@ -28,6 +28,6 @@ while read -r name tmax; do
   rc=$?
   echo "$name rc=$rc $(date -u +%FT%H:%M)" >>"$OUT/queue.done"
   reason=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['stop_reason'])" "$out/summary.json" 2>/dev/null)
-  if [ "$rc" -eq 4 ] && [ "$reason" != "max_time reached" ]; then exit 4; fi  # stopped: resume later
+  if [ "$rc" -eq 4 ] && [ "${reason#max_time reached}" = "$reason" ]; then exit 4; fi  # stopped: resume later
   touch "$out/DONE"
 done <"$LIST"

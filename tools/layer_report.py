@@ -36,6 +36,8 @@ def main(argv):
               f"empty bins {s.get('empty_bin_fraction', float('nan')):.3f}")
         print(f"starved {s.get('layer_starved', '?')} (from x = {1e3 * s.get('layer_starved_from_x_m', float('nan')):.2f} mm), "
               f"pile exhausted {s.get('pile_exhausted', '?')} (checked {s.get('pile_checked', '?')})")
+        if int(s.get("tool_count", 0)) > 0 and not s.get("tool_passed_window", True):
+            print("warning: the tool had not passed the window's end: the layer fields describe powder it has not spread")
         initial = int(s.get("particles_initial", 0))
         kept = int(s.get("particles", 0))
         print(f"particles: {initial} asked for, {kept} in the domain, ejected {s.get('ejected_particles', 0)} "

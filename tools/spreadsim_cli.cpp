@@ -250,6 +250,10 @@ void print_result_summary(const std::string& dir, const Json& s) {
       summary_cell(s, "excluded_on_tool").c_str(), summary_cell(s, "excluded_detached").c_str(),
       summary_cell(s, "ejected_particles").c_str(), summary_cell(s, "ejected_bed_end").c_str(),
       summary_cell(s, "ejected_top").c_str(), summary_cell(s, "ejected_other").c_str());
+  if (num("tool_count") > 0 && !summary_flag(s, "tool_passed_window"))
+    std::printf(
+        "  warning: the tool had not passed the window's end: the layer fields describe powder it has not "
+        "spread\n");
   if (summary_flag(s, "pile_checked"))
     std::printf("  pile at the window's end: %.3g mm^3 of solid (%s)\n", num("pile_solid_volume_m3") * 1e9,
                 summary_flag(s, "pile_exhausted") ? "exhausted: the layer is starved" : "lasts");

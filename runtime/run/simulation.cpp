@@ -364,8 +364,8 @@ void Simulation::Impl::step_once() {
   if ((sys->steps_done() - stage_start_step) % kCheckEvery == 0 || stage == Stage::FixedSteps ||
       stage == Stage::Spread) {
     if (sys->time_s() >= spec.stages.max_time_s) {
+      status.stop_reason = std::string("max_time reached in stage ") + stage_name(stage);  // where it stopped
       stage = Stage::Done;
-      status.stop_reason = "max_time reached";
       return;
     }
     while (stage != Stage::Done && stage_finished()) {
@@ -648,6 +648,10 @@ void put_layer_exclusion_and_pile(SummaryEntries& e, const ResultInputs& in) {
   e.put("layer_starved", !std::isnan(layer.field.starved_from_x_m));
   e.put("layer_starved_from_x_m", layer.field.starved_from_x_m);
   e.put("pile_exhausted", in.run.status.pile_exhausted);
+  // A run stopped before its (first) tool's contact line passed the window's end (max_time, a signal) has
+  // fields of powder the tool has not spread: bins normalised by that window's mean H, phi per bin above 1.
+  e.put("tool_count", as_count(in.spec.tools.size()));
+  e.put("tool_passed_window", !in.spec.tools.empty() && pile.checked);
   e.put("pile_checked", pile.checked);
   e.put("pile_check_time_s", pile.time_s);
   e.put("pile_contact_x_m", pile.contact_x_m);

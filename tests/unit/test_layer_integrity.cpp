@@ -5,12 +5,16 @@
 // in the relative-spin variant.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
 #include <string>
 
 #include "../support/dem_fixture.hpp"
 #include "../support/floor_box_scene.hpp"
 #include "../support/mini_spread_scene.hpp"
+#include "runtime/io/json.hpp"
 #include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
 #include "runtime/setup/powder.hpp"
@@ -275,6 +279,35 @@ TEST(LayerIntegrity, PileThatRunsOutIsFlaggedAndOneThatLastsIsNot) {
   EXPECT_GT(lasting->pile_check().solid_volume_m3, lasting->pile_check().needed_volume_m3);
   EXPECT_TRUE(short_pile->status().pile_exhausted);
   EXPECT_LT(short_pile->pile_check().solid_volume_m3, short_pile->pile_check().needed_volume_m3);
+}
+
+// A run stopped while the tool is still short of the window's end says so in /summary (its layer fields
+// describe powder the tool has not spread); the same run carried to the end says the tool passed.
+TEST(LayerIntegrity, SummarySaysWhetherTheToolPassedTheWindow) {
+  Simulation sim(parse_scene_string(spreadsim::testing::kMiniSpreadScene, "mini.toml", {}), 1);
+  while (sim.stage() != Stage::Spread && !sim.done()) sim.advance_steps(100);
+  ASSERT_EQ(sim.stage(), Stage::Spread);
+  sim.advance_time(1e-3);  // 0.1 mm of travel: the blade is still before the window
+  const std::string dir = ::testing::TempDir() + "spreadsim_tool_passed_" + std::to_string(::getpid());
+  auto passed = [&] {
+    sim.write_result(dir);
+    const Json s = read_json_file(dir + "/summary.json");
+    EXPECT_EQ(s.at("tool_count"), 1);
+    return s.at("tool_passed_window").get<bool>();
+  };
+  EXPECT_FALSE(sim.pile_check().checked);
+  EXPECT_FALSE(passed());
+  // The same moment as a max_time stop: the reason names the stage it stopped in.
+  Simulation stopped(parse_scene_string(spreadsim::testing::kMiniSpreadScene, "mini.toml",
+                                        {"stages.max_time=\"" + std::to_string(sim.system().time_s()) + " s\""}),
+                     1);
+  stopped.run();
+  EXPECT_FALSE(stopped.status().complete);
+  EXPECT_EQ(stopped.status().stop_reason, "max_time reached in stage spread");
+  sim.run();
+  ASSERT_TRUE(sim.status().complete);
+  EXPECT_TRUE(passed());
+  std::filesystem::remove_all(dir);
 }
 
 // The state hash (a checkpoint's integrity check) covers everything a step reads: the wall-contact history
