@@ -4,7 +4,6 @@
 // would be removed; empty and degenerate scenes are refused; a co-rotating particle feels no rolling moment
 // in the relative-spin variant.
 #include <gtest/gtest.h>
-
 #include <unistd.h>
 
 #include <cmath>
@@ -298,9 +297,10 @@ TEST(LayerIntegrity, SummarySaysWhetherTheToolPassedTheWindow) {
   EXPECT_FALSE(sim.pile_check().checked);
   EXPECT_FALSE(passed());
   // The same moment as a max_time stop: the reason names the stage it stopped in.
-  Simulation stopped(parse_scene_string(spreadsim::testing::kMiniSpreadScene, "mini.toml",
-                                        {"stages.max_time=\"" + std::to_string(sim.system().time_s()) + " s\""}),
-                     1);
+  Simulation stopped(
+      parse_scene_string(spreadsim::testing::kMiniSpreadScene, "mini.toml",
+                         {"stages.max_time=\"" + std::to_string(sim.system().time_s()) + " s\""}),
+      1);
   stopped.run();
   EXPECT_FALSE(stopped.status().complete);
   EXPECT_EQ(stopped.status().stop_reason, "max_time reached in stage spread");
