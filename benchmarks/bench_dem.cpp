@@ -10,6 +10,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "runtime/engine/memory_policy.hpp"
 #include "runtime/engine/system.hpp"
 
 using namespace spreadsim;
@@ -43,6 +44,7 @@ ParticleStore load_csv(const std::string& path) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  spreadsim::use_fixed_mmap_threshold();  // as the CLI does
   CLI::App app{"spreadsim DEM benchmark on the peers' settle and dense scenes"};
   std::string data_dir = "../shared/bench/peers/data";
   std::string scene = "dense", law = "base";

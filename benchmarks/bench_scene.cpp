@@ -9,12 +9,14 @@
 #include <chrono>
 #include <cstdio>
 
+#include "runtime/engine/memory_policy.hpp"
 #include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
 
 using namespace spreadsim;
 
 int main(int argc, char** argv) {
+  spreadsim::use_fixed_mmap_threshold();  // as the CLI does
   CLI::App app{"per-kernel breakdown of a scene over N steps (from its start or from a checkpoint)"};
   std::string scene, checkpoint, make_checkpoint;
   std::vector<std::string> sets;

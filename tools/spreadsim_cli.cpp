@@ -38,6 +38,7 @@
 #include <thread>
 #include <vector>
 
+#include "runtime/engine/memory_policy.hpp"
 #include "runtime/engine/system.hpp"
 #include "runtime/errors.hpp"
 #include "runtime/io/atomic_file.hpp"
@@ -998,6 +999,7 @@ int main(int argc, char** argv) {
   // First thing: a SIGTERM that comes while the scene is parsed or the model built is a clean stop too (it is
   // looked at before the first step), not a kill without a checkpoint.
   install_stop_handlers();
+  spreadsim::use_fixed_mmap_threshold();  // the resident set follows the live heap (memory_policy.hpp)
   CLI::App app{
       "spreadsim: DEM simulation of powder spreading for metal additive manufacturing.\n"
       "Exit codes: 0 success, 1 other error, 2 bad input, 3 numerical failure, 4 run incomplete "

@@ -40,6 +40,14 @@ struct ParticleStore {
 #undef SPREADSIM_RESIZE
   }
 
+  // Room for n particles in every field: a store filled by add_particle holds exactly what it needs, not
+  // up to twice that (std::vector's doubling; 4 MB at 105,000 particles).
+  void reserve(std::size_t n) {
+#define SPREADSIM_RESERVE(type, member, name, unit) member.reserve(n);
+    SPREADSIM_PARTICLE_FIELDS(SPREADSIM_RESERVE)
+#undef SPREADSIM_RESERVE
+  }
+
   // Calls f(name, vector&) for every field.
   template <class F>
   void for_each_field(F&& f) {

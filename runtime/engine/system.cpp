@@ -698,65 +698,68 @@ void System::rebuild() {
   timers_.history_merge += seconds_since(t0);
 }
 
-// The active pair histories by stable-id key, sorted, and copied in that order into rb_.old_hist: only the
-// contacts (about 60 % of the listed pairs), so the rebuild holds one full-length history buffer, not two
-// (kept buffers: no allocation per rebuild once they have grown).
+// The contacts' histories (about 60 % of the listed pairs), bucketed by the lower stable id of the pair: a
+// counting sort, direct-addressed since ids are dense, each bucket in row order. The springs go into the
+// reverse-share buffer: its contents are dead from here until prepare_pair_buffers refills it, and it is at
+// least as long (every contact is a listed pair), so the rebuild holds no second history buffer; the stick
+// flags and the higher ids lie beside them (5 bytes a contact, kept buffers).
 void System::remember_active_pairs() {
-  std::vector<std::uint64_t>& old_keys = rb_.old_keys;
-  std::vector<std::uint32_t>& old_index = rb_.old_index;
-  const std::size_t contacts = static_cast<std::size_t>(std::count_if(
-      pair_active_.begin(), pair_active_.end(), [](std::uint8_t s) { return (s & kPairInContact) != 0; }));
-  resize_kept(old_keys, contacts);
-  resize_kept(old_index, contacts);
-  std::size_t q = 0;
-  for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
-    for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k)
-      if (pair_active_[k] & kPairInContact) {
-        old_keys[q] = pair_key(p_.id[i], p_.id[pairs_.other[k]]);
-        old_index[q++] = k;
-      }
-  dev_.sort_pairs(old_keys, old_index);
-  std::vector<ContactHistory>& old_hist = rb_.old_hist;
-  resize_kept(old_hist, contacts);
-  dev_.launch(
-      "rebuild.history_compact", old_keys.size(),
-      [&](std::size_t q) { old_hist[q] = pair_hist_[old_index[q]]; }, 4096);
+  std::vector<std::uint32_t>& start = rb_.start;  // [max id + 2]: bucket lo is start[lo] .. start[lo + 1]
+  std::vector<std::uint32_t>& cursor = rb_.cursor;
+  std::uint64_t max_id = 0;
+  for (std::uint64_t id : p_.id) max_id = std::max(max_id, id);
+  start.assign(max_id + 2, 0);
+  auto for_each_contact = [&](auto&& f) {  // f(k, lower id, higher id), in row order
+    for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
+      for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k)
+        if (pair_active_[k] & kPairInContact) {
+          const std::uint64_t a = p_.id[i], b = p_.id[pairs_.other[k]];
+          f(k, std::min(a, b), std::max(a, b));
+        }
+  };
+  for_each_contact([&](std::uint32_t, std::uint64_t lo, std::uint64_t) { ++start[lo + 1]; });
+  for (std::size_t c = 0; c + 1 < start.size(); ++c) start[c + 1] += start[c];
+  const std::size_t contacts = start.back();
+  cursor.assign(start.begin(), start.end() - 1);
+  if (contacts > pair_rev_out_.size())
+    throw std::logic_error("remember_active_pairs: more contacts than pairs");
+  resize_kept(rb_.old_hi, contacts);
+  resize_kept(rb_.old_stuck, contacts);
+  PairReverse* springs = pair_rev_out_.data();  // pair_rev_out_.size() >= contacts
+  for_each_contact([&](std::uint32_t k, std::uint64_t lo, std::uint64_t hi) {
+    const std::uint32_t q = cursor[lo]++;
+    const ContactHistory& h = pair_hist_[k];
+    springs[q] = {h.tangential.spring, h.rolling.spring};
+    rb_.old_stuck[q] = static_cast<std::uint8_t>((h.tangential.stuck ? 1 : 0) | (h.rolling.stuck ? 2 : 0));
+    rb_.old_hi[q] = static_cast<std::uint32_t>(hi);
+  });
 }
 
-// Carry the histories over by a merge on stable ids: the sorted old keys (id_lo, id_hi) are indexed by id_lo
-// (direct addressing: ids are dense), so a new pair scans the two or three old contacts of its lower id.
-// Ownership depends only on radius and id, so a pair keeps its orientation.
+// Carry the histories over by a merge on stable ids: a new pair scans the two or three old contacts of its
+// lower id (remember_active_pairs' buckets). Ownership depends only on radius and id, so a pair keeps its
+// orientation.
 void System::carry_pair_histories() {
-  const std::vector<std::uint64_t>& old_keys = rb_.old_keys;
-  const std::vector<ContactHistory>& old_hist = rb_.old_hist;  // in key order
+  const std::vector<std::uint32_t>& start = rb_.start;
+  const std::vector<std::uint32_t>& old_hi = rb_.old_hi;
+  const std::vector<std::uint8_t>& old_stuck = rb_.old_stuck;
+  const PairReverse* springs = pair_rev_out_.data();  // the old springs, in bucket order
   const std::size_t np = pairs_.pairs();
-  assign_kept(pair_hist_, np, ContactHistory{});  // the old histories are in old_hist now
+  assign_kept(pair_hist_, np, ContactHistory{});
   assign_kept(pair_active_, np, std::uint8_t{0});
-  if (old_keys.empty()) return;
-  const std::uint64_t max_lo = old_keys.back() >> 32;
-  std::vector<std::uint32_t>& start = rb_.start;
-  start.assign(max_lo + 2, 0);
-  const std::size_t nk = old_keys.size();
-  dev_.launch(
-      "rebuild.history_index", nk,
-      [&](std::size_t q) {
-        const std::uint64_t lo = old_keys[q] >> 32;
-        const std::uint64_t prev = q == 0 ? 0 : (old_keys[q - 1] >> 32) + 1;
-        if (q == 0 || (old_keys[q - 1] >> 32) != lo)
-          for (std::uint64_t c = prev; c <= lo; ++c) start[c] = static_cast<std::uint32_t>(q);
-        if (q + 1 == nk) start[max_lo + 1] = static_cast<std::uint32_t>(nk);
-      },
-      4096);
+  if (start.empty() || start.back() == 0) return;
+  const std::uint64_t buckets = start.size() - 1;
   dev_.launch(
       "rebuild.history_merge", p_.size(),
       [&](std::size_t i) {
         for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
-          const std::uint64_t key = pair_key(p_.id[i], p_.id[pairs_.other[k]]);
-          const std::uint64_t lo = key >> 32;
-          if (lo > max_lo) continue;
+          const std::uint64_t a = p_.id[i], b = p_.id[pairs_.other[k]];
+          const std::uint64_t lo = std::min(a, b), hi = std::max(a, b);
+          if (lo >= buckets) continue;
           for (std::uint32_t q = start[lo], e = start[lo + 1]; q < e; ++q)
-            if (old_keys[q] == key) {
-              pair_hist_[k] = old_hist[q];
+            if (old_hi[q] == hi) {
+              ContactHistory& h = pair_hist_[k];
+              h.tangential = {springs[q].force, (old_stuck[q] & 1) != 0};
+              h.rolling = {springs[q].torque, (old_stuck[q] & 2) != 0};
               pair_active_[k] = kPairInContact;
               break;
             }

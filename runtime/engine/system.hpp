@@ -261,7 +261,9 @@ class System {
   struct OwnerSum {
     Vec3 force, torque;
   };
-  std::vector<PairReverse> pair_rev_out_;    // [pairs] in reverse-row order (zero when not interacting)
+  // [pairs] in reverse-row order (zero when not interacting); during a rebuild, from remember_active_pairs to
+  // prepare_pair_buffers, it holds the old contacts' springs instead
+  std::vector<PairReverse> pair_rev_out_;
   std::vector<std::uint32_t> pair_rev_pos_;  // [pairs] pair -> its position in the reverse rows
   std::vector<OwnerSum> owner_sum_;          // [N] each owner's sum over its row
   std::vector<PairConstants> pair_const_;    // [pairs] sqrt(m_eff), R_eff of each pair
@@ -296,9 +298,9 @@ class System {
   std::vector<std::vector<SkinLoad>> skin_loads_;  // [chunks]: contact reactions for deformable bodies
   // Buffers of the rebuild, kept from one rebuild to the next (their contents are rewritten every time).
   struct RebuildScratch {
-    std::vector<std::uint64_t> old_keys;
-    std::vector<std::uint32_t> old_index, start;
-    std::vector<ContactHistory> old_hist, wall_hist;
+    std::vector<std::uint32_t> start, cursor, old_hi;  // the old contacts: buckets by lower id, higher ids
+    std::vector<std::uint8_t> old_stuck;               // their stick flags (bit 0 tangential, 1 rolling)
+    std::vector<ContactHistory> wall_hist;
     std::vector<std::uint8_t> wall_active;
     std::vector<std::uint32_t> wall_mask, wall_row, wall_slot_count;
     std::vector<Vec3> vec3;

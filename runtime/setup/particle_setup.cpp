@@ -85,6 +85,7 @@ InitialParticles build_initial_particles(SceneSpec& spec) {
   out.radius_median_m = spec.powder ? powder.radius_median_m
                                     : (spec.particles.empty() ? 13.4968e-6 : spec.particles.front().radius_m);
   ParticleStore& store = out.store;
+  store.reserve(radii.size() + spec.particles.size());
   std::uint64_t next_id = 1;
   if (!radii.empty()) {
     const std::vector<Vec3> at = fill_positions(spec, radii);
