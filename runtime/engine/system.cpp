@@ -1003,7 +1003,8 @@ void System::import_state(ParticleStore particles, double time_s, std::uint64_t 
   for (const WallHistoryRecord& w : walls)
     if (index_of(w.id) < 0 || w.body >= nw)
       throw std::invalid_argument("checkpoint: wall history of an unknown particle or body");
-  // Pair histories enter through the same id merge as at a rebuild: an empty old list plus these records.
+  // Pair histories: the rebuild lists the pairs from an empty old list (it carries none), then each listed
+  // pair takes its record by key.
   pairs_ = PairList{};
   pair_hist_.clear();
   pair_active_.clear();
