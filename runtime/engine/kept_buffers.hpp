@@ -9,23 +9,26 @@
 
 namespace spreadsim {
 
-// n elements, contents unspecified where it grew (value-initialised), kept where it did not.
+// Room for n: where the capacity is short, the old storage is freed first and n plus an eighth reserved.
 template <class T>
-void resize_kept(std::vector<T>& v, std::size_t n) {
+void reserve_kept(std::vector<T>& v, std::size_t n) {
   if (n > v.capacity()) {
     std::vector<T>().swap(v);
     v.reserve(n + n / 8);
   }
+}
+
+// n elements, contents unspecified where it grew (value-initialised), kept where it did not.
+template <class T>
+void resize_kept(std::vector<T>& v, std::size_t n) {
+  reserve_kept(v, n);
   v.resize(n);
 }
 
 // n copies of value.
 template <class T>
 void assign_kept(std::vector<T>& v, std::size_t n, const T& value) {
-  if (n > v.capacity()) {
-    std::vector<T>().swap(v);
-    v.reserve(n + n / 8);
-  }
+  reserve_kept(v, n);
   v.assign(n, value);
 }
 
