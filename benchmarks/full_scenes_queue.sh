@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Runs the study's full-scale scenes one after another, one thread each, resumably (issue 11's runs):
 #   bash benchmarks/full_scenes_queue.sh [LIST] [OUT] [BIN]
-# LIST (default benchmarks/results/full_scenes/queue.txt): lines "SCENE MAX_TIME_S" or "SCENE full"; a
-# MAX_TIME stops the run there (`stages.max_time`: the partial runs that show a tool working the pile for 2 mm).
+# LIST (default benchmarks/results/full_scenes/queue.txt): lines "SCENE MAX_TIME_S [SEED]" or "SCENE full [SEED]";
+# a MAX_TIME stops the run there (`stages.max_time`: the partial runs that show a tool working the pile for 2 mm);
+# a SEED other than the scene's own (`scene.seed`) runs as case SCENE_seedSEED.
 # OUT (default /work/runs/q): OUT/SCENE per case, with its log and --status file beside it. BIN (default
 # build/spreadsim). A case with OUT/SCENE/DONE is skipped; one with a checkpoint and INCOMPLETE is resumed.
 # Stop it with SIGTERM to the running spreadsim: the case checkpoints, the queue stops; run it again to go on.
@@ -13,8 +14,11 @@ LIST=${1:-benchmarks/results/full_scenes/queue.txt}
 OUT=${2:-/work/runs/q}
 BIN=$(realpath "${3:-build/spreadsim}")
 mkdir -p "$OUT"
-while read -r name tmax; do
-  [[ -z "$name" || "$name" == \#* ]] && continue
+while read -r scene tmax seed; do
+  [[ -z "$scene" || "$scene" == \#* ]] && continue
+  name=$scene
+  seed_args=()
+  if [ -n "${seed:-}" ]; then name=${scene}_seed$seed; seed_args=(--set "scene.seed=$seed"); fi
   out=$OUT/$name
   [ -f "$out/DONE" ] && continue
   if [ -f "$out/checkpoint.h5" ] && [ -f "$out/INCOMPLETE" ]; then
@@ -22,7 +26,7 @@ while read -r name tmax; do
   else
     extra=()
     [ "$tmax" != full ] && extra=(--set "stages.max_time=$tmax s")
-    "$BIN" run "scenes/$name.toml" --threads 1 "${extra[@]}" --out "$out" --checkpoint-every wall:10m \
+    "$BIN" run "scenes/$scene.toml" --threads 1 "${seed_args[@]}" "${extra[@]}" --out "$out" --checkpoint-every wall:10m \
       --status "$out.status" >"$out.log" 2>&1
   fi
   rc=$?

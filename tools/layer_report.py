@@ -46,6 +46,22 @@ def main(argv):
               f"{s.get('excluded_on_tool', 0)}, detached {s.get('excluded_detached', 0)}")
         missing = initial - kept - int(s.get("ejected_particles", 0))
         print(f"  unaccounted: {missing}" + ("" if missing == 0 else "  <-- particles lost without a cause"))
+        if "removed/cause" in f:
+            rm = f["removed"]
+            names = rm.attrs.get("cause_names", "bed_end,top,other")
+            names = (names.decode() if isinstance(names, bytes) else str(names)).split(",")
+            cause = rm["cause"][()]
+            pos = rm["position_m"][()].reshape(-1, 3) if len(cause) else np.zeros((0, 3))
+            t = rm["time_s"][()]
+            note = "" if int(rm.attrs.get("complete", 1)) else " (the log misses removals made before a resume by an older build)"
+            print(f"  removals logged: {len(cause)}{note}")
+            for k, name in enumerate(names):
+                sel = cause == k
+                if not sel.any():
+                    continue
+                p = pos[sel] * 1e3
+                print(f"    {name:8s} {int(sel.sum()):6d}: x {p[:, 0].min():.3f} .. {p[:, 0].max():.3f} mm, "
+                      f"z {p[:, 2].min():.3f} .. {p[:, 2].max():.3f} mm, t {t[sel].min():.4f} .. {t[sel].max():.4f} s")
         print(f"overlap: max {s.get('overlap_max', float('nan')):.3f} of the smaller radius, 99.9th pct "
               f"{s.get('overlap_p999', float('nan')):.3f}, above 0.2: {s.get('overlap_above_0_2', '?')}, "
               f"deepest over the run {s.get('overlap_max_run', float('nan')):.3f}")

@@ -935,9 +935,11 @@ void System::remove_escaped_particles() {
   keep.reserve(p_.size() - out_count);
   for (std::size_t i = 0; i < p_.size(); ++i) {
     if (outside(p_.position[i])) {
-      const int c = static_cast<int>(cause(p_.position[i]));
+      const RemovalCause why = cause(p_.position[i]);
+      const int c = static_cast<int>(why);
       ++removed_.count[c];
       removed_.mass_kg[c] += 1.0 / p_.inv_mass[i];
+      removed_.log.push_back({p_.id[i], time_, p_.position[i], p_.velocity[i], p_.radius[i], why});
     } else {
       keep.push_back(static_cast<std::uint32_t>(i));
     }

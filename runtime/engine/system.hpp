@@ -87,9 +87,20 @@ struct KernelTimers {
 enum class RemovalCause : int { BedEnd = 0, Top = 1, Other = 2 };
 inline constexpr int kRemovalCauses = 3;
 inline constexpr const char* kRemovalCauseNames[kRemovalCauses] = {"bed_end", "top", "other"};
+// One removed particle: which, when, where and why (result.h5's /removed). The counts say how much powder
+// left; the log says where, so a cause such as "other" can be traced to the wall or the corner it left by.
+struct RemovalRecord {
+  std::uint64_t id = 0;
+  double time_s = 0.0;
+  Vec3 position_m{}, velocity_m_s{};
+  double radius_m = 0.0;
+  RemovalCause cause = RemovalCause::Other;
+};
 struct RemovalTally {
   std::array<std::uint64_t, kRemovalCauses> count{};
   std::array<double, kRemovalCauses> mass_kg{};
+  std::vector<RemovalRecord>
+      log;  // in the order of removal (a checkpoint of an older build may lack early ones)
   std::uint64_t total_count() const { return count[0] + count[1] + count[2]; }
   double total_mass_kg() const { return mass_kg[0] + mass_kg[1] + mass_kg[2]; }
 };

@@ -365,6 +365,60 @@ void read_snapshots(const H5Reader& r, std::vector<SimulationState::Snapshot>& s
 
 }  // namespace
 
+void write_removal_log(H5File& f, const std::string& group, const RemovalTally& removed) {
+  const std::vector<RemovalRecord>& log = removed.log;
+  std::vector<std::uint64_t> id;
+  std::vector<std::int64_t> cause;
+  std::vector<double> time, radius;
+  std::vector<Vec3> position, velocity;
+  for (const RemovalRecord& e : log) {
+    id.push_back(e.id);
+    cause.push_back(static_cast<std::int64_t>(e.cause));
+    time.push_back(e.time_s);
+    radius.push_back(e.radius_m);
+    position.push_back(e.position_m);
+    velocity.push_back(e.velocity_m_s);
+  }
+  f.create_group(group);
+  f.write_dataset(group + "/id", std::span<const std::uint64_t>(id));
+  f.write_dataset(group + "/time_s", std::span<const double>(time));
+  f.write_dataset_vec3(group + "/position_m", position);
+  f.write_dataset_vec3(group + "/velocity_m_s", velocity);
+  f.write_dataset(group + "/radius_m", std::span<const double>(radius));
+  f.write_dataset(group + "/cause", std::span<const std::int64_t>(cause));
+  std::string names;
+  for (int k = 0; k < kRemovalCauses; ++k) {
+    if (k > 0) names += ',';
+    names += kRemovalCauseNames[k];
+  }
+  f.write_attribute_string(group, "cause_names", names);
+  f.write_attribute_int64(group, "complete", log.size() == removed.total_count() ? 1 : 0);
+}
+
+void read_removal_log(const H5Reader& r, const std::string& group, RemovalTally& removed) {
+  removed.log.clear();
+  if (!r.exists(group + "/id")) return;
+  const std::vector<std::uint64_t> id = r.read_dataset_uint64(group + "/id");
+  const std::vector<double> time = r.read_dataset_double(group + "/time_s"),
+                            radius = r.read_dataset_double(group + "/radius_m");
+  const std::vector<Vec3> position = read_vec3(r, group + "/position_m"),
+                          velocity = read_vec3(r, group + "/velocity_m_s");
+  const std::vector<std::int64_t> cause = r.read_dataset_int64(group + "/cause");
+  const std::size_t n = id.size();
+  if (time.size() != n || radius.size() != n || position.size() != n || velocity.size() != n ||
+      cause.size() != n)
+    throw CheckpointError(group + ": arrays of different lengths");
+  if (n > removed.total_count())
+    throw CheckpointError(group + ": " + std::to_string(n) + " removals logged, " +
+                          std::to_string(removed.total_count()) + " counted");
+  for (std::size_t i = 0; i < n; ++i) {
+    if (cause[i] < 0 || cause[i] >= kRemovalCauses)
+      throw CheckpointError(group + "/cause: unknown cause " + std::to_string(cause[i]));
+    removed.log.push_back(
+        {id[i], time[i], position[i], velocity[i], radius[i], static_cast<RemovalCause>(cause[i])});
+  }
+}
+
 void write_checkpoint_file(const std::string& path, const SimulationState& s) {
   H5File f = H5File::create(path);
   f.create_group(kHeader);
@@ -377,6 +431,7 @@ void write_checkpoint_file(const std::string& path, const SimulationState& s) {
   write_wall_history(f, s.wall_history);
   write_series(f, s.series);
   write_snapshots(f, s.snapshots);
+  write_removal_log(f, "/removed", s.removed);
   f.commit();
 }
 
@@ -393,6 +448,7 @@ SimulationState read_checkpoint_file(const std::string& path) {
     read_wall_history(r, s.wall_history);
     read_series(r, s.series);
     read_snapshots(r, s.snapshots);
+    read_removal_log(r, "/removed", s.removed);  // after the counts (read_step_scalars)
   } catch (const CheckpointError& e) {
     throw CheckpointError("checkpoint " + path + ": " + e.what());
   } catch (const std::exception& e) {  // HDF5 errors: truncated, garbage, missing objects

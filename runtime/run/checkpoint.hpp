@@ -18,6 +18,8 @@
 //   /history/walls/{id,body,tangential_spring,tangential_stuck,rolling_spring,rolling_stuck}
 //   /series/<body index>/{time_s,force_n,torque_nm,position_m}   (attribute name)
 //   /snapshots/<k>/{position,velocity,radius,id}                  (attribute time_s)
+//   /removed/{id,time_s,position_m,velocity_m_s,radius_m,cause}   every removal so far (write_removal_log;
+//                optional on read: a checkpoint of an older build has none, the counts above still hold)
 // Doubles are stored as HDF5 native doubles, which round-trip every bit.
 #pragma once
 #include <cstdint>
@@ -80,6 +82,15 @@ std::uint64_t scene_text_hash(const std::string& text);
 void write_checkpoint_file(const std::string& path, const SimulationState& state);
 // Reads and validates (magic, version, scene hash against the stored text). Throws CheckpointError.
 SimulationState read_checkpoint_file(const std::string& path);
+
+// /removed (result.h5 and checkpoints, the same layout): one row per removed particle in the order of
+// removal, cause as the RemovalCause code (attribute cause_names lists them: 0 bed_end, 1 top, 2 other),
+// attribute complete = 1 when the rows cover every removal the counts hold.
+class H5File;
+class H5Reader;
+void write_removal_log(H5File& f, const std::string& group, const RemovalTally& removed);
+// Fills removed.log from GROUP if it exists (else leaves it empty). Throws CheckpointError if malformed.
+void read_removal_log(const H5Reader& r, const std::string& group, RemovalTally& removed);
 
 // Splits a SceneSpec::source_text back into the scene text and its --set overrides (inverse of the parser's
 // appending), so parse_scene_string(text, source, overrides) rebuilds the same spec.

@@ -814,6 +814,7 @@ void Simulation::write_result(const std::string& dir) const {
   write_field_group(f, layer.field, m.spec.packing, sys.removed_mass_kg(), mass_on_tool);
   write_final_particles_group(f, sys.particles());
   write_tools_group(f, m.series);
+  write_removal_log(f, "/removed", sys.removed());
   // /snapshots/<k>: the particles every output.snapshot_interval, with particles.xdmf to open them in
   // ParaView.
   for (std::size_t k = 0; k < m.snapshots.size(); ++k) {

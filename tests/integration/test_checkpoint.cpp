@@ -8,11 +8,13 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <array>
 #include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -134,6 +136,59 @@ TEST_F(CheckpointTest, OutputsDoNotChangeTheState) {
   EXPECT_TRUE(H5Reader(path("restored_result/result.h5")).exists("/snapshots/10/position"));
   EXPECT_EQ(read_dataset_double(path("on_result/result.h5"), "/snapshots/10/position"),
             read_dataset_double(path("restored_result/result.h5"), "/snapshots/10/position"));
+}
+
+// Every removal is logged (which particle, when, where, why): the log has one row per counted removal, its
+// ids are gone from the domain, each row's position lies outside the removal box and matches its cause, and
+// the log comes back from a checkpoint taken mid-way and reaches result.h5's /removed.
+TEST_F(CheckpointTest, RemovalLogAccountsForEveryRemovalAndSurvivesACheckpoint) {
+  Simulation sim(scene(), 2);
+  sim.run();
+  ASSERT_TRUE(sim.status().complete);
+  const RemovalTally& removed = sim.system().removed();
+  ASSERT_GT(removed.total_count(), 0u);  // the blade pushes the surplus off the bed's end
+  ASSERT_EQ(removed.log.size(), removed.total_count());
+  const SystemModel& model = sim.system().model();
+  std::array<std::uint64_t, kRemovalCauses> by_cause{};
+  std::set<std::uint64_t> gone;
+  for (const RemovalRecord& e : removed.log) {
+    EXPECT_TRUE(model.outside(e.position_m)) << "id " << e.id;
+    if (e.cause == RemovalCause::BedEnd) {
+      EXPECT_GT(e.position_m.x, model.bed_end_x) << "id " << e.id;
+    }
+    if (e.cause == RemovalCause::Top) {
+      EXPECT_GT(e.position_m.z, model.keep_hi.z) << "id " << e.id;
+    }
+    EXPECT_GT(e.radius_m, 0.0);
+    EXPECT_LE(e.time_s, sim.system().time_s());
+    ++by_cause[static_cast<int>(e.cause)];
+    EXPECT_TRUE(gone.insert(e.id).second) << "id " << e.id << " removed twice";
+  }
+  for (int k = 0; k < kRemovalCauses; ++k) EXPECT_EQ(by_cause[k], removed.count[k]) << kRemovalCauseNames[k];
+  for (std::uint64_t id : sim.system().particles().id) EXPECT_EQ(gone.count(id), 0u) << "id " << id;
+
+  // Through a checkpoint taken after the first removals, to the end: the same log.
+  Simulation part(scene(), 1);
+  while (part.system().removed_count() == 0 && !part.done()) part.advance_steps(50);
+  ASSERT_FALSE(part.done());
+  part.write_checkpoint(path("mid.h5"));
+  auto restored = Simulation::from_checkpoint(path("mid.h5"), 2);
+  EXPECT_EQ(restored->system().removed().log.size(), part.system().removed_count());
+  restored->run();
+  const std::vector<RemovalRecord>& again = restored->system().removed().log;
+  ASSERT_EQ(again.size(), removed.log.size());
+  for (std::size_t i = 0; i < again.size(); ++i) {
+    EXPECT_EQ(again[i].id, removed.log[i].id);
+    EXPECT_EQ(again[i].time_s, removed.log[i].time_s);
+    EXPECT_EQ(again[i].position_m.x, removed.log[i].position_m.x);
+    EXPECT_EQ(again[i].cause, removed.log[i].cause);
+  }
+  restored->write_result(path("result"));
+  const H5Reader r(path("result/result.h5"));
+  EXPECT_EQ(r.read_dataset_uint64("/removed/id").size(), removed.total_count());
+  EXPECT_EQ(r.read_dataset_double("/removed/position_m").size(), 3 * removed.total_count());
+  EXPECT_EQ(r.read_attribute_int64("/removed", "complete"), 1);
+  EXPECT_EQ(r.read_attribute_string("/removed", "cause_names"), "bed_end,top,other");
 }
 
 TEST_F(CheckpointTest, CorruptAndForeignCheckpointsAreRefused) {
