@@ -8,6 +8,7 @@
 #include <array>
 #include <chrono>
 #include <cstring>
+#include <deque>
 #include <mutex>
 #include <stdexcept>
 
@@ -27,6 +28,8 @@ struct Device::Impl {
     std::uint64_t launches;
   };
   std::vector<Slot> slots;
+  std::deque<std::string>
+      restored_labels;  // storage of labels read back from a checkpoint (stable addresses)
   std::size_t last = 0;
   std::mutex mutex;                      // launches come from one host thread; the lock only guards misuse
   std::vector<std::uint64_t> sort_keys;  // sort_pairs' buffers
@@ -90,6 +93,16 @@ void Device::reset_kernel_times() {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   impl_->slots.clear();
   impl_->last = 0;
+}
+
+void Device::restore_kernel_times(const std::vector<KernelTime>& times) {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  impl_->slots.clear();
+  impl_->last = 0;
+  for (const KernelTime& t : times) {
+    impl_->restored_labels.push_back(t.label);
+    impl_->slots.push_back({impl_->restored_labels.back().c_str(), t.seconds, t.launches});
+  }
 }
 
 std::uint64_t Device::exclusive_scan(std::span<const std::uint32_t> in, std::span<std::uint32_t> out) {

@@ -94,6 +94,9 @@ class Device {
   // Adds host (serial) work to a label's time, as if it were a launch.
   void account(const char* label, double seconds);
   void reset_kernel_times();
+  // Replaces the per-label times with TIMES (a resumed run's, from its checkpoint): the summary's times then
+  // cover the whole run, not only its last segment.
+  void restore_kernel_times(const std::vector<KernelTime>& times);
 
  private:
   void launch_blocks_impl(const char* label, std::size_t n, std::size_t grain, BlockFn fn);

@@ -81,6 +81,18 @@ struct KernelTimers {
     return integrate + binning + sort_reorder + neighbor_build + history_merge + pair_forces +
            wall_forces_gather + fem;
   }
+  // Calls f(name, seconds&) for every part; the names are /summary's time_<name>_s keys.
+  template <class T, class F>
+  static void for_each(T& t, F&& f) {
+    f("integrate", t.integrate);
+    f("binning", t.binning);
+    f("sort_reorder", t.sort_reorder);
+    f("neighbor_build", t.neighbor_build);
+    f("history_merge", t.history_merge);
+    f("pair_forces", t.pair_forces);
+    f("walls_gather", t.wall_forces_gather);
+    f("fem", t.fem);
+  }
 };
 
 // Why a particle left the simulation (the keys of /summary's ejected_* counts).
@@ -171,7 +183,8 @@ class System {
   void set_record_loads(bool on) { record_loads_ = on; }
   bool record_loads() const { return record_loads_; }
   const KernelTimers& timers() const { return timers_; }
-  Device& device() const { return dev_; }  // its per-label launch times (kernel_times)
+  void restore_timers(const KernelTimers& t) { timers_ = t; }  // a resumed run's, from its checkpoint
+  Device& device() const { return dev_; }                      // its per-label launch times (kernel_times)
   std::uint64_t rebuilds() const { return rebuilds_; }
   std::size_t pair_count() const { return pairs_.pairs(); }
   // The longest pair list since this System was made (a resumed run's: since the resume): with the

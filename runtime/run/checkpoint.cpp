@@ -363,6 +363,53 @@ void read_snapshots(const H5Reader& r, std::vector<SimulationState::Snapshot>& s
   }
 }
 
+// /timers: the run's wall-clock timers so far, so a resumed run's summary times cover the whole run.
+void write_timers(H5File& f, const SimulationState::Timers& t) {
+  const std::string g = "/timers";
+  f.create_group(g);
+  f.write_attribute_int64(g, "cover_whole_run", t.cover_whole_run ? 1 : 0);
+  KernelTimers::for_each(
+      t.parts, [&](const char* name, double s) { f.write_attribute_double(g, std::string(name) + "_s", s); });
+  std::string labels;
+  std::vector<double> seconds;
+  std::vector<std::uint64_t> launches;
+  for (const KernelTime& k : t.kernels) {
+    if (k.label.find('\n') != std::string::npos) throw std::logic_error("kernel label with a newline");
+    if (!labels.empty()) labels += '\n';
+    labels += k.label;
+    seconds.push_back(k.seconds);
+    launches.push_back(k.launches);
+  }
+  f.write_attribute_string(g, "kernel_labels", labels);
+  f.write_dataset(g + "/kernel_seconds", std::span<const double>(seconds));
+  f.write_dataset(g + "/kernel_launches", std::span<const std::uint64_t>(launches));
+}
+
+void read_timers(const H5Reader& r, SimulationState::Timers& t) {
+  const std::string g = "/timers";
+  t = {};
+  if (!r.is_group(g)) return;  // an older build's checkpoint
+  t.present = true;
+  t.cover_whole_run = r.read_attribute_int64(g, "cover_whole_run") != 0;
+  KernelTimers::for_each(t.parts, [&](const char* name, double& s) {
+    s = r.read_attribute_double(g, std::string(name) + "_s");
+  });
+  const std::string labels = r.read_attribute_string(g, "kernel_labels");
+  const std::vector<double> seconds = r.read_dataset_double(g + "/kernel_seconds");
+  const std::vector<std::uint64_t> launches = r.read_dataset_uint64(g + "/kernel_launches");
+  std::vector<std::string> names;
+  for (std::size_t pos = 0; !labels.empty() && pos <= labels.size();) {
+    const std::size_t nl = labels.find('\n', pos);
+    names.push_back(labels.substr(pos, nl == std::string::npos ? std::string::npos : nl - pos));
+    if (nl == std::string::npos) break;
+    pos = nl + 1;
+  }
+  if (names.size() != seconds.size() || names.size() != launches.size())
+    throw CheckpointError(g + ": " + std::to_string(names.size()) + " kernel labels, " +
+                          std::to_string(seconds.size()) + " times");
+  for (std::size_t k = 0; k < names.size(); ++k) t.kernels.push_back({names[k], seconds[k], launches[k]});
+}
+
 }  // namespace
 
 void write_removal_log(H5File& f, const std::string& group, const RemovalTally& removed) {
@@ -432,6 +479,7 @@ void write_checkpoint_file(const std::string& path, const SimulationState& s) {
   write_series(f, s.series);
   write_snapshots(f, s.snapshots);
   write_removal_log(f, "/removed", s.removed);
+  if (s.timers.present) write_timers(f, s.timers);
   f.commit();
 }
 
@@ -449,6 +497,7 @@ SimulationState read_checkpoint_file(const std::string& path) {
     read_series(r, s.series);
     read_snapshots(r, s.snapshots);
     read_removal_log(r, "/removed", s.removed);  // after the counts (read_step_scalars)
+    read_timers(r, s.timers);
   } catch (const CheckpointError& e) {
     throw CheckpointError("checkpoint " + path + ": " + e.what());
   } catch (const std::exception& e) {  // HDF5 errors: truncated, garbage, missing objects

@@ -18,6 +18,8 @@
 //   /history/walls/{id,body,tangential_spring,tangential_stuck,rolling_spring,rolling_stuck}
 //   /series/<body index>/{time_s,force_n,torque_nm,position_m}   (attribute name)
 //   /snapshots/<k>/{position,velocity,radius,id}                  (attribute time_s)
+//   /timers      attributes <part>_s (KernelTimers), cover_whole_run, kernel_labels (newline-separated);
+//                datasets kernel_seconds, kernel_launches: the run's timers so far (optional on read)
 //   /removed/{id,time_s,position_m,velocity_m_s,radius_m,cause}   every removal so far (write_removal_log;
 //                optional on read: a checkpoint of an older build has none, the counts above still hold)
 // Doubles are stored as HDF5 native doubles, which round-trip every bit.
@@ -73,6 +75,14 @@ struct SimulationState {
     std::vector<std::int64_t> id;
   };
   std::vector<Snapshot> snapshots;
+  // The run's timers so far (/timers; absent in a checkpoint of an older build: present = false).
+  struct Timers {
+    bool present = false;
+    bool cover_whole_run = true;  // false if they restarted at an earlier resume
+    KernelTimers parts;
+    std::vector<KernelTime> kernels;
+  };
+  Timers timers;
 };
 
 // FNV-1a of the scene text (what a checkpoint's scene_hash holds).

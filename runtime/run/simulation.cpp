@@ -81,6 +81,7 @@ struct Simulation::Impl {
   };
   std::vector<Snapshot> snapshots;
   double wall_time_s = 0.0;
+  bool timers_cover_whole_run = true;  // false after a resume from a checkpoint without the timers
   bool spreading_scene = false;
   double window_end_x = 0.0;
 
@@ -587,6 +588,7 @@ struct ResultInputs {
   const System& sys;
   const Device& device;
   double wall_time_s;
+  bool timers_cover_whole_run;
   const Simulation::LayerReport& layer;
   double mass_on_tool_kg;  // particles touching or within the adhesion reach of a tool surface
   const OverlapStatistics& overlaps;
@@ -673,22 +675,20 @@ void put_numerics(SummaryEntries& e, const ResultInputs& in) {
   e.put("seed", as_count(in.spec.seed));
   e.put("neighbor_rebuilds", as_count(in.sys.rebuilds()));
   // What sizes the memory: the listed pairs (about 140 B each) now and at most, and the process's peak
-  // resident set. A resumed run's maxima are its last segment's (they are not part of the checkpoint).
+  // resident set. A resumed run's maxima are its last segment's (they are not part of the checkpoint; the
+  // timers are).
   e.put("listed_pairs", as_count(in.sys.pair_count()));
   e.put("listed_pairs_max", as_count(in.sys.pair_count_max()));
   e.put("peak_rss_bytes", as_count(peak_resident_bytes()));
 }
 
 void put_timings(SummaryEntries& e, const ResultInputs& in) {
-  const KernelTimers& kt = in.sys.timers();  // wall-clock seconds per part of the step
-  e.put("time_integrate_s", kt.integrate);
-  e.put("time_binning_s", kt.binning);
-  e.put("time_sort_reorder_s", kt.sort_reorder);
-  e.put("time_neighbor_build_s", kt.neighbor_build);
-  e.put("time_history_merge_s", kt.history_merge);
-  e.put("time_pair_forces_s", kt.pair_forces);
-  e.put("time_walls_gather_s", kt.wall_forces_gather);
-  e.put("time_fem_s", kt.fem);
+  // Wall-clock seconds per part of the step, over the whole run (a resumed run's checkpoint carries them; one
+  // of an older build did not: then they are the segments' since that resume, and the flag says so).
+  e.put("timers_cover_whole_run", in.timers_cover_whole_run);
+  KernelTimers::for_each(in.sys.timers(), [&](const char* name, double s) {
+    e.put((std::string("time_") + name + "_s").c_str(), s);
+  });
   // Per-kernel wall time by launch label (the device's own accounting: every parallel region of the run).
   for (const KernelTime& k : in.device.kernel_times())
     e.put(("time_kernel_" + k.label + "_s").c_str(), k.seconds);
@@ -807,7 +807,8 @@ void Simulation::write_result(const std::string& dir) const {
   const System& sys = *m.sys;
   const double mass_on_tool = m.layer_membership(LayerExclusion::Tool).on_tool_mass_kg;
   const OverlapStatistics overlaps = sys.overlap_statistics();
-  const ResultInputs in{m.spec, m.info, m.run, sys, m.device, m.wall_time_s, layer, mass_on_tool, overlaps};
+  const ResultInputs in{m.spec, m.info,       m.run,   sys, m.device, m.wall_time_s, m.timers_cover_whole_run,
+                        layer,  mass_on_tool, overlaps};
 
   H5File f = H5File::create(dir + "/result.h5");
   const JsonObject summary = write_summary_group(f, summary_entries(in), m.spec.source_text);
@@ -846,6 +847,10 @@ SimulationState Simulation::export_state() const {
   s.wall_history = sys.export_wall_history();
   s.run = m.run;
   s.run.status.wall_time_s = m.wall_time_s;
+  s.timers.present = true;
+  s.timers.cover_whole_run = m.timers_cover_whole_run;
+  s.timers.parts = sys.timers();
+  s.timers.kernels = m.device.kernel_times();
   for (const WallBody& w : sys.walls()) {
     s.wall_motion_start_s.push_back(w.motion_start_s);
     s.wall_enabled.push_back(w.enabled ? 1 : 0);
@@ -895,6 +900,11 @@ void Simulation::import_state(const SimulationState& s) {
   }
   m.run = s.run;
   m.wall_time_s = s.run.status.wall_time_s;
+  m.timers_cover_whole_run = s.timers.present && s.timers.cover_whole_run;
+  if (s.timers.present) {
+    m.sys->restore_timers(s.timers.parts);
+    m.device.restore_kernel_times(s.timers.kernels);
+  }
   m.sys->set_freeze_active(freeze_stage(m.stage));
   m.series = s.series;
   m.snapshots.clear();

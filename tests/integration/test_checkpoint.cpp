@@ -23,6 +23,7 @@
 #include "../support/process.hpp"
 #include "runtime/engine/fem_skin.hpp"
 #include "runtime/io/h5file.hpp"
+#include "runtime/io/json.hpp"
 #include "runtime/run/checkpoint.hpp"
 #include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
@@ -189,6 +190,41 @@ TEST_F(CheckpointTest, RemovalLogAccountsForEveryRemovalAndSurvivesACheckpoint) 
   EXPECT_EQ(r.read_dataset_double("/removed/position_m").size(), 3 * removed.total_count());
   EXPECT_EQ(r.read_attribute_int64("/removed", "complete"), 1);
   EXPECT_EQ(r.read_attribute_string("/removed", "cause_names"), "bed_end,top,other");
+}
+
+// The run's timers travel with the checkpoint, so a resumed run's summary times cover the whole run; a
+// checkpoint without them (an older build's) resumes with the flag timers_cover_whole_run = false.
+TEST_F(CheckpointTest, TimersCoverTheWholeRunAcrossAResume) {
+  Simulation sim(scene(), 1);
+  sim.advance_steps(1500);
+  const KernelTimers before = sim.system().timers();
+  ASSERT_GT(before.pair_forces, 0.0);
+  std::uint64_t launches_before = 0;
+  for (const KernelTime& k : sim.system().device().kernel_times())
+    if (k.label == "contacts.pairs") launches_before = k.launches;
+  ASSERT_GE(launches_before, 1500u);  // one a step (and the set-up's evaluations)
+  sim.write_checkpoint(path("mid.h5"));
+
+  auto resumed = Simulation::from_checkpoint(path("mid.h5"), 2);
+  EXPECT_EQ(resumed->system().timers().pair_forces, before.pair_forces);
+  resumed->advance_steps(10);
+  EXPECT_GT(resumed->system().timers().pair_forces, before.pair_forces);
+  std::uint64_t launches_after = 0;
+  for (const KernelTime& k : resumed->system().device().kernel_times())
+    if (k.label == "contacts.pairs") launches_after = k.launches;
+  EXPECT_GE(launches_after, launches_before + 10);  // the same label, carried on
+  resumed->write_result(path("resumed"));
+  const Json summary = read_json_file(path("resumed/summary.json"));
+  EXPECT_TRUE(summary.at("timers_cover_whole_run").get<bool>());
+  EXPECT_GT(summary.at("time_pair_forces_s").get<double>(), before.pair_forces);
+
+  SimulationState old = sim.export_state();
+  old.timers = {};  // as an older build wrote it
+  write_checkpoint_file(path("old.h5"), old);
+  auto from_old = Simulation::from_checkpoint(path("old.h5"), 1);
+  EXPECT_LT(from_old->system().timers().pair_forces, before.pair_forces);  // only its own set-up evaluation
+  from_old->write_result(path("from_old"));
+  EXPECT_FALSE(read_json_file(path("from_old/summary.json")).at("timers_cover_whole_run").get<bool>());
 }
 
 TEST_F(CheckpointTest, CorruptAndForeignCheckpointsAreRefused) {
