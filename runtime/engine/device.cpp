@@ -28,8 +28,8 @@ struct Device::Impl {
     std::uint64_t launches;
   };
   std::vector<Slot> slots;
-  std::deque<std::string>
-      restored_labels;  // storage of labels read back from a checkpoint (stable addresses)
+  // The text of labels read back from a checkpoint (a deque: their addresses stay put).
+  std::deque<std::string> restored_labels;
   std::size_t last = 0;
   std::mutex mutex;                      // launches come from one host thread; the lock only guards misuse
   std::vector<std::uint64_t> sort_keys;  // sort_pairs' buffers

@@ -184,6 +184,7 @@ void System::step() {
   if (const std::uint64_t bad = fast_id.load(); bad != UINT64_MAX) throw_too_fast(bad);
   time_ += dt;
   ++steps_;
+  particle_steps_ += n;
   timers_.integrate += seconds_since(t0);
   // A wall that moved half a skin since the candidates were found invalidates them (not the pair list).
   const double wall_d2 = move_walls(dt);

@@ -111,8 +111,8 @@ struct RemovalRecord {
 struct RemovalTally {
   std::array<std::uint64_t, kRemovalCauses> count{};
   std::array<double, kRemovalCauses> mass_kg{};
-  std::vector<RemovalRecord>
-      log;  // in the order of removal (a checkpoint of an older build may lack early ones)
+  // In the order of removal (a run resumed from an older build's checkpoint lacks the earlier ones).
+  std::vector<RemovalRecord> log;
   std::uint64_t total_count() const { return count[0] + count[1] + count[2]; }
   double total_mass_kg() const { return mass_kg[0] + mass_kg[1] + mass_kg[2]; }
 };
@@ -172,6 +172,9 @@ class System {
 
   double time_s() const { return time_; }
   std::uint64_t steps_done() const { return steps_; }
+  // Particles integrated, summed over the steps (the rate's numerator: powder leaves during a run).
+  std::uint64_t particle_steps() const { return particle_steps_; }
+  void restore_particle_steps(std::uint64_t n) { particle_steps_ = n; }  // a resumed run's
   const SystemModel& model() const { return model_; }
   const ParticleStore& particles() const { return p_; }
   ParticleStore& mutable_particles() { return p_; }  // callers must call invalidate_neighbors() after moving
@@ -347,7 +350,7 @@ class System {
   std::vector<std::uint8_t> freeze_next_;         // freeze_check: the decisions, applied after all are taken
   static constexpr std::size_t kWallChunk = 256;  // particles per chunk of the walls-and-gather pass
   double time_ = 0.0;
-  std::uint64_t steps_ = 0, rebuilds_ = 0;
+  std::uint64_t steps_ = 0, rebuilds_ = 0, particle_steps_ = 0;
   std::size_t pair_count_max_ = 0;
   RemovalTally removed_;
   bool need_rebuild_ = true;

@@ -18,7 +18,8 @@
 //   /history/walls/{id,body,tangential_spring,tangential_stuck,rolling_spring,rolling_stuck}
 //   /series/<body index>/{time_s,force_n,torque_nm,position_m}   (attribute name)
 //   /snapshots/<k>/{position,velocity,radius,id}                  (attribute time_s)
-//   /timers      attributes <part>_s (KernelTimers), cover_whole_run, kernel_labels (newline-separated);
+//   /timers      attributes <part>_s (KernelTimers), cover_whole_run, particle_steps, kernel_labels
+//                (newline-separated);
 //                datasets kernel_seconds, kernel_launches: the run's timers so far (optional on read)
 //   /removed/{id,time_s,position_m,velocity_m_s,radius_m,cause}   every removal so far (write_removal_log;
 //                optional on read: a checkpoint of an older build has none, the counts above still hold)
@@ -81,6 +82,7 @@ struct SimulationState {
     bool cover_whole_run = true;  // false if they restarted at an earlier resume
     KernelTimers parts;
     std::vector<KernelTime> kernels;
+    std::uint64_t particle_steps = 0;  // System::particle_steps()
   };
   Timers timers;
 };

@@ -458,7 +458,7 @@ void Simulation::run(const ProgressFn& progress, double progress_interval_s) {
   auto last = Clock::now();
   // The recent rate's reference: the previous report, or where this call began (a resumed run's average
   // includes the earlier segments, whose machine and load may have been other).
-  std::uint64_t last_steps = m.sys->steps_done();
+  std::uint64_t last_particle_steps = m.sys->particle_steps();
   double last_wall_s = m.wall_time_s;
   const double total = std::max(m.info.estimated_simulated_time_s, m.info.dt_s);
   while (!done()) {
@@ -483,15 +483,12 @@ void Simulation::run(const ProgressFn& progress, double progress_interval_s) {
       p.kinetic_energy_j = m.sys->kinetic_energy_j();
       p.asleep = m.sys->asleep_count();
       p.overall_fraction = std::min(1.0, p.time_s / total);
-      p.particle_steps_per_s =
-          m.wall_time_s > 0 ? static_cast<double>(p.particles) * static_cast<double>(p.steps) / m.wall_time_s
-                            : 0.0;
+      const std::uint64_t particle_steps = m.sys->particle_steps();
+      p.particle_steps_per_s = m.wall_time_s > 0 ? static_cast<double>(particle_steps) / m.wall_time_s : 0.0;
       const double recent_wall_s = m.wall_time_s - last_wall_s;
       p.recent_particle_steps_per_s =
-          recent_wall_s > 0
-              ? static_cast<double>(p.particles) * static_cast<double>(p.steps - last_steps) / recent_wall_s
-              : 0.0;
-      last_steps = p.steps;
+          recent_wall_s > 0 ? static_cast<double>(particle_steps - last_particle_steps) / recent_wall_s : 0.0;
+      last_particle_steps = particle_steps;
       last_wall_s = m.wall_time_s;
       p.eta_s =
           p.overall_fraction > 0 ? m.wall_time_s * (1.0 - p.overall_fraction) / p.overall_fraction : 0.0;
@@ -618,9 +615,10 @@ void put_layer_quality(SummaryEntries& e, const PackingField& field) {
 void put_run_progress(SummaryEntries& e, const ResultInputs& in) {
   const System& sys = in.sys;
   const ParticleStore& p = sys.particles();
-  const double pss =
-      in.wall_time_s > 0 ? static_cast<double>(p.size()) * sys.steps_done() / in.wall_time_s : 0.0;
+  // The particles integrated, summed over the steps (not today's count times the steps: powder leaves).
+  const double pss = in.wall_time_s > 0 ? static_cast<double>(sys.particle_steps()) / in.wall_time_s : 0.0;
   e.put("wall_time_s", in.wall_time_s);
+  e.put("particle_steps", as_count(sys.particle_steps()));
   e.put("particle_steps_per_s", pss);
   e.put("time_step_s", in.info.dt_s);
   e.put("critical_time_step_s", in.info.dt_critical_s);
@@ -851,6 +849,7 @@ SimulationState Simulation::export_state() const {
   s.timers.cover_whole_run = m.timers_cover_whole_run;
   s.timers.parts = sys.timers();
   s.timers.kernels = m.device.kernel_times();
+  s.timers.particle_steps = sys.particle_steps();
   for (const WallBody& w : sys.walls()) {
     s.wall_motion_start_s.push_back(w.motion_start_s);
     s.wall_enabled.push_back(w.enabled ? 1 : 0);
@@ -904,6 +903,9 @@ void Simulation::import_state(const SimulationState& s) {
   if (s.timers.present) {
     m.sys->restore_timers(s.timers.parts);
     m.device.restore_kernel_times(s.timers.kernels);
+    m.sys->restore_particle_steps(s.timers.particle_steps);
+  } else {  // an older build's checkpoint: exact unless powder left before it
+    m.sys->restore_particle_steps(s.steps * static_cast<std::uint64_t>(s.particles.size()));
   }
   m.sys->set_freeze_active(freeze_stage(m.stage));
   m.series = s.series;

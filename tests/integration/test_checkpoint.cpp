@@ -144,8 +144,17 @@ TEST_F(CheckpointTest, OutputsDoNotChangeTheState) {
 // the log comes back from a checkpoint taken mid-way and reaches result.h5's /removed.
 TEST_F(CheckpointTest, RemovalLogAccountsForEveryRemovalAndSurvivesACheckpoint) {
   Simulation sim(scene(), 2);
-  sim.run();
+  // Step by step: particle_steps sums the particles each step integrated (the rate's numerator), although
+  // most of the powder leaves before the end.
+  std::uint64_t particle_steps = sim.system().particle_steps();
+  while (!sim.done()) {
+    const std::size_t integrated = sim.system().particles().size();
+    sim.advance_steps(1);
+    particle_steps += integrated;
+  }
   ASSERT_TRUE(sim.status().complete);
+  EXPECT_EQ(sim.system().particle_steps(), particle_steps);
+  EXPECT_GT(sim.system().particle_steps(), sim.system().particles().size() * sim.system().steps_done());
   const RemovalTally& removed = sim.system().removed();
   ASSERT_GT(removed.total_count(), 0u);  // the blade pushes the surplus off the bed's end
   ASSERT_EQ(removed.log.size(), removed.total_count());
@@ -189,6 +198,10 @@ TEST_F(CheckpointTest, RemovalLogAccountsForEveryRemovalAndSurvivesACheckpoint) 
   EXPECT_EQ(r.read_dataset_uint64("/removed/id").size(), removed.total_count());
   EXPECT_EQ(r.read_dataset_double("/removed/position_m").size(), 3 * removed.total_count());
   EXPECT_EQ(r.read_attribute_int64("/removed", "complete"), 1);
+  // The resumed run's particle-steps are the whole run's (carried by the checkpoint).
+  EXPECT_EQ(restored->system().particle_steps(), particle_steps);
+  EXPECT_EQ(read_json_file(path("result/summary.json")).at("particle_steps").get<std::uint64_t>(),
+            particle_steps);
   EXPECT_EQ(r.read_attribute_string("/removed", "cause_names"), "bed_end,top,other");
 }
 
