@@ -170,10 +170,15 @@ void System::step() {
           FaultFlags::record(nan_id, p_.id[i]);
         else if (norm2(p_.velocity[i]) > max_v2)
           FaultFlags::record(fast_id, p_.id[i]);
-        if (model_.outside(x)) escaped.store(true, std::memory_order_relaxed);
         if (box.periodic[0]) x.x = wrap_periodic(x.x, box.lo.x, box.length.x);
         if (box.periodic[1]) x.y = wrap_periodic(x.y, box.lo.y, box.length.y);
         if (box.periodic[2]) x.z = wrap_periodic(x.z, box.lo.z, box.length.z);
+        // A particle that leaves is removed before this step's forces (by the same test on the same wrapped
+        // position as the removal's), and its travel does not ask for a rebuild.
+        if (model_.outside(x)) {
+          escaped.store(true, std::memory_order_relaxed);
+          return -std::numeric_limits<double>::infinity();
+        }
         const Vec3 d = x - x_at_rebuild_[i];
         const double d2 = norm2(Vec3{box.min_image(d.x, 0), box.min_image(d.y, 1), box.min_image(d.z, 2)});
         return skin2 ? d2 - skin2[i] : d2;
@@ -192,12 +197,19 @@ void System::step() {
   // A particle that left the domain is removed before this step's forces (by the rebuild), whenever it
   // happens: the trajectory must not depend on when the pair list would otherwise have been rebuilt.
   const double trigger = model_.per_particle_skins ? 0.0 : half_skin * half_skin;
-  if (need_rebuild_ || escaped.load() || !(max_d2 <= trigger)) {
+  if (need_rebuild_ || !(max_d2 <= trigger)) {
     rebuild();
-  } else if (!(wall_d2 <= half_skin * half_skin)) {
-    const auto t1 = Clock::now();
-    refresh_wall_candidates();
-    timers_.wall_forces_gather += seconds_since(t1);
+  } else {
+    if (escaped.load()) {
+      const auto t1 = Clock::now();
+      remove_escaped_in_place();
+      timers_.history_merge += seconds_since(t1);
+    }
+    if (!(wall_d2 <= half_skin * half_skin)) {
+      const auto t1 = Clock::now();
+      refresh_wall_candidates();
+      timers_.wall_forces_gather += seconds_since(t1);
+    }
   }
   // Freeze: full evaluation on check steps (the decisions need every particle's net force); the sleepers are
   // left out otherwise (their wall loads are still summed on the steps that record them).
@@ -917,9 +929,10 @@ void System::swap_in_wall_rows() {
   wall_active_.swap(rb_.wall_active);
 }
 
-// Particles that left the domain are removed, counted and their mass summed: never silently lost.
-// Indices change, so this runs only inside rebuild().
-void System::remove_escaped_particles() {
+// Particles that left the domain are removed, counted, their mass summed and each logged: never silently
+// lost. Indices change: this runs inside rebuild() or remove_escaped_in_place(). Returns whether any left;
+// rb_.keep then holds the survivors' old indices in order.
+bool System::remove_escaped_particles() {
   const Vec3 hi = model_.keep_hi;
   auto outside = [&](const Vec3& x) { return model_.outside(x); };
   // Cause: over the top of the domain, off the bed's end (beyond it, or fallen below the substrate past it),
@@ -931,9 +944,11 @@ void System::remove_escaped_particles() {
   };
   std::size_t out_count = 0;
   for (const Vec3& x : p_.position) out_count += outside(x);
-  if (out_count == 0) return;
-  std::vector<std::uint32_t> keep;
+  if (out_count == 0) return false;
+  std::vector<std::uint32_t>& keep = rb_.keep;
+  keep.clear();
   keep.reserve(p_.size() - out_count);
+  const std::size_t logged = removed_.log.size();
   for (std::size_t i = 0; i < p_.size(); ++i) {
     if (outside(p_.position[i])) {
       const RemovalCause why = cause(p_.position[i]);
@@ -951,6 +966,83 @@ void System::remove_escaped_particles() {
     field.swap(kept);
   });
   gather_wall_rows(keep);
+  // One step's removals in id order: the log does not depend on the store's order (that is, on when the
+  // list was last rebuilt).
+  std::sort(removed_.log.begin() + static_cast<std::ptrdiff_t>(logged), removed_.log.end(),
+            [](const RemovalRecord& a, const RemovalRecord& b) { return a.id < b.id; });
+  return true;
+}
+
+// Removal between rebuilds (the list is otherwise still valid): the survivors keep their rows minus the pairs
+// with a removed partner, and every pair its history, flags, constants and reverse share, so no search runs.
+// The trajectory is the one a full rebuild would give: the sums run in stable-id order (rows by partner id,
+// reverse rows by owner id), and a dropped pair is one the full rebuild would not have listed. Blade and
+// roller runs push thousands of particles off the bed's end, often one a step: each used to cost a rebuild.
+void System::remove_escaped_in_place() {
+  const std::size_t n_old = p_.size();
+  if (!remove_escaped_particles()) return;
+  const std::vector<std::uint32_t>& keep = rb_.keep;
+  const std::size_t n = keep.size();
+  constexpr std::uint32_t kGone = std::numeric_limits<std::uint32_t>::max();
+  std::vector<std::uint32_t>& new_index = rb_.new_index;  // old particle -> new, kGone if removed
+  new_index.assign(n_old, kGone);
+  for (std::size_t a = 0; a < n; ++a) new_index[keep[a]] = static_cast<std::uint32_t>(a);
+  // Rows, in place (a survivor's entries only move down): the pairs of removed owners or partners go.
+  std::vector<std::uint32_t>& pair_map = rb_.pair_map;  // old pair -> new, kGone if dropped
+  pair_map.assign(pairs_.pairs(), kGone);
+  const bool owners = pair_owner_.size() == pairs_.pairs();
+  std::uint32_t q = 0;
+  for (std::size_t a = 0; a < n; ++a) {
+    const std::uint32_t i = keep[a], begin = pairs_.row_start[i], end = pairs_.row_start[i + 1];
+    pairs_.row_start[a] = q;
+    for (std::uint32_t k = begin; k < end; ++k) {
+      const std::uint32_t j = new_index[pairs_.other[k]];
+      if (j == kGone) continue;
+      pair_map[k] = q;
+      pairs_.other[q] = j;
+      pair_hist_[q] = pair_hist_[k];
+      pair_active_[q] = pair_active_[k];
+      pair_const_[q] = pair_const_[k];
+      if (owners) pair_owner_[q] = static_cast<std::uint32_t>(a);
+      ++q;
+    }
+  }
+  pairs_.row_start[n] = q;
+  pairs_.row_start.resize(n + 1);
+  // Reverse rows, in place, in their order (owner id within each row); the reverse shares move with them.
+  std::uint32_t w = 0;
+  for (std::size_t b = 0; b < n; ++b) {
+    const std::uint32_t j = keep[b], begin = pairs_.rev_start[j], end = pairs_.rev_start[j + 1];
+    pairs_.rev_start[b] = w;
+    for (std::uint32_t r = begin; r < end; ++r) {
+      const std::uint32_t k = pair_map[pairs_.rev_pair[r]];
+      if (k == kGone) continue;
+      pairs_.rev_pair[w] = k;
+      pair_rev_out_[w] = pair_rev_out_[r];
+      ++w;
+    }
+  }
+  pairs_.rev_start[n] = w;
+  pairs_.rev_start.resize(n + 1);
+  if (w != q) throw std::logic_error("remove_escaped_in_place: reverse rows and rows disagree");
+  for (auto* v : {&pairs_.other, &pair_rev_pos_, &pairs_.rev_pair}) v->resize(q);
+  pair_hist_.resize(q);
+  pair_active_.resize(q);
+  pair_const_.resize(q);
+  pair_rev_out_.resize(q);
+  if (owners) pair_owner_.resize(q);
+  for (std::uint32_t r = 0; r < q; ++r) pair_rev_pos_[pairs_.rev_pair[r]] = r;
+  owner_sum_.resize(n);  // rewritten by every pair evaluation
+  // Per-particle state of the last rebuild: the survivors' displacements and skins go on.
+  auto compact = [&](auto& v) {
+    if (v.size() != n_old) return;
+    for (std::size_t a = 0; a < n; ++a) v[a] = v[keep[a]];
+    v.resize(n);
+  };
+  compact(x_at_rebuild_);
+  compact(half_skin_);
+  compact(half_skin2_);
+  ++removal_compactions_;
 }
 
 void System::remove_escaped() { rebuild(); }

@@ -189,6 +189,7 @@ class System {
   void restore_timers(const KernelTimers& t) { timers_ = t; }  // a resumed run's, from its checkpoint
   Device& device() const { return dev_; }                      // its per-label launch times (kernel_times)
   std::uint64_t rebuilds() const { return rebuilds_; }
+  std::uint64_t removal_compactions() const { return removal_compactions_; }
   std::size_t pair_count() const { return pairs_.pairs(); }
   // The longest pair list since this System was made (a resumed run's: since the resume): with the
   // particle count, what sizes the memory.
@@ -240,7 +241,8 @@ class System {
 
  private:
   void rebuild();
-  void remove_escaped_particles();
+  bool remove_escaped_particles();
+  void remove_escaped_in_place();
   [[noreturn]] void throw_interpenetration(std::uint64_t id) const;
   [[noreturn]] void throw_non_finite_force(std::uint64_t id) const;
   [[noreturn]] void throw_non_finite_motion(std::uint64_t id) const;  // after the drift of step steps_ + 1
@@ -326,7 +328,8 @@ class System {
   // Buffers of the rebuild, kept from one rebuild to the next (their contents are rewritten every time).
   struct RebuildScratch {
     std::vector<std::uint32_t> start, cursor, old_hi;  // the old contacts: buckets by lower id, higher ids
-    std::vector<std::uint8_t> old_stuck;               // their stick flags (bit 0 tangential, 1 rolling)
+    std::vector<std::uint32_t> keep, new_index, pair_map;  // a removal: survivors, their new indices, pairs
+    std::vector<std::uint8_t> old_stuck;                   // their stick flags (bit 0 tangential, 1 rolling)
     std::vector<ContactHistory> wall_hist;
     std::vector<std::uint8_t> wall_active;
     std::vector<std::uint32_t> wall_mask, wall_row, wall_slot_count;
@@ -351,6 +354,7 @@ class System {
   static constexpr std::size_t kWallChunk = 256;  // particles per chunk of the walls-and-gather pass
   double time_ = 0.0;
   std::uint64_t steps_ = 0, rebuilds_ = 0, particle_steps_ = 0;
+  std::uint64_t removal_compactions_ = 0;  // removals between rebuilds (remove_escaped_in_place)
   std::size_t pair_count_max_ = 0;
   RemovalTally removed_;
   bool need_rebuild_ = true;

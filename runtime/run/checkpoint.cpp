@@ -368,7 +368,7 @@ void write_timers(H5File& f, const SimulationState::Timers& t) {
   const std::string g = "/timers";
   f.create_group(g);
   f.write_attribute_int64(g, "cover_whole_run", t.cover_whole_run ? 1 : 0);
-  f.write_attribute_int64(g, "particle_steps", as_i64(t.particle_steps));
+  if (t.particle_steps_present) f.write_attribute_int64(g, "particle_steps", as_i64(t.particle_steps));
   KernelTimers::for_each(
       t.parts, [&](const char* name, double s) { f.write_attribute_double(g, std::string(name) + "_s", s); });
   std::string labels;
@@ -392,7 +392,9 @@ void read_timers(const H5Reader& r, SimulationState::Timers& t) {
   if (!r.is_group(g)) return;  // an older build's checkpoint
   t.present = true;
   t.cover_whole_run = r.read_attribute_int64(g, "cover_whole_run") != 0;
-  t.particle_steps = as_u64(r.read_attribute_int64(g, "particle_steps"));
+  // 053fd98 wrote /timers without particle_steps: then it is estimated at the resume, as for older builds.
+  t.particle_steps_present = r.has_attribute(g, "particle_steps");
+  if (t.particle_steps_present) t.particle_steps = as_u64(r.read_attribute_int64(g, "particle_steps"));
   KernelTimers::for_each(t.parts, [&](const char* name, double& s) {
     s = r.read_attribute_double(g, std::string(name) + "_s");
   });

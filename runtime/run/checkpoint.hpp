@@ -83,6 +83,7 @@ struct SimulationState {
     KernelTimers parts;
     std::vector<KernelTime> kernels;
     std::uint64_t particle_steps = 0;  // System::particle_steps()
+    bool particle_steps_present = true;
   };
   Timers timers;
 };

@@ -672,6 +672,8 @@ void put_numerics(SummaryEntries& e, const ResultInputs& in) {
   e.put("threads", as_count(static_cast<std::uint64_t>(in.device.threads())));
   e.put("seed", as_count(in.spec.seed));
   e.put("neighbor_rebuilds", as_count(in.sys.rebuilds()));
+  // removals between rebuilds (no search: the survivors keep the list), since the start or the last resume
+  e.put("removal_compactions", as_count(in.sys.removal_compactions()));
   // What sizes the memory: the listed pairs (about 140 B each) now and at most, and the process's peak
   // resident set. A resumed run's maxima are its last segment's (they are not part of the checkpoint; the
   // timers are).
@@ -903,10 +905,11 @@ void Simulation::import_state(const SimulationState& s) {
   if (s.timers.present) {
     m.sys->restore_timers(s.timers.parts);
     m.device.restore_kernel_times(s.timers.kernels);
-    m.sys->restore_particle_steps(s.timers.particle_steps);
-  } else {  // an older build's checkpoint: exact unless powder left before it
-    m.sys->restore_particle_steps(s.steps * static_cast<std::uint64_t>(s.particles.size()));
   }
+  // An older build's checkpoint has no particle-steps: the estimate is exact unless powder left before it.
+  m.sys->restore_particle_steps(s.timers.present && s.timers.particle_steps_present
+                                    ? s.timers.particle_steps
+                                    : s.steps * static_cast<std::uint64_t>(s.particles.size()));
   m.sys->set_freeze_active(freeze_stage(m.stage));
   m.series = s.series;
   m.snapshots.clear();

@@ -231,6 +231,15 @@ TEST_F(CheckpointTest, TimersCoverTheWholeRunAcrossAResume) {
   EXPECT_TRUE(summary.at("timers_cover_whole_run").get<bool>());
   EXPECT_GT(summary.at("time_pair_forces_s").get<double>(), before.pair_forces);
 
+  // 053fd98's checkpoints have the timers but not the particle-steps: they resume with an estimate.
+  SimulationState timers_only = sim.export_state();
+  timers_only.timers.particle_steps_present = false;
+  write_checkpoint_file(path("timers_only.h5"), timers_only);
+  auto from_timers_only = Simulation::from_checkpoint(path("timers_only.h5"), 1);
+  EXPECT_EQ(from_timers_only->system().timers().pair_forces, before.pair_forces);
+  EXPECT_EQ(from_timers_only->system().particle_steps(),
+            timers_only.steps * static_cast<std::uint64_t>(timers_only.particles.size()));
+
   SimulationState old = sim.export_state();
   old.timers = {};  // as an older build wrote it
   write_checkpoint_file(path("old.h5"), old);

@@ -2,6 +2,7 @@
 // identical for any thread count. These are the most common bugs of DEM codes, so each has its own test.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 
 #include "../support/dem_fixture.hpp"
@@ -15,7 +16,10 @@ using namespace spreadsim::testing;
 namespace {
 
 // A cohesive, frictional powder falling onto a floor in a periodic box: many contacts that open and close.
-System make_bed(Device& dev, int reorder_every, double skin = 2e-6) {
+// With a drain: particles in the half x > L / 2 that fall below z = 40 um are removed (a stream of removals,
+// a few at a time, as at a bed's end).
+System make_bed(Device& dev, int reorder_every, double skin = 2e-6, bool drain = false,
+                bool per_particle = false) {
   LawSettings s;
   s.gamma = 0.64e-3;
   SystemModel model = make_model(s, 5e-7);
@@ -23,6 +27,12 @@ System make_bed(Device& dev, int reorder_every, double skin = 2e-6) {
   model.reorder_every = reorder_every;
   model.skin_m = skin;
   const double L = 0.5e-3;
+  if (drain) {
+    model.bed_end_x = 0.5 * L;
+    model.drop_z = 40e-6;
+  }
+  model.per_particle_skins = per_particle;
+  model.skin_max_m = 4.0 * skin;
   model.box.periodic = {true, true, false};
   model.box.length = {L, L, 0};
   ParticleStore p;
@@ -93,6 +103,36 @@ TEST(History, SurvivesRebuilds) {
   EXPECT_LT(wide.rebuilds(), normal.rebuilds());
   EXPECT_EQ(every.state_hash(), normal.state_hash());
   EXPECT_EQ(wide.state_hash(), normal.state_hash());
+}
+
+TEST(History, RemovalsBetweenRebuildsGiveTheFullRebuildsTrajectory) {
+  // Particles that leave between rebuilds are removed in place (the survivors keep their rows, histories and
+  // reverse shares; no search): bitwise the trajectory of a rebuild at every step, for both skin rules.
+  for (const bool per_particle : {false, true}) {
+    SCOPED_TRACE(per_particle ? "per-particle skins" : "uniform skin");
+    Device dev(2);
+    System every = make_bed(dev, 1, 2e-6, true, per_particle),
+           normal = make_bed(dev, 1, 2e-6, true, per_particle);
+    for (int i = 0; i < 3000; ++i) {
+      every.invalidate_neighbors();
+      every.step();
+      normal.step();
+    }
+    ASSERT_GT(normal.removed_count(), 20u);  // the drain worked
+    EXPECT_GT(normal.removal_compactions(), 5u);
+    EXPECT_LT(normal.rebuilds(), every.rebuilds() / 5);
+    EXPECT_EQ(every.removal_compactions(), 0u);
+    EXPECT_EQ(every.removed_count(), normal.removed_count());
+    EXPECT_EQ(every.state_hash(), normal.state_hash());
+    // The same particles leave at the same steps.
+    auto when = [](const System& s) {
+      std::vector<std::pair<double, std::uint64_t>> out;
+      for (const RemovalRecord& e : s.removed().log) out.emplace_back(e.time_s, e.id);
+      std::sort(out.begin(), out.end());
+      return out;
+    };
+    EXPECT_EQ(when(every), when(normal));
+  }
 }
 
 TEST(History, SurvivesPeriodicWrap) {
