@@ -973,6 +973,25 @@ bool System::remove_escaped_particles() {
   return true;
 }
 
+// Compacts rows of a CSR table in place (entries only move down): row a becomes old row keep[a] (keep
+// increasing), holding the entries for which move(old entry, new entry, a) returns true after copying the
+// entry's payload. START gets keep.size() + 1 offsets; returns the entry count.
+namespace {
+template <class Move>
+std::uint32_t compact_rows(std::vector<std::uint32_t>& start, const std::vector<std::uint32_t>& keep,
+                           Move&& move) {
+  std::uint32_t count = 0;
+  for (std::size_t a = 0; a < keep.size(); ++a) {
+    const std::uint32_t begin = start[keep[a]], end = start[keep[a] + 1];  // read before row a is written
+    start[a] = count;
+    for (std::uint32_t k = begin; k < end; ++k) count += move(k, count, a) ? 1u : 0u;
+  }
+  start[keep.size()] = count;
+  start.resize(keep.size() + 1);
+  return count;
+}
+}  // namespace
+
 // Removal between rebuilds (the list is otherwise still valid): the survivors keep their rows minus the pairs
 // with a removed partner, and every pair its history, flags, constants and reverse share, so no search runs.
 // The trajectory is the one a full rebuild would give: the sums run in stable-id order (rows by partner id,
@@ -991,39 +1010,27 @@ void System::remove_escaped_in_place() {
   std::vector<std::uint32_t>& pair_map = rb_.pair_map;  // old pair -> new, kGone if dropped
   pair_map.assign(pairs_.pairs(), kGone);
   const bool owners = pair_owner_.size() == pairs_.pairs();
-  std::uint32_t q = 0;
-  for (std::size_t a = 0; a < n; ++a) {
-    const std::uint32_t i = keep[a], begin = pairs_.row_start[i], end = pairs_.row_start[i + 1];
-    pairs_.row_start[a] = q;
-    for (std::uint32_t k = begin; k < end; ++k) {
-      const std::uint32_t j = new_index[pairs_.other[k]];
-      if (j == kGone) continue;
-      pair_map[k] = q;
-      pairs_.other[q] = j;
-      pair_hist_[q] = pair_hist_[k];
-      pair_active_[q] = pair_active_[k];
-      pair_const_[q] = pair_const_[k];
-      if (owners) pair_owner_[q] = static_cast<std::uint32_t>(a);
-      ++q;
-    }
-  }
-  pairs_.row_start[n] = q;
-  pairs_.row_start.resize(n + 1);
+  const std::uint32_t q =
+      compact_rows(pairs_.row_start, keep, [&](std::uint32_t k, std::uint32_t q_new, std::size_t a) {
+        const std::uint32_t j = new_index[pairs_.other[k]];
+        if (j == kGone) return false;
+        pair_map[k] = q_new;
+        pairs_.other[q_new] = j;
+        pair_hist_[q_new] = pair_hist_[k];
+        pair_active_[q_new] = pair_active_[k];
+        pair_const_[q_new] = pair_const_[k];
+        if (owners) pair_owner_[q_new] = static_cast<std::uint32_t>(a);
+        return true;
+      });
   // Reverse rows, in place, in their order (owner id within each row); the reverse shares move with them.
-  std::uint32_t w = 0;
-  for (std::size_t b = 0; b < n; ++b) {
-    const std::uint32_t j = keep[b], begin = pairs_.rev_start[j], end = pairs_.rev_start[j + 1];
-    pairs_.rev_start[b] = w;
-    for (std::uint32_t r = begin; r < end; ++r) {
-      const std::uint32_t k = pair_map[pairs_.rev_pair[r]];
-      if (k == kGone) continue;
-      pairs_.rev_pair[w] = k;
-      pair_rev_out_[w] = pair_rev_out_[r];
-      ++w;
-    }
-  }
-  pairs_.rev_start[n] = w;
-  pairs_.rev_start.resize(n + 1);
+  const std::uint32_t w =
+      compact_rows(pairs_.rev_start, keep, [&](std::uint32_t r, std::uint32_t w_new, std::size_t) {
+        const std::uint32_t k = pair_map[pairs_.rev_pair[r]];
+        if (k == kGone) return false;
+        pairs_.rev_pair[w_new] = k;
+        pair_rev_out_[w_new] = pair_rev_out_[r];
+        return true;
+      });
   if (w != q) throw std::logic_error("remove_escaped_in_place: reverse rows and rows disagree");
   for (auto* v : {&pairs_.other, &pair_rev_pos_, &pairs_.rev_pair}) v->resize(q);
   pair_hist_.resize(q);
