@@ -34,7 +34,8 @@ def main(argv):
         print(f"layer: phi {s.get('packing_fraction_mean', float('nan')):.4f} +- "
               f"{s.get('packing_fraction_std', float('nan')):.4f}, H {1e6 * s.get('mean_layer_height_m', float('nan')):.1f} um, "
               f"empty bins {s.get('empty_bin_fraction', float('nan')):.3f}")
-        print(f"starved {s.get('layer_starved', '?')} (from x = {1e3 * s.get('layer_starved_from_x_m', float('nan')):.2f} mm), "
+        print(f"starved {s.get('layer_starved', '?')} (from x = {1e3 * s.get('layer_starved_from_x_m', float('nan')):.2f} mm; "
+              f"first thin column at {1e3 * s.get('layer_thin_from_x_m', float('nan')):.2f} mm), "
               f"pile exhausted {s.get('pile_exhausted', '?')} (checked {s.get('pile_checked', '?')})")
         if int(s.get("tool_count", 0)) > 0 and not s.get("tool_passed_window", True):
             print("warning: the tool had not passed the window's end: the layer fields describe powder it has not spread")

@@ -259,7 +259,7 @@ void print_result_summary(const std::string& dir, const Json& s) {
     std::printf("  pile at the window's end: %.3g mm^3 of solid (%s)\n", num("pile_solid_volume_m3") * 1e9,
                 summary_flag(s, "pile_exhausted") ? "exhausted: the layer is starved" : "lasts");
   if (summary_flag(s, "layer_starved"))
-    std::printf("  the layer falls below half its mean from x = %s\n",
+    std::printf("  the layer starves: below half its mean from x = %s to the window's end\n",
                 fmt_length(num("layer_starved_from_x_m")).c_str());
   std::printf("  deepest overlap: %.3g of the smaller radius (over the run %.3g)\n", num("overlap_max"),
               num("overlap_max_run"));

@@ -42,6 +42,8 @@ void validate(const PackingOptions& o) {
   if (o.period_x_m && (!(*o.period_x_m > 0.0) || !finite(*o.period_x_m))) fail("period_x_m must be positive");
   if (o.max_height_m && (!(*o.max_height_m > 0.0) || std::isnan(*o.max_height_m)))
     fail("max_height_m must be positive");
+  if (!(o.starved_min_length_m >= 0.0) || !finite(o.starved_min_length_m))
+    fail("starved_min_length_m must be >= 0 and finite");
   if (o.method == PackingOptions::Method::Voxel) {
     if (!(o.voxel_size_m > 0.0) || !finite(o.voxel_size_m)) fail("voxel_size_m must be positive and finite");
     if (o.voxel_size_m > o.bin_size_m * (1.0 + 1e-12)) fail("voxel_size_m is larger than bin_size_m");
@@ -290,9 +292,11 @@ void summarize_bins(const BinGrid& g, PackingField& f) {
   f.packing_fraction_std = std::sqrt(pvar * inv);
 }
 
-// Per-x-column profiles (means over the ny bins of each column) and where the layer starves: the first
-// column, from the window's start, whose solid volume per area falls below half the window's mean.
-void column_profiles(double b, PackingField& f) {
+// Per-x-column profiles (means over the ny bins of each column), where the layer first turns thin (a column,
+// from the window's start, whose solid volume per area falls below half the window's mean) and where it
+// starves (the thin columns run to the window's end over at least min_length: a pile that ran out, not a
+// patchy layer).
+void column_profiles(double b, double min_length_m, PackingField& f) {
   const std::size_t ncol = static_cast<std::size_t>(f.nx);
   f.column_x_centre_m.assign(ncol, 0.0);
   f.column_packing_fraction.assign(ncol, 0.0);
@@ -311,12 +315,23 @@ void column_profiles(double b, PackingField& f) {
     f.column_layer_height_m[ix] *= inv_ny;
     f.column_effective_depth_m[ix] *= inv_ny;
   }
-  f.starved_from_x_m = std::numeric_limits<double>::quiet_NaN();
+  const auto thin = [&](std::size_t ix) {
+    return f.column_effective_depth_m[ix] < 0.5 * f.mean_effective_depth_m;
+  };
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  f.thin_from_x_m = nan;
   for (std::size_t ix = 0; ix < ncol; ++ix)
-    if (f.column_effective_depth_m[ix] < 0.5 * f.mean_effective_depth_m) {
-      f.starved_from_x_m = f.x_centre_m[ix] - 0.5 * b;
+    if (thin(ix)) {
+      f.thin_from_x_m = f.x_centre_m[ix] - 0.5 * b;
       break;
     }
+  std::size_t tail = ncol;  // first column of the thin run that reaches the window's end
+  while (tail > 0 && thin(tail - 1)) --tail;
+  const double tail_length_m = static_cast<double>(ncol - tail) * b;
+  const double needed_m =
+      min_length_m > 0.0 ? min_length_m : std::max(b, 0.1 * static_cast<double>(ncol) * b);
+  f.starved_from_x_m =
+      tail < ncol && tail_length_m >= needed_m * (1.0 - 1e-9) ? f.x_centre_m[tail] - 0.5 * b : nan;
 }
 
 }  // namespace
@@ -344,7 +359,7 @@ PackingField evaluate_packing(Device& device, std::span<const double> x, std::sp
   }
   f.particles_in_window = inside;
 
-  column_profiles(g.b, f);
+  column_profiles(g.b, o.starved_min_length_m, f);
   return f;
 }
 

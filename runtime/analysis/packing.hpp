@@ -54,6 +54,9 @@ struct PackingOptions {
   double substrate_z_m = 0.0;          // heights are measured from here
   std::optional<double> period_x_m;    // periodic images in x with this period (e.g. a periodic test bed)
   std::optional<double> max_height_m;  // ignore particles whose bottom is higher above the substrate
+  // Starvation needs the layer thin over at least this much of the window's end (a patchy layer's thin column
+  // is not a pile that ran out); 0: 10 % of the window, at least one bin.
+  double starved_min_length_m = 0.0;
   Method method = Method::Voxel;
 };
 
@@ -76,7 +79,10 @@ struct PackingField {
   std::vector<double> column_x_centre_m, column_packing_fraction, column_layer_height_m,
       column_effective_depth_m;
   // Where the layer first falls below half its window mean (solid volume per area, columns from the window's
-  // start): the column's left edge; NaN when it never does.
+  // start): the column's left edge; NaN when it never does. A patchy layer shows this too.
+  double thin_from_x_m = 0.0;
+  // Where the layer starves: the left edge of the run of columns below half the mean that reaches the
+  // window's end, when that run is at least starved_min_length long (the pile ran out); NaN otherwise.
   double starved_from_x_m = 0.0;
   int particles_in_window = 0;  // particles (after max_height) whose centre lies in the window (x wrapped by
                                 // period_x when given; y wrapped by width_y)

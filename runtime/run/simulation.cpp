@@ -540,6 +540,7 @@ Simulation::LayerReport Simulation::evaluate_layer() const {
   o.bin_size_m = m.spec.packing.bin_size_m;
   o.voxel_size_m = m.spec.packing.voxel_size_m;
   o.method = m.spec.packing.method == "exact" ? PackingOptions::Method::Exact : PackingOptions::Method::Voxel;
+  o.starved_min_length_m = m.spec.packing.starved_min_length_m;
   o.y0_m = 0.0;
   o.width_y_m = m.spec.geometry.width_y_m;
   o.substrate_z_m = m.spec.geometry.substrate_z_m;
@@ -647,6 +648,7 @@ void put_layer_exclusion_and_pile(SummaryEntries& e, const ResultInputs& in) {
   e.put("excluded_detached_mass_kg", layer.excluded_detached_mass_kg);
   e.put("layer_starved", !std::isnan(layer.field.starved_from_x_m));
   e.put("layer_starved_from_x_m", layer.field.starved_from_x_m);
+  e.put("layer_thin_from_x_m", layer.field.thin_from_x_m);
   e.put("pile_exhausted", in.run.status.pile_exhausted);
   // A run stopped before its (first) tool's contact line passed the window's end (max_time, a signal) has
   // fields of powder the tool has not spread: bins normalised by that window's mean H, phi per bin above 1.

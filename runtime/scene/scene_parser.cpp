@@ -740,6 +740,8 @@ struct SceneReader {
     p.exclude = r.choice("exclude", p.exclude, {"tool_and_detached", "tool", "none"});
     p.pile_margin_length_m =
         r.quantity("pile_margin_length", dim::length, p.pile_margin_length_m, Range::nonnegative());
+    p.starved_min_length_m =
+        r.quantity("starved_min_length", dim::length, p.starved_min_length_m, Range::nonnegative());
     r.finish();
     if (p.voxel_size_m > p.bin_size_m)
       ctx.fail_key("packing.voxel_size",

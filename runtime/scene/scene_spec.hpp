@@ -186,6 +186,9 @@ struct PackingSpec {
   // Pile check when the tool's contact line passes the window's end: the pile is exhausted when its free
   // solid volume could not lay pile_margin_length more of layer (gap x width x length x 0.5).
   double pile_margin_length_m = 0.5e-3;
+  // The layer is starved when its columns stay below half the window's mean over at least this length at the
+  // window's end; 0: 10 % of the window, at least one bin.
+  double starved_min_length_m = 0.0;
 };
 
 struct OutputSpec {

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "../support/dem_fixture.hpp"
 #include "../support/floor_box_scene.hpp"
@@ -132,24 +133,61 @@ TEST(LayerIntegrity, LooseGrainAndToolGrainAreLeftOutOfTheLayer) {
   EXPECT_EQ(t.excluded_detached, 0u);
 }
 
-TEST(LayerIntegrity, ColumnProfilesShowWhereTheLayerStarves) {
-  // The bed's last column (x in [400, 500) um) is removed: its solid volume per area is 0 < half the mean.
+namespace {
+// The bed scene with one 80 um grain per 100 um bin of the columns listed (x in [100 ix, 100 ix + 100) um).
+std::string bed_with_columns(const std::vector<int>& columns, const std::string& packing_extra = "") {
   std::string rows;
-  for (int ix = 0; ix < 4; ++ix)
+  for (int ix : columns)
     for (int iy = 0; iy < 5; ++iy)
       rows += "[" + std::to_string(50 + 100 * ix) + ", " + std::to_string(50 + 100 * iy) + ", 40, 40], ";
   std::string scene = bed_scene(false, false, "tool_and_detached");
   const std::size_t at = scene.find("xyzr = [");
-  scene = scene.substr(0, at) + "xyzr = [" + rows +
-          "]\n[packing]\nbin_size = \"100 um\"\nvoxel_size = \"5 um\"\n";
-  const Simulation sim(parse_scene_string(scene, "starved.toml"), 1);
+  return scene.substr(0, at) + "xyzr = [" + rows +
+         "]\n[packing]\nbin_size = \"100 um\"\nvoxel_size = \"5 um\"\n" + packing_extra;
+}
+}  // namespace
+
+TEST(LayerIntegrity, ColumnProfilesShowWhereTheLayerStarves) {
+  // The bed's last column (x in [400, 500) um) is empty: its solid volume per area is 0 < half the mean, and
+  // the thin run reaches the window's end over one bin (the default minimum: 10 % of 0.5 mm, at least a bin).
+  const Simulation sim(parse_scene_string(bed_with_columns({0, 1, 2, 3}), "starved.toml"), 1);
   const PackingField f = sim.evaluate_packing();
   ASSERT_EQ(f.column_effective_depth_m.size(), 5u);
   EXPECT_GT(f.column_effective_depth_m[0], 0.0);
   EXPECT_EQ(f.column_effective_depth_m[4], 0.0);
   EXPECT_NEAR(f.starved_from_x_m, 400e-6, 1e-12);
+  EXPECT_NEAR(f.thin_from_x_m, 400e-6, 1e-12);
   const Simulation full(parse_scene_string(bed_scene(false, false, "none"), "bed.toml"), 1);
   EXPECT_TRUE(std::isnan(full.evaluate_packing().starved_from_x_m));
+  EXPECT_TRUE(std::isnan(full.evaluate_packing().thin_from_x_m));
+  // Two empty columns at the end: starved from the first of them.
+  const Simulation two(parse_scene_string(bed_with_columns({0, 1, 2}), "starved2.toml"), 1);
+  EXPECT_NEAR(two.evaluate_packing().starved_from_x_m, 300e-6, 1e-12);
+  // A longer minimum than the empty tail: thin at the end, but not starved.
+  const Simulation strict(
+      parse_scene_string(bed_with_columns({0, 1, 2, 3}, "starved_min_length = \"200 um\"\n"), "strict.toml"),
+      1);
+  const PackingField fs = strict.evaluate_packing();
+  EXPECT_TRUE(std::isnan(fs.starved_from_x_m));
+  EXPECT_NEAR(fs.thin_from_x_m, 400e-6, 1e-12);
+}
+
+TEST(LayerIntegrity, APatchyLayerIsThinSomewhereButNotStarved) {
+  // An empty column in the middle (x in [100, 200) um) and the layer goes on to the window's end: the blade's
+  // patchy layers, not a pile that ran out.
+  const Simulation patchy(parse_scene_string(bed_with_columns({0, 2, 3, 4}), "patchy.toml"), 1);
+  const PackingField f = patchy.evaluate_packing();
+  EXPECT_NEAR(f.thin_from_x_m, 100e-6, 1e-12);
+  EXPECT_TRUE(std::isnan(f.starved_from_x_m));
+}
+
+TEST(LayerIntegrity, StarvedMinLengthMustNotBeNegative) {
+  try {
+    (void)parse_scene_string(bed_with_columns({0, 1}, "starved_min_length = \"-1 um\"\n"), "neg.toml");
+    FAIL() << "a negative starved_min_length was accepted";
+  } catch (const SceneError& e) {
+    EXPECT_NE(std::string(e.what()).find("starved_min_length"), std::string::npos) << e.what();
+  }
 }
 
 TEST(LayerIntegrity, RandomFillIsDenseDeterministicAndInsideItsBox) {
