@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <numbers>
 #include <sstream>
@@ -248,6 +249,34 @@ TEST(SceneParser, ReadmeExampleParses) {
   // f = omega_eq / (2 pi A) = (500 x 2 pi / 60) / (2 pi x 10 pi / 180) = 47.746 Hz.
   expect_rel(s.tools[0].motion.oscillation_frequency_hz, (500.0 / 60.0) / (10.0 * kPi / 180.0));
   expect_rel(s.tools[0].surface.friction, 0.8);
+}
+
+TEST(SceneParser, EveryShippedSceneAndTheReadmesFirstCommandParse) {
+  // Every scene file in scenes/ parses with its own values (the set-up checks included: a tool that ends over
+  // the window is refused), and the README's first command runs one of them.
+  const std::string dir = std::string(SPREADSIM_SOURCE_DIR) + "/scenes/";
+  int parsed = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    if (entry.path().extension() != ".toml") continue;
+    EXPECT_NO_THROW((void)parse_scene_file(entry.path().string())) << entry.path();
+    ++parsed;
+  }
+  EXPECT_GE(parsed, 12);
+  std::ifstream in(std::string(SPREADSIM_SOURCE_DIR) + "/README.md");
+  ASSERT_TRUE(in) << "README.md not found";
+  std::string line;
+  std::string scene;
+  while (std::getline(in, line) && scene.empty()) {
+    const std::size_t run = line.find("spreadsim run scenes/");
+    if (run == std::string::npos) continue;
+    const std::size_t begin = line.find("scenes/", run);
+    scene = line.substr(begin, line.find(' ', begin) - begin);
+  }
+  ASSERT_FALSE(scene.empty()) << "no `spreadsim run scenes/...` in README.md";
+  const SceneSpec s = parse_scene_file(std::string(SPREADSIM_SOURCE_DIR) + "/" + scene);
+  ASSERT_TRUE(s.powder.has_value()) << scene;
+  EXPECT_LE(s.powder->count, 10000) << scene << ": the README's first command must stay a small scene";
+  ASSERT_FALSE(s.tools.empty()) << scene;
 }
 
 // ---- bad input: each case must throw a SceneError whose message contains every listed substring
