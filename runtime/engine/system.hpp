@@ -191,9 +191,17 @@ class System {
   std::uint64_t rebuilds() const { return rebuilds_; }
   std::uint64_t removal_compactions() const { return removal_compactions_; }
   std::size_t pair_count() const { return pairs_.pairs(); }
-  // The longest pair list since this System was made (a resumed run's: since the resume): with the
-  // particle count, what sizes the memory.
+  // The longest pair list of the run (a resumed run's includes its earlier segments' when the checkpoint
+  // carried them): with the particle count, what sizes the memory.
   std::size_t pair_count_max() const { return pair_count_max_; }
+  // A resumed run's counts from its checkpoint (after import_state: its own rebuild is the resume's, not the
+  // run's, and is not counted).
+  void restore_counters(std::uint64_t rebuilds, std::uint64_t removal_compactions,
+                        std::size_t pair_count_max) {
+    rebuilds_ = rebuilds;
+    removal_compactions_ = removal_compactions;
+    pair_count_max_ = std::max(pair_count_max_, pair_count_max);
+  }
   std::size_t contact_count() const;  // overlapping particle pairs
   std::uint64_t removed_count() const { return removed_.total_count(); }
   double removed_mass_kg() const { return removed_.total_mass_kg(); }

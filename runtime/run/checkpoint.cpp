@@ -369,6 +369,13 @@ void write_timers(H5File& f, const SimulationState::Timers& t) {
   f.create_group(g);
   f.write_attribute_int64(g, "cover_whole_run", t.cover_whole_run ? 1 : 0);
   if (t.particle_steps_present) f.write_attribute_int64(g, "particle_steps", as_i64(t.particle_steps));
+  if (t.counts_present) {
+    f.write_attribute_int64(g, "counts_cover_whole_run", t.counts_cover_whole_run ? 1 : 0);
+    f.write_attribute_int64(g, "neighbor_rebuilds", as_i64(t.rebuilds));
+    f.write_attribute_int64(g, "removal_compactions", as_i64(t.removal_compactions));
+    f.write_attribute_int64(g, "listed_pairs_max", as_i64(t.listed_pairs_max));
+    f.write_attribute_int64(g, "peak_rss_bytes", as_i64(t.peak_rss_bytes));
+  }
   KernelTimers::for_each(
       t.parts, [&](const char* name, double s) { f.write_attribute_double(g, std::string(name) + "_s", s); });
   std::string labels;
@@ -395,6 +402,15 @@ void read_timers(const H5Reader& r, SimulationState::Timers& t) {
   // 053fd98 wrote /timers without particle_steps: then it is estimated at the resume, as for older builds.
   t.particle_steps_present = r.has_attribute(g, "particle_steps");
   if (t.particle_steps_present) t.particle_steps = as_u64(r.read_attribute_int64(g, "particle_steps"));
+  // Checkpoints before the counts (b4b9a79 and older) restart them at the resume.
+  t.counts_present = r.has_attribute(g, "neighbor_rebuilds");
+  if (t.counts_present) {
+    t.counts_cover_whole_run = r.read_attribute_int64(g, "counts_cover_whole_run") != 0;
+    t.rebuilds = as_u64(r.read_attribute_int64(g, "neighbor_rebuilds"));
+    t.removal_compactions = as_u64(r.read_attribute_int64(g, "removal_compactions"));
+    t.listed_pairs_max = as_u64(r.read_attribute_int64(g, "listed_pairs_max"));
+    t.peak_rss_bytes = as_u64(r.read_attribute_int64(g, "peak_rss_bytes"));
+  }
   KernelTimers::for_each(t.parts, [&](const char* name, double& s) {
     s = r.read_attribute_double(g, std::string(name) + "_s");
   });

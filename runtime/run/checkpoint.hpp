@@ -84,6 +84,12 @@ struct SimulationState {
     std::vector<KernelTime> kernels;
     std::uint64_t particle_steps = 0;  // System::particle_steps()
     bool particle_steps_present = true;
+    // The run's counts so far (absent before this build: counts_present = false, they restart at the resume);
+    // counts_cover_whole_run false if they restarted at an earlier resume.
+    bool counts_present = true;
+    bool counts_cover_whole_run = true;
+    std::uint64_t rebuilds = 0, removal_compactions = 0, listed_pairs_max = 0;
+    std::uint64_t peak_rss_bytes = 0;  // the largest peak resident set of the run's processes so far
   };
   Timers timers;
 };

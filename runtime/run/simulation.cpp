@@ -81,7 +81,9 @@ struct Simulation::Impl {
   };
   std::vector<Snapshot> snapshots;
   double wall_time_s = 0.0;
-  bool timers_cover_whole_run = true;  // false after a resume from a checkpoint without the timers
+  bool timers_cover_whole_run = true;       // false after a resume from a checkpoint without the timers
+  bool counts_cover_whole_run = true;       // false after a resume from a checkpoint without the counts
+  std::uint64_t peak_rss_before_bytes = 0;  // the earlier segments' peak resident set (a resumed run)
   bool spreading_scene = false;
   double window_end_x = 0.0;
 
@@ -587,6 +589,8 @@ struct ResultInputs {
   const Device& device;
   double wall_time_s;
   bool timers_cover_whole_run;
+  bool counts_cover_whole_run;
+  std::uint64_t peak_rss_bytes;  // the run's (all its segments' when the counts cover it)
   const Simulation::LayerReport& layer;
   double mass_on_tool_kg;  // particles touching or within the adhesion reach of a tool surface
   const OverlapStatistics& overlaps;
@@ -673,15 +677,16 @@ void put_numerics(SummaryEntries& e, const ResultInputs& in) {
   e.put("asleep_final", as_count(in.sys.asleep_count()));  // frozen particles at the end (numerics.freeze)
   e.put("threads", as_count(static_cast<std::uint64_t>(in.device.threads())));
   e.put("seed", as_count(in.spec.seed));
+  // The counts and maxima cover the whole run across resumes (a checkpoint carries them); after a resume from
+  // an older build's checkpoint they are the segments' since then, and counts_cover_whole_run says so.
+  e.put("counts_cover_whole_run", in.counts_cover_whole_run);
   e.put("neighbor_rebuilds", as_count(in.sys.rebuilds()));
-  // removals between rebuilds (no search: the survivors keep the list), since the start or the last resume
+  // removals between rebuilds (no search: the survivors keep the list)
   e.put("removal_compactions", as_count(in.sys.removal_compactions()));
-  // What sizes the memory: the listed pairs (about 140 B each) now and at most, and the process's peak
-  // resident set. A resumed run's maxima are its last segment's (they are not part of the checkpoint; the
-  // timers are).
+  // What sizes the memory: the listed pairs (about 140 B each) now and at most, and the peak resident set.
   e.put("listed_pairs", as_count(in.sys.pair_count()));
   e.put("listed_pairs_max", as_count(in.sys.pair_count_max()));
-  e.put("peak_rss_bytes", as_count(peak_resident_bytes()));
+  e.put("peak_rss_bytes", as_count(in.peak_rss_bytes));
 }
 
 void put_timings(SummaryEntries& e, const ResultInputs& in) {
@@ -809,8 +814,18 @@ void Simulation::write_result(const std::string& dir) const {
   const System& sys = *m.sys;
   const double mass_on_tool = m.layer_membership(LayerExclusion::Tool).on_tool_mass_kg;
   const OverlapStatistics overlaps = sys.overlap_statistics();
-  const ResultInputs in{m.spec, m.info,       m.run,   sys, m.device, m.wall_time_s, m.timers_cover_whole_run,
-                        layer,  mass_on_tool, overlaps};
+  const ResultInputs in{m.spec,
+                        m.info,
+                        m.run,
+                        sys,
+                        m.device,
+                        m.wall_time_s,
+                        m.timers_cover_whole_run,
+                        m.counts_cover_whole_run,
+                        std::max(m.peak_rss_before_bytes, peak_resident_bytes()),
+                        layer,
+                        mass_on_tool,
+                        overlaps};
 
   H5File f = H5File::create(dir + "/result.h5");
   const JsonObject summary = write_summary_group(f, summary_entries(in), m.spec.source_text);
@@ -854,6 +869,12 @@ SimulationState Simulation::export_state() const {
   s.timers.parts = sys.timers();
   s.timers.kernels = m.device.kernel_times();
   s.timers.particle_steps = sys.particle_steps();
+  s.timers.counts_present = true;
+  s.timers.counts_cover_whole_run = m.counts_cover_whole_run;
+  s.timers.rebuilds = sys.rebuilds();
+  s.timers.removal_compactions = sys.removal_compactions();
+  s.timers.listed_pairs_max = sys.pair_count_max();
+  s.timers.peak_rss_bytes = std::max(m.peak_rss_before_bytes, peak_resident_bytes());
   for (const WallBody& w : sys.walls()) {
     s.wall_motion_start_s.push_back(w.motion_start_s);
     s.wall_enabled.push_back(w.enabled ? 1 : 0);
@@ -912,6 +933,12 @@ void Simulation::import_state(const SimulationState& s) {
   m.sys->restore_particle_steps(s.timers.present && s.timers.particle_steps_present
                                     ? s.timers.particle_steps
                                     : s.steps * static_cast<std::uint64_t>(s.particles.size()));
+  const bool counts = s.timers.present && s.timers.counts_present;
+  m.counts_cover_whole_run = counts && s.timers.counts_cover_whole_run;
+  if (counts) {
+    m.sys->restore_counters(s.timers.rebuilds, s.timers.removal_compactions, s.timers.listed_pairs_max);
+    m.peak_rss_before_bytes = s.timers.peak_rss_bytes;
+  }
   m.sys->set_freeze_active(freeze_stage(m.stage));
   m.series = s.series;
   m.snapshots.clear();

@@ -250,6 +250,44 @@ TEST_F(CheckpointTest, TimersCoverTheWholeRunAcrossAResume) {
   EXPECT_FALSE(read_json_file(path("from_old/summary.json")).at("timers_cover_whole_run").get<bool>());
 }
 
+// The run's counts (rebuilds, removal compactions, the longest pair list, the peak resident set) travel with
+// the checkpoint too: the resume's own rebuild is not counted; an older build's checkpoint restarts them.
+TEST_F(CheckpointTest, CountsCoverTheWholeRunAcrossAResume) {
+  Simulation sim(scene(), 1);
+  sim.advance_steps(1500);
+  const std::uint64_t rebuilds = sim.system().rebuilds();
+  const std::size_t pairs_max = sim.system().pair_count_max();
+  ASSERT_GT(rebuilds, 3u);
+  sim.write_checkpoint(path("mid.h5"));
+  const SimulationState state = sim.export_state();
+  EXPECT_EQ(state.timers.rebuilds, rebuilds);
+  EXPECT_GT(state.timers.peak_rss_bytes, 0u);
+
+  auto resumed = Simulation::from_checkpoint(path("mid.h5"), 2);
+  EXPECT_EQ(resumed->system().rebuilds(), rebuilds);  // not the resume's rebuild
+  EXPECT_GE(resumed->system().pair_count_max(), pairs_max);
+  resumed->advance_steps(400);
+  EXPECT_GT(resumed->system().rebuilds(), rebuilds);
+  resumed->write_result(path("counted"));
+  const Json summary = read_json_file(path("counted/summary.json"));
+  EXPECT_TRUE(summary.at("counts_cover_whole_run").get<bool>());
+  EXPECT_EQ(summary.at("neighbor_rebuilds").get<std::uint64_t>(), resumed->system().rebuilds());
+  EXPECT_GE(summary.at("peak_rss_bytes").get<std::uint64_t>(), state.timers.peak_rss_bytes);
+
+  // A second checkpoint of the resumed run carries the sums on.
+  resumed->write_checkpoint(path("second.h5"));
+  auto again = Simulation::from_checkpoint(path("second.h5"), 1);
+  EXPECT_EQ(again->system().rebuilds(), resumed->system().rebuilds());
+
+  SimulationState old = state;
+  old.timers.counts_present = false;  // as b4b9a79 and older wrote it
+  write_checkpoint_file(path("old_counts.h5"), old);
+  auto from_old = Simulation::from_checkpoint(path("old_counts.h5"), 1);
+  EXPECT_LE(from_old->system().rebuilds(), 2u);  // only the set-up's and the resume's: the counts restart
+  from_old->write_result(path("old_counts"));
+  EXPECT_FALSE(read_json_file(path("old_counts/summary.json")).at("counts_cover_whole_run").get<bool>());
+}
+
 TEST_F(CheckpointTest, CorruptAndForeignCheckpointsAreRefused) {
   Simulation sim(scene(), 2);
   sim.advance_steps(600);
