@@ -22,6 +22,31 @@ def summary(f):
     return out
 
 
+def tool_engagement(tools, thresholds_n=(1e-7, 1e-5)):
+    """For each body that travels in x (a spreading tool): where it is at the end, where the powder's force on it
+    first passed each threshold (it met the pile), and so how far it has worked the pile."""
+    for name in tools:
+        g = tools[name]
+        if "position_m" not in g or "force_n" not in g or len(g["time_s"]) < 2:
+            continue
+        x = g["position_m"][()].reshape(-1, 3)[:, 0]
+        if x.max() - x.min() < 1e-3:  # still bodies and the piston (it moves in z)
+            continue
+        t = g["time_s"][()]
+        force = np.linalg.norm(g["force_n"][()].reshape(-1, 3), axis=1)
+        print(f"tool {name}: at x = {1e3 * x[-1]:.3f} mm at t = {t[-1]:.4f} s (its reference point: a roller's axis)")
+        for threshold in thresholds_n:
+            hit = np.nonzero(force > threshold)[0]
+            if len(hit) == 0:
+                print(f"  force never above {threshold:g} N")
+                continue
+            k = hit[0]
+            print(f"  force first above {threshold:g} N at x = {1e3 * x[k]:.3f} mm, t = {t[k]:.4f} s: "
+                  f"worked the pile for {1e3 * (x[-1] - x[k]):.2f} mm since")
+        tail = force[int(0.9 * len(force)):]
+        print(f"  force over the last 10 % of the series: mean {tail.mean():.3g} N, at most {force.max():.3g} N")
+
+
 def main(argv):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("result", help="result.h5 of a run")
@@ -66,6 +91,8 @@ def main(argv):
         print(f"overlap: max {s.get('overlap_max', float('nan')):.3f} of the smaller radius, 99.9th pct "
               f"{s.get('overlap_p999', float('nan')):.3f}, above 0.2: {s.get('overlap_above_0_2', '?')}, "
               f"deepest over the run {s.get('overlap_max_run', float('nan')):.3f}")
+        if "tools" in f:
+            tool_engagement(f["tools"])
         if "field/column_packing_fraction" in f:
             x = f["field/column_x_centre_m"][()]
             phi = f["field/column_packing_fraction"][()]
