@@ -1054,13 +1054,23 @@ void System::remove_escaped_in_place() {
 
 void System::remove_escaped() { rebuild(); }
 
-std::vector<PairHistoryRecord> System::export_pair_history() const {
-  std::vector<PairHistoryRecord> out;
+std::vector<PairHistorySlot> System::pair_history_order() const {
+  std::vector<PairHistorySlot> order;
+  order.reserve(contact_count());
   for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
     for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k)
-      if (pair_active_[k] & kPairInContact) out.push_back({p_.id[i], p_.id[pairs_.other[k]], pair_hist_[k]});
-  std::sort(out.begin(), out.end(),
-            [](const auto& a, const auto& b) { return pair_key(a.id_a, a.id_b) < pair_key(b.id_a, b.id_b); });
+      if (pair_active_[k] & kPairInContact)
+        order.push_back({pair_key(p_.id[i], p_.id[pairs_.other[k]]), static_cast<std::uint32_t>(i), k});
+  // Each pair is listed once (on its owner's row), so the keys are unique and the order is the ids' alone.
+  std::sort(order.begin(), order.end(), [](const auto& a, const auto& b) { return a.key < b.key; });
+  return order;
+}
+
+std::vector<PairHistoryRecord> System::export_pair_history() const {
+  const std::vector<PairHistorySlot> order = pair_history_order();
+  std::vector<PairHistoryRecord> out;
+  out.reserve(order.size());
+  for (const PairHistorySlot& s : order) out.push_back(pair_history_record(s));
   return out;
 }
 
@@ -1078,7 +1088,7 @@ std::vector<WallHistoryRecord> System::export_wall_history() const {
 }
 
 void System::import_state(ParticleStore particles, double time_s, std::uint64_t steps,
-                          const RemovalTally& removed, const std::vector<PairHistoryRecord>& pairs,
+                          const RemovalTally& removed, std::vector<PairHistoryRecord> pairs,
                           const std::vector<WallHistoryRecord>& walls) {
   p_ = std::move(particles);
   set_skins(model_.per_particle_skins, model_.skin_target_steps, model_.skin_max_m);  // new radii, new cap
@@ -1126,15 +1136,22 @@ void System::import_state(ParticleStore particles, double time_s, std::uint64_t 
     wall_hist_[q] = w.history;
     wall_active_[q] = 1;
   }
-  std::vector<std::pair<std::uint64_t, std::size_t>> keys;
-  for (std::size_t r = 0; r < pairs.size(); ++r) keys.push_back({pair_key(pairs[r].id_a, pairs[r].id_b), r});
-  std::sort(keys.begin(), keys.end());
+  // The records are looked up by key where they are (a checkpoint holds them in key order; no key array
+  // beside them: at 105,000 particles that was 4 MB of a resume's peak).
+  auto key_of = [](const PairHistoryRecord& r) { return pair_key(r.id_a, r.id_b); };
+  auto by_key = [&](const PairHistoryRecord& a, const PairHistoryRecord& b) { return key_of(a) < key_of(b); };
+  if (!std::is_sorted(pairs.begin(), pairs.end(), by_key)) std::sort(pairs.begin(), pairs.end(), by_key);
+  for (std::size_t r = 1; r < pairs.size(); ++r)
+    if (key_of(pairs[r]) == key_of(pairs[r - 1]))
+      throw std::invalid_argument("checkpoint: the pair history of ids " + std::to_string(pairs[r].id_a) +
+                                  ", " + std::to_string(pairs[r].id_b) + " is listed twice");
   for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
     for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
       const std::uint64_t key = pair_key(p_.id[i], p_.id[pairs_.other[k]]);
-      auto it = std::lower_bound(keys.begin(), keys.end(), std::pair<std::uint64_t, std::size_t>{key, 0});
-      if (it != keys.end() && it->first == key) {
-        pair_hist_[k] = pairs[it->second].history;
+      auto it = std::lower_bound(pairs.begin(), pairs.end(), key,
+                                 [&](const PairHistoryRecord& r, std::uint64_t v) { return key_of(r) < v; });
+      if (it != pairs.end() && key_of(*it) == key) {
+        pair_hist_[k] = it->history;
         pair_active_[k] = kPairInContact;
       }
     }

@@ -156,6 +156,11 @@ struct PairHistoryRecord {
   std::uint64_t id_a = 0, id_b = 0;  // id_a: the owner (larger particle; ties: smaller id)
   ContactHistory history;
 };
+// Where an in-contact pair lives in the pair list (owner row, slot), with its stable-id key.
+struct PairHistorySlot {
+  std::uint64_t key = 0;
+  std::uint32_t row = 0, slot = 0;
+};
 struct WallHistoryRecord {
   std::uint64_t id = 0;
   std::uint32_t body = 0;
@@ -235,9 +240,17 @@ class System {
   // Checkpoint support: the contact histories by id, and their restoration (forces a rebuild at the next
   // step).
   std::vector<PairHistoryRecord> export_pair_history() const;
+  // The same records one at a time, in the same order, without a copy of them all (a checkpoint streams them
+  // column by column: at 105,000 particles the copy was 20 MB of a 70 MB peak): pair_history_order() gives
+  // each in-contact pair's place in the pair list, pair_history_record() reads one.
+  std::vector<PairHistorySlot> pair_history_order() const;
+  PairHistoryRecord pair_history_record(PairHistorySlot s) const {
+    return {p_.id[s.row], p_.id[pairs_.other[s.slot]], pair_hist_[s.slot]};
+  }
   std::vector<WallHistoryRecord> export_wall_history() const;
+  // By value: a moved-in table or history list is used in place (a resume's peak memory).
   void import_state(ParticleStore particles, double time_s, std::uint64_t steps, const RemovalTally& removed,
-                    const std::vector<PairHistoryRecord>& pairs, const std::vector<WallHistoryRecord>& walls);
+                    std::vector<PairHistoryRecord> pairs, const std::vector<WallHistoryRecord>& walls);
   // Removes particles that left the domain now (normally done at rebuilds), so a finished run's particle set
   // does not depend on when its last rebuild happened.
   void remove_escaped();

@@ -291,14 +291,11 @@ void H5File::write_dataset(const std::string& p, std::span<const std::uint64_t> 
 
 void H5File::write_dataset_vec3(const std::string& p, std::span<const Vec3> data,
                                 const H5WriteOptions& options) {
-  std::vector<double> flat;
-  flat.reserve(3 * data.size());
-  for (const Vec3& v : data) {
-    flat.push_back(v.x);
-    flat.push_back(v.y);
-    flat.push_back(v.z);
-  }
-  write_dataset(p, std::span<const double>(flat), {data.size(), 3}, options);
+  // The Vec3s' memory is the N x 3 array HDF5 reads (no flat copy: a checkpoint's 240k pair springs were 6 MB
+  // of its peak); the pointer goes only to H5Dwrite, which reads bytes.
+  static_assert(sizeof(Vec3) == 3 * sizeof(double) && std::is_standard_layout_v<Vec3>);
+  write_dataset(p, std::span<const double>(reinterpret_cast<const double*>(data.data()), 3 * data.size()),
+                {data.size(), 3}, options);
 }
 
 void H5File::write_attribute_double(const std::string& obj, const std::string& name, double value) {

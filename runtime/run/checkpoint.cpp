@@ -1,6 +1,8 @@
 #include "runtime/run/checkpoint.hpp"
 
+#include <cstdint>
 #include <cstring>
+#include <functional>
 #include <type_traits>
 
 #include "runtime/hash.hpp"
@@ -24,19 +26,22 @@ std::uint64_t as_u64(std::int64_t v) {
   return out;
 }
 
-void write_history(H5File& f, const std::string& g, const std::vector<ContactHistory>& h) {
-  std::vector<Vec3> ts, rs;
-  std::vector<std::int64_t> tk, rk;
-  for (const ContactHistory& c : h) {
-    ts.push_back(c.tangential.spring);
-    rs.push_back(c.rolling.spring);
-    tk.push_back(c.tangential.stuck);
-    rk.push_back(c.rolling.stuck);
+// A history table's four columns, one at a time through one buffer of each kind, from HISTORY(k) for k < N:
+// the records themselves are never copied (at 105,000 particles a table is 240,000 rows, 15 MB as columns).
+template <class HistoryOf>
+void write_history_columns(H5File& f, const std::string& g, std::size_t n, const HistoryOf& history) {
+  std::vector<Vec3> springs(n);
+  std::vector<std::int64_t> stuck(n);
+  for (SpringHistory ContactHistory::*part : {&ContactHistory::tangential, &ContactHistory::rolling}) {
+    const char* name = part == &ContactHistory::tangential ? "tangential" : "rolling";
+    for (std::size_t k = 0; k < n; ++k) {
+      const SpringHistory h = history(k).*part;
+      springs[k] = h.spring;
+      stuck[k] = h.stuck ? 1 : 0;
+    }
+    f.write_dataset_vec3(g + "/" + name + "_spring", springs);
+    f.write_dataset(g + "/" + name + "_stuck", std::span<const std::int64_t>(stuck));
   }
-  f.write_dataset_vec3(g + "/tangential_spring", ts);
-  f.write_dataset(g + "/tangential_stuck", std::span<const std::int64_t>(tk));
-  f.write_dataset_vec3(g + "/rolling_spring", rs);
-  f.write_dataset(g + "/rolling_stuck", std::span<const std::int64_t>(rk));
 }
 
 std::vector<Vec3> read_vec3(const H5Reader& r, const std::string& path) {
@@ -47,19 +52,22 @@ std::vector<Vec3> read_vec3(const H5Reader& r, const std::string& path) {
   return out;
 }
 
-std::vector<ContactHistory> read_history(const H5Reader& r, const std::string& g, std::size_t n) {
-  const std::vector<Vec3> ts = read_vec3(r, g + "/tangential_spring"),
-                          rs = read_vec3(r, g + "/rolling_spring");
-  const std::vector<std::int64_t> tk = r.read_dataset_int64(g + "/tangential_stuck"),
-                                  rk = r.read_dataset_int64(g + "/rolling_stuck");
-  if (ts.size() != n || rs.size() != n || tk.size() != n || rk.size() != n)
-    throw CheckpointError(g + ": arrays of different lengths");
-  std::vector<ContactHistory> out(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    out[i].tangential = {ts[i], tk[i] != 0};
-    out[i].rolling = {rs[i], rk[i] != 0};
+// The four history columns of table G into RECORDS[k].history, one column at a time.
+template <class Record>
+void read_history_columns(const H5Reader& r, const std::string& g, std::vector<Record>& records) {
+  const std::size_t n = records.size();
+  for (SpringHistory ContactHistory::*part : {&ContactHistory::tangential, &ContactHistory::rolling}) {
+    const std::string name = g + (part == &ContactHistory::tangential ? "/tangential" : "/rolling");
+    {
+      const std::vector<double> v = r.read_dataset_double(name + "_spring");
+      if (v.size() != 3 * n) throw CheckpointError(g + ": arrays of different lengths");
+      for (std::size_t k = 0; k < n; ++k)
+        (records[k].history.*part).spring = {v[3 * k], v[3 * k + 1], v[3 * k + 2]};
+    }
+    const std::vector<std::int64_t> v = r.read_dataset_int64(name + "_stuck");
+    if (v.size() != n) throw CheckpointError(g + ": arrays of different lengths");
+    for (std::size_t k = 0; k < n; ++k) (records[k].history.*part).stuck = v[k] != 0;
   }
-  return out;
 }
 
 }  // namespace
@@ -130,11 +138,11 @@ struct TableSizes {
   std::size_t particles = 0, walls = 0;
 };
 
-void write_step_scalars(H5File& f, const SimulationState& s) {
+void write_step_scalars(H5File& f, const SimulationState& s, std::size_t particles) {
   const std::string& c = kHeader;
   f.write_attribute_double(c, "dt_s", s.dt_s);
   f.write_attribute_int64(c, "particles_initial", as_i64(s.particles_initial));
-  f.write_attribute_int64(c, "particles", static_cast<std::int64_t>(s.particles.size()));
+  f.write_attribute_int64(c, "particles", static_cast<std::int64_t>(particles));
   f.write_attribute_int64(c, "wall_count", static_cast<std::int64_t>(s.wall_motion_start_s.size()));
   f.write_attribute_double(c, "time_s", s.time_s);
   f.write_attribute_int64(c, "steps", as_i64(s.steps));
@@ -253,51 +261,63 @@ void read_walls(const H5Reader& r, std::size_t nw, SimulationState& s) {
       s.skin_states[b] = r.read_dataset_double("/walls/skin_" + std::to_string(b));
 }
 
-// /history/pairs: the contact history of every particle pair, by stable ids.
-void write_pair_history(H5File& f, const std::vector<PairHistoryRecord>& pairs) {
-  std::vector<std::uint64_t> a, b;
-  std::vector<ContactHistory> h;
-  for (const PairHistoryRecord& r : pairs) {
-    a.push_back(r.id_a);
-    b.push_back(r.id_b);
-    h.push_back(r.history);
+// An integer column of N rows from VALUE(k), through one buffer.
+template <class ValueOf>
+void write_id_column(H5File& f, const std::string& path, std::size_t n, const ValueOf& value) {
+  std::vector<std::uint64_t> column(n);
+  for (std::size_t k = 0; k < n; ++k) column[k] = value(k);
+  f.write_dataset(path, std::span<const std::uint64_t>(column));
+}
+
+// An integer column into SET(k, value) for each of its rows; the first one read sizes the table (RESIZE(n)).
+template <class Resize, class Set>
+void read_id_column(const H5Reader& r, const std::string& group, const std::string& name, std::size_t* n,
+                    const Resize& resize, const Set& set) {
+  const std::vector<std::uint64_t> column = r.read_dataset_uint64(group + "/" + name);
+  if (*n == SIZE_MAX) {
+    *n = column.size();
+    resize(*n);
+  } else if (column.size() != *n) {
+    throw CheckpointError(group + ": arrays of different lengths");
   }
+  for (std::size_t k = 0; k < column.size(); ++k) set(k, column[k]);
+}
+
+// /history/pairs: the contact history of every particle pair, by stable ids.
+void write_pair_history(H5File& f, std::size_t n, const std::function<PairHistoryRecord(std::size_t)>& pair) {
   f.create_group("/history/pairs");
-  f.write_dataset("/history/pairs/id_a", std::span<const std::uint64_t>(a));
-  f.write_dataset("/history/pairs/id_b", std::span<const std::uint64_t>(b));
-  write_history(f, "/history/pairs", h);
+  write_id_column(f, "/history/pairs/id_a", n, [&](std::size_t k) { return pair(k).id_a; });
+  write_id_column(f, "/history/pairs/id_b", n, [&](std::size_t k) { return pair(k).id_b; });
+  write_history_columns(f, "/history/pairs", n, [&](std::size_t k) { return pair(k).history; });
 }
 
 void read_pair_history(const H5Reader& r, std::vector<PairHistoryRecord>& pairs) {
-  const std::vector<std::uint64_t> a = r.read_dataset_uint64("/history/pairs/id_a"),
-                                   b = r.read_dataset_uint64("/history/pairs/id_b");
-  if (a.size() != b.size()) throw CheckpointError("/history/pairs: arrays of different lengths");
-  const std::vector<ContactHistory> h = read_history(r, "/history/pairs", a.size());
-  for (std::size_t i = 0; i < a.size(); ++i) pairs.push_back({a[i], b[i], h[i]});
+  const std::string g = "/history/pairs";
+  std::size_t n = SIZE_MAX;
+  auto resize = [&](std::size_t rows) { pairs.assign(rows, {}); };
+  read_id_column(r, g, "id_a", &n, resize, [&](std::size_t k, std::uint64_t v) { pairs[k].id_a = v; });
+  read_id_column(r, g, "id_b", &n, resize, [&](std::size_t k, std::uint64_t v) { pairs[k].id_b = v; });
+  read_history_columns(r, g, pairs);
 }
 
 // /history/walls: the contact history of every particle-wall contact (stable id, body index).
 void write_wall_history(H5File& f, const std::vector<WallHistoryRecord>& contacts) {
-  std::vector<std::uint64_t> id, body;
-  std::vector<ContactHistory> h;
-  for (const WallHistoryRecord& r : contacts) {
-    id.push_back(r.id);
-    body.push_back(r.body);
-    h.push_back(r.history);
-  }
+  const std::size_t n = contacts.size();
   f.create_group("/history/walls");
-  f.write_dataset("/history/walls/id", std::span<const std::uint64_t>(id));
-  f.write_dataset("/history/walls/body", std::span<const std::uint64_t>(body));
-  write_history(f, "/history/walls", h);
+  write_id_column(f, "/history/walls/id", n, [&](std::size_t k) { return contacts[k].id; });
+  write_id_column(f, "/history/walls/body", n,
+                  [&](std::size_t k) { return std::uint64_t{contacts[k].body}; });
+  write_history_columns(f, "/history/walls", n, [&](std::size_t k) { return contacts[k].history; });
 }
 
 void read_wall_history(const H5Reader& r, std::vector<WallHistoryRecord>& contacts) {
-  const std::vector<std::uint64_t> id = r.read_dataset_uint64("/history/walls/id"),
-                                   body = r.read_dataset_uint64("/history/walls/body");
-  if (id.size() != body.size()) throw CheckpointError("/history/walls: arrays of different lengths");
-  const std::vector<ContactHistory> h = read_history(r, "/history/walls", id.size());
-  for (std::size_t i = 0; i < id.size(); ++i)
-    contacts.push_back({id[i], static_cast<std::uint32_t>(body[i]), h[i]});
+  const std::string g = "/history/walls";
+  std::size_t n = SIZE_MAX;
+  auto resize = [&](std::size_t rows) { contacts.assign(rows, {}); };
+  read_id_column(r, g, "id", &n, resize, [&](std::size_t k, std::uint64_t v) { contacts[k].id = v; });
+  read_id_column(r, g, "body", &n, resize,
+                 [&](std::size_t k, std::uint64_t v) { contacts[k].body = static_cast<std::uint32_t>(v); });
+  read_history_columns(r, g, contacts);
 }
 
 // /series/<b>: the force, torque and position series of every tool so far.
@@ -487,14 +507,21 @@ void read_removal_log(const H5Reader& r, const std::string& group, RemovalTally&
 }
 
 void write_checkpoint_file(const std::string& path, const SimulationState& s) {
+  const CheckpointTables own{&s.particles, s.pair_history.size(),
+                             [&](std::size_t k) { return s.pair_history[k]; }};
+  write_checkpoint_file(path, s, own);
+}
+
+void write_checkpoint_file(const std::string& path, const SimulationState& s,
+                           const CheckpointTables& tables) {
   H5File f = H5File::create(path);
   f.create_group(kHeader);
   write_identity(f, s);
-  write_step_scalars(f, s);
+  write_step_scalars(f, s, tables.particles->size());
   write_run_scalars(f, s.run);
-  write_particles(f, s.particles);
+  write_particles(f, *tables.particles);
   write_walls(f, s);
-  write_pair_history(f, s.pair_history);
+  write_pair_history(f, tables.pair_count, tables.pair);
   write_wall_history(f, s.wall_history);
   write_series(f, s.series);
   write_snapshots(f, s.snapshots);

@@ -26,6 +26,7 @@
 // Doubles are stored as HDF5 native doubles, which round-trip every bit.
 #pragma once
 #include <cstdint>
+#include <functional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -97,8 +98,20 @@ struct SimulationState {
 // FNV-1a of the scene text (what a checkpoint's scene_hash holds).
 std::uint64_t scene_text_hash(const std::string& text);
 
+// The large tables of a checkpoint, read where they are: Simulation::write_checkpoint gives the live
+// system's particle table and pair histories instead of copies of them in the state (at 105,000 particles
+// those copies and the column buffers made the run's peak memory: 200 MB against 130 MB between checkpoints).
+struct CheckpointTables {
+  const ParticleStore* particles = nullptr;
+  std::size_t pair_count = 0;
+  std::function<PairHistoryRecord(std::size_t)> pair;  // the k-th pair history in checkpoint order
+};
+
 // Writes the state to PATH atomically. Throws std::runtime_error on an I/O error.
 void write_checkpoint_file(const std::string& path, const SimulationState& state);
+// The same, the particles and pair histories taken from TABLES (the state's own are not read).
+void write_checkpoint_file(const std::string& path, const SimulationState& state,
+                           const CheckpointTables& tables);
 // Reads and validates (magic, version, scene hash against the stored text). Throws CheckpointError.
 SimulationState read_checkpoint_file(const std::string& path);
 

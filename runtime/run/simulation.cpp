@@ -848,6 +848,13 @@ void Simulation::write_result(const std::string& dir) const {
 // ---- checkpoint support: the Impl state out and in (the file itself is runtime/run/checkpoint.cpp) ----
 
 SimulationState Simulation::export_state() const {
+  SimulationState s = export_run_state();
+  s.particles = impl_->sys->particles();
+  s.pair_history = impl_->sys->export_pair_history();
+  return s;
+}
+
+SimulationState Simulation::export_run_state() const {
   const Impl& m = *impl_;
   const System& sys = *m.sys;
   SimulationState s;
@@ -856,11 +863,9 @@ SimulationState Simulation::export_state() const {
   s.dt_s = m.info.dt_s;
   s.particles_initial = m.info.particles;
   s.state_hash = sys.state_hash();
-  s.particles = sys.particles();
   s.time_s = sys.time_s();
   s.steps = sys.steps_done();
   s.removed = sys.removed();
-  s.pair_history = sys.export_pair_history();
   s.wall_history = sys.export_wall_history();
   s.run = m.run;
   s.run.status.wall_time_s = m.wall_time_s;
@@ -886,7 +891,7 @@ SimulationState Simulation::export_state() const {
   return s;
 }
 
-void Simulation::import_state(const SimulationState& s) {
+void Simulation::import_state(SimulationState s) {
   Impl& m = *impl_;
   auto refuse = [](const std::string& why) {
     throw CheckpointError("checkpoint does not fit this scene: " + why);
@@ -916,8 +921,9 @@ void Simulation::import_state(const SimulationState& s) {
       refuse("a skin state for a rigid body");
     }
   }
+  const std::size_t saved_particles = s.particles.size();  // before the table moves into the system
   try {
-    m.sys->import_state(s.particles, s.time_s, s.steps, s.removed, s.pair_history,
+    m.sys->import_state(std::move(s.particles), s.time_s, s.steps, s.removed, std::move(s.pair_history),
                         s.wall_history);  // also updates the wall poses to time_s
   } catch (const std::invalid_argument& e) {
     refuse(e.what());
@@ -932,7 +938,7 @@ void Simulation::import_state(const SimulationState& s) {
   // An older build's checkpoint has no particle-steps: the estimate is exact unless powder left before it.
   m.sys->restore_particle_steps(s.timers.present && s.timers.particle_steps_present
                                     ? s.timers.particle_steps
-                                    : s.steps * static_cast<std::uint64_t>(s.particles.size()));
+                                    : s.steps * static_cast<std::uint64_t>(saved_particles));
   const bool counts = s.timers.present && s.timers.counts_present;
   m.counts_cover_whole_run = counts && s.timers.counts_cover_whole_run;
   if (counts) {
@@ -950,22 +956,26 @@ void Simulation::import_state(const SimulationState& s) {
 
 // Checkpoints: the file format is runtime/run/checkpoint; these check the scene and carry the state.
 void Simulation::write_checkpoint(const std::string& path) const {
-  write_checkpoint_file(path, export_state());
+  const System& sys = *impl_->sys;
+  const std::vector<PairHistorySlot> order = sys.pair_history_order();
+  const CheckpointTables live{&sys.particles(), order.size(),
+                              [&](std::size_t k) { return sys.pair_history_record(order[k]); }};
+  write_checkpoint_file(path, export_run_state(), live);
 }
 
 void Simulation::load_checkpoint(const std::string& path) {
-  const SimulationState s = read_checkpoint_file(path);
+  SimulationState s = read_checkpoint_file(path);
   if (scene_text_hash(s.scene_text) != scene_text_hash(spec().source_text))
     throw CheckpointError("checkpoint " + path + " belongs to another scene (scene hash differs)");
   try {
-    import_state(s);
+    import_state(std::move(s));
   } catch (const CheckpointError& e) {
     throw CheckpointError("checkpoint " + path + ": " + e.what());
   }
 }
 
 std::unique_ptr<Simulation> Simulation::from_checkpoint(const std::string& path, int threads) {
-  const SimulationState s = read_checkpoint_file(path);
+  SimulationState s = read_checkpoint_file(path);
   std::string text;
   std::vector<std::string> overrides;
   split_scene_source(s.scene_text, &text, &overrides);
@@ -979,7 +989,7 @@ std::unique_ptr<Simulation> Simulation::from_checkpoint(const std::string& path,
     throw CheckpointError("checkpoint " + path + ": its scene text cannot be rebuilt from the stored source");
   auto sim = std::make_unique<Simulation>(std::move(spec), threads);
   try {
-    sim->import_state(s);
+    sim->import_state(std::move(s));
   } catch (const CheckpointError& e) {
     throw CheckpointError("checkpoint " + path + ": " + e.what());
   }

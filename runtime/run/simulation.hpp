@@ -183,9 +183,13 @@ class Simulation {
   void load_checkpoint(const std::string& path);
   static std::unique_ptr<Simulation> from_checkpoint(const std::string& path, int threads = 0);
   SimulationState export_state() const;
-  void import_state(const SimulationState& state);  // throws CheckpointError if it does not fit this scene
+  // Throws CheckpointError if it does not fit this scene. By value: a moved-in state gives up its particle
+  // table to the system instead of a copy of it (a resume's peak memory).
+  void import_state(SimulationState state);
 
  private:
+  // export_state() without the particle table and the pair histories (write_checkpoint reads those in place).
+  SimulationState export_run_state() const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -8,6 +8,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cstring>
@@ -548,4 +549,73 @@ TEST_F(CheckpointTest, EveryRunScalarRoundTrips) {
       if (std::string(name) == "overlap_max_run") b = v;
   });
   EXPECT_EQ(std::memcmp(&a, &b, sizeof a), 0);
+}
+
+// write_checkpoint reads the live system's particle table and pair histories in place (no copy of them: the
+// 105k scene's peak memory); its file holds exactly what the copied state's does, pair by pair, bitwise.
+TEST_F(CheckpointTest, TheInPlaceWriteHoldsWhatTheCopiedStateHolds) {
+  Simulation sim(scene(), 2);
+  sim.advance_steps(1500);  // the bed settled on the substrate: many pair and wall contacts
+  ASSERT_GT(sim.system().contact_count(), 100u);
+  sim.write_checkpoint(path("in_place.h5"));
+  write_checkpoint_file(path("copied.h5"), sim.export_state());
+  const SimulationState a = read_checkpoint_file(path("in_place.h5"));
+  const SimulationState b = read_checkpoint_file(path("copied.h5"));
+  auto same_bits = [](const auto& x, const auto& y) { return std::memcmp(&x, &y, sizeof x) == 0; };
+  auto same_history = [&](const ContactHistory& x, const ContactHistory& y) {
+    return same_bits(x.tangential.spring, y.tangential.spring) && x.tangential.stuck == y.tangential.stuck &&
+           same_bits(x.rolling.spring, y.rolling.spring) && x.rolling.stuck == y.rolling.stuck;
+  };
+  EXPECT_EQ(a.state_hash, b.state_hash);
+  ASSERT_EQ(a.particles.size(), sim.system().particles().size());
+  ASSERT_EQ(a.particles.size(), b.particles.size());
+  for (std::size_t i = 0; i < a.particles.size(); ++i) {
+    EXPECT_TRUE(same_bits(a.particles.position[i], b.particles.position[i])) << i;
+    EXPECT_TRUE(same_bits(a.particles.angular_velocity[i], b.particles.angular_velocity[i])) << i;
+    EXPECT_EQ(a.particles.id[i], b.particles.id[i]) << i;
+  }
+  ASSERT_EQ(a.pair_history.size(), sim.system().contact_count());
+  ASSERT_EQ(a.pair_history.size(), b.pair_history.size());
+  std::size_t loaded_springs = 0;
+  for (std::size_t k = 0; k < a.pair_history.size(); ++k) {
+    const PairHistoryRecord &x = a.pair_history[k], &y = b.pair_history[k];
+    EXPECT_EQ(x.id_a, y.id_a) << k;
+    EXPECT_EQ(x.id_b, y.id_b) << k;
+    EXPECT_TRUE(same_history(x.history, y.history)) << k;
+    loaded_springs += norm2(x.history.tangential.spring) > 0.0;
+  }
+  EXPECT_GT(loaded_springs, 0u);  // the comparison saw real histories, not zeros
+  ASSERT_EQ(a.wall_history.size(), b.wall_history.size());
+  EXPECT_GT(a.wall_history.size(), 0u);
+  for (std::size_t k = 0; k < a.wall_history.size(); ++k) {
+    EXPECT_EQ(a.wall_history[k].id, b.wall_history[k].id) << k;
+    EXPECT_EQ(a.wall_history[k].body, b.wall_history[k].body) << k;
+    EXPECT_TRUE(same_history(a.wall_history[k].history, b.wall_history[k].history)) << k;
+  }
+  // And the in-place file resumes to the saved state.
+  const auto restored = Simulation::from_checkpoint(path("in_place.h5"), 1);
+  EXPECT_EQ(restored->system().state_hash(), sim.system().state_hash());
+}
+
+// The resume looks pair histories up in place by their key: records out of key order still restore the state
+// bitwise, and a pair listed twice is refused (which of the two would be meant?).
+TEST_F(CheckpointTest, PairHistoriesRestoreInAnyOrderAndOnlyOnce) {
+  Simulation sim(scene(), 1);
+  sim.advance_steps(1500);
+  SimulationState reversed = sim.export_state();
+  ASSERT_GT(reversed.pair_history.size(), 100u);
+  std::reverse(reversed.pair_history.begin(), reversed.pair_history.end());
+  write_checkpoint_file(path("reversed.h5"), reversed);
+  EXPECT_EQ(Simulation::from_checkpoint(path("reversed.h5"), 1)->system().state_hash(),
+            sim.system().state_hash());
+
+  SimulationState twice = sim.export_state();
+  twice.pair_history.push_back(twice.pair_history[twice.pair_history.size() / 2]);
+  write_checkpoint_file(path("twice.h5"), twice);
+  try {
+    Simulation::from_checkpoint(path("twice.h5"), 1);
+    ADD_FAILURE() << "a pair history listed twice was accepted";
+  } catch (const CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find("listed twice"), std::string::npos) << e.what();
+  }
 }
