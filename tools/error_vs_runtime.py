@@ -6,6 +6,7 @@ reference (a stiffer contact is another model: the table shows how the results m
 must be identical (the table shows run time and the largest difference)."""
 import argparse
 import csv
+import glob
 import os
 
 import matplotlib
@@ -27,7 +28,7 @@ def main():
     ap.add_argument("-o", "--output", default="error_vs_runtime.png")
     ap.add_argument("--markdown", default=None)
     a = ap.parse_args()
-    lines = []
+    lines, notes = [], []
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for ax, scene in zip(axes, ["roller_tiny", "settle_tiny"]):
         base = os.path.join(a.root, scene)
@@ -36,6 +37,10 @@ def main():
         rows = read(os.path.join(base, "dt", "sweep.csv"))
         rows.sort(key=lambda r: -float(r["numerics.dt_safety"]))
         ref = rows[-1]
+        failed = []  # cases that stopped (a numerical failure): no row in sweep.csv, a FAILED marker instead
+        for marker in sorted(glob.glob(os.path.join(base, "dt", "*", "FAILED"))):
+            with open(marker) as f:
+                failed.append((os.path.basename(os.path.dirname(marker)), f.read().strip().splitlines()))
         lines.append("| knob | value | " + " | ".join(f"abs. error of {q}" for q in QUANTITIES) +
                      " | run time (s) |")
         lines.append("|---|---|" + "---:|" * (len(QUANTITIES) + 1))
@@ -52,6 +57,9 @@ def main():
             tag = " (reference)" if r is ref else ""
             lines.append(f"| dt | dt_crit x {r['numerics.dt_safety']}{tag} | " +
                          " | ".join(f"{e:.3g}" for e in errs) + f" | {float(r['wall_time_s']):.1f} |")
+        for case, text in failed:
+            lines.append(f"| dt | {case}: **stopped** | " + " | ".join("-" for _ in QUANTITIES) + " | - |")
+            notes.append(f"{scene} {case}: " + " ".join(text)[:400])
         # stiffness
         rows = read(os.path.join(base, "stiffness", "sweep.csv"))
         first = rows[0]
@@ -73,6 +81,9 @@ def main():
         ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(a.output, dpi=110)
+    if notes:
+        lines.append("\nStopped cases (their FAILED marker):\n")
+        lines.extend(f"- {n}" for n in notes)
     text = "\n".join(lines) + "\n"
     if a.markdown:
         with open(a.markdown, "w") as f:

@@ -582,8 +582,14 @@ struct SceneReader {
     Reader r(ctx, root.subtable("numerics"), "numerics", root.where());
     NumericsSpec& n = spec.numerics;
     n.dt_s = r.quantity_or_auto("dt", dim::time, Range::positive());
-    n.dt_safety = r.number("dt_safety", n.dt_safety, Range::left_open(0.0, 1.0));
     n.force_dt = r.boolean("force_dt", n.force_dt);
+    // Above 1 the step exceeds physics.md's critical step: allowed only as a forced choice, for the study of
+    // error against run time (benchmarks/README.md); the guards still stop a blow-up.
+    n.dt_safety = r.number("dt_safety", n.dt_safety, Range::left_open(0.0, kMaxForcedDtSafety));
+    if (n.dt_safety > 1.0 && !n.force_dt)
+      r.fail_at_key("dt_safety",
+                    "above 1: dt = " + keys::fmt(n.dt_safety) + " x the critical step of physics.md",
+                    "(0, 1], or up to " + keys::fmt(kMaxForcedDtSafety) + " with numerics.force_dt = true");
     n.skin_m = r.quantity("skin", dim::length, n.skin_m, Range::positive());
     n.per_particle_skins =
         r.choice("skin_mode", std::string(n.per_particle_skins ? "per_particle" : "uniform"),

@@ -15,6 +15,8 @@ namespace spreadsim {
 // The default of numerics.gravity (its magnitude); also the floor of the scales derived from gravity (the
 // speed guard's free-fall speed, the cohesion number) in a scene without it.
 inline constexpr double kDefaultGravity_m_s2 = 9.81;
+// The largest forced numerics.dt_safety (a step this many times the critical one; the error study goes to 4).
+inline constexpr double kMaxForcedDtSafety = 8.0;
 
 struct MaterialSpec {
   std::string name = "ti64";
@@ -140,7 +142,7 @@ struct StagesSpec {
 
 struct NumericsSpec {
   std::optional<double> dt_s;  // nullopt: "auto"
-  double dt_safety = 1.0;      // dt = dt_safety x dt_crit for "auto"
+  double dt_safety = 1.0;      // dt = dt_safety x dt_crit for "auto"; above 1 only with force_dt
   bool force_dt = false;       // accept a dt above the stable limit
   double skin_m = 8.1e-6;
   // Neighbour skins: "uniform" (skin_m for every particle) or "per_particle" (a particle's skin covers

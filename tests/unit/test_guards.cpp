@@ -57,3 +57,21 @@ TEST(Guards, ForcedUnstableDtStopsWithANamedFailure) {
   EXPECT_FALSE(sim.done());
   EXPECT_GT(sim.info().max_speed_m_s, 0.0);
 }
+
+TEST(Guards, DtSafetyAboveOneOnlyAsAForcedChoice) {
+  try {
+    (void)parse_scene_string(kPile, "unstable.toml", {"numerics.dt_safety=2"});
+    FAIL() << "dt_safety 2 was accepted without force_dt";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("numerics.dt_safety"), std::string::npos) << m;
+    EXPECT_NE(m.find("force_dt"), std::string::npos) << m;
+  }
+  EXPECT_THROW(
+      (void)parse_scene_string(kPile, "unstable.toml", {"numerics.dt_safety=9", "numerics.force_dt=true"}),
+      InputError);
+  const SceneSpec spec =
+      parse_scene_string(kPile, "unstable.toml", {"numerics.dt_safety=2", "numerics.force_dt=true"});
+  Simulation sim(spec, 1);
+  EXPECT_EQ(sim.info().dt_s, 2.0 * sim.info().dt_critical_s);
+}
