@@ -7,6 +7,7 @@ must be identical (the table shows run time and the largest difference)."""
 import argparse
 import csv
 import glob
+import json
 import os
 
 import matplotlib
@@ -20,6 +21,40 @@ QUANTITIES = ["packing_fraction_mean", "packing_fraction_std", "mean_layer_heigh
 def read(path):
     with open(path) as f:
         return list(csv.DictReader(f))
+
+
+def final_motion(path):
+    """Kinetic energy (translation), median and largest particle speed of /particles/final."""
+    import h5py
+    import numpy as np
+    with h5py.File(path, "r") as f:
+        p = f["particles/final"]
+        v2 = (p["velocity"][:] ** 2).sum(axis=1)
+        ke = 0.5 * float((v2 / p["inv_mass"][:]).sum())
+    speed = np.sqrt(v2)
+    return ke, float(np.median(speed)), float(speed.max())
+
+
+def knob_rows(base, lines):
+    """The stiffness and skin rows (optional: a study of the time step alone leaves those sweeps out)."""
+    path = os.path.join(base, "stiffness", "sweep.csv")
+    rows = read(path) if os.path.exists(path) else []
+    if not rows:
+        lines.append("Stiffness and skin: not run in this sweep.")
+        return
+    first = rows[0]
+    for r in rows:
+        diffs = [abs(float(r[q]) - float(first[q])) for q in QUANTITIES]
+        lines.append(f"| stiffness (dt auto) | k_n = {r['material.ti64.stiffness']} N/m | " +
+                     " | ".join(f"{d:.3g} (vs k_n = 0.34)" for d in diffs) +
+                     f" | {float(r['wall_time_s']):.1f} |")
+    # skin
+    rows = read(os.path.join(base, "skin", "sweep.csv"))
+    first = rows[0]
+    for r in rows:
+        diffs = [abs(float(r[q]) - float(first[q])) for q in QUANTITIES]
+        lines.append(f"| skin | {r['numerics.skin']} | " + " | ".join(f"{d:.3g}" for d in diffs) +
+                     f" | {float(r['wall_time_s']):.1f} |")
 
 
 def main():
@@ -37,10 +72,14 @@ def main():
         rows = read(os.path.join(base, "dt", "sweep.csv"))
         rows.sort(key=lambda r: -float(r["numerics.dt_safety"]))
         ref = rows[-1]
-        failed = []  # cases that stopped (a numerical failure): no row in sweep.csv, a FAILED marker instead
+        # cases that stopped (a numerical failure): no row in sweep.csv, a FAILED marker instead
+        with open(os.path.join(base, "dt", "cases.json")) as f:
+            overrides = {c["dir"]: " ".join(c["overrides"]) for c in json.load(f)["cases"]}
+        failed = []
         for marker in sorted(glob.glob(os.path.join(base, "dt", "*", "FAILED"))):
+            case = os.path.basename(os.path.dirname(marker))
             with open(marker) as f:
-                failed.append((os.path.basename(os.path.dirname(marker)), f.read().strip().splitlines()))
+                failed.append((overrides.get(case, case), f.read().strip().splitlines()))
         lines.append("| knob | value | " + " | ".join(f"abs. error of {q}" for q in QUANTITIES) +
                      " | run time (s) |")
         lines.append("|---|---|" + "---:|" * (len(QUANTITIES) + 1))
@@ -60,21 +99,15 @@ def main():
         for case, text in failed:
             lines.append(f"| dt | {case}: **stopped** | " + " | ".join("-" for _ in QUANTITIES) + " | - |")
             notes.append(f"{scene} {case}: " + " ".join(text)[:400])
-        # stiffness
-        rows = read(os.path.join(base, "stiffness", "sweep.csv"))
-        first = rows[0]
+        # Is the bed at rest at the end? A step past the stable one can leave it simmering without any guard
+        # stopping it (the adhesion law's steep gradient pumps energy in): the final state says so.
+        lines.append("\n| dt | kinetic energy at the end (J) | median particle speed (m/s) | fastest (m/s) |")
+        lines.append("|---|---:|---:|---:|")
         for r in rows:
-            diffs = [abs(float(r[q]) - float(first[q])) for q in QUANTITIES]
-            lines.append(f"| stiffness (dt auto) | k_n = {r['material.ti64.stiffness']} N/m | " +
-                         " | ".join(f"{d:.3g} (vs k_n = 0.34)" for d in diffs) +
-                         f" | {float(r['wall_time_s']):.1f} |")
-        # skin
-        rows = read(os.path.join(base, "skin", "sweep.csv"))
-        first = rows[0]
-        for r in rows:
-            diffs = [abs(float(r[q]) - float(first[q])) for q in QUANTITIES]
-            lines.append(f"| skin | {r['numerics.skin']} | " + " | ".join(f"{d:.3g}" for d in diffs) +
-                         f" | {float(r['wall_time_s']):.1f} |")
+            ke, median, fastest = final_motion(os.path.join(base, "dt", f"case_{r['case']}", "result.h5"))
+            lines.append(f"| dt_crit x {r['numerics.dt_safety']} | {ke:.3g} | {median:.3g} | {fastest:.3g} |")
+        lines.append("")
+        knob_rows(base, lines)
         ax.set_title(f"{scene}: error against the dt/8 reference")
         ax.set_xlabel("run time (s)")
         ax.set_ylabel("absolute error")

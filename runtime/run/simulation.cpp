@@ -666,6 +666,15 @@ void put_layer_exclusion_and_pile(SummaryEntries& e, const ResultInputs& in) {
   e.put("pile_needed_volume_m3", pile.needed_volume_m3);
 }
 
+double median_speed(const std::vector<Vec3>& velocity) {
+  if (velocity.empty()) return 0.0;
+  std::vector<double> speed(velocity.size());
+  for (std::size_t i = 0; i < velocity.size(); ++i) speed[i] = std::sqrt(norm2(velocity[i]));
+  const auto mid = speed.begin() + static_cast<std::ptrdiff_t>(speed.size() / 2);
+  std::nth_element(speed.begin(), mid, speed.end());
+  return *mid;  // the upper median: one of the speeds, whatever the order
+}
+
 void put_numerics(SummaryEntries& e, const ResultInputs& in) {
   const OverlapStatistics& overlaps = in.overlaps;
   e.put("overlap_max", overlaps.max);
@@ -675,6 +684,10 @@ void put_numerics(SummaryEntries& e, const ResultInputs& in) {
   e.put("overlap_max_run", std::max(in.run.overlap_max_run, overlaps.max));
   e.put("freeze", in.spec.numerics.freeze);
   e.put("asleep_final", as_count(in.sys.asleep_count()));  // frozen particles at the end (numerics.freeze)
+  // Is the powder at rest at the end? A step past the stable one leaves a bed simmering (energy pumped in by
+  // the adhesion law's steep gradient) that no guard stops: benchmarks/README.md, "Error against run time".
+  e.put("kinetic_energy_final_j", in.sys.kinetic_energy_j());
+  e.put("particle_speed_median_final_m_s", median_speed(in.sys.particles().velocity));
   e.put("threads", as_count(static_cast<std::uint64_t>(in.device.threads())));
   e.put("seed", as_count(in.spec.seed));
   // The counts and maxima cover the whole run across resumes (a checkpoint carries them); after a resume from

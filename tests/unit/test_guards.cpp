@@ -1,9 +1,15 @@
 // Run-time guards (issue 6): an unstable time step forced past the refusal must end in a NumericalFailure
 // that names the step, the particle and the likely cause, not in NaN or a silent blow-up.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
 #include <string>
+#include <vector>
 
+#include "runtime/io/json.hpp"
 #include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
 
@@ -74,4 +80,22 @@ TEST(Guards, DtSafetyAboveOneOnlyAsAForcedChoice) {
       parse_scene_string(kPile, "unstable.toml", {"numerics.dt_safety=2", "numerics.force_dt=true"});
   Simulation sim(spec, 1);
   EXPECT_EQ(sim.info().dt_s, 2.0 * sim.info().dt_critical_s);
+}
+
+// The summary says whether the powder is at rest at the end (a step past the stable one leaves a bed
+// simmering with no guard stopping it): the final kinetic energy and the median particle speed.
+TEST(Guards, SummaryTellsWhetherThePowderIsAtRest) {
+  Simulation sim(parse_scene_string(kPile, "pile.toml"), 1);
+  sim.advance_steps(300);  // the grid is falling
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("spreadsim_rest_" + std::to_string(getpid()));
+  sim.write_result(dir.string());
+  const Json s = read_json_file((dir / "summary.json").string());
+  std::filesystem::remove_all(dir);
+  EXPECT_EQ(s.at("kinetic_energy_final_j").get<double>(), sim.system().kinetic_energy_j());
+  std::vector<double> speed;
+  for (const Vec3& v : sim.system().particles().velocity) speed.push_back(std::sqrt(norm2(v)));
+  std::sort(speed.begin(), speed.end());
+  EXPECT_EQ(s.at("particle_speed_median_final_m_s").get<double>(), speed[speed.size() / 2]);
+  EXPECT_GT(speed[speed.size() / 2], 0.0);
 }
