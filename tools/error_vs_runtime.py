@@ -101,7 +101,7 @@ def main():
             notes.append(f"{scene} {case}: " + " ".join(text)[:400])
         # Is the bed at rest at the end? A step past the stable one can leave it simmering without any guard
         # stopping it (the adhesion law's steep gradient pumps energy in): the final state says so.
-        lines.append("\n| dt | kinetic energy at the end (J) | median particle speed (m/s) | fastest (m/s) |")
+        lines.append("\n| dt | translational kinetic energy at the end (J) | median particle speed (m/s) | fastest (m/s) |")
         lines.append("|---|---:|---:|---:|")
         for r in rows:
             ke, median, fastest = final_motion(os.path.join(base, "dt", f"case_{r['case']}", "result.h5"))
