@@ -67,7 +67,8 @@ def main(argv):
         initial = int(s.get("particles_initial", 0))
         kept = int(s.get("particles", 0))
         print(f"particles: {initial} asked for, {kept} in the domain, ejected {s.get('ejected_particles', 0)} "
-              f"(bed end {s.get('ejected_bed_end', 0)}, top {s.get('ejected_top', 0)}, other {s.get('ejected_other', 0)}); "
+              f"(bed end {s.get('ejected_bed_end', 0)}, top {s.get('ejected_top', 0)}, behind the reservoir {s.get('ejected_behind_reservoir', 0)}, "
+              f"other {s.get('ejected_other', 0)}); "
               f"in the window {s.get('particles_in_window', '?')}, left out of the layer: on the tool "
               f"{s.get('excluded_on_tool', 0)}, detached {s.get('excluded_detached', 0)}")
         missing = initial - kept - int(s.get("ejected_particles", 0))
@@ -86,7 +87,7 @@ def main(argv):
                 if not sel.any():
                     continue
                 p = pos[sel] * 1e3
-                print(f"    {name:8s} {int(sel.sum()):6d}: x {p[:, 0].min():.3f} .. {p[:, 0].max():.3f} mm, "
+                print(f"    {name:16s} {int(sel.sum()):6d}: x {p[:, 0].min():.3f} .. {p[:, 0].max():.3f} mm, "
                       f"z {p[:, 2].min():.3f} .. {p[:, 2].max():.3f} mm, t {t[sel].min():.4f} .. {t[sel].max():.4f} s")
         print(f"overlap: max {s.get('overlap_max', float('nan')):.3f} of the smaller radius, 99.9th pct "
               f"{s.get('overlap_p999', float('nan')):.3f}, above 0.2: {s.get('overlap_above_0_2', '?')}, "

@@ -246,11 +246,12 @@ void print_result_summary(const std::string& dir, const Json& s) {
   // Where every particle went: in the simulation (layer or left out of it) or removed, by cause.
   std::printf(
       "  particles: %s of %s kept (left out of the layer: %s on the tool, %s detached); ejected: %s "
-      "(bed end %s, top %s, other %s)\n",
+      "(bed end %s, top %s, behind the reservoir %s, other %s)\n",
       summary_cell(s, "particles").c_str(), summary_cell(s, "particles_initial").c_str(),
       summary_cell(s, "excluded_on_tool").c_str(), summary_cell(s, "excluded_detached").c_str(),
       summary_cell(s, "ejected_particles").c_str(), summary_cell(s, "ejected_bed_end").c_str(),
-      summary_cell(s, "ejected_top").c_str(), summary_cell(s, "ejected_other").c_str());
+      summary_cell(s, "ejected_top").c_str(), summary_cell(s, "ejected_behind_reservoir").c_str(),
+      summary_cell(s, "ejected_other").c_str());
   if (num("tool_count") > 0 && !summary_flag(s, "tool_passed_window"))
     std::printf(
         "  warning: the tool had not passed the window's end: the layer fields describe powder it has not "

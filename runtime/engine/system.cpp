@@ -936,10 +936,12 @@ bool System::remove_escaped_particles() {
   const Vec3 hi = model_.keep_hi;
   auto outside = [&](const Vec3& x) { return model_.outside(x); };
   // Cause: over the top of the domain, off the bed's end (beyond it, or fallen below the substrate past it),
-  // or elsewhere (behind the reservoir, below the floor, out in y).
+  // behind the reservoir's rear wall (thrown back off a tool, fallen where the scene has no floor), or
+  // elsewhere (below the floor, out in y).
   auto cause = [&](const Vec3& x) {
     if (x.z > hi.z) return RemovalCause::Top;
     if (x.x > hi.x || (x.x > model_.bed_end_x && x.z < model_.drop_z)) return RemovalCause::BedEnd;
+    if (x.x < model_.reservoir_rear_x) return RemovalCause::BehindReservoir;
     return RemovalCause::Other;
   };
   std::size_t out_count = 0;

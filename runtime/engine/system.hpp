@@ -62,6 +62,8 @@ struct SystemModel {
   Vec3 keep_hi{1e300, 1e300, 1e300};
   double bed_end_x = 1e300;
   double drop_z = -1e300;
+  // A particle removed behind this x (not over the top) left behind the reservoir's rear wall.
+  double reservoir_rear_x = -1e300;
   bool outside(const Vec3& x) const {
     return !(x.x >= keep_lo.x && x.x <= keep_hi.x && x.y >= keep_lo.y && x.y <= keep_hi.y &&
              x.z >= keep_lo.z && x.z <= keep_hi.z) ||
@@ -96,9 +98,11 @@ struct KernelTimers {
 };
 
 // Why a particle left the simulation (the keys of /summary's ejected_* counts).
-enum class RemovalCause : int { BedEnd = 0, Top = 1, Other = 2 };
-inline constexpr int kRemovalCauses = 3;
-inline constexpr const char* kRemovalCauseNames[kRemovalCauses] = {"bed_end", "top", "other"};
+// Codes are stable (result files store them): a new cause takes the next code.
+enum class RemovalCause : int { BedEnd = 0, Top = 1, Other = 2, BehindReservoir = 3 };
+inline constexpr int kRemovalCauses = 4;
+inline constexpr const char* kRemovalCauseNames[kRemovalCauses] = {"bed_end", "top", "other",
+                                                                   "behind_reservoir"};
 // One removed particle: which, when, where and why (result.h5's /removed). The counts say how much powder
 // left; the log says where, so a cause such as "other" can be traced to the wall or the corner it left by.
 struct RemovalRecord {
@@ -113,8 +117,16 @@ struct RemovalTally {
   std::array<double, kRemovalCauses> mass_kg{};
   // In the order of removal (a run resumed from an older build's checkpoint lacks the earlier ones).
   std::vector<RemovalRecord> log;
-  std::uint64_t total_count() const { return count[0] + count[1] + count[2]; }
-  double total_mass_kg() const { return mass_kg[0] + mass_kg[1] + mass_kg[2]; }
+  std::uint64_t total_count() const {
+    std::uint64_t n = 0;
+    for (std::uint64_t c : count) n += c;
+    return n;
+  }
+  double total_mass_kg() const {
+    double m = 0.0;
+    for (double c : mass_kg) m += c;  // in cause order: the same sum on every run
+    return m;
+  }
 };
 
 // Overlap depths of the current contacts relative to the smaller radius (particle pairs and walls).

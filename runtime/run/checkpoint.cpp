@@ -103,6 +103,8 @@ void split_scene_source(const std::string& source_text, std::string* text,
 namespace {
 
 const std::string kHeader = "/checkpoint";
+// The removal causes the first checkpoints held (bed_end, top, other); later ones are optional on reading.
+constexpr int kRemovalCausesInEveryCheckpoint = 3;
 
 // /checkpoint attributes: what the file is (magic, version) and which scene and state it holds.
 void write_identity(H5File& f, const SimulationState& s) {
@@ -163,7 +165,14 @@ TableSizes read_step_scalars(const H5Reader& r, SimulationState& s) {
   s.time_s = r.read_attribute_double(c, "time_s");
   s.steps = as_u64(r.read_attribute_int64(c, "steps"));
   for (int k = 0; k < kRemovalCauses; ++k) {
-    s.removed.count[k] = as_u64(r.read_attribute_int64(c, std::string("removed_") + kRemovalCauseNames[k]));
+    const std::string count_name = std::string("removed_") + kRemovalCauseNames[k];
+    // A checkpoint older than a cause has none of it: its removals are counted under the causes it knew.
+    if (k >= kRemovalCausesInEveryCheckpoint && !r.has_attribute(c, count_name)) {
+      s.removed.count[k] = 0;
+      s.removed.mass_kg[k] = 0.0;
+      continue;
+    }
+    s.removed.count[k] = as_u64(r.read_attribute_int64(c, count_name));
     s.removed.mass_kg[k] =
         r.read_attribute_double(c, std::string("removed_mass_") + kRemovalCauseNames[k] + "_kg");
   }

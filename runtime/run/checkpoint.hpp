@@ -8,7 +8,7 @@
 //                appended as "# --set" lines), scene_source, scene_hash (FNV-1a of the scene text, as int64
 //                bits), state_hash (System::state_hash() at the save, checked after the load), dt_s,
 //                particles_initial, wall_count, time_s, steps, removed_<cause>, removed_mass_<cause>_kg
-//                (cause: bed_end, top, other), every run scalar (SPREADSIM_RUN_SCALARS in
+//                (cause: bed_end, top, other, behind_reservoir), every run scalar (SPREADSIM_RUN_SCALARS in
 //                runtime/run/simulation.hpp: stage, stage_start_s, ..., overlap_max_run; strings as strings,
 //                doubles as doubles, the rest as int64), rng = "none" (no random numbers are drawn after
 //                set-up: the powder comes from the seed)
@@ -116,8 +116,8 @@ void write_checkpoint_file(const std::string& path, const SimulationState& state
 SimulationState read_checkpoint_file(const std::string& path);
 
 // /removed (result.h5 and checkpoints, the same layout): one row per removed particle in the order of
-// removal, cause as the RemovalCause code (attribute cause_names lists them: 0 bed_end, 1 top, 2 other),
-// attribute complete = 1 when the rows cover every removal the counts hold.
+// removal, cause as the RemovalCause code (attribute cause_names lists them: 0 bed_end, 1 top, 2 other,
+// 3 behind_reservoir), attribute complete = 1 when the rows cover every removal the counts hold.
 class H5File;
 class H5Reader;
 void write_removal_log(H5File& f, const std::string& group, const RemovalTally& removed);

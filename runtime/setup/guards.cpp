@@ -17,6 +17,7 @@ void set_removal_bounds(const SceneSpec& spec, const SceneBodies& bodies, System
   if (spreading_scene) {  // past the bed's end and below its surface: fallen off the end
     model.bed_end_x = geo.bed_length_m;
     model.drop_z = geo.substrate_z_m;
+    model.reservoir_rear_x = geo.reservoir_x0_m;  // the rear wall's inner face
   }
 }
 

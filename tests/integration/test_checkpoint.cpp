@@ -170,6 +170,9 @@ TEST_F(CheckpointTest, RemovalLogAccountsForEveryRemovalAndSurvivesACheckpoint) 
     if (e.cause == RemovalCause::Top) {
       EXPECT_GT(e.position_m.z, model.keep_hi.z) << "id " << e.id;
     }
+    if (e.cause == RemovalCause::BehindReservoir) {
+      EXPECT_LT(e.position_m.x, model.reservoir_rear_x) << "id " << e.id;
+    }
     EXPECT_GT(e.radius_m, 0.0);
     EXPECT_LE(e.time_s, sim.system().time_s());
     ++by_cause[static_cast<int>(e.cause)];
@@ -203,7 +206,7 @@ TEST_F(CheckpointTest, RemovalLogAccountsForEveryRemovalAndSurvivesACheckpoint) 
   EXPECT_EQ(restored->system().particle_steps(), particle_steps);
   EXPECT_EQ(read_json_file(path("result/summary.json")).at("particle_steps").get<std::uint64_t>(),
             particle_steps);
-  EXPECT_EQ(r.read_attribute_string("/removed", "cause_names"), "bed_end,top,other");
+  EXPECT_EQ(r.read_attribute_string("/removed", "cause_names"), "bed_end,top,other,behind_reservoir");
 }
 
 // The run's timers travel with the checkpoint, so a resumed run's summary times cover the whole run; a

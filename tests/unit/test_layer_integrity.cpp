@@ -370,3 +370,41 @@ TEST(LayerIntegrity, StateHashSeesWallHistoryAndStickFlags) {
   flipped[0].history.rolling.stuck = !flipped[0].history.rolling.stuck;
   EXPECT_NE(restored(flipped), a.state_hash());
 }
+
+// Each removal is counted under the place the particle left by: over the top, off the bed's end, behind the
+// reservoir's rear wall (thrown back off a tool where the scene has no floor: session 11 found one under
+// "other"), or elsewhere. Four particles, one beyond each bound, removed on the first step.
+TEST(LayerIntegrity, EveryRemovalNamesWhereThePowderLeft) {
+  using namespace spreadsim::testing;
+  LawSettings s;
+  SystemModel model = make_model(s, 1e-7);
+  model.keep_lo = {-4e-3, -1e300, -3e-3};
+  model.keep_hi = {12.5e-3, 1e300, 10e-3};
+  model.bed_end_x = 12e-3;
+  model.drop_z = 0.0;
+  model.reservoir_rear_x = -1e-3;
+  ParticleStore p;
+  const double r = 20e-6;
+  add_particle(p, sphere(1, {2e-3, 0.0, 11e-3}, r));      // above the domain's top
+  add_particle(p, sphere(2, {12.2e-3, 0.0, -1e-3}, r));   // fallen below the substrate past the bed's end
+  add_particle(p, sphere(3, {-2e-3, 0.0, -3.5e-3}, r));   // fallen behind the reservoir's rear wall
+  add_particle(p, sphere(4, {0.5e-3, 0.0, -3.5e-3}, r));  // below the floor in front of it: elsewhere
+  add_particle(p, sphere(5, {0.5e-3, 0.0, 1e-3}, r));     // stays
+  Device dev(1);
+  System sys(dev, model, std::move(p), {floor_wall(s, -5e-3)});
+  sys.run(1);
+  const RemovalTally& removed = sys.removed();
+  ASSERT_EQ(removed.log.size(), 4u);
+  EXPECT_EQ(removed.total_count(), 4u);
+  EXPECT_EQ(sys.particles().size(), 1u);
+  const RemovalCause want[] = {RemovalCause::Top, RemovalCause::BedEnd, RemovalCause::BehindReservoir,
+                               RemovalCause::Other};
+  for (const RemovalRecord& e : removed.log) {
+    ASSERT_GE(e.id, 1u);
+    ASSERT_LE(e.id, 4u);
+    EXPECT_EQ(e.cause, want[e.id - 1]) << "id " << e.id;
+  }
+  for (int k = 0; k < kRemovalCauses; ++k) EXPECT_EQ(removed.count[k], 1u) << kRemovalCauseNames[k];
+  const double m = 4430.0 * 4.0 / 3.0 * M_PI * std::pow(r, 3);
+  EXPECT_NEAR(removed.total_mass_kg(), 4.0 * m, 1e-9 * m);
+}
