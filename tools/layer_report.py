@@ -55,13 +55,18 @@ def main(argv):
     with h5py.File(a.result, "r") as f:
         s = summary(f)
         print(f"scene {s.get('scene_name', '?')}: complete {s.get('complete', '?')}, stage {s.get('stage', '?')}, "
-              f"t = {s.get('simulated_time_s', float('nan')):.4f} s, {s.get('steps', '?')} steps")
+              f"t = {s.get('simulated_time_s', float('nan')):.4f} s, {s.get('steps', '?')} steps, "
+              f"settle ended by {s.get('settle_ended_by', '?')}")
         print(f"layer: phi {s.get('packing_fraction_mean', float('nan')):.4f} +- "
               f"{s.get('packing_fraction_std', float('nan')):.4f}, H {1e6 * s.get('mean_layer_height_m', float('nan')):.1f} um, "
               f"empty bins {s.get('empty_bin_fraction', float('nan')):.3f}")
         print(f"starved {s.get('layer_starved', '?')} (from x = {1e3 * s.get('layer_starved_from_x_m', float('nan')):.2f} mm; "
               f"first thin column at {1e3 * s.get('layer_thin_from_x_m', float('nan')):.2f} mm), "
               f"pile exhausted {s.get('pile_exhausted', '?')} (checked {s.get('pile_checked', '?')})")
+        if s.get("settle_ended_by") == "max_time":
+            print(f"warning: the settle ended at its time limit, not by its criterion (kinetic energy "
+                  f"{s.get('settle_end_kinetic_energy_j', float('nan')):.3g} J, threshold "
+                  f"{s.get('settle_kinetic_energy_threshold_j', float('nan')):.3g} J)")
         if int(s.get("tool_count", 0)) > 0 and not s.get("tool_passed_window", True):
             print("warning: the tool had not passed the window's end: the layer fields describe powder it has not spread")
         initial = int(s.get("particles_initial", 0))

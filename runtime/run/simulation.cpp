@@ -69,6 +69,8 @@ struct Simulation::Impl {
   RunStatus& status = run.status;  // status.wall_time_s is written at export (wall_time_s below runs)
   PileCheck& pile = run.pile;
   double& overlap_max_run = run.overlap_max_run;
+  std::string& settle_ended_by = run.settle_ended_by;
+  double& settle_end_kinetic_energy_j = run.settle_end_kinetic_energy_j;
   std::vector<ToolSeries> series;
   std::vector<std::size_t> tool_bodies;  // indices of the tools among the walls
   std::vector<std::size_t> fill_bodies;  // containment walls used during the fill only
@@ -104,6 +106,8 @@ struct Simulation::Impl {
                           const ParticleStore& store, double r_med, const SceneSpeeds& speeds);
   void enter(Stage s);
   bool stage_finished();
+  void record_settle_end();
+  bool settle_at_rest(double stage_time_s) const;
   void sample();
   void step_once();
   void check_pile();
@@ -302,6 +306,20 @@ void Simulation::Impl::enter(Stage s) {
   sys->bodies_changed();                        // bodies were switched on or off: the wall candidates change
 }
 
+// Whether the powder was at rest when the settle ended, or the stage ran out of time with it moving: a
+// pile that is still falling when the piston starts is not the scene's pile.
+void Simulation::Impl::record_settle_end() {
+  settle_end_kinetic_energy_j = sys->kinetic_energy_j();
+  settle_ended_by = settle_at_rest(sys->time_s() - stage_start_s) ? "kinetic_energy" : "max_time";
+}
+
+// The settle's own criterion (checked once the stage has run for 10 checks): kinetic energy below the
+// scene's threshold.
+bool Simulation::Impl::settle_at_rest(double stage_time_s) const {
+  return stage_time_s > 10 * info.dt_s * kCheckEvery &&
+         sys->kinetic_energy_j() < spec.stages.settle_kinetic_energy_j;
+}
+
 bool Simulation::Impl::stage_finished() {
   const double t = sys->time_s() - stage_start_s;
   switch (stage) {
@@ -309,9 +327,7 @@ bool Simulation::Impl::stage_finished() {
       return static_cast<double>(sys->steps_done() - stage_start_step) >= *spec.stages.fixed_steps;
     case Stage::Settle:
     case Stage::Fill:
-      return t >= spec.stages.settle_max_time_s ||
-             (t > 10 * info.dt_s * kCheckEvery &&
-              sys->kinetic_energy_j() < spec.stages.settle_kinetic_energy_j);
+      return t >= spec.stages.settle_max_time_s || settle_at_rest(t);
     case Stage::Piston: {
       const auto& p = sys->walls()[piston_body].piston;
       return t >= walls::piston_end_time(p);
@@ -378,6 +394,7 @@ void Simulation::Impl::step_once() {
           break;
         case Stage::Fill:
         case Stage::Settle:
+          record_settle_end();
           enter(spreading_scene ? Stage::Piston : Stage::Done);
           break;
         case Stage::Piston:
@@ -603,6 +620,9 @@ void put_run_identity(SummaryEntries& e, const ResultInputs& in) {
   e.put("stop_reason",
         in.run.status.stop_reason.empty() ? std::string("incomplete") : in.run.status.stop_reason);
   e.put("stage", std::string(stage_name(in.run.stage)));
+  e.put("settle_ended_by", in.run.settle_ended_by);
+  e.put("settle_end_kinetic_energy_j", in.run.settle_end_kinetic_energy_j);
+  e.put("settle_kinetic_energy_threshold_j", in.spec.stages.settle_kinetic_energy_j);
 }
 
 void put_layer_quality(SummaryEntries& e, const PackingField& field) {

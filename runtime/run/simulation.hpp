@@ -4,6 +4,7 @@
 #pragma once
 #include <array>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -104,6 +105,11 @@ struct RunScalars {
   RunStatus status;
   PileCheck pile;                // the free pile when the tool's contact line passed the window's end
   double overlap_max_run = 0.0;  // deepest contact (of the smaller radius) seen at the stage checks
+  // How the settle stage ended: "kinetic_energy" (its criterion: below stages.settle_kinetic_energy),
+  // "max_time" (at stages.settle_max_time, the criterion not met), "none" (not ended, or no settle stage),
+  // "unknown" (resumed from a checkpoint older than this record); with the kinetic energy it ended at.
+  std::string settle_ended_by = "none";
+  double settle_end_kinetic_energy_j = std::numeric_limits<double>::quiet_NaN();
 };
 //  X(member, checkpoint attribute)
 // clang-format off
@@ -123,8 +129,13 @@ struct RunScalars {
   X(pile.particles, "pile_particles")               \
   X(pile.solid_volume_m3, "pile_solid_volume_m3")   \
   X(pile.needed_volume_m3, "pile_needed_volume_m3") \
-  X(overlap_max_run, "overlap_max_run")
+  X(overlap_max_run, "overlap_max_run")             \
+  X(settle_ended_by, "settle_ended_by")             \
+  X(settle_end_kinetic_energy_j, "settle_end_kinetic_energy_j")
 // clang-format on
+// Run scalars added after the first checkpoints: a checkpoint without them keeps the defaults
+// (read_run_scalars).
+inline constexpr const char* kRunScalarsAddedLater[] = {"settle_ended_by", "settle_end_kinetic_energy_j"};
 
 // Calls f(attribute name, member&) for every run scalar.
 template <class R, class F>

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "runtime/io/json.hpp"
+#include "runtime/run/checkpoint.hpp"
 #include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
 
@@ -98,4 +99,38 @@ TEST(Guards, SummaryTellsWhetherThePowderIsAtRest) {
   std::sort(speed.begin(), speed.end());
   EXPECT_EQ(s.at("particle_speed_median_final_m_s").get<double>(), speed[speed.size() / 2]);
   EXPECT_GT(speed[speed.size() / 2], 0.0);
+}
+
+// The summary says how the settle ended: at rest (kinetic energy below stages.settle_kinetic_energy) or at
+// its time limit with the powder still moving, with the kinetic energy it ended at; a checkpoint carries it.
+TEST(Guards, SummarySaysWhetherTheSettleEndedAtRest) {
+  const std::string pile = std::string(kPile).substr(0, std::string(kPile).find("[stages]"));
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("spreadsim_settle_" + std::to_string(getpid()));
+  auto settle_record = [&](const std::vector<std::string>& sets) {
+    Simulation sim(parse_scene_string(pile, "pile.toml", sets), 1);
+    EXPECT_EQ(sim.export_state().run.settle_ended_by, "none");
+    sim.run();
+    sim.write_result(dir.string());
+    sim.write_checkpoint((dir / "checkpoint.h5").string());
+    const Json s = read_json_file((dir / "summary.json").string());
+    const auto back = Simulation::from_checkpoint((dir / "checkpoint.h5").string(), 1);
+    EXPECT_EQ(back->export_state().run.settle_ended_by, s.at("settle_ended_by").get<std::string>());
+    EXPECT_EQ(back->export_state().run.settle_end_kinetic_energy_j,
+              s.at("settle_end_kinetic_energy_j").get<double>());
+    std::filesystem::remove_all(dir);
+    return s;
+  };
+  // Still falling after 0.5 ms, far above a threshold of 1e-20 J: the time limit ends the settle.
+  const Json by_time =
+      settle_record({"stages.settle_max_time=\"0.5 ms\"", "stages.settle_kinetic_energy=\"1e-20 J\""});
+  EXPECT_EQ(by_time.at("settle_ended_by").get<std::string>(), "max_time");
+  EXPECT_GE(by_time.at("settle_end_kinetic_energy_j").get<double>(), 1e-20);
+  EXPECT_EQ(by_time.at("settle_kinetic_energy_threshold_j").get<double>(), 1e-20);
+  // A threshold the falling grid is below from the start: it ends at its first check, by the energy.
+  const Json by_energy =
+      settle_record({"stages.settle_kinetic_energy=\"1 J\"", "stages.settle_max_time=\"1 s\""});
+  EXPECT_EQ(by_energy.at("settle_ended_by").get<std::string>(), "kinetic_energy");
+  EXPECT_LT(by_energy.at("settle_end_kinetic_energy_j").get<double>(), 1.0);
+  EXPECT_LT(by_energy.at("simulated_time_s").get<double>(), 0.01);
 }
