@@ -160,12 +160,14 @@ void System::step() {
   const double max_d2 = dev_.reduce(
       "integrate.kick_drift", n, 0.0,
       [&](std::size_t i) {
+        // A sleeper is held still (its velocities exactly zero, its position as it was): its checks passed on
+        // the step it fell asleep and cannot change, and its displacement since the rebuild was within its
+        // skin then (or the rebuild came), so it never asks for one.
+        if (freezing && asleep[i]) return -std::numeric_limits<double>::infinity();
         Vec3& x = p_.position[i];
-        if (!(freezing && asleep[i])) {  // a sleeper is held still: its velocities stay exactly zero
-          half_kick(p_.velocity[i], p_.angular_velocity[i], p_.force[i], p_.torque[i], g, p_.inv_mass[i],
-                    p_.inv_inertia[i], half);
-          drift(x, p_.velocity[i], dt);
-        }
+        half_kick(p_.velocity[i], p_.angular_velocity[i], p_.force[i], p_.torque[i], g, p_.inv_mass[i],
+                  p_.inv_inertia[i], half);
+        drift(x, p_.velocity[i], dt);
         if (!is_finite(x) || !is_finite(p_.velocity[i]) || !is_finite(p_.angular_velocity[i]))
           FaultFlags::record(nan_id, p_.id[i]);
         else if (norm2(p_.velocity[i]) > max_v2)
