@@ -198,14 +198,14 @@ void write_run_scalars(H5File& f, const RunScalars& run) {
 }
 
 void read_run_scalars(const H5Reader& r, RunScalars& run) {
-  bool settle_record_absent = false;
+  bool older_checkpoint = false;  // one without the run scalars added later
   for_each_run_scalar(run, [&](const char* name, auto& v) {
     using T = std::decay_t<decltype(v)>;
     if (!r.has_attribute(kHeader, name) &&
         std::find_if(std::begin(kRunScalarsAddedLater), std::end(kRunScalarsAddedLater),
                      [&](const char* later) { return std::string_view(later) == name; }) !=
             std::end(kRunScalarsAddedLater)) {
-      settle_record_absent = true;
+      older_checkpoint = true;
       return;  // an older build's checkpoint: the default stays
     }
     if constexpr (std::is_same_v<T, double>) {
@@ -223,8 +223,8 @@ void read_run_scalars(const H5Reader& r, RunScalars& run) {
       v = r.read_attribute_int64(kHeader, name) != 0;  // bool
     }
   });
-  // Past the settle, an older checkpoint cannot say how it ended.
-  if (settle_record_absent && run.stage != Stage::Settle && run.stage != Stage::Fill &&
+  // Past the settle, an older checkpoint cannot say how the settle ended.
+  if (older_checkpoint && run.stage != Stage::Settle && run.stage != Stage::Fill &&
       run.stage != Stage::FixedSteps)
     run.settle_ended_by = "unknown";
 }

@@ -5,6 +5,7 @@
 // and resumed until complete writes the same /particles/final, bitwise; corrupt and foreign checkpoints are
 // refused.
 #include <gtest/gtest.h>
+#include <hdf5.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -621,4 +622,33 @@ TEST_F(CheckpointTest, PairHistoriesRestoreInAnyOrderAndOnlyOnce) {
   } catch (const CheckpointError& e) {
     EXPECT_NE(std::string(e.what()).find("listed twice"), std::string::npos) << e.what();
   }
+}
+
+// A checkpoint written before a record existed (the settle's ending, the removal cause behind_reservoir)
+// resumes: the record reads "unknown" or zero, and the run goes on to the same end. A required attribute that
+// is missing is still refused.
+TEST_F(CheckpointTest, CheckpointsOlderThanALaterRecordResume) {
+  Simulation sim(scene(), 1);
+  while (sim.stage() == Stage::Fill || sim.stage() == Stage::Settle) sim.advance_steps(50);
+  ASSERT_NE(sim.export_state().run.settle_ended_by, "none");
+  sim.write_checkpoint(path("now.h5"));
+  fs::copy_file(path("now.h5"), path("older.h5"));
+  fs::copy_file(path("now.h5"), path("broken.h5"));
+  auto drop_attributes = [](const std::string& file, std::initializer_list<const char*> names) {
+    const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    ASSERT_GE(f, 0);
+    for (const char* name : names) EXPECT_GE(H5Adelete_by_name(f, "/checkpoint", name, H5P_DEFAULT), 0) << name;
+    H5Fclose(f);
+  };
+  drop_attributes(path("older.h5"), {"settle_ended_by", "settle_end_kinetic_energy_j", "removed_behind_reservoir",
+                                     "removed_mass_behind_reservoir_kg"});
+  drop_attributes(path("broken.h5"), {"overlap_max_run"});
+  auto older = Simulation::from_checkpoint(path("older.h5"), 1);
+  EXPECT_EQ(older->export_state().run.settle_ended_by, "unknown");
+  EXPECT_EQ(older->system().removed().count[static_cast<int>(RemovalCause::BehindReservoir)], 0u);
+  auto now = Simulation::from_checkpoint(path("now.h5"), 1);
+  older->run();
+  now->run();
+  EXPECT_EQ(older->system().state_hash(), now->system().state_hash());
+  EXPECT_THROW(Simulation::from_checkpoint(path("broken.h5"), 1), CheckpointError);
 }
