@@ -9,9 +9,9 @@
 //                bits), state_hash (System::state_hash() at the save, checked after the load), dt_s,
 //                particles_initial, wall_count, time_s, steps, removed_<cause>, removed_mass_<cause>_kg
 //                (cause: bed_end, top, other, behind_reservoir), every run scalar (SPREADSIM_RUN_SCALARS in
-//                runtime/run/simulation.hpp: stage, stage_start_s, ..., settle_end_kinetic_energy_j; strings as strings,
-//                doubles as doubles, the rest as int64), rng = "none" (no random numbers are drawn after
-//                set-up: the powder comes from the seed)
+//                runtime/run/simulation.hpp: stage, stage_start_s, ..., settle_end_kinetic_energy_j; strings
+//                as strings, doubles as doubles, the rest as int64), rng = "none" (no random numbers are
+//                drawn after set-up: the powder comes from the seed)
 //   /particles/<field>  every ParticleStore field in memory order (Vec3: N x 3 double, integers: uint64)
 //   /walls/motion_start_s, /walls/enabled           [walls]
 //   /history/pairs/{id_a,id_b,tangential_spring,tangential_stuck,rolling_spring,rolling_stuck}

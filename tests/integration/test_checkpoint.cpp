@@ -637,11 +637,12 @@ TEST_F(CheckpointTest, CheckpointsOlderThanALaterRecordResume) {
   auto drop_attributes = [](const std::string& file, std::initializer_list<const char*> names) {
     const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
     ASSERT_GE(f, 0);
-    for (const char* name : names) EXPECT_GE(H5Adelete_by_name(f, "/checkpoint", name, H5P_DEFAULT), 0) << name;
+    for (const char* name : names)
+      EXPECT_GE(H5Adelete_by_name(f, "/checkpoint", name, H5P_DEFAULT), 0) << name;
     H5Fclose(f);
   };
-  drop_attributes(path("older.h5"), {"settle_ended_by", "settle_end_kinetic_energy_j", "removed_behind_reservoir",
-                                     "removed_mass_behind_reservoir_kg"});
+  drop_attributes(path("older.h5"), {"settle_ended_by", "settle_end_kinetic_energy_j",
+                                     "removed_behind_reservoir", "removed_mass_behind_reservoir_kg"});
   drop_attributes(path("broken.h5"), {"overlap_max_run"});
   auto older = Simulation::from_checkpoint(path("older.h5"), 1);
   EXPECT_EQ(older->export_state().run.settle_ended_by, "unknown");
