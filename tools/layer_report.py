@@ -66,7 +66,8 @@ def main(argv):
         if s.get("settle_ended_by") == "max_time":
             print(f"warning: the settle ended at its time limit, not by its criterion (kinetic energy "
                   f"{s.get('settle_end_kinetic_energy_j', float('nan')):.3g} J, threshold "
-                  f"{s.get('settle_kinetic_energy_threshold_j', float('nan')):.3g} J)")
+                  f"{s.get('settle_kinetic_energy_threshold_j', float('nan')):.3g} J; rms speed "
+                  f"{1e3 * s.get('settle_end_speed_rms_m_s', float('nan')):.3g} mm/s)")
         if int(s.get("tool_count", 0)) > 0 and not s.get("tool_passed_window", True):
             print("warning: the tool had not passed the window's end: the layer fields describe powder it has not spread")
         initial = int(s.get("particles_initial", 0))

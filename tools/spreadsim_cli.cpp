@@ -255,9 +255,10 @@ void print_result_summary(const std::string& dir, const Json& s) {
   if (summary_cell(s, "settle_ended_by") == "max_time")
     std::printf(
         "  warning: the settle stage ended at stages.settle_max_time, not by its criterion (kinetic energy "
-        "%.3g J, stages.settle_kinetic_energy %.3g J): the powder may not have been at rest when the next "
-        "stage began\n",
-        num("settle_end_kinetic_energy_j"), num("settle_kinetic_energy_threshold_j"));
+        "%.3g J, stages.settle_kinetic_energy %.3g J; rms speed %.3g mm/s): the powder may not have been at "
+        "rest when the next stage began\n",
+        num("settle_end_kinetic_energy_j"), num("settle_kinetic_energy_threshold_j"),
+        1e3 * num("settle_end_speed_rms_m_s"));
   if (num("tool_count") > 0 && !summary_flag(s, "tool_passed_window"))
     std::printf(
         "  warning: the tool had not passed the window's end: the layer fields describe powder it has not "

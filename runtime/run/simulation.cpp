@@ -71,6 +71,7 @@ struct Simulation::Impl {
   double& overlap_max_run = run.overlap_max_run;
   std::string& settle_ended_by = run.settle_ended_by;
   double& settle_end_kinetic_energy_j = run.settle_end_kinetic_energy_j;
+  double& settle_end_speed_rms_m_s = run.settle_end_speed_rms_m_s;
   std::vector<ToolSeries> series;
   std::vector<std::size_t> tool_bodies;  // indices of the tools among the walls
   std::vector<std::size_t> fill_bodies;  // containment walls used during the fill only
@@ -310,6 +311,9 @@ void Simulation::Impl::enter(Stage s) {
 // pile that is still falling when the piston starts is not the scene's pile.
 void Simulation::Impl::record_settle_end() {
   settle_end_kinetic_energy_j = sys->kinetic_energy_j();
+  double mass_kg = 0.0;
+  for (double inv_m : sys->particles().inv_mass) mass_kg += 1.0 / inv_m;
+  settle_end_speed_rms_m_s = mass_kg > 0.0 ? std::sqrt(2.0 * settle_end_kinetic_energy_j / mass_kg) : 0.0;
   settle_ended_by = settle_at_rest(sys->time_s() - stage_start_s) ? "kinetic_energy" : "max_time";
 }
 
@@ -622,6 +626,7 @@ void put_run_identity(SummaryEntries& e, const ResultInputs& in) {
   e.put("stage", std::string(stage_name(in.run.stage)));
   e.put("settle_ended_by", in.run.settle_ended_by);
   e.put("settle_end_kinetic_energy_j", in.run.settle_end_kinetic_energy_j);
+  e.put("settle_end_speed_rms_m_s", in.run.settle_end_speed_rms_m_s);
   e.put("settle_kinetic_energy_threshold_j", in.spec.stages.settle_kinetic_energy_j);
 }
 

@@ -108,8 +108,10 @@ struct RunScalars {
   // How the settle stage ended: "kinetic_energy" (its criterion: below stages.settle_kinetic_energy),
   // "max_time" (at stages.settle_max_time, the criterion not met), "none" (not ended, or no settle stage),
   // "unknown" (resumed from a checkpoint older than this record); with the kinetic energy it ended at.
+  // The rms speed sqrt(2 KE / M) says the same at any particle count (the threshold is a total energy).
   std::string settle_ended_by = "none";
   double settle_end_kinetic_energy_j = std::numeric_limits<double>::quiet_NaN();
+  double settle_end_speed_rms_m_s = std::numeric_limits<double>::quiet_NaN();
 };
 //  X(member, checkpoint attribute)
 // clang-format off
@@ -131,11 +133,13 @@ struct RunScalars {
   X(pile.needed_volume_m3, "pile_needed_volume_m3") \
   X(overlap_max_run, "overlap_max_run")             \
   X(settle_ended_by, "settle_ended_by")             \
-  X(settle_end_kinetic_energy_j, "settle_end_kinetic_energy_j")
+  X(settle_end_kinetic_energy_j, "settle_end_kinetic_energy_j") \
+  X(settle_end_speed_rms_m_s, "settle_end_speed_rms_m_s")
 // clang-format on
 // Run scalars added after the first checkpoints: a checkpoint without them keeps the defaults
 // (read_run_scalars).
-inline constexpr const char* kRunScalarsAddedLater[] = {"settle_ended_by", "settle_end_kinetic_energy_j"};
+inline constexpr const char* kRunScalarsAddedLater[] = {"settle_ended_by", "settle_end_kinetic_energy_j",
+                                                        "settle_end_speed_rms_m_s"};
 
 // Calls f(attribute name, member&) for every run scalar.
 template <class R, class F>

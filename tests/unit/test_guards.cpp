@@ -127,6 +127,13 @@ TEST(Guards, SummarySaysWhetherTheSettleEndedAtRest) {
   EXPECT_EQ(by_time.at("settle_ended_by").get<std::string>(), "max_time");
   EXPECT_GE(by_time.at("settle_end_kinetic_energy_j").get<double>(), 1e-20);
   EXPECT_EQ(by_time.at("settle_kinetic_energy_threshold_j").get<double>(), 1e-20);
+  // The rms speed of the powder at the end: sqrt(2 KE / M) over the particles' masses.
+  const Simulation fresh(parse_scene_string(pile, "pile.toml"), 1);
+  double mass_kg = 0.0;
+  for (double inv_m : fresh.system().particles().inv_mass) mass_kg += 1.0 / inv_m;
+  EXPECT_NEAR(by_time.at("settle_end_speed_rms_m_s").get<double>(),
+              std::sqrt(2.0 * by_time.at("settle_end_kinetic_energy_j").get<double>() / mass_kg),
+              1e-12 * by_time.at("settle_end_speed_rms_m_s").get<double>());
   // A threshold the falling grid is below from the start: it ends at its first check, by the energy.
   const Json by_energy =
       settle_record({"stages.settle_kinetic_energy=\"1 J\"", "stages.settle_max_time=\"1 s\""});
