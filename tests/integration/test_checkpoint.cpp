@@ -249,8 +249,11 @@ TEST_F(CheckpointTest, TimersCoverTheWholeRunAcrossAResume) {
   old.timers = {};  // as an older build wrote it
   write_checkpoint_file(path("old.h5"), old);
   auto from_old = Simulation::from_checkpoint(path("old.h5"), 1);
-  for (const KernelTime& k : from_old->system().device().kernel_times())  // only its own set-up evaluations
-    if (k.label == "contacts.pairs") EXPECT_LT(k.launches, 10u);
+  for (const KernelTime& k : from_old->system().device().kernel_times()) {  // only its own set-up evaluations
+    if (k.label == "contacts.pairs") {
+      EXPECT_LT(k.launches, 10u);
+    }
+  }
   from_old->write_result(path("from_old"));
   EXPECT_FALSE(read_json_file(path("from_old/summary.json")).at("timers_cover_whole_run").get<bool>());
 }
