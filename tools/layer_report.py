@@ -64,10 +64,13 @@ def main(argv):
               f"first thin column at {1e3 * s.get('layer_thin_from_x_m', float('nan')):.2f} mm), "
               f"pile exhausted {s.get('pile_exhausted', '?')} (checked {s.get('pile_checked', '?')})")
         if s.get("settle_ended_by") == "max_time":
+            if s.get("settle_criterion") == "speed_rms":
+                threshold = f"stages.settle_speed_rms {1e3 * s.get('settle_speed_rms_threshold_m_s', float('nan')):.3g} mm/s"
+            else:
+                threshold = f"stages.settle_kinetic_energy {s.get('settle_kinetic_energy_threshold_j', float('nan')):.3g} J"
             print(f"warning: the settle ended at its time limit, not by its criterion (kinetic energy "
-                  f"{s.get('settle_end_kinetic_energy_j', float('nan')):.3g} J, threshold "
-                  f"{s.get('settle_kinetic_energy_threshold_j', float('nan')):.3g} J; rms speed "
-                  f"{1e3 * s.get('settle_end_speed_rms_m_s', float('nan')):.3g} mm/s)")
+                  f"{s.get('settle_end_kinetic_energy_j', float('nan')):.3g} J, rms speed "
+                  f"{1e3 * s.get('settle_end_speed_rms_m_s', float('nan')):.3g} mm/s; {threshold})")
         if int(s.get("tool_count", 0)) > 0 and not s.get("tool_passed_window", True):
             print("warning: the tool had not passed the window's end: the layer fields describe powder it has not spread")
         initial = int(s.get("particles_initial", 0))

@@ -252,13 +252,17 @@ void print_result_summary(const std::string& dir, const Json& s) {
       summary_cell(s, "ejected_particles").c_str(), summary_cell(s, "ejected_bed_end").c_str(),
       summary_cell(s, "ejected_top").c_str(), summary_cell(s, "ejected_behind_reservoir").c_str(),
       summary_cell(s, "ejected_other").c_str());
-  if (summary_cell(s, "settle_ended_by") == "max_time")
+  if (summary_cell(s, "settle_ended_by") == "max_time") {
+    const bool by_speed = summary_cell(s, "settle_criterion") == "speed_rms";
     std::printf(
         "  warning: the settle stage ended at stages.settle_max_time, not by its criterion (kinetic energy "
-        "%.3g J, stages.settle_kinetic_energy %.3g J; rms speed %.3g mm/s): the powder may not have been at "
-        "rest when the next stage began\n",
-        num("settle_end_kinetic_energy_j"), num("settle_kinetic_energy_threshold_j"),
-        1e3 * num("settle_end_speed_rms_m_s"));
+        "%.3g J, rms speed %.3g mm/s; %s %.3g %s): the powder may not have been at rest when the next stage "
+        "began\n",
+        num("settle_end_kinetic_energy_j"), 1e3 * num("settle_end_speed_rms_m_s"),
+        by_speed ? "stages.settle_speed_rms" : "stages.settle_kinetic_energy",
+        by_speed ? 1e3 * num("settle_speed_rms_threshold_m_s") : num("settle_kinetic_energy_threshold_j"),
+        by_speed ? "mm/s" : "J");
+  }
   if (num("tool_count") > 0 && !summary_flag(s, "tool_passed_window"))
     std::printf(
         "  warning: the tool had not passed the window's end: the layer fields describe powder it has not "
@@ -350,6 +354,14 @@ RunOutcome run_simulation(std::unique_ptr<Simulation> sim, const std::string& di
   obs.result_written = [&](const Json& summary) {
     printer.finish();
     print_result_summary(dir, summary);
+    // A run stopped by stages.max_time can go on from its last checkpoint.
+    std::error_code ec;
+    if (summary_cell(summary, "stop_reason").rfind("max_time", 0) == 0 &&
+        fs::is_regular_file(run::checkpoint_path_in(dir), ec))
+      std::printf(
+          "  stopped by stages.max_time: to go on from the last checkpoint, `spreadsim run --resume %s "
+          "--set 'stages.max_time=LATER'`\n",
+          dir.c_str());
   };
   obs.warning = [&](const std::string& w) {
     std::fprintf(stderr, "%swarning: %s\n", tag.c_str(), w.c_str());
@@ -394,11 +406,8 @@ struct CommonArgs {
 };
 
 // `run --resume DIR`: the simulation DIR/checkpoint.h5 holds (SCENE, if given, must be its scene).
+// --set may give a later stages.max_time only: a run stopped there goes on from its last checkpoint.
 int cmd_resume(const CommonArgs& a, RunOptions opt) {
-  if (!a.sets.empty()) {
-    std::fprintf(stderr, "error: --set cannot be used with --resume (the scene comes from the checkpoint)\n");
-    return kExitBadInput;
-  }
   const fs::path dir = a.resume;
   const std::string dir_out = a.out.empty() ? dir.string() : a.out;
   if (fs::exists(fs::path(dir_out) / "COMPLETE")) {
@@ -413,7 +422,7 @@ int cmd_resume(const CommonArgs& a, RunOptions opt) {
   }
   std::unique_ptr<Simulation> sim;
   try {
-    sim = Simulation::from_checkpoint(path, opt.threads);
+    sim = Simulation::from_checkpoint(path, opt.threads, a.sets);
   } catch (const std::exception& e) {  // CheckpointError, SceneError: the input is bad
     if (error_kind(e) == ErrorKind::Other) throw;
     std::fprintf(stderr, "%s\n", error_line(e).c_str());
@@ -422,7 +431,11 @@ int cmd_resume(const CommonArgs& a, RunOptions opt) {
   if (!a.scene.empty()) {
     std::optional<SceneSpec> spec = load_scene(a.scene, {});
     if (!spec) return kExitBadInput;
-    if (scene_text_hash(spec->source_text) != scene_text_hash(sim->spec().source_text)) {
+    // The file's text against the checkpoint's without the run's overrides (--set lines).
+    std::string checkpoint_text;
+    std::vector<std::string> checkpoint_sets;
+    split_scene_source(sim->spec().source_text, &checkpoint_text, &checkpoint_sets);
+    if (scene_text_hash(spec->source_text) != scene_text_hash(checkpoint_text)) {
       std::fprintf(stderr, "error: checkpoint %s belongs to another scene than %s (scene hash differs)\n",
                    path.c_str(), a.scene.c_str());
       return kExitBadInput;

@@ -48,7 +48,8 @@ void note_current_stage_guesses(const EtaSample& s, double planned_s, double mea
   if (measured <= 0)
     guesses.note(stage_eta_s, std::string("rate not yet measured in ") + stage_name(s.stage));
   else if (s.stage == Stage::Settle)
-    guesses.note(stage_eta_s, "settle ends on kinetic energy");  // its planned time is a free-fall guess
+    // its planned time is a free-fall guess
+    guesses.note(stage_eta_s, "settle ends when the powder is at rest");
   // A rate still changing (the tool engaging the pile) makes the whole stage's estimate a guess.
   const bool rate_changing =
       measured > 0 && stage_average > 0 &&

@@ -16,6 +16,7 @@
 #include "runtime/io/json.hpp"
 #include "runtime/io/xdmf.hpp"
 #include "runtime/run/checkpoint.hpp"
+#include "runtime/scene/key_reader.hpp"
 #include "runtime/scene/scene_parser.hpp"
 #include "runtime/setup/body_setup.hpp"
 #include "runtime/setup/contact_table.hpp"
@@ -109,6 +110,7 @@ struct Simulation::Impl {
   bool stage_finished();
   void record_settle_end();
   bool settle_at_rest(double stage_time_s) const;
+  double speed_rms(double kinetic_energy_j) const;
   void sample();
   void step_once();
   void check_pile();
@@ -311,17 +313,28 @@ void Simulation::Impl::enter(Stage s) {
 // pile that is still falling when the piston starts is not the scene's pile.
 void Simulation::Impl::record_settle_end() {
   settle_end_kinetic_energy_j = sys->kinetic_energy_j();
-  double mass_kg = 0.0;
-  for (double inv_m : sys->particles().inv_mass) mass_kg += 1.0 / inv_m;
-  settle_end_speed_rms_m_s = mass_kg > 0.0 ? std::sqrt(2.0 * settle_end_kinetic_energy_j / mass_kg) : 0.0;
-  settle_ended_by = settle_at_rest(sys->time_s() - stage_start_s) ? "kinetic_energy" : "max_time";
+  settle_end_speed_rms_m_s = speed_rms(settle_end_kinetic_energy_j);
+  if (!settle_at_rest(sys->time_s() - stage_start_s))
+    settle_ended_by = "max_time";
+  else
+    settle_ended_by = spec.stages.settle_speed_rms_m_s ? "speed_rms" : "kinetic_energy";
 }
 
-// The settle's own criterion (checked once the stage has run for 10 checks): kinetic energy below the
-// scene's threshold.
+// The powder's rms speed at kinetic energy KE: sqrt(2 KE / M) over the particles' masses.
+double Simulation::Impl::speed_rms(double kinetic_energy_j) const {
+  double mass_kg = 0.0;
+  for (double inv_m : sys->particles().inv_mass) mass_kg += 1.0 / inv_m;
+  return mass_kg > 0.0 ? std::sqrt(2.0 * kinetic_energy_j / mass_kg) : 0.0;
+}
+
+// The settle's own criterion (checked once the stage has run for 10 checks): the rms speed below
+// stages.settle_speed_rms where the scene gives it, else the kinetic energy below
+// stages.settle_kinetic_energy.
 bool Simulation::Impl::settle_at_rest(double stage_time_s) const {
-  return stage_time_s > 10 * info.dt_s * kCheckEvery &&
-         sys->kinetic_energy_j() < spec.stages.settle_kinetic_energy_j;
+  if (!(stage_time_s > 10 * info.dt_s * kCheckEvery)) return false;
+  const double kinetic_energy_j = sys->kinetic_energy_j();
+  if (const auto& rms = spec.stages.settle_speed_rms_m_s) return speed_rms(kinetic_energy_j) < *rms;
+  return kinetic_energy_j < spec.stages.settle_kinetic_energy_j;
 }
 
 bool Simulation::Impl::stage_finished() {
@@ -627,7 +640,12 @@ void put_run_identity(SummaryEntries& e, const ResultInputs& in) {
   e.put("settle_ended_by", in.run.settle_ended_by);
   e.put("settle_end_kinetic_energy_j", in.run.settle_end_kinetic_energy_j);
   e.put("settle_end_speed_rms_m_s", in.run.settle_end_speed_rms_m_s);
-  e.put("settle_kinetic_energy_threshold_j", in.spec.stages.settle_kinetic_energy_j);
+  // The criterion the scene's settle used, and its threshold (the other one null).
+  const std::optional<double>& rms = in.spec.stages.settle_speed_rms_m_s;
+  e.put("settle_criterion", std::string(rms ? "speed_rms" : "kinetic_energy"));
+  e.put("settle_kinetic_energy_threshold_j",
+        rms ? std::numeric_limits<double>::quiet_NaN() : in.spec.stages.settle_kinetic_energy_j);
+  e.put("settle_speed_rms_threshold_m_s", rms.value_or(std::numeric_limits<double>::quiet_NaN()));
 }
 
 void put_layer_quality(SummaryEntries& e, const PackingField& field) {
@@ -1012,7 +1030,8 @@ void Simulation::load_checkpoint(const std::string& path) {
   }
 }
 
-std::unique_ptr<Simulation> Simulation::from_checkpoint(const std::string& path, int threads) {
+std::unique_ptr<Simulation> Simulation::from_checkpoint(const std::string& path, int threads,
+                                                        const std::vector<std::string>& max_time_overrides) {
   SimulationState s = read_checkpoint_file(path);
   std::string text;
   std::vector<std::string> overrides;
@@ -1025,6 +1044,25 @@ std::unique_ptr<Simulation> Simulation::from_checkpoint(const std::string& path,
   }
   if (spec.source_text != s.scene_text)
     throw CheckpointError("checkpoint " + path + ": its scene text cannot be rebuilt from the stored source");
+  if (!max_time_overrides.empty()) {
+    // A later stop is the one change a resume may make: stages.max_time decides only where the run ends, so
+    // the run goes on bitwise as one started with the later limit would. The scene text records it as one
+    // more override (the next checkpoint and the result carry it).
+    for (const std::string& o : max_time_overrides) {
+      const std::string key = o.substr(0, o.find('='));
+      const std::size_t b = key.find_first_not_of(" \t"), e = key.find_last_not_of(" \t");
+      if (b == std::string::npos || key.substr(b, e - b + 1) != "stages.max_time")
+        throw SceneError("--set " + o + ": a resume can change stages.max_time only (the scene comes from " +
+                         "the checkpoint)");
+      overrides.push_back(o);
+    }
+    spec = parse_scene_string(text, s.scene_source, overrides);
+    if (!(spec.stages.max_time_s > s.time_s))
+      throw SceneError("stages.max_time: " + keys::with_unit(spec.stages.max_time_s, dim::time) +
+                       " is not after the checkpoint's time " + keys::with_unit(s.time_s, dim::time) +
+                       " (allowed: > " + keys::with_unit(s.time_s, dim::time) + ")");
+    s.scene_text = spec.source_text;
+  }
   auto sim = std::make_unique<Simulation>(std::move(spec), threads);
   try {
     sim->import_state(std::move(s));

@@ -105,10 +105,11 @@ struct RunScalars {
   RunStatus status;
   PileCheck pile;                // the free pile when the tool's contact line passed the window's end
   double overlap_max_run = 0.0;  // deepest contact (of the smaller radius) seen at the stage checks
-  // How the settle stage ended: "kinetic_energy" (its criterion: below stages.settle_kinetic_energy),
-  // "max_time" (at stages.settle_max_time, the criterion not met), "none" (not ended, or no settle stage),
-  // "unknown" (resumed from a checkpoint older than this record); with the kinetic energy it ended at.
-  // The rms speed sqrt(2 KE / M) says the same at any particle count (the threshold is a total energy).
+  // How the settle stage ended: "kinetic_energy" or "speed_rms" (by its criterion,
+  // stages.settle_kinetic_energy or stages.settle_speed_rms), "max_time" (at stages.settle_max_time, the
+  // criterion not met), "none" (not ended, or no settle stage), "unknown" (resumed from a checkpoint older
+  // than this record); with the kinetic energy it ended at. The rms speed sqrt(2 KE / M) says the same at any
+  // particle count (the energy is a total).
   std::string settle_ended_by = "none";
   double settle_end_kinetic_energy_j = std::numeric_limits<double>::quiet_NaN();
   double settle_end_speed_rms_m_s = std::numeric_limits<double>::quiet_NaN();
@@ -196,7 +197,11 @@ class Simulation {
   // inconsistent file.
   void write_checkpoint(const std::string& path) const;
   void load_checkpoint(const std::string& path);
-  static std::unique_ptr<Simulation> from_checkpoint(const std::string& path, int threads = 0);
+  // max_time_overrides: --set texts of stages.max_time only ("stages.max_time=1.2 s"), so a run stopped by
+  // max_time goes on from its last checkpoint to a later stop; SceneError for another key or a time not after
+  // the checkpoint's.
+  static std::unique_ptr<Simulation> from_checkpoint(const std::string& path, int threads = 0,
+                                                     const std::vector<std::string>& max_time_overrides = {});
   SimulationState export_state() const;
   // Throws CheckpointError if it does not fit this scene. By value: a moved-in state gives up its particle
   // table to the system instead of a copy of it (a resume's peak memory).

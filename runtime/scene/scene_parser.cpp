@@ -562,6 +562,11 @@ struct SceneReader {
         r.number("fill_volume_fraction", s.fill_volume_fraction, Range::closed(0.01, 0.3));
     s.settle_kinetic_energy_j =
         r.quantity("settle_kinetic_energy", dim::energy, s.settle_kinetic_energy_j, Range::positive());
+    s.settle_speed_rms_m_s = r.opt_quantity("settle_speed_rms", dim::velocity, Range::positive());
+    if (s.settle_speed_rms_m_s && r.has("settle_kinetic_energy"))
+      ctx.fail_key(
+          "stages.settle_speed_rms",
+          "give either settle_speed_rms or settle_kinetic_energy (the settle's criterion), not both");
     s.settle_max_time_s = r.quantity("settle_max_time", dim::time, s.settle_max_time_s, Range::nonnegative());
     s.piston_speed_m_s = r.quantity("piston_speed", dim::velocity, s.piston_speed_m_s, Range::positive());
     s.piston_stroke_m = r.quantity_or_auto("piston_stroke", dim::length, Range::positive()).value_or(-1.0);

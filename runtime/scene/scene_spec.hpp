@@ -130,7 +130,11 @@ struct StagesSpec {
   // a cubic grid sized by the largest particle (sparse: about 2 % solid).
   std::string fill_method = "random";
   double fill_volume_fraction = 0.2;
-  double settle_kinetic_energy_j = 1e-12;  // settle until KE below this
+  // The settle ends at rest: the kinetic energy below settle_kinetic_energy_j (a total: stricter per particle
+  // the more particles a scene has), or, where a scene gives settle_speed_rms, the rms speed sqrt(2 KE / M)
+  // below that (the same per particle at any count). Either way at settle_max_time at the latest.
+  double settle_kinetic_energy_j = 1e-12;
+  std::optional<double> settle_speed_rms_m_s;
   double settle_max_time_s = 0.1;
   double piston_speed_m_s = 0.02;
   double piston_stroke_m = -1.0;      // < 0: until the piston top is level with the substrate

@@ -15,8 +15,10 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <random>
 #include <set>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -66,6 +68,39 @@ std::uint64_t reference_hash() {
     return sim.system().state_hash();
   }();
   return h;
+}
+
+// A run stopped by stages.max_time goes on from its last checkpoint to a later stop (the one key a resume may
+// change) and ends bitwise where a run with the later limit from the start ends.
+TEST_F(CheckpointTest, AStoppedRunGoesOnToALaterMaxTime) {
+  const std::uint64_t ref = reference_hash();  // max_time 10 s: the whole scene
+  const double dt = Simulation(scene(), 1).system().model().dt_s;
+  std::ostringstream early;
+  early << std::setprecision(17) << "stages.max_time=" << 3000.5 * dt;  // in the spread
+  Simulation sim(scene({early.str()}), 2);
+  sim.advance_steps(2600);
+  const std::string file = path("before_stop.h5");
+  sim.write_checkpoint(file);
+  sim.run();
+  ASSERT_FALSE(sim.status().complete);
+  EXPECT_NE(sim.status().stop_reason.find("max_time"), std::string::npos) << sim.status().stop_reason;
+
+  auto later = Simulation::from_checkpoint(file, 1, {"stages.max_time=\"10 s\""});
+  EXPECT_EQ(later->spec().stages.max_time_s, 10.0);
+  later->run();
+  EXPECT_TRUE(later->status().complete) << later->status().stop_reason;
+  EXPECT_EQ(later->system().state_hash(), ref);
+  // The scene text says what changed: the first limit and the later one, in that order.
+  const std::string& text = later->spec().source_text;
+  EXPECT_LT(text.find(early.str()), text.find("--set stages.max_time=\"10 s\"")) << text;
+  // Its own checkpoint resumes as any other.
+  later->write_checkpoint(path("after.h5"));
+  EXPECT_EQ(Simulation::from_checkpoint(path("after.h5"), 1)->system().state_hash(), ref);
+
+  // Nothing else may change, and the new stop must lie after the checkpoint.
+  EXPECT_THROW(Simulation::from_checkpoint(file, 1, {"powder.count=10"}), SceneError);
+  EXPECT_THROW(Simulation::from_checkpoint(file, 1, {"stages.max_time=\"1 us\""}), SceneError);
+  EXPECT_THROW(Simulation::from_checkpoint(file, 1, {"stages.max_time=\"-1 s\""}), SceneError);
 }
 
 // Checkpoints in every stage restore to the same final state, bitwise.
@@ -457,6 +492,33 @@ TEST_F(CheckpointTest, CliStopsWithACheckpointAndRefusesBadOnes) {
   { std::ofstream(fs::path(bad) / "checkpoint.h5") << "garbage"; }
   EXPECT_EQ(run_cli({"run", "--resume", bad, "-q"}, log), 2);
   EXPECT_NE(slurp(log).find("unreadable"), std::string::npos) << slurp(log);
+}
+
+// The CLI's side: `run [SCENE] --resume DIR --set stages.max_time=T` takes a run stopped by max_time on to
+// the later stop (the scene file, given, matches the checkpoint's without its --set lines); any other --set
+// is refused with exit 2.
+TEST_F(CheckpointTest, CliResumesAStoppedRunToALaterMaxTime) {
+  ASSERT_TRUE(fs::exists(binary())) << "spreadsim binary not found at " << binary();
+  const std::string scene_file = path("mini.toml");
+  { std::ofstream(scene_file) << kScene; }
+  const std::string log = path("log.txt");
+  const std::string dir = path("run");
+  const double dt = Simulation(scene(), 1).system().model().dt_s;
+  std::ostringstream early;
+  early << std::setprecision(17) << "stages.max_time=" << 3000.5 * dt;
+  ASSERT_EQ(run_cli({"run", scene_file, "--out", dir, "-q", "--threads", "1", "--set", early.str(),
+                     "--checkpoint-every", "steps:1000"},
+                    log),
+            4)
+      << slurp(log);
+  ASSERT_TRUE(fs::exists(fs::path(dir) / "checkpoint.h5"));
+  EXPECT_EQ(run_cli({"run", "--resume", dir, "-q", "--set", "powder.count=10"}, log), 2);
+  EXPECT_NE(slurp(log).find("stages.max_time only"), std::string::npos) << slurp(log);
+  ASSERT_EQ(run_cli({"run", scene_file, "--resume", dir, "-q", "--set", "stages.max_time=\"10 s\""}, log), 0)
+      << slurp(log);
+  EXPECT_TRUE(fs::exists(fs::path(dir) / "COMPLETE"));
+  ASSERT_EQ(run_cli({"run", scene_file, "--out", path("ref"), "-q"}, log), 0) << slurp(log);
+  expect_same_final(path("ref/result.h5"), dir + "/result.h5");
 }
 
 }  // namespace

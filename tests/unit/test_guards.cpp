@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <iomanip>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -140,4 +142,55 @@ TEST(Guards, SummarySaysWhetherTheSettleEndedAtRest) {
   EXPECT_EQ(by_energy.at("settle_ended_by").get<std::string>(), "kinetic_energy");
   EXPECT_LT(by_energy.at("settle_end_kinetic_energy_j").get<double>(), 1.0);
   EXPECT_LT(by_energy.at("simulated_time_s").get<double>(), 0.01);
+  EXPECT_EQ(by_energy.at("settle_criterion").get<std::string>(), "kinetic_energy");
+  EXPECT_TRUE(by_energy.at("settle_speed_rms_threshold_m_s").is_null());
+
+  // The per-particle criterion: the rms speed, not the total energy. 1 m/s is far above the falling grid's
+  // speed (it ends at its first check); 1 um/s is far below it (the time limit ends it).
+  const Json by_speed =
+      settle_record({"stages.settle_speed_rms=\"1 m/s\"", "stages.settle_max_time=\"1 s\""});
+  EXPECT_EQ(by_speed.at("settle_ended_by").get<std::string>(), "speed_rms");
+  EXPECT_EQ(by_speed.at("settle_criterion").get<std::string>(), "speed_rms");
+  EXPECT_EQ(by_speed.at("settle_speed_rms_threshold_m_s").get<double>(), 1.0);
+  EXPECT_TRUE(by_speed.at("settle_kinetic_energy_threshold_j").is_null());
+  EXPECT_LT(by_speed.at("settle_end_speed_rms_m_s").get<double>(), 1.0);
+  EXPECT_GT(by_speed.at("settle_end_speed_rms_m_s").get<double>(), 0.0);
+  EXPECT_LT(by_speed.at("simulated_time_s").get<double>(), 0.01);
+  const Json slow =
+      settle_record({"stages.settle_speed_rms=\"1 um/s\"", "stages.settle_max_time=\"0.5 ms\""});
+  EXPECT_EQ(slow.at("settle_ended_by").get<std::string>(), "max_time");
+  EXPECT_GE(slow.at("settle_end_speed_rms_m_s").get<double>(), 1e-6);
+  // The threshold is the rms speed itself: the falling grid speeds up, so a threshold just above its speed at
+  // the first check ends the settle there and one just below it does not (the time limit ends it).
+  const double v_first = by_speed.at("settle_end_speed_rms_m_s").get<double>();
+  auto with_rms = [&](double rms_m_s, double max_time_s) {
+    std::ostringstream rms, max_time;
+    rms << std::setprecision(17) << "stages.settle_speed_rms=" << rms_m_s;
+    max_time << std::setprecision(17) << "stages.settle_max_time=" << max_time_s;
+    return settle_record({rms.str(), max_time.str()});
+  };
+  const double t_first = by_speed.at("simulated_time_s").get<double>();
+  const Json above = with_rms(v_first * (1.0 + 1e-9), 2.0 * t_first);
+  EXPECT_EQ(above.at("settle_ended_by").get<std::string>(), "speed_rms");
+  EXPECT_EQ(above.at("steps").get<std::int64_t>(), by_speed.at("steps").get<std::int64_t>());
+  const Json below = with_rms(v_first * (1.0 - 1e-9), 2.0 * t_first);
+  EXPECT_EQ(below.at("settle_ended_by").get<std::string>(), "max_time");
+  EXPECT_GT(below.at("steps").get<std::int64_t>(), by_speed.at("steps").get<std::int64_t>());
+}
+
+// One criterion or the other: a scene that gives both is refused, with the key's place in the file.
+TEST(Guards, SettleTakesOneCriterion) {
+  const std::string pile = std::string(kPile).substr(0, std::string(kPile).find("[stages]"));
+  try {
+    parse_scene_string(
+        pile + "[stages]\nsettle_kinetic_energy = \"1e-12 J\"\nsettle_speed_rms = \"1 mm/s\"\n", "both.toml");
+    FAIL() << "both settle criteria accepted";
+  } catch (const SceneError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("both.toml:"), std::string::npos) << what;
+    EXPECT_NE(what.find("stages.settle_speed_rms"), std::string::npos) << what;
+    EXPECT_NE(what.find("not both"), std::string::npos) << what;
+  }
+  EXPECT_THROW(parse_scene_string(pile + "[stages]\nsettle_speed_rms = \"-1 mm/s\"\n", "neg.toml"),
+               SceneError);
 }
