@@ -1056,6 +1056,9 @@ std::unique_ptr<Simulation> Simulation::from_checkpoint(const std::string& path,
                          "the checkpoint)");
       overrides.push_back(o);
     }
+    if (s.run.stage == Stage::Done)
+      throw SceneError("--set stages.max_time: checkpoint " + path + " was written at the run's end (" +
+                       s.run.status.stop_reason + "): there is no checkpoint before the stop to go on from");
     spec = parse_scene_string(text, s.scene_source, overrides);
     if (!(spec.stages.max_time_s > s.time_s))
       throw SceneError("stages.max_time: " + keys::with_unit(spec.stages.max_time_s, dim::time) +

@@ -101,6 +101,9 @@ TEST_F(CheckpointTest, AStoppedRunGoesOnToALaterMaxTime) {
   EXPECT_THROW(Simulation::from_checkpoint(file, 1, {"powder.count=10"}), SceneError);
   EXPECT_THROW(Simulation::from_checkpoint(file, 1, {"stages.max_time=\"1 us\""}), SceneError);
   EXPECT_THROW(Simulation::from_checkpoint(file, 1, {"stages.max_time=\"-1 s\""}), SceneError);
+  // A checkpoint written at the stop itself holds a finished run: there is nothing to go on from.
+  sim.write_checkpoint(path("at_stop.h5"));
+  EXPECT_THROW(Simulation::from_checkpoint(path("at_stop.h5"), 1, {"stages.max_time=\"10 s\""}), SceneError);
 }
 
 // Checkpoints in every stage restore to the same final state, bitwise.
