@@ -1052,16 +1052,17 @@ std::unique_ptr<Simulation> Simulation::from_checkpoint(const std::string& path,
       const std::string key = o.substr(0, o.find('='));
       const std::size_t b = key.find_first_not_of(" \t"), e = key.find_last_not_of(" \t");
       if (b == std::string::npos || key.substr(b, e - b + 1) != "stages.max_time")
-        throw SceneError("--set " + o + ": a resume can change stages.max_time only (the scene comes from " +
-                         "the checkpoint)");
+        throw SceneError("error: --set " + o +
+                         ": a resume can change stages.max_time only (the scene comes from the checkpoint)");
       overrides.push_back(o);
     }
     if (s.run.stage == Stage::Done)
-      throw SceneError("--set stages.max_time: checkpoint " + path + " was written at the run's end (" +
-                       s.run.status.stop_reason + "): there is no checkpoint before the stop to go on from");
+      throw SceneError("error: --set stages.max_time: checkpoint " + path +
+                       " was written at the run's end (" + s.run.status.stop_reason +
+                       "): there is no checkpoint before the stop to go on from");
     spec = parse_scene_string(text, s.scene_source, overrides);
     if (!(spec.stages.max_time_s > s.time_s))
-      throw SceneError("stages.max_time: " + keys::with_unit(spec.stages.max_time_s, dim::time) +
+      throw SceneError("error: stages.max_time: " + keys::with_unit(spec.stages.max_time_s, dim::time) +
                        " is not after the checkpoint's time " + keys::with_unit(s.time_s, dim::time) +
                        " (allowed: > " + keys::with_unit(s.time_s, dim::time) + ")");
     s.scene_text = spec.source_text;
