@@ -15,8 +15,11 @@ std::size_t index_of(Stage s) { return static_cast<std::size_t>(s); }
 }  // namespace
 
 EtaEstimator::EtaEstimator(const std::array<double, kStageCount>& stage_time_s, double dt_s,
-                           double prior_steps_per_s)
-    : stage_time_s_(stage_time_s), dt_s_(dt_s), prior_steps_per_s_(prior_steps_per_s) {}
+                           double prior_steps_per_s, double max_time_s)
+    : stage_time_s_(stage_time_s),
+      dt_s_(dt_s),
+      prior_steps_per_s_(prior_steps_per_s),
+      max_time_s_(max_time_s) {}
 
 double EtaEstimator::rate_since(const Mark& m) const {
   const double wall = last_.wall_s - m.wall_s;
@@ -67,9 +70,10 @@ void note_current_stage_guesses(const EtaSample& s, double planned_s, double mea
                                   std::to_string(static_cast<int>(100.0 * done_share)) + " % done");
 }
 
-// The stages still to come after the current one, at the guessed rate (all of it a guess).
+// The stages still to come after the current one, at the guessed rate (all of it a guess), within
+// budget_s of simulated time (what stages.max_time leaves).
 double later_stages_eta_s(const std::array<double, kStageCount>& stage_time_s, Stage current, double dt,
-                          double guess_rate, Guesses& guesses) {
+                          double guess_rate, double budget_s, Guesses& guesses) {
   double later_s = 0.0;
   bool after = false;
   for (Stage st : kOrder) {
@@ -78,8 +82,9 @@ double later_stages_eta_s(const std::array<double, kStageCount>& stage_time_s, S
       continue;
     }
     if (!after || current == Stage::FixedSteps) continue;
-    const double planned = stage_time_s[index_of(st)];
+    const double planned = std::min(stage_time_s[index_of(st)], budget_s);
     if (planned <= 0) continue;
+    budget_s -= planned;
     const double eta = guess_rate > 0 ? planned / dt / guess_rate : 0.0;
     later_s += eta;
     guesses.note(eta, std::string(stage_name(st)) + " not yet started");
@@ -126,13 +131,17 @@ EtaEstimate EtaEstimator::update(const EtaSample& s) {
   const double planned_s = stage_time_s_[index_of(s.stage)];
   double left_s = std::max(0.0, planned_s - (s.time_s - s.stage_start_time_s));
   if (s.stage == Stage::Spread) left_s = planned_s * (1.0 - std::clamp(s.stage_fraction, 0.0, 1.0));
+  // The run ends at stages.max_time, whatever its stages still plan.
+  const double budget_s = std::max(0.0, max_time_s_ - s.time_s);
+  left_s = std::min(left_s, budget_s);
   out.stage_eta_s = rate > 0 ? left_s / dt / rate : 0.0;
   Guesses guesses;
   note_current_stage_guesses(s, planned_s, measured, stage_average, out.stage_eta_s, guesses);
   // A settle past its planned time has no known end (short of settle_max_time): nothing measured helps.
   const bool open_ended = s.stage == Stage::Settle && s.time_s - s.stage_start_time_s > planned_s;
 
-  out.eta_s = out.stage_eta_s + later_stages_eta_s(stage_time_s_, s.stage, dt, guess_rate, guesses);
+  out.eta_s = out.stage_eta_s +
+              later_stages_eta_s(stage_time_s_, s.stage, dt, guess_rate, budget_s - left_s, guesses);
   out.uncertain = open_ended || (guesses.total_s > 0 && guesses.total_s > kUncertainShare * out.eta_s);
   if (out.uncertain) out.note = open_ended ? "settle longer than estimated" : guesses.largest_why;
   return out;

@@ -16,6 +16,7 @@
 #include <array>
 #include <cstdint>
 #include <deque>
+#include <limits>
 #include <string>
 
 #include "runtime/run/simulation.hpp"
@@ -53,8 +54,10 @@ class EtaEstimator {
   static constexpr double kMinStageShare = 0.15;
 
   // stage_time_s: SceneInfo::estimated_stage_time_s; dt_s: the time step; prior_steps_per_s: the step rate
-  // assumed before any is measured (`check`'s particle-steps/s over the particle count).
-  EtaEstimator(const std::array<double, kStageCount>& stage_time_s, double dt_s, double prior_steps_per_s);
+  // assumed before any is measured (`check`'s particle-steps/s over the particle count); max_time_s: the
+  // scene's stages.max_time (the run ends there whatever its stages still plan).
+  EtaEstimator(const std::array<double, kStageCount>& stage_time_s, double dt_s, double prior_steps_per_s,
+               double max_time_s = std::numeric_limits<double>::infinity());
 
   EtaEstimate update(const EtaSample& s);
 
@@ -70,7 +73,7 @@ class EtaEstimator {
   void record(const EtaSample& s);         // the sample into the stage's marks and the rate window
 
   std::array<double, kStageCount> stage_time_s_;
-  double dt_s_, prior_steps_per_s_;
+  double dt_s_, prior_steps_per_s_, max_time_s_;
   bool have_stage_ = false;
   Stage stage_ = Stage::Settle;
   Mark stage_start_, last_;

@@ -117,7 +117,7 @@ EtaEstimator make_eta_estimator(const Simulation& sim, int threads) {
   const int n = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const double prior = kAssumedParticleStepsPerSecondPerThread * n /
                        static_cast<double>(std::max<std::size_t>(info.particles, 1));
-  return EtaEstimator(info.estimated_stage_time_s, info.dt_s, prior);
+  return EtaEstimator(info.estimated_stage_time_s, info.dt_s, prior, sim.spec().stages.max_time_s);
 }
 
 ProtocolOutcome run_protocol(Simulation& sim, const ProtocolOptions& opt, const ProtocolObserver& observer) {

@@ -184,6 +184,28 @@ TEST(Eta, FastEarlyStagesDoNotMakeTheSpreadLookFast) {
   EXPECT_GT(e.eta_s, 2.0 * 13.0);
 }
 
+// A run that stages.max_time ends in its spread (a pile measured to t = 0.72 s) has only the time to that
+// limit left, not the rest of the spread and the final settle that its stages plan.
+TEST(Eta, MaxTimeEndsTheEstimate) {
+  // The plan's spread runs from t = 30 ms to 70 ms; max_time stops the run at 50 ms, half way through it.
+  Driver d{EtaEstimator(plan(), kDt, 1000.0, 0.050)};
+  d.run(1000.0, 2);
+  d.enter(Stage::Piston);
+  d.run(1000.0, 1);
+  d.enter(Stage::Spread);
+  d.run(100.0, 10);  // t = 40 ms: 1000 of the spread's steps, 1000 to go before max_time
+  EtaEstimate e = d.sample();
+  EXPECT_NEAR(e.stage_eta_s, 10.0, 1e-6);
+  EXPECT_NEAR(e.eta_s, 10.0, 1e-6);  // without max_time: 30 s of spread and 10 s of final settle
+  EXPECT_FALSE(e.uncertain) << e.note;
+  d.run(100.0, 10);  // at the limit
+  e = d.sample();
+  EXPECT_NEAR(e.eta_s, 0.0, 1e-6);
+  // Before the spread: the settle's own rest, the piston, and the spread only up to max_time.
+  Driver early{EtaEstimator(plan(), kDt, 100.0, 0.050)};
+  EXPECT_NEAR(early.sample().eta_s, 50.0, 1e-9);  // 5000 steps at the prior 100 steps/s (not 8000)
+}
+
 TEST(Eta, ASteadyLastStageIsCertain) {
   Driver d{EtaEstimator(plan(), kDt, 1000.0)};
   d.enter(Stage::FinalSettle);
