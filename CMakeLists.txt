@@ -35,6 +35,12 @@ if(SPREADSIM_NATIVE AND CMAKE_BUILD_TYPE STREQUAL "Release")
   add_compile_options(-march=native)
 endif()
 # No -ffast-math: results must be bitwise reproducible and NaN checks must work.
+# No contraction of a * b + c into one fused multiply-add either: GCC fuses where inlining and common
+# subexpressions let it, so a refactor that changes no arithmetic could change the result's last bits, and
+# a build with FMA (-march=native) would differ from one without. With it off, the headline checkpoint gives
+# the same state hash from an AVX-512 build and a baseline x86-64 build, at no measured cost
+# (benchmarks/README.md, "Contraction off").
+add_compile_options(-ffp-contract=off)
 add_compile_options($<$<CONFIG:Release>:-fno-math-errno>)
 if(SPREADSIM_SANITIZE)
   # UBSan findings abort (no recovery), so a sanitizer run fails on undefined behaviour instead of printing it.

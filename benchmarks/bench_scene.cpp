@@ -95,6 +95,8 @@ int main(int argc, char** argv) {
               1e6 * wall / std::max<double>(1.0, static_cast<double>(done)));
   std::printf("rebuilds %llu, one every %.1f steps\n", static_cast<unsigned long long>(rebuilds),
               rebuilds ? static_cast<double>(done) / static_cast<double>(rebuilds) : 0.0);
+  // The state after the window: two builds that claim the same physics must print the same hash.
+  std::printf("state hash %016llx\n", static_cast<unsigned long long>(sys.state_hash()));
   std::printf("%-34s %10s %7s\n", "stage (System timers)", "s", "share");
   const std::pair<const char*, double> parts[] = {
       {"integrate", t1.integrate - t0.integrate},
