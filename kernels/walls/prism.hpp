@@ -21,6 +21,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <new>
 #include <numbers>
 #include <span>
 
@@ -130,23 +131,40 @@ inline Contact polygon_inside_contact(std::span<const XZ> v, XZ c, double r) noe
 // equals polygon_contacts' when the window holds every segment within reach. polygon_contacts_window_if: the
 // same, but segments s with skip(s) true are not visited (a caller's proof that they hold no point within
 // reach: the answer is then unchanged).
+// `normals` (optional): the segments' outward unit normals as outward_normals fills them, for a body whose
+// vertices do not move in its frame; empty: computed on the spot (bitwise the same values).
 template <class Skip>
 inline Contacts polygon_contacts_window_if(std::span<const XZ> v, bool closed, XZ c, double r,
-                                           double max_gap_m, int first, int count, Skip&& skip) noexcept;
+                                           double max_gap_m, int first, int count, Skip&& skip,
+                                           std::span<const XZ> normals = {}) noexcept;
 
 inline Contacts polygon_contacts_window(std::span<const XZ> v, bool closed, XZ c, double r, double max_gap_m,
-                                        int first, int count) noexcept {
-  return polygon_contacts_window_if(v, closed, c, r, max_gap_m, first, count, [](int) { return false; });
+                                        int first, int count, std::span<const XZ> normals = {}) noexcept {
+  return polygon_contacts_window_if(
+      v, closed, c, r, max_gap_m, first, count, [](int) { return false; }, normals);
+}
+
+// The outward unit normal of every segment (segment s: vertex s to vertex s + 1, wrapping when closed), the
+// values polygon_contacts computes per call: out.size() must be the segment count (n, or n - 1 when open).
+inline void outward_normals(std::span<const XZ> v, bool closed, std::span<XZ> out) noexcept {
+  const std::size_t n = v.size();
+  for (std::size_t s = 0; s < out.size(); ++s)
+    out[s] = detail::unit_outward(v[s], v[closed && s + 1 == n ? 0 : s + 1]);
 }
 
 template <class Skip>
 inline Contacts polygon_contacts_window_if(std::span<const XZ> v, bool closed, XZ c, double r,
-                                           double max_gap_m, int first, int count, Skip&& skip) noexcept {
+                                           double max_gap_m, int first, int count, Skip&& skip,
+                                           std::span<const XZ> normals) noexcept {
   Contacts out;
   const int n = static_cast<int>(v.size());
   if (n < 2 || (closed && n < 3)) return out;
   const int n_seg = closed ? n : n - 1;
   auto vid = [&](int i) { return closed ? (i % n + n) % n : i; };
+  // vid(s + 1) for a segment s in [0, n_seg): no integer division
+  auto next = [&](int s) { return closed && s + 1 == n ? 0 : s + 1; };
+  const bool have_normals = static_cast<int>(normals.size()) == n_seg;
+  auto outward = [&](int s) { return have_normals ? normals[s] : detail::unit_outward(v[s], v[next(s)]); };
   if (count > n_seg) count = n_seg;
   if (!closed) {  // an open chain does not wrap
     if (first < 0) {
@@ -160,15 +178,17 @@ inline Contacts polygon_contacts_window_if(std::span<const XZ> v, bool closed, X
   // flag.
   const double eps = 1e-9 * r;  // rounding tolerance of the side tests, far below any physical length
   constexpr int kMaxCandidates = 16;
-  std::array<Contact, kMaxCandidates> cand{};
+  // Uninitialised storage (only the first n_cand are read): zeroing 16 contacts cost more than the search.
+  alignas(Contact) unsigned char cand_bytes[kMaxCandidates * sizeof(Contact)];
+  Contact* const cand = reinterpret_cast<Contact*>(cand_bytes);
   int n_cand = 0;
   bool overflow = false;
-  for (int i_seg = 0; i_seg < count; ++i_seg) {
-    const int s = closed ? ((first + i_seg) % n_seg + n_seg) % n_seg : first + i_seg;
+  int s = closed ? (first % n_seg + n_seg) % n_seg : first;
+  for (int i_seg = 0; i_seg < count; ++i_seg, s = closed && s + 1 == n_seg ? 0 : s + 1) {
     if (skip(s)) continue;
-    const XZ a = v[s], b = v[vid(s + 1)];
+    const XZ a = v[s], b = v[next(s)];
     const SegmentPoint sp = closest_on_segment(a, b, c);
-    const XZ m = detail::unit_outward(a, b);
+    const XZ m = outward(s);
     Contact k;
     if (sp.t > 0.0 && sp.t < 1.0) {
       // Face: the exact perpendicular distance; n is the face normal, towards the face from the centre's
@@ -183,14 +203,14 @@ inline Contacts polygon_contacts_window_if(std::span<const XZ> v, bool closed, X
       if (dist - r >= max_gap_m) continue;
       k = {sp.point, side >= 0.0 ? -m : m, dist - r, s, Feature::Face};
     } else {
-      const int iv = sp.t <= 0.0 ? s : vid(s + 1);
+      const int iv = sp.t <= 0.0 ? s : next(s);
       const XZ d = sp.point - c;
       const double dist = norm(d);
       if (dist - r >= max_gap_m) continue;
       // The neighbour segments of vertex iv (for the back test and a centre sitting exactly on the vertex).
       const bool has_prev = closed || iv > 0, has_next = closed || iv < n - 1;
-      const XZ m_prev = has_prev ? detail::unit_outward(v[vid(iv - 1)], v[iv]) : m;
-      const XZ m_next = has_next ? detail::unit_outward(v[iv], v[vid(iv + 1)]) : m;
+      const XZ m_prev = has_prev ? outward(vid(iv - 1)) : m;
+      const XZ m_next = has_next ? outward(iv) : m;
       if (closed && dot(c - sp.point, m_prev) < -eps && dot(c - sp.point, m_next) < -eps) continue;
       XZ nrm;
       if (dist > 1e-9 * r) {
@@ -203,7 +223,7 @@ inline Contacts polygon_contacts_window_if(std::span<const XZ> v, bool closed, X
       k = {sp.point, nrm, dist - r, iv, Feature::Vertex};
     }
     if (n_cand < kMaxCandidates) {
-      cand[n_cand++] = k;
+      new (&cand[n_cand++]) Contact(k);
     } else {
       overflow = true;
     }
@@ -247,8 +267,8 @@ inline Contacts polygon_contacts_window_if(std::span<const XZ> v, bool closed, X
 //  behind both
 //    of their faces are not distinct touching points and are skipped;
 //  - closed polygon, centre inside: one Inside contact with the nearest segment (lowest index on ties).
-inline Contacts polygon_contacts(std::span<const XZ> v, bool closed, XZ c, double r,
-                                 double max_gap_m = 0.0) noexcept {
+inline Contacts polygon_contacts(std::span<const XZ> v, bool closed, XZ c, double r, double max_gap_m = 0.0,
+                                 std::span<const XZ> normals = {}) noexcept {
   const int n = static_cast<int>(v.size());
   if (n < 2 || (closed && n < 3)) return {};
   if (closed && inside_polygon(v, c)) {
@@ -262,7 +282,7 @@ inline Contacts polygon_contacts(std::span<const XZ> v, bool closed, XZ c, doubl
       return out;
     }
   }
-  return polygon_contacts_window(v, closed, c, r, max_gap_m, 0, closed ? n : n - 1);
+  return polygon_contacts_window(v, closed, c, r, max_gap_m, 0, closed ? n : n - 1, normals);
 }
 
 // A regular N-gon as built by fill_regular_polygon (builders.hpp: vertex k at polar angle -pi/2 + 2 pi k/N on
@@ -271,22 +291,23 @@ inline Contacts polygon_contacts(std::span<const XZ> v, bool closed, XZ c, doubl
 // roller). Falls back to polygon_contacts for a centre behind its nearest face (inside: deep penetration) or
 // a sphere as large as the polygon.
 inline Contacts regular_polygon_contacts(std::span<const XZ> v, double circumradius_m, XZ c, double r,
-                                         double max_gap_m = 0.0) noexcept {
+                                         double max_gap_m = 0.0, std::span<const XZ> normals = {}) noexcept {
   const int n = static_cast<int>(v.size());
   if (n < 3) return {};
   const double d = norm(c);
   const double reach = r + max_gap_m;
   if (d - circumradius_m >= reach) return {};  // every polygon point is at least d - R away
-  if (reach <= 0.0 || reach >= d) return polygon_contacts(v, true, c, r, max_gap_m);
+  if (reach <= 0.0 || reach >= d) return polygon_contacts(v, true, c, r, max_gap_m, normals);
   const double ext = 2.0 * std::numbers::pi / n;
   int k0 = static_cast<int>(std::floor((std::atan2(c.z, c.x) + 0.5 * std::numbers::pi) / ext));
   k0 = (k0 % n + n) % n;  // the segment whose sector holds the centre (give or take one, by rounding)
-  if (dot(c - v[k0], detail::unit_outward(v[k0], v[(k0 + 1) % n])) < 0.0)
-    return polygon_contacts(v, true, c, r, max_gap_m);
+  const XZ m0 =
+      static_cast<int>(normals.size()) == n ? normals[k0] : detail::unit_outward(v[k0], v[(k0 + 1) % n]);
+  if (dot(c - v[k0], m0) < 0.0) return polygon_contacts(v, true, c, r, max_gap_m, normals);
   // Points within reach of c lie within asin(reach/d) of its polar angle; one segment extra for rounding.
   const int w = static_cast<int>(std::ceil(std::asin(reach / d) / ext)) + 1;
-  if (2 * w + 1 >= n) return polygon_contacts(v, true, c, r, max_gap_m);
-  return polygon_contacts_window(v, true, c, r, max_gap_m, k0 - w, 2 * w + 1);
+  if (2 * w + 1 >= n) return polygon_contacts(v, true, c, r, max_gap_m, normals);
+  return polygon_contacts_window(v, true, c, r, max_gap_m, k0 - w, 2 * w + 1, normals);
 }
 
 // A single two-sided segment [a, b] (a thin wall).
@@ -330,6 +351,7 @@ enum class ShapeKind : std::uint8_t { Polygon, RegularPolygon, Cylinder, HalfPla
 struct ShapeView {
   ShapeKind kind = ShapeKind::Polygon;
   std::span<const XZ> vertices;  // Polygon: counter-clockwise, body frame
+  std::span<const XZ> normals;   // optional: the segments' outward normals (outward_normals) of a rigid shape
   bool closed = true;            // Polygon: solid body (true) or open two-sided chain (false)
   double radius_m = 0.0;      // Cylinder radius; RegularPolygon circumradius (vertices: fill_regular_polygon)
   XZ plane_point;             // HalfPlane
@@ -342,7 +364,7 @@ struct ShapeView {
 inline Contacts shape_contacts(const ShapeView& s, XZ c, double r, double max_gap_m = 0.0) noexcept {
   switch (s.kind) {
     case ShapeKind::RegularPolygon:
-      return regular_polygon_contacts(s.vertices, s.radius_m, c, r, max_gap_m);
+      return regular_polygon_contacts(s.vertices, s.radius_m, c, r, max_gap_m, s.normals);
     case ShapeKind::Cylinder:
       return cylinder_contacts(s.radius_m, c, r, max_gap_m);
     case ShapeKind::HalfPlane:
@@ -353,7 +375,7 @@ inline Contacts shape_contacts(const ShapeView& s, XZ c, double r, double max_ga
   // Cheap reject: the whole polygon lies within the bounding circle, so a sphere out of its reach touches
   // nothing.
   if (s.bound_radius_m > 0.0 && norm(c - s.bound_centre) - s.bound_radius_m - r >= max_gap_m) return {};
-  return polygon_contacts(s.vertices, s.closed, c, r, max_gap_m);
+  return polygon_contacts(s.vertices, s.closed, c, r, max_gap_m, s.normals);
 }
 
 // Whether a closed polygon is an axis-aligned rectangle in the vertex order of box_polygon / blade_polygon
@@ -374,7 +396,7 @@ inline Contacts box_contacts(const ShapeView& s, XZ c, double r, double max_gap_
   const std::span<const XZ> v = s.vertices;
   const XZ lo = v[0], hi = v[2];
   if (!(c.x < lo.x || c.x > hi.x || c.z < lo.z || c.z > hi.z) || !(r + max_gap_m > 0.0))
-    return polygon_contacts(v, true, c, r, max_gap_m);
+    return polygon_contacts(v, true, c, r, max_gap_m, s.normals);
   // a margin far above rounding: skip only the clearly far
   const double reach = (r + max_gap_m) * (1.0 + 1e-6);
   const double reach2 = reach * reach;
@@ -383,8 +405,8 @@ inline Contacts box_contacts(const ShapeView& s, XZ c, double r, double max_gap_
   const double d_lo_z = c.z - lo.z, d_hi_x = c.x - hi.x, d_hi_z = c.z - hi.z, d_lo_x = c.x - lo.x;
   const double far[4] = {dx_out * dx_out + d_lo_z * d_lo_z, d_hi_x * d_hi_x + dz_out * dz_out,
                          dx_out * dx_out + d_hi_z * d_hi_z, d_lo_x * d_lo_x + dz_out * dz_out};
-  return polygon_contacts_window_if(v, true, c, r, max_gap_m, 0, 4,
-                                    [&](int seg) { return far[seg] >= reach2; });
+  return polygon_contacts_window_if(
+      v, true, c, r, max_gap_m, 0, 4, [&](int seg) { return far[seg] >= reach2; }, s.normals);
 }
 
 // Frames: a body point p maps to the world as x = C + rotate_y(p, alpha); C is the body origin in the world.

@@ -555,6 +555,7 @@ void System::wall_forces_and_gather(bool second_kick) {
       "contacts.walls_gather_kick", chunks,
       [&](std::size_t c) {
         FixedLoad* loads = chunk_loads_.data() + c * nw;
+        WallHit hit[4];  // once per chunk: wall_hits writes every field that is read of the hits it returns
         for (std::size_t i = c * chunk, e = std::min(n, (c + 1) * chunk); i < e; ++i) {
           // A sleeper's force stays that of the last full evaluation; on a load-recording step its wall
           // contacts are evaluated for the loads alone, on copies of their histories (outputs never change
@@ -572,7 +573,6 @@ void System::wall_forces_and_gather(bool second_kick) {
           for (std::uint32_t mask = wall_mask_[i]; mask != 0; mask &= mask - 1, ++slot) {
             const std::size_t b = static_cast<std::size_t>(std::countr_zero(mask));
             const WallBody& body = walls_[b];
-            WallHit hit[4];
             const int hits = wall_hits(body, xi, ri, reach, hit);
             bool touching = false;
             for (int h = 0; h < hits; ++h) {

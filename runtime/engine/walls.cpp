@@ -30,6 +30,13 @@ void WallBody::refresh_view() {
       bound_radius_ = radius_m * 1.25;
       return;
   }
+  // The segments' outward normals, once per pose instead of once per particle and segment (bitwise the
+  // values the contact search would compute).
+  const std::size_t n = vertices.size();
+  const std::size_t n_seg = n < 2 ? 0 : (view_.closed ? n : n - 1);
+  normals_.resize(n_seg);
+  walls::outward_normals(vertices, view_.closed, normals_);
+  view_.normals = normals_;
   double r2 = radius_m * radius_m;
   for (const auto& v : vertices) r2 = std::max(r2, walls::norm2(v));
   bound_radius_ = std::sqrt(r2) * (1.0 + 1e-12);

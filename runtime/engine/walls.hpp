@@ -82,9 +82,10 @@ struct WallBody {
 
  private:
   walls::ShapeView view_;
-  double bound_radius_ = 0.0;      // circle about the body origin holding the shape
-  walls::RotY rot_{}, rot_inv_{};  // rot_y(angle), rot_y(-angle) of the current pose (once per update_pose)
-  bool box_ = false;               // a closed axis-aligned rectangle (walls::box_contacts' fast path)
+  std::vector<walls::XZ> normals_;  // Polygon / RegularPolygon: the segments' outward normals (view_.normals)
+  double bound_radius_ = 0.0;       // circle about the body origin holding the shape
+  walls::RotY rot_{}, rot_inv_{};   // rot_y(angle), rot_y(-angle) of the current pose (once per update_pose)
+  bool box_ = false;                // a closed axis-aligned rectangle (walls::box_contacts' fast path)
   void refresh_view();
   friend int wall_hits(const WallBody&, Vec3, double, double, struct WallHit*);
 };

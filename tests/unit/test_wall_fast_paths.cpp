@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <numbers>
 #include <random>
 #include <vector>
 
@@ -83,6 +84,52 @@ TEST(BoxFastPath, BitwiseEqualToTheGeneralPolygonPath) {
     }
   }
   EXPECT_GT(touching, compared / 4);  // the sample does exercise contacts
+}
+
+// A rigid body's segment normals are computed once per pose (outward_normals) instead of once per particle
+// and segment: the contacts must be those computed on the spot, bit for bit, for the faceted roller, a box
+// (general path and fast path), an open chain, with and without the adhesion range, centres near faces and
+// vertices.
+TEST(PrecomputedNormals, BitwiseEqualToNormalsComputedOnTheSpot) {
+  std::mt19937_64 rng(21);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const std::vector<XZ> roller = roller_polygon(10e-3, 125), box = box_polygon({-6e-3, -1e-3}, {6e-3, 0.0});
+  const std::vector<XZ> chain = {{-1e-3, 0.0}, {0.0, 0.2e-3}, {1e-3, 0.0}, {1.5e-3, 1e-3}};
+  auto normals_of = [](const std::vector<XZ>& v, bool closed) {
+    std::vector<XZ> n(closed ? v.size() : v.size() - 1);
+    outward_normals(v, closed, n);
+    return n;
+  };
+  const std::vector<XZ> n_roller = normals_of(roller, true), n_box = normals_of(box, true),
+                        n_chain = normals_of(chain, false);
+  ShapeView box_view = polygon_view(box, true), box_view_n = box_view;
+  box_view_n.normals = n_box;
+  long compared = 0, touching = 0;
+  for (int k = 0; k < 100000; ++k) {
+    const double r = 5e-6 + 30e-6 * u(rng), gap = k % 2 ? 0.0 : 0.5e-6;
+    // roller: a centre within a radius or two of its surface, vertex angles included
+    const double ang = k % 5 == 0 ? -0.5 * std::numbers::pi + 2.0 * std::numbers::pi * (k % 125) / 125.0
+                                  : 2.0 * std::numbers::pi * u(rng);
+    const double d = 5e-3 + (u(rng) - 0.3) * 2.0 * r;
+    const XZ cr{d * std::cos(ang), d * std::sin(ang)};
+    const Contacts a = regular_polygon_contacts(roller, 5e-3, cr, r, gap),
+                   b = regular_polygon_contacts(roller, 5e-3, cr, r, gap, n_roller);
+    ASSERT_TRUE(same(a, b)) << "roller, centre " << cr.x << " " << cr.z << " r " << r;
+    // box: the top face, the corners, the sides
+    XZ cb{-6e-3 + 12e-3 * u(rng), (u(rng) - 0.3) * 3.0 * r};
+    if (k % 4 == 0) cb = {(u(rng) < 0.5 ? -6e-3 : 6e-3) + (u(rng) - 0.5) * 3.0 * r, -1e-3 * u(rng)};
+    ASSERT_TRUE(same(box_contacts(box_view, cb, r, gap), box_contacts(box_view_n, cb, r, gap)));
+    ASSERT_TRUE(
+        same(polygon_contacts(box, true, cb, r, gap), polygon_contacts(box, true, cb, r, gap, n_box)));
+    // open chain: both sides, the bends
+    const XZ cc{-1.2e-3 + 2.9e-3 * u(rng), -0.2e-3 + 1.4e-3 * u(rng)};
+    const Contacts ca = polygon_contacts(chain, false, cc, r, gap),
+                   cb2 = polygon_contacts(chain, false, cc, r, gap, n_chain);
+    ASSERT_TRUE(same(ca, cb2)) << "chain, centre " << cc.x << " " << cc.z;
+    compared += 4;
+    touching += (a.count > 0) + (ca.count > 0);
+  }
+  EXPECT_GT(touching, 30000);  // the sample does exercise contacts
 }
 
 TEST(Rotation, PrecomputedIsBitwiseRotateY) {
