@@ -50,8 +50,8 @@ extern "C" {
  */
 #define SPREADSIM_VERSION_MAJOR 0
 #define SPREADSIM_VERSION_MINOR 1
-#define SPREADSIM_VERSION_PATCH 1
-#define SPREADSIM_VERSION_STRING "0.1.1"
+#define SPREADSIM_VERSION_PATCH 2
+#define SPREADSIM_VERSION_STRING "0.1.2"
 #define SPREADSIM_VERSION_NUMBER \
   (SPREADSIM_VERSION_MAJOR * 10000 + SPREADSIM_VERSION_MINOR * 100 + SPREADSIM_VERSION_PATCH)
 
@@ -86,7 +86,7 @@ typedef struct spreadsim_sim spreadsim_sim;
 /* ---- Version and errors
  * ------------------------------------------------------------------------------------ */
 
-/* The library's version string ("0.1.1"); static storage, never freed. Thread-safe. */
+/* The library's version string ("0.1.2"); static storage, never freed. Thread-safe. */
 SPREADSIM_API const char* spreadsim_version(void);
 /* The library's version as MAJOR * 10000 + MINOR * 100 + PATCH (compare with SPREADSIM_VERSION_NUMBER). */
 SPREADSIM_API int spreadsim_version_number(void);
@@ -226,6 +226,12 @@ SPREADSIM_API spreadsim_status spreadsim_write_checkpoint(spreadsim_sim* sim, co
  * (SPREADSIM_ERR_STATE); callbacks, walltime and checkpointing start unset. */
 SPREADSIM_API spreadsim_status spreadsim_create_from_checkpoint(const char* path, int threads,
                                                                 spreadsim_sim** out);
+/* The same for a run that stages.max_time stopped (since 0.1.2): it goes on from the checkpoint to the later
+ * stop `max_time_s` (seconds), bitwise the run given that limit from the start. `max_time_s` must be finite
+ * and after the checkpoint's time, and the checkpoint must not be the one written at the stop (the run had
+ * ended there): else SPREADSIM_ERR_BAD_INPUT, *out NULL. */
+SPREADSIM_API spreadsim_status spreadsim_create_from_checkpoint_until(const char* path, int threads,
+                                                                      double max_time_s, spreadsim_sim** out);
 /* Advances by `steps` time steps (stages advance as their conditions are met); stops early when done. */
 SPREADSIM_API spreadsim_status spreadsim_advance_steps(spreadsim_sim* sim, uint64_t steps);
 /* Advances by `seconds` (>= 0, finite) of simulated time; stops early when done. */

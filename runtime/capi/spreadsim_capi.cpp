@@ -599,8 +599,14 @@ spreadsim_status spreadsim_write_checkpoint(spreadsim_sim* sim, const char* path
   });
 }
 
-spreadsim_status spreadsim_create_from_checkpoint(const char* path, int threads, spreadsim_sim** out) {
-  return guarded("spreadsim_create_from_checkpoint", nullptr, [&] {
+namespace {
+
+// spreadsim_create_from_checkpoint(_until): the handle of a checkpoint, with the scene's stages.max_time
+// replaced by a later one when max_time_overrides holds it.
+spreadsim_status create_from_checkpoint(const char* fn, const char* path, int threads,
+                                        const std::vector<std::string>& max_time_overrides,
+                                        spreadsim_sim** out) {
+  return guarded(fn, nullptr, [&] {
     need(out, "out");
     *out = nullptr;
     need(path, "path");
@@ -609,7 +615,7 @@ spreadsim_status spreadsim_create_from_checkpoint(const char* path, int threads,
     if (!std::filesystem::is_regular_file(path, ec))
       throw ApiError{SPREADSIM_ERR_BAD_INPUT, std::string(path) + ": error: no such checkpoint file"};
     auto h = std::make_shared<Handle>();
-    h->sim = Simulation::from_checkpoint(path, threads);
+    h->sim = Simulation::from_checkpoint(path, threads, max_time_overrides);
     h->scene_text = h->sim->spec().source_text;
     h->source_name = path;
     h->threads = threads;
@@ -617,6 +623,26 @@ spreadsim_status spreadsim_create_from_checkpoint(const char* path, int threads,
     *out = register_handle(std::move(h));
     return SPREADSIM_OK;
   });
+}
+
+}  // namespace
+
+spreadsim_status spreadsim_create_from_checkpoint(const char* path, int threads, spreadsim_sim** out) {
+  return create_from_checkpoint("spreadsim_create_from_checkpoint", path, threads, {}, out);
+}
+
+spreadsim_status spreadsim_create_from_checkpoint_until(const char* path, int threads, double max_time_s,
+                                                        spreadsim_sim** out) {
+  constexpr const char* fn = "spreadsim_create_from_checkpoint_until";
+  if (!std::isfinite(max_time_s) || !(max_time_s > 0.0)) {
+    if (out) *out = nullptr;
+    std::ostringstream os;
+    os << "error: max_time_s = " << max_time_s << ": must be a finite time > 0 s (after the checkpoint's)";
+    return record(nullptr, SPREADSIM_ERR_BAD_INPUT, fn, os.str());
+  }
+  std::ostringstream set;
+  set << std::setprecision(17) << "stages.max_time=" << max_time_s;  // seconds, every digit
+  return create_from_checkpoint(fn, path, threads, {set.str()}, out);
 }
 
 spreadsim_status spreadsim_advance_steps(spreadsim_sim* sim, uint64_t steps) {

@@ -518,6 +518,66 @@ static void test_checkpoint_resume(void) {
   free(ref);
 }
 
+/* A run that stages.max_time stopped goes on from its checkpoint to a later stop (0.1.2): bitwise the run
+ * given the later limit from the start (here: none before the scene's end, the uninterrupted run). */
+static void test_resume_to_a_later_max_time(void) {
+  size_t n_ref = 0;
+  double* ref = uninterrupted_positions(&n_ref);
+  spreadsim_sim* probe = make(1);
+  if (!probe || !ref) return;
+  double dt = 0.0;
+  CHECK_OK(spreadsim_advance_steps(probe, 1));
+  CHECK_OK(spreadsim_get_time(probe, &dt, NULL, NULL));
+  CHECK_OK(spreadsim_destroy(probe));
+  char early[64];
+  snprintf(early, sizeof early, "stages.max_time=%.17g", 900.5 * dt); /* stops after step 900 */
+  const char* overrides[] = {early};
+  char dir[] = "/tmp/spreadsim_capi_until_XXXXXX";
+  CHECK(mkdtemp(dir) != NULL);
+  char path[512], at_stop[512];
+  snprintf(path, sizeof path, "%s/checkpoint.h5", dir);
+  snprintf(at_stop, sizeof at_stop, "%s/at_stop.h5", dir);
+  spreadsim_sim* sim = NULL;
+  CHECK_OK(spreadsim_create_from_string(kScene, "capi_floor", overrides, 1, 2, &sim));
+  if (!sim) return;
+  CHECK_OK(spreadsim_advance_steps(sim, 500));
+  CHECK_OK(spreadsim_write_checkpoint(sim, path));
+  CHECK_OK(spreadsim_run(sim));
+  int done = 0;
+  uint64_t steps = 0;
+  CHECK_OK(spreadsim_is_done(sim, &done));
+  CHECK_OK(spreadsim_get_time(sim, NULL, &steps, NULL));
+  CHECK(done == 1 && steps > 500 && steps < 1500); /* stopped by max_time, before the scene's end */
+  CHECK_OK(spreadsim_write_checkpoint(sim, at_stop));
+  CHECK_OK(spreadsim_destroy(sim));
+
+  spreadsim_sim* later = NULL;
+  CHECK_OK(spreadsim_create_from_checkpoint_until(path, 1, 10.0, &later));
+  if (later) {
+    CHECK_OK(spreadsim_run(later));
+    CHECK_OK(spreadsim_get_time(later, NULL, &steps, NULL));
+    CHECK(steps == 1500);
+    size_t n = 0;
+    double* x = positions_of(later, &n);
+    CHECK(n == n_ref && memcmp(x, ref, sizeof(double) * 3 * n) == 0);
+    free(x);
+    CHECK_OK(spreadsim_destroy(later));
+  }
+  /* Refused, *out NULL: a stop not after the checkpoint, a time that is no time, the finished run's file. */
+  spreadsim_sim* bad = (spreadsim_sim*)1;
+  CHECK_STATUS(spreadsim_create_from_checkpoint_until(path, 1, 100.5 * dt, &bad), SPREADSIM_ERR_BAD_INPUT);
+  CHECK(bad == NULL && strstr(spreadsim_last_error(), "max_time") != NULL);
+  bad = (spreadsim_sim*)1;
+  CHECK_STATUS(spreadsim_create_from_checkpoint_until(path, 1, NAN, &bad), SPREADSIM_ERR_BAD_INPUT);
+  CHECK(bad == NULL);
+  CHECK_STATUS(spreadsim_create_from_checkpoint_until(path, 1, -1.0, &bad), SPREADSIM_ERR_BAD_INPUT);
+  CHECK_STATUS(spreadsim_create_from_checkpoint_until(at_stop, 1, 10.0, &bad), SPREADSIM_ERR_BAD_INPUT);
+  CHECK_STATUS(spreadsim_create_from_checkpoint_until(NULL, 1, 10.0, &bad), SPREADSIM_ERR_NULL);
+  remove_dir(dir, "at_stop.h5");
+  remove_dir(dir, "checkpoint.h5");
+  free(ref);
+}
+
 typedef struct {
   int progress, checkpoints, stopped, finished, bad_order;
   int eta_fields_ok;
@@ -661,6 +721,7 @@ int main(void) {
   test_numerical_failure();
   test_threads();
   test_checkpoint_resume();
+  test_resume_to_a_later_max_time();
   test_walltime_stop();
   test_checkpoint_cadence_and_status();
   if (failures) {
