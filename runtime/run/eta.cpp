@@ -104,6 +104,18 @@ void EtaEstimator::record(const EtaSample& s) {
     stage_ = s.stage;
     stage_start_ = {s.wall_s, s.steps};
     window_.clear();
+  } else if (window_.size() >= 2) {
+    const double span = last_.wall_s - window_.front().wall_s;
+    const double mean_gap = span / static_cast<double>(window_.size() - 1);
+    const double gap = s.wall_s - last_.wall_s;
+    if (gap > kMinPauseS && gap > kPauseFactor * mean_gap) {
+      // The steps of the interval took what they took at the rate before it; the rest was the pause.
+      const double rate = span > 0.0 ? static_cast<double>(last_.steps - window_.front().steps) / span : 0.0;
+      const double computing = rate > 0.0 ? static_cast<double>(s.steps - last_.steps) / rate : mean_gap;
+      const double paused = std::clamp(gap - computing, 0.0, gap);
+      stage_start_.wall_s += paused;
+      for (Mark& m : window_) m.wall_s += paused;
+    }
   }
   last_ = {s.wall_s, s.steps};
   window_.push_back(last_);

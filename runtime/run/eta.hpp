@@ -52,6 +52,12 @@ class EtaEstimator {
   static constexpr double kRecentWindowS = 30.0;
   static constexpr double kRateChangeShare = 0.3;
   static constexpr double kMinStageShare = 0.15;
+  // A pause (the process stopped by SIGSTOP, the machine suspended): a gap between two samples longer than
+  // kMinPauseS and kPauseFactor times the window's mean gap. Its wall time leaves the rates (the marks before
+  // it move forward by the gap less the time its steps took at the rate before it), so the estimate counts
+  // only time the run could compute.
+  static constexpr double kMinPauseS = 5.0;
+  static constexpr double kPauseFactor = 10.0;
 
   // stage_time_s: SceneInfo::estimated_stage_time_s; dt_s: the time step; prior_steps_per_s: the step rate
   // assumed before any is measured (`check`'s particle-steps/s over the particle count); max_time_s: the

@@ -235,6 +235,28 @@ TEST(Eta, AFallingRateIsFollowedAndFlagged) {
   EXPECT_EQ(e.note, "rate in spread falling");
 }
 
+// A pause (SIGSTOP for a measurement, a suspended laptop) is not a slow stretch of the run: the estimate
+// after it is the one before it (a 10-minute stop once gave "ETA 400:00:00" for half a minute). A rate that
+// falls while samples keep coming at their pace is still followed.
+TEST(Eta, APauseIsNotASlowdown) {
+  std::array<double, kStageCount> only_spread{};
+  only_spread[static_cast<std::size_t>(Stage::Spread)] = 0.2;  // 20000 steps
+  Driver d{EtaEstimator(only_spread, kDt, 1000.0)};
+  d.enter(Stage::Spread);
+  d.run(200.0, 60, 20000);  // 12000 steps, one sample a second
+  const double before = d.sample(20000).eta_s;
+  EXPECT_NEAR(before, 8000.0 / 200.0, 1e-6);
+  d.wall += 600.0;  // stopped for 10 minutes
+  d.run(200.0, 3, 20000);
+  EtaEstimate e = d.sample(20000);
+  EXPECT_NEAR(e.eta_s, 7400.0 / 200.0, 1e-6);
+  EXPECT_FALSE(e.uncertain) << e.note;
+  d.run(50.0, 40, 20000);  // then slower for real
+  e = d.sample(20000);
+  EXPECT_NEAR(e.eta_s, (7400.0 - 2000.0) / 50.0, 1e-6);
+  EXPECT_EQ(e.note, "rate in spread falling");
+}
+
 // A steady rate early in the spread is used, but the estimate stays uncertain: the tool may not have reached
 // the pile yet.
 TEST(Eta, EarlyInAStageTheEstimateIsUncertain) {
