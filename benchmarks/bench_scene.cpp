@@ -46,6 +46,10 @@ int main(int argc, char** argv) {
   app.add_option("--skin-target-steps", skin_target_steps, "with --skin-mode per_particle: target steps");
   app.add_option("--skin-max-um", skin_max_um,
                  "with --skin-mode per_particle: largest skin, um (0: 4 x skin)");
+  std::string pair_kernel = "auto";
+  app.add_option("--pair-kernel", pair_kernel,
+                 "pair law: auto (SIMD lanes where the scene allows them) or scalar; the same trajectory")
+      ->check(CLI::IsMember({"auto", "scalar"}));
   CLI11_PARSE(app, argc, argv);
 
   using Clock = std::chrono::steady_clock;
@@ -73,6 +77,7 @@ int main(int argc, char** argv) {
   const System& sys = sim->system();
   // The System is the benchmark's own (non-const) object; Simulation only hands it out const.
   if (reorder_every >= 0) const_cast<System&>(sys).set_reorder_every(reorder_every);
+  const_cast<System&>(sys).set_pair_lanes(pair_kernel == "auto");
   if (!skin_mode.empty()) {
     const double skin_m = sys.model().skin_m;
     const_cast<System&>(sys).set_skins(skin_mode == "per_particle", skin_target_steps,
@@ -93,6 +98,7 @@ int main(int argc, char** argv) {
   std::printf("wall %.3f s, %.4g particle-steps/s (%.4g per thread), %.1f us/step\n", wall,
               n * static_cast<double>(done) / wall, n * static_cast<double>(done) / wall / threads,
               1e6 * wall / std::max<double>(1.0, static_cast<double>(done)));
+  std::printf("pair kernel: %s\n", sys.pair_lanes() ? "SIMD lanes" : "scalar");
   std::printf("rebuilds %llu, one every %.1f steps\n", static_cast<unsigned long long>(rebuilds),
               rebuilds ? static_cast<double>(done) / static_cast<double>(rebuilds) : 0.0);
   // The state after the window: two builds that claim the same physics must print the same hash.

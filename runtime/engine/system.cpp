@@ -11,6 +11,7 @@
 #include "kernels/binning/cells.hpp"
 #include "kernels/binning/skins.hpp"
 #include "kernels/integrate/verlet.hpp"
+#include "kernels/laws/contact_lanes.hpp"
 #include "runtime/engine/fem_skin.hpp"
 #include "runtime/engine/kept_buffers.hpp"
 #include "runtime/hash.hpp"
@@ -90,14 +91,13 @@ System::System(Device& device, SystemModel model, ParticleStore particles, std::
   set_skins(model_.per_particle_skins, model_.skin_target_steps, model_.skin_max_m);
   // Dispatch once: every combination of normal law and optional terms is compiled (the law registry,
   // kernels/laws/registry.hpp), the scene picks one.
-  static constexpr auto pair_table = dispatch_table([]<Features kF>() { return &System::pair_forces<kF>; });
   static constexpr auto wall_table =
       dispatch_table([]<Features kF>() { return &System::wall_forces_and_gather<kF>; });
   const std::size_t code = feature_code(model_.features);
   if (code >= kFeatureCodes) throw std::logic_error("System: unknown normal law");
-  pair_fn_ = pair_table[code];
   wall_fn_ = wall_table[code];
   dispatched_ = features_of_code(code);
+  dispatch_pair_kernel();
   wall_mask_.assign(p_.size(), 0);  // no candidates yet: the first rebuild finds them
   wall_row_.assign(p_.size() + 1, 0);
   wall_loads_.assign(walls_.size(), WallLoad{});
@@ -450,6 +450,136 @@ void System::pair_forces() {
           rev_out[rev_pos[k]] = {-force, cross(a_j * c.n, f.tangential) - f.rolling_moment};
         }
         own[i] = {F_own, T_own};
+      },
+      128);
+  if (const std::uint64_t bad = overlap_id.load(); bad != UINT64_MAX) throw_interpenetration(bad);
+}
+
+void System::set_pair_lanes(bool on) {
+  pair_lanes_wanted_ = on;
+  dispatch_pair_kernel();
+}
+
+void System::dispatch_pair_kernel() {
+  static constexpr auto scalar_table = dispatch_table([]<Features kF>() { return &System::pair_forces<kF>; });
+  static constexpr auto lanes_table = dispatch_table([]<Features kF>() {
+    if constexpr (contact_lanes_supported<kF>())
+      return &System::pair_forces_lanes<kF>;
+    else
+      return &System::pair_forces<kF>;
+  });
+  const std::size_t code = feature_code(dispatched_);
+  // The lanes hold one parameter set: a scene of one material.
+  pair_lanes_on_ =
+      pair_lanes_wanted_ && model_.material_count == 1 && scalar_table[code] != lanes_table[code];
+  pair_fn_ = pair_lanes_on_ ? lanes_table[code] : scalar_table[code];
+}
+
+// pair_forces with the law in SIMD lanes: the range test and the packing per pair as in pair_forces, the law
+// for a batch of kContactLanes contacts at once (contact_lanes), then the results written back in pair
+// order. The owner's sums take the same additions in the same order, so every bit is pair_forces'.
+template <Features kF>
+void System::pair_forces_lanes() {
+  const double dt = model_.dt_s;
+  const PeriodicBox& box = model_.box;
+  const double Lx = box.length.x, Ly = box.length.y, Lz = box.length.z;
+  const double hLx = 0.5 * Lx, hLy = 0.5 * Ly, hLz = 0.5 * Lz;
+  const bool px = box.periodic[0], py = box.periodic[1], pz = box.periodic[2];
+  const double reach = kF.adhesion ? model_.adhesion_reach_m : 0.0;
+  const ContactParams prm = model_.pair_params.front();
+  const Vec3* __restrict x = p_.position.data();
+  const Vec3* __restrict v = p_.velocity.data();
+  const Vec3* __restrict w = p_.angular_velocity.data();
+  const double* __restrict r = p_.radius.data();
+  const PairConstants* __restrict pconst = pair_const_.data();
+  const std::uint64_t* __restrict ids = p_.id.data();
+  const std::uint32_t* __restrict row = pairs_.row_start.data();
+  const std::uint32_t* __restrict other = pairs_.other.data();
+  ContactHistory* __restrict hist = pair_hist_.data();
+  std::uint8_t* __restrict state = pair_active_.data();
+  PairReverse* __restrict rev_out = pair_rev_out_.data();
+  const std::uint32_t* __restrict rev_pos = pair_rev_pos_.data();
+  OwnerSum* __restrict own = owner_sum_.data();
+  const double max_overlap = model_.max_overlap_fraction;
+  const std::uint8_t* __restrict asleep = p_.asleep.data();
+  const bool skip_sleepers = skip_sleepers_;
+  std::atomic<std::uint64_t> overlap_id{UINT64_MAX};
+  const std::size_t last_pair = pairs_.pairs() > 0 ? pairs_.pairs() - 1 : 0;
+  constexpr std::size_t kPairPrefetchAhead = 8;
+  dev_.launch_blocks(
+      "contacts.pairs", p_.size(),
+      [&](std::size_t begin, std::size_t end) {
+        ContactLanes b;
+        std::uint32_t lane_pair[kContactLanes], lane_owner[kContactLanes];
+        int count = 0;
+        auto run_batch = [&] {
+          contact_lanes<kF>(prm, dt, count, b);
+          for (int l = 0; l < count; ++l) {
+            const std::uint32_t k = lane_pair[l], i = lane_owner[l];
+            hist[k] = {{{b.tx[l], b.ty[l], b.tz[l]}, b.t_stuck[l] != 0.0},
+                       {{b.rx[l], b.ry[l], b.rz[l]}, b.r_stuck[l] != 0.0}};
+            const double gap = b.gap[l];
+            state[k] = kPairInteracting | (gap < 0.0 ? kPairInContact : 0);
+            if (-gap > max_overlap * b.rj[l]) FaultFlags::record(overlap_id, std::min(ids[i], ids[other[k]]));
+            const Vec3 force{b.fx[l], b.fy[l], b.fz[l]};
+            own[i].force += force;
+            own[i].torque += Vec3{b.tix[l], b.tiy[l], b.tiz[l]};
+            rev_out[rev_pos[k]] = {-force, {b.tjx[l], b.tjy[l], b.tjz[l]}};
+          }
+          count = 0;
+        };
+        for (std::size_t i = begin; i < end; ++i) {
+          own[i] = {};  // the owner's sum, in row (partner-id) order, as the batches come back
+          const Vec3 xi = x[i], vi = v[i], wi = w[i];
+          const double ri = r[i];
+          // Between two sleepers nothing changes: the pair keeps its history, flags and last forces.
+          const bool skip_sleeping_partners = skip_sleepers && asleep[i];
+          for (std::uint32_t k = row[i], e = row[i + 1]; k < e; ++k) {
+            const std::uint32_t j = other[k];
+            {  // prefetch the partner of the pair 8 ahead (later rows too): the loop waits on memory
+              const std::size_t kp = std::min<std::size_t>(k + kPairPrefetchAhead, last_pair);
+              const std::uint32_t jp = other[kp];
+              __builtin_prefetch(&x[jp]);
+              __builtin_prefetch(&v[jp]);
+              __builtin_prefetch(&w[jp]);
+              __builtin_prefetch(&rev_out[rev_pos[kp]], 1);  // its reverse slot, for writing
+            }
+            if (skip_sleeping_partners && asleep[j]) continue;
+            Vec3 d = x[j] - xi;
+            // minimum image (positions are wrapped, so one correction suffices)
+            if (px) d.x = d.x > hLx ? d.x - Lx : (d.x < -hLx ? d.x + Lx : d.x);
+            if (py) d.y = d.y > hLy ? d.y - Ly : (d.y < -hLy ? d.y + Ly : d.y);
+            if (pz) d.z = d.z > hLz ? d.z - Lz : (d.z < -hLz ? d.z + Lz : d.z);
+            const double rj = r[j];
+            const double cut = ri + rj + reach;
+            const double dist2 = norm2(d);
+            if (dist2 >= cut * cut) {
+              if (state[k]) {  // the pair just separated: history restarts, its reverse slot returns to zero
+                hist[k] = ContactHistory{};
+                state[k] = 0;
+                rev_out[rev_pos[k]] = PairReverse{};
+              }
+              continue;
+            }
+            const Vec3 vj = v[j], wj = w[j];
+            const ContactHistory& h = hist[k];
+            b.dx[count] = d.x, b.dy[count] = d.y, b.dz[count] = d.z, b.dist2[count] = dist2;
+            b.ri[count] = ri, b.rj[count] = rj;
+            b.vix[count] = vi.x, b.viy[count] = vi.y, b.viz[count] = vi.z;
+            b.vjx[count] = vj.x, b.vjy[count] = vj.y, b.vjz[count] = vj.z;
+            b.wix[count] = wi.x, b.wiy[count] = wi.y, b.wiz[count] = wi.z;
+            b.wjx[count] = wj.x, b.wjy[count] = wj.y, b.wjz[count] = wj.z;
+            b.sqrt_m_eff[count] = pconst[k].sqrt_m_eff, b.r_eff[count] = pconst[k].r_eff;
+            b.tx[count] = h.tangential.spring.x, b.ty[count] = h.tangential.spring.y;
+            b.tz[count] = h.tangential.spring.z, b.t_stuck[count] = h.tangential.stuck ? 1.0 : 0.0;
+            b.rx[count] = h.rolling.spring.x, b.ry[count] = h.rolling.spring.y;
+            b.rz[count] = h.rolling.spring.z, b.r_stuck[count] = h.rolling.stuck ? 1.0 : 0.0;
+            lane_pair[count] = k;
+            lane_owner[count] = static_cast<std::uint32_t>(i);
+            if (++count == kContactLanes) run_batch();
+          }
+        }
+        if (count > 0) run_batch();
       },
       128);
   if (const std::uint64_t bad = overlap_id.load(); bad != UINT64_MAX) throw_interpenetration(bad);

@@ -238,6 +238,11 @@ class System {
   void set_time(double t) { time_ = t; }
   void set_gravity(Vec3 g) { model_.gravity = g; }
   void set_reorder_every(int n) { model_.reorder_every = n; }
+  // The pair kernel: SIMD lanes (kernels/laws/contact_lanes.hpp) where the scene allows them (the linear law,
+  // one material), else the scalar loop. Bitwise the same trajectory either way; the switch is for tests and
+  // benchmarks.
+  void set_pair_lanes(bool on);
+  bool pair_lanes() const { return pair_lanes_on_; }
   // Neighbour skins (SystemModel::per_particle_skins); for benchmarks, also mid-run (the trajectory does not
   // depend on them).
   void set_skins(bool per_particle, double target_steps, double skin_max_m);
@@ -302,6 +307,9 @@ class System {
   void compute_forces(bool update_history);
   template <Features kF>
   void pair_forces();
+  template <Features kF>
+  void pair_forces_lanes();
+  void dispatch_pair_kernel();
   template <Features kF>
   void wall_forces_and_gather(bool second_kick);
 
@@ -397,6 +405,7 @@ class System {
   PairFn pair_fn_ = nullptr;
   WallFn wall_fn_ = nullptr;
   Features dispatched_{};  // the instantiation pair_fn_ and wall_fn_ point to
+  bool pair_lanes_wanted_ = true, pair_lanes_on_ = false;
 };
 
 // Pair-parameter table of a single material.

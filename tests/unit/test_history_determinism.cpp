@@ -216,3 +216,19 @@ TEST(Determinism, SpreadingSceneIsBitwiseIdenticalForOneAndTwoThreads) {
   EXPECT_EQ(0, std::memcmp(field[0].layer_height_m.data(), field[1].layer_height_m.data(),
                            field[0].layer_height_m.size() * sizeof(double)));
 }
+
+TEST(PairKernel, SimdLanesGiveTheScalarLoopsTrajectoryBitwise) {
+  // The cohesive bed (one material, the linear law): the lanes run by default; switched to the scalar loop
+  // the run must give the same state, bit for bit, at 1 and 2 threads (kernels/laws/contact_lanes.hpp).
+  for (int threads : {1, 2}) {
+    Device dev(threads);
+    System lanes = make_bed(dev, 1), scalar = make_bed(dev, 1);
+    scalar.set_pair_lanes(false);
+    ASSERT_TRUE(lanes.pair_lanes());
+    ASSERT_FALSE(scalar.pair_lanes());
+    lanes.run(1500);
+    scalar.run(1500);
+    EXPECT_GT(lanes.contact_count(), lanes.particles().size() / 2) << "the scene must have contacts";
+    EXPECT_EQ(lanes.state_hash(), scalar.state_hash()) << threads << " threads";
+  }
+}
