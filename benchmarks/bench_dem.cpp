@@ -64,6 +64,9 @@ int main(int argc, char** argv) {
   app.add_flag(
       "--with-adhesion-code", adhesion_code,
       "base law run through the kernels compiled with the adhesion term (what specialisation saves)");
+  bool scalar_pairs = false;
+  app.add_flag("--scalar-pairs", scalar_pairs,
+               "the scalar pair loop instead of the SIMD lanes (the same trajectory; the lanes' gain)");
   CLI11_PARSE(app, argc, argv);
   if (steps <= 0) steps = scene == "settle" ? 20000 : 10000;
   const std::string file =
@@ -99,6 +102,7 @@ int main(int argc, char** argv) {
 
   Device dev(threads);
   System sys(dev, model, load_csv(file), {floor});
+  sys.set_pair_lanes(!scalar_pairs);
   const auto t0 = std::chrono::steady_clock::now();
   for (long s = 0; s < steps; ++s) {
     if (rebuild_every > 0 && s % rebuild_every == 0) sys.invalidate_neighbors();
@@ -113,6 +117,7 @@ int main(int argc, char** argv) {
         "t_integrate,t_binning,t_sort_reorder,t_neighbor_build,t_history_merge,t_pair_forces,"
         "t_wall_gather_kick\n");
   if (rebuild_every > 0) law += "-rebuild" + std::to_string(rebuild_every);
+  if (!sys.pair_lanes()) law += "-scalar";
   std::printf("%s,%s,%d,%d,%ld,%.3f,%.4g,%.4g,%zu,%zu,%llu,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n",
               scene.c_str(), law.c_str(), n, threads, steps, wall, ps, ps / threads, sys.pair_count(),
               sys.contact_count(), static_cast<unsigned long long>(sys.rebuilds()), t.integrate, t.binning,
