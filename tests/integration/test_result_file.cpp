@@ -34,6 +34,8 @@ TEST(ResultFile, HoldsSummaryFieldParticlesToolsAndSnapshots) {
   EXPECT_EQ(h5.read_attribute_int64("/summary", "steps"),
             static_cast<std::int64_t>(sim.system().steps_done()));
   EXPECT_NE(h5.read_attribute_string("/summary", "scene").find("mini_spread"), std::string::npos);
+  // one material, the linear law: the pair law ran in SIMD lanes
+  EXPECT_EQ(h5.read_attribute_string("/summary", "pair_kernel"), "simd_lanes");
   std::ifstream js(dir / "summary.json");
   std::stringstream text;
   text << js.rdbuf();

@@ -63,9 +63,11 @@ Case random_case(std::mt19937_64& rng, double g_cut) {
   auto spring = [&] {
     SpringHistory s;
     const double pick = u(rng);
-    if (pick < 0.2) return s;                           // fresh
-    if (pick < 0.3) s.spring = 1e-15 * unit();          // too short to rescale
-    else s.spring = std::pow(10.0, -10.0 + 4.0 * u(rng)) * unit();
+    if (pick < 0.2) return s;  // fresh
+    if (pick < 0.3)
+      s.spring = 1e-15 * unit();  // too short to rescale
+    else
+      s.spring = std::pow(10.0, -10.0 + 4.0 * u(rng)) * unit();
     s.stuck = u(rng) < 0.7;
     return s;
   };

@@ -236,9 +236,11 @@ fixed_steps = 1
   Simulation linear(parse_scene_string(scene, "s.toml", {}), 1);
   EXPECT_EQ(linear.system().dispatched_features().normal_law, NormalLaw::Linear);
   EXPECT_EQ(linear.info().terms.front(), "normal");
+  EXPECT_TRUE(linear.system().pair_lanes());  // the linear law runs in SIMD lanes
   Simulation hertz(parse_scene_string(scene, "s.toml", {"contact.normal_law=\"hertz_mindlin\""}), 1);
   EXPECT_EQ(hertz.system().dispatched_features().normal_law, NormalLaw::HertzMindlin);
   EXPECT_EQ(hertz.info().terms.front(), "normal (hertz_mindlin)");
+  EXPECT_FALSE(hertz.system().pair_lanes());  // the Hertz law keeps the scalar loop
   // The Hertz time step: 0.75 x 0.22 x sqrt(m_min / S_n(delta_max)) for the lightest particle hitting a wall
   // (E* of the material against a wall of its own constants, R* = r_min, m* = m_min) at the scene's speed.
   const SceneInfo& in = hertz.info();
