@@ -366,72 +366,113 @@ void System::compute_forces(bool update_history) {
   }
 }
 
+// The part both pair loops share: the arrays they read and write, as local restrict pointers (the compiler
+// may keep them in registers across the history and output stores), and the walk along a row: prefetch, the
+// sleeper skip, the minimum image and the range test. A pair that has just left the range gets its history
+// and reverse slot reset; a pair in range goes to in_range(k, j, d, dist2, r_j).
+struct System::PairSweep {
+  const double Lx, Ly, Lz, hLx, hLy, hLz;
+  const bool px, py, pz;
+  const double reach;
+  const Vec3* __restrict x;
+  const double* __restrict r;
+  const std::uint32_t* __restrict row;
+  const std::uint32_t* __restrict other;
+  ContactHistory* __restrict hist;
+  std::uint8_t* __restrict state;
+  PairReverse* __restrict rev_out;
+  const std::uint32_t* __restrict rev_pos;
+  const std::uint8_t* __restrict asleep;
+  const bool skip_sleepers;
+  const std::size_t last_pair;
+  static constexpr std::size_t kPrefetchAhead = 8;
+
+  PairSweep(System& s, double reach_m)
+      : Lx(s.model_.box.length.x),
+        Ly(s.model_.box.length.y),
+        Lz(s.model_.box.length.z),
+        hLx(0.5 * Lx),
+        hLy(0.5 * Ly),
+        hLz(0.5 * Lz),
+        px(s.model_.box.periodic[0]),
+        py(s.model_.box.periodic[1]),
+        pz(s.model_.box.periodic[2]),
+        reach(reach_m),
+        x(s.p_.position.data()),
+        r(s.p_.radius.data()),
+        row(s.pairs_.row_start.data()),
+        other(s.pairs_.other.data()),
+        hist(s.pair_hist_.data()),
+        state(s.pair_active_.data()),
+        rev_out(s.pair_rev_out_.data()),
+        rev_pos(s.pair_rev_pos_.data()),
+        asleep(s.p_.asleep.data()),
+        skip_sleepers(s.skip_sleepers_),
+        last_pair(s.pairs_.pairs() > 0 ? s.pairs_.pairs() - 1 : 0) {}
+
+  template <class InRange>
+  void row_pairs(std::size_t i, const Vec3* __restrict v, const Vec3* __restrict w,
+                 InRange&& in_range) const {
+    const Vec3 xi = x[i];
+    const double ri = r[i];
+    // Between two sleepers nothing changes: the pair keeps its history, flags and last forces.
+    const bool skip_sleeping_partners = skip_sleepers && asleep[i];
+    for (std::uint32_t k = row[i], e = row[i + 1]; k < e; ++k) {
+      const std::uint32_t j = other[k];
+      {  // prefetch the partner of the pair 8 ahead (later rows too): the loop waits on memory
+        const std::size_t kp = std::min<std::size_t>(k + kPrefetchAhead, last_pair);
+        const std::uint32_t jp = other[kp];
+        __builtin_prefetch(&x[jp]);
+        __builtin_prefetch(&v[jp]);
+        __builtin_prefetch(&w[jp]);
+        __builtin_prefetch(&rev_out[rev_pos[kp]], 1);  // its reverse slot, for writing
+      }
+      if (skip_sleeping_partners && asleep[j]) continue;
+      Vec3 d = x[j] - xi;
+      // minimum image (positions are wrapped, so one correction suffices)
+      if (px) d.x = d.x > hLx ? d.x - Lx : (d.x < -hLx ? d.x + Lx : d.x);
+      if (py) d.y = d.y > hLy ? d.y - Ly : (d.y < -hLy ? d.y + Ly : d.y);
+      if (pz) d.z = d.z > hLz ? d.z - Lz : (d.z < -hLz ? d.z + Lz : d.z);
+      const double rj = r[j];
+      const double cut = ri + rj + reach;
+      const double dist2 = norm2(d);
+      if (dist2 >= cut * cut) {
+        if (state[k]) {  // the pair just separated: history restarts, its reverse slot returns to zero
+          hist[k] = ContactHistory{};
+          state[k] = 0;
+          rev_out[rev_pos[k]] = PairReverse{};
+        }
+        continue;
+      }
+      in_range(k, j, d, dist2, rj);
+    }
+  }
+};
+
 template <Features kF>
 void System::pair_forces() {
   const double dt = model_.dt_s;
-  const PeriodicBox& box = model_.box;
-  const double Lx = box.length.x, Ly = box.length.y, Lz = box.length.z;
-  const double hLx = 0.5 * Lx, hLy = 0.5 * Ly, hLz = 0.5 * Lz;
-  const bool px = box.periodic[0], py = box.periodic[1], pz = box.periodic[2];
-  const double reach = kF.adhesion ? model_.adhesion_reach_m : 0.0;
+  const PairSweep sweep(*this, kF.adhesion ? model_.adhesion_reach_m : 0.0);
   const std::size_t m = static_cast<std::size_t>(model_.material_count);
-  // Local restrict pointers: the compiler may keep them in registers across the history and output stores.
   const ContactParams* __restrict table = model_.pair_params.data();
-  const Vec3* __restrict x = p_.position.data();
   const Vec3* __restrict v = p_.velocity.data();
   const Vec3* __restrict w = p_.angular_velocity.data();
-  const double* __restrict r = p_.radius.data();
   const PairConstants* __restrict pconst = pair_const_.data();
   const std::uint32_t* __restrict mat = p_.material.data();
   const std::uint64_t* __restrict ids = p_.id.data();
-  const std::uint32_t* __restrict row = pairs_.row_start.data();
-  const std::uint32_t* __restrict other = pairs_.other.data();
   ContactHistory* __restrict hist = pair_hist_.data();
   std::uint8_t* __restrict state = pair_active_.data();
   PairReverse* __restrict rev_out = pair_rev_out_.data();
   const std::uint32_t* __restrict rev_pos = pair_rev_pos_.data();
   OwnerSum* __restrict own = owner_sum_.data();
   const double max_overlap = model_.max_overlap_fraction;
-  const std::uint8_t* __restrict asleep = p_.asleep.data();
-  const bool skip_sleepers = skip_sleepers_;
   std::atomic<std::uint64_t> overlap_id{UINT64_MAX};
-  const std::size_t last_pair = pairs_.pairs() > 0 ? pairs_.pairs() - 1 : 0;
-  constexpr std::size_t kPairPrefetchAhead = 8;
   dev_.launch(
       "contacts.pairs", p_.size(),
       [&](std::size_t i) {
-        const Vec3 xi = x[i];
-        const double ri = r[i];
-        // Between two sleepers nothing changes: the pair keeps its history, flags and last forces.
-        const bool skip_sleeping_partners = skip_sleepers && asleep[i];
+        const double ri = p_.radius[i];
         Vec3 F_own{}, T_own{};  // the owner's sum, in row (partner-id) order
-        for (std::uint32_t k = row[i], e = row[i + 1]; k < e; ++k) {
-          const std::uint32_t j = other[k];
-          {  // prefetch the partner of the pair 8 ahead (later rows too): the loop waits on memory
-            const std::size_t kp = std::min<std::size_t>(k + kPairPrefetchAhead, last_pair);
-            const std::uint32_t jp = other[kp];
-            __builtin_prefetch(&x[jp]);
-            __builtin_prefetch(&v[jp]);
-            __builtin_prefetch(&w[jp]);
-            __builtin_prefetch(&rev_out[rev_pos[kp]], 1);  // its reverse slot, for writing
-          }
-          if (skip_sleeping_partners && asleep[j]) continue;
-          Vec3 d = x[j] - xi;
-          // minimum image (positions are wrapped, so one correction suffices)
-          if (px) d.x = d.x > hLx ? d.x - Lx : (d.x < -hLx ? d.x + Lx : d.x);
-          if (py) d.y = d.y > hLy ? d.y - Ly : (d.y < -hLy ? d.y + Ly : d.y);
-          if (pz) d.z = d.z > hLz ? d.z - Lz : (d.z < -hLz ? d.z + Lz : d.z);
-          const double rj = r[j];
-          const double cut = ri + rj + reach;
-          const double dist2 = norm2(d);
-          if (dist2 >= cut * cut) {
-            if (state[k]) {  // the pair just separated: history restarts, its reverse slot returns to zero
-              hist[k] = ContactHistory{};
-              state[k] = 0;
-              rev_out[rev_pos[k]] = PairReverse{};
-            }
-            continue;
-          }
+        sweep.row_pairs(i, v, w, [&](std::uint32_t k, std::uint32_t j, Vec3 d, double dist2, double rj) {
           double dist = std::sqrt(dist2);
           if (dist2 == 0.0) {  // coincident centres: push apart along +z rather than divide by zero
             d = {0.0, 0.0, std::numeric_limits<double>::min()};
@@ -448,7 +489,7 @@ void System::pair_forces() {
           T_own += cross(c.lever_i, f.tangential) + f.rolling_moment;
           // The non-owner's share goes to its slot in reverse-row order, so the gather reads it contiguously.
           rev_out[rev_pos[k]] = {-force, cross(a_j * c.n, f.tangential) - f.rolling_moment};
-        }
+        });
         own[i] = {F_own, T_own};
       },
       128);
@@ -481,19 +522,12 @@ void System::dispatch_pair_kernel() {
 template <Features kF>
 void System::pair_forces_lanes() {
   const double dt = model_.dt_s;
-  const PeriodicBox& box = model_.box;
-  const double Lx = box.length.x, Ly = box.length.y, Lz = box.length.z;
-  const double hLx = 0.5 * Lx, hLy = 0.5 * Ly, hLz = 0.5 * Lz;
-  const bool px = box.periodic[0], py = box.periodic[1], pz = box.periodic[2];
-  const double reach = kF.adhesion ? model_.adhesion_reach_m : 0.0;
+  const PairSweep sweep(*this, kF.adhesion ? model_.adhesion_reach_m : 0.0);
   const ContactParams prm = model_.pair_params.front();
-  const Vec3* __restrict x = p_.position.data();
   const Vec3* __restrict v = p_.velocity.data();
   const Vec3* __restrict w = p_.angular_velocity.data();
-  const double* __restrict r = p_.radius.data();
   const PairConstants* __restrict pconst = pair_const_.data();
   const std::uint64_t* __restrict ids = p_.id.data();
-  const std::uint32_t* __restrict row = pairs_.row_start.data();
   const std::uint32_t* __restrict other = pairs_.other.data();
   ContactHistory* __restrict hist = pair_hist_.data();
   std::uint8_t* __restrict state = pair_active_.data();
@@ -501,11 +535,7 @@ void System::pair_forces_lanes() {
   const std::uint32_t* __restrict rev_pos = pair_rev_pos_.data();
   OwnerSum* __restrict own = owner_sum_.data();
   const double max_overlap = model_.max_overlap_fraction;
-  const std::uint8_t* __restrict asleep = p_.asleep.data();
-  const bool skip_sleepers = skip_sleepers_;
   std::atomic<std::uint64_t> overlap_id{UINT64_MAX};
-  const std::size_t last_pair = pairs_.pairs() > 0 ? pairs_.pairs() - 1 : 0;
-  constexpr std::size_t kPairPrefetchAhead = 8;
   dev_.launch_blocks(
       "contacts.pairs", p_.size(),
       [&](std::size_t begin, std::size_t end) {
@@ -530,37 +560,9 @@ void System::pair_forces_lanes() {
         };
         for (std::size_t i = begin; i < end; ++i) {
           own[i] = {};  // the owner's sum, in row (partner-id) order, as the batches come back
-          const Vec3 xi = x[i], vi = v[i], wi = w[i];
-          const double ri = r[i];
-          // Between two sleepers nothing changes: the pair keeps its history, flags and last forces.
-          const bool skip_sleeping_partners = skip_sleepers && asleep[i];
-          for (std::uint32_t k = row[i], e = row[i + 1]; k < e; ++k) {
-            const std::uint32_t j = other[k];
-            {  // prefetch the partner of the pair 8 ahead (later rows too): the loop waits on memory
-              const std::size_t kp = std::min<std::size_t>(k + kPairPrefetchAhead, last_pair);
-              const std::uint32_t jp = other[kp];
-              __builtin_prefetch(&x[jp]);
-              __builtin_prefetch(&v[jp]);
-              __builtin_prefetch(&w[jp]);
-              __builtin_prefetch(&rev_out[rev_pos[kp]], 1);  // its reverse slot, for writing
-            }
-            if (skip_sleeping_partners && asleep[j]) continue;
-            Vec3 d = x[j] - xi;
-            // minimum image (positions are wrapped, so one correction suffices)
-            if (px) d.x = d.x > hLx ? d.x - Lx : (d.x < -hLx ? d.x + Lx : d.x);
-            if (py) d.y = d.y > hLy ? d.y - Ly : (d.y < -hLy ? d.y + Ly : d.y);
-            if (pz) d.z = d.z > hLz ? d.z - Lz : (d.z < -hLz ? d.z + Lz : d.z);
-            const double rj = r[j];
-            const double cut = ri + rj + reach;
-            const double dist2 = norm2(d);
-            if (dist2 >= cut * cut) {
-              if (state[k]) {  // the pair just separated: history restarts, its reverse slot returns to zero
-                hist[k] = ContactHistory{};
-                state[k] = 0;
-                rev_out[rev_pos[k]] = PairReverse{};
-              }
-              continue;
-            }
+          const Vec3 vi = v[i], wi = w[i];
+          const double ri = p_.radius[i];
+          sweep.row_pairs(i, v, w, [&](std::uint32_t k, std::uint32_t j, Vec3 d, double dist2, double rj) {
             const Vec3 vj = v[j], wj = w[j];
             const ContactHistory& h = hist[k];
             b.dx[count] = d.x, b.dy[count] = d.y, b.dz[count] = d.z, b.dist2[count] = dist2;
@@ -577,7 +579,7 @@ void System::pair_forces_lanes() {
             lane_pair[count] = k;
             lane_owner[count] = static_cast<std::uint32_t>(i);
             if (++count == kContactLanes) run_batch();
-          }
+          });
         }
         if (count > 0) run_batch();
       },

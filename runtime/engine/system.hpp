@@ -309,6 +309,7 @@ class System {
   void pair_forces();
   template <Features kF>
   void pair_forces_lanes();
+  struct PairSweep;  // the row walk and range test both pair loops share
   void dispatch_pair_kernel();
   template <Features kF>
   void wall_forces_and_gather(bool second_kick);
