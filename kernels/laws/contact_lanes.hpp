@@ -6,8 +6,9 @@
 // a lane as in a scalar register: the results are bitwise those of the scalar law
 // (tests/unit/test_contact_lanes.cpp), so the kernel changes the speed, never a trajectory.
 //
-// Why: one contact of the scalar law is a chain of about 150 cycles (3 square roots and 3 divisions in
-// series) that the core cannot overlap with the next contact's; in lanes, 8 chains run side by side.
+// Why it pays: a contact of the scalar law is a long chain of dependent square roots and divisions, and the
+// core overlaps little of one contact's chain with the next one's; in lanes, 8 chains run side by side
+// (benchmarks/README.md, "The pair law in SIMD lanes": 1.8x on roller_small's pair loop).
 #pragma once
 #include <cmath>
 #include <limits>
