@@ -13,6 +13,7 @@ namespace spreadsim {
 
 namespace {
 double axis(Vec3 v, int a) { return a == 0 ? v.x : (a == 1 ? v.y : v.z); }
+constexpr double kCellPerMeanReach = 1.25;
 }  // namespace
 
 void CellList::bin(Device& dev, std::span<const Vec3> x, std::span<const double> radius,
@@ -42,7 +43,10 @@ void CellList::bin(Device& dev, std::span<const Vec3> x, std::span<const double>
       });
   const double r_mean = n ? b.r_sum / static_cast<double>(n) : 1.0;
   r_max_ = b.r_max;
-  double cell = r_mean + 0.5 * extra_reach;
+  // Cells of 1.25 x the reach of a pair of mean particles: a search then scans few rows of cells (each row
+  // costs its bounds and a loop), more candidates (cheap, branch-free). Measured on the headline's spread
+  // checkpoint (benchmarks/README.md, "The pair search"): 1.38x faster than cells of half that reach.
+  double cell = kCellPerMeanReach * (2.0 * r_mean + extra_reach);
   // Keep the dense cell arrays bounded (16 cells a particle): a sparse spreading domain gets larger cells.
   // (Measured, benchmarks/README.md: keeping the designed cells in roller_small's late spread, 1.95x smaller,
   // does not make the search faster: it is not bound by the candidates it scans.)
@@ -127,6 +131,15 @@ void CellList::build_pairs(Device& dev, std::span<const Vec3> x, std::span<const
 // Every particle index j in the cells of the stencil of reach `reach` around xi, f(j).
 template <class F>
 void CellList::for_stencil(const Vec3& xi, double reach, const PeriodicBox& box, F&& f) const {
+  const std::uint32_t* __restrict order = order_.data();
+  stencil_ranges(xi, reach, box, [&f, order](std::uint32_t k, std::uint32_t e) {
+    for (; k < e; ++k) f(order[k]);
+  });
+}
+
+// The same cells as ranges [k, e) of sorted positions (order_[k] is the particle), range(k, e).
+template <class F>
+void CellList::stencil_ranges(const Vec3& xi, double reach, const PeriodicBox& box, F&& range) const {
   const std::array<double, 3> p{xi.x, xi.y, xi.z};
   const std::array<double, 3> lo{lo_.x, lo_.y, lo_.z};
   std::array<std::int64_t, 3> c0, c1;
@@ -151,8 +164,10 @@ void CellList::for_stencil(const Vec3& xi, double reach, const PeriodicBox& box,
     return c < 0 ? c + n_[a] : (c >= n_[a] ? c - n_[a] : c);
   };
   // The particles in cells cx in [x0, x1] of one row (x0 <= x1, no wrap): one contiguous sorted range.
-  auto scan = [&](std::int64_t row, std::int64_t x0, std::int64_t x1) {
-    for (std::uint32_t k = cell_start_[row + x0], e = cell_start_[row + x1 + 1]; k < e; ++k) f(order_[k]);
+  const std::uint32_t* __restrict start = cell_start_.data();
+  auto scan = [&range, start](std::int64_t row, std::int64_t x0, std::int64_t x1) {
+    const std::uint32_t k = start[row + x0], e = start[row + x1 + 1];
+    if (k < e) range(k, e);
   };
   for (std::int64_t cz = c0[2]; cz <= c1[2]; ++cz) {
     const std::int64_t wz = wrap(cz, 2);
@@ -232,13 +247,18 @@ void CellList::search_and_fill(Device& dev, std::span<const Vec3> x, std::span<c
   const std::array<double, 3> half_period{0.5 * box.length.x, 0.5 * box.length.y, 0.5 * box.length.z};
   const double* h = kPerParticle ? skins.half_skin.data() : nullptr;
   const double h_min = kPerParticle ? skins.min_m : 0.0;
+  // Raw pointers, copied into each lambda: the candidate loop then reads the arrays without going through
+  // the spans' references.
+  const Vec3* __restrict xp = x.data();
+  const double* __restrict rp = radius.data();
+  const std::uint64_t* __restrict idp = id.data();
   // The reach beyond r_i + r_j: the uniform one, or a + (h_i + h_j).
-  auto beyond = [&](std::size_t i, std::size_t j) {
+  auto beyond = [extra_reach, h](std::size_t i, std::size_t j) {
     if constexpr (kPerParticle) return extra_reach + (h[i] + h[j]);
     return extra_reach;
   };
   // positions are wrapped into the box: one minimum-image correction suffices
-  auto dist2 = [&](const Vec3& xi, const Vec3& xj) {
+  auto dist2 = [box, period, half_period](const Vec3& xi, const Vec3& xj) {
     double dx = xj.x - xi.x, dy = xj.y - xi.y, dz = xj.z - xi.z;
     if (box.periodic[0])
       dx = dx > half_period[0] ? dx - period[0] : (dx < -half_period[0] ? dx + period[0] : dx);
@@ -249,22 +269,39 @@ void CellList::search_and_fill(Device& dev, std::span<const Vec3> x, std::span<c
     return dx * dx + dy * dy + dz * dz;
   };
   // The pair of owner i and non-owner j is listed (the same expression in both searches).
-  auto listed = [&](std::size_t i, std::size_t j) {
-    const double cut = radius[i] + radius[j] + beyond(i, j);
-    return dist2(x[i], x[j]) < cut * cut;
+  auto listed = [xp, rp, beyond, dist2](std::size_t i, std::size_t j) {
+    const double cut = rp[i] + rp[j] + beyond(i, j);
+    return dist2(xp[i], xp[j]) < cut * cut;
   };
-  // visit(i, f): f(j) for every j owned by i within reach (per-particle: every such j that is not fast).
-  auto visit = [&](std::size_t i, auto&& f) {
-    const double ri = radius[i];
-    const std::uint64_t idi = id[i];
+  // visit(i, buf, end): writes from buf[end] every j owned by i within reach (per-particle: every such j
+  // that is not fast) and returns the new end; buf's size only grows (a capacity, not the count).
+  // Branch-free: each candidate is written at the end and kept by advancing the end (about half the
+  // candidates fail the ownership test, at random: a branch there was mispredicted half the time).
+  const std::uint32_t* __restrict order = order_.data();
+  auto visit = [&, xp, rp, idp, h, h_min, order, beyond, dist2](
+                   std::size_t i, std::vector<std::uint32_t>& buf, std::size_t end) {
+    const double ri = rp[i];
+    const std::uint64_t idi = idp[i];
+    const Vec3 xi = xp[i];
     double reach = 2.0 * ri + extra_reach;
     if constexpr (kPerParticle) reach = 2.0 * ri + (extra_reach + (h[i] + h_min));
-    for_stencil(x[i], reach, box, [&](std::uint32_t j) {
-      const double rj = radius[j];
-      if (rj > ri || (rj == ri && id[j] <= idi)) return;  // owned by j (or j == i)
-      if (kPerParticle && h[j] > h_min) return;           // found by j's own search below
-      if (listed(i, j)) f(j);
+    stencil_ranges(xi, reach, box, [&](std::uint32_t k, std::uint32_t e) {
+      if (buf.size() < end + (e - k)) buf.resize(2 * (end + (e - k)));
+      std::uint32_t* __restrict out = buf.data();
+      for (; k < e; ++k) {
+        const std::uint32_t j = order[k];
+        const double rj = rp[j];
+        const bool owned = (rj < ri) | ((rj == ri) & (idp[j] > idi));  // not owned by j, nor j == i
+        // (per-particle: a fast j is found by j's own search below)
+        const bool slow = !kPerParticle || !(h[j] > h_min);
+        // listed(i, j), the same expression
+        const double cut = ri + rj + beyond(i, j);
+        const bool in = dist2(xi, xp[j]) < cut * cut;
+        out[end] = j;
+        end += owned & slow & in;
+      }
     });
+    return end;
   };
   // Per-particle: the pairs of the fast particles with their owners, grouped by owner (extra_start_ /
   // extra_other_), in an order that depends only on the positions and their order.
@@ -281,16 +318,21 @@ void CellList::search_and_fill(Device& dev, std::span<const Vec3> x, std::span<c
       "pairs.search", blocks,
       [&](std::size_t blk) {
         std::vector<std::uint32_t>& buf = found[blk];
-        buf.clear();
-        buf.reserve(kBlock * 8);
+        if (buf.size() < kBlock * 8) buf.resize(kBlock * 8);
+        std::size_t end = 0;  // the block's rows are buf[0, end)
         for (std::size_t i = blk * kBlock, e = std::min(n, (blk + 1) * kBlock); i < e; ++i) {
-          const std::size_t before = buf.size();
-          visit(i, [&](std::uint32_t j) { buf.push_back(j); });
-          if constexpr (kPerParticle)
-            buf.insert(buf.end(), extra_other_.begin() + extra_start_[i],
-                       extra_other_.begin() + extra_start_[i + 1]);
-          scratch_[i] = static_cast<std::uint32_t>(buf.size() - before);
+          const std::size_t before = end;
+          end = visit(i, buf, end);
+          if constexpr (kPerParticle) {
+            const std::uint32_t* extra = extra_other_.data();
+            const std::size_t count = extra_start_[i + 1] - extra_start_[i];
+            if (buf.size() < end + count) buf.resize(2 * (end + count));
+            std::copy(extra + extra_start_[i], extra + extra_start_[i + 1], buf.begin() + end);
+            end += count;
+          }
+          scratch_[i] = static_cast<std::uint32_t>(end - before);
         }
+        buf.resize(end);  // the rows (finish_rows copies the whole buffer); the capacity stays
       },
       1);
   const std::uint64_t total = dev.exclusive_scan(scratch_, std::span(out.row_start).first(n));
