@@ -128,16 +128,8 @@ void CellList::build_pairs(Device& dev, std::span<const Vec3> x, std::span<const
     search_and_fill<true>(dev, x, radius, id, box, adhesion_reach, skins, out);
 }
 
-// Every particle index j in the cells of the stencil of reach `reach` around xi, f(j).
-template <class F>
-void CellList::for_stencil(const Vec3& xi, double reach, const PeriodicBox& box, F&& f) const {
-  const std::uint32_t* __restrict order = order_.data();
-  stencil_ranges(xi, reach, box, [&f, order](std::uint32_t k, std::uint32_t e) {
-    for (; k < e; ++k) f(order[k]);
-  });
-}
-
-// The same cells as ranges [k, e) of sorted positions (order_[k] is the particle), range(k, e).
+// The cells of the stencil of reach `reach` around xi, as ranges [k, e) of sorted positions (order_[k] is
+// the particle): range(k, e).
 template <class F>
 void CellList::stencil_ranges(const Vec3& xi, double reach, const PeriodicBox& box, F&& range) const {
   const std::array<double, 3> p{xi.x, xi.y, xi.z};
@@ -203,24 +195,35 @@ void CellList::find_fast_owners(Device& dev, std::span<const Vec3> x, std::span<
   constexpr std::size_t kFastBlock = 32;
   const std::size_t fast_blocks = (fast_.size() + kFastBlock - 1) / kFastBlock;
   if (fast_found_.size() < fast_blocks) fast_found_.resize(fast_blocks);
+  const std::uint32_t* __restrict order = order_.data();
+  const double* __restrict rp = radius.data();
+  const std::uint64_t* __restrict idp = id.data();
   dev.launch(
       "pairs.search_fast", fast_blocks,
       [&](std::size_t blk) {
         std::vector<std::pair<std::uint32_t, std::uint32_t>>& buf = fast_found_[blk];
-        buf.clear();
+        std::size_t end = 0;  // the block's pairs are buf[0, end); buf's size only grows (as in visit)
         for (std::size_t q = blk * kFastBlock, e = std::min(fast_.size(), (blk + 1) * kFastBlock); q < e;
              ++q) {
           const std::uint32_t j = fast_[q];
-          const double rj = radius[j];
-          const std::uint64_t idj = id[j];
+          const double rj = rp[j];
+          const std::uint64_t idj = idp[j];
           // an owner is at least as large: r_i + r_j + a + h_i + h_j <= r_max + r_j + a + h_max + h_j
           const double reach = r_max_ + rj + (extra_reach + (h[j] + skins.max_m));
-          for_stencil(x[j], reach, box, [&](std::uint32_t i) {
-            const double ri = radius[i];
-            if (!(ri > rj || (ri == rj && id[i] < idj))) return;  // i does not own j (or i == j)
-            if (listed(i, j)) buf.push_back({i, j});
+          stencil_ranges(x[j], reach, box, [&](std::uint32_t k, std::uint32_t ke) {
+            if (buf.size() < end + (ke - k)) buf.resize(2 * (end + (ke - k)));
+            std::pair<std::uint32_t, std::uint32_t>* __restrict out = buf.data();
+            for (; k < ke; ++k) {  // branch-free, as the owners' search
+              const std::uint32_t i = order[k];
+              const double ri = rp[i];
+              const bool owns = (ri > rj) | ((ri == rj) & (idp[i] < idj));  // i owns j (and i != j)
+              const bool in = listed(i, j);
+              out[end] = {i, j};
+              end += owns & in;
+            }
           });
         }
+        buf.resize(end);
       },
       1);
   for (std::size_t blk = 0; blk < fast_blocks; ++blk)

@@ -71,8 +71,6 @@ class CellList {
 
  private:
   template <class F>
-  void for_stencil(const Vec3& xi, double reach, const PeriodicBox& box, F&& f) const;
-  template <class F>
   void stencil_ranges(const Vec3& xi, double reach, const PeriodicBox& box, F&& range) const;
   template <class Listed>
   void find_fast_owners(Device& dev, std::span<const Vec3> x, std::span<const double> radius,
