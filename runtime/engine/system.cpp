@@ -157,6 +157,16 @@ void System::step() {
   // The rebuild trigger: uniform, the largest squared displacement against (skin / 2)^2; per particle, the
   // largest excess d_i^2 - h_i^2 against 0.
   const double* __restrict skin2 = model_.per_particle_skins ? half_skin2_.data() : nullptr;
+  // The arrays as local restrict pointers: the stores to x, v and w cannot change them, or one another.
+  Vec3* __restrict xs = p_.position.data();
+  Vec3* __restrict vs = p_.velocity.data();
+  Vec3* __restrict ws = p_.angular_velocity.data();
+  const Vec3* __restrict fs = p_.force.data();
+  const Vec3* __restrict ts = p_.torque.data();
+  const double* __restrict inv_m = p_.inv_mass.data();
+  const double* __restrict inv_i = p_.inv_inertia.data();
+  const Vec3* __restrict x0 = x_at_rebuild_.data();
+  const SystemModel& model = model_;
   const double max_d2 = dev_.reduce(
       "integrate.kick_drift", n, 0.0,
       [&](std::size_t i) {
@@ -164,24 +174,26 @@ void System::step() {
         // the step it fell asleep and cannot change, and its displacement since the rebuild was within its
         // skin then (or the rebuild came), so it never asks for one.
         if (freezing && asleep[i]) return -std::numeric_limits<double>::infinity();
-        Vec3& x = p_.position[i];
-        half_kick(p_.velocity[i], p_.angular_velocity[i], p_.force[i], p_.torque[i], g, p_.inv_mass[i],
-                  p_.inv_inertia[i], half);
-        drift(x, p_.velocity[i], dt);
-        if (!is_finite(x) || !is_finite(p_.velocity[i]) || !is_finite(p_.angular_velocity[i]))
+        Vec3 x = xs[i], v = vs[i], w = ws[i];
+        half_kick(v, w, fs[i], ts[i], g, inv_m[i], inv_i[i], half);
+        drift(x, v, dt);
+        if (!is_finite(x) || !is_finite(v) || !is_finite(w))
           FaultFlags::record(nan_id, p_.id[i]);
-        else if (norm2(p_.velocity[i]) > max_v2)
+        else if (norm2(v) > max_v2)
           FaultFlags::record(fast_id, p_.id[i]);
         if (box.periodic[0]) x.x = wrap_periodic(x.x, box.lo.x, box.length.x);
         if (box.periodic[1]) x.y = wrap_periodic(x.y, box.lo.y, box.length.y);
         if (box.periodic[2]) x.z = wrap_periodic(x.z, box.lo.z, box.length.z);
+        xs[i] = x;
+        vs[i] = v;
+        ws[i] = w;
         // A particle that leaves is removed before this step's forces (by the same test on the same wrapped
         // position as the removal's), and its travel does not ask for a rebuild.
-        if (model_.outside(x)) {
+        if (model.outside(x)) {
           escaped.store(true, std::memory_order_relaxed);
           return -std::numeric_limits<double>::infinity();
         }
-        const Vec3 d = x - x_at_rebuild_[i];
+        const Vec3 d = x - x0[i];
         const double d2 = norm2(Vec3{box.min_image(d.x, 0), box.min_image(d.y, 1), box.min_image(d.z, 2)});
         return skin2 ? d2 - skin2[i] : d2;
       },
