@@ -5,9 +5,10 @@
 // Pair ownership (a half list without races): the pair {i, j} belongs to the larger particle (ties: the
 // smaller stable id). A particle therefore searches only for partners no larger than itself, within
 // 2 r_i + extra_reach, so the wide size distribution (20 to 88 um) costs a large stencil only for the few
-// large particles. Cell size: r_mean + extra_reach / 2, so a mean particle's reach (2 r + extra) spans two
-// cells and its stencil is 5 x 5 x 5 small cells (about 3.7x the volume of its reach sphere, against 27 cells
-// of size 2 r_max + extra, about 40x, for the textbook choice).
+// large particles. Cell size: 1.25 x a mean pair's reach (2 r_mean + extra), so a mean particle's stencil is
+// 3 x 3 x 3 cells: few rows of cells to visit (each costs its bounds and a loop set-up), more candidates,
+// which the search takes without branches (benchmarks/README.md, "The pair search": cells of half a mean
+// reach scanned 49 rows a particle and were 1.4x slower).
 #pragma once
 #include <array>
 #include <cstdint>
