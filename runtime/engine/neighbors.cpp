@@ -297,7 +297,8 @@ void CellList::search_and_fill(Device& dev, std::span<const Vec3> x, std::span<c
         const bool owned = (rj < ri) | ((rj == ri) & (idp[j] > idi));  // not owned by j, nor j == i
         // (per-particle: a fast j is found by j's own search below)
         const bool slow = !kPerParticle || !(h[j] > h_min);
-        // listed(i, j), the same expression
+        // listed(i, j), the same expression, written out: calling listed reloads x_i and r_i for every
+        // candidate (measured: the search 22 % slower)
         const double cut = ri + rj + beyond(i, j);
         const bool in = dist2(xi, xp[j]) < cut * cut;
         out[end] = j;
