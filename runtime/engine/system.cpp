@@ -422,6 +422,42 @@ struct System::PairSweep {
         skip_sleepers(s.skip_sleepers_),
         last_pair(s.pairs_.pairs() > 0 ? s.pairs_.pairs() - 1 : 0) {}
 
+  // The partner k's separation d = x_j - x_i (minimum image) and whether the pair is in range; the prefetch
+  // for the pair 8 ahead (later rows too): the loop waits on memory.
+  struct Separation {
+    std::uint32_t j;
+    Vec3 d;
+    double dist2, rj;
+    bool in_range;
+  };
+  Separation separation(std::size_t k, Vec3 xi, double ri, const Vec3* __restrict v,
+                        const Vec3* __restrict w) const {
+    const std::uint32_t j = other[k];
+    {
+      const std::size_t kp = std::min<std::size_t>(k + kPrefetchAhead, last_pair);
+      const std::uint32_t jp = other[kp];
+      __builtin_prefetch(&x[jp]);
+      __builtin_prefetch(&v[jp]);
+      __builtin_prefetch(&w[jp]);
+      __builtin_prefetch(&rev_out[rev_pos[kp]], 1);  // its reverse slot, for writing
+    }
+    Vec3 d = x[j] - xi;
+    // minimum image (positions are wrapped, so one correction suffices)
+    if (px) d.x = d.x > hLx ? d.x - Lx : (d.x < -hLx ? d.x + Lx : d.x);
+    if (py) d.y = d.y > hLy ? d.y - Ly : (d.y < -hLy ? d.y + Ly : d.y);
+    if (pz) d.z = d.z > hLz ? d.z - Lz : (d.z < -hLz ? d.z + Lz : d.z);
+    const double rj = r[j];
+    const double cut = ri + rj + reach;
+    const double dist2 = norm2(d);
+    return {j, d, dist2, rj, dist2 < cut * cut};
+  }
+  // The pair just separated: its history restarts, its reverse slot returns to zero.
+  void reset_pair(std::size_t k) const {
+    hist[k] = ContactHistory{};
+    state[k] = 0;
+    rev_out[rev_pos[k]] = PairReverse{};
+  }
+
   template <class InRange>
   void row_pairs(std::size_t i, const Vec3* __restrict v, const Vec3* __restrict w,
                  InRange&& in_range) const {
@@ -430,33 +466,31 @@ struct System::PairSweep {
     // Between two sleepers nothing changes: the pair keeps its history, flags and last forces.
     const bool skip_sleeping_partners = skip_sleepers && asleep[i];
     for (std::uint32_t k = row[i], e = row[i + 1]; k < e; ++k) {
-      const std::uint32_t j = other[k];
-      {  // prefetch the partner of the pair 8 ahead (later rows too): the loop waits on memory
-        const std::size_t kp = std::min<std::size_t>(k + kPrefetchAhead, last_pair);
-        const std::uint32_t jp = other[kp];
-        __builtin_prefetch(&x[jp]);
-        __builtin_prefetch(&v[jp]);
-        __builtin_prefetch(&w[jp]);
-        __builtin_prefetch(&rev_out[rev_pos[kp]], 1);  // its reverse slot, for writing
-      }
-      if (skip_sleeping_partners && asleep[j]) continue;
-      Vec3 d = x[j] - xi;
-      // minimum image (positions are wrapped, so one correction suffices)
-      if (px) d.x = d.x > hLx ? d.x - Lx : (d.x < -hLx ? d.x + Lx : d.x);
-      if (py) d.y = d.y > hLy ? d.y - Ly : (d.y < -hLy ? d.y + Ly : d.y);
-      if (pz) d.z = d.z > hLz ? d.z - Lz : (d.z < -hLz ? d.z + Lz : d.z);
-      const double rj = r[j];
-      const double cut = ri + rj + reach;
-      const double dist2 = norm2(d);
-      if (dist2 >= cut * cut) {
-        if (state[k]) {  // the pair just separated: history restarts, its reverse slot returns to zero
-          hist[k] = ContactHistory{};
-          state[k] = 0;
-          rev_out[rev_pos[k]] = PairReverse{};
-        }
+      if (skip_sleeping_partners && asleep[other[k]]) continue;
+      const Separation s = separation(k, xi, ri, v, w);
+      if (!s.in_range) {
+        if (state[k]) reset_pair(k);
         continue;
       }
-      in_range(k, j, d, dist2, rj);
+      in_range(k, s.j, s.d, s.dist2, s.rj);
+    }
+  }
+
+  // row_pairs without a branch on the range test (whether a listed pair is in range is close to a coin
+  // toss, and a mispredicted branch costs more than the few stores): every pair goes to
+  // candidate(k, s, keep), which writes it at the end of its batch and advances the end by keep. Only the
+  // rare resets branch.
+  template <class Candidate>
+  void row_pairs_compact(std::size_t i, const Vec3* __restrict v, const Vec3* __restrict w,
+                         Candidate&& candidate) const {
+    const Vec3 xi = x[i];
+    const double ri = r[i];
+    const bool skip_sleeping_partners = skip_sleepers && asleep[i];
+    for (std::uint32_t k = row[i], e = row[i + 1]; k < e; ++k) {
+      const Separation s = separation(k, xi, ri, v, w);
+      const bool awake = !(skip_sleeping_partners && asleep[s.j]);
+      if ((!s.in_range) & awake & (state[k] != 0)) reset_pair(k);
+      candidate(k, s, s.in_range & awake);
     }
   }
 };
@@ -540,7 +574,7 @@ void System::pair_forces_lanes() {
   const Vec3* __restrict w = p_.angular_velocity.data();
   const PairConstants* __restrict pconst = pair_const_.data();
   const std::uint64_t* __restrict ids = p_.id.data();
-  const std::uint32_t* __restrict other = pairs_.other.data();
+  const double* __restrict r = p_.radius.data();
   ContactHistory* __restrict hist = pair_hist_.data();
   std::uint8_t* __restrict state = pair_active_.data();
   PairReverse* __restrict rev_out = pair_rev_out_.data();
@@ -552,9 +586,24 @@ void System::pair_forces_lanes() {
       "contacts.pairs", p_.size(),
       [&](std::size_t begin, std::size_t end) {
         ContactLanes b;
-        std::uint32_t lane_pair[kContactLanes], lane_owner[kContactLanes];
+        std::uint32_t lane_pair[kContactLanes], lane_owner[kContactLanes], lane_other[kContactLanes];
         int count = 0;
         auto run_batch = [&] {
+          for (int l = 0; l < count; ++l) {  // the rest of each contact's inputs
+            const std::uint32_t k = lane_pair[l], i = lane_owner[l], j = lane_other[l];
+            const Vec3 vi = v[i], wi = w[i], vj = v[j], wj = w[j];
+            const ContactHistory& h = hist[k];
+            b.ri[l] = r[i];
+            b.vix[l] = vi.x, b.viy[l] = vi.y, b.viz[l] = vi.z;
+            b.vjx[l] = vj.x, b.vjy[l] = vj.y, b.vjz[l] = vj.z;
+            b.wix[l] = wi.x, b.wiy[l] = wi.y, b.wiz[l] = wi.z;
+            b.wjx[l] = wj.x, b.wjy[l] = wj.y, b.wjz[l] = wj.z;
+            b.sqrt_m_eff[l] = pconst[k].sqrt_m_eff, b.r_eff[l] = pconst[k].r_eff;
+            b.tx[l] = h.tangential.spring.x, b.ty[l] = h.tangential.spring.y;
+            b.tz[l] = h.tangential.spring.z, b.t_stuck[l] = h.tangential.stuck ? 1.0 : 0.0;
+            b.rx[l] = h.rolling.spring.x, b.ry[l] = h.rolling.spring.y;
+            b.rz[l] = h.rolling.spring.z, b.r_stuck[l] = h.rolling.stuck ? 1.0 : 0.0;
+          }
           contact_lanes<kF>(prm, dt, count, b);
           for (int l = 0; l < count; ++l) {
             const std::uint32_t k = lane_pair[l], i = lane_owner[l];
@@ -562,7 +611,8 @@ void System::pair_forces_lanes() {
                        {{b.rx[l], b.ry[l], b.rz[l]}, b.r_stuck[l] != 0.0}};
             const double gap = b.gap[l];
             state[k] = kPairInteracting | (gap < 0.0 ? kPairInContact : 0);
-            if (-gap > max_overlap * b.rj[l]) FaultFlags::record(overlap_id, std::min(ids[i], ids[other[k]]));
+            if (-gap > max_overlap * b.rj[l])
+              FaultFlags::record(overlap_id, std::min(ids[i], ids[lane_other[l]]));
             const Vec3 force{b.fx[l], b.fy[l], b.fz[l]};
             own[i].force += force;
             own[i].torque += Vec3{b.tix[l], b.tiy[l], b.tiz[l]};
@@ -572,25 +622,14 @@ void System::pair_forces_lanes() {
         };
         for (std::size_t i = begin; i < end; ++i) {
           own[i] = {};  // the owner's sum, in row (partner-id) order, as the batches come back
-          const Vec3 vi = v[i], wi = w[i];
-          const double ri = p_.radius[i];
-          sweep.row_pairs(i, v, w, [&](std::uint32_t k, std::uint32_t j, Vec3 d, double dist2, double rj) {
-            const Vec3 vj = v[j], wj = w[j];
-            const ContactHistory& h = hist[k];
-            b.dx[count] = d.x, b.dy[count] = d.y, b.dz[count] = d.z, b.dist2[count] = dist2;
-            b.ri[count] = ri, b.rj[count] = rj;
-            b.vix[count] = vi.x, b.viy[count] = vi.y, b.viz[count] = vi.z;
-            b.vjx[count] = vj.x, b.vjy[count] = vj.y, b.vjz[count] = vj.z;
-            b.wix[count] = wi.x, b.wiy[count] = wi.y, b.wiz[count] = wi.z;
-            b.wjx[count] = wj.x, b.wjy[count] = wj.y, b.wjz[count] = wj.z;
-            b.sqrt_m_eff[count] = pconst[k].sqrt_m_eff, b.r_eff[count] = pconst[k].r_eff;
-            b.tx[count] = h.tangential.spring.x, b.ty[count] = h.tangential.spring.y;
-            b.tz[count] = h.tangential.spring.z, b.t_stuck[count] = h.tangential.stuck ? 1.0 : 0.0;
-            b.rx[count] = h.rolling.spring.x, b.ry[count] = h.rolling.spring.y;
-            b.rz[count] = h.rolling.spring.z, b.r_stuck[count] = h.rolling.stuck ? 1.0 : 0.0;
+          sweep.row_pairs_compact(i, v, w, [&](std::uint32_t k, const PairSweep::Separation& s, bool keep) {
+            b.dx[count] = s.d.x, b.dy[count] = s.d.y, b.dz[count] = s.d.z, b.dist2[count] = s.dist2;
+            b.rj[count] = s.rj;
             lane_pair[count] = k;
             lane_owner[count] = static_cast<std::uint32_t>(i);
-            if (++count == kContactLanes) run_batch();
+            lane_other[count] = s.j;
+            count += keep;
+            if (count == kContactLanes) run_batch();
           });
         }
         if (count > 0) run_batch();
