@@ -440,6 +440,8 @@ struct System::PairSweep {
       __builtin_prefetch(&v[jp]);
       __builtin_prefetch(&w[jp]);
       __builtin_prefetch(&rev_out[rev_pos[kp]], 1);  // its reverse slot, for writing
+      // its history's last line (the first is the previous pair's last); the constants' stream needs none
+      __builtin_prefetch(reinterpret_cast<const char*>(&hist[kp]) + sizeof(ContactHistory) - 1);
     }
     Vec3 d = x[j] - xi;
     // minimum image (positions are wrapped, so one correction suffices)
