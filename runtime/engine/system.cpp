@@ -850,7 +850,7 @@ void System::throw_non_finite_force(std::uint64_t id) const {
 
 // The stages of a rebuild, each timed: remember the contacts, remove the escaped, wrap and bin, reorder,
 // build the list, carry the histories over, then the per-pair constants and the wall candidates.
-void System::rebuild() {
+void System::rebuild(bool from_reference) {
   auto t0 = Clock::now();
   remember_active_pairs();
   timers_.history_merge += seconds_since(t0);
@@ -866,12 +866,14 @@ void System::rebuild() {
         if (box.periodic[2]) x.z = wrap_periodic(x.z, box.lo.z, box.length.z);
       },
       4096);
+  const std::vector<Vec3>& x_list = from_reference ? x_at_rebuild_ : p_.position;
   const double extra = model_.adhesion_reach_m + model_.skin_m;
-  cells_.bin(dev_, p_.position, p_.radius, box, extra);
+  cells_.bin(dev_, x_list, p_.radius, box, extra);
   timers_.binning += seconds_since(t0);
   t0 = Clock::now();
   // Reorder into cell order every reorder_every rebuilds; everything keyed to particles follows.
-  if (model_.reorder_every > 0 && rebuilds_ % static_cast<std::uint64_t>(model_.reorder_every) == 0) {
+  if (!from_reference && model_.reorder_every > 0 &&
+      rebuilds_ % static_cast<std::uint64_t>(model_.reorder_every) == 0) {
     const auto& order = cells_.order();
     p_.for_each_field([&](const char*, auto& field) { permute(field, order, rb_.scratch_for(field), dev_); });
     if (!walls_.empty()) gather_wall_rows(order);
@@ -880,22 +882,54 @@ void System::rebuild() {
   timers_.sort_reorder += seconds_since(t0);
   t0 = Clock::now();
   if (model_.per_particle_skins) {
-    assign_half_skins();
+    if (!from_reference) assign_half_skins();
     const HalfSkins skins{half_skin_, 0.5 * model_.skin_m, half_skin_max_now_};
-    cells_.build_pairs(dev_, p_.position, p_.radius, p_.id, box, model_.adhesion_reach_m, skins, pairs_);
+    cells_.build_pairs(dev_, x_list, p_.radius, p_.id, box, model_.adhesion_reach_m, skins, pairs_);
   } else {
-    cells_.build_pairs(dev_, p_.position, p_.radius, p_.id, box, extra, pairs_);
+    cells_.build_pairs(dev_, x_list, p_.radius, p_.id, box, extra, pairs_);
   }
   timers_.neighbor_build += seconds_since(t0);
   t0 = Clock::now();
   carry_pair_histories();
   prepare_pair_buffers();
   refresh_wall_candidates();
-  x_at_rebuild_ = p_.position;
+  if (!from_reference) x_at_rebuild_ = p_.position;
   ++rebuilds_;
   pair_count_max_ = std::max(pair_count_max_, pairs_.pairs());
   need_rebuild_ = false;
   timers_.history_merge += seconds_since(t0);
+}
+
+ListReference System::list_reference() const {
+  return {x_at_rebuild_, model_.per_particle_skins ? half_skin_ : std::vector<double>{}, need_rebuild_};
+}
+
+// Takes a resume's ListReference if it is one this run could have made: one entry per particle, skins within
+// their bounds, and every particle still within its half-skin of where it was listed (what the rebuild
+// trigger keeps true between steps), so the list holds every pair in range.
+bool System::adopt_list_reference(const ListReference& list) {
+  const std::size_t n = p_.size();
+  const double h_min = 0.5 * model_.skin_m;
+  if (list.x_at_rebuild.size() != n || (model_.per_particle_skins && list.half_skin.size() != n) ||
+      (!model_.per_particle_skins && !list.half_skin.empty()))
+    return false;
+  const PeriodicBox& box = model_.box;
+  double h_max = h_min;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double h = model_.per_particle_skins ? list.half_skin[i] : h_min;
+    if (!(h >= h_min && h <= max_half_skin_) || !is_finite(list.x_at_rebuild[i])) return false;
+    const Vec3 d = p_.position[i] - list.x_at_rebuild[i];
+    const Vec3 m{box.min_image(d.x, 0), box.min_image(d.y, 1), box.min_image(d.z, 2)};
+    if (!(norm2(m) <= h * h)) return false;
+    h_max = std::max(h_max, h);
+  }
+  x_at_rebuild_ = list.x_at_rebuild;
+  if (model_.per_particle_skins) {
+    half_skin_ = list.half_skin;
+    for (std::size_t i = 0; i < n; ++i) half_skin2_[i] = half_skin_[i] * half_skin_[i];
+    half_skin_max_now_ = h_max;
+  }
+  return true;
 }
 
 // The contacts' histories (about 60 % of the listed pairs), bucketed by the lower stable id of the pair: a
@@ -1278,7 +1312,7 @@ std::vector<WallHistoryRecord> System::export_wall_history() const {
 
 void System::import_state(ParticleStore particles, double time_s, std::uint64_t steps,
                           const RemovalTally& removed, std::vector<PairHistoryRecord> pairs,
-                          const std::vector<WallHistoryRecord>& walls) {
+                          const std::vector<WallHistoryRecord>& walls, const ListReference* list) {
   p_ = std::move(particles);
   set_skins(model_.per_particle_skins, model_.skin_target_steps, model_.skin_max_m);  // new radii, new cap
   time_ = time_s;
@@ -1313,7 +1347,9 @@ void System::import_state(ParticleStore particles, double time_s, std::uint64_t 
   wall_row_.assign(n + 1, 0);
   wall_hist_.clear();
   wall_active_.clear();
-  rebuild();
+  const bool from_reference = list != nullptr && adopt_list_reference(*list);
+  rebuild(from_reference);
+  if (from_reference) need_rebuild_ = list->rebuild_pending;
   // Wall histories go to the slots the rebuild made (a body that is no candidate: the contact has opened; a
   // particle the rebuild removed: gone with it).
   index_by_id();

@@ -37,6 +37,16 @@ struct FreezeModel {
   double body_margin_m = 0.0;  // includes the distance a body can move between two checks
 };
 
+// What the pair list was built from: the particles' positions at the last rebuild and, with per-particle
+// skins, their half-skins then (store order; empty with uniform skins), and whether a rebuild is due at the
+// next step. A resumed run that lists from it holds the pairs the run it continues held and rebuilds at the
+// same steps: the freeze's decisions read the listed partners, so with the freeze the list is state.
+struct ListReference {
+  std::vector<Vec3> x_at_rebuild;
+  std::vector<double> half_skin;
+  bool rebuild_pending = false;
+};
+
 // Immutable parameters of a run.
 struct SystemModel {
   double dt_s = 5e-7;
@@ -265,9 +275,13 @@ class System {
     return {p_.id[s.row], p_.id[pairs_.other[s.slot]], pair_hist_[s.slot]};
   }
   std::vector<WallHistoryRecord> export_wall_history() const;
-  // By value: a moved-in table or history list is used in place (a resume's peak memory).
+  ListReference list_reference() const;
+  // By value: a moved-in table or history list is used in place (a resume's peak memory). `list`: the saved
+  // run's ListReference (null, as from an older checkpoint, or not valid for these particles: the list is
+  // built from the positions now, which changes nothing unless the freeze is on).
   void import_state(ParticleStore particles, double time_s, std::uint64_t steps, const RemovalTally& removed,
-                    std::vector<PairHistoryRecord> pairs, const std::vector<WallHistoryRecord>& walls);
+                    std::vector<PairHistoryRecord> pairs, const std::vector<WallHistoryRecord>& walls,
+                    const ListReference* list = nullptr);
   // Removes particles that left the domain now (normally done at rebuilds), so a finished run's particle set
   // does not depend on when its last rebuild happened.
   void remove_escaped();
@@ -278,7 +292,10 @@ class System {
   const ContactHistory* pair_history(std::uint64_t id_a, std::uint64_t id_b) const;
 
  private:
-  void rebuild();
+  // from_reference: list from x_at_rebuild_ and half_skin_ as they are (a resume's ListReference), not
+  // from the positions now; no reorder.
+  void rebuild(bool from_reference = false);
+  bool adopt_list_reference(const ListReference& list);
   bool remove_escaped_particles();
   void remove_escaped_in_place();
   [[noreturn]] void throw_interpenetration(std::uint64_t id) const;

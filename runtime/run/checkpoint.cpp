@@ -407,6 +407,23 @@ void read_snapshots(const H5Reader& r, std::vector<SimulationState::Snapshot>& s
   }
 }
 
+// /neighbors: the pair list's reference (ListReference).
+void write_list_reference(H5File& f, const ListReference& list) {
+  f.create_group("/neighbors");
+  f.write_attribute_int64("/neighbors", "rebuild_pending", list.rebuild_pending ? 1 : 0);
+  f.write_dataset_vec3("/neighbors/x_at_rebuild", list.x_at_rebuild);
+  if (!list.half_skin.empty())
+    f.write_dataset("/neighbors/half_skin", std::span<const double>(list.half_skin));
+}
+
+void read_list_reference(const H5Reader& r, SimulationState& s) {
+  s.list_present = r.exists("/neighbors");
+  if (!s.list_present) return;
+  s.list.rebuild_pending = r.read_attribute_int64("/neighbors", "rebuild_pending") != 0;
+  s.list.x_at_rebuild = read_vec3(r, "/neighbors/x_at_rebuild");
+  if (r.exists("/neighbors/half_skin")) s.list.half_skin = r.read_dataset_double("/neighbors/half_skin");
+}
+
 // /timers: the run's wall-clock timers so far, so a resumed run's summary times cover the whole run.
 void write_timers(H5File& f, const SimulationState::Timers& t) {
   const std::string g = "/timers";
@@ -547,6 +564,7 @@ void write_checkpoint_file(const std::string& path, const SimulationState& s,
   write_walls(f, s);
   write_pair_history(f, tables.pair_count, tables.pair);
   write_wall_history(f, s.wall_history);
+  if (s.list_present) write_list_reference(f, s.list);
   write_series(f, s.series);
   write_snapshots(f, s.snapshots);
   write_removal_log(f, "/removed", s.removed);
@@ -565,6 +583,7 @@ SimulationState read_checkpoint_file(const std::string& path) {
     read_walls(r, sizes.walls, s);
     read_pair_history(r, s.pair_history);
     read_wall_history(r, s.wall_history);
+    read_list_reference(r, s);
     read_series(r, s.series);
     read_snapshots(r, s.snapshots);
     read_removal_log(r, "/removed", s.removed);  // after the counts (read_step_scalars)

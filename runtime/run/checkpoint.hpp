@@ -1,6 +1,7 @@
 // Checkpoints: the whole state of a Simulation in one HDF5 file, written atomically (PATH.tmp, fsync,
-// rename), from which a run continues bitwise identically (the pair list is rebuilt on load; trajectories do
-// not depend on when it is rebuilt).
+// rename), from which a run continues bitwise identically (the pair list is rebuilt on load from the
+// positions it was built from, so it lists the same pairs: with the freeze on, whose sleepers watch their
+// listed partners, the trajectory depends on that).
 //
 // File layout (format "spreadsim-checkpoint", version kCheckpointVersion):
 //   /checkpoint  attributes: magic, format_version, spreadsim_version, scene (the scene text as parsed,
@@ -21,6 +22,10 @@
 //   /timers      attributes <part>_s (KernelTimers), cover_whole_run, particle_steps, kernel_labels
 //                (newline-separated);
 //                datasets kernel_seconds, kernel_launches: the run's timers so far (optional on read)
+//   /neighbors/x_at_rebuild [N x 3], /neighbors/half_skin [N] (per-particle skins only), attribute
+//                rebuild_pending: what the pair list was built from (ListReference), so the resumed run lists
+//                the same pairs (optional on read: without it the list is built from the positions, which
+//                changes the trajectory only with the freeze on)
 //   /removed/{id,time_s,position_m,velocity_m_s,radius_m,cause}   every removal so far (write_removal_log;
 //                optional on read: a checkpoint of an older build has none, the counts above still hold)
 // Doubles are stored as HDF5 native doubles, which round-trip every bit.
@@ -63,6 +68,9 @@ struct SimulationState {
   RemovalTally removed;
   std::vector<PairHistoryRecord> pair_history;
   std::vector<WallHistoryRecord> wall_history;
+  // What the pair list was built from (System::list_reference); absent from an older build's checkpoint.
+  ListReference list;
+  bool list_present = false;
 
   RunScalars run;  // run.status.wall_time_s: the wall time so far
   std::vector<double> wall_motion_start_s;

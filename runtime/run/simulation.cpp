@@ -926,6 +926,8 @@ SimulationState Simulation::export_run_state() const {
   s.steps = sys.steps_done();
   s.removed = sys.removed();
   s.wall_history = sys.export_wall_history();
+  s.list = sys.list_reference();
+  s.list_present = true;
   s.run = m.run;
   s.run.status.wall_time_s = m.wall_time_s;
   s.timers.present = true;
@@ -983,7 +985,8 @@ void Simulation::import_state(SimulationState s) {
   const std::size_t saved_particles = s.particles.size();  // before the table moves into the system
   try {
     m.sys->import_state(std::move(s.particles), s.time_s, s.steps, s.removed, std::move(s.pair_history),
-                        s.wall_history);  // also updates the wall poses to time_s
+                        s.wall_history,
+                        s.list_present ? &s.list : nullptr);  // also updates the wall poses to time_s
   } catch (const std::invalid_argument& e) {
     refuse(e.what());
   }

@@ -226,3 +226,56 @@ TEST(Freeze, MovingBodiesAreThoseInMotionBeforeTheNextCheck) {
   EXPECT_TRUE(roller.in_motion(0.0, h));
   EXPECT_TRUE(roller.in_motion(2.5e-3, h));  // omega = 0 at this instant
 }
+
+// The sleepers watch their listed partners, so with the freeze the pair list is part of the state: a
+// checkpoint carries what the list was built from (ListReference), and a run resumed from it at any step
+// lists the same pairs and rebuilds at the same steps. Before it did, a resume rebuilt the list from the
+// positions then and ended elsewhere (the C API's resume tests failed once the freeze was on by default).
+TEST(Freeze, ACheckpointAtAnyStepResumesBitwise) {
+  const std::string text = R"([scene]
+name = "freeze_resume"
+seed = 7
+[powder]
+count = 200
+radius_min = "10 um"
+radius_max = "20 um"
+[geometry]
+floor_only = true
+box_x = "0.5 mm"
+width_y = "0.5 mm"
+[packing]
+bin_size = "100 um"
+voxel_size = "5 um"
+[stages]
+fixed_steps = 2500
+[[tool]]
+kind = "blade"
+gap = "3 mm"
+thickness = "0.1 mm"
+height = "1 mm"
+[tool.motion]
+velocity = 0
+[numerics]
+freeze = true
+)";
+  Simulation ref(parse_scene_string(text, "resume.toml"), 2);
+  ref.run();
+  ASSERT_GT(ref.system().asleep_count(), 0u) << "the scene must freeze some particles";
+  const std::string ckpt =
+      (std::filesystem::temp_directory_path() / ("spreadsim_resume_" + std::to_string(::getpid()) + ".h5"))
+          .string();
+  std::size_t with_sleepers = 0;
+  for (int at : {490, 1300, 1399, 1400, 1401, 1800, 2201}) {  // on and off the check steps (every 25)
+    {
+      Simulation sim(parse_scene_string(text, "resume.toml"), 2);
+      sim.advance_steps(at);
+      with_sleepers += sim.system().asleep_count() > 0;
+      sim.write_checkpoint(ckpt);
+    }
+    auto restored = Simulation::from_checkpoint(ckpt, 1);
+    restored->run();
+    EXPECT_EQ(restored->system().state_hash(), ref.system().state_hash()) << "checkpoint at step " << at;
+  }
+  std::filesystem::remove(ckpt);
+  EXPECT_GE(with_sleepers, 4u) << "most checkpoints must hold sleepers";
+}
