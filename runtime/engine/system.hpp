@@ -19,15 +19,15 @@
 
 namespace spreadsim {
 
-// The freeze of settled particles (numerics.freeze; physics.md's approximation, off by default). Every
-// check_every steps all forces are evaluated in full and each particle decides, from that state alone (so any
-// thread count decides alike): an awake particle falls asleep when it has been slow (|v| and |w| r below
-// speed_m_s) for quiet_checks checks in a row, its net force would not make it that fast within a check
-// interval, every listed partner is slow, and no moving body comes within body_margin_m; a sleeper wakes when
-// any of these fails (a partner only when faster than wake_speed_m_s: the vibrations of a soft bed would
-// otherwise wake it all). A sleeper is held still (velocities exactly zero): the integrator, its walls and
-// its gather skip it, and so do the pairs between two sleepers, except on check steps and load-recording
-// steps (full evaluation).
+// The freeze of settled particles (numerics.freeze; physics.md's approximation, on by default since its error
+// was measured). Every check_every steps all forces are evaluated in full and each particle decides, from
+// that state alone (so any thread count decides alike): an awake particle falls asleep when it has been slow
+// (|v| and |w| r below speed_m_s) for quiet_checks checks in a row, its net force would not make it that fast
+// within a check interval, every listed partner is slow, and no moving body comes within body_margin_m; a
+// sleeper wakes when any of these fails (a partner only when faster than wake_speed_m_s: the vibrations of a
+// soft bed would otherwise wake it all). A sleeper is held still (velocities exactly zero): the integrator,
+// its walls and its gather skip it, and so do the pairs between two sleepers, except on check steps and
+// load-recording steps (full evaluation).
 struct FreezeModel {
   bool enabled = false;
   double speed_m_s = 1e-3;

@@ -164,9 +164,10 @@ struct NumericsSpec {
   // stopped.
   double max_overlap_fraction = 1.0;
   double max_speed_factor = 10.0;  // guard: particle speed / max(fastest wall speed, free-fall speed)
-  // The freeze of settled particles (System's FreezeModel), active in the stages that move a tool. Off by
-  // default: it changes the physics (benchmarks/README.md measures by how much).
-  bool freeze = false;
+  // The freeze of settled particles (System's FreezeModel), active in the stages that move a tool. On by
+  // default since its error was measured inside the run-to-run spread on the headline scene (issue 12's rule;
+  // benchmarks/README.md, "The freeze of settled particles"); it changes the physics, so it stays a key.
+  bool freeze = true;
   double freeze_speed_m_s = 1e-3;  // slower than this (|v| and |w| r) counts as quiet
   std::optional<double>
       freeze_wake_speed_m_s;             // a partner this fast wakes a sleeper; nullopt: 10 x freeze_speed

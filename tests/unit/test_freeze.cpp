@@ -127,8 +127,10 @@ TEST(Freeze, AnApproachingToolWakesASleeperBeforeItArrives) {
   EXPECT_NEAR(p.position[0].z, 0.5 * face_z, 0.1e-6) << "face at " << face_z << " m";
 }
 
-TEST(Freeze, OffByDefaultAndRunsOnlyWhileAToolWorks) {
-  const SceneSpec spec = parse_scene_string(spreadsim::testing::kMiniSpreadScene, "mini.toml");
+TEST(Freeze, OnByDefaultOffByItsKeyAndRunsOnlyWhileAToolWorks) {
+  EXPECT_TRUE(parse_scene_string(spreadsim::testing::kMiniSpreadScene, "mini.toml").numerics.freeze);
+  const SceneSpec spec = parse_scene_string(
+      std::string(spreadsim::testing::kMiniSpreadScene) + "\n[numerics]\nfreeze = false\n", "mini.toml");
   EXPECT_FALSE(spec.numerics.freeze);
   Simulation off(spec, 1);
   off.run();
