@@ -66,6 +66,41 @@ inline void push_deepest(Contacts& out, const Contact& c) noexcept {
   if (c.gap_m < out.items[worst].gap_m) out.items[worst] = c;
 }
 
+// i mod n in [0, n) (n > 0), without an integer division for the indices a polygon walk meets (within one
+// turn either side): a division cost more than the rest of a roller facet's index arithmetic.
+inline int wrap_index(int i, int n) noexcept {
+  if (i >= 0 && i < n) return i;
+  if (i < 0 && i >= -n) return i + n;
+  if (i >= n && i < 2 * n) return i - n;
+  return (i % n + n) % n;
+}
+
+// atan(t) for 0 <= t <= 1 within 2e-5 (Abramowitz and Stegun 4.4.49; measured 1.15e-5 with these digits).
+inline double atan_unit(double t) noexcept {
+  const double t2 = t * t;
+  return t * (0.9998660 + t2 * (-0.3302995 + t2 * (0.1801410 + t2 * (-0.0851330 + t2 * 0.0208351))));
+}
+
+// floor((atan2(c.z, c.x) + pi/2) / ext) for c != 0, the sector index of a regular polygon, without atan2
+// where it can: the angle from atan_unit is within 2e-5 of atan2's, so when the whole interval +- 1e-4 about
+// it falls in one sector, atan2's angle does too (the roundings of + and / are monotone). Near a sector's
+// edge or the branch cut at +- pi, atan2 decides. (atan2 was a sixth of a roller facet's search.)
+inline int polar_sector(XZ c, double ext) noexcept {
+  constexpr double kPi = std::numbers::pi, kMargin = 1e-4;
+  const double ax = std::abs(c.x), az = std::abs(c.z);
+  const bool steep = az > ax;
+  double a = atan_unit(steep ? ax / az : az / ax);
+  if (steep) a = 0.5 * kPi - a;
+  if (c.x < 0.0) a = kPi - a;
+  if (c.z < 0.0) a = -a;
+  if (std::abs(a) < kPi - 2.0 * kMargin) {
+    const double lo = std::floor((a - kMargin + 0.5 * kPi) / ext),
+                 hi = std::floor((a + kMargin + 0.5 * kPi) / ext);
+    if (lo == hi) return static_cast<int>(lo);
+  }
+  return static_cast<int>(std::floor((std::atan2(c.z, c.x) + 0.5 * kPi) / ext));
+}
+
 inline XZ unit_outward(XZ a, XZ b) noexcept {
   const XZ m = right_normal(b - a);
   const double l = norm(m);
@@ -160,7 +195,7 @@ inline Contacts polygon_contacts_window_if(std::span<const XZ> v, bool closed, X
   const int n = static_cast<int>(v.size());
   if (n < 2 || (closed && n < 3)) return out;
   const int n_seg = closed ? n : n - 1;
-  auto vid = [&](int i) { return closed ? (i % n + n) % n : i; };
+  auto vid = [&](int i) { return closed ? detail::wrap_index(i, n) : i; };
   // vid(s + 1) for a segment s in [0, n_seg): no integer division
   auto next = [&](int s) { return closed && s + 1 == n ? 0 : s + 1; };
   const bool have_normals = static_cast<int>(normals.size()) == n_seg;
@@ -183,7 +218,7 @@ inline Contacts polygon_contacts_window_if(std::span<const XZ> v, bool closed, X
   Contact* const cand = reinterpret_cast<Contact*>(cand_bytes);
   int n_cand = 0;
   bool overflow = false;
-  int s = closed ? (first % n_seg + n_seg) % n_seg : first;
+  int s = closed ? detail::wrap_index(first, n_seg) : first;
   for (int i_seg = 0; i_seg < count; ++i_seg, s = closed && s + 1 == n_seg ? 0 : s + 1) {
     if (skip(s)) continue;
     const XZ a = v[s], b = v[next(s)];
@@ -299,13 +334,19 @@ inline Contacts regular_polygon_contacts(std::span<const XZ> v, double circumrad
   if (d - circumradius_m >= reach) return {};  // every polygon point is at least d - R away
   if (reach <= 0.0 || reach >= d) return polygon_contacts(v, true, c, r, max_gap_m, normals);
   const double ext = 2.0 * std::numbers::pi / n;
-  int k0 = static_cast<int>(std::floor((std::atan2(c.z, c.x) + 0.5 * std::numbers::pi) / ext));
-  k0 = (k0 % n + n) % n;  // the segment whose sector holds the centre (give or take one, by rounding)
+  // the segment whose sector holds the centre (give or take one, by rounding)
+  const int k0 = detail::wrap_index(detail::polar_sector(c, ext), n);
   const XZ m0 =
       static_cast<int>(normals.size()) == n ? normals[k0] : detail::unit_outward(v[k0], v[(k0 + 1) % n]);
   if (dot(c - v[k0], m0) < 0.0) return polygon_contacts(v, true, c, r, max_gap_m, normals);
   // Points within reach of c lie within asin(reach/d) of its polar angle; one segment extra for rounding.
-  const int w = static_cast<int>(std::ceil(std::asin(reach / d) / ext)) + 1;
+  // asin(q) lies in [q, q + q^3 / 4] for q <= 1/2 (its series q + q^3/6 + 3 q^5/40 + ... stays below), far
+  // beyond rounding for q >= 1e-6: when both bounds give the same window, so does asin (the roundings are
+  // monotone), and asin is not called (it was a sixth of a roller facet's search).
+  const double q = reach / d;
+  const double w_lo = std::ceil(q / ext), w_hi = std::ceil((q + 0.25 * (q * q * q)) / ext);
+  const int w =
+      static_cast<int>(q >= 1e-6 && q <= 0.5 && w_lo == w_hi ? w_lo : std::ceil(std::asin(q) / ext)) + 1;
   if (2 * w + 1 >= n) return polygon_contacts(v, true, c, r, max_gap_m, normals);
   return polygon_contacts_window(v, true, c, r, max_gap_m, k0 - w, 2 * w + 1, normals);
 }

@@ -318,3 +318,42 @@ TEST(RecordLoads, SampledStepsGiveTheSameLoadsAndTheStateIsUnchanged) {
   EXPECT_GT(compared, 10);  // the roller was loaded
   EXPECT_EQ(a.state_hash(), b.state_hash());
 }
+
+// The roller's sector index without atan2 (detail::polar_sector) must be atan2's, bit for bit: on random
+// centres, on centres a hair either side of every sector edge of the 125-gon, and about the branch cut at
+// +- pi; and atan_unit must keep the error bound the shortcut relies on.
+TEST(PolarSector, EqualsTheAtan2FormulaEverywhere) {
+  double worst = 0.0;
+  for (int k = 0; k <= 1000000; ++k) {
+    const double t = k / 1e6;
+    worst = std::max(worst, std::abs(detail::atan_unit(t) - std::atan(t)));
+  }
+  EXPECT_LT(worst, 2e-5);  // measured 1.15e-5; polar_sector allows 1e-4
+  auto reference = [](XZ c, double ext) {
+    return static_cast<int>(std::floor((std::atan2(c.z, c.x) + 0.5 * std::numbers::pi) / ext));
+  };
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  long checked = 0;
+  for (int n : {125, 64, 7, 400}) {
+    const double ext = 2.0 * std::numbers::pi / n;
+    for (int k = 0; k < 200000; ++k) {
+      const double ang = 2.0 * std::numbers::pi * u(rng) - std::numbers::pi;
+      const double d = 1e-4 + 1e-2 * u(rng);
+      const XZ c{d * std::cos(ang), d * std::sin(ang)};
+      ASSERT_EQ(detail::polar_sector(c, ext), reference(c, ext)) << n << " " << c.x << " " << c.z;
+      ++checked;
+    }
+    for (int s = 0; s <= n; ++s)  // every sector edge, and the cut
+      for (double off : {-1e-4, -1e-9, -1e-15, 0.0, 1e-15, 1e-9, 1e-4}) {
+        const double ang = -0.5 * std::numbers::pi + s * ext + off;
+        const XZ c{5e-3 * std::cos(ang), 5e-3 * std::sin(ang)};
+        ASSERT_EQ(detail::polar_sector(c, ext), reference(c, ext)) << n << " edge " << s << " " << off;
+        ++checked;
+      }
+    for (const XZ c : {XZ{-5e-3, 0.0}, XZ{-5e-3, -0.0}, XZ{-5e-3, 1e-20}, XZ{-5e-3, -1e-20}, XZ{0.0, 5e-3},
+                       XZ{0.0, -5e-3}, XZ{5e-3, 0.0}, XZ{5e-3, -0.0}})
+      ASSERT_EQ(detail::polar_sector(c, ext), reference(c, ext)) << n << " " << c.x << " " << c.z;
+  }
+  EXPECT_GT(checked, 800000);
+}
