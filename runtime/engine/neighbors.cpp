@@ -106,6 +106,12 @@ void CellList::bin(Device& dev, std::span<const Vec3> x, std::span<const double>
       4096);
 }
 
+void CellList::SortedParticles::resize(std::size_t n) {
+  for (auto* v : {&x, &y, &z, &r, &h}) v->resize(n);
+  id.resize(n);
+  index.resize(n);
+}
+
 void CellList::mark_reordered() {
   for (std::size_t k = 0; k < order_.size(); ++k) order_[k] = static_cast<std::uint32_t>(k);
 }
@@ -236,6 +242,39 @@ void CellList::find_fast_owners(Device& dev, std::span<const Vec3> x, std::span<
     for (const auto& [i, j] : fast_found_[blk]) extra_other_[cursor[i]++] = j;
 }
 
+namespace {
+// The owner i's test of its candidates (visit in search_and_fill): listed(i, j) and the ownership test, the
+// same expressions, written out over plain arrays so the loop runs in vector registers.
+struct CandidateTest {
+  double xi, yi, zi, ri;
+  std::uint64_t idi;
+  double hi, extra_reach, h_min, Lx, Ly, Lz, hx, hy, hz;
+  bool px, py, pz;
+};
+template <bool kPerParticle>
+void test_candidates(const CandidateTest t, std::size_t count, const double* __restrict cx,
+                     const double* __restrict cy, const double* __restrict cz, const double* __restrict cr,
+                     const double* __restrict ch, const std::uint64_t* __restrict cid,
+                     std::uint8_t* __restrict keep) {
+  for (std::size_t m = 0; m < count; ++m) {
+    double dx = cx[m] - t.xi, dy = cy[m] - t.yi, dz = cz[m] - t.zi;
+    dx = t.px ? (dx > t.hx ? dx - t.Lx : (dx < -t.hx ? dx + t.Lx : dx)) : dx;
+    dy = t.py ? (dy > t.hy ? dy - t.Ly : (dy < -t.hy ? dy + t.Ly : dy)) : dy;
+    dz = t.pz ? (dz > t.hz ? dz - t.Lz : (dz < -t.hz ? dz + t.Lz : dz)) : dz;
+    const double rj = cr[m];
+    const bool owned = (rj < t.ri) | ((rj == t.ri) & (cid[m] > t.idi));  // not owned by j, nor j == i
+    // (per-particle: a fast j is found by j's own search)
+    bool slow = true;
+    double cut = t.ri + rj + t.extra_reach;
+    if constexpr (kPerParticle) {
+      slow = !(ch[m] > t.h_min);
+      cut = t.ri + rj + (t.extra_reach + (t.hi + ch[m]));
+    }
+    keep[m] = owned & slow & (dx * dx + dy * dy + dz * dz < cut * cut);
+  }
+}
+}  // namespace
+
 // kPerParticle = false: one reach for all (extra_reach = adhesion + skin; skins unused). kPerParticle = true:
 // pair (i, j) listed when dist < r_i + r_j + (a + (h_i + h_j)), a = extra_reach. The owners search with their
 // own half-skin plus the smallest (h_j = min for all but a few); the pairs with a fast non-owner j
@@ -276,34 +315,65 @@ void CellList::search_and_fill(Device& dev, std::span<const Vec3> x, std::span<c
     const double cut = rp[i] + rp[j] + beyond(i, j);
     return dist2(xp[i], xp[j]) < cut * cut;
   };
-  // visit(i, buf, end): writes from buf[end] every j owned by i within reach (per-particle: every such j
-  // that is not fast) and returns the new end; buf's size only grows (a capacity, not the count).
-  // Branch-free: each candidate is written at the end and kept by advancing the end (about half the
-  // candidates fail the ownership test, at random: a branch there was mispredicted half the time).
+  // The particles in sorted order: a row of cells is then a contiguous range of each array.
   const std::uint32_t* __restrict order = order_.data();
-  auto visit = [&, xp, rp, idp, h, h_min, order, beyond, dist2](
-                   std::size_t i, std::vector<std::uint32_t>& buf, std::size_t end) {
+  sorted_.resize(n);
+  dev.launch(
+      "pairs.sorted_copy", n,
+      [&, xp, rp, idp, h, order](std::size_t k) {
+        const std::uint32_t j = order[k];
+        sorted_.x[k] = xp[j].x, sorted_.y[k] = xp[j].y, sorted_.z[k] = xp[j].z;
+        sorted_.r[k] = rp[j], sorted_.id[k] = idp[j], sorted_.index[k] = j;
+        if constexpr (kPerParticle) sorted_.h[k] = h[j];
+      },
+      4096);
+  // visit(i, keep, buf, end): writes from buf[end] every j owned by i within reach (per-particle: every such
+  // j that is not fast) and returns the new end; buf's size only grows (a capacity, not the count). Per
+  // row of cells of the stencil, one loop tests the candidates (test_candidates: in vector registers, on
+  // the sorted arrays), then a branch-free pass keeps the listed ones: each is written at the end, and the
+  // end advances by its test (about half the candidates fail the ownership test, at random: a branch there
+  // was mispredicted half the time). Measured: the search 1.18x faster than testing each candidate through
+  // order_ (benchmarks/README.md, "The pair search").
+  auto visit = [&, xp, rp, idp, h, h_min, box, period, half_period](
+                   std::size_t i, std::vector<std::uint8_t>& keep_buf, std::vector<std::uint32_t>& buf,
+                   std::size_t end) {
     const double ri = rp[i];
     const std::uint64_t idi = idp[i];
     const Vec3 xi = xp[i];
     double reach = 2.0 * ri + extra_reach;
     if constexpr (kPerParticle) reach = 2.0 * ri + (extra_reach + (h[i] + h_min));
+    const CandidateTest test{xi.x,
+                             xi.y,
+                             xi.z,
+                             ri,
+                             idi,
+                             kPerParticle ? h[i] : 0.0,
+                             extra_reach,
+                             h_min,
+                             period[0],
+                             period[1],
+                             period[2],
+                             half_period[0],
+                             half_period[1],
+                             half_period[2],
+                             box.periodic[0],
+                             box.periodic[1],
+                             box.periodic[2]};
     stencil_ranges(xi, reach, box, [&](std::uint32_t k, std::uint32_t e) {
-      if (buf.size() < end + (e - k)) buf.resize(2 * (end + (e - k)));
+      const std::size_t m = e - k;
+      if (keep_buf.size() < m) keep_buf.resize(2 * m);
+      if (buf.size() < end + m) buf.resize(2 * (end + m));
+      std::uint8_t* __restrict keep = keep_buf.data();
+      test_candidates<kPerParticle>(test, m, sorted_.x.data() + k, sorted_.y.data() + k, sorted_.z.data() + k,
+                                    sorted_.r.data() + k, sorted_.h.data() + k, sorted_.id.data() + k, keep);
       std::uint32_t* __restrict out = buf.data();
-      for (; k < e; ++k) {
-        const std::uint32_t j = order[k];
-        const double rj = rp[j];
-        const bool owned = (rj < ri) | ((rj == ri) & (idp[j] > idi));  // not owned by j, nor j == i
-        // (per-particle: a fast j is found by j's own search below)
-        const bool slow = !kPerParticle || !(h[j] > h_min);
-        // listed(i, j), the same expression, written out: calling listed reloads x_i and r_i for every
-        // candidate (measured: the search 22 % slower)
-        const double cut = ri + rj + beyond(i, j);
-        const bool in = dist2(xi, xp[j]) < cut * cut;
-        out[end] = j;
-        end += owned & slow & in;
+      const std::uint32_t* __restrict ci = sorted_.index.data() + k;
+      std::size_t at = end;  // a local copy: end's address went to this lambda
+      for (std::size_t c = 0; c < m; ++c) {
+        out[at] = ci[c];
+        at += keep[c];
       }
+      end = at;
     });
     return end;
   };
@@ -316,6 +386,7 @@ void CellList::search_and_fill(Device& dev, std::span<const Vec3> x, std::span<c
   const std::size_t blocks = (n + kBlock - 1) / kBlock;
   std::vector<std::vector<std::uint32_t>>& found = found_;  // kept: each block's buffer keeps its capacity
   if (found.size() < blocks) found.resize(blocks);
+  if (keep_.size() < blocks) keep_.resize(blocks);
   out.row_start.assign(n + 1, 0);
   scratch_.assign(n, 0);
   dev.launch(
@@ -326,7 +397,7 @@ void CellList::search_and_fill(Device& dev, std::span<const Vec3> x, std::span<c
         std::size_t end = 0;  // the block's rows are buf[0, end)
         for (std::size_t i = blk * kBlock, e = std::min(n, (blk + 1) * kBlock); i < e; ++i) {
           const std::size_t before = end;
-          end = visit(i, buf, end);
+          end = visit(i, keep_[blk], buf, end);
           if constexpr (kPerParticle) {
             const std::uint32_t* extra = extra_other_.data();
             const std::size_t count = extra_start_[i + 1] - extra_start_[i];

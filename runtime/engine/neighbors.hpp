@@ -91,6 +91,16 @@ class CellList {
   std::vector<std::uint32_t> order_;       // particle index at each sorted position
   std::vector<std::uint32_t> cell_start_;  // [cells + 1]: first sorted position with a key >= the cell
   std::vector<std::uint32_t> scratch_;
+  // build_pairs: the particles in sorted order (what the owners' search tests, streamed a row of cells at
+  // a time by one loop in vector registers), and each block's test results (kept between rebuilds).
+  struct SortedParticles {
+    std::vector<double> x, y, z, r, h;
+    std::vector<std::uint64_t> id;
+    std::vector<std::uint32_t> index;
+    void resize(std::size_t n);
+  };
+  SortedParticles sorted_;
+  std::vector<std::vector<std::uint8_t>> keep_;
   std::vector<std::vector<std::uint32_t>> found_;  // build_pairs: each block's rows (kept between rebuilds)
   std::vector<std::uint32_t> rev_ids_;             // build_pairs: the owner id of each reverse-row slot
   // Per-particle skins: the fast particles (h > min), their blocks' (owner, fast non-owner) pairs, and those
