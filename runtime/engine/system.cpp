@@ -381,7 +381,7 @@ void System::compute_forces(bool update_history) {
 // The part both pair loops share: the arrays they read and write, as local restrict pointers (the compiler
 // may keep them in registers across the history and output stores), and the walk along a row: prefetch, the
 // sleeper skip, the minimum image and the range test. A pair that has just left the range gets its history
-// and reverse slot reset; a pair in range goes to in_range(k, j, d, dist2, r_j).
+// and reverse slot reset; every pair goes to the caller with whether it is to be evaluated (row_pairs).
 struct System::PairSweep {
   const double Lx, Ly, Lz, hLx, hLy, hLz;
   const bool px, py, pz;
@@ -460,31 +460,14 @@ struct System::PairSweep {
     rev_out[rev_pos[k]] = PairReverse{};
   }
 
-  template <class InRange>
-  void row_pairs(std::size_t i, const Vec3* __restrict v, const Vec3* __restrict w,
-                 InRange&& in_range) const {
-    const Vec3 xi = x[i];
-    const double ri = r[i];
-    // Between two sleepers nothing changes: the pair keeps its history, flags and last forces.
-    const bool skip_sleeping_partners = skip_sleepers && asleep[i];
-    for (std::uint32_t k = row[i], e = row[i + 1]; k < e; ++k) {
-      if (skip_sleeping_partners && asleep[other[k]]) continue;
-      const Separation s = separation(k, xi, ri, v, w);
-      if (!s.in_range) {
-        if (state[k]) reset_pair(k);
-        continue;
-      }
-      in_range(k, s.j, s.d, s.dist2, s.rj);
-    }
-  }
-
-  // row_pairs without a branch on the range test (whether a listed pair is in range is close to a coin
-  // toss, and a mispredicted branch costs more than the few stores): every pair goes to
-  // candidate(k, s, keep), which writes it at the end of its batch and advances the end by keep. Only the
-  // rare resets branch.
+  // The walk along row i without a branch on the range test (whether a listed pair is in range is close to
+  // a coin toss, and a mispredicted branch costs more than a few stores): every pair goes to
+  // candidate(k, s, keep), keep = in range and not between two sleepers (the pair then keeps its history,
+  // flags and last forces: nothing changes between sleepers). The lanes write each pair at their batch's end
+  // and advance the end by keep. Only the rare resets branch.
   template <class Candidate>
-  void row_pairs_compact(std::size_t i, const Vec3* __restrict v, const Vec3* __restrict w,
-                         Candidate&& candidate) const {
+  void row_pairs(std::size_t i, const Vec3* __restrict v, const Vec3* __restrict w,
+                 Candidate&& candidate) const {
     const Vec3 xi = x[i];
     const double ri = r[i];
     const bool skip_sleeping_partners = skip_sleepers && asleep[i];
@@ -520,7 +503,11 @@ void System::pair_forces() {
       [&](std::size_t i) {
         const double ri = p_.radius[i];
         Vec3 F_own{}, T_own{};  // the owner's sum, in row (partner-id) order
-        sweep.row_pairs(i, v, w, [&](std::uint32_t k, std::uint32_t j, Vec3 d, double dist2, double rj) {
+        sweep.row_pairs(i, v, w, [&](std::uint32_t k, const PairSweep::Separation& s, bool keep) {
+          if (!keep) return;
+          const std::uint32_t j = s.j;
+          const double rj = s.rj, dist2 = s.dist2;
+          Vec3 d = s.d;
           double dist = std::sqrt(dist2);
           if (dist2 == 0.0) {  // coincident centres: push apart along +z rather than divide by zero
             d = {0.0, 0.0, std::numeric_limits<double>::min()};
@@ -624,7 +611,7 @@ void System::pair_forces_lanes() {
         };
         for (std::size_t i = begin; i < end; ++i) {
           own[i] = {};  // the owner's sum, in row (partner-id) order, as the batches come back
-          sweep.row_pairs_compact(i, v, w, [&](std::uint32_t k, const PairSweep::Separation& s, bool keep) {
+          sweep.row_pairs(i, v, w, [&](std::uint32_t k, const PairSweep::Separation& s, bool keep) {
             b.dx[count] = s.d.x, b.dy[count] = s.d.y, b.dz[count] = s.d.z, b.dist2[count] = s.dist2;
             b.rj[count] = s.rj;
             lane_pair[count] = k;
