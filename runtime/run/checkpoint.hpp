@@ -12,7 +12,8 @@
 //                (cause: bed_end, top, other, behind_reservoir), every run scalar (SPREADSIM_RUN_SCALARS in
 //                runtime/run/simulation.hpp: stage, stage_start_s, ..., settle_end_kinetic_energy_j; strings
 //                as strings, doubles as doubles, the rest as int64), rng = "none" (no random numbers are
-//                drawn after set-up: the powder comes from the seed)
+//                drawn after set-up: the powder comes from the seed), numerics_freeze (0 or 1: the freeze as
+//                the run had it; optional on read)
 //   /particles/<field>  every ParticleStore field in memory order (Vec3: N x 3 double, integers: uint64)
 //   /walls/motion_start_s, /walls/enabled           [walls]
 //   /history/pairs/{id_a,id_b,tangential_spring,tangential_stuck,rolling_spring,rolling_stuck}
@@ -32,6 +33,7 @@
 #pragma once
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -68,6 +70,9 @@ struct SimulationState {
   RemovalTally removed;
   std::vector<PairHistoryRecord> pair_history;
   std::vector<WallHistoryRecord> wall_history;
+  // numerics.freeze as the saved run had it (a default can change between builds); absent from a checkpoint
+  // of a build before the freeze's default was on, whose runs had it off unless their scene set it.
+  std::optional<bool> freeze;
   // What the pair list was built from (System::list_reference); absent from an older build's checkpoint.
   ListReference list;
   bool list_present = false;

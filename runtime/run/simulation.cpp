@@ -928,6 +928,7 @@ SimulationState Simulation::export_run_state() const {
   s.wall_history = sys.export_wall_history();
   s.list = sys.list_reference();
   s.list_present = true;
+  s.freeze = m.spec.numerics.freeze;
   s.run = m.run;
   s.run.status.wall_time_s = m.wall_time_s;
   s.timers.present = true;
@@ -960,6 +961,11 @@ void Simulation::import_state(SimulationState s) {
   if (s.scene_text != m.spec.source_text) refuse("the scene text differs");
   if (s.dt_s != m.info.dt_s) refuse("the time step differs (the scene was changed after parsing?)");
   if (s.particles_initial != m.info.particles) refuse("the initial particle count differs");
+  // (from_checkpoint gives the spec the run's freeze; a simulation built here from the scene may differ)
+  if (s.freeze.value_or(m.spec.numerics.freeze_set && m.spec.numerics.freeze) != m.spec.numerics.freeze)
+    refuse(std::string("its run had the freeze ") + (m.spec.numerics.freeze ? "off" : "on") +
+           " (numerics.freeze; its default changed in 2026-12), this simulation has it " +
+           (m.spec.numerics.freeze ? "on" : "off"));
   if (s.wall_motion_start_s.size() != m.sys->walls().size() ||
       s.wall_enabled.size() != m.sys->walls().size() || s.series.size() != m.series.size())
     refuse("the number of wall bodies differs");
@@ -1073,6 +1079,9 @@ std::unique_ptr<Simulation> Simulation::from_checkpoint(const std::string& path,
                        " (allowed: > " + keys::with_unit(s.time_s, dim::time) + ")");
     s.scene_text = spec.source_text;
   }
+  // A checkpoint continues the run it came from, the freeze as that run had it whatever this build's default
+  // (on since session 17, 2026-12-24; a checkpoint without the record comes from before, when it was off).
+  spec.numerics.freeze = s.freeze.value_or(spec.numerics.freeze_set && spec.numerics.freeze);
   auto sim = std::make_unique<Simulation>(std::move(spec), threads);
   try {
     sim->import_state(std::move(s));

@@ -1096,6 +1096,7 @@ SceneSpec parse_scene_string(std::string_view text, const std::string& source_na
   for (const std::string& o : overrides) apply_override(root, reader.ctx, o);
   reader.convert(root);
   SceneSpec spec = std::move(reader.spec);
+  spec.numerics.freeze_set = static_cast<bool>(root.at_path("numerics.freeze"));
   spec.source_path = source_name;
   spec.source_text = std::string(text);
   if (!overrides.empty()) {

@@ -168,6 +168,7 @@ struct NumericsSpec {
   // default since its error was measured inside the run-to-run spread on the headline scene (issue 12's rule;
   // benchmarks/README.md, "The freeze of settled particles"); it changes the physics, so it stays a key.
   bool freeze = true;
+  bool freeze_set = false;  // the scene or an override sets freeze (not the default): a resume keeps it
   double freeze_speed_m_s = 1e-3;  // slower than this (|v| and |w| r) counts as quiet
   std::optional<double>
       freeze_wake_speed_m_s;             // a partner this fast wakes a sleeper; nullopt: 10 x freeze_speed

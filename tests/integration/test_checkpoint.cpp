@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <optional>
 #include <random>
 #include <set>
 #include <sstream>
@@ -720,4 +721,38 @@ TEST_F(CheckpointTest, CheckpointsOlderThanALaterRecordResume) {
   now->run();
   EXPECT_EQ(older->system().state_hash(), now->system().state_hash());
   EXPECT_THROW(Simulation::from_checkpoint(path("broken.h5"), 1), CheckpointError);
+}
+
+// A checkpoint continues its run's physics whatever the resuming build's defaults: the freeze became on by
+// default (2026-12-24), so a checkpoint records numerics.freeze, and one without the record (an older
+// build's, simulated here by clearing it) resumes with the freeze off unless its scene set it.
+TEST_F(CheckpointTest, AResumeKeepsTheFreezeItsRunHad) {
+  auto written = [&](const std::string& name, const std::vector<std::string>& overrides,
+                     std::optional<bool> record) {
+    Simulation sim(scene(overrides), 1);
+    while (!sim.done() && sim.stage() != Stage::Spread) sim.advance_steps(50);
+    SimulationState s = sim.export_state();
+    EXPECT_EQ(s.freeze, std::optional<bool>(sim.spec().numerics.freeze));
+    s.freeze = record;
+    write_checkpoint_file(path(name), s);
+    return path(name);
+  };
+  // this build's own checkpoints: the recorded freeze, on (the default) or off
+  EXPECT_TRUE(Simulation::from_checkpoint(written("on.h5", {}, true), 1)->spec().numerics.freeze);
+  EXPECT_FALSE(Simulation::from_checkpoint(written("off.h5", {"numerics.freeze=false"}, false), 1)
+                   ->spec()
+                   .numerics.freeze);
+  // an older build's checkpoint (no record): off, as its run had it, unless the scene set it
+  EXPECT_FALSE(Simulation::from_checkpoint(written("old.h5", {}, std::nullopt), 1)->spec().numerics.freeze);
+  EXPECT_TRUE(Simulation::from_checkpoint(written("old_set.h5", {"numerics.freeze=true"}, std::nullopt), 1)
+                  ->spec()
+                  .numerics.freeze);
+  // loaded into a simulation whose freeze differs: refused, with the reason
+  Simulation other(scene(), 1);
+  try {
+    other.load_checkpoint(path("old.h5"));
+    FAIL() << "accepted";
+  } catch (const CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find("numerics.freeze"), std::string::npos) << e.what();
+  }
 }
