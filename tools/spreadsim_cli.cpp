@@ -528,6 +528,12 @@ int cmd_check(const CommonArgs& a) {
   std::printf("  cohesion number: %.4g\n", in.cohesion_number);
   std::printf("  adhesion cut-off gap: %s\n", fmt_length(in.adhesion_cutoff_gap_m).c_str());
   std::printf("  contact terms: %s\n", in.terms.empty() ? "none" : join(in.terms, ", ").c_str());
+  std::printf(
+      "  freeze of settled particles: %s\n",
+      sim->spec().numerics.freeze
+          ? "on (numerics.freeze, the default since 2026-12-24: settled particles are held still while a "
+            "tool works; false gives the full model)"
+          : "off (numerics.freeze = false: the full model)");
   std::printf("  walls: %s\n", in.walls.empty() ? "none" : join(in.walls, ", ").c_str());
   std::printf("  powder: %.4g mm^3 of solid; the fill reaches z = %s\n", in.solid_volume_m3 * 1e9,
               fmt_length(in.fill_top_z_m).c_str());

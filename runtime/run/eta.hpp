@@ -87,7 +87,9 @@ class EtaEstimator {
   double slowest_measured_ = 0.0;  // steps/s of the slowest finished stage whose rate was trusted; 0: none
 };
 
-// `check`'s a priori throughput: an assumption, not a measurement.
-inline constexpr double kAssumedParticleStepsPerSecondPerThread = 3e6;
+// `check`'s a priori throughput (and the ETA's until a stage's rate is measured): an assumption, not a
+// measurement. 5e6 a thread is the headline's slowest stretch, the roller pushing the awake heap (1.0-1.3e7
+// particle-steps/s on 2 threads, 2026-12-24); the whole headline averaged 8e6 a thread with the freeze.
+inline constexpr double kAssumedParticleStepsPerSecondPerThread = 5e6;
 
 }  // namespace spreadsim::run

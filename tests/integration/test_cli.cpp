@@ -149,6 +149,10 @@ TEST_F(CliTest, CheckPrintsTimeStepTermsAndEstimate) {
   EXPECT_NE(r.output.find("estimated stages: fixed_steps 6.895 ms (2e+03 steps)"), std::string::npos)
       << r.output;
   EXPECT_NE(r.output.find("estimate"), std::string::npos);
+  // The freeze changes the physics: check says whether it is on (the default) or off.
+  EXPECT_NE(r.output.find("freeze of settled particles: on"), std::string::npos) << r.output;
+  const Result off = cli("check " + quote(data("tiny.toml")) + " --set numerics.freeze=false");
+  EXPECT_NE(off.output.find("freeze of settled particles: off"), std::string::npos) << off.output;
   // The smallest mass is that of one r = 20 um sphere of 4430 kg/m^3.
   std::smatch m;
   ASSERT_TRUE(std::regex_search(r.output, m, std::regex("m_min: ([0-9.eE+-]+) kg"))) << r.output;
