@@ -109,7 +109,6 @@ void CellList::bin(Device& dev, std::span<const Vec3> x, std::span<const double>
 void CellList::SortedParticles::resize(std::size_t n) {
   for (auto* v : {&x, &y, &z, &r, &h}) v->resize(n);
   id.resize(n);
-  index.resize(n);
 }
 
 void CellList::mark_reordered() {
@@ -323,7 +322,7 @@ void CellList::search_and_fill(Device& dev, std::span<const Vec3> x, std::span<c
       [&, xp, rp, idp, h, order](std::size_t k) {
         const std::uint32_t j = order[k];
         sorted_.x[k] = xp[j].x, sorted_.y[k] = xp[j].y, sorted_.z[k] = xp[j].z;
-        sorted_.r[k] = rp[j], sorted_.id[k] = idp[j], sorted_.index[k] = j;
+        sorted_.r[k] = rp[j], sorted_.id[k] = idp[j];
         if constexpr (kPerParticle) sorted_.h[k] = h[j];
       },
       4096);
@@ -333,7 +332,7 @@ void CellList::search_and_fill(Device& dev, std::span<const Vec3> x, std::span<c
   // the sorted arrays), then a branch-free pass keeps the listed ones: each is written at the end, and the
   // end advances by its test (about half the candidates fail the ownership test, at random: a branch there
   // was mispredicted half the time). Measured: the search 1.18x faster than testing each candidate through
-  // order_ (benchmarks/README.md, "The pair search").
+  // order_ (benchmarks/README.md, "Session 17").
   auto visit = [&, xp, rp, idp, h, h_min, box, period, half_period](
                    std::size_t i, std::vector<std::uint8_t>& keep_buf, std::vector<std::uint32_t>& buf,
                    std::size_t end) {
@@ -367,8 +366,8 @@ void CellList::search_and_fill(Device& dev, std::span<const Vec3> x, std::span<c
       test_candidates<kPerParticle>(test, m, sorted_.x.data() + k, sorted_.y.data() + k, sorted_.z.data() + k,
                                     sorted_.r.data() + k, sorted_.h.data() + k, sorted_.id.data() + k, keep);
       std::uint32_t* __restrict out = buf.data();
-      const std::uint32_t* __restrict ci = sorted_.index.data() + k;
-      std::size_t at = end;  // a local copy: end's address went to this lambda
+      const std::uint32_t* __restrict ci = order + k;  // the candidates' particle indices
+      std::size_t at = end;                            // a local copy: end's address went to this lambda
       for (std::size_t c = 0; c < m; ++c) {
         out[at] = ci[c];
         at += keep[c];

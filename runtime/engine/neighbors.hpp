@@ -96,7 +96,6 @@ class CellList {
   struct SortedParticles {
     std::vector<double> x, y, z, r, h;
     std::vector<std::uint64_t> id;
-    std::vector<std::uint32_t> index;
     void resize(std::size_t n);
   };
   SortedParticles sorted_;
