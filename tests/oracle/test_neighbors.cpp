@@ -112,6 +112,49 @@ TEST(Neighbors, OpenBoxWithAdhesionReach) {
   check_against_brute_force(s, box, 8.1e-6 + 0.135e-6, 2);
 }
 
+// The search scans only the cells that the sphere of its reach touches (stencil_ranges trims the rows and
+// their x extent): partners just inside and just outside the cut-off, in every direction and across the
+// periodic faces, around large owners whose stencils span several cells.
+TEST(Neighbors, PartnersAtTheCutOffInEveryDirection) {
+  for (bool periodic : {true, false}) {
+    PeriodicBox box;
+    if (periodic) {
+      box.periodic = {true, true, false};
+      box.lo = {-2e-4, 0.0, 0.0};
+      box.length = {6e-4, 5e-4, 0.0};
+    }
+    const double extra = 8.1e-6;
+    Sample s;
+    std::mt19937_64 rng(periodic ? 11 : 12);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::normal_distribution<double> g(0.0, 1.0);
+    for (int owner = 0; owner < 12; ++owner) {
+      // owners near the faces too (their partners wrap), at least 2 cut-offs apart in z
+      const Vec3 c{box.lo.x + (owner % 3 == 0 ? 1e-6 : u(rng) * 6e-4), box.lo.y + u(rng) * 5e-4,
+                   2.4e-4 * owner};
+      const double rc = 44e-6;
+      s.x.push_back(c);
+      s.r.push_back(rc);
+      s.id.push_back(s.id.size());
+      for (int k = 0; k < 60; ++k) {
+        Vec3 n{g(rng), g(rng), g(rng)};
+        n = (1.0 / std::sqrt(norm2(n))) * n;
+        const double rp = 10e-6 + 2e-6 * u(rng);
+        const double d = (rc + rp + extra) * (k % 2 == 0 ? 1.0 - 1e-9 : 1.0 + 1e-9);
+        Vec3 x = c + d * n;
+        if (periodic) {
+          x.x = wrap_periodic(x.x, box.lo.x, box.length.x);
+          x.y = wrap_periodic(x.y, box.lo.y, box.length.y);
+        }
+        s.x.push_back(x);
+        s.r.push_back(rp);
+        s.id.push_back(s.id.size());
+      }
+    }
+    check_against_brute_force(s, box, extra, 2);
+  }
+}
+
 TEST(Neighbors, AllParticlesInOneCell) {
   PeriodicBox box;
   Sample s;
