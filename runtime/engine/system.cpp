@@ -919,71 +919,93 @@ bool System::adopt_list_reference(const ListReference& list) {
   return true;
 }
 
-// The contacts' histories (about 60 % of the listed pairs), bucketed by the lower stable id of the pair: a
-// counting sort, direct-addressed since ids are dense, each bucket in row order. The springs go into the
-// reverse-share buffer: its contents are dead from here until prepare_pair_buffers refills it, and it is at
-// least as long (every contact is a listed pair), so the rebuild holds no second history buffer; the stick
-// flags and the higher ids lie beside them (5 bytes a contact, kept buffers).
+// The contacts of the old list (about 60 % of the listed pairs), before the removal and the reorder change
+// the indices: per owner row, in the row's order (the partners' ids), with the owners' old indices by id.
+// Counted, scanned and filled in parallel; the springs go into the reverse-share buffer, which is dead from
+// here until prepare_pair_buffers refills it and at least as long (every contact is a listed pair), so the
+// rebuild holds no second history buffer (5 bytes a contact and 4 an id beside it, kept buffers).
 void System::remember_active_pairs() {
-  std::vector<std::uint32_t>& start = rb_.start;  // [max id + 2]: bucket lo is start[lo] .. start[lo + 1]
-  std::vector<std::uint32_t>& cursor = rb_.cursor;
+  const std::size_t n = p_.size();
+  std::vector<std::uint32_t>& start = rb_.old_row_start;
+  if (pairs_.row_start.size() != n + 1 || pair_active_.size() != pairs_.pairs()) {
+    start.clear();  // no list to carry (set-up, a resume: the histories come from its records)
+    return;
+  }
   std::uint64_t max_id = 0;
   for (std::uint64_t id : p_.id) max_id = std::max(max_id, id);
-  start.assign(max_id + 2, 0);
-  auto for_each_contact = [&](auto&& f) {  // f(k, lower id, higher id), in row order
-    for (std::size_t i = 0; i + 1 < pairs_.row_start.size(); ++i)
-      for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k)
-        if (pair_active_[k] & kPairInContact) {
-          const std::uint64_t a = p_.id[i], b = p_.id[pairs_.other[k]];
-          f(k, std::min(a, b), std::max(a, b));
-        }
-  };
-  for_each_contact([&](std::uint32_t, std::uint64_t lo, std::uint64_t) { ++start[lo + 1]; });
-  for (std::size_t c = 0; c + 1 < start.size(); ++c) start[c + 1] += start[c];
-  const std::size_t contacts = start.back();
-  cursor.assign(start.begin(), start.end() - 1);
+  constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
+  std::vector<std::uint32_t>& index_of_id = rb_.old_index_of_id;
+  resize_kept(index_of_id, max_id + 1);
+  std::fill(index_of_id.begin(), index_of_id.end(), kNone);
+  std::vector<std::uint32_t>& count = rb_.u32;  // free scratch until the reorder
+  resize_kept(count, n);
+  dev_.launch(
+      "rebuild.count_contacts", n,
+      [&](std::size_t i) {
+        std::uint32_t c = 0;
+        for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k)
+          c += (pair_active_[k] & kPairInContact) != 0;
+        count[i] = c;
+        index_of_id[p_.id[i]] = static_cast<std::uint32_t>(i);
+      },
+      1024);
+  resize_kept(start, n + 1);
+  const std::uint64_t contacts = dev_.exclusive_scan(count, std::span(start).first(n));
+  start[n] = static_cast<std::uint32_t>(contacts);
   if (contacts > pair_rev_out_.size())
     throw std::logic_error("remember_active_pairs: more contacts than pairs");
-  resize_kept(rb_.old_hi, contacts);
+  resize_kept(rb_.old_partner, contacts);
   resize_kept(rb_.old_stuck, contacts);
-  PairReverse* springs = pair_rev_out_.data();  // pair_rev_out_.size() >= contacts
-  for_each_contact([&](std::uint32_t k, std::uint64_t lo, std::uint64_t hi) {
-    const std::uint32_t q = cursor[lo]++;
-    const ContactHistory& h = pair_hist_[k];
-    springs[q] = {h.tangential.spring, h.rolling.spring};
-    rb_.old_stuck[q] = static_cast<std::uint8_t>((h.tangential.stuck ? 1 : 0) | (h.rolling.stuck ? 2 : 0));
-    rb_.old_hi[q] = static_cast<std::uint32_t>(hi);
-  });
+  PairReverse* springs = pair_rev_out_.data();
+  dev_.launch(
+      "rebuild.remember_contacts", n,
+      [&](std::size_t i) {
+        std::uint32_t q = start[i];
+        for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
+          if (!(pair_active_[k] & kPairInContact)) continue;
+          const ContactHistory& h = pair_hist_[k];
+          springs[q] = {h.tangential.spring, h.rolling.spring};
+          rb_.old_stuck[q] =
+              static_cast<std::uint8_t>((h.tangential.stuck ? 1 : 0) | (h.rolling.stuck ? 2 : 0));
+          rb_.old_partner[q] = static_cast<std::uint32_t>(p_.id[pairs_.other[k]]);  // ids < 2^32 (checked)
+          ++q;
+        }
+      },
+      1024);
 }
 
-// Carry the histories over by a merge on stable ids: a new pair scans the two or three old contacts of its
-// lower id (remember_active_pairs' buckets). Ownership depends only on radius and id, so a pair keeps its
-// orientation.
+// Carry the contacts' histories over: the owner of a pair depends only on radius and id, so an old contact
+// lies in its owner's old row, and the new row and the old one are both in the partners' id order: one merge
+// walk over the two finds each new pair's history. Every new pair is written (no fill before).
 void System::carry_pair_histories() {
-  const std::vector<std::uint32_t>& start = rb_.start;
-  const std::vector<std::uint32_t>& old_hi = rb_.old_hi;
-  const std::vector<std::uint8_t>& old_stuck = rb_.old_stuck;
-  const PairReverse* springs = pair_rev_out_.data();  // the old springs, in bucket order
-  const std::size_t np = pairs_.pairs();
-  assign_kept(pair_hist_, np, ContactHistory{});
-  assign_kept(pair_active_, np, std::uint8_t{0});
-  if (start.empty() || start.back() == 0) return;
-  const std::uint64_t buckets = start.size() - 1;
+  const std::size_t n = p_.size(), np = pairs_.pairs();
+  resize_kept(pair_hist_, np);
+  resize_kept(pair_active_, np);
+  const std::vector<std::uint32_t>& start = rb_.old_row_start;
+  constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
+  const std::uint32_t* index_of_id = rb_.old_index_of_id.data();
+  const std::uint64_t ids = start.empty() ? 0 : rb_.old_index_of_id.size();
+  const std::uint32_t* partner = rb_.old_partner.data();
+  const std::uint8_t* stuck = rb_.old_stuck.data();
+  const PairReverse* springs = pair_rev_out_.data();  // the old springs, in the old contacts' order
   dev_.launch(
-      "rebuild.history_merge", p_.size(),
+      "rebuild.history_merge", n,
       [&](std::size_t i) {
+        const std::uint64_t a = p_.id[i];
+        const std::uint32_t o = a < ids ? index_of_id[a] : kNone;
+        std::uint32_t q = o != kNone ? start[o] : 0;
+        const std::uint32_t qe = o != kNone ? start[o + 1] : 0;
         for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
-          const std::uint64_t a = p_.id[i], b = p_.id[pairs_.other[k]];
-          const std::uint64_t lo = std::min(a, b), hi = std::max(a, b);
-          if (lo >= buckets) continue;
-          for (std::uint32_t q = start[lo], e = start[lo + 1]; q < e; ++q)
-            if (old_hi[q] == hi) {
-              ContactHistory& h = pair_hist_[k];
-              h.tangential = {springs[q].force, (old_stuck[q] & 1) != 0};
-              h.rolling = {springs[q].torque, (old_stuck[q] & 2) != 0};
-              pair_active_[k] = kPairInContact;
-              break;
-            }
+          const std::uint64_t b = p_.id[pairs_.other[k]];
+          while (q < qe && partner[q] < b) ++q;
+          if (q < qe && partner[q] == b) {
+            pair_hist_[k] = {{springs[q].force, (stuck[q] & 1) != 0},
+                             {springs[q].torque, (stuck[q] & 2) != 0}};
+            pair_active_[k] = kPairInContact;
+          } else {
+            pair_hist_[k] = ContactHistory{};
+            pair_active_[k] = 0;
+          }
         }
       },
       256);

@@ -309,7 +309,7 @@ class System {
   // f(i, j, d, dist) for every listed pair: d = x_j - x_i (minimum image), dist = |d| (diagnostics, serial).
   template <class F>
   void for_each_listed_pair(F&& f) const;
-  void remember_active_pairs();  // rebuild, before the list changes
+  void remember_active_pairs();  // rebuild, before the list changes: the old list set aside
   void carry_pair_histories();   // rebuild, after the new list
   void prepare_pair_buffers();   // rebuild: the new list's per-pair buffers
   void refresh_wall_candidates();
@@ -386,9 +386,13 @@ class System {
   std::vector<std::vector<SkinLoad>> skin_loads_;  // [chunks]: contact reactions for deformable bodies
   // Buffers of the rebuild, kept from one rebuild to the next (their contents are rewritten every time).
   struct RebuildScratch {
-    std::vector<std::uint32_t> start, cursor, old_hi;  // the old contacts: buckets by lower id, higher ids
+    // The old contacts while a rebuild carries them over (remember_active_pairs to carry_pair_histories), in
+    // rows by owner in the partners' id order: the rows' starts (old owner index), an owner id's old index,
+    // each contact's partner id and stick flags (bit 0 tangential, 1 rolling); the springs lie in the
+    // reverse-share buffer (dead until prepare_pair_buffers refills it).
+    std::vector<std::uint32_t> old_row_start, old_index_of_id, old_partner;
+    std::vector<std::uint8_t> old_stuck;
     std::vector<std::uint32_t> keep, new_index, pair_map;  // a removal: survivors, their new indices, pairs
-    std::vector<std::uint8_t> old_stuck;                   // their stick flags (bit 0 tangential, 1 rolling)
     std::vector<ContactHistory> wall_hist;
     std::vector<std::uint8_t> wall_active;
     std::vector<std::uint32_t> wall_mask, wall_row, wall_slot_count;
