@@ -309,7 +309,7 @@ class System {
   // f(i, j, d, dist) for every listed pair: d = x_j - x_i (minimum image), dist = |d| (diagnostics, serial).
   template <class F>
   void for_each_listed_pair(F&& f) const;
-  void remember_active_pairs();  // rebuild, before the list changes: the old list set aside
+  void remember_active_pairs();  // rebuild, before the list changes: the old contacts by owner row
   void carry_pair_histories();   // rebuild, after the new list
   void prepare_pair_buffers();   // rebuild: the new list's per-pair buffers
   void refresh_wall_candidates();
