@@ -171,20 +171,20 @@ void CellList::stencil_ranges(const Vec3& xi, double reach, const PeriodicBox& b
   // crosses (the corners of a 5 x 5 x 5 stencil hold no partner). Conservative by a slack far above the
   // binning's rounding, so the same pairs are found: the trimming saves candidate tests only. Unwrapped cell
   // coordinates: the stencil's image of a cell is the only one within the reach (2 s + 1 < n).
-  std::array<double, 3> cell, slack;
+  // A point outside the grid (binned into an end cell by the clamp) is measured from the grid's edge (q),
+  // which is never farther from any cell.
+  std::array<double, 3> cell, slack, q;
   for (int a = 0; a < 3; ++a) {
     cell[a] = 1.0 / inv_cell_[a];
     slack[a] = 1e-9 * cell[a];
+    q[a] = box.periodic[a] ? p[a] : std::clamp(p[a], lo[a], lo[a] + static_cast<double>(n_[a]) * cell[a]);
   }
-  // the distance from p to the slab of (unwrapped) cell c along axis a, less the slack (0 inside, or when
-  // the stencil spans the whole periodic axis); a point outside the grid (binned into an end cell by the
-  // clamp) is measured from the grid's edge, which is never farther
+  // the distance from q to the slab of (unwrapped) cell c along axis a, less the slack (0 inside, or when
+  // the stencil spans the whole periodic axis)
   auto slab_gap = [&](int a, std::int64_t c) {
     if (all[a]) return 0.0;
-    const double q =
-        box.periodic[a] ? p[a] : std::clamp(p[a], lo[a], lo[a] + static_cast<double>(n_[a]) * cell[a]);
     const double from = lo[a] + static_cast<double>(c) * cell[a], to = from + cell[a];
-    const double g = q < from ? from - q : (q > to ? q - to : 0.0);
+    const double g = q[a] < from ? from - q[a] : (q[a] > to ? q[a] - to : 0.0);
     return g > slack[a] ? g - slack[a] : 0.0;
   };
   const double reach2 = reach * reach;
@@ -200,10 +200,8 @@ void CellList::stencil_ranges(const Vec3& xi, double reach, const PeriodicBox& b
       std::int64_t x0 = c0[0], x1 = c1[0];
       if (!all[0]) {  // the cells along x that the chord [p.x - rem, p.x + rem] touches
         const double rem = std::sqrt(rem2) + slack[0];
-        const double q =
-            box.periodic[0] ? p[0] : std::clamp(p[0], lo[0], lo[0] + static_cast<double>(n_[0]) * cell[0]);
-        x0 = std::max(x0, static_cast<std::int64_t>(std::floor((q - rem - lo[0]) * inv_cell_[0])));
-        x1 = std::min(x1, static_cast<std::int64_t>(std::floor((q + rem - lo[0]) * inv_cell_[0])));
+        x0 = std::max(x0, static_cast<std::int64_t>(std::floor((q[0] - rem - lo[0]) * inv_cell_[0])));
+        x1 = std::min(x1, static_cast<std::int64_t>(std::floor((q[0] + rem - lo[0]) * inv_cell_[0])));
         if (x0 > x1) continue;
       }
       const std::int64_t row = (wz * n_[1] + wrap(cy, 1)) * n_[0];
