@@ -919,6 +919,9 @@ bool System::adopt_list_reference(const ListReference& list) {
   return true;
 }
 
+// An index that is not there: a particle or pair removed, an id with no old row.
+constexpr std::uint32_t kNoIndex = std::numeric_limits<std::uint32_t>::max();
+
 // The contacts of the old list (about 60 % of the listed pairs), before the removal and the reorder change
 // the indices: per owner row, in the row's order (the partners' ids), with the owners' old indices by id.
 // Counted, scanned and filled in parallel; the springs go into the reverse-share buffer, which is dead from
@@ -933,10 +936,9 @@ void System::remember_active_pairs() {
   }
   std::uint64_t max_id = 0;
   for (std::uint64_t id : p_.id) max_id = std::max(max_id, id);
-  constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
   std::vector<std::uint32_t>& index_of_id = rb_.old_index_of_id;
   resize_kept(index_of_id, max_id + 1);
-  std::fill(index_of_id.begin(), index_of_id.end(), kNone);
+  std::fill(index_of_id.begin(), index_of_id.end(), kNoIndex);
   std::vector<std::uint32_t>& count = rb_.u32;  // free scratch until the reorder
   resize_kept(count, n);
   dev_.launch(
@@ -982,7 +984,6 @@ void System::carry_pair_histories() {
   resize_kept(pair_hist_, np);
   resize_kept(pair_active_, np);
   const std::vector<std::uint32_t>& start = rb_.old_row_start;
-  constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
   const std::uint32_t* index_of_id = rb_.old_index_of_id.data();
   const std::uint64_t ids = start.empty() ? 0 : rb_.old_index_of_id.size();
   const std::uint32_t* partner = rb_.old_partner.data();
@@ -992,9 +993,9 @@ void System::carry_pair_histories() {
       "rebuild.history_merge", n,
       [&](std::size_t i) {
         const std::uint64_t a = p_.id[i];
-        const std::uint32_t o = a < ids ? index_of_id[a] : kNone;
-        std::uint32_t q = o != kNone ? start[o] : 0;
-        const std::uint32_t qe = o != kNone ? start[o + 1] : 0;
+        const std::uint32_t o = a < ids ? index_of_id[a] : kNoIndex;
+        std::uint32_t q = o != kNoIndex ? start[o] : 0;
+        const std::uint32_t qe = o != kNoIndex ? start[o + 1] : 0;
         for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k) {
           const std::uint64_t b = p_.id[pairs_.other[k]];
           while (q < qe && partner[q] < b) ++q;
@@ -1234,18 +1235,17 @@ void System::remove_escaped_in_place() {
   if (!remove_escaped_particles()) return;
   const std::vector<std::uint32_t>& keep = rb_.keep;
   const std::size_t n = keep.size();
-  constexpr std::uint32_t kGone = std::numeric_limits<std::uint32_t>::max();
-  std::vector<std::uint32_t>& new_index = rb_.new_index;  // old particle -> new, kGone if removed
-  new_index.assign(n_old, kGone);
+  std::vector<std::uint32_t>& new_index = rb_.new_index;  // old particle -> new, kNoIndex if removed
+  new_index.assign(n_old, kNoIndex);
   for (std::size_t a = 0; a < n; ++a) new_index[keep[a]] = static_cast<std::uint32_t>(a);
   // Rows, in place (a survivor's entries only move down): the pairs of removed owners or partners go.
-  std::vector<std::uint32_t>& pair_map = rb_.pair_map;  // old pair -> new, kGone if dropped
-  pair_map.assign(pairs_.pairs(), kGone);
+  std::vector<std::uint32_t>& pair_map = rb_.pair_map;  // old pair -> new, kNoIndex if dropped
+  pair_map.assign(pairs_.pairs(), kNoIndex);
   const bool owners = pair_owner_.size() == pairs_.pairs();
   const std::uint32_t q =
       compact_rows(pairs_.row_start, keep, [&](std::uint32_t k, std::uint32_t q_new, std::size_t a) {
         const std::uint32_t j = new_index[pairs_.other[k]];
-        if (j == kGone) return false;
+        if (j == kNoIndex) return false;
         pair_map[k] = q_new;
         pairs_.other[q_new] = j;
         pair_hist_[q_new] = pair_hist_[k];
@@ -1258,7 +1258,7 @@ void System::remove_escaped_in_place() {
   const std::uint32_t w =
       compact_rows(pairs_.rev_start, keep, [&](std::uint32_t r, std::uint32_t w_new, std::size_t) {
         const std::uint32_t k = pair_map[pairs_.rev_pair[r]];
-        if (k == kGone) return false;
+        if (k == kNoIndex) return false;
         pairs_.rev_pair[w_new] = k;
         pair_rev_out_[w_new] = pair_rev_out_[r];
         return true;
