@@ -77,7 +77,7 @@ int main(int argc, char** argv) {
   const System& sys = sim->system();
   // The System is the benchmark's own (non-const) object; Simulation only hands it out const.
   if (reorder_every >= 0) const_cast<System&>(sys).set_reorder_every(reorder_every);
-  const_cast<System&>(sys).set_pair_lanes(pair_kernel == "auto");
+  sim->set_simd_lanes(pair_kernel == "auto");
   if (!skin_mode.empty()) {
     const double skin_m = sys.model().skin_m;
     const_cast<System&>(sys).set_skins(skin_mode == "per_particle", skin_target_steps,

@@ -164,6 +164,9 @@ class Simulation {
   Stage stage() const;
   bool done() const { return stage() == Stage::Done; }
   const System& system() const;
+  // The pair law in SIMD lanes (the default where the scene allows) or the scalar loop: the same
+  // trajectory bitwise, so a benchmark or test may switch.
+  void set_simd_lanes(bool on);
   const std::vector<ToolSeries>& tool_series() const;
   const RunStatus& status() const;
 

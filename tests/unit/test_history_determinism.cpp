@@ -3,7 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cstring>
+#include <string>
+#include <vector>
 
 #include "../support/dem_fixture.hpp"
 #include "../support/mini_spread_scene.hpp"
@@ -230,5 +233,55 @@ TEST(PairKernel, SimdLanesGiveTheScalarLoopsTrajectoryBitwise) {
     scalar.run(1500);
     EXPECT_GT(lanes.contact_count(), lanes.particles().size() / 2) << "the scene must have contacts";
     EXPECT_EQ(lanes.state_hash(), scalar.state_hash()) << threads << " threads";
+  }
+}
+
+TEST(PairKernel, SimdLanesGiveTheScalarLoopsTrajectoryOnSpreadingScenes) {
+  // The whole runner with the pair law in lanes and with the scalar loop: the blade scene (a box
+  // tool, the piston, removal at the bed's end) and the same with a counter-rotating roller and the freeze
+  // (rotating walls, sleepers whose wall contacts give loads alone): bitwise the same state, field and loads.
+  std::string roller = spreadsim::testing::kMiniSpreadScene;
+  const std::size_t tool = roller.find("[[tool]]"), packing = roller.find("[packing]");
+  ASSERT_NE(tool, std::string::npos);
+  ASSERT_NE(packing, std::string::npos);
+  roller.replace(tool, packing - tool, R"([[tool]]
+kind = "roller"
+name = "roller"
+diameter = "0.6 mm"
+segments = 40
+gap = "80 um"
+end_x = "1.0 mm"
+[tool.motion]
+omega = "-300 rpm"
+[tool.surface]
+friction = 0.8
+rolling_spin = "relative"
+
+[numerics]
+freeze_quiet_time = "0.05 ms"
+
+)");
+  for (const std::string& scene : {std::string(spreadsim::testing::kMiniSpreadScene), roller}) {
+    std::uint64_t hash[2] = {0, 0};
+    std::vector<double> phi[2], loads[2];
+    std::size_t asleep = 0;
+    for (int lanes = 0; lanes < 2; ++lanes) {
+      Simulation sim(parse_scene_string(scene, "mini"), 2);
+      sim.set_simd_lanes(lanes == 1);
+      ASSERT_EQ(sim.system().pair_lanes(), lanes == 1);
+      sim.run();
+      ASSERT_TRUE(sim.done());
+      hash[lanes] = sim.system().state_hash();
+      phi[lanes] = sim.evaluate_packing().packing_fraction;
+      for (const ToolSeries& t : sim.tool_series())
+        for (std::size_t k = 0; k < t.force_n.size(); ++k)
+          loads[lanes].insert(loads[lanes].end(), {t.force_n[k].x, t.force_n[k].z, t.torque_nm[k].y});
+      asleep = sim.system().asleep_count();
+    }
+    EXPECT_EQ(hash[0], hash[1]);
+    EXPECT_EQ(phi[0], phi[1]);
+    EXPECT_EQ(loads[0], loads[1]);  // the bodies' loads (the fixed-point sums of the wall reactions)
+    EXPECT_TRUE(std::any_of(loads[1].begin(), loads[1].end(), [](double f) { return f != 0.0; }));
+    std::printf("scene %zu: asleep at the end %zu\n", scene.size(), asleep);
   }
 }
