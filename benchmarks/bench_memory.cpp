@@ -68,7 +68,8 @@ int main(int argc, char** argv) {
   CLI::App app{"spreadsim benchmark: the machine's streaming bandwidth and load latency"};
   int max_threads = 2;
   std::size_t mb = 128;
-  app.add_option("--threads", max_threads, "the most threads for the triad (1 .. this)")->check(CLI::Range(1, 256));
+  app.add_option("--threads", max_threads, "the most threads for the triad (1 .. this)")
+      ->check(CLI::Range(1, 256));
   app.add_option("--mb", mb, "each triad array's size a thread, MiB")->check(CLI::Range(8, 4096));
   CLI11_PARSE(app, argc, argv);
   const std::size_t n = mb * (1u << 20) / 8;

@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <cstdio>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -282,6 +281,6 @@ freeze_quiet_time = "0.05 ms"
     EXPECT_EQ(phi[0], phi[1]);
     EXPECT_EQ(loads[0], loads[1]);  // the bodies' loads (the fixed-point sums of the wall reactions)
     EXPECT_TRUE(std::any_of(loads[1].begin(), loads[1].end(), [](double f) { return f != 0.0; }));
-    std::printf("scene %zu: asleep at the end %zu\n", scene.size(), asleep);
+    EXPECT_GT(asleep, 0u) << "the freeze must have sleepers at the end (their loads-only wall contacts)";
   }
 }
