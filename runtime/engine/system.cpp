@@ -285,6 +285,7 @@ void System::set_freeze_active(bool on) {
       p_.quiet_checks[i] = 0;
     }
   freeze_active_ = on;
+  walk_rows_stale_ = true;
 }
 
 std::size_t System::asleep_count() const {
@@ -355,6 +356,7 @@ void System::freeze_check() {
         p_.asleep[i] = sleep;
       },
       4096);
+  walk_rows_stale_ = true;
 }
 
 void System::compute_forces(bool update_history) {
@@ -367,6 +369,7 @@ void System::compute_forces(bool update_history) {
     saved_walls = wall_hist_;
   }
   auto t0 = Clock::now();
+  if (skip_sleepers_ && walk_rows_wanted_ && walk_rows_stale_) refresh_walk_rows();
   (this->*pair_fn_)();
   timers_.pair_forces += seconds_since(t0);
   t0 = Clock::now();
@@ -376,6 +379,29 @@ void System::compute_forces(bool update_history) {
     pair_hist_ = std::move(saved_pairs);
     wall_hist_ = std::move(saved_walls);
   }
+}
+
+// The rows with a pair to evaluate while the sleepers are left out: an awake owner's, or a sleeper's with an
+// awake partner (a pair between sleepers changes nothing: its history, flags and last forces stay).
+void System::refresh_walk_rows() {
+  const std::size_t n = p_.size();
+  walk_flag_.resize(n);
+  const std::uint8_t* __restrict asleep = p_.asleep.data();
+  const std::uint32_t* __restrict row = pairs_.row_start.data();
+  const std::uint32_t* __restrict other = pairs_.other.data();
+  std::uint8_t* __restrict flag = walk_flag_.data();
+  dev_.launch(
+      "freeze.walk_rows", n,
+      [&](std::size_t i) {
+        bool walk = !asleep[i];
+        for (std::uint32_t k = row[i], e = row[i + 1]; k < e && !walk; ++k) walk = !asleep[other[k]];
+        flag[i] = walk;
+      },
+      1024);
+  walk_rows_.clear();
+  for (std::size_t i = 0; i < n; ++i)
+    if (flag[i]) walk_rows_.push_back(static_cast<std::uint32_t>(i));
+  walk_rows_stale_ = false;
 }
 
 // The part both pair loops share: the arrays they read and write, as local restrict pointers (the compiler
@@ -498,9 +524,11 @@ void System::pair_forces() {
   OwnerSum* __restrict own = owner_sum_.data();
   const double max_overlap = model_.max_overlap_fraction;
   std::atomic<std::uint64_t> overlap_id{UINT64_MAX};
+  const std::uint32_t* __restrict rows = walked_rows();
   dev_.launch(
-      "contacts.pairs", p_.size(),
-      [&](std::size_t i) {
+      "contacts.pairs", rows ? walk_rows_.size() : p_.size(),
+      [&](std::size_t row_index) {
+        const std::size_t i = rows ? rows[row_index] : row_index;
         const double ri = p_.radius[i];
         Vec3 F_own{}, T_own{};  // the owner's sum, in row (partner-id) order
         sweep.row_pairs(i, v, w, [&](std::uint32_t k, const PairSweep::Separation& s, bool keep) {
@@ -571,8 +599,9 @@ void System::pair_forces_lanes() {
   OwnerSum* __restrict own = owner_sum_.data();
   const double max_overlap = model_.max_overlap_fraction;
   std::atomic<std::uint64_t> overlap_id{UINT64_MAX};
+  const std::uint32_t* __restrict rows = walked_rows();
   dev_.launch_blocks(
-      "contacts.pairs", p_.size(),
+      "contacts.pairs", rows ? walk_rows_.size() : p_.size(),
       [&](std::size_t begin, std::size_t end) {
         ContactLanes b;
         std::uint32_t lane_pair[kContactLanes], lane_owner[kContactLanes], lane_other[kContactLanes];
@@ -609,7 +638,8 @@ void System::pair_forces_lanes() {
           }
           count = 0;
         };
-        for (std::size_t i = begin; i < end; ++i) {
+        for (std::size_t row_index = begin; row_index < end; ++row_index) {
+          const std::size_t i = rows ? rows[row_index] : row_index;
           own[i] = {};  // the owner's sum, in row (partner-id) order, as the batches come back
           sweep.row_pairs(i, v, w, [&](std::uint32_t k, const PairSweep::Separation& s, bool keep) {
             b.dx[count] = s.d.x, b.dy[count] = s.d.y, b.dz[count] = s.d.z, b.dist2[count] = s.dist2;
@@ -734,10 +764,14 @@ void System::wall_forces_and_gather(bool second_kick) {
           // the state).
           const bool held = skip_sleepers && asleep[i];
           if (held && !loads_on) continue;
-          Vec3 F = own[i].force, T = own[i].torque;
-          for (std::uint32_t q = rev_row[i], qe = rev_row[i + 1]; q < qe; ++q) {
-            F += rev_out[q].force;
-            T += rev_out[q].torque;
+          // (a held sleeper's sums are not used: its row may not have been walked)
+          Vec3 F{}, T{};
+          if (!held) {
+            F = own[i].force, T = own[i].torque;
+            for (std::uint32_t q = rev_row[i], qe = rev_row[i + 1]; q < qe; ++q) {
+              F += rev_out[q].force;
+              T += rev_out[q].torque;
+            }
           }
           const Vec3 xi = p_.position[i];
           const double ri = p_.radius[i];
@@ -884,6 +918,7 @@ void System::rebuild(bool from_reference) {
   ++rebuilds_;
   pair_count_max_ = std::max(pair_count_max_, pairs_.pairs());
   need_rebuild_ = false;
+  walk_rows_stale_ = true;
   timers_.history_merge += seconds_since(t0);
 }
 
@@ -1282,6 +1317,7 @@ void System::remove_escaped_in_place() {
   compact(half_skin_);
   compact(half_skin2_);
   ++removal_compactions_;
+  walk_rows_stale_ = true;
 }
 
 void System::remove_escaped() { rebuild(); }

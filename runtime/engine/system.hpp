@@ -252,6 +252,9 @@ class System {
   // one material), else the scalar loop. Bitwise the same trajectory either way; the switch is for tests and
   // benchmarks.
   void set_pair_lanes(bool on);
+  // Whether a step that leaves out the sleepers skips the rows between sleepers alone (the default) or walks
+  // every row and skips their pairs one by one: the same trajectory, bit for bit (for the tests).
+  void set_skip_sleeping_rows(bool on) { walk_rows_wanted_ = on; }
   bool pair_lanes() const { return pair_lanes_on_; }
   // Neighbour skins (SystemModel::per_particle_skins); for benchmarks, also mid-run (the trajectory does not
   // depend on them).
@@ -413,6 +416,18 @@ class System {
   bool freeze_active_ = false;
   // this step's forces leave out the sleepers (a freeze step that is no check step)
   bool skip_sleepers_ = false;
+  // The rows a step that leaves out the sleepers walks (ascending): an awake owner's, or a sleeper's with an
+  // awake partner; the rows between sleepers alone are skipped whole. Stale once the flags (freeze_check)
+  // or the rows (a rebuild, a removal) change; rebuilt on the next such step.
+  std::vector<std::uint32_t> walk_rows_;
+  std::vector<std::uint8_t> walk_flag_;  // [N] scratch of refresh_walk_rows
+  bool walk_rows_stale_ = true;
+  bool walk_rows_wanted_ = true;  // off: every row is walked (the reference for the tests)
+  void refresh_walk_rows();
+  // The rows this step's pair loop walks: null for all of them, in order.
+  const std::uint32_t* walked_rows() const {
+    return skip_sleepers_ && walk_rows_wanted_ ? walk_rows_.data() : nullptr;
+  }
   std::vector<std::uint8_t> freeze_next_;         // freeze_check: the decisions, applied after all are taken
   static constexpr std::size_t kWallChunk = 256;  // particles per chunk of the walls-and-gather pass
   double time_ = 0.0;

@@ -183,6 +183,54 @@ TEST(Freeze, BitwiseTheSameForAnyThreadCountAcrossACheckpointAndWhateverTheOutpu
   EXPECT_EQ(restored->system().state_hash(), one);
 }
 
+TEST(Freeze, SkippingTheRowsBetweenSleepersGivesTheTrajectoryOfWalkingEveryRow) {
+  // The pair loop walks only the rows with an awake owner or partner between two checks; the list goes stale
+  // at every check (the flags change), rebuild and removal (the rows change). Any row it missed would leave
+  // an awake particle's pairs out, and the state would differ.
+  const std::string text =
+      std::string(spreadsim::testing::kMiniSpreadScene) +
+      "\n[numerics]\nfreeze = true\nfreeze_quiet_time = \"0.2 ms\"\nfreeze_check_every = 7\n";
+  std::uint64_t hash[2] = {0, 0};
+  std::size_t asleep[2] = {0, 0}, removed[2] = {0, 0};
+  for (int skip = 0; skip < 2; ++skip) {
+    Simulation sim(parse_scene_string(text, "mini.toml"), 2);
+    sim.set_skip_sleeping_rows(skip == 1);
+    sim.run();
+    ASSERT_TRUE(sim.done());
+    hash[skip] = sim.system().state_hash();
+    asleep[skip] = sim.system().asleep_count();
+    removed[skip] = sim.system().removed_count();
+  }
+  EXPECT_EQ(hash[1], hash[0]);
+  EXPECT_EQ(asleep[1], asleep[0]);
+  EXPECT_GT(asleep[1], 0u);
+  EXPECT_GT(removed[1], 0u) << "the scene must remove particles between rebuilds too";
+  // A stack of two asleep spheres under a descending blade: the check wakes the upper one (near the body)
+  // while nothing near moves; the lower one's row, which holds their contact, must be walked from that step
+  // on, or the upper sphere loses its support. A third sphere falls beside them and lands, so rebuilds
+  // refresh the list while the stack sleeps (a list from before would walk every row anyway).
+  std::string blade = kDescendingBlade;
+  blade.replace(blade.find("gap = \"200 um\""), 14, "gap = \"300 um\"");
+  const std::string stack =
+      freeze_scene("[250, 250, 40, 40], [250, 250, 119, 40], [450, 250, 1200, 40]", 100000, true, blade);
+  ParticleStore end[2];
+  for (int skip = 0; skip < 2; ++skip) {
+    Simulation sim(parse_scene_string(stack, "freeze.toml"), 1);
+    sim.set_skip_sleeping_rows(skip == 1);
+    sim.advance_time(10e-3);
+    ASSERT_GE(sim.system().asleep_count(), 2u);
+    sim.advance_time(16.6e-3);  // the face reaches the upper sphere's top plus the margin at about 26 ms
+    const ParticleStore& p = sim.system().particles();
+    ASSERT_EQ(p.asleep[index_of(p, 2)], 0) << "the upper sphere must have woken";
+    ASSERT_EQ(p.asleep[index_of(p, 1)], 1) << "the lower sphere must still sleep";
+    EXPECT_EQ(sim.system().particles().asleep[index_of(sim.system().particles(), 2)], 0);
+    hash[skip] = sim.system().state_hash();
+    end[skip] = sim.system().particles();
+  }
+  EXPECT_EQ(hash[1], hash[0]);
+  EXPECT_EQ(end[1].position[index_of(end[1], 2)].z, end[0].position[index_of(end[0], 2)].z);
+}
+
 TEST(Freeze, BadKeysAreRefusedWithTheirRange) {
   for (const std::string& bad :
        {std::string("freeze_check_every = 0"), std::string("freeze_speed = \"-1 mm/s\""),
