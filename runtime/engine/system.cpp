@@ -27,11 +27,14 @@ double seconds_since(Clock::time_point t0) {
 
 // tmp is a kept buffer: after the swap it holds v's old storage, reused by the next field of its type (no
 // fresh zero-filled temporary per field and rebuild).
+// v becomes v[order[0]], v[order[1]], ...: a reordering (order a permutation) or a removal (order the
+// survivors, ascending), through the kept buffer tmp (no allocation once it has grown; no zero fill).
 template <class T>
-void permute(std::vector<T>& v, const std::vector<std::uint32_t>& order, std::vector<T>& tmp, Device& dev) {
-  tmp.resize(v.size());
+void permute(std::vector<T>& v, const std::vector<std::uint32_t>& order, std::vector<T>& tmp, Device& dev,
+             const char* label = "reorder.permute") {
+  tmp.resize(order.size());
   dev.launch(
-      "reorder.permute", v.size(), [&](std::size_t k) { tmp[k] = v[order[k]]; }, 4096);
+      label, order.size(), [&](std::size_t k) { tmp[k] = v[order[k]]; }, 4096);
   v.swap(tmp);
 }
 
@@ -1229,9 +1232,7 @@ bool System::remove_escaped_particles() {
     }
   }
   p_.for_each_field([&](const char*, auto& field) {
-    std::remove_reference_t<decltype(field)> kept(keep.size());
-    for (std::size_t k = 0; k < keep.size(); ++k) kept[k] = field[keep[k]];
-    field.swap(kept);
+    permute(field, keep, rb_.scratch_for(field), dev_, "removal.fields");
   });
   gather_wall_rows(keep);
   // One step's removals in id order: the log does not depend on the store's order (that is, on when the
@@ -1243,13 +1244,14 @@ bool System::remove_escaped_particles() {
 
 // Compacts rows of a CSR table in place (entries only move down): row a becomes old row keep[a] (keep
 // increasing), holding the entries for which move(old entry, new entry, a) returns true after copying the
-// entry's payload. START gets keep.size() + 1 offsets; returns the entry count.
+// entry's payload. Rows before FIRST stay where they are, untouched (the caller knows keep[a] == a there and
+// that none of their entries goes). START gets keep.size() + 1 offsets; returns the entry count.
 namespace {
 template <class Move>
 std::uint32_t compact_rows(std::vector<std::uint32_t>& start, const std::vector<std::uint32_t>& keep,
-                           Move&& move) {
-  std::uint32_t count = 0;
-  for (std::size_t a = 0; a < keep.size(); ++a) {
+                           std::size_t first, Move&& move) {
+  std::uint32_t count = start[first];
+  for (std::size_t a = first; a < keep.size(); ++a) {
     const std::uint32_t begin = start[keep[a]], end = start[keep[a] + 1];  // read before row a is written
     start[a] = count;
     for (std::uint32_t k = begin; k < end; ++k) count += move(k, count, a) ? 1u : 0u;
@@ -1257,6 +1259,12 @@ std::uint32_t compact_rows(std::vector<std::uint32_t>& start, const std::vector<
   start[keep.size()] = count;
   start.resize(keep.size() + 1);
   return count;
+}
+
+// The row of a CSR table that holds entry k (the last row starting at or before it), among rows [0, limit].
+std::size_t row_holding(const std::vector<std::uint32_t>& start, std::size_t limit, std::uint32_t k) {
+  const auto end = start.begin() + static_cast<std::ptrdiff_t>(limit) + 1;
+  return static_cast<std::size_t>(std::upper_bound(start.begin(), end, k) - start.begin()) - 1;
 }
 }  // namespace
 
@@ -1271,14 +1279,44 @@ void System::remove_escaped_in_place() {
   const std::vector<std::uint32_t>& keep = rb_.keep;
   const std::size_t n = keep.size();
   std::vector<std::uint32_t>& new_index = rb_.new_index;  // old particle -> new, kNoIndex if removed
-  new_index.assign(n_old, kNoIndex);
-  for (std::size_t a = 0; a < n; ++a) new_index[keep[a]] = static_cast<std::uint32_t>(a);
+  // Everything before the first removed particle keeps its index (a step removes a few particles of tens
+  // of thousands: the compaction starts at the first entry that moves, the rest is remapped in parallel).
+  std::size_t first = 0;
+  while (first < n && keep[first] == first) ++first;
+  new_index.resize(n_old);
+  dev_.launch(
+      "removal.new_index", n_old, [&](std::size_t i) { new_index[i] = i < first ? i : kNoIndex; }, 4096);
+  for (std::size_t a = first; a < n; ++a) new_index[keep[a]] = static_cast<std::uint32_t>(a);
+  // The first pair and reverse entry that move or go: the rows and reverse rows of the removed particles,
+  // and the pairs with a removed partner (in the partner's reverse row) or owner (in the owner's row).
+  std::uint32_t k0 = pairs_.row_start[first], r0 = pairs_.rev_start[first];
+  for (std::size_t i = first; i < n_old; ++i) {
+    if (new_index[i] != kNoIndex) continue;
+    for (std::uint32_t r = pairs_.rev_start[i]; r < pairs_.rev_start[i + 1]; ++r)
+      k0 = std::min(k0, pairs_.rev_pair[r]);
+    for (std::uint32_t k = pairs_.row_start[i]; k < pairs_.row_start[i + 1]; ++k)
+      r0 = std::min(r0, pair_rev_pos_[k]);
+  }
+  const std::size_t row0 = row_holding(pairs_.row_start, first, k0);
+  const std::size_t rev_row0 = row_holding(pairs_.rev_start, first, r0);
+  const std::uint32_t kept_pairs = pairs_.row_start[row0], kept_rev = pairs_.rev_start[rev_row0];
   // Rows, in place (a survivor's entries only move down): the pairs of removed owners or partners go.
   std::vector<std::uint32_t>& pair_map = rb_.pair_map;  // old pair -> new, kNoIndex if dropped
-  pair_map.assign(pairs_.pairs(), kNoIndex);
+  resize_kept(pair_map, pairs_.pairs());
   const bool owners = pair_owner_.size() == pairs_.pairs();
+  dev_.launch(
+      "removal.pair_map", pairs_.pairs(),
+      [&](std::size_t k) {
+        if (k < kept_pairs) {  // in place; only the partner's index may change
+          pair_map[k] = static_cast<std::uint32_t>(k);
+          pairs_.other[k] = new_index[pairs_.other[k]];
+        } else {
+          pair_map[k] = kNoIndex;
+        }
+      },
+      4096);
   const std::uint32_t q =
-      compact_rows(pairs_.row_start, keep, [&](std::uint32_t k, std::uint32_t q_new, std::size_t a) {
+      compact_rows(pairs_.row_start, keep, row0, [&](std::uint32_t k, std::uint32_t q_new, std::size_t a) {
         const std::uint32_t j = new_index[pairs_.other[k]];
         if (j == kNoIndex) return false;
         pair_map[k] = q_new;
@@ -1290,8 +1328,11 @@ void System::remove_escaped_in_place() {
         return true;
       });
   // Reverse rows, in place, in their order (owner id within each row); the reverse shares move with them.
+  dev_.launch(
+      "removal.reverse_map", kept_rev,
+      [&](std::size_t r) { pairs_.rev_pair[r] = pair_map[pairs_.rev_pair[r]]; }, 4096);
   const std::uint32_t w =
-      compact_rows(pairs_.rev_start, keep, [&](std::uint32_t r, std::uint32_t w_new, std::size_t) {
+      compact_rows(pairs_.rev_start, keep, rev_row0, [&](std::uint32_t r, std::uint32_t w_new, std::size_t) {
         const std::uint32_t k = pair_map[pairs_.rev_pair[r]];
         if (k == kNoIndex) return false;
         pairs_.rev_pair[w_new] = k;
@@ -1305,12 +1346,14 @@ void System::remove_escaped_in_place() {
   pair_const_.resize(q);
   pair_rev_out_.resize(q);
   if (owners) pair_owner_.resize(q);
-  for (std::uint32_t r = 0; r < q; ++r) pair_rev_pos_[pairs_.rev_pair[r]] = r;
+  dev_.launch(
+      "removal.reverse_positions", q,
+      [&](std::size_t r) { pair_rev_pos_[pairs_.rev_pair[r]] = static_cast<std::uint32_t>(r); }, 4096);
   owner_sum_.resize(n);  // rewritten by every pair evaluation
   // Per-particle state of the last rebuild: the survivors' displacements and skins go on.
   auto compact = [&](auto& v) {
     if (v.size() != n_old) return;
-    for (std::size_t a = 0; a < n; ++a) v[a] = v[keep[a]];
+    for (std::size_t a = first; a < n; ++a) v[a] = v[keep[a]];
     v.resize(n);
   };
   compact(x_at_rebuild_);
