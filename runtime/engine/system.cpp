@@ -170,9 +170,11 @@ void System::step() {
   const double* __restrict inv_i = p_.inv_inertia.data();
   const Vec3* __restrict x0 = x_at_rebuild_.data();
   const SystemModel& model = model_;
+  const std::uint32_t* __restrict awake = drifted_particles();
   const double max_d2 = dev_.reduce(
-      "integrate.kick_drift", n, 0.0,
-      [&](std::size_t i) {
+      "integrate.kick_drift", awake ? awake_.size() : n, 0.0,
+      [&](std::size_t a) {
+        const std::size_t i = awake ? awake[a] : a;
         // A sleeper is held still (its velocities exactly zero, its position as it was): its checks passed on
         // the step it fell asleep and cannot change, and its displacement since the rebuild was within its
         // skin then (or the rebuild came), so it never asks for one.
@@ -288,7 +290,7 @@ void System::set_freeze_active(bool on) {
       p_.quiet_checks[i] = 0;
     }
   freeze_active_ = on;
-  walk_rows_stale_ = true;
+  awake_lists_stale_ = true;
 }
 
 std::size_t System::asleep_count() const {
@@ -359,7 +361,7 @@ void System::freeze_check() {
         p_.asleep[i] = sleep;
       },
       4096);
-  walk_rows_stale_ = true;
+  awake_lists_stale_ = true;
 }
 
 void System::compute_forces(bool update_history) {
@@ -372,7 +374,7 @@ void System::compute_forces(bool update_history) {
     saved_walls = wall_hist_;
   }
   auto t0 = Clock::now();
-  if (skip_sleepers_ && walk_rows_wanted_ && walk_rows_stale_) refresh_walk_rows();
+  if (skip_sleepers_ && awake_lists_wanted_ && awake_lists_stale_) refresh_awake_lists();
   (this->*pair_fn_)();
   timers_.pair_forces += seconds_since(t0);
   t0 = Clock::now();
@@ -384,27 +386,35 @@ void System::compute_forces(bool update_history) {
   }
 }
 
-// The rows with a pair to evaluate while the sleepers are left out: an awake owner's, or a sleeper's with an
-// awake partner (a pair between sleepers changes nothing: its history, flags and last forces stay).
-void System::refresh_walk_rows() {
+// The freeze's lists (see awake_): one parallel pass for the flags, then the ascending lists.
+void System::refresh_awake_lists() {
   const std::size_t n = p_.size();
-  walk_flag_.resize(n);
+  awake_flag_.resize(n);
   const std::uint8_t* __restrict asleep = p_.asleep.data();
   const std::uint32_t* __restrict row = pairs_.row_start.data();
   const std::uint32_t* __restrict other = pairs_.other.data();
-  std::uint8_t* __restrict flag = walk_flag_.data();
+  std::uint8_t* __restrict flag = awake_flag_.data();
+  constexpr std::uint8_t kAwake = 1, kWalk = 2;
+  const bool rows_known = pairs_.row_start.size() == n + 1;  // else no rows yet: the first rebuild is due
   dev_.launch(
-      "freeze.walk_rows", n,
+      "freeze.awake_lists", n,
       [&](std::size_t i) {
+        if (!rows_known) {
+          flag[i] = (asleep[i] ? 0 : kAwake) | kWalk;
+          return;
+        }
         bool walk = !asleep[i];
         for (std::uint32_t k = row[i], e = row[i + 1]; k < e && !walk; ++k) walk = !asleep[other[k]];
-        flag[i] = walk;
+        flag[i] = (asleep[i] ? 0 : kAwake) | (walk ? kWalk : 0);
       },
       1024);
+  awake_.clear();
   walk_rows_.clear();
-  for (std::size_t i = 0; i < n; ++i)
-    if (flag[i]) walk_rows_.push_back(static_cast<std::uint32_t>(i));
-  walk_rows_stale_ = false;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (flag[i] & kAwake) awake_.push_back(static_cast<std::uint32_t>(i));
+    if (flag[i] & kWalk) walk_rows_.push_back(static_cast<std::uint32_t>(i));
+  }
+  awake_lists_stale_ = false;
 }
 
 // The part both pair loops share: the arrays they read and write, as local restrict pointers (the compiler
@@ -747,7 +757,9 @@ void System::wall_forces_and_gather(bool second_kick) {
   // Fixed chunks (the loads are exact integer sums, so the chunking changes nothing but the balance): small
   // enough that a few thousand particles still give every thread several.
   const std::size_t chunk = kWallChunk;
-  const std::size_t chunks = (n + chunk - 1) / chunk;
+  const std::uint32_t* __restrict visit = wall_pass_particles();
+  const std::size_t visits = visit ? awake_.size() : n;
+  const std::size_t chunks = (visits + chunk - 1) / chunk;
   const bool loads_on = record_loads_;
   clear_load_buffers(chunks);
   const PairReverse* __restrict rev_out = pair_rev_out_.data();
@@ -761,7 +773,8 @@ void System::wall_forces_and_gather(bool second_kick) {
       [&](std::size_t c) {
         FixedLoad* loads = chunk_loads_.data() + c * nw;
         WallHit hit[4];  // once per chunk: wall_hits writes every field that is read of the hits it returns
-        for (std::size_t i = c * chunk, e = std::min(n, (c + 1) * chunk); i < e; ++i) {
+        for (std::size_t a = c * chunk, e = std::min(visits, (c + 1) * chunk); a < e; ++a) {
+          const std::size_t i = visit ? visit[a] : a;
           // A sleeper's force stays that of the last full evaluation; on a load-recording step its wall
           // contacts are evaluated for the loads alone, on copies of their histories (outputs never change
           // the state).
@@ -921,7 +934,7 @@ void System::rebuild(bool from_reference) {
   ++rebuilds_;
   pair_count_max_ = std::max(pair_count_max_, pairs_.pairs());
   need_rebuild_ = false;
-  walk_rows_stale_ = true;
+  awake_lists_stale_ = true;
   timers_.history_merge += seconds_since(t0);
 }
 
@@ -1360,7 +1373,7 @@ void System::remove_escaped_in_place() {
   compact(half_skin_);
   compact(half_skin2_);
   ++removal_compactions_;
-  walk_rows_stale_ = true;
+  awake_lists_stale_ = true;
 }
 
 void System::remove_escaped() { rebuild(); }

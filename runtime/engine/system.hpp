@@ -252,9 +252,10 @@ class System {
   // one material), else the scalar loop. Bitwise the same trajectory either way; the switch is for tests and
   // benchmarks.
   void set_pair_lanes(bool on);
-  // Whether a step that leaves out the sleepers skips the rows between sleepers alone (the default) or walks
-  // every row and skips their pairs one by one: the same trajectory, bit for bit (for the tests).
-  void set_skip_sleeping_rows(bool on) { walk_rows_wanted_ = on; }
+  // Whether the freeze's sleepers are left out by lists (the default: the drift and the walls pass visit the
+  // awake particles, the pair loop skips the rows between sleepers alone) or each particle and pair is
+  // visited and tested: the same trajectory, bit for bit (for the tests).
+  void set_skip_sleeping_rows(bool on) { awake_lists_wanted_ = on; }
   bool pair_lanes() const { return pair_lanes_on_; }
   // Neighbour skins (SystemModel::per_particle_skins); for benchmarks, also mid-run (the trajectory does not
   // depend on them).
@@ -416,17 +417,29 @@ class System {
   bool freeze_active_ = false;
   // this step's forces leave out the sleepers (a freeze step that is no check step)
   bool skip_sleepers_ = false;
-  // The rows a step that leaves out the sleepers walks (ascending): an awake owner's, or a sleeper's with an
-  // awake partner; the rows between sleepers alone are skipped whole. Stale once the flags (freeze_check)
-  // or the rows (a rebuild, a removal) change; rebuilt on the next such step.
-  std::vector<std::uint32_t> walk_rows_;
-  std::vector<std::uint8_t> walk_flag_;  // [N] scratch of refresh_walk_rows
-  bool walk_rows_stale_ = true;
-  bool walk_rows_wanted_ = true;  // off: every row is walked (the reference for the tests)
-  void refresh_walk_rows();
-  // The rows this step's pair loop walks: null for all of them, in order.
+  // The freeze's lists, valid until the flags (freeze_check) or the indices and rows (a rebuild, a removal)
+  // change, then rebuilt when next needed: the awake particles (the only ones the drift and, on a step that
+  // leaves out the sleepers and records no loads, the walls pass visit) and the rows such a step walks (an
+  // awake owner's, or a sleeper's with an awake partner: the rows between sleepers alone are skipped whole).
+  // Ascending, so every sum keeps its order.
+  std::vector<std::uint32_t> awake_, walk_rows_;
+  std::vector<std::uint8_t> awake_flag_;  // [N] scratch of refresh_awake_lists
+  bool awake_lists_stale_ = true;
+  bool awake_lists_wanted_ =
+      true;  // off: every particle and row is visited and tested (the tests' reference)
+  void refresh_awake_lists();
+  // The particles the drift visits, the rows this step's pair loop walks, the particles this step's walls
+  // pass visits: null for all of them, in order.
+  const std::uint32_t* drifted_particles() {
+    if (!(freeze_active_ && awake_lists_wanted_)) return nullptr;
+    if (awake_lists_stale_) refresh_awake_lists();
+    return awake_.data();
+  }
   const std::uint32_t* walked_rows() const {
-    return skip_sleepers_ && walk_rows_wanted_ ? walk_rows_.data() : nullptr;
+    return skip_sleepers_ && awake_lists_wanted_ ? walk_rows_.data() : nullptr;
+  }
+  const std::uint32_t* wall_pass_particles() const {
+    return skip_sleepers_ && awake_lists_wanted_ && !record_loads_ ? awake_.data() : nullptr;
   }
   std::vector<std::uint8_t> freeze_next_;         // freeze_check: the decisions, applied after all are taken
   static constexpr std::size_t kWallChunk = 256;  // particles per chunk of the walls-and-gather pass

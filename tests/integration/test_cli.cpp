@@ -294,7 +294,10 @@ TEST_F(CliTest, SweepListAndSingleCase) {
 
 // ---- clean stops ----
 
-const std::string kLong = " --set stages.fixed_steps=1000000000 --threads 1 --quiet";
+// Far longer than the stops (the tiny scene's six particles fall asleep and then run about 3 million steps a
+// second: the simulated-time limit must not end the run first).
+const std::string kLong =
+    " --set stages.fixed_steps=1000000000 --set stages.max_time=1e6 --threads 1 --quiet";
 
 void expect_incomplete(const fs::path& dir, const std::string& reason) {
   EXPECT_FALSE(fs::exists(dir / "COMPLETE"));

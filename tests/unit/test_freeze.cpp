@@ -183,10 +183,11 @@ TEST(Freeze, BitwiseTheSameForAnyThreadCountAcrossACheckpointAndWhateverTheOutpu
   EXPECT_EQ(restored->system().state_hash(), one);
 }
 
-TEST(Freeze, SkippingTheRowsBetweenSleepersGivesTheTrajectoryOfWalkingEveryRow) {
-  // The pair loop walks only the rows with an awake owner or partner between two checks; the list goes stale
-  // at every check (the flags change), rebuild and removal (the rows change). Any row it missed would leave
-  // an awake particle's pairs out, and the state would differ.
+TEST(Freeze, TheAwakeListsGiveTheTrajectoryOfVisitingEveryParticleAndRow) {
+  // Between two checks the pair loop walks only the rows with an awake owner or partner, and the drift and
+  // the walls pass visit only the awake particles; the lists go stale at every check (the flags change),
+  // rebuild and removal (the rows and indices change). Any row or particle they missed would leave an awake
+  // particle's pairs or motion out, and the state would differ.
   const std::string text =
       std::string(spreadsim::testing::kMiniSpreadScene) +
       "\n[numerics]\nfreeze = true\nfreeze_quiet_time = \"0.2 ms\"\nfreeze_check_every = 7\n";
