@@ -357,11 +357,12 @@ TEST_F(SlurmScriptTest, UserSignalsStopACaseCleanly) {
   for (const char* sig : {"USR1", "USR2"}) {
     const std::string dir = std::string("sw_") + sig;
     // Signalled once it runs (INCOMPLETE says "running"; at most 30 s of waiting).
-    const Result r = sh("cd " + quote(tmp_.string()) + " && { " + quote(bin_) + " sweep " + quote(kTiny) +
-                        " --grid stages.fixed_steps=1000000000 --threads 1 -q --out " + dir +
-                        " > log.txt 2>&1 & pid=$!; for i in $(seq 600); do [ -f " + dir +
-                        "/case_0/INCOMPLETE ] && break; sleep 0.05; done; sleep 0.2; kill -" + sig +
-                        " $pid; wait $pid; echo rc=$?; }");
+    const Result r =
+        sh("cd " + quote(tmp_.string()) + " && { " + quote(bin_) + " sweep " + quote(kTiny) +
+           " --grid stages.fixed_steps=1000000000 --grid stages.max_time=1e6 --threads 1 -q --out " + dir +
+           " > log.txt 2>&1 & pid=$!; for i in $(seq 600); do [ -f " + dir +
+           "/case_0/INCOMPLETE ] && break; sleep 0.05; done; sleep 0.2; kill -" + sig +
+           " $pid; wait $pid; echo rc=$?; }");
     EXPECT_TRUE(contains(r.output, "rc=4")) << sig << " " << r.output << slurp(path("log.txt"));
     EXPECT_EQ(slurp(path(dir + "/case_0/INCOMPLETE")), "signal\n") << sig;
     EXPECT_TRUE(fs::exists(path(dir + "/case_0/checkpoint.h5"))) << sig;
@@ -378,7 +379,9 @@ TEST_F(SlurmScriptTest, ACaseResumesFromItsCheckpointAndRefusesAnotherScenes) {
   Result stopped;
   for (long n = 1000000; n <= 64000000; n *= 2) {
     steps = std::to_string(n);
-    grid = " --grid stages.fixed_steps=" + steps;
+    // (and far more simulated time than the scene's 10 s limit: its six particles fall asleep, and the run
+    // then covers that in about a second)
+    grid = " --grid stages.fixed_steps=" + steps + " --grid stages.max_time=1e6";
     fs::remove_all(path("sw"));
     stopped = sh("cd " + quote(tmp_.string()) + " && { " + quote(bin_) + " sweep " + quote(kTiny) + grid +
                  " --threads 1 -q --out sw > log.txt 2>&1 & pid=$!; for i in $(seq 600); do "
