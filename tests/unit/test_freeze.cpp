@@ -206,6 +206,36 @@ TEST(Freeze, TheAwakeListsGiveTheTrajectoryOfVisitingEveryParticleAndRow) {
   EXPECT_EQ(asleep[1], asleep[0]);
   EXPECT_GT(asleep[1], 0u);
   EXPECT_GT(removed[1], 0u) << "the scene must remove particles between rebuilds too";
+  // A flexible roller instead of the blade: the walls pass over the awake list sends the skin its loads.
+  std::string flexible = text;
+  const std::size_t tool = flexible.find("[[tool]]"), packing = flexible.find("[packing]");
+  ASSERT_NE(tool, std::string::npos);
+  ASSERT_NE(packing, std::string::npos);
+  flexible.replace(tool, packing - tool, R"([[tool]]
+kind = "flexible_roller"
+name = "flexroller"
+diameter = "0.6 mm"
+core_diameter = "0.5 mm"
+rubber_layers = 1
+rubber_segments = 24
+gap = "80 um"
+end_x = "1.0 mm"
+[tool.motion]
+omega = "-300 rpm"
+[tool.surface]
+friction = 0.8
+
+)");
+  for (int skip = 0; skip < 2; ++skip) {
+    Simulation sim(parse_scene_string(flexible, "mini.toml"), 2);
+    sim.set_skip_sleeping_rows(skip == 1);
+    sim.run();
+    ASSERT_TRUE(sim.done());
+    hash[skip] = sim.system().state_hash();
+    asleep[skip] = sim.system().asleep_count();
+  }
+  EXPECT_EQ(hash[1], hash[0]);
+  EXPECT_GT(asleep[1], 0u);
   // A stack of two asleep spheres under a descending blade: the check wakes the upper one (near the body)
   // while nothing near moves; the lower one's row, which holds their contact, must be walked from that step
   // on, or the upper sphere loses its support. A third sphere falls beside them and lands, so rebuilds
