@@ -1,6 +1,8 @@
 // A small spreading scene shared by tests: a blade spreads 300 cohesive particles over a 0.6 mm bed (stages,
 // walls, particles pushed off the bed end), a few thousand steps, seconds to run.
 #pragma once
+#include <stdexcept>
+#include <string>
 
 namespace spreadsim::testing {
 
@@ -48,5 +50,15 @@ window_length = "0.4 mm"
 bin_size = "100 um"
 voxel_size = "5 um"
 )";
+
+// SCENE (the mini scene, or one built on it) with its [[tool]] tables replaced by TOOL (TOML, ending in a
+// blank line): the same powder and stages under another tool.
+inline std::string with_tool(std::string scene, const std::string& tool) {
+  const std::size_t begin = scene.find("[[tool]]"), end = scene.find("[packing]");
+  if (begin == std::string::npos || end == std::string::npos || end < begin)
+    throw std::logic_error("with_tool: the scene has no [[tool]] before its [packing]");
+  scene.replace(begin, end - begin, tool);
+  return scene;
+}
 
 }  // namespace spreadsim::testing

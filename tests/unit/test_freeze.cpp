@@ -191,27 +191,24 @@ TEST(Freeze, TheAwakeListsGiveTheTrajectoryOfVisitingEveryParticleAndRow) {
   const std::string text =
       std::string(spreadsim::testing::kMiniSpreadScene) +
       "\n[numerics]\nfreeze = true\nfreeze_quiet_time = \"0.2 ms\"\nfreeze_check_every = 7\n";
-  std::uint64_t hash[2] = {0, 0};
-  std::size_t asleep[2] = {0, 0}, removed[2] = {0, 0};
-  for (int skip = 0; skip < 2; ++skip) {
-    Simulation sim(parse_scene_string(text, "mini.toml"), 2);
-    sim.set_skip_sleeping_rows(skip == 1);
+  struct End {
+    std::uint64_t hash;
+    std::size_t asleep, removed;
+  };
+  auto run = [](const std::string& scene, bool lists) {
+    Simulation sim(parse_scene_string(scene, "mini.toml"), 2);
+    sim.set_skip_sleeping_rows(lists);
     sim.run();
-    ASSERT_TRUE(sim.done());
-    hash[skip] = sim.system().state_hash();
-    asleep[skip] = sim.system().asleep_count();
-    removed[skip] = sim.system().removed_count();
-  }
-  EXPECT_EQ(hash[1], hash[0]);
-  EXPECT_EQ(asleep[1], asleep[0]);
-  EXPECT_GT(asleep[1], 0u);
-  EXPECT_GT(removed[1], 0u) << "the scene must remove particles between rebuilds too";
+    EXPECT_TRUE(sim.done());
+    return End{sim.system().state_hash(), sim.system().asleep_count(), sim.system().removed_count()};
+  };
+  const End visit_all = run(text, false), lists = run(text, true);
+  EXPECT_EQ(lists.hash, visit_all.hash);
+  EXPECT_EQ(lists.asleep, visit_all.asleep);
+  EXPECT_GT(lists.asleep, 0u);
+  EXPECT_GT(lists.removed, 0u) << "the scene must remove particles between rebuilds too";
   // A flexible roller instead of the blade: the walls pass over the awake list sends the skin its loads.
-  std::string flexible = text;
-  const std::size_t tool = flexible.find("[[tool]]"), packing = flexible.find("[packing]");
-  ASSERT_NE(tool, std::string::npos);
-  ASSERT_NE(packing, std::string::npos);
-  flexible.replace(tool, packing - tool, R"([[tool]]
+  const std::string flexible = spreadsim::testing::with_tool(text, R"([[tool]]
 kind = "flexible_roller"
 name = "flexroller"
 diameter = "0.6 mm"
@@ -226,16 +223,9 @@ omega = "-300 rpm"
 friction = 0.8
 
 )");
-  for (int skip = 0; skip < 2; ++skip) {
-    Simulation sim(parse_scene_string(flexible, "mini.toml"), 2);
-    sim.set_skip_sleeping_rows(skip == 1);
-    sim.run();
-    ASSERT_TRUE(sim.done());
-    hash[skip] = sim.system().state_hash();
-    asleep[skip] = sim.system().asleep_count();
-  }
-  EXPECT_EQ(hash[1], hash[0]);
-  EXPECT_GT(asleep[1], 0u);
+  const End flex_all = run(flexible, false), flex_lists = run(flexible, true);
+  EXPECT_EQ(flex_lists.hash, flex_all.hash);
+  EXPECT_GT(flex_lists.asleep, 0u);
   // A stack of two asleep spheres under a descending blade: the check wakes the upper one (near the body)
   // while nothing near moves; the lower one's row, which holds their contact, must be walked from that step
   // on, or the upper sphere loses its support. A third sphere falls beside them and lands, so rebuilds
@@ -244,22 +234,22 @@ friction = 0.8
   blade.replace(blade.find("gap = \"200 um\""), 14, "gap = \"300 um\"");
   const std::string stack =
       freeze_scene("[250, 250, 40, 40], [250, 250, 119, 40], [450, 250, 1200, 40]", 100000, true, blade);
-  ParticleStore end[2];
-  for (int skip = 0; skip < 2; ++skip) {
+  std::uint64_t hash[2] = {0, 0};
+  double upper_z[2] = {0.0, 0.0};
+  for (int lists_on = 0; lists_on < 2; ++lists_on) {
     Simulation sim(parse_scene_string(stack, "freeze.toml"), 1);
-    sim.set_skip_sleeping_rows(skip == 1);
+    sim.set_skip_sleeping_rows(lists_on == 1);
     sim.advance_time(10e-3);
     ASSERT_GE(sim.system().asleep_count(), 2u);
     sim.advance_time(16.6e-3);  // the face reaches the upper sphere's top plus the margin at about 26 ms
     const ParticleStore& p = sim.system().particles();
     ASSERT_EQ(p.asleep[index_of(p, 2)], 0) << "the upper sphere must have woken";
     ASSERT_EQ(p.asleep[index_of(p, 1)], 1) << "the lower sphere must still sleep";
-    EXPECT_EQ(sim.system().particles().asleep[index_of(sim.system().particles(), 2)], 0);
-    hash[skip] = sim.system().state_hash();
-    end[skip] = sim.system().particles();
+    hash[lists_on] = sim.system().state_hash();
+    upper_z[lists_on] = p.position[index_of(p, 2)].z;
   }
   EXPECT_EQ(hash[1], hash[0]);
-  EXPECT_EQ(end[1].position[index_of(end[1], 2)].z, end[0].position[index_of(end[0], 2)].z);
+  EXPECT_EQ(upper_z[1], upper_z[0]);
 }
 
 TEST(Freeze, BadKeysAreRefusedWithTheirRange) {

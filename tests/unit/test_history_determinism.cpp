@@ -239,11 +239,7 @@ TEST(PairKernel, SimdLanesGiveTheScalarLoopsTrajectoryOnSpreadingScenes) {
   // The whole runner with the pair law in lanes and with the scalar loop: the blade scene (a box
   // tool, the piston, removal at the bed's end) and the same with a counter-rotating roller and the freeze
   // (rotating walls, sleepers whose wall contacts give loads alone): bitwise the same state, field and loads.
-  std::string roller = spreadsim::testing::kMiniSpreadScene;
-  const std::size_t tool = roller.find("[[tool]]"), packing = roller.find("[packing]");
-  ASSERT_NE(tool, std::string::npos);
-  ASSERT_NE(packing, std::string::npos);
-  roller.replace(tool, packing - tool, R"([[tool]]
+  const std::string roller = spreadsim::testing::with_tool(spreadsim::testing::kMiniSpreadScene, R"([[tool]]
 kind = "roller"
 name = "roller"
 diameter = "0.6 mm"
