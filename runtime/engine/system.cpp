@@ -25,10 +25,9 @@ double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-// tmp is a kept buffer: after the swap it holds v's old storage, reused by the next field of its type (no
-// fresh zero-filled temporary per field and rebuild).
 // v becomes v[order[0]], v[order[1]], ...: a reordering (order a permutation) or a removal (order the
-// survivors, ascending), through the kept buffer tmp (no allocation once it has grown; no zero fill).
+// survivors, ascending). tmp is a kept buffer: after the swap it holds v's old storage, reused by the next
+// field of its type (no fresh zero-filled temporary per field, rebuild and removal).
 template <class T>
 void permute(std::vector<T>& v, const std::vector<std::uint32_t>& order, std::vector<T>& tmp, Device& dev,
              const char* label = "reorder.permute") {

@@ -255,7 +255,7 @@ class System {
   // Whether the freeze's sleepers are left out by lists (the default: the drift and the walls pass visit the
   // awake particles, the pair loop skips the rows between sleepers alone) or each particle and pair is
   // visited and tested: the same trajectory, bit for bit (for the tests).
-  void set_skip_sleeping_rows(bool on) { awake_lists_wanted_ = on; }
+  void set_awake_lists(bool on) { awake_lists_wanted_ = on; }
   bool pair_lanes() const { return pair_lanes_on_; }
   // Neighbour skins (SystemModel::per_particle_skins); for benchmarks, also mid-run (the trajectory does not
   // depend on them).
@@ -425,8 +425,8 @@ class System {
   std::vector<std::uint32_t> awake_, walk_rows_;
   std::vector<std::uint8_t> awake_flag_;  // [N] scratch of refresh_awake_lists
   bool awake_lists_stale_ = true;
-  bool awake_lists_wanted_ =
-      true;  // off: every particle and row is visited and tested (the tests' reference)
+  // off: every particle and row is visited and its sleepers skipped one by one (the tests' reference)
+  bool awake_lists_wanted_ = true;
   void refresh_awake_lists();
   // The particles the drift visits, the rows this step's pair loop walks, the particles this step's walls
   // pass visits: null for all of them, in order.

@@ -167,9 +167,9 @@ class Simulation {
   // The pair law in SIMD lanes (the default where the scene allows) or the scalar loop: the same
   // trajectory bitwise, so a benchmark or test may switch.
   void set_simd_lanes(bool on);
-  // With the freeze: skip the pair rows between sleepers alone (the default) or walk every row; the same
-  // trajectory bitwise (System::set_skip_sleeping_rows).
-  void set_skip_sleeping_rows(bool on);
+  // With the freeze: leave the sleepers out by lists (the default) or visit every particle and pair row and
+  // skip them one by one; the same trajectory bitwise (System::set_awake_lists).
+  void set_awake_lists(bool on);
   const std::vector<ToolSeries>& tool_series() const;
   const RunStatus& status() const;
 

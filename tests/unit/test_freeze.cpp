@@ -197,7 +197,7 @@ TEST(Freeze, TheAwakeListsGiveTheTrajectoryOfVisitingEveryParticleAndRow) {
   };
   auto run = [](const std::string& scene, bool lists) {
     Simulation sim(parse_scene_string(scene, "mini.toml"), 2);
-    sim.set_skip_sleeping_rows(lists);
+    sim.set_awake_lists(lists);
     sim.run();
     EXPECT_TRUE(sim.done());
     return End{sim.system().state_hash(), sim.system().asleep_count(), sim.system().removed_count()};
@@ -238,7 +238,7 @@ friction = 0.8
   double upper_z[2] = {0.0, 0.0};
   for (int lists_on = 0; lists_on < 2; ++lists_on) {
     Simulation sim(parse_scene_string(stack, "freeze.toml"), 1);
-    sim.set_skip_sleeping_rows(lists_on == 1);
+    sim.set_awake_lists(lists_on == 1);
     sim.advance_time(10e-3);
     ASSERT_GE(sim.system().asleep_count(), 2u);
     sim.advance_time(16.6e-3);  // the face reaches the upper sphere's top plus the margin at about 26 ms
