@@ -18,8 +18,6 @@
 
 namespace spreadsim {
 
-static bool same_velocity(Vec3 a, Vec3 b) { return a.x == b.x && a.y == b.y && a.z == b.z; }
-
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -156,7 +154,7 @@ void System::step() {
   std::atomic<bool> escaped{false};
   std::atomic<std::uint64_t> fast_id{UINT64_MAX};
   const double max_v2 = model_.max_speed_m_s > 0.0 ? model_.max_speed_m_s * model_.max_speed_m_s : 1e300;
-  const bool freezing = freeze_active_, frame_moves = freeze_frame_moves_;
+  const bool freezing = freeze_active_;
   const std::uint8_t* __restrict asleep = p_.asleep.data();
   // The rebuild trigger: uniform, the largest squared displacement against (skin / 2)^2; per particle, the
   // largest excess d_i^2 - h_i^2 against 0.
@@ -178,12 +176,10 @@ void System::step() {
         const std::size_t i = awake ? awake[a] : a;
         // A sleeper is held still (its velocities exactly zero, its position as it was): its checks passed on
         // the step it fell asleep and cannot change, and its displacement since the rebuild was within its
-        // skin then (or the rebuild came), so it never asks for one. In a moving frame it drifts at the
-        // frame's velocity, unkicked.
-        const bool held = freezing && asleep[i];
-        if (held && !frame_moves) return -std::numeric_limits<double>::infinity();
+        // skin then (or the rebuild came), so it never asks for one.
+        if (freezing && asleep[i]) return -std::numeric_limits<double>::infinity();
         Vec3 x = xs[i], v = vs[i], w = ws[i];
-        if (!held) half_kick(v, w, fs[i], ts[i], g, inv_m[i], inv_i[i], half);
+        half_kick(v, w, fs[i], ts[i], g, inv_m[i], inv_i[i], half);
         drift(x, v, dt);
         if (!is_finite(x) || !is_finite(v) || !is_finite(w))
           FaultFlags::record(nan_id, p_.id[i]);
@@ -215,10 +211,6 @@ void System::step() {
   timers_.integrate += seconds_since(t0);
   // A wall that moved half a skin since the candidates were found invalidates them (not the pair list).
   const double wall_d2 = move_walls(dt);
-  // The frame of the sleepers ends with its body's motion (the piston at the end of its stroke): they wake
-  // with the velocity they had, as the awake particles beside them have.
-  if (freeze_frame_body_ != SIZE_MAX && !same_velocity(walls_[freeze_frame_body_].velocity, freeze_frame_))
-    set_freeze_active(false);
   const double half_skin = 0.5 * model_.skin_m;
   // A particle that left the domain is removed before this step's forces (by the rebuild), whenever it
   // happens: the trajectory must not depend on when the pair list would otherwise have been rebuilt.
@@ -239,9 +231,8 @@ void System::step() {
   }
   // Freeze: full evaluation on check steps (the decisions need every particle's net force); the sleepers are
   // left out otherwise (their wall loads are still summed on the steps that record them).
-  // (freeze_active_, not `freezing`: a frame that ended above switched the freeze off)
-  const bool check_step = freeze_active_ && steps_ % model_.freeze.check_every == 0;
-  skip_sleepers_ = freeze_active_ && !check_step;
+  const bool check_step = freezing && steps_ % model_.freeze.check_every == 0;
+  skip_sleepers_ = freezing && !check_step;
   compute_forces(true);
   skip_sleepers_ = false;
   if (check_step) {
@@ -290,29 +281,14 @@ void System::throw_too_fast(std::uint64_t id) const {
   throw NumericalFailure(os.str());
 }
 
-void System::set_freeze_active(bool on) { activate_freeze(on, {}, SIZE_MAX); }
-
-void System::set_freeze_in_frame_of(std::size_t body) {
-  if (body >= walls_.size()) throw std::logic_error("System::set_freeze_in_frame_of: no such body");
-  WallBody& w = walls_[body];
-  w.update_pose(time_);
-  const bool translates = w.enabled && w.omega == 0.0 && !w.rotating() && !same_velocity(w.velocity, {});
-  activate_freeze(translates, translates ? w.velocity : Vec3{}, translates ? body : SIZE_MAX);
-}
-
-// Sleepers rest in one frame: a switch off or to another frame wakes them all.
-void System::activate_freeze(bool on, Vec3 frame_velocity, std::size_t frame_body) {
+void System::set_freeze_active(bool on) {
   on = on && model_.freeze.enabled;
-  if (!on) frame_velocity = {}, frame_body = SIZE_MAX;
-  if (freeze_active_ && (!on || !same_velocity(frame_velocity, freeze_frame_)))
+  if (freeze_active_ && !on)
     for (std::size_t i = 0; i < p_.size(); ++i) {
       p_.asleep[i] = 0;
       p_.quiet_checks[i] = 0;
     }
   freeze_active_ = on;
-  freeze_frame_ = frame_velocity;
-  freeze_frame_moves_ = !same_velocity(frame_velocity, {});
-  freeze_frame_body_ = frame_body;
   awake_lists_stale_ = true;
 }
 
@@ -333,11 +309,10 @@ void System::freeze_check() {
   const Vec3 g = model_.gravity;
   std::uint32_t moving = 0;  // the bodies in motion now or before the next check, and the deforming skin
   for (std::size_t b = 0; b < nw; ++b)
-    if (walls_[b].in_motion(time_, interval_s, freeze_frame_)) moving |= 1u << b;
+    if (walls_[b].in_motion(time_, interval_s)) moving |= 1u << b;
   const double wake2 = fz.wake_speed_m_s * fz.wake_speed_m_s;
-  const Vec3 u = freeze_frame_;  // speeds are the frame's
   auto slower_than = [&](std::size_t j, double v2) {
-    return norm2(p_.velocity[j] - u) < v2 && norm2(p_.angular_velocity[j]) * p_.radius[j] * p_.radius[j] < v2;
+    return norm2(p_.velocity[j]) < v2 && norm2(p_.angular_velocity[j]) * p_.radius[j] * p_.radius[j] < v2;
   };
   freeze_next_.resize(n);
   dev_.launch(
@@ -378,7 +353,7 @@ void System::freeze_check() {
       [&](std::size_t i) {
         const bool sleep = freeze_next_[i] != 0;
         if (sleep && !p_.asleep[i]) {
-          p_.velocity[i] = u;
+          p_.velocity[i] = {};
           p_.angular_velocity[i] = {};
         }
         if (!sleep && p_.asleep[i]) p_.quiet_checks[i] = 0;

@@ -261,16 +261,9 @@ class System {
   // depend on them).
   void set_skins(bool per_particle, double target_steps, double skin_max_m);
   // The freeze runs only while active (the runner switches it on for the stages that move a tool) and only if
-  // the model enables it; switched off, every sleeper wakes (with its velocity: zero, or its frame's).
+  // the model enables it; switched off, every sleeper wakes (with zero velocity).
   void set_freeze_active(bool on);
-  // The freeze in the frame of a body that translates (the piston's stroke: the pile it lifts): a sleeper
-  // moves at exactly the body's velocity, without rotation, so its pairs with other sleepers and its contact
-  // with the body do not change, and every other body moves in that frame. It ends by itself (every sleeper
-  // wakes, the freeze goes off) at the first step whose body velocity differs; a body at rest or turning
-  // switches the freeze off.
-  void set_freeze_in_frame_of(std::size_t body);
   bool freeze_active() const { return freeze_active_; }
-  Vec3 freeze_frame_velocity() const { return freeze_frame_; }
   std::size_t asleep_count() const;
   // The law set the pair and wall loops were instantiated for (tests: a linear scene never runs Hertz).
   Features dispatched_features() const { return dispatched_; }
@@ -422,10 +415,6 @@ class System {
   bool has_skin_ = false;
   bool record_loads_ = true;
   bool freeze_active_ = false;
-  Vec3 freeze_frame_{};  // the sleepers' velocity (set_freeze_in_frame_of; zero otherwise)
-  bool freeze_frame_moves_ = false;
-  std::size_t freeze_frame_body_ = SIZE_MAX;  // the body whose frame it is (none: at rest)
-  void activate_freeze(bool on, Vec3 frame_velocity, std::size_t frame_body);
   // this step's forces leave out the sleepers (a freeze step that is no check step)
   bool skip_sleepers_ = false;
   // The freeze's lists, valid until the flags (freeze_check) or the indices and rows (a rebuild, a removal)
@@ -442,8 +431,7 @@ class System {
   // The particles the drift visits, the rows this step's pair loop walks, the particles this step's walls
   // pass visits: null for all of them, in order.
   const std::uint32_t* drifted_particles() {
-    // (sleepers in a moving frame drift too: every particle)
-    if (!(freeze_active_ && awake_lists_wanted_) || freeze_frame_moves_) return nullptr;
+    if (!(freeze_active_ && awake_lists_wanted_)) return nullptr;
     if (awake_lists_stale_) refresh_awake_lists();
     return awake_.data();
   }

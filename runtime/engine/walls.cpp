@@ -125,20 +125,18 @@ bool WallBody::may_reach(Vec3 x, double margin) const {
   return false;
 }
 
-bool WallBody::in_motion(double t, double horizon_s, Vec3 frame_velocity) const {
+bool WallBody::in_motion(double t, double horizon_s) const {
   if (!enabled) return false;
   if (shape == WallShape::Deformable) return true;
-  const bool frame_moves = frame_velocity.x != 0.0 || frame_velocity.y != 0.0 || frame_velocity.z != 0.0;
-  if (motion_kind == WallMotionKind::Static || t + horizon_s < motion_start_s) return frame_moves;
+  if (motion_kind == WallMotionKind::Static || t + horizon_s < motion_start_s) return false;
   if (rotating())
     return true;  // an oscillation's rate passes through zero: rotating counts as moving throughout
   auto moving_at = [&](double tt) {
-    const walls::BodyState s = tt < motion_start_s ? walls::BodyState{}
-                               : motion_kind == WallMotionKind::Tool
+    if (tt < motion_start_s) return false;
+    const walls::BodyState s = motion_kind == WallMotionKind::Tool
                                    ? walls::body_state(motion, centre0, tt - motion_start_s)
                                    : walls::piston_state(piston, centre0, tt - motion_start_s);
-    return s.velocity.x != frame_velocity.x || s.velocity.y != frame_velocity.y ||
-           s.velocity.z != frame_velocity.z || s.omega != 0.0;
+    return s.velocity.x != 0.0 || s.velocity.y != 0.0 || s.velocity.z != 0.0 || s.omega != 0.0;
   };
   // A motion with constant pieces (the piston's stroke, a tool's ramp and traverse) moves in between only if
   // it moves at either end, or starts in between.

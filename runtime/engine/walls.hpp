@@ -69,11 +69,9 @@ struct WallBody {
   // about the origin that holds the shape for one that does (the rotating roller), the old bounding box for
   // the deformable skin.
   bool may_reach(Vec3 x, double margin) const;
-  // Whether the body moves (or deforms) at any time in [t, t + horizon_s] relative to a frame translating at
-  // frame_velocity: false for a static wall in the frame at rest, a piston at the end of its stroke, a tool
-  // resting until after t + horizon_s; a piston in its stroke is at rest in its own frame, and every other
-  // body then moves (the freeze's test for a moving body).
-  bool in_motion(double t, double horizon_s, Vec3 frame_velocity = {}) const;
+  // Whether the body moves (or deforms) at any time in [t, t + horizon_s]: false for a static wall, a piston
+  // at the end of its stroke, a tool resting until after t + horizon_s (the freeze's test for a moving body).
+  bool in_motion(double t, double horizon_s) const;
   // Deformable: after the skin moved, the largest node distance from the centre (the contact search's bound).
   void update_skin_reach();
   // Velocity of the body's material point at world position p (a Deformable body: use hit_velocity).

@@ -121,8 +121,6 @@ void write_identity(H5File& f, const SimulationState& s) {
   f.write_attribute_int64(c, "state_hash", as_i64(s.state_hash));
   f.write_attribute_string(c, "rng", "none");
   if (s.freeze.has_value()) f.write_attribute_int64(c, "numerics_freeze", *s.freeze ? 1 : 0);
-  if (s.freeze_piston.has_value())
-    f.write_attribute_int64(c, "numerics_freeze_piston", *s.freeze_piston ? 1 : 0);
 }
 
 void read_identity(const H5Reader& r, SimulationState& s) {
@@ -140,8 +138,6 @@ void read_identity(const H5Reader& r, SimulationState& s) {
     throw CheckpointError("the stored scene text does not match its hash (corrupt checkpoint)");
   s.state_hash = as_u64(r.read_attribute_int64(c, "state_hash"));
   if (r.has_attribute(c, "numerics_freeze")) s.freeze = r.read_attribute_int64(c, "numerics_freeze") != 0;
-  if (r.has_attribute(c, "numerics_freeze_piston"))
-    s.freeze_piston = r.read_attribute_int64(c, "numerics_freeze_piston") != 0;
 }
 
 // /checkpoint attributes: the step, the sizes of the tables below, and the removed particles by cause.

@@ -13,7 +13,7 @@
 //                runtime/run/simulation.hpp: stage, stage_start_s, ..., settle_end_kinetic_energy_j; strings
 //                as strings, doubles as doubles, the rest as int64), rng = "none" (no random numbers are
 //                drawn after set-up: the powder comes from the seed), numerics_freeze (0 or 1: the freeze as
-//                the run had it; optional on read), numerics_freeze_piston (likewise)
+//                the run had it; optional on read)
 //   /particles/<field>  every ParticleStore field in memory order (Vec3: N x 3 double, integers: uint64)
 //   /walls/motion_start_s, /walls/enabled           [walls]
 //   /history/pairs/{id_a,id_b,tangential_spring,tangential_stuck,rolling_spring,rolling_stuck}
@@ -73,8 +73,6 @@ struct SimulationState {
   // numerics.freeze as the saved run had it (a default can change between builds); absent from a checkpoint
   // of a build before the freeze's default was on, whose runs had it off unless their scene set it.
   std::optional<bool> freeze;
-  // numerics.freeze_piston as the saved run had it; absent: a build before it, whose runs had it off.
-  std::optional<bool> freeze_piston;
   // What the pair list was built from (System::list_reference); absent from an older build's checkpoint.
   ListReference list;
   bool list_present = false;

@@ -107,7 +107,6 @@ struct Simulation::Impl {
   double choose_time_step(const Features& f, const SystemModel& model, const std::vector<WallBody>& bodies,
                           const ParticleStore& store, double r_med, const SceneSpeeds& speeds);
   void enter(Stage s);
-  void activate_freeze_for_stage();
   bool stage_finished();
   void record_settle_end();
   bool settle_at_rest(double stage_time_s) const;
@@ -292,15 +291,6 @@ static bool freeze_stage(Stage s) {
   return s == Stage::Spread || s == Stage::FinalSettle || s == Stage::FixedSteps;
 }
 
-// The freeze as the stage has it: in the piston's frame during its stroke (numerics.freeze_piston), at rest
-// in the stages of a tool's work, off otherwise.
-void Simulation::Impl::activate_freeze_for_stage() {
-  if (stage == Stage::Piston && spec.numerics.freeze_piston && piston_body != SIZE_MAX)
-    sys->set_freeze_in_frame_of(piston_body);
-  else
-    sys->set_freeze_active(freeze_stage(stage));
-}
-
 void Simulation::Impl::enter(Stage s) {
   stage = s;
   stage_start_s = sys->time_s();
@@ -312,7 +302,8 @@ void Simulation::Impl::enter(Stage s) {
   }
   if (s == Stage::Spread || s == Stage::FixedSteps)  // the stage that moves the tools
     for (std::size_t b : tool_bodies) bodies[b].motion_start_s = stage_start_s;
-  if (s != Stage::Done) activate_freeze_for_stage();  // Done keeps the sleepers' flags for the output
+  if (s != Stage::Done)
+    sys->set_freeze_active(freeze_stage(s));  // Done keeps the sleepers' flags for the output
   for (auto& b : bodies) b.update_pose(sys->time_s());
   if (s == Stage::Done) sys->remove_escaped();  // the final particle set must not depend on rebuild timing
   sys->bodies_changed();                        // bodies were switched on or off: the wall candidates change
@@ -740,7 +731,6 @@ void put_numerics(SummaryEntries& e, const ResultInputs& in) {
   e.put("overlap_above_0_2", as_count(overlaps.above_0_2));
   e.put("overlap_max_run", std::max(in.run.overlap_max_run, overlaps.max));
   e.put("freeze", in.spec.numerics.freeze);
-  e.put("freeze_piston", in.spec.numerics.freeze && in.spec.numerics.freeze_piston);
   e.put("asleep_final", as_count(in.sys.asleep_count()));  // frozen particles at the end (numerics.freeze)
   // Is the powder at rest at the end? A step past the stable one leaves a bed simmering (energy pumped in by
   // the adhesion law's steep gradient) that no guard stops: benchmarks/README.md, "Error against run time".
@@ -941,7 +931,6 @@ SimulationState Simulation::export_run_state() const {
   s.list = sys.list_reference();
   s.list_present = true;
   s.freeze = m.spec.numerics.freeze;
-  s.freeze_piston = m.spec.numerics.freeze_piston;
   s.run = m.run;
   s.run.status.wall_time_s = m.wall_time_s;
   s.timers.present = true;
@@ -979,11 +968,6 @@ void Simulation::import_state(SimulationState s) {
     refuse(std::string("its run had the freeze ") + (m.spec.numerics.freeze ? "off" : "on") +
            " (numerics.freeze; its default changed in 2026-12), this simulation has it " +
            (m.spec.numerics.freeze ? "on" : "off"));
-  // (only a run that has its piston's stroke ahead or under way depends on it)
-  if (s.run.stage <= Stage::Piston && s.freeze_piston.value_or(false) != m.spec.numerics.freeze_piston)
-    refuse(std::string("its run had numerics.freeze_piston ") +
-           (s.freeze_piston.value_or(false) ? "on" : "off") + ", this simulation has it " +
-           (m.spec.numerics.freeze_piston ? "on" : "off"));
   if (s.wall_motion_start_s.size() != m.sys->walls().size() ||
       s.wall_enabled.size() != m.sys->walls().size() || s.series.size() != m.series.size())
     refuse("the number of wall bodies differs");
@@ -1031,7 +1015,7 @@ void Simulation::import_state(SimulationState s) {
     m.sys->restore_counters(s.timers.rebuilds, s.timers.removal_compactions, s.timers.listed_pairs_max);
     m.peak_rss_before_bytes = s.timers.peak_rss_bytes;
   }
-  m.activate_freeze_for_stage();
+  m.sys->set_freeze_active(freeze_stage(m.stage));
   m.series = s.series;
   m.snapshots.clear();
   for (const SimulationState::Snapshot& snap : s.snapshots)
@@ -1100,7 +1084,6 @@ std::unique_ptr<Simulation> Simulation::from_checkpoint(const std::string& path,
   // A checkpoint continues the run it came from, the freeze as that run had it whatever this build's default
   // (on since session 17, 2026-12-24; a checkpoint without the record comes from before, when it was off).
   spec.numerics.freeze = s.freeze.value_or(spec.numerics.freeze_set && spec.numerics.freeze);
-  spec.numerics.freeze_piston = s.freeze_piston.value_or(false);
   auto sim = std::make_unique<Simulation>(std::move(spec), threads);
   try {
     sim->import_state(std::move(s));

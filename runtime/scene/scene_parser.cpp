@@ -609,7 +609,6 @@ struct SceneReader {
         r.number("max_overlap_fraction", n.max_overlap_fraction, Range::left_open(0.0, 2.0));
     n.max_speed_factor = r.number("max_speed_factor", n.max_speed_factor, Range::positive());
     n.freeze = r.boolean("freeze", n.freeze);
-    n.freeze_piston = r.boolean("freeze_piston", n.freeze_piston);
     n.freeze_speed_m_s = r.quantity("freeze_speed", dim::velocity, n.freeze_speed_m_s, Range::positive());
     n.freeze_wake_speed_m_s =
         r.quantity_or_auto("freeze_wake_speed", dim::velocity, Range::closed(n.freeze_speed_m_s, kInf));

@@ -169,9 +169,6 @@ struct NumericsSpec {
   // benchmarks/README.md, "The freeze of settled particles"); it changes the physics, so it stays a key.
   bool freeze = true;
   bool freeze_set = false;  // the scene or an override sets freeze (not the default): a resume keeps it
-  // With the freeze on: the piston's stroke freezes too, in the piston's frame (the pile it lifts moves with
-  // it); measured against the pile it leaves (scenes/README.md, "The piston's stroke in the piston's frame").
-  bool freeze_piston = true;
   double freeze_speed_m_s = 1e-3;  // slower than this (|v| and |w| r) counts as quiet
   std::optional<double>
       freeze_wake_speed_m_s;             // a partner this fast wakes a sleeper; nullopt: 10 x freeze_speed

@@ -135,14 +135,11 @@ TEST(Freeze, OnByDefaultOffByItsKeyAndRunsOnlyWhileAToolWorks) {
   Simulation off(spec, 1);
   off.run();
   EXPECT_EQ(off.system().asleep_count(), 0u);
-  // With the freeze but not in the piston's frame, nothing sleeps before the spread (the settle and piston
-  // stages run in full).
-  Simulation on(
-      parse_scene_string(
-          std::string(spreadsim::testing::kMiniSpreadScene) +
-              "\n[numerics]\nfreeze = true\nfreeze_piston = false\nfreeze_quiet_time = \"0.2 ms\"\n",
-          "mini.toml"),
-      1);
+  // With the freeze, nothing sleeps before the spread (the settle and piston stages run in full).
+  Simulation on(parse_scene_string(std::string(spreadsim::testing::kMiniSpreadScene) +
+                                       "\n[numerics]\nfreeze = true\nfreeze_quiet_time = \"0.2 ms\"\n",
+                                   "mini.toml"),
+                1);
   while (!on.done() && on.stage() != Stage::Spread) {
     on.advance_steps(10);
     if (on.stage() != Stage::Spread) {
@@ -288,17 +285,8 @@ TEST(Freeze, MovingBodiesAreThoseInMotionBeforeTheNextCheck) {
   EXPECT_FALSE(piston.in_motion(11.6e-3, h));  // at the end of its stroke: a wall like any other
   piston.enabled = false;
   EXPECT_FALSE(piston.in_motion(5e-3, h));
-  piston.enabled = true;
-  // In the piston's frame (the freeze during its stroke) the piston rests while it rises, and moves when it
-  // rests.
-  const Vec3 frame{0.0, 0.0, 0.02};
-  EXPECT_FALSE(piston.in_motion(5e-3, h, frame));
-  EXPECT_TRUE(piston.in_motion(1.3e-3, h, frame));
-  EXPECT_TRUE(piston.in_motion(11.45e-3, h, frame));
-  EXPECT_TRUE(piston.in_motion(11.6e-3, h, frame));
   WallBody floor;  // static
   EXPECT_FALSE(floor.in_motion(0.0, 1.0));
-  EXPECT_TRUE(floor.in_motion(0.0, 1.0, frame));
   WallBody roller;
   roller.shape = WallShape::Cylinder;
   roller.radius_m = 1e-3;
@@ -361,95 +349,4 @@ freeze = true
   }
   std::filesystem::remove(ckpt);
   EXPECT_GE(with_sleepers, 4u) << "most checkpoints must hold sleepers";
-}
-
-// numerics.freeze_piston (on with the freeze): during the piston's stroke the pile it lifts sleeps in its
-// frame. A sleeper moves at exactly the piston's velocity, unturned, one dt x velocity a step; at the end of
-// the stroke every sleeper wakes and the freeze is off until the spread; a checkpoint with sleepers in the
-// frame resumes bitwise on another thread count.
-TEST(Freeze, ThePistonsStrokeFreezesThePileInThePistonsFrame) {
-  // The mini scene with a slower piston (its 0.1 m/s shakes the 300 particles) and a 5 um body margin (its
-  // reservoir is 0.4 mm long).
-  std::string text = spreadsim::testing::kMiniSpreadScene;
-  const std::string fast = "piston_speed = \"0.1 m/s\"";
-  ASSERT_NE(text.find(fast), std::string::npos);
-  text.replace(text.find(fast), fast.size(), "piston_speed = \"10 mm/s\"");
-  text += "\n[numerics]\nfreeze = true\nfreeze_quiet_time = \"0.2 ms\"\nfreeze_body_margin = \"5 um\"\n";
-  const SceneSpec spec = parse_scene_string(text, "mini.toml");
-  ASSERT_TRUE(spec.numerics.freeze_piston);
-  Simulation ref(spec, 2);
-  ref.run();
-  const std::uint64_t ref_hash = ref.system().state_hash();
-
-  Simulation sim(spec, 2);
-  std::size_t piston = SIZE_MAX;
-  for (std::size_t b = 0; b < sim.system().walls().size(); ++b)
-    if (sim.system().walls()[b].motion_kind == WallMotionKind::Piston) piston = b;
-  ASSERT_NE(piston, SIZE_MAX);
-  const double dt = sim.info().dt_s;
-  std::size_t most_asleep = 0;
-  bool checked_drift = false, saw_stop = false;
-  const std::string ckpt =
-      (std::filesystem::temp_directory_path() / ("spreadsim_piston_" + std::to_string(::getpid()) + ".h5"))
-          .string();
-  bool wrote = false;
-  while (!sim.done() && sim.stage() != Stage::Spread) {
-    sim.advance_steps(10);
-    if (sim.stage() != Stage::Piston) {
-      if (sim.stage() != Stage::Spread) {
-        ASSERT_EQ(sim.system().asleep_count(), 0u) << stage_name(sim.stage());
-      }
-      continue;
-    }
-    const Vec3 u = sim.system().walls()[piston].velocity;
-    const ParticleStore& p = sim.system().particles();
-    if (u.z == 0.0) {  // the stroke is over: all awake, the freeze off
-      saw_stop = true;
-      EXPECT_EQ(sim.system().asleep_count(), 0u);
-      EXPECT_FALSE(sim.system().freeze_active());
-      continue;
-    }
-    ASSERT_EQ(u.z, spec.stages.piston_speed_m_s);
-    most_asleep = std::max(most_asleep, sim.system().asleep_count());
-    for (std::size_t i = 0; i < p.size(); ++i)
-      if (p.asleep[i]) {
-        ASSERT_EQ(p.velocity[i].x, 0.0);
-        ASSERT_EQ(p.velocity[i].y, 0.0);
-        ASSERT_EQ(p.velocity[i].z, u.z);
-        ASSERT_EQ(p.angular_velocity[i].x, 0.0);
-        ASSERT_EQ(p.angular_velocity[i].y, 0.0);
-        ASSERT_EQ(p.angular_velocity[i].z, 0.0);
-      }
-    if (!checked_drift && sim.system().asleep_count() > 5) {  // a sleeper rises dt x u in one step
-      std::size_t i = 0;
-      while (!p.asleep[i]) ++i;
-      const std::uint64_t id = p.id[i];
-      const double z = p.position[i].z;
-      sim.advance_steps(1);
-      const ParticleStore& q = sim.system().particles();
-      const std::size_t j = index_of(q, id);
-      if (q.asleep[j] && sim.system().walls()[piston].velocity.z == u.z) {
-        EXPECT_EQ(q.position[j].z, z + dt * u.z);
-        checked_drift = true;
-      }
-    }
-    if (!wrote && sim.system().asleep_count() > 5) {
-      sim.write_checkpoint(ckpt);
-      wrote = true;
-    }
-  }
-  EXPECT_GT(most_asleep, 0u) << "the lifted pile must sleep in the piston's frame";
-  EXPECT_TRUE(checked_drift);
-  EXPECT_TRUE(saw_stop) << "the stroke should end inside the piston stage";
-  ASSERT_TRUE(wrote);
-  auto restored = Simulation::from_checkpoint(ckpt, 1);
-  std::filesystem::remove(ckpt);
-  EXPECT_EQ(restored->stage(), Stage::Piston);
-  EXPECT_GT(restored->system().asleep_count(), 0u);
-  restored->run();
-  EXPECT_EQ(restored->system().state_hash(), ref_hash);
-  // The key changes the physics: off, another trajectory.
-  Simulation off(parse_scene_string(text + "freeze_piston = false\n", "mini.toml"), 2);
-  off.run();
-  EXPECT_NE(off.system().state_hash(), ref_hash);
 }
