@@ -4,8 +4,8 @@
 // working sets from L2-sized to DRAM-sized. The VMs this project runs on expose no hardware counters (perf
 // stat: "not supported"), so the kernels' bytes and their memory-level parallelism are judged against these.
 // With AVX-512, also the cost of a value loaded by an 8-lane gather against a scalar load, indices as a pair
-// list's partners (within 4,000 particles of the owner, the working set in L2): what a kernel built on gathers
-// would pay for the loads the pair loop now makes one by one.
+// list's partners (within 4,000 particles of the owner, the working set in L2): what a kernel built on
+// gathers would pay for the loads the pair loop now makes one by one.
 #include <CLI/CLI.hpp>
 #if defined(__AVX512F__)
 #include <immintrin.h>
@@ -69,8 +69,8 @@ double chase_ns(std::size_t bytes, std::size_t loads) {
 }
 
 #if defined(__AVX512F__)
-// Nanoseconds per value: five 8-lane gathers of AoS fields (stride 3 doubles) for each block of 8 listed pairs,
-// against the same five values of each pair by scalar loads; best of `reps`.
+// Nanoseconds per value: five 8-lane gathers of AoS fields (stride 3 doubles) for each block of 8 listed
+// pairs, against the same five values of each pair by scalar loads; best of `reps`.
 void gather_vs_scalar_ns(int reps, double& gather_ns, double& scalar_ns) {
   const std::size_t particles = 42'000, pairs = 150'000;
   std::vector<double> x(3 * particles + 8, 1.0);
@@ -129,9 +129,10 @@ int main(int argc, char** argv) {
 #if defined(__AVX512F__)
   double gather_ns = 0.0, scalar_ns = 0.0;
   gather_vs_scalar_ns(20, gather_ns, scalar_ns);
-  std::printf("\n| a value loaded by | ns |\n|---|---:|\n| 8-lane gather (vgatherdpd) | %.3f |\n"
-              "| scalar load | %.3f |\n",
-              gather_ns, scalar_ns);
+  std::printf(
+      "\n| a value loaded by | ns |\n|---|---:|\n| 8-lane gather (vgatherdpd) | %.3f |\n"
+      "| scalar load | %.3f |\n",
+      gather_ns, scalar_ns);
 #endif
   return 0;
 }
