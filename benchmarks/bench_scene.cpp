@@ -40,12 +40,16 @@ int main(int argc, char** argv) {
       "reorder into cell order every K rebuilds (0: never; default: the scene's numerics.reorder_every)");
   std::string skin_mode;
   double skin_target_steps = 50.0, skin_max_um = 0.0;
-  app.add_option("--skin-mode", skin_mode,
-                 "neighbour skins: uniform or per_particle (default: the scene's numerics.skin_mode)")
-      ->check(CLI::IsMember({"uniform", "per_particle"}));
-  app.add_option("--skin-target-steps", skin_target_steps, "with --skin-mode per_particle: target steps");
+  CLI::Option* skin_mode_opt =
+      app.add_option("--skin-mode", skin_mode,
+                     "neighbour skins: uniform or per_particle (default: the scene's numerics.skin_mode)")
+          ->check(CLI::IsMember({"uniform", "per_particle"}));
+  // (without --skin-mode they would be ignored: refused instead)
+  app.add_option("--skin-target-steps", skin_target_steps, "with --skin-mode per_particle: target steps")
+      ->needs(skin_mode_opt);
   app.add_option("--skin-max-um", skin_max_um,
-                 "with --skin-mode per_particle: largest skin, um (0: 4 x skin)");
+                 "with --skin-mode per_particle: largest skin, um (0: 4 x skin)")
+      ->needs(skin_mode_opt);
   std::string pair_kernel = "auto";
   app.add_option("--pair-kernel", pair_kernel,
                  "pair law: auto (SIMD lanes where the scene allows them) or scalar; the same trajectory")
