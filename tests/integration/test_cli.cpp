@@ -135,6 +135,15 @@ TEST_F(CliTest, CheckpointsEveryNSteps) {
   const Json b = read_json_file(path("ckpt/summary.json").string());
   for (const char* k : {"steps", "packing_fraction_mean", "mean_layer_height_m", "particles"})
     EXPECT_EQ(a.at(k), b.at(k)) << k;
+  // tools/pile_profile.py reads the checkpoint: tiny's six equal spheres stand two to a column at x = 100,
+  // 200 and 300 um, and nothing pushes them sideways, so their centre of mass stays at x = 200 um.
+  const Result pile =
+      sh("/usr/bin/python3 " + quote(std::string(SPREADSIM_SOURCE_DIR) + "/tools/pile_profile.py") + " " +
+         quote(path("ckpt/checkpoint.h5").string()) + " --x-from-mm 0.05 --x-to-mm 0.35 --column-mm 0.1");
+  ASSERT_EQ(pile.code, 0) << pile.output;
+  EXPECT_NE(pile.output.find(": 6 particles"), std::string::npos) << pile.output;
+  EXPECT_NE(pile.output.find("  count           2       2       2\n"), std::string::npos) << pile.output;
+  EXPECT_NE(pile.output.find("centre of mass x 0.2000 mm"), std::string::npos) << pile.output;
 }
 
 TEST_F(CliTest, CheckPrintsTimeStepTermsAndEstimate) {
