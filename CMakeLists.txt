@@ -57,6 +57,10 @@ file(GLOB_RECURSE SPREADSIM_RUNTIME_SOURCES CONFIGURE_DEPENDS runtime/*.cpp)
 list(FILTER SPREADSIM_RUNTIME_SOURCES EXCLUDE REGEX "runtime/capi/")
 add_library(spreadsim_runtime STATIC ${SPREADSIM_RUNTIME_SOURCES})
 set_target_properties(spreadsim_runtime PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# The drift's kernel vectorises only where GCC may if-convert floating-point selects (no value changes:
+# runtime/engine/kick_drift.cpp).
+set_source_files_properties(runtime/engine/kick_drift.cpp tests/unit/test_kick_drift_block.cpp
+                            PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
 target_include_directories(spreadsim_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 # Eigen: the powder fit's least-squares algebra (runtime/setup/powder.cpp); no header of the runtime includes it.
 target_link_libraries(spreadsim_runtime PUBLIC spreadsim_kernels nlohmann_json::nlohmann_json

@@ -143,68 +143,14 @@ void System::run(std::uint64_t steps) {
 }
 
 void System::step() {
-  const double dt = model_.dt_s, half = 0.5 * dt;
+  const double dt = model_.dt_s;
   auto t0 = Clock::now();
   const std::size_t n = p_.size();
-  const Vec3 g = model_.gravity;
-  // Positions are wrapped into the periodic box at every drift (not only at rebuilds), so a trajectory does
-  // not depend on when the neighbour list happened to be rebuilt.
-  const PeriodicBox& box = model_.box;
-  std::atomic<std::uint64_t> nan_id{UINT64_MAX};
-  std::atomic<bool> escaped{false};
-  std::atomic<std::uint64_t> fast_id{UINT64_MAX};
-  const double max_v2 = model_.max_speed_m_s > 0.0 ? model_.max_speed_m_s * model_.max_speed_m_s : 1e300;
   const bool freezing = freeze_active_;
-  const std::uint8_t* __restrict asleep = p_.asleep.data();
-  // The rebuild trigger: uniform, the largest squared displacement against (skin / 2)^2; per particle, the
-  // largest excess d_i^2 - h_i^2 against 0.
-  const double* __restrict skin2 = model_.per_particle_skins ? half_skin2_.data() : nullptr;
-  // The arrays as local restrict pointers: the stores to x, v and w cannot change them, or one another.
-  Vec3* __restrict xs = p_.position.data();
-  Vec3* __restrict vs = p_.velocity.data();
-  Vec3* __restrict ws = p_.angular_velocity.data();
-  const Vec3* __restrict fs = p_.force.data();
-  const Vec3* __restrict ts = p_.torque.data();
-  const double* __restrict inv_m = p_.inv_mass.data();
-  const double* __restrict inv_i = p_.inv_inertia.data();
-  const Vec3* __restrict x0 = x_at_rebuild_.data();
-  const SystemModel& model = model_;
-  const std::uint32_t* __restrict awake = drifted_particles();
-  const double max_d2 = dev_.reduce(
-      "integrate.kick_drift", awake ? awake_.size() : n, 0.0,
-      [&](std::size_t a) {
-        const std::size_t i = awake ? awake[a] : a;
-        // A sleeper is held still (its velocities exactly zero, its position as it was): its checks passed on
-        // the step it fell asleep and cannot change, and its displacement since the rebuild was within its
-        // skin then (or the rebuild came), so it never asks for one.
-        if (freezing && asleep[i]) return -std::numeric_limits<double>::infinity();
-        Vec3 x = xs[i], v = vs[i], w = ws[i];
-        half_kick(v, w, fs[i], ts[i], g, inv_m[i], inv_i[i], half);
-        drift(x, v, dt);
-        if (!is_finite(x) || !is_finite(v) || !is_finite(w))
-          FaultFlags::record(nan_id, p_.id[i]);
-        else if (norm2(v) > max_v2)
-          FaultFlags::record(fast_id, p_.id[i]);
-        if (box.periodic[0]) x.x = wrap_periodic(x.x, box.lo.x, box.length.x);
-        if (box.periodic[1]) x.y = wrap_periodic(x.y, box.lo.y, box.length.y);
-        if (box.periodic[2]) x.z = wrap_periodic(x.z, box.lo.z, box.length.z);
-        xs[i] = x;
-        vs[i] = v;
-        ws[i] = w;
-        // A particle that leaves is removed before this step's forces (by the same test on the same wrapped
-        // position as the removal's), and its travel does not ask for a rebuild.
-        if (model.outside(x)) {
-          escaped.store(true, std::memory_order_relaxed);
-          return -std::numeric_limits<double>::infinity();
-        }
-        const Vec3 d = x - x0[i];
-        const double d2 = norm2(Vec3{box.min_image(d.x, 0), box.min_image(d.y, 1), box.min_image(d.z, 2)});
-        return skin2 ? d2 - skin2[i] : d2;
-      },
-      [](double a, double b) { return std::max(a, b); },
-      512);  // a max is exact: fine chunks, for the balance
-  if (const std::uint64_t bad = nan_id.load(); bad != UINT64_MAX) throw_non_finite_motion(bad);
-  if (const std::uint64_t bad = fast_id.load(); bad != UINT64_MAX) throw_too_fast(bad);
+  const DriftOutcome drifted = kick_drift();
+  if (drifted.nan_id != UINT64_MAX) throw_non_finite_motion(drifted.nan_id);
+  if (drifted.fast_id != UINT64_MAX) throw_too_fast(drifted.fast_id);
+  const double max_d2 = drifted.max_d2;
   time_ += dt;
   ++steps_;
   particle_steps_ += n;
@@ -218,7 +164,7 @@ void System::step() {
   if (need_rebuild_ || !(max_d2 <= trigger)) {
     rebuild();
   } else {
-    if (escaped.load()) {
+    if (drifted.escaped) {
       const auto t1 = Clock::now();
       remove_escaped_in_place();
       timers_.history_merge += seconds_since(t1);
@@ -409,8 +355,17 @@ void System::refresh_awake_lists() {
       1024);
   awake_.clear();
   walk_rows_.clear();
+  awake_runs_.clear();
   for (std::size_t i = 0; i < n; ++i) {
-    if (flag[i] & kAwake) awake_.push_back(static_cast<std::uint32_t>(i));
+    if (flag[i] & kAwake) {
+      // the drift's runs: consecutive awake particles, at most kDriftRun to a run
+      const auto k = static_cast<std::uint32_t>(i);
+      if (awake_runs_.empty() || awake_runs_.back().first + awake_runs_.back().second != k ||
+          awake_runs_.back().second == kDriftRun)
+        awake_runs_.push_back({k, 0});
+      ++awake_runs_.back().second;
+      awake_.push_back(k);
+    }
     if (flag[i] & kWalk) walk_rows_.push_back(static_cast<std::uint32_t>(i));
   }
   awake_lists_stale_ = false;

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "kernels/laws/contact.hpp"
@@ -306,6 +307,18 @@ class System {
   [[noreturn]] void throw_non_finite_force(std::uint64_t id) const;
   [[noreturn]] void throw_non_finite_motion(std::uint64_t id) const;  // after the drift of step steps_ + 1
   [[noreturn]] void throw_too_fast(std::uint64_t id) const;           // the speed guard, same step
+  // What the drift leaves for the step: the rebuild trigger's largest measure, whether a particle left, the
+  // smallest id of a particle with a non-finite state and of one too fast (UINT64_MAX: none).
+  struct DriftOutcome {
+    double max_d2 = 0.0;
+    bool escaped = false;
+    std::uint64_t nan_id = UINT64_MAX, fast_id = UINT64_MAX;
+  };
+  DriftOutcome kick_drift();                       // runtime/engine/kick_drift.cpp
+  static constexpr std::uint32_t kDriftRun = 512;  // particles a run of the drift holds at most
+  // The drift's runs of consecutive particles (first, count): fixed blocks, or the awake particles' runs
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> drift_runs_, awake_runs_;
+  std::vector<double> drift_measure_, drift_run_max_;  // kick_drift's scratch: [N], [runs]
   double move_walls(double dt);
   void clear_load_buffers(std::size_t chunks);
   void apply_skin_loads();                  // the deformable skins' nodal loads from this step's contacts
@@ -428,13 +441,8 @@ class System {
   // off: every particle and row is visited and its sleepers skipped one by one (the tests' reference)
   bool awake_lists_wanted_ = true;
   void refresh_awake_lists();
-  // The particles the drift visits, the rows this step's pair loop walks, the particles this step's walls
-  // pass visits: null for all of them, in order.
-  const std::uint32_t* drifted_particles() {
-    if (!(freeze_active_ && awake_lists_wanted_)) return nullptr;
-    if (awake_lists_stale_) refresh_awake_lists();
-    return awake_.data();
-  }
+  // The rows this step's pair loop walks, the particles this step's walls pass visits: null for all of them,
+  // in order (the drift visits awake_runs_).
   const std::uint32_t* walked_rows() const {
     return skip_sleepers_ && awake_lists_wanted_ ? walk_rows_.data() : nullptr;
   }
