@@ -50,12 +50,11 @@ inline double min_image_select(double d, double length) {
 
 // Particles [0, n) of the spans: x, v, w advanced, measure[i] the rebuild trigger's measure (-inf for a
 // particle that left). x0: the positions at the last rebuild; skin2: h_i^2.
-inline KickDriftFlags kick_drift_block(std::size_t n, Vec3* __restrict x, Vec3* __restrict v, Vec3* __restrict w,
-                                       const Vec3* __restrict f, const Vec3* __restrict t,
+inline KickDriftFlags kick_drift_block(std::size_t n, Vec3* __restrict x, Vec3* __restrict v,
+                                       Vec3* __restrict w, const Vec3* __restrict f, const Vec3* __restrict t,
                                        const double* __restrict inv_m, const double* __restrict inv_i,
-                                       const Vec3* __restrict x0,
-                                       const double* __restrict skin2, const KickDriftConstants& c,
-                                       double* __restrict measure) {
+                                       const Vec3* __restrict x0, const double* __restrict skin2,
+                                       const KickDriftConstants& c, double* __restrict measure) {
   const double dt = c.dt, half = c.half_dt, gx = c.gravity.x, gy = c.gravity.y, gz = c.gravity.z;
   const bool px = c.periodic[0], py = c.periodic[1], pz = c.periodic[2];
   const double lx = c.box_lo.x, ly = c.box_lo.y, lz = c.box_lo.z;

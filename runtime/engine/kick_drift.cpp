@@ -13,8 +13,8 @@
 namespace spreadsim {
 
 // Every particle that moves, by runs of consecutive particles (kick_drift_block, vectorised): without the
-// freeze fixed blocks, with it the awake particles' runs (a sleeper is held still: its velocities exactly zero,
-// its position as it was; its checks passed on the step it fell asleep and cannot change, and its
+// freeze fixed blocks, with it the awake particles' runs (a sleeper is held still: its velocities exactly
+// zero, its position as it was; its checks passed on the step it fell asleep and cannot change, and its
 // displacement since the rebuild was within its skin then, or the rebuild came, so it never asks for one).
 // Without the freeze's lists (the tests' reference) particle by particle, each sleeper tested. Positions are
 // wrapped into the periodic box at every drift (not only at rebuilds), so a trajectory does not depend on
@@ -53,8 +53,8 @@ System::DriftOutcome System::kick_drift() {
     if (f.left) left.store(true, std::memory_order_relaxed);
   };
   auto run = [&](std::size_t b, std::size_t m, double* measure) {
-    note(kick_drift_block(m, xs + b, vs + b, ws + b, fs + b, ts + b, inv_m + b, inv_i + b, x0 + b, skin2 + b, c,
-                          measure));
+    note(kick_drift_block(m, xs + b, vs + b, ws + b, fs + b, ts + b, inv_m + b, inv_i + b, x0 + b, skin2 + b,
+                          c, measure));
   };
   double max_d2 = 0.0;  // a max is exact: any chunking gives the same
   if (freezing && !awake_lists_wanted_) {

@@ -1,5 +1,5 @@
-// kick_drift_block (kernels/integrate/kick_drift_block.hpp), the vectorised first half-kick and drift, against
-// the scalar functions it stands for (half_kick, drift, wrap_periodic, PeriodicBox::min_image,
+// kick_drift_block (kernels/integrate/kick_drift_block.hpp), the vectorised first half-kick and drift,
+// against the scalar functions it stands for (half_kick, drift, wrap_periodic, PeriodicBox::min_image,
 // SystemModel::outside), bit for bit. This file is compiled with -fno-trapping-math like the runtime's drift
 // (CMakeLists.txt), so the kernel here is the vectorised loop the runtime runs.
 #include <gtest/gtest.h>

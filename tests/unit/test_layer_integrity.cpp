@@ -79,13 +79,22 @@ TEST(LayerIntegrity, InterpenetrationUnderAToolStopsAsASlowSqueeze) {
 
 namespace {
 
+// The sphere of the bed's row at (x, y) um: "[x, y, 40, 40], ". Appended piece by piece: GCC 12 warns
+// (-Wrestrict, a false positive of its std::string operator+) for "[" + std::to_string(...).
+void append_bed_sphere(std::string& rows, int x_um, int y_um) {
+  rows += '[';
+  rows += std::to_string(x_um);
+  rows += ", ";
+  rows += std::to_string(y_um);
+  rows += ", 40, 40], ";
+}
+
 // A one-layer bed of 50 um spheres resting on the floor (touching it), optionally a grain 1 mm above it and a
 // grain held by a blade's bottom face (touching the blade, not the bed).
 std::string bed_scene(bool loose_grain, bool grain_on_tool, const std::string& exclude) {
   std::string rows;
   for (int ix = 0; ix < 5; ++ix)
-    for (int iy = 0; iy < 5; ++iy)
-      rows += "[" + std::to_string(50 + 100 * ix) + ", " + std::to_string(50 + 100 * iy) + ", 40, 40], ";
+    for (int iy = 0; iy < 5; ++iy) append_bed_sphere(rows, 50 + 100 * ix, 50 + 100 * iy);
   if (loose_grain) rows += "[250, 250, 1040, 30], ";
   if (grain_on_tool) rows += "[150, 150, 370, 30], ";
   spreadsim::testing::FloorBoxScene scene;
@@ -138,8 +147,7 @@ namespace {
 std::string bed_with_columns(const std::vector<int>& columns, const std::string& packing_extra = "") {
   std::string rows;
   for (int ix : columns)
-    for (int iy = 0; iy < 5; ++iy)
-      rows += "[" + std::to_string(50 + 100 * ix) + ", " + std::to_string(50 + 100 * iy) + ", 40, 40], ";
+    for (int iy = 0; iy < 5; ++iy) append_bed_sphere(rows, 50 + 100 * ix, 50 + 100 * iy);
   std::string scene = bed_scene(false, false, "tool_and_detached");
   const std::size_t at = scene.find("xyzr = [");
   return scene.substr(0, at) + "xyzr = [" + rows +
