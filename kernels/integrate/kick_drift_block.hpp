@@ -49,7 +49,10 @@ inline double min_image_select(double d, double length) {
 }  // namespace detail
 
 // Particles [0, n) of the spans: x, v, w advanced, measure[i] the rebuild trigger's measure (-inf for a
-// particle that left). x0: the positions at the last rebuild; skin2: h_i^2.
+// particle that left). x0: the positions at the last rebuild; skin2: h_i^2. kTwice: the last step's second
+// half-kick was deferred, so the velocities take half_kick's increment twice (bitwise two half_kicks with the
+// same force). A template parameter: as a select, GCC 12 no longer vectorises the loop.
+template <bool kTwice>
 inline KickDriftFlags kick_drift_block(std::size_t n, Vec3* __restrict x, Vec3* __restrict v,
                                        Vec3* __restrict w, const Vec3* __restrict f, const Vec3* __restrict t,
                                        const double* __restrict inv_m, const double* __restrict inv_i,
@@ -67,12 +70,17 @@ inline KickDriftFlags kick_drift_block(std::size_t n, Vec3* __restrict x, Vec3* 
   int bad = 0, fast = 0, left = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const double im = inv_m[i], ii = half * inv_i[i];
-    const double vx = v[i].x + half * (im * f[i].x + gx);
-    const double vy = v[i].y + half * (im * f[i].y + gy);
-    const double vz = v[i].z + half * (im * f[i].z + gz);
-    const double wx = w[i].x + ii * t[i].x;
-    const double wy = w[i].y + ii * t[i].y;
-    const double wz = w[i].z + ii * t[i].z;
+    // half_kick's increments, added once or (a deferred kick) twice
+    const double kvx = half * (im * f[i].x + gx), kvy = half * (im * f[i].y + gy),
+                 kvz = half * (im * f[i].z + gz);
+    const double kwx = ii * t[i].x, kwy = ii * t[i].y, kwz = ii * t[i].z;
+    double vx = v[i].x, vy = v[i].y, vz = v[i].z, wx = w[i].x, wy = w[i].y, wz = w[i].z;
+    if constexpr (kTwice) {
+      vx = vx + kvx, vy = vy + kvy, vz = vz + kvz;
+      wx = wx + kwx, wy = wy + kwy, wz = wz + kwz;
+    }
+    vx = vx + kvx, vy = vy + kvy, vz = vz + kvz;
+    wx = wx + kwx, wy = wy + kwy, wz = wz + kwz;
     double xx = x[i].x + dt * vx, xy = x[i].y + dt * vy, xz = x[i].z + dt * vz;
     // a - a is 0 for a finite a and NaN otherwise: one test for the nine numbers
     const double probe = ((xx - xx) + (xy - xy) + (xz - xz)) + ((vx - vx) + (vy - vy) + (vz - vz)) +

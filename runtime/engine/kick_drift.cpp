@@ -36,6 +36,8 @@ System::DriftOutcome System::kick_drift() {
   // The rebuild trigger: uniform, the largest squared displacement against (skin / 2)^2; per particle, the
   // largest excess d_i^2 - h_i^2 against 0.
   c.skin_weight = model_.per_particle_skins ? 1.0 : 0.0;
+  const bool twice = kick_pending_;  // the last step's second half-kick first, with the same force
+  kick_pending_ = false;
   Vec3* xs = p_.position.data();
   Vec3* vs = p_.velocity.data();
   Vec3* ws = p_.angular_velocity.data();
@@ -53,8 +55,9 @@ System::DriftOutcome System::kick_drift() {
     if (f.left) left.store(true, std::memory_order_relaxed);
   };
   auto run = [&](std::size_t b, std::size_t m, double* measure) {
-    note(kick_drift_block(m, xs + b, vs + b, ws + b, fs + b, ts + b, inv_m + b, inv_i + b, x0 + b, skin2 + b,
-                          c, measure));
+    const auto block = twice ? kick_drift_block<true> : kick_drift_block<false>;
+    note(block(m, xs + b, vs + b, ws + b, fs + b, ts + b, inv_m + b, inv_i + b, x0 + b, skin2 + b, c,
+               measure));
   };
   double max_d2 = 0.0;  // a max is exact: any chunking gives the same
   if (freezing && !awake_lists_wanted_) {

@@ -179,8 +179,10 @@ void System::step() {
   // left out otherwise (their wall loads are still summed on the steps that record them).
   const bool check_step = freezing && steps_ % model_.freeze.check_every == 0;
   skip_sleepers_ = freezing && !check_step;
+  defer_this_kick_ = defer_kick_wanted_ && !check_step;
   compute_forces(true);
   skip_sleepers_ = false;
+  defer_this_kick_ = false;
   if (check_step) {
     const auto t1 = Clock::now();
     freeze_check();
@@ -227,7 +229,25 @@ void System::throw_too_fast(std::uint64_t id) const {
   throw NumericalFailure(os.str());
 }
 
+// The deferred second half-kick of the last step (complete_kick): the particles the walls pass would have
+// kicked, with the force and torque it left.
+void System::apply_deferred_kick() {
+  kick_pending_ = false;
+  const double half = 0.5 * model_.dt_s;
+  const Vec3 g = model_.gravity;
+  const bool freezing = freeze_active_;
+  dev_.launch(
+      "integrate.deferred_kick", p_.size(),
+      [&](std::size_t i) {
+        if (freezing && p_.asleep[i]) return;
+        half_kick(p_.velocity[i], p_.angular_velocity[i], p_.force[i], p_.torque[i], g, p_.inv_mass[i],
+                  p_.inv_inertia[i], half);
+      },
+      4096);
+}
+
 void System::set_freeze_active(bool on) {
+  complete_kick();  // its particles are those of the freeze as it was
   on = on && model_.freeze.enabled;
   if (freeze_active_ && !on)
     for (std::size_t i = 0; i < p_.size(); ++i) {
@@ -721,6 +741,8 @@ void System::wall_forces_and_gather(bool second_kick) {
   const std::uint32_t* __restrict rev_row = pairs_.rev_start.data();
   const std::uint8_t* __restrict asleep = p_.asleep.data();
   const bool skip_sleepers = skip_sleepers_, kick_sleepers = !freeze_active_;
+  // The second half-kick waits for the next drift (kick_pending_) unless this is a freeze check step.
+  const bool defer_kick = second_kick && defer_this_kick_;
   std::atomic<std::uint64_t> nan_id{UINT64_MAX};
   dev_.launch(
       "contacts.walls_gather_kick", chunks,
@@ -783,12 +805,13 @@ void System::wall_forces_and_gather(bool second_kick) {
           p_.force[i] = F;
           p_.torque[i] = T;
           if (!is_finite(F) || !is_finite(T) || !is_finite(xi)) FaultFlags::record(nan_id, p_.id[i]);
-          if (second_kick && (kick_sleepers || !asleep[i]))
+          if (second_kick && !defer_kick && (kick_sleepers || !asleep[i]))
             half_kick(p_.velocity[i], p_.angular_velocity[i], F, T, g, p_.inv_mass[i], p_.inv_inertia[i],
                       half);
         }
       },
       1);
+  kick_pending_ = defer_kick;
   if (has_skin_) apply_skin_loads();
   if (loads_on) sum_wall_loads(chunks);
   if (const std::uint64_t bad = nan_id.load(); bad != UINT64_MAX) throw_non_finite_force(bad);
@@ -1330,7 +1353,10 @@ void System::remove_escaped_in_place() {
   awake_lists_stale_ = true;
 }
 
-void System::remove_escaped() { rebuild(); }
+void System::remove_escaped() {
+  complete_kick();  // the removal log records the velocities
+  rebuild();
+}
 
 std::vector<PairHistorySlot> System::pair_history_order() const {
   std::vector<PairHistorySlot> order;
@@ -1368,6 +1394,7 @@ std::vector<WallHistoryRecord> System::export_wall_history() const {
 void System::import_state(ParticleStore particles, double time_s, std::uint64_t steps,
                           const RemovalTally& removed, std::vector<PairHistoryRecord> pairs,
                           const std::vector<WallHistoryRecord>& walls, const ListReference* list) {
+  kick_pending_ = false;  // the state is replaced whole
   p_ = std::move(particles);
   set_skins(model_.per_particle_skins, model_.skin_target_steps, model_.skin_max_m);  // new radii, new cap
   time_ = time_s;
@@ -1444,6 +1471,7 @@ std::size_t System::contact_count() const {
 }
 
 double System::kinetic_energy_j() const {
+  complete_kick();
   return dev_.reduce(
       "diag.kinetic_energy", p_.size(), 0.0,
       [&](std::size_t i) {
@@ -1479,6 +1507,7 @@ const ContactHistory* System::pair_history(std::uint64_t a, std::uint64_t b) con
 }
 
 std::uint64_t System::state_hash() const {
+  complete_kick();
   std::vector<std::uint32_t> by_id(p_.size());
   for (std::size_t i = 0; i < by_id.size(); ++i) by_id[i] = static_cast<std::uint32_t>(i);
   std::sort(by_id.begin(), by_id.end(), [&](auto a, auto b) { return p_.id[a] < p_.id[b]; });

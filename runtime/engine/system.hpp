@@ -204,8 +204,15 @@ class System {
   std::uint64_t particle_steps() const { return particle_steps_; }
   void restore_particle_steps(std::uint64_t n) { particle_steps_ = n; }  // a resumed run's
   const SystemModel& model() const { return model_; }
-  const ParticleStore& particles() const { return p_; }
-  ParticleStore& mutable_particles() { return p_; }  // callers must call invalidate_neighbors() after moving
+  // The particles as of the end of the last step (a deferred second half-kick is applied first).
+  const ParticleStore& particles() const {
+    complete_kick();
+    return p_;
+  }
+  ParticleStore& mutable_particles() {  // callers must call invalidate_neighbors() after moving
+    complete_kick();
+    return p_;
+  }
   const std::vector<WallBody>& walls() const { return walls_; }
   std::vector<WallBody>& mutable_walls() { return walls_; }
   // The loads of the last step run with record_loads on (the default; the runner switches it on only for the
@@ -247,7 +254,10 @@ class System {
     need_rebuild_ = true;
   }
   void set_time(double t) { time_ = t; }
-  void set_gravity(Vec3 g) { model_.gravity = g; }
+  void set_gravity(Vec3 g) {
+    complete_kick();  // a deferred kick is the last step's, under the gravity it had
+    model_.gravity = g;
+  }
   void set_reorder_every(int n) { model_.reorder_every = n; }
   // The pair kernel: SIMD lanes (kernels/laws/contact_lanes.hpp) where the scene allows them (the linear law,
   // one material), else the scalar loop. Bitwise the same trajectory either way; the switch is for tests and
@@ -257,6 +267,19 @@ class System {
   // awake particles, the pair loop skips the rows between sleepers alone) or each particle and pair is
   // visited and tested: the same trajectory, bit for bit (for the tests).
   void set_awake_lists(bool on) { awake_lists_wanted_ = on; }
+  // Whether a step's second half-kick waits for the next step's drift, which then kicks twice with the same
+  // force (the default: the walls pass neither reads nor writes the velocities), or is done at the step's
+  // end. The same trajectory and the same state for every reader, bit for bit (for the tests and benchmarks).
+  void set_deferred_kick(bool on) {
+    complete_kick();
+    defer_kick_wanted_ = on;
+  }
+  // Applies a deferred second half-kick now (every accessor of the state does): half_kick with the force the
+  // step ended with, as the step would have done it; the next drift then kicks once.
+  void complete_kick() const {
+    if (kick_pending_) const_cast<System*>(this)->apply_deferred_kick();
+  }
+  bool kick_pending() const { return kick_pending_; }
   bool pair_lanes() const { return pair_lanes_on_; }
   // Neighbour skins (SystemModel::per_particle_skins); for benchmarks, also mid-run (the trajectory does not
   // depend on them).
@@ -441,6 +464,11 @@ class System {
   // off: every particle and row is visited and its sleepers skipped one by one (the tests' reference)
   bool awake_lists_wanted_ = true;
   void refresh_awake_lists();
+  void apply_deferred_kick();
+  // The last step's second half-kick is deferred: the velocities lack it until the next drift (which kicks
+  // twice) or complete_kick(). Only on a step that is no freeze check (the check reads the velocities).
+  bool kick_pending_ = false, defer_kick_wanted_ = true;
+  bool defer_this_kick_ = false;  // this step's walls pass defers its kick (set by step())
   // The rows this step's pair loop walks, the particles this step's walls pass visits: null for all of them,
   // in order (the drift visits awake_runs_).
   const std::uint32_t* walked_rows() const {

@@ -54,12 +54,15 @@ struct Reference {
   bool non_finite = false, too_fast = false, left = false;
 };
 
-// The drift as the step wrote it before the block kernel: per particle, with the scalar functions.
-Reference reference(const Particles& p, const KickDriftConstants& c, const SystemModel& model) {
+// The drift as the step wrote it before the block kernel: per particle, with the scalar functions (kicks:
+// 2 for a step whose last second half-kick was deferred).
+Reference reference(const Particles& p, const KickDriftConstants& c, const SystemModel& model,
+                    int kicks = 1) {
   Reference r;
   for (std::size_t i = 0; i < p.x.size(); ++i) {
     Vec3 x = p.x[i], v = p.v[i], w = p.w[i];
-    half_kick(v, w, p.f[i], p.t[i], c.gravity, p.inv_m[i], p.inv_i[i], c.half_dt);
+    for (int k = 0; k < kicks; ++k)
+      half_kick(v, w, p.f[i], p.t[i], c.gravity, p.inv_m[i], p.inv_i[i], c.half_dt);
     drift(x, v, c.dt);
     if (!is_finite(x) || !is_finite(v) || !is_finite(w))
       r.non_finite = true;
@@ -113,10 +116,12 @@ DriftCase drift_case(std::array<bool, 3> periodic, bool per_particle_skins) {
   return s;
 }
 
+template <bool kTwice = false>
 KickDriftFlags run_block(Particles& p, const KickDriftConstants& c, std::vector<double>& measure) {
   measure.assign(p.x.size(), 0.0);
-  return kick_drift_block(p.x.size(), p.x.data(), p.v.data(), p.w.data(), p.f.data(), p.t.data(),
-                          p.inv_m.data(), p.inv_i.data(), p.x0.data(), p.skin2.data(), c, measure.data());
+  return kick_drift_block<kTwice>(p.x.size(), p.x.data(), p.v.data(), p.w.data(), p.f.data(), p.t.data(),
+                                  p.inv_m.data(), p.inv_i.data(), p.x0.data(), p.skin2.data(), c,
+                                  measure.data());
 }
 
 TEST(KickDriftBlock, BitwiseTheScalarDriftWrapAndTriggerForEveryPeriodicityAndSkinRule) {
@@ -146,6 +151,23 @@ TEST(KickDriftBlock, BitwiseTheScalarDriftWrapAndTriggerForEveryPeriodicityAndSk
         EXPECT_EQ(wrapped, (1037 + 6) / 7) << "every displaced particle wrapped back in y";
       }
     }
+}
+
+TEST(KickDriftBlock, ADeferredKickIsTwoHalfKicksWithTheSameForce) {
+  const DriftCase s = drift_case({false, true, false}, true);
+  Particles p = random_particles(517, 11);
+  const Reference twice = reference(p, s.c, s.model, 2), once = reference(p, s.c, s.model, 1);
+  std::vector<double> measure;
+  run_block<true>(p, s.c, measure);
+  int differ_from_once = 0;
+  for (std::size_t i = 0; i < p.x.size(); ++i) {
+    ASSERT_TRUE(same_bits(p.x[i], twice.x[i])) << "x of " << i;
+    ASSERT_TRUE(same_bits(p.v[i], twice.v[i])) << "v of " << i;
+    ASSERT_TRUE(same_bits(p.w[i], twice.w[i])) << "w of " << i;
+    ASSERT_TRUE(same_bits(measure[i], twice.measure[i])) << "measure of " << i;
+    differ_from_once += !same_bits(p.v[i], once.v[i]);
+  }
+  EXPECT_EQ(differ_from_once, 517);
 }
 
 TEST(KickDriftBlock, FlagsANonFiniteStateAndASpeedBeyondTheGuard) {
