@@ -43,15 +43,17 @@ End run(const std::string& text, bool deferred, int threads) {
 
 TEST(DeferredKick, TheTrajectoryAndEveryReadBetweenStepsAreThoseOfTheKickAtTheStepsEnd) {
   // The freeze on (its check steps kick at once, the others defer) with snapshots between checks.
-  const std::string text = std::string(spreadsim::testing::kMiniSpreadScene) +
-                           "\n[numerics]\nfreeze = true\nfreeze_quiet_time = \"0.2 ms\"\nfreeze_check_every = 7\n"
-                           "[output]\nsnapshot_interval = \"0.2 ms\"\n";
+  const std::string text =
+      std::string(spreadsim::testing::kMiniSpreadScene) +
+      "\n[numerics]\nfreeze = true\nfreeze_quiet_time = \"0.2 ms\"\nfreeze_check_every = 7\n"
+      "[output]\nsnapshot_interval = \"0.2 ms\"\n";
   const End at_end = run(text, false, 2), deferred = run(text, true, 2), deferred_1 = run(text, true, 1);
   EXPECT_EQ(deferred.hash, at_end.hash);
   EXPECT_EQ(deferred_1.hash, at_end.hash);
   ASSERT_EQ(deferred.kinetic_energy_j.size(), at_end.kinetic_energy_j.size());
   for (std::size_t k = 0; k < at_end.kinetic_energy_j.size(); ++k)
-    EXPECT_EQ(std::memcmp(&deferred.kinetic_energy_j[k], &at_end.kinetic_energy_j[k], sizeof(double)), 0) << k;
+    EXPECT_EQ(std::memcmp(&deferred.kinetic_energy_j[k], &at_end.kinetic_energy_j[k], sizeof(double)), 0)
+        << k;
   ASSERT_GT(at_end.state.snapshots.size(), 3u);
   ASSERT_EQ(deferred.state.snapshots.size(), at_end.state.snapshots.size());
   for (std::size_t s = 0; s < at_end.state.snapshots.size(); ++s) {
