@@ -9,7 +9,8 @@ if ! command -v clang-format >/dev/null; then
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends clang-format >/dev/null
 fi
-mapfile -t files < <(git ls-files '*.cpp' '*.hpp' '*.h' '*.c')
+# tracked files and new ones not yet added (not the ignored): a new file is checked before its first commit
+mapfile -t files < <(git ls-files --cached --others --exclude-standard '*.cpp' '*.hpp' '*.h' '*.c')
 if [ "${1:-}" = "--fix" ]; then
   clang-format -i "${files[@]}"
   exit 0
