@@ -234,6 +234,27 @@ std::string summary_cell(const Json& s, const char* key) {
   return it->is_string() ? it->get<std::string>() : json_dump(*it);
 }
 
+// The layer under every bin-height reading (docs/physics.md section 8), the powder laid per area and phi over
+// the nominal gap; nothing for a summary without them.
+void print_layer_readings(const Json& s) {
+  if (summary_cell(s, "bin_height").empty()) return;
+  auto num = [&](const std::string& k) { return summary_number(s, k.c_str()); };
+  const std::string selected = summary_cell(s, "bin_height");
+  std::printf("  bin-height reading (* reported above)  phi mean  phi std  H\n");
+  for (const char* name : {"max", "subbin_max", "surface_mean", "centre_max"}) {
+    const std::string n = name;
+    const std::string label =
+        n + (n == "subbin_max" ? " " + fmt_length(num("subbin_size_m")) : "") + (n == selected ? " *" : "");
+    std::printf("    %-34s %8.4f %8.4f  %s\n", label.c_str(), num("packing_fraction_mean_" + n),
+                num("packing_fraction_std_" + n), fmt_length(num("mean_layer_height_m_" + n)).c_str());
+  }
+  std::printf("  powder laid per area: %s", fmt_length(num("powder_laid_per_area_m")).c_str());
+  if (std::isfinite(num("nominal_gap_m")))
+    std::printf(" (phi over the nominal gap of %s: %.4f)", fmt_length(num("nominal_gap_m")).c_str(),
+                num("packing_fraction_nominal_gap"));
+  std::printf("\n");
+}
+
 void print_result_summary(const std::string& dir, const Json& s) {
   auto num = [&](const char* k) { return summary_number(s, k); };
   const bool complete = summary_flag(s, "complete");
@@ -243,6 +264,7 @@ void print_result_summary(const std::string& dir, const Json& s) {
   std::printf("  packing fraction: mean %.4f, std %.4f\n", num("packing_fraction_mean"),
               num("packing_fraction_std"));
   std::printf("  mean layer height: %s\n", fmt_length(num("mean_layer_height_m")).c_str());
+  print_layer_readings(s);
   // Where every particle went: in the simulation (layer or left out of it) or removed, by cause.
   std::printf(
       "  particles: %s of %s kept (left out of the layer: %s on the tool, %s detached); ejected: %s "

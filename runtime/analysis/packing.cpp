@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "kernels/metrics/bin_heights.hpp"
 #include "kernels/metrics/sphere_box_volume.hpp"
 #include "kernels/metrics/voxel_column.hpp"
 #include "runtime/errors.hpp"
@@ -17,6 +18,7 @@ namespace {
 // A sphere image overlapping a bin, in the bin list (coordinates already shifted by the periodic image).
 struct BinSphere {
   double x, y, z, r;
+  bool centred;  // this image's centre is the particle's (wrapped) centre and lies in the bin
 };
 
 [[noreturn]] void fail(const std::string& what) { throw InputError("evaluate_packing: " + what); }
@@ -44,6 +46,10 @@ void validate(const PackingOptions& o) {
     fail("max_height_m must be positive");
   if (!(o.starved_min_length_m >= 0.0) || !finite(o.starved_min_length_m))
     fail("starved_min_length_m must be >= 0 and finite");
+  if (o.subbin_size_m && (!(*o.subbin_size_m > 0.0) || !finite(*o.subbin_size_m)))
+    fail("subbin_size_m must be positive and finite");
+  if (o.subbin_size_m && *o.subbin_size_m > o.bin_size_m * (1.0 + 1e-12))
+    fail("subbin_size_m is larger than bin_size_m");
   if (o.method == PackingOptions::Method::Voxel) {
     if (!(o.voxel_size_m > 0.0) || !finite(o.voxel_size_m)) fail("voxel_size_m must be positive and finite");
     if (o.voxel_size_m > o.bin_size_m * (1.0 + 1e-12)) fail("voxel_size_m is larger than bin_size_m");
@@ -75,6 +81,8 @@ struct BinGrid {
   int nx = 0, ny = 0;
   int m = 0;        // voxel columns per bin edge (voxel method)
   double dv = 0.0;  // the voxel edge used: exactly bin / m
+  int nsub = 2;     // sub-bins per bin edge (the sub-bin reading)
+  int ms = 1;       // surface samples per bin edge (the exact method's surface mean)
   double x0 = 0.0, x1 = 0.0, y0 = 0.0, wy = 0.0, z0 = 0.0;
   std::size_t nbins = 0;
 };
@@ -88,6 +96,17 @@ BinGrid bin_grid(const PackingOptions& o) {
   g.m = g.voxel ? integer_ratio(g.b, o.voxel_size_m, "bin_size_m is not an integer multiple of voxel_size_m")
                 : 0;
   g.dv = g.voxel ? g.b / g.m : 0.0;
+  if (o.subbin_size_m) {
+    g.nsub = integer_ratio(g.b, *o.subbin_size_m, "bin_size_m is not an integer multiple of subbin_size_m");
+    if (g.voxel)
+      integer_ratio(*o.subbin_size_m, o.voxel_size_m,
+                    "subbin_size_m is not an integer multiple of voxel_size_m");
+  }
+  if (g.voxel) {
+    g.nsub = std::min(g.nsub, g.m);
+  } else if (std::isfinite(o.voxel_size_m) && o.voxel_size_m > 0.0) {
+    g.ms = std::max(1, static_cast<int>(std::lround(std::min(g.b / o.voxel_size_m, 4096.0))));
+  }
   g.x0 = o.window_x0_m;
   g.x1 = g.x0 + o.window_length_m;
   g.y0 = o.y0_m;
@@ -114,6 +133,13 @@ BinLists bucket_sphere_images(const BinGrid& g, std::span<const double> x, std::
   const int nx = g.nx, ny = g.ny;
   auto for_each_image_bin = [&](std::size_t p, auto&& emit) {
     const double r = radius[p];
+    // The bin of the particle's centre, wrapped into the window's period once (not per image, where a centre
+    // on the periodic edge could round into two bins): image (kxc, kyc), bin (ixc, iyc).
+    const long kyc = -static_cast<long>(std::floor((y[p] - y0) / wy));
+    const long kxc = o.period_x_m ? -static_cast<long>(std::floor((x[p] - x0) / *o.period_x_m)) : 0;
+    const double xc = x[p] + (o.period_x_m ? kxc * *o.period_x_m : 0.0), yc = y[p] + kyc * wy;
+    const long ixc = static_cast<long>(std::floor((xc - x0) / b));
+    const long iyc = std::min(static_cast<long>(ny) - 1, static_cast<long>(std::floor((yc - y0) / b)));
     long kx0 = 0, kx1 = 0, ky0, ky1;
     if (o.period_x_m) image_range(x[p] - r, x[p] + r, x0, g.x1, *o.period_x_m, kx0, kx1);
     image_range(y[p] - r, y[p] + r, y0, y0 + wy, wy, ky0, ky1);
@@ -129,7 +155,7 @@ BinLists bucket_sphere_images(const BinGrid& g, std::span<const double> x, std::
         for (long iy = iy0; iy <= iy1; ++iy)
           for (long ix = ix0; ix <= ix1; ++ix)
             emit(static_cast<std::size_t>(iy) * nx + static_cast<std::size_t>(ix),
-                 BinSphere{xi, yi, z[p], r});
+                 BinSphere{xi, yi, z[p], r, kx == kxc && ky == kyc && ix == ixc && iy == iyc});
       }
     }
   };
@@ -150,7 +176,17 @@ BinLists bucket_sphere_images(const BinGrid& g, std::span<const double> x, std::
 // One bin's measures: the solid volume, the layer height, and the volume-weighted diameter's sums.
 struct BinMeasure {
   double volume = 0.0, height = 0.0, wsum = 0.0, wd = 0.0;
+  double subbin_height = 0.0, surface_height = 0.0;  // the sub-bin and surface-mean readings
 };
+
+// The highest particle top among the spheres whose centre lies in the bin (0 when none does): the
+// centre_max reading, the same for both methods.
+double centre_max_height(std::span<const BinSphere> s, const BinGrid& g) {
+  double top = 0.0;
+  for (const BinSphere& e : s)
+    if (e.centred) top = std::max(top, e.z + e.r - g.z0);
+  return top;
+}
 
 // Exact: each sphere's volume inside the bin's column, the top from each sphere's highest point over it.
 BinMeasure measure_bin_exact(std::span<const BinSphere> s, const BinGrid& g, double bx0, double by0) {
@@ -165,6 +201,31 @@ BinMeasure measure_bin_exact(std::span<const BinSphere> s, const BinGrid& g, dou
     top = std::max(top, metrics::sphere_top_over_rect(e.x, e.y, e.z, e.r, bx0, bx0 + b, by0, by0 + b));
   }
   out.height = out.volume > 0.0 ? std::max(0.0, top - z0) : 0.0;
+  // Sub-bins: each one's highest sphere point over it.
+  const int nsub = g.nsub;
+  const double sb = b / nsub;
+  double ssum = 0.0;
+  for (int j = 0; j < nsub; ++j)
+    for (int i = 0; i < nsub; ++i) {
+      const double sx0 = bx0 + i * sb, sy0 = by0 + j * sb;
+      double st = -INFINITY;
+      for (const BinSphere& e : s)
+        st = std::max(st, metrics::sphere_top_over_rect(e.x, e.y, e.z, e.r, sx0, sx0 + sb, sy0, sy0 + sb));
+      ssum += std::max(0.0, st - z0);
+    }
+  out.subbin_height = ssum / (static_cast<double>(nsub) * nsub);
+  // The surface sampled at the centres of an ms x ms grid.
+  const int ms = g.ms;
+  const double ds = b / ms;
+  double hsum = 0.0;
+  for (int j = 0; j < ms; ++j)
+    for (int i = 0; i < ms; ++i) {
+      const double px = bx0 + (i + 0.5) * ds, py = by0 + (j + 0.5) * ds;
+      double st = -INFINITY;
+      for (const BinSphere& e : s) st = std::max(st, metrics::sphere_top_at(e.x, e.y, e.z, e.r, px, py));
+      hsum += std::max(0.0, st - z0);
+    }
+  out.surface_height = hsum / (static_cast<double>(ms) * ms);
   return out;
 }
 
@@ -177,6 +238,8 @@ BinMeasure measure_bin_voxel(std::span<const BinSphere> s, const BinGrid& g, dou
   std::vector<std::uint32_t> row;
   std::vector<double> row_r2;
   std::vector<metrics::VoxelRange> ranges;
+  std::vector<double> column_top_m(static_cast<std::size_t>(m) * m, 0.0);
+  std::vector<double> subbin_top_m(static_cast<std::size_t>(g.nsub) * g.nsub, 0.0);
   row.reserve(s.size());
   row_r2.reserve(s.size());
   ranges.reserve(s.size());
@@ -209,12 +272,16 @@ BinMeasure measure_bin_voxel(std::span<const BinSphere> s, const BinGrid& g, dou
       const metrics::ColumnCount c = metrics::union_count(ranges);
       solid += c.solid;
       top = std::max(top, c.top);
+      column_top_m[static_cast<std::size_t>(j) * m + i] = (c.top + 1) * dv;
     }
   }
   BinMeasure out;
   const double dv3 = dv * dv * dv;
   out.volume = static_cast<double>(solid) * dv3;
   out.height = (top + 1) * dv;
+  const metrics::SurfaceHeights sh = metrics::surface_heights(column_top_m, m, g.nsub, subbin_top_m);
+  out.subbin_height = sh.subbin_mean;
+  out.surface_height = sh.surface_mean;
   for (std::size_t e = 0; e < s.size(); ++e) {
     const double v = static_cast<double>(own[e]) * dv3;
     out.wsum += v;
@@ -236,6 +303,7 @@ void measure_bins(Device& device, const BinGrid& g, const BinLists& lists, Packi
   f.effective_depth_m.assign(nbins, 0.0);
   f.mean_diameter_m.assign(nbins, std::numeric_limits<double>::quiet_NaN());
   f.solid_volume_m3.assign(nbins, 0.0);
+  for (auto& h : f.reading_layer_height_m) h.assign(nbins, 0.0);
   const double area = b * b;
   device.launch(
       "packing.bins", nbins,
@@ -250,46 +318,76 @@ void measure_bins(Device& device, const BinGrid& g, const BinLists& lists, Packi
         const BinMeasure mb = g.voxel ? measure_bin_voxel(s, g, bx0, by0) : measure_bin_exact(s, g, bx0, by0);
         f.solid_volume_m3[bin] = mb.volume;
         f.effective_depth_m[bin] = mb.volume / area;
-        f.layer_height_m[bin] = mb.height;
+        f.reading_layer_height_m[static_cast<int>(BinHeight::Max)][bin] = mb.height;
+        f.reading_layer_height_m[static_cast<int>(BinHeight::SubbinMax)][bin] = mb.subbin_height;
+        f.reading_layer_height_m[static_cast<int>(BinHeight::SurfaceMean)][bin] = mb.surface_height;
+        f.reading_layer_height_m[static_cast<int>(BinHeight::CentreMax)][bin] = centre_max_height(s, g);
         if (mb.wsum > 0.0) f.mean_diameter_m[bin] = mb.wd / mb.wsum;
       },
       1);
 }
 
-// The window's means, roughness and packing fraction per bin (serially, in bin order).
-void summarize_bins(const BinGrid& g, PackingField& f) {
+// One reading's summary from its bin heights h: H, std(h_b), phi per bin (into phi) and its mean and std;
+// roughness_sa receives mean |h_b - H|. Serially, in bin order.
+ReadingSummary summarize_reading(const std::vector<double>& h, const std::vector<double>& volume, double area,
+                                 std::vector<double>& phi, double& roughness_sa) {
+  const std::size_t nbins = h.size();
+  const double inv = 1.0 / static_cast<double>(nbins);
+  double hsum = 0.0;
+  for (std::size_t i = 0; i < nbins; ++i) hsum += h[i];
+  ReadingSummary r;
+  const double hmean = hsum * inv;
+  r.mean_layer_height_m = hmean;
+  double sa = 0.0, sq = 0.0, psum = 0.0;
+  for (std::size_t i = 0; i < nbins; ++i) {
+    const double dh = h[i] - hmean;
+    sa += std::abs(dh);
+    sq += dh * dh;
+    phi[i] = hmean > 0.0 ? volume[i] / (area * hmean) : 0.0;
+    psum += phi[i];
+  }
+  roughness_sa = sa * inv;
+  r.layer_height_std_m = std::sqrt(sq * inv);
+  r.packing_fraction_mean = psum * inv;
+  double pvar = 0.0;
+  for (std::size_t i = 0; i < nbins; ++i) {
+    const double d = phi[i] - r.packing_fraction_mean;
+    pvar += d * d;
+  }
+  r.packing_fraction_std = std::sqrt(pvar * inv);
+  return r;
+}
+
+// The window's means, roughness and packing fraction per bin under the selected reading, and the summary of
+// every reading (serially, in bin order).
+void summarize_bins(const BinGrid& g, BinHeight selected, PackingField& f) {
   const std::size_t nbins = g.nbins;
   const double area = g.b * g.b;
   const double inv = 1.0 / static_cast<double>(nbins);
-  double hsum = 0.0, dsum = 0.0;
+  double dsum = 0.0;
   std::size_t empty = 0;
   for (std::size_t i = 0; i < nbins; ++i) {
-    hsum += f.layer_height_m[i];
     dsum += f.effective_depth_m[i];
     if (!(f.solid_volume_m3[i] > 0.0)) ++empty;
   }
-  const double hmean = hsum * inv;
-  f.mean_layer_height_m = hmean;
   f.mean_effective_depth_m = dsum * inv;
   f.empty_bin_fraction = static_cast<double>(empty) * inv;
-  double sa = 0.0, sq = 0.0, psum = 0.0;
-  for (std::size_t i = 0; i < nbins; ++i) {
-    const double dh = f.layer_height_m[i] - hmean;
-    sa += std::abs(dh);
-    sq += dh * dh;
-    f.packing_fraction[i] = hmean > 0.0 ? f.solid_volume_m3[i] / (area * hmean) : 0.0;
-    psum += f.packing_fraction[i];
+  f.bin_height = selected;
+  f.subbin_size_m = g.b / g.nsub;
+  std::vector<double> phi(nbins, 0.0);
+  for (int k = 0; k < kBinHeightReadings; ++k) {
+    double sa = 0.0;
+    f.readings[k] = summarize_reading(f.reading_layer_height_m[k], f.solid_volume_m3, area, phi, sa);
+    if (k != static_cast<int>(selected)) continue;
+    f.layer_height_m = f.reading_layer_height_m[k];
+    f.packing_fraction = phi;
+    f.mean_layer_height_m = f.readings[k].mean_layer_height_m;
+    f.roughness_sa_m = sa;
+    f.roughness_sq_m = f.readings[k].layer_height_std_m;
+    f.layer_height_std_m = f.roughness_sq_m;
+    f.packing_fraction_mean = f.readings[k].packing_fraction_mean;
+    f.packing_fraction_std = f.readings[k].packing_fraction_std;
   }
-  f.roughness_sa_m = sa * inv;
-  f.roughness_sq_m = std::sqrt(sq * inv);
-  f.layer_height_std_m = f.roughness_sq_m;
-  f.packing_fraction_mean = psum * inv;
-  double pvar = 0.0;
-  for (std::size_t i = 0; i < nbins; ++i) {
-    const double d = f.packing_fraction[i] - f.packing_fraction_mean;
-    pvar += d * d;
-  }
-  f.packing_fraction_std = std::sqrt(pvar * inv);
 }
 
 // Per-x-column profiles (means over the ny bins of each column), where the layer first turns thin (a column,
@@ -348,7 +446,7 @@ PackingField evaluate_packing(Device& device, std::span<const double> x, std::sp
 
   PackingField f;
   measure_bins(device, g, bucket_sphere_images(g, x, y, z, radius, o, kept), f);
-  summarize_bins(g, f);
+  summarize_bins(g, o.bin_height, f);
 
   int inside = 0;
   for (std::size_t p = 0; p < n; ++p) {

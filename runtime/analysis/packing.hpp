@@ -8,6 +8,17 @@
 //   is
 //        inside any sphere (periodic images count). Exact: sum over spheres of the exact sphere-box volume.
 //   Phi_b = V_b / (A_bin H) with H = mean of h_b over all bins (the actual mean layer height, not the gap).
+// Bin-height readings (docs/physics.md section 8: the study does not define one bin's height). h_b is taken
+// four ways, all computed every time; options.bin_height selects the one behind layer_height_m,
+// packing_fraction and every mean derived from them, the others are summarised in `readings`:
+//   Max          the top of the highest solid voxel in the bin (exact: the highest sphere point over it).
+//   SubbinMax    the mean over the bin's sub-bins (subbin_size_m squares) of each sub-bin's Max.
+//   SurfaceMean  the mean over the bin's voxel columns of each column's top solid voxel (0 for an empty
+//                column). Exact method: the spheres' top surface sampled at the centres of a voxel_size_m
+//                grid.
+//   CentreMax    the highest particle top (z + r) among the particles whose centre lies in the bin (0 if
+//   none).
+// Only H changes with the reading, so phi mean = (solid volume / window area) / H under every reading.
 // Voxels are dv cubes stacked from substrate_z upwards, columns aligned with the bin corners; there is no
 // upper limit (each column is counted analytically from the spheres' chords, so "up to above the highest
 // particle" holds by construction).
@@ -28,13 +39,14 @@
 //    particle's own volume in the bin: voxel count inside that sphere, or the exact sphere-box volume); NaN
 //    where the bin holds no solid.
 //  - Result is identical (bitwise) for any thread count of the Device.
-// Invalid options throw InputError with the reason: non-positive or non-finite bin, voxel, length or
-// width; (voxel method only: the exact method ignores voxel_size_m) voxel larger than the bin, bin not an
-// integer multiple of the voxel; window length
-// or width not an integer multiple of the bin (no partial bins are made: choose the window to fit);
-// non-positive period_x or max_height; span lengths that differ; a non-positive or non-finite radius or
-// coordinate.
+// Invalid options throw InputError with the reason: non-positive or non-finite bin, voxel, sub-bin, length
+// or width; voxel larger than the bin; (voxel method only: the exact method samples only its surface mean on
+// the voxel grid) bin not an integer multiple of the voxel, sub-bin not an integer multiple of the voxel;
+// bin not an integer multiple of the sub-bin; window length or width not an integer multiple of the bin (no
+// partial bins are made: choose the window to fit); non-positive period_x or max_height; span lengths that
+// differ; a non-positive or non-finite radius or coordinate.
 #pragma once
+#include <array>
 #include <optional>
 #include <span>
 #include <vector>
@@ -42,6 +54,11 @@
 #include "runtime/engine/device.hpp"
 
 namespace spreadsim {
+
+enum class BinHeight { Max, SubbinMax, SurfaceMean, CentreMax };
+inline constexpr int kBinHeightReadings = 4;
+inline constexpr const char* kBinHeightNames[kBinHeightReadings] = {"max", "subbin_max", "surface_mean",
+                                                                    "centre_max"};
 
 struct PackingOptions {
   enum class Method { Voxel, Exact };
@@ -58,6 +75,16 @@ struct PackingOptions {
   // is not a pile that ran out); 0: 10 % of the window, at least one bin.
   double starved_min_length_m = 0.0;
   Method method = Method::Voxel;
+  BinHeight bin_height = BinHeight::Max;
+  // SubbinMax's sub-bin edge: divides bin_size_m (voxel method: a multiple of the voxel); nullopt: half the
+  // bin.
+  std::optional<double> subbin_size_m;
+};
+
+// The window's layer under one bin-height reading.
+struct ReadingSummary {
+  double mean_layer_height_m = 0.0, layer_height_std_m = 0.0;  // H and std(h_b)
+  double packing_fraction_mean = 0.0, packing_fraction_std = 0.0;
 };
 
 struct PackingField {
@@ -84,6 +111,11 @@ struct PackingField {
   // Where the layer starves: the left edge of the run of columns below half the mean that reaches the
   // window's end, when that run is at least starved_min_length long (the pile ran out); NaN otherwise.
   double starved_from_x_m = 0.0;
+  // Every reading (index: BinHeight), the selected one included: per bin h_b, and the window's summary.
+  BinHeight bin_height = BinHeight::Max;
+  double subbin_size_m = 0.0;  // the sub-bin edge SubbinMax used
+  std::array<std::vector<double>, kBinHeightReadings> reading_layer_height_m;
+  std::array<ReadingSummary, kBinHeightReadings> readings;
   int particles_in_window = 0;  // particles (after max_height) whose centre lies in the window (x wrapped by
                                 // period_x when given; y wrapped by width_y)
 };

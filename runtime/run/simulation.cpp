@@ -579,6 +579,9 @@ Simulation::LayerReport Simulation::evaluate_layer() const {
   o.bin_size_m = m.spec.packing.bin_size_m;
   o.voxel_size_m = m.spec.packing.voxel_size_m;
   o.method = m.spec.packing.method == "exact" ? PackingOptions::Method::Exact : PackingOptions::Method::Voxel;
+  for (int k = 0; k < kBinHeightReadings; ++k)
+    if (m.spec.packing.bin_height == kBinHeightNames[k]) o.bin_height = static_cast<BinHeight>(k);
+  o.subbin_size_m = m.spec.packing.subbin_size_m;
   o.starved_min_length_m = m.spec.packing.starved_min_length_m;
   o.y0_m = 0.0;
   o.width_y_m = m.spec.geometry.width_y_m;
@@ -651,7 +654,7 @@ void put_run_identity(SummaryEntries& e, const ResultInputs& in) {
   e.put("settle_speed_rms_threshold_m_s", rms.value_or(std::numeric_limits<double>::quiet_NaN()));
 }
 
-void put_layer_quality(SummaryEntries& e, const PackingField& field) {
+void put_layer_quality(SummaryEntries& e, const PackingField& field, const SceneSpec& spec) {
   e.put("packing_fraction_mean", field.packing_fraction_mean);
   e.put("packing_fraction_std", field.packing_fraction_std);
   e.put("mean_layer_height_m", field.mean_layer_height_m);
@@ -661,6 +664,23 @@ void put_layer_quality(SummaryEntries& e, const PackingField& field) {
   e.put("empty_bin_fraction", field.empty_bin_fraction);
   e.put("mean_effective_depth_m", field.mean_effective_depth_m);
   e.put("particles_in_window", as_count(static_cast<std::uint64_t>(field.particles_in_window)));
+  // The layer under every bin-height reading (docs/physics.md section 8), the powder laid per area (needs no
+  // height) and phi over the nominal gap (the tool's gap; NaN without a tool).
+  e.put("bin_height", std::string(kBinHeightNames[static_cast<int>(field.bin_height)]));
+  e.put("subbin_size_m", field.subbin_size_m);
+  for (int k = 0; k < kBinHeightReadings; ++k) {
+    const std::string name = kBinHeightNames[k];
+    const ReadingSummary& r = field.readings[k];
+    e.put(("packing_fraction_mean_" + name).c_str(), r.packing_fraction_mean);
+    e.put(("packing_fraction_std_" + name).c_str(), r.packing_fraction_std);
+    e.put(("mean_layer_height_m_" + name).c_str(), r.mean_layer_height_m);
+    e.put(("layer_height_std_m_" + name).c_str(), r.layer_height_std_m);
+  }
+  const double gap_m =
+      spec.tools.empty() ? std::numeric_limits<double>::quiet_NaN() : spec.tools.front().gap_m;
+  e.put("powder_laid_per_area_m", field.mean_effective_depth_m);
+  e.put("nominal_gap_m", gap_m);
+  e.put("packing_fraction_nominal_gap", field.mean_effective_depth_m / gap_m);
 }
 
 void put_run_progress(SummaryEntries& e, const ResultInputs& in) {
@@ -766,7 +786,7 @@ void put_timings(SummaryEntries& e, const ResultInputs& in) {
 SummaryEntries summary_entries(const ResultInputs& in) {
   SummaryEntries e;
   put_run_identity(e, in);
-  put_layer_quality(e, in.layer.field);
+  put_layer_quality(e, in.layer.field, in.spec);
   put_run_progress(e, in);
   put_layer_exclusion_and_pile(e, in);
   put_numerics(e, in);
@@ -817,6 +837,10 @@ void write_field_group(H5File& f, const PackingField& field, const PackingSpec& 
   f.write_dataset("/field/effective_depth_m", field.effective_depth_m, shape);
   f.write_dataset("/field/mean_diameter_m", field.mean_diameter_m, shape);
   f.write_dataset("/field/solid_volume_m3", field.solid_volume_m3, shape);
+  // h_b under every reading (layer_height_m above is the selected one's).
+  for (int k = 0; k < kBinHeightReadings; ++k)
+    f.write_dataset(std::string("/field/layer_height_m_") + kBinHeightNames[k],
+                    field.reading_layer_height_m[k], shape);
   // Per-x-column means (starvation shows as a falling profile towards the window's end).
   f.write_dataset("/field/column_x_centre_m", field.column_x_centre_m);
   f.write_dataset("/field/column_packing_fraction", field.column_packing_fraction);
@@ -827,6 +851,8 @@ void write_field_group(H5File& f, const PackingField& field, const PackingSpec& 
   f.write_attribute_double("/field", "bin_size_m", packing.bin_size_m);
   f.write_attribute_double("/field", "voxel_size_m", packing.voxel_size_m);
   f.write_attribute_string("/field", "method", packing.method);
+  f.write_attribute_string("/field", "bin_height", packing.bin_height);
+  f.write_attribute_double("/field", "subbin_size_m", field.subbin_size_m);
 }
 
 // /particles/final: every field of the particle table, in stable-id order.

@@ -748,6 +748,8 @@ struct SceneReader {
     p.window_start_m = r.quantity("window_start", dim::length, p.window_start_m, Range::nonnegative());
     p.window_length_m = r.quantity("window_length", dim::length, p.window_length_m, Range::positive());
     p.method = r.choice("method", p.method, {"voxel", "exact"});
+    p.bin_height = r.choice("bin_height", p.bin_height, {"max", "subbin_max", "surface_mean", "centre_max"});
+    p.subbin_size_m = r.quantity_or_auto("subbin_size", dim::length, Range::positive());
     p.exclude = r.choice("exclude", p.exclude, {"tool_and_detached", "tool", "none"});
     p.pile_margin_length_m =
         r.quantity("pile_margin_length", dim::length, p.pile_margin_length_m, Range::nonnegative());
@@ -757,6 +759,11 @@ struct SceneReader {
     if (p.voxel_size_m > p.bin_size_m)
       ctx.fail_key("packing.voxel_size",
                    "voxel_size " + with_unit(p.voxel_size_m, dim::length) + " is larger than bin_size " +
+                       with_unit(p.bin_size_m, dim::length),
+                   "<= bin_size");
+    if (p.subbin_size_m && *p.subbin_size_m > p.bin_size_m * (1 + 1e-12))
+      ctx.fail_key("packing.subbin_size",
+                   "subbin_size " + with_unit(*p.subbin_size_m, dim::length) + " is larger than bin_size " +
                        with_unit(p.bin_size_m, dim::length),
                    "<= bin_size");
     if (!spec.geometry.floor_only &&
@@ -780,14 +787,25 @@ struct SceneReader {
     if (!spec.geometry.floor_only) whole_bins("packing.window_length", p.window_length_m);  // else: box_x
     whole_bins("geometry.width_y", spec.geometry.width_y_m);
     if (spec.geometry.floor_only) whole_bins("geometry.box_x", spec.geometry.box_x_m);
-    if (p.method == "voxel") {
-      const double q = p.bin_size_m / p.voxel_size_m;
-      if (std::abs(q - std::round(q)) > 1e-9 * q)
-        ctx.fail_key("packing.voxel_size",
-                     "bin_size " + with_unit(p.bin_size_m, dim::length) +
-                         " is not a whole number of voxels of " + with_unit(p.voxel_size_m, dim::length),
-                     "bin_size / voxel_size an integer");
-    }
+    const auto whole = [](double a, double b) {
+      const double q = a / b;
+      return std::abs(q - std::round(q)) <= 1e-9 * q;
+    };
+    if (p.method == "voxel" && !whole(p.bin_size_m, p.voxel_size_m))
+      ctx.fail_key("packing.voxel_size",
+                   "bin_size " + with_unit(p.bin_size_m, dim::length) +
+                       " is not a whole number of voxels of " + with_unit(p.voxel_size_m, dim::length),
+                   "bin_size / voxel_size an integer");
+    if (p.subbin_size_m && !whole(p.bin_size_m, *p.subbin_size_m))
+      ctx.fail_key("packing.subbin_size",
+                   "bin_size " + with_unit(p.bin_size_m, dim::length) +
+                       " is not a whole number of sub-bins of " + with_unit(*p.subbin_size_m, dim::length),
+                   "bin_size / subbin_size an integer");
+    if (p.subbin_size_m && p.method == "voxel" && !whole(*p.subbin_size_m, p.voxel_size_m))
+      ctx.fail_key("packing.subbin_size",
+                   "subbin_size " + with_unit(*p.subbin_size_m, dim::length) +
+                       " is not a whole number of voxels of " + with_unit(p.voxel_size_m, dim::length),
+                   "subbin_size / voxel_size an integer");
   }
 
   void read_output(Reader& root) {

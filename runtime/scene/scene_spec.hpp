@@ -188,6 +188,11 @@ struct PackingSpec {
   double window_start_m = 3e-3;  // after the start of the bed
   double window_length_m = 5e-3;
   std::string method = "voxel";  // "voxel" or "exact"
+  // How one bin's layer height is read (docs/physics.md section 8; every result reports all four):
+  // "max" (the highest solid voxel), "subbin_max" (the mean of the sub-bins' highest), "surface_mean" (the
+  // mean column top), "centre_max" (the highest top of the particles centred in the bin).
+  std::string bin_height = "max";
+  std::optional<double> subbin_size_m;  // the sub-bin edge of "subbin_max"; nullopt: half the bin
   // Particles left out of the layer: "tool_and_detached" (in contact with or adhering to a tool, and clusters
   // not connected to the substrate through contacts), "tool" (only the former), "none".
   std::string exclude = "tool_and_detached";

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "kernels/metrics/bin_heights.hpp"
 #include "kernels/metrics/sphere_box_volume.hpp"
 #include "kernels/metrics/voxel_column.hpp"
 #include "runtime/analysis/packing.hpp"
@@ -496,6 +497,138 @@ void expect_invalid(const PackingOptions& o, const std::string& fragment) {
   }
 }
 
+// ---------------------------------------------------------------------------------------------------------
+// Bin-height readings (docs/physics.md section 8), each against its value worked out by hand.
+
+double reading_h(const PackingField& f, BinHeight k) {
+  return f.readings[static_cast<int>(k)].mean_layer_height_m;
+}
+
+TEST(BinHeights, SurfaceHeightsOfColumnTops) {
+  // 4 x 4 column tops, row by row; sub-bins of 2 x 2 columns.
+  const std::vector<double> top = {1, 0, 0, 0,  //
+                                   0, 0, 0, 2,  //
+                                   0, 0, 0, 0,  //
+                                   3, 0, 0, 0};
+  std::vector<double> scratch(4);
+  const metrics::SurfaceHeights h = metrics::surface_heights(top, 4, 2, scratch);
+  EXPECT_DOUBLE_EQ(h.max, 3.0);
+  EXPECT_DOUBLE_EQ(h.surface_mean, 6.0 / 16.0);
+  EXPECT_DOUBLE_EQ(h.subbin_mean, (1.0 + 2.0 + 3.0 + 0.0) / 4.0);
+  // Three sub-bins on four columns: columns 0 | 1, 2 | 3 by their centres (0.375, 1.125, 1.875, 2.625 of 3).
+  EXPECT_EQ(metrics::subbin_of_column(0, 4, 3), 0);
+  EXPECT_EQ(metrics::subbin_of_column(1, 4, 3), 1);
+  EXPECT_EQ(metrics::subbin_of_column(2, 4, 3), 1);
+  EXPECT_EQ(metrics::subbin_of_column(3, 4, 3), 2);
+  std::vector<double> scratch9(9);
+  const metrics::SurfaceHeights h3 = metrics::surface_heights(top, 4, 3, scratch9);
+  EXPECT_DOUBLE_EQ(h3.subbin_mean, (1.0 + 2.0 + 3.0) / 9.0);
+  EXPECT_DOUBLE_EQ(metrics::sphere_top_at(0, 0, 1, 2, 0, 0), 3.0);
+  EXPECT_DOUBLE_EQ(metrics::sphere_top_at(0, 0, 1, 5, 3, 0), 5.0);
+  EXPECT_EQ(metrics::sphere_top_at(0, 0, 1, 5, 3, 4), -INFINITY);  // on the rim: not under it
+}
+
+// A single sphere of radius R on the substrate at the centre of one 100 um bin: max, sub-bin max and centre
+// max are 2R (the sphere's top reaches every sub-bin at their common corner); the mean surface is the
+// sphere's top surface averaged over the bin, (pi R^2 R + 2/3 pi R^3) / b^2, to the sampling of 0.5 um
+// columns.
+TEST(BinHeights, SingleSphere) {
+  const double R = 20 * um, b = 100 * um;
+  Particles p;
+  p.add(50 * um, 50 * um, R, R);
+  for (auto method : {PackingOptions::Method::Voxel, PackingOptions::Method::Exact}) {
+    SCOPED_TRACE(method == PackingOptions::Method::Voxel ? "voxel" : "exact");
+    PackingOptions o = window(b, b, method, 0.5 * um);
+    const PackingField f = run(p, o);
+    EXPECT_NEAR(reading_h(f, BinHeight::Max), 2 * R, 1e-12);
+    EXPECT_NEAR(reading_h(f, BinHeight::SubbinMax), 2 * R, 1e-12);
+    EXPECT_NEAR(reading_h(f, BinHeight::CentreMax), 2 * R, 1e-12);
+    const double surface = (kPi * R * R * R + 2.0 / 3.0 * kPi * R * R * R) / (b * b);
+    EXPECT_NEAR(reading_h(f, BinHeight::SurfaceMean), surface, 0.01 * surface);
+    EXPECT_NEAR(f.subbin_size_m, 50 * um, 1e-18);
+    // Only H changes with the reading: phi mean = solid volume per area / H.
+    for (int k = 0; k < kBinHeightReadings; ++k)
+      EXPECT_NEAR(f.readings[k].packing_fraction_mean * f.readings[k].mean_layer_height_m,
+                  f.mean_effective_depth_m, 1e-12 * f.mean_effective_depth_m);
+    // The selected reading drives the field: surface_mean gives its H and phi.
+    o.bin_height = BinHeight::SurfaceMean;
+    const PackingField g = run(p, o);
+    EXPECT_EQ(g.mean_layer_height_m, reading_h(f, BinHeight::SurfaceMean));
+    EXPECT_EQ(g.packing_fraction_mean,
+              f.readings[static_cast<int>(BinHeight::SurfaceMean)].packing_fraction_mean);
+    EXPECT_EQ(g.layer_height_m[0], g.reading_layer_height_m[static_cast<int>(BinHeight::SurfaceMean)][0]);
+  }
+}
+
+// Simple-cubic slab, two layers of spheres of radius R = 12.5 um on a 25 um lattice: every bin's highest
+// point, sub-bin highest and highest centred top are 4R, phi under them pi / 6; the mean surface is the top
+// layer's caps over each 2R x 2R cell, pi R (3/4 + 1/6) (outside the discs the columns are empty down to the
+// substrate). One more sphere, of radius r = 10 um, on top of an inner column of bin (0, 0) and of its
+// sub-bin (0, 0) (centre 4R + r): that bin's max and centre max become 4R + 2r, so does that sub-bin's, and
+// that cell's mean surface is (pi r^2 (4R + r) + 2/3 pi r^3 + 3R pi (R^2 - r^2) + 2/3 pi (R^2 - r^2)^(3/2)) /
+// (2R)^2.
+TEST(BinHeights, SimpleCubicSlabAndOneOnTop) {
+  const double R = 12.5 * um, a = 2 * R, L = 200 * um, r = 10 * um;
+  Particles p;
+  for (int k = 0; k < 2; ++k)
+    for (int j = 0; j < 8; ++j)
+      for (int i = 0; i < 8; ++i) p.add((i + 0.5) * a, (j + 0.5) * a, R + k * a, R);
+  const double cell = kPi * R * (3.0 / 4.0 + 1.0 / 6.0);
+  const double d2 = R * R - r * r;
+  const double top_cell = (kPi * r * r * (4 * R + r) + 2.0 / 3.0 * kPi * r * r * r + 3 * R * kPi * d2 +
+                           2.0 / 3.0 * kPi * d2 * std::sqrt(d2)) /
+                          (a * a);
+  for (auto method : {PackingOptions::Method::Voxel, PackingOptions::Method::Exact}) {
+    SCOPED_TRACE(method == PackingOptions::Method::Voxel ? "voxel" : "exact");
+    const PackingOptions o = window(L, L, method, 0.5 * um);
+    const PackingField f = run(p, o);
+    EXPECT_NEAR(reading_h(f, BinHeight::Max), 4 * R, 1e-12);
+    EXPECT_NEAR(reading_h(f, BinHeight::SubbinMax), 4 * R, 1e-12);
+    EXPECT_NEAR(reading_h(f, BinHeight::CentreMax), 4 * R, 1e-12);
+    EXPECT_NEAR(reading_h(f, BinHeight::SurfaceMean), cell, 0.01 * cell);
+    const double vtol = method == PackingOptions::Method::Exact ? 1e-9 : 0.005;
+    EXPECT_NEAR(f.readings[static_cast<int>(BinHeight::Max)].packing_fraction_mean, kPi / 6, vtol);
+    EXPECT_NEAR(f.readings[static_cast<int>(BinHeight::Max)].packing_fraction_std, 0.0, vtol);
+
+    Particles q = p;
+    q.add(1.5 * a, 1.5 * a, 4 * R + r, r);
+    const PackingField g = run(q, o);
+    const double h0 = 4 * R + 2 * r;  // bin (0, 0)'s max and centre max, and its sub-bin (0, 0)'s max
+    EXPECT_NEAR(reading_h(g, BinHeight::Max), (h0 + 3 * 4 * R) / 4, 1e-12);
+    EXPECT_NEAR(reading_h(g, BinHeight::CentreMax), (h0 + 3 * 4 * R) / 4, 1e-12);
+    EXPECT_NEAR(reading_h(g, BinHeight::SubbinMax), ((h0 + 3 * 4 * R) / 4 + 3 * 4 * R) / 4, 1e-12);
+    const double surface_g = ((15 * cell + top_cell) / 16 + 3 * cell) / 4;
+    EXPECT_NEAR(reading_h(g, BinHeight::SurfaceMean), surface_g, 0.01 * surface_g);
+    EXPECT_GT(reading_h(g, BinHeight::SurfaceMean), reading_h(f, BinHeight::SurfaceMean));
+  }
+}
+
+// A sphere across the periodic edge in y: both bins of the window's column see its top (max and the two
+// sub-bins at the edge: 2R in each bin's half), but only the bin holding its (wrapped) centre counts it for
+// centre max.
+TEST(BinHeights, SphereAcrossThePeriodicEdge) {
+  const double R = 20 * um;
+  for (const double yc : {0.0, -1 * um}) {
+    Particles p;
+    p.add(50 * um, yc, R, R);
+    for (auto method : {PackingOptions::Method::Voxel, PackingOptions::Method::Exact}) {
+      const PackingField f = run(p, window(100 * um, 200 * um, method));
+      const auto& hmax = f.reading_layer_height_m[static_cast<int>(BinHeight::Max)];
+      const auto& hcentre = f.reading_layer_height_m[static_cast<int>(BinHeight::CentreMax)];
+      const auto& hsub = f.reading_layer_height_m[static_cast<int>(BinHeight::SubbinMax)];
+      ASSERT_EQ(hmax.size(), 2u);
+      EXPECT_NEAR(hmax[0], 2 * R, 0.02 * R);
+      EXPECT_NEAR(hmax[1], 2 * R, 0.02 * R);
+      EXPECT_NEAR(hsub[0], R, 0.02 * R);  // two of four sub-bins reach 2R
+      EXPECT_NEAR(hsub[1], R, 0.02 * R);
+      const std::size_t home = yc >= 0.0 ? 0 : 1;  // y = -1 um wraps to 199 um: bin (0, 1)
+      EXPECT_NEAR(hcentre[home], 2 * R, 1e-12);
+      EXPECT_EQ(hcentre[1 - home], 0.0);
+      EXPECT_NEAR(reading_h(f, BinHeight::CentreMax), R, 1e-12);
+    }
+  }
+}
+
 TEST(PackingEdge, InvalidOptions) {
   const PackingOptions ok = window(300 * um, 200 * um, PackingOptions::Method::Voxel);
   PackingOptions o = ok;
@@ -525,6 +658,19 @@ TEST(PackingEdge, InvalidOptions) {
   o = ok;
   o.max_height_m = 0.0;
   expect_invalid(o, "max_height_m must be positive");
+  o = ok;
+  o.subbin_size_m = 30 * um;
+  expect_invalid(o, "bin_size_m is not an integer multiple of subbin_size_m");
+  o = ok;
+  o.subbin_size_m = 25 * um;
+  o.voxel_size_m = 10 * um;
+  expect_invalid(o, "subbin_size_m is not an integer multiple of voxel_size_m");
+  o = ok;
+  o.subbin_size_m = 200 * um;
+  expect_invalid(o, "subbin_size_m is larger than bin_size_m");
+  o = ok;
+  o.subbin_size_m = 0.0;
+  expect_invalid(o, "subbin_size_m must be positive");
   // The exact method does not use voxels: a voxel size that would be invalid is ignored.
   o = ok;
   o.method = PackingOptions::Method::Exact;

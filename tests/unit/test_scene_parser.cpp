@@ -101,6 +101,8 @@ velocity = "50 mm/s"
 bin_size = "100 um"
 voxel_size = "2.5 um"
 method = "exact"
+bin_height = "subbin_max"
+subbin_size = "25 um"
 
 [output]
 snapshot_interval = "1 ms"
@@ -159,6 +161,9 @@ TEST(SceneParser, FullSceneInSi) {
   expect_rel(b.start_x_m, -3.5e-3);  // the blade's front face
   expect_rel(b.end_x_m, 14e-3);
   EXPECT_EQ(s.packing.method, "exact");
+  EXPECT_EQ(s.packing.bin_height, "subbin_max");
+  ASSERT_TRUE(s.packing.subbin_size_m.has_value());
+  expect_rel(*s.packing.subbin_size_m, 25e-6);
   expect_rel(s.output.snapshot_interval_s, 1e-3);
 }
 
@@ -401,6 +406,25 @@ const BadScene kBad[] = {
      {},
      {"bad.toml:2:14: error: packing.voxel_size: voxel_size", "larger than bin_size",
       "(allowed: <= bin_size)"}},
+    {"bin_height_unknown",
+     "[packing]\nbin_height = \"median\"\n",
+     {},
+     {"bad.toml:2:14: error: packing.bin_height", "median", "max", "subbin_max", "surface_mean",
+      "centre_max"}},
+    {"subbin_not_dividing_the_bin",
+     "[packing]\nsubbin_size = \"30 um\"\n",
+     {},
+     {"bad.toml:2:15: error: packing.subbin_size", "not a whole number of sub-bins",
+      "(allowed: bin_size / subbin_size an integer)"}},
+    {"subbin_not_whole_voxels",
+     "[packing]\nsubbin_size = \"25 um\"\nvoxel_size = \"10 um\"\n",
+     {},
+     {"packing.subbin_size", "not a whole number of voxels",
+      "(allowed: subbin_size / voxel_size an integer)"}},
+    {"subbin_larger_than_bin",
+     "[packing]\nsubbin_size = \"200 um\"\n",
+     {},
+     {"packing.subbin_size", "larger than bin_size", "(allowed: <= bin_size)"}},
     {"unknown_unit",
      "[geometry]\nbed_length = \"12 furlong\"\n",
      {},
