@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Peak memory of a 105,000-particle run across a resume and a checkpoint's write (issue 12: <= 150 MB).
+# Peak memory of a 105,000-particle run across a resume and a checkpoint's write (<= 150 MB).
 #
 #   bash benchmarks/checkpoint_memory.sh [BIN [CHECKPOINT]]
 #

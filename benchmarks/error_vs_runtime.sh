@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Error against run time for the numerical knobs (issue 6): time step (4 dt to dt/4 against dt/8), contact
+# Error against run time for the numerical knobs: time step (4 dt to dt/4 against dt/8), contact
 # stiffness (x1, x3, x10 with the automatic dt), neighbour skin (run time only: results must not change), on the
 # tiny roller and settle scenes. Runs `spreadsim sweep`; then tools/error_vs_runtime.py makes the table and PNG.
 # usage: bash benchmarks/error_vs_runtime.sh [OUT] [THREADS]

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The freeze's error and speed-up on a full scene (issue 12): benchmarks/paired_change.sh with the variant
+# The freeze's error and speed-up on a full scene: benchmarks/paired_change.sh with the variant
 # numerics.freeze=true (the base is the scene's own setting, off by default).
 # usage: bash benchmarks/freeze_error.sh SCENE "SEEDS" THREADS OUT [-- --set K=V ...]
 #   e.g. bash benchmarks/freeze_error.sh scenes/roller_small.toml "1 2 3" 1 /tmp/freeze

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# What a change of scene keys does to the layer, against the seed-to-seed spread (issue 12: the freeze, a step
+# What a change of scene keys does to the layer, against the seed-to-seed spread (the freeze, a step
 # beyond the critical one): each seed run end to end as the scene is (base) and with VARIANT (K=V settings,
 # space-separated), both at the same time with THREADS threads each (paired: same seed, same machine state; on 2
 # cores use 1 thread); then a table of phi mean / std, H, the powder in the window, the ejected and on-tool counts,

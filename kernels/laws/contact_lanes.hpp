@@ -1,4 +1,4 @@
-// Particle-particle contacts of the linear law in SIMD lanes (issue 12). A batch of contacts is held as one
+// Particle-particle contacts of the linear law in SIMD lanes. A batch of contacts is held as one
 // array per quantity; the law below is pair_kinematics + contact_forces<kF> (contact.hpp) with every
 // decision a select, so the compiler runs the batch loop in vector registers (8 doubles a register with
 // AVX-512, 4 with AVX2, 2 with SSE2). Each lane performs the scalar law's operations in the scalar law's

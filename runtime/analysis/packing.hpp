@@ -1,4 +1,4 @@
-// The packing-fraction field of a spread layer (physics.md section 8; issue 5) and its companion fields.
+// The packing-fraction field of a spread layer (docs/physics.md section 8) and its companion fields.
 //
 // Bins of bin_size x bin_size in x-y cover the evaluation window: x in [window_x0, window_x0 +
 // window_length), y in [y0, y0 + width_y) (the full periodic width; bins are periodic in y). Per bin b:

@@ -371,7 +371,7 @@ void CellList::search_and_fill(Device& dev, std::span<const Vec3> x, std::span<c
   // the sorted arrays), then a branch-free pass keeps the listed ones: each is written at the end, and the
   // end advances by its test (about half the candidates fail the ownership test, at random: a branch there
   // was mispredicted half the time). Measured: the search 1.18x faster than testing each candidate through
-  // order_ (benchmarks/README.md, "Session 17").
+  // order_ (benchmarks/README.md, "The pair search").
   auto visit = [&, xp, rp, idp, h, h_min, box, period, half_period](
                    std::size_t i, std::vector<std::uint8_t>& keep_buf, std::vector<std::uint32_t>& buf,
                    std::size_t end) {

@@ -1,4 +1,4 @@
-// The run's estimated wall time left, stage by stage (issue 13). A whole-run average misleads: the first
+// The run's estimated wall time left, stage by stage. A whole-run average misleads: the first
 // stages are sparse and fast and the rate falls as the tool works the pile, so an ETA taken from the fill and
 // the settle promised minutes for a run of hours. Here each stage's remaining steps (from SceneInfo's
 // per-stage simulated times) are divided by a rate that belongs to it:

@@ -1,4 +1,4 @@
-// The run protocol (issue 13): how a Simulation is run to its end as a job, shared by the CLI and the C API.
+// The run protocol: how a Simulation is run to its end as a job, shared by the CLI and the C API.
 //   - checkpoints at a cadence (steps, simulated time, wall time; the scene's output.checkpoint_interval as
 //     the simulated-time default), at the start on request, and always when a run stops early;
 //   - stops: a walltime (a deadline), a caller's "stop requested" (the CLI's signals: signals stay in the

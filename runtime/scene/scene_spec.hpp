@@ -93,7 +93,7 @@ struct ToolSpec {
   double end_x_m = 0.0;         // spreading stops when the tool passes this x; default: bed end + D/2
   MotionSpec motion;
   SurfaceSpec surface;
-  // Flexible roller only (issue 8): core diameter, rubber.
+  // Flexible roller only: core diameter, rubber.
   double core_diameter_m = 8e-3;
   double rubber_youngs_pa = 5.53e6;
   double rubber_poisson = 0.45;
@@ -106,7 +106,7 @@ struct ToolSpec {
 struct GeometrySpec {
   double width_y_m = 1e-3;  // periodic width
   // Reservoir in x from reservoir_x0 to reservoir_x0 + length. 1 mm (not the study's unstated 3 mm): the
-  // layer left over the piston consumes powder in proportion to the length (issue 11, scenes/README.md
+  // layer left over the piston consumes powder in proportion to the length (scenes/README.md
   // "Amount of powder").
   double reservoir_length_m = 1e-3;
   double reservoir_x0_m = -3e-3;    // the bed starts at x = 0, directly after the reservoir
@@ -165,8 +165,8 @@ struct NumericsSpec {
   double max_overlap_fraction = 1.0;
   double max_speed_factor = 10.0;  // guard: particle speed / max(fastest wall speed, free-fall speed)
   // The freeze of settled particles (System's FreezeModel), active in the stages that move a tool. On by
-  // default since its error was measured inside the run-to-run spread on the headline scene (issue 12's rule;
-  // benchmarks/README.md, "The freeze of settled particles"); it changes the physics, so it stays a key.
+  // default since its error was measured inside the run-to-run spread on the headline scene
+  // (benchmarks/README.md, "The freeze of settled particles"); it changes the physics, so it stays a key.
   bool freeze = true;
   bool freeze_set = false;  // the scene or an override sets freeze (not the default): a resume keeps it
   double freeze_speed_m_s = 1e-3;  // slower than this (|v| and |w| r) counts as quiet

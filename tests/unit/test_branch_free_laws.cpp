@@ -1,6 +1,6 @@
 // The loops' branch-free history spring (kernels/laws/history_spring.hpp) against its reference form: bitwise
 // the same force, spring and stick flag in every regime (fresh, tiny and rotated springs; stick and slip;
-// a zero Coulomb bound), so the change is one of speed only (issue 12).
+// a zero Coulomb bound), so the change is one of speed only.
 #include <gtest/gtest.h>
 
 #include <cmath>

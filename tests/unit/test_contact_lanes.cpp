@@ -1,6 +1,6 @@
 // The pair law in SIMD lanes (kernels/laws/contact_lanes.hpp) against the scalar law it transcribes
 // (pair_kinematics + contact_forces<kF>, kernels/laws/contact.hpp): bitwise the same histories, forces and
-// torques for every feature code of the linear law and every regime of a contact (issue 12).
+// torques for every feature code of the linear law and every regime of a contact.
 #include <gtest/gtest.h>
 
 #include <cstring>

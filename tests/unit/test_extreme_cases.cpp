@@ -1,4 +1,4 @@
-// Extreme parameters and degenerate configurations (issue 6): stiff contacts and the time-step guard, the
+// Extreme parameters and degenerate configurations: stiff contacts and the time-step guard, the
 // corners of the study's parameter space, extreme tool kinematics, tiny and singular particle sets, adhesion
 // at the auto dt, and NaN detection. Small scenes (Simulation + parse_scene_string) or the System directly.
 #include <gtest/gtest.h>
@@ -273,7 +273,7 @@ TEST(Degenerate, SingleParticleFreeFallExact) {
 }
 
 // No particles: the scene builds, runs its steps and evaluates an empty field (H = 0, packing fraction 0).
-// A scene without particles has nothing to simulate: refused at set-up (issue 11), not run to an empty field.
+// A scene without particles has nothing to simulate: refused at set-up, not run to an empty field.
 TEST(Degenerate, NoParticlesIsRefused) {
   try {
     Simulation sim(parse_scene_string(floor_scene("", "", "dt = \"auto\"", 20, 0.2e-3), "empty.toml"));

@@ -1,4 +1,4 @@
-// The freeze of settled particles (numerics.freeze, issue 12): a sleeper is held at a state whose force
+// The freeze of settled particles (numerics.freeze): a sleeper is held at a state whose force
 // imbalance the criterion bounds (checked against the analytic rest position on a linear spring), it wakes
 // for a falling partner and for an approaching tool, and a frozen run stays bitwise the same for any thread
 // count, across a checkpoint, and whatever the output settings.

@@ -1,4 +1,4 @@
-// Run-time guards (issue 6): an unstable time step forced past the refusal must end in a NumericalFailure
+// Run-time guards: an unstable time step forced past the refusal must end in a NumericalFailure
 // that names the step, the particle and the likely cause, not in NaN or a silent blow-up.
 #include <gtest/gtest.h>
 #include <unistd.h>

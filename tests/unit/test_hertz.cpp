@@ -1,4 +1,4 @@
-// The Hertz-Mindlin law (issue 13) against closed forms: the kernel on its own (force-overlap relation,
+// The Hertz-Mindlin law against closed forms: the kernel on its own (force-overlap relation,
 // stiffnesses, damping, the effective moduli), the elastic impact's Hertz contact time and restitution 1, the
 // damped impact's restitution independent of speed and equal to an RK4 integration of the dimensionless
 // equation of motion, the linear law's kernel bitwise as before the registry, the dispatch (a linear scene

@@ -1,4 +1,4 @@
-// Layer integrity (issue 11): what is measured must be the layer. Deep but physical overlaps are reported,
+// Layer integrity: what is measured must be the layer. Deep but physical overlaps are reported,
 // not stopped; interpenetration stops with a cause that matches; particles on a tool or lying loose above the
 // bed are left out of the field; the removal box holds the tools; the fill never places particles where they
 // would be removed; empty and degenerate scenes are refused; a co-rotating particle feels no rolling moment
@@ -24,8 +24,8 @@ using namespace spreadsim;
 namespace {
 
 // A small sphere (r = 10 um) on a large one (r = 40 um) on the floor, under a blade whose bottom face
-// descends at 1 mm/s: a rigid tool squeezing a particle into a wedge (the jam of the headline scene, issue 11
-// item 0).
+// descends at 1 mm/s: a rigid tool squeezing a particle into a wedge (the jam once seen in the
+// headline scene).
 std::string jam_scene(int steps) {
   spreadsim::testing::FloorBoxScene scene;
   scene.name = "jam";
@@ -357,7 +357,7 @@ TEST(LayerIntegrity, SummarySaysWhetherTheToolPassedTheWindow) {
 }
 
 // The state hash (a checkpoint's integrity check) covers everything a step reads: the wall-contact history
-// and the stick flags too (issue 11). A sphere sliding on the floor has a wall spring; restoring its state
+// and the stick flags too. A sphere sliding on the floor has a wall spring; restoring its state
 // without that history, or with one stick flag flipped, must change the hash.
 TEST(LayerIntegrity, StateHashSeesWallHistoryAndStickFlags) {
   using namespace spreadsim::testing;
@@ -380,8 +380,8 @@ TEST(LayerIntegrity, StateHashSeesWallHistoryAndStickFlags) {
 }
 
 // Each removal is counted under the place the particle left by: over the top, off the bed's end, behind the
-// reservoir's rear wall (thrown back off a tool where the scene has no floor: session 11 found one under
-// "other"), or elsewhere. Four particles, one beyond each bound, removed on the first step.
+// reservoir's rear wall (thrown back off a tool where the scene has no floor: a run of 2026-12-20
+// found one under "other"), or elsewhere. Four particles, one beyond each bound, removed on the first step.
 TEST(LayerIntegrity, EveryRemovalNamesWhereThePowderLeft) {
   using namespace spreadsim::testing;
   LawSettings s;

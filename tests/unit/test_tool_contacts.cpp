@@ -1,4 +1,4 @@
-// Tools as walls through the System (issue 3): friction drag by a rotating roller, the faceted roller's
+// Tools as walls through the System: friction drag by a rotating roller, the faceted roller's
 // segment boundaries against the exact cylinder, the momentum balance of wall_loads(), wall surface energy,
 // and the oscillating tool's pose.
 #include <gtest/gtest.h>
@@ -341,7 +341,7 @@ TEST(ToolKinematics, OscillationAngleThroughTheSystem) {
 // A particle carried round by a roller, rigidly co-rotating with it (its centre moves with the surface and it
 // spins at the roller's omega): the contact point does not slide, so no tangential force; physics.md's
 // rolling resistance from the absolute spin still sees a rolling velocity r (n x w_i) and gives a moment, the
-// frame-invariant variant (surface.rolling_spin = "relative") gives none (issue 11).
+// frame-invariant variant (surface.rolling_spin = "relative") gives none.
 TEST(RollingSpin, CoRotatingParticleFeelsNoRollingMomentInTheRelativeVariant) {
   LawSettings s;
   s.mu = 0.8;

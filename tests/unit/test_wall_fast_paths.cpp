@@ -1,4 +1,4 @@
-// The wall fast paths against the general geometry (issue 12): box_contacts is bitwise shape_contacts for an
+// The wall fast paths against the general geometry: box_contacts is bitwise shape_contacts for an
 // axis-aligned box, the precomputed rotations are bitwise rotate_y, and the exact candidate test
 // (WallBody::may_reach) keeps every body a particle can touch and drops the far ones (a particle near the
 // rotating roller's bounding-box corner but far from its surface).
