@@ -5,7 +5,14 @@ Reads the sweep CSV (one row per case; columns include the swept keys and packin
 a PNG, with the std as error bars (the seed-to-seed spread when the rows are averaged over seeds).
 
     /usr/bin/python3 tools/plot_sweep.py sweep.csv --x omega_rpm --curve friction -o sweep.png
+    /usr/bin/python3 tools/plot_sweep.py sweep.csv --x tool.roller.motion.omega --curve tool.roller.surface.friction \
+        --where "stages.spread_velocity=25 mm/s" -o omega_v25.png
+
+Values written with a unit ("-500 rpm", as spreadsim sweep's grids give them) are plotted as numbers when every
+value of the column has the same unit, which then labels the axis; --where KEY=VALUE (repeatable) keeps the rows
+whose column KEY holds VALUE.
 """
+import re
 import argparse
 import csv
 import math
@@ -16,6 +23,20 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+
+
+def split_unit(text):
+    """"-500 rpm" -> (-500.0, "rpm"); "0.8" -> (0.8, ""); text that is no number -> (None, None)."""
+    m = re.match(r"\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$", text or "")
+    if not m:
+        return None, None
+    return float(m.group(1)), m.group(2)
+
+
+def unit_of(rows, col):
+    """The unit every value of column col shares, "" for plain numbers, None when they do not share one."""
+    units = {split_unit(r[col])[1] for r in rows}
+    return units.pop() if len(units) == 1 and None not in units else None
 
 
 def as_number(text):
@@ -36,6 +57,8 @@ def main(argv=None):
     ap.add_argument("--logx", action="store_true", help="logarithmic x axis")
     ap.add_argument("--title", default=None)
     ap.add_argument("-o", "--output", default="sweep.png", help="PNG to write (default: sweep.png)")
+    ap.add_argument("--where", action="append", default=[], help="KEY=VALUE: only the rows with this value "
+                    "(repeatable)")
     ap.add_argument("--dpi", type=int, default=150)
     args = ap.parse_args(argv)
 
@@ -44,10 +67,20 @@ def main(argv=None):
     if not rows:
         sys.exit(f"{args.csv}: no rows")
     columns = rows[0].keys()
-    for col in [args.x, args.y] + ([args.curve] if args.curve else []):
+    wheres = []
+    for w in args.where:
+        if "=" not in w:
+            sys.exit(f"--where {w}: expected KEY=VALUE")
+        wheres.append(tuple(w.split("=", 1)))
+    for col in [args.x, args.y] + ([args.curve] if args.curve else []) + [k for k, _ in wheres]:
         if col not in columns:
             sys.exit(f"{args.csv}: no column '{col}' (columns: {', '.join(columns)})")
+    for k, v in wheres:
+        rows = [r for r in rows if r[k].strip() == v.strip()]
+    if not rows:
+        sys.exit(f"{args.csv}: no rows with {', '.join(args.where)}")
     use_err = args.err.lower() != "none" and args.err in columns
+    x_unit = unit_of(rows, args.x)
 
     curves = defaultdict(list)
     for row in rows:
@@ -55,14 +88,14 @@ def main(argv=None):
         if y is None or math.isnan(y):
             continue  # a failed case: no value to plot
         x_text = row[args.x]
-        x = as_number(x_text)
+        x = split_unit(x_text)[0] if x_unit is not None else None
         err = as_number(row[args.err]) if use_err else None
         curves[row[args.curve] if args.curve else ""].append((x if x is not None else x_text, y, err))
     if not curves:
         sys.exit(f"{args.csv}: no numeric values in column '{args.y}'")
 
     def curve_order(key):
-        v = as_number(key)
+        v = split_unit(key)[0]
         return (0, v, "") if v is not None else (1, 0.0, key)
 
     fig, ax = plt.subplots(figsize=(7, 4.5))
@@ -87,12 +120,13 @@ def main(argv=None):
         ax.set_xticks(range(len(categories)), categories)
     if args.logx and not categorical:
         ax.set_xscale("log")
-    ax.set_xlabel(args.x)
+    ax.set_xlabel(args.x + (f" [{x_unit}]" if x_unit else ""))
     ax.set_ylabel(args.y.replace("_", " "))
     ax.grid(True, alpha=0.3)
     if args.curve:
         ax.legend(fontsize="small")
-    ax.set_title(args.title or f"{args.y} vs {args.x}" + (f" for each {args.curve}" if args.curve else ""))
+    ax.set_title(args.title or f"{args.y} vs {args.x}" + (f" for each {args.curve}" if args.curve else "") +
+                 (f" ({', '.join(args.where)})" if args.where else ""), fontsize=9)
     fig.tight_layout()
     fig.savefig(args.output, dpi=args.dpi)
     print(f"wrote {args.output}")
