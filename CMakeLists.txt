@@ -112,6 +112,25 @@ if(SPREADSIM_BUILD_TESTS)
       gtest_discover_tests(${name} PROPERTIES LABELS ${tier} DISCOVERY_TIMEOUT 60)
     endif()
   endforeach()
+  # The campaign's tools (tests/tools/*.py, Python with h5py and matplotlib as tools/ uses): the case list
+  # checked case by case, the queue's protocol, the pictures from a micro campaign; and each study family's sweep
+  # file (results/sweeps/) parsed case by case and `spreadsim check`ed value by value.
+  if(TARGET spreadsim)
+    add_test(NAME campaign_runner COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/tools/test_campaign_runner.py)
+    foreach(py_test campaign_cases study_plots)
+      add_test(NAME ${py_test}
+               COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/tools/test_${py_test}.py $<TARGET_FILE:spreadsim>)
+    endforeach()
+    set_tests_properties(campaign_runner campaign_cases study_plots PROPERTIES LABELS integration)
+    file(GLOB SPREADSIM_SWEEP_FILES CONFIGURE_DEPENDS results/sweeps/family*.sh)
+    foreach(sweep_file ${SPREADSIM_SWEEP_FILES})
+      get_filename_component(family ${sweep_file} NAME_WE)
+      add_test(NAME sweep_file_${family}
+               COMMAND ${CMAKE_COMMAND} -E env SPREADSIM=$<TARGET_FILE:spreadsim>
+                       SWEEP_OUT=${CMAKE_CURRENT_BINARY_DIR}/sweep_check/${family} bash ${sweep_file} check)
+      set_tests_properties(sweep_file_${family} PROPERTIES LABELS integration FAIL_REGULAR_EXPRESSION "FAILED")
+    endforeach()
+  endif()
   foreach(cli_test test_cli test_checkpoint test_slurm_script test_slurm_cluster)
     if(TARGET ${cli_test} AND TARGET spreadsim)
       add_dependencies(${cli_test} spreadsim)  # these tests run the built binary

@@ -436,7 +436,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter,
                                  epilog="\n".join(__doc__.splitlines()[2:]))
-    ap.add_argument("--cases", default=str(ROOT / "results" / "campaign.toml"), help="the case list")
+    ap.add_argument("--cases", default=None, help="the case list (default RESULTS/campaign.toml)")
     ap.add_argument("--results", default=str(ROOT / "results"), help="where finished cases go (default results/)")
     ap.add_argument("--scratch", default="/work/runs/campaign",
                     help="where the runs and their particle dumps live (default /work/runs/campaign)")
@@ -461,7 +461,7 @@ def main(argv=None):
         for t in args.tier or []:
             if t not in TIERS:
                 raise BadInput(f"--tier {t}: allowed 1, 2, budget")
-        cases = load_cases(args.cases)
+        cases = load_cases(args.cases or str(Path(args.results) / "campaign.toml"))
         pairs = select(cases, args.tier, args.case, args.seed)
         if not pairs:
             raise BadInput("no case and seed selected")

@@ -237,7 +237,7 @@ def field_maps(res, out):
         return print("skip: field_maps.png: none of its cases has a result")
     vals = [v for _, (_, _, z) in panels for row in z for v in row if not math.isnan(v)]
     vmin, vmax = min(vals), max(vals)
-    fig, axes = plt.subplots(1, len(panels), figsize=(6.5 * len(panels), 2.6), squeeze=False,
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.5 * len(panels), 3.0), squeeze=False,
                              layout="constrained")
     for ax, (case, (xs, ys, z)) in zip(axes[0], panels):
         dx = xs[1] - xs[0] if len(xs) > 1 else 1e-4
