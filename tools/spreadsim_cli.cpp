@@ -1,5 +1,6 @@
 // spreadsim: the command-line front end. `run` a scene, `check` it (derived quantities, no run), `sweep` a
-// Cartesian grid of overrides over it (resumable, one case per job-array task with --case). The run protocol
+// Cartesian grid of overrides over it (resumable, one case per job-array task with --case), `measure` a
+// finished run's layer again under other packing.* settings. The run protocol
 // (checkpoints, walltime, markers, status lines, ETA) is the runtime's (runtime/run/run_protocol.hpp); this
 // file handles the arguments, the signals and the printing.
 //
@@ -44,6 +45,7 @@
 #include "runtime/io/atomic_file.hpp"
 #include "runtime/io/json.hpp"
 #include "runtime/run/checkpoint.hpp"
+#include "runtime/run/measure.hpp"
 #include "runtime/run/run_protocol.hpp"
 #include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
@@ -234,15 +236,21 @@ std::string summary_cell(const Json& s, const char* key) {
   return it->is_string() ? it->get<std::string>() : json_dump(*it);
 }
 
+// The layer's lines of a summary (run's or measure's: the same keys).
+void print_layer_lines(const Json& s) {
+  auto num = [&](const char* k) { return summary_number(s, k); };
+  std::printf("  packing fraction: mean %.4f, std %.4f\n", num("packing_fraction_mean"),
+              num("packing_fraction_std"));
+  std::printf("  mean layer height: %s\n", fmt_length(num("mean_layer_height_m")).c_str());
+}
+
 void print_result_summary(const std::string& dir, const Json& s) {
   auto num = [&](const char* k) { return summary_number(s, k); };
   const bool complete = summary_flag(s, "complete");
   const std::string reason = summary_cell(s, "stop_reason");
   std::printf("result: %s (%s)\n", dir.c_str(),
               complete ? "complete" : ("incomplete: " + (reason.empty() ? "?" : reason)).c_str());
-  std::printf("  packing fraction: mean %.4f, std %.4f\n", num("packing_fraction_mean"),
-              num("packing_fraction_std"));
-  std::printf("  mean layer height: %s\n", fmt_length(num("mean_layer_height_m")).c_str());
+  print_layer_lines(s);
   // Where every particle went: in the simulation (layer or left out of it) or removed, by cause.
   std::printf(
       "  particles: %s of %s kept (left out of the layer: %s on the tool, %s detached); ejected: %s "
@@ -392,6 +400,53 @@ std::optional<SceneSpec> load_scene(const std::string& path, const std::vector<s
 std::string default_out_dir(const SceneSpec& spec) { return (fs::path("out") / spec.name).string(); }
 
 // ---- commands ----
+
+struct MeasureArgs {
+  std::string path;
+  std::vector<std::string> sets;
+  std::optional<std::size_t> snapshot;
+  std::string out;
+  int threads = 0;
+};
+
+// `measure DIR/result.h5|DIR/layer.h5`: the layer evaluated again under packing.* settings
+// (runtime/run/measure.hpp); prints the run's layer lines and writes DIR/measure/<name>.json and .h5.
+int default_threads();
+
+int cmd_measure(const MeasureArgs& a) {
+  MeasureRequest q;
+  q.path = a.path;
+  q.overrides = a.sets;
+  q.snapshot = a.snapshot;
+  q.out_json = a.out;
+  q.threads = a.threads > 0 ? a.threads : default_threads();
+  std::error_code ec;
+  if (!fs::is_regular_file(a.path, ec)) {
+    std::fprintf(stderr, "%s: error: no such file\n", a.path.c_str());
+    return kExitBadInput;
+  }
+  MeasureOutcome out;
+  try {
+    out = measure_layer(q);
+  } catch (const std::exception& e) {
+    if (error_kind(e) == ErrorKind::Other) throw;  // I/O: main's "error:", exit 1
+    std::fprintf(stderr, "%s\n", error_line(e).c_str());
+    return exit_code(error_kind(e));
+  }
+  const Json s = Json::parse(out.summary.str(false));
+  std::printf("measure: %s (%s, t = %s; packing.exclude = %s%s%s)\n", a.path.c_str(),
+              summary_cell(s, "state").c_str(), fmt_sim_time(summary_number(s, "state_time_s")).c_str(),
+              out.spec.packing.exclude.c_str(), a.sets.empty() ? "" : "; ", join(a.sets, ", ").c_str());
+  print_layer_lines(s);
+  std::printf("  left out of the layer: %s on the tool, %s detached\n",
+              summary_cell(s, "excluded_on_tool").c_str(), summary_cell(s, "excluded_detached").c_str());
+  if (summary_flag(s, "layer_starved"))
+    std::printf("  the layer starves: below half its mean from x = %s to the window's end\n",
+                fmt_length(summary_number(s, "layer_starved_from_x_m")).c_str());
+  std::printf("  written: %s, %s\n", out.json_path.c_str(), out.field_path.c_str());
+  std::fflush(stdout);
+  return kExitOk;
+}
 
 struct CommonArgs {
   std::string scene;
@@ -998,6 +1053,23 @@ void add_slurm_options(CLI::App* sweep, slurm::Options& so) {
   sweep->add_option("--slurm-round", so.round, "set by the follow-up job")->group("");
 }
 
+CLI::App* add_measure_command(CLI::App& app, MeasureArgs& a) {
+  CLI::App* m = app.add_subcommand(
+      "measure",
+      "evaluate a finished run's layer again under packing.* settings, without simulating (from "
+      "DIR/result.h5 or DIR/layer.h5); writes DIR/measure/<name>.json and .h5, never the run's files");
+  m->add_option("file", a.path, "DIR/result.h5 or DIR/layer.h5")->required();
+  m->add_option("--set", a.sets, "packing.KEY=VALUE (repeatable; other keys are refused)")
+      ->allow_extra_args(false)
+      ->type_name("packing.KEY=VALUE");
+  m->add_option("--snapshot", a.snapshot, "measure result.h5's /snapshots/<K> instead of the final state")
+      ->type_name("K");
+  m->add_option("--out", a.out, "the JSON file to write (the field goes beside it as .h5)")
+      ->type_name("FILE");
+  m->add_option("--threads", a.threads, "worker threads (0: all cores)")->check(kThreadCount);
+  return m;
+}
+
 // *case_opt: the --case option (its count says whether it was given: any K, even out of range, is).
 CLI::App* add_sweep_command(CLI::App& app, SweepArgs& a, CLI::Option** case_opt) {
   CLI::App* sweep = app.add_subcommand("sweep", "run the Cartesian product of --grid values (resumable)");
@@ -1040,6 +1112,8 @@ int main(int argc, char** argv) {
   CLI::App* check = add_check_command(app, check_args);
   CLI::Option* case_opt = nullptr;
   CLI::App* sweep = add_sweep_command(app, sweep_args, &case_opt);
+  MeasureArgs measure_args;
+  CLI::App* measure = add_measure_command(app, measure_args);
 
   try {
     app.parse(argc, argv);
@@ -1053,6 +1127,7 @@ int main(int argc, char** argv) {
     if (run->parsed()) return cmd_run(run_args);
     if (check->parsed()) return cmd_check(check_args);
     if (sweep->parsed()) return cmd_sweep(sweep_args);
+    if (measure->parsed()) return cmd_measure(measure_args);
   } catch (const std::exception& e) {  // what no command caught: exit status by kind (runtime/errors.hpp)
     std::fprintf(stderr, "%s\n", error_line(e).c_str());
     return exit_code(error_kind(e));

@@ -10,6 +10,7 @@
 
 #include "runtime/hash.hpp"
 #include "runtime/io/h5file.hpp"
+#include "runtime/run/layer_file.hpp"
 
 namespace spreadsim {
 
@@ -392,6 +393,8 @@ void write_snapshots(H5File& f, const std::vector<SimulationState::Snapshot>& sn
     f.write_dataset_vec3(g + "/velocity", n.velocity);
     f.write_dataset(g + "/radius", std::span<const double>(n.radius));
     f.write_dataset(g + "/id", std::span<const std::int64_t>(n.id));
+    if (n.on_tool.size() == n.id.size())
+      write_layer_flags(f, g, n.on_tool, n.in_layer_tool_and_detached, n.excluded);
   }
 }
 
@@ -405,6 +408,18 @@ void read_snapshots(const H5Reader& r, std::vector<SimulationState::Snapshot>& s
     n.velocity = read_vec3(r, g + "/velocity");
     n.radius = r.read_dataset_double(g + "/radius");
     n.id = r.read_dataset_int64(g + "/id");
+    // The layer's flags (optional: a checkpoint of an older build has none, its snapshots then have none).
+    LayerSample flags;
+    flags.id = n.id;
+    try {
+      if (read_layer_flags(r, g, flags)) {
+        n.on_tool = std::move(flags.on_tool);
+        n.in_layer_tool_and_detached = std::move(flags.in_layer_tool_and_detached);
+        n.excluded = flags.tool_and_detached;
+      }
+    } catch (const InputError& e) {
+      throw CheckpointError(g + ": " + e.what());
+    }
     snapshots.push_back(std::move(n));
   }
 }

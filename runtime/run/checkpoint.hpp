@@ -20,6 +20,8 @@
 //   /history/walls/{id,body,tangential_spring,tangential_stuck,rolling_spring,rolling_stuck}
 //   /series/<body index>/{time_s,force_n,torque_nm,position_m}   (attribute name)
 //   /snapshots/<k>/{position,velocity,radius,id}                  (attribute time_s)
+//   /snapshots/<k>/{on_tool,in_layer_tool,in_layer_tool_and_detached}  the layer's flags then, with
+//                attributes excluded_* (write_layer_flags, runtime/run/layer_file.hpp; optional on read)
 //   /timers      attributes <part>_s (KernelTimers), cover_whole_run, particle_steps, kernel_labels
 //                (newline-separated);
 //                datasets kernel_seconds, kernel_launches: the run's timers so far (optional on read)
@@ -88,6 +90,10 @@ struct SimulationState {
     std::vector<Vec3> position, velocity;
     std::vector<double> radius;
     std::vector<std::int64_t> id;
+    // The layer's flags at the snapshot (rows' order) and what the rule tool_and_detached left out (the
+    // result's /snapshots/<k> flags); empty in a checkpoint of an older build (optional on read).
+    std::vector<std::uint8_t> on_tool, in_layer_tool_and_detached;
+    LayerExclusionTally excluded;
   };
   std::vector<Snapshot> snapshots;
   // The run's timers so far (/timers; absent in a checkpoint of an older build: present = false).

@@ -16,6 +16,7 @@
 #include "runtime/io/json.hpp"
 #include "runtime/io/xdmf.hpp"
 #include "runtime/run/checkpoint.hpp"
+#include "runtime/run/layer_file.hpp"
 #include "runtime/scene/key_reader.hpp"
 #include "runtime/scene/scene_parser.hpp"
 #include "runtime/setup/body_setup.hpp"
@@ -82,6 +83,10 @@ struct Simulation::Impl {
     std::vector<Vec3> position, velocity;
     std::vector<double> radius;
     std::vector<std::int64_t> id;
+    // The layer at the snapshot (rule tool_and_detached, whose on_tool is the rule tool's), in the rows'
+    // order, and what it left out; empty flags for a snapshot a checkpoint of an older build carried.
+    std::vector<std::uint8_t> on_tool, in_layer_tool_and_detached;
+    LayerExclusionTally excluded;
   };
   std::vector<Snapshot> snapshots;
   double wall_time_s = 0.0;
@@ -378,8 +383,13 @@ void Simulation::Impl::sample() {
   }
   if (spec.output.snapshot_interval_s > 0.0 && t + 1e-15 >= next_snapshot_s) {
     const ParticleStore& p = sys->particles();
-    Snapshot s{t, p.position, p.velocity, p.radius, {}};
+    Snapshot s{t, p.position, p.velocity, p.radius, {}, {}, {}, {}};
     s.id.assign(p.id.begin(), p.id.end());
+    // classified now, so that `spreadsim measure --snapshot K` can apply every exclusion rule later
+    LayerMembership lm = layer_membership(LayerExclusion::ToolAndDetached);
+    s.on_tool = std::move(lm.on_tool);
+    s.in_layer_tool_and_detached = std::move(lm.in_layer);
+    s.excluded = {lm.on_tool_count, lm.detached_count, lm.on_tool_mass_kg, lm.detached_mass_kg};
     snapshots.push_back(std::move(s));
     next_snapshot_s = t + spec.output.snapshot_interval_s;
   }
@@ -555,44 +565,16 @@ double Simulation::overlap_max_run() const {
   return std::max(impl_->overlap_max_run, impl_->sys->max_overlap_fraction());
 }
 
-Simulation::LayerReport Simulation::evaluate_layer() const {
+// One classification (the rule tool_and_detached) gives the flags of every rule: the rule tool marks the same
+// particles on the tool, and "none" keeps all.
+LayerSample Simulation::layer_sample() const {
   const Impl& m = *impl_;
-  const ParticleStore& p = m.sys->particles();
-  const std::string& ex = m.spec.packing.exclude;
-  const LayerMembership lm = m.layer_membership(ex == "none"   ? LayerExclusion::None
-                                                : ex == "tool" ? LayerExclusion::Tool
-                                                               : LayerExclusion::ToolAndDetached);
-  LayerReport report;
-  report.excluded_on_tool = lm.on_tool_count;
-  report.excluded_detached = lm.detached_count;
-  report.excluded_on_tool_mass_kg = lm.on_tool_mass_kg;
-  report.excluded_detached_mass_kg = lm.detached_mass_kg;
-  std::vector<double> x, y, z, radius;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    if (!lm.in_layer[i]) continue;
-    x.push_back(p.position[i].x);
-    y.push_back(p.position[i].y);
-    z.push_back(p.position[i].z);
-    radius.push_back(p.radius[i]);
-  }
-  PackingOptions o;
-  o.bin_size_m = m.spec.packing.bin_size_m;
-  o.voxel_size_m = m.spec.packing.voxel_size_m;
-  o.method = m.spec.packing.method == "exact" ? PackingOptions::Method::Exact : PackingOptions::Method::Voxel;
-  o.starved_min_length_m = m.spec.packing.starved_min_length_m;
-  o.y0_m = 0.0;
-  o.width_y_m = m.spec.geometry.width_y_m;
-  o.substrate_z_m = m.spec.geometry.substrate_z_m;
-  if (m.spreading_scene) {
-    o.window_x0_m = m.spec.packing.window_start_m;  // the bed starts at x = 0
-    o.window_length_m = m.spec.packing.window_length_m;
-  } else {
-    o.window_x0_m = 0.0;
-    o.window_length_m = m.spec.geometry.box_x_m;
-    o.period_x_m = m.spec.geometry.box_x_m;
-  }
-  report.field = spreadsim::evaluate_packing(m.device, x, y, z, radius, o);
-  return report;
+  return make_layer_sample(m.sys->particles(), m.layer_membership(LayerExclusion::ToolAndDetached),
+                           m.sys->time_s());
+}
+
+Simulation::LayerReport Simulation::evaluate_layer() const {
+  return evaluate_layer_sample(impl_->device, layer_sample(), impl_->spec);
 }
 
 // ---- the result files: write_result's parts, one per output group ----
@@ -690,11 +672,9 @@ void put_run_progress(SummaryEntries& e, const ResultInputs& in) {
   }
 }
 
-void put_layer_exclusion_and_pile(SummaryEntries& e, const ResultInputs& in) {
-  const Simulation::LayerReport& layer = in.layer;
-  const PileCheck& pile = in.run.pile;
-  e.put("mass_on_tool_kg", in.mass_on_tool_kg);
-  e.put("layer_exclusion", in.spec.packing.exclude);
+// What the exclusion rule left out, and where the layer thins or starves (`measure` reports these too).
+void put_layer_exclusion(SummaryEntries& e, const LayerReport& layer, const std::string& exclude) {
+  e.put("layer_exclusion", exclude);
   e.put("excluded_on_tool", as_count(layer.excluded_on_tool));
   e.put("excluded_on_tool_mass_kg", layer.excluded_on_tool_mass_kg);
   e.put("excluded_detached", as_count(layer.excluded_detached));
@@ -702,6 +682,12 @@ void put_layer_exclusion_and_pile(SummaryEntries& e, const ResultInputs& in) {
   e.put("layer_starved", !std::isnan(layer.field.starved_from_x_m));
   e.put("layer_starved_from_x_m", layer.field.starved_from_x_m);
   e.put("layer_thin_from_x_m", layer.field.thin_from_x_m);
+}
+
+void put_layer_exclusion_and_pile(SummaryEntries& e, const ResultInputs& in) {
+  const PileCheck& pile = in.run.pile;
+  e.put("mass_on_tool_kg", in.mass_on_tool_kg);
+  put_layer_exclusion(e, in.layer, in.spec.packing.exclude);
   e.put("pile_exhausted", in.run.status.pile_exhausted);
   // A run stopped before its (first) tool's contact line passed the window's end (max_time, a signal) has
   // fields of powder the tool has not spread: bins normalised by that window's mean H, phi per bin above 1.
@@ -797,6 +783,13 @@ JsonObject write_summary_group(H5File& f, const SummaryEntries& e, const std::st
   return summary;
 }
 
+JsonObject summary_json(const SummaryEntries& e) {
+  JsonObject summary;
+  for (const auto& [key, value] : e.entries)
+    std::visit([&, &k = key](const auto& v) { summary.set(k, v); }, value);
+  return summary;
+}
+
 // /field: 2D [ny][nx] maps with bin-centre coordinates.
 void write_field_group(H5File& f, const PackingField& field, const PackingSpec& packing,
                        double ejected_mass_kg, double mass_on_tool_kg) {
@@ -869,12 +862,25 @@ void write_tools_group(H5File& f, const std::vector<ToolSeries>& series) {
 
 }  // namespace
 
+JsonObject layer_summary(const LayerReport& layer, const SceneSpec& spec) {
+  SummaryEntries e;
+  put_layer_quality(e, layer.field);
+  put_layer_exclusion(e, layer, spec.packing.exclude);
+  return summary_json(e);
+}
+
+void write_layer_field(H5File& f, const PackingField& field, const PackingSpec& packing,
+                       double ejected_mass_kg, double mass_on_tool_kg) {
+  write_field_group(f, field, packing, ejected_mass_kg, mass_on_tool_kg);
+}
+
 void Simulation::write_result(const std::string& dir) const {
   const Impl& m = *impl_;
   std::filesystem::create_directories(dir);
-  const LayerReport layer = evaluate_layer();
+  const LayerSample sample = layer_sample();
+  const LayerReport layer = evaluate_layer_sample(m.device, sample, m.spec);
   const System& sys = *m.sys;
-  const double mass_on_tool = m.layer_membership(LayerExclusion::Tool).on_tool_mass_kg;
+  const double mass_on_tool = sample.tool.on_tool_mass_kg;  // classify_layer's, under the rule tool too
   const OverlapStatistics overlaps = sys.overlap_statistics();
   const ResultInputs in{m.spec,
                         m.info,
@@ -893,17 +899,22 @@ void Simulation::write_result(const std::string& dir) const {
   const JsonObject summary = write_summary_group(f, summary_entries(in), m.spec.source_text);
   write_field_group(f, layer.field, m.spec.packing, sys.removed_mass_kg(), mass_on_tool);
   write_final_particles_group(f, sys.particles());
+  write_layer_flags(f, "/particles/final", sample.on_tool, sample.in_layer_tool_and_detached,
+                    sample.tool_and_detached);
   write_tools_group(f, m.series);
   write_removal_log(f, "/removed", sys.removed());
   // /snapshots/<k>: the particles every output.snapshot_interval, with particles.xdmf to open them in
-  // ParaView.
+  // ParaView, and the layer's flags at that time.
   for (std::size_t k = 0; k < m.snapshots.size(); ++k) {
     const Impl::Snapshot& s = m.snapshots[k];
-    write_particle_snapshot(f, "/snapshots/" + std::to_string(k), s.time_s, s.position, s.radius, s.velocity,
-                            s.id);
+    const std::string g = "/snapshots/" + std::to_string(k);
+    write_particle_snapshot(f, g, s.time_s, s.position, s.radius, s.velocity, s.id);
+    if (s.on_tool.size() == s.id.size())
+      write_layer_flags(f, g, s.on_tool, s.in_layer_tool_and_detached, s.excluded);
   }
   f.commit();
   if (!m.snapshots.empty()) write_particle_series_xdmf_for(dir + "/particles.xdmf", dir + "/result.h5");
+  write_layer_file(dir + "/layer.h5", sample, m.spec, "final");
   summary.write(dir + "/summary.json");
 }
 
@@ -952,7 +963,8 @@ SimulationState Simulation::export_run_state() const {
   }
   s.series = m.series;
   for (const Impl::Snapshot& snap : m.snapshots)
-    s.snapshots.push_back({snap.time_s, snap.position, snap.velocity, snap.radius, snap.id});
+    s.snapshots.push_back({snap.time_s, snap.position, snap.velocity, snap.radius, snap.id, snap.on_tool,
+                           snap.in_layer_tool_and_detached, snap.excluded});
   return s;
 }
 
@@ -1020,7 +1032,8 @@ void Simulation::import_state(SimulationState s) {
   m.series = s.series;
   m.snapshots.clear();
   for (const SimulationState::Snapshot& snap : s.snapshots)
-    m.snapshots.push_back({snap.time_s, snap.position, snap.velocity, snap.radius, snap.id});
+    m.snapshots.push_back({snap.time_s, snap.position, snap.velocity, snap.radius, snap.id, snap.on_tool,
+                           snap.in_layer_tool_and_detached, snap.excluded});
   if (m.sys->state_hash() != s.state_hash)
     throw CheckpointError("checkpoint is inconsistent: the restored state's hash differs from the saved one");
 }

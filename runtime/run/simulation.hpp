@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "runtime/analysis/layer_sample.hpp"
 #include "runtime/analysis/packing.hpp"
 #include "runtime/engine/system.hpp"
 #include "runtime/scene/scene_spec.hpp"
@@ -185,18 +186,19 @@ class Simulation {
   // Marks the run as stopped (walltime, signal) for the result's /summary.
   void mark_stopped(const std::string& reason);
 
-  // The layer's packing field (only the particles packing.exclude keeps) and what was left out of it.
-  struct LayerReport {
-    PackingField field;
-    std::uint64_t excluded_on_tool = 0, excluded_detached = 0;
-    double excluded_on_tool_mass_kg = 0.0, excluded_detached_mass_kg = 0.0;
-  };
+  // The layer's packing field (only the particles packing.exclude keeps) and what was left out of it:
+  // evaluate_layer_sample (runtime/analysis/layer_sample.hpp) of layer_sample(), as `spreadsim measure`
+  // evaluates a stored one.
+  using LayerReport = spreadsim::LayerReport;
   LayerReport evaluate_layer() const;
+  // The particles now in stable-id order with their in-layer flags under every packing.exclude rule.
+  LayerSample layer_sample() const;
   PackingField evaluate_packing() const { return evaluate_layer().field; }
   const PileCheck& pile_check() const;
   double overlap_max_run()
       const;  // deepest contact seen at the stage checks (every 100 steps) and at the end
-  // Writes DIR/result.h5 and DIR/summary.json (atomically). Creates DIR.
+  // Writes DIR/result.h5, DIR/layer.h5 (the layer's particles: runtime/run/layer_file.hpp) and
+  // DIR/summary.json (each atomically). Creates DIR.
   void write_result(const std::string& dir) const;
 
   // Checkpoints (layout in runtime/run/checkpoint.hpp; defined in checkpoint.cpp). write_checkpoint: the
@@ -222,5 +224,15 @@ class Simulation {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+class JsonObject;
+class H5File;
+
+// The summary's layer entries of a report (the packing field's means, what the rule left out, where the
+// layer thins or starves), under the same keys and in the same order as in summary.json.
+JsonObject layer_summary(const LayerReport& layer, const SceneSpec& spec);
+// The result's /field group of a report (as in result.h5).
+void write_layer_field(H5File& f, const PackingField& field, const PackingSpec& packing,
+                       double ejected_mass_kg, double mass_on_tool_kg);
 
 }  // namespace spreadsim
