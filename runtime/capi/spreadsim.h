@@ -50,8 +50,8 @@ extern "C" {
  */
 #define SPREADSIM_VERSION_MAJOR 0
 #define SPREADSIM_VERSION_MINOR 1
-#define SPREADSIM_VERSION_PATCH 2
-#define SPREADSIM_VERSION_STRING "0.1.2"
+#define SPREADSIM_VERSION_PATCH 3
+#define SPREADSIM_VERSION_STRING "0.1.3"
 #define SPREADSIM_VERSION_NUMBER \
   (SPREADSIM_VERSION_MAJOR * 10000 + SPREADSIM_VERSION_MINOR * 100 + SPREADSIM_VERSION_PATCH)
 
@@ -86,7 +86,7 @@ typedef struct spreadsim_sim spreadsim_sim;
 /* ---- Version and errors
  * ------------------------------------------------------------------------------------ */
 
-/* The library's version string ("0.1.2"); static storage, never freed. Thread-safe. */
+/* The library's version string ("0.1.3"); static storage, never freed. Thread-safe. */
 SPREADSIM_API const char* spreadsim_version(void);
 /* The library's version as MAJOR * 10000 + MINOR * 100 + PATCH (compare with SPREADSIM_VERSION_NUMBER). */
 SPREADSIM_API int spreadsim_version_number(void);
@@ -315,6 +315,24 @@ SPREADSIM_API spreadsim_status spreadsim_tool_last_load(const spreadsim_sim* sim
 /* Writes DIR/result.h5 and DIR/summary.json (atomically; creates DIR). I/O failures: SPREADSIM_ERR_INTERNAL.
  */
 SPREADSIM_API spreadsim_status spreadsim_write_result(spreadsim_sim* sim, const char* directory);
+
+/* ---- Measure (since 0.1.3): a finished run's layer again, without simulating
+ * ----------------------------------------- */
+
+/* `spreadsim measure`: evaluates the layer stored in `path` (DIR/result.h5: its final state, or its
+ * /snapshots/<snapshot> when snapshot >= 0; DIR/layer.h5: the final state, snapshot must be -1) under the
+ * run's scene with `overrides` ("packing.KEY=VALUE" only; any other key is SPREADSIM_ERR_BAD_INPUT naming
+ * it) applied after the run's own. With no overrides it gives the run's summary layer entries bit for bit.
+ * Writes `out_json` (NULL: DIR/measure/<name>.json, <name> from the state and the overrides) and the field
+ * beside it (.h5, result.h5's /field layout), never a file of the run, and copies the JSON text (a flat
+ * object: the summary's layer keys, then measured_from, state, state_time_s, overrides, spreadsim_version,
+ * scene) to json_out as a string (capacity in chars; (NULL, 0) is a size query, which also writes the
+ * files). A rule other than packing.exclude=none asked of a result without stored flags (an older build's)
+ * is SPREADSIM_ERR_BAD_INPUT. threads >= 0 (0: all cores). */
+SPREADSIM_API spreadsim_status spreadsim_measure(const char* path, const char* const* overrides,
+                                                 size_t override_count, int64_t snapshot,
+                                                 const char* out_json, int threads, char* json_out,
+                                                 size_t capacity, size_t* needed);
 
 #ifdef __cplusplus
 }

@@ -27,6 +27,7 @@
 #include "runtime/capi/spreadsim.h"
 #include "runtime/engine/system.hpp"
 #include "runtime/errors.hpp"
+#include "runtime/run/measure.hpp"
 #include "runtime/run/run_protocol.hpp"
 #include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
@@ -808,6 +809,30 @@ spreadsim_status spreadsim_write_result(spreadsim_sim* sim, const char* director
   return with_handle("spreadsim_write_result", sim, [&](Handle& h) {
     need(directory, "directory");
     h.sim->write_result(directory);
+    return SPREADSIM_OK;
+  });
+}
+
+spreadsim_status spreadsim_measure(const char* path, const char* const* overrides, size_t override_count,
+                                   int64_t snapshot, const char* out_json, int threads, char* json_out,
+                                   size_t capacity, size_t* needed) {
+  return guarded("spreadsim_measure", nullptr, [&] {
+    need(path, "path");
+    check_threads(threads);
+    if (snapshot < -1)
+      throw ApiError{SPREADSIM_ERR_BAD_INPUT, "snapshot = " + std::to_string(snapshot) +
+                                                  " (allowed: -1 for the final state, or >= 0)"};
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(path, ec))
+      throw ApiError{SPREADSIM_ERR_BAD_INPUT, std::string(path) + ": error: no such file"};
+    spreadsim::MeasureRequest q;
+    q.path = path;
+    q.overrides = collect_overrides(overrides, override_count);
+    if (snapshot >= 0) q.snapshot = static_cast<std::size_t>(snapshot);
+    q.out_json = out_json ? out_json : "";
+    q.threads = threads;
+    const spreadsim::MeasureOutcome out = spreadsim::measure_layer(q);
+    copy_string(out.summary.str(false), json_out, capacity, needed);
     return SPREADSIM_OK;
   });
 }

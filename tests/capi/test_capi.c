@@ -6,7 +6,9 @@
  * simulations run in two threads giving the same bits as run one after the other and at another thread count,
  * and the run protocol (0.1.1): a checkpoint written and resumed gives bitwise the uninterrupted run, the
  * walltime stops cleanly with a checkpoint that resumes to the same bits, checkpoints come at their step
- * cadence, and the status callback sees the run's events.
+ * cadence, and the status callback sees the run's events; measure (0.1.3): a finished run's layer
+ * evaluated again from result.h5 and layer.h5 gives the summary's values bit for bit, another bin size
+ * another field, and keys outside packing.* are refused.
  */
 #include <math.h>
 #include <pthread.h>
@@ -233,6 +235,8 @@ static void test_run_and_read_back(void) {
   }
   remove(path);
   snprintf(path, sizeof path, "%s/summary.json", dir);
+  remove(path);
+  snprintf(path, sizeof path, "%s/layer.h5", dir);
   remove(path);
   rmdir(dir);
 
@@ -712,6 +716,93 @@ static void test_checkpoint_cadence_and_status(void) {
   free(ref);
 }
 
+/* The number after "KEY": in a JSON text (pretty or compact); NAN when absent. */
+static double json_number_of(const char* json, const char* key) {
+  char pattern[128];
+  snprintf(pattern, sizeof pattern, "\"%s\":", key);
+  const char* at = strstr(json, pattern);
+  if (!at) return NAN;
+  return strtod(at + strlen(pattern), NULL); /* strtod skips the pretty form's space */
+}
+
+static char* read_text(const char* path) {
+  FILE* f = fopen(path, "rb");
+  if (!f) return NULL;
+  fseek(f, 0, SEEK_END);
+  long size = ftell(f);
+  fseek(f, 0, SEEK_SET);
+  char* text = (char*)calloc((size_t)size + 1, 1);
+  if (fread(text, 1, (size_t)size, f) != (size_t)size) text[0] = 0;
+  fclose(f);
+  return text;
+}
+
+static void test_measure(void) {
+  spreadsim_sim* sim = make(0);
+  if (!sim) return;
+  CHECK_OK(spreadsim_run(sim));
+  char dir[] = "/tmp/spreadsim_capi_measure_XXXXXX";
+  CHECK(mkdtemp(dir) != NULL);
+  CHECK_OK(spreadsim_write_result(sim, dir));
+  CHECK_OK(spreadsim_destroy(sim));
+  char result[512], layer[512], summary_path[512], out[512], out_h5[512];
+  snprintf(result, sizeof result, "%s/result.h5", dir);
+  snprintf(layer, sizeof layer, "%s/layer.h5", dir);
+  snprintf(summary_path, sizeof summary_path, "%s/summary.json", dir);
+  snprintf(out, sizeof out, "%s/other.json", dir);
+  snprintf(out_h5, sizeof out_h5, "%s/other.h5", dir);
+  char* summary = read_text(summary_path);
+  CHECK(summary != NULL);
+  if (!summary) return;
+  const char* keys[] = {"packing_fraction_mean", "packing_fraction_std", "mean_layer_height_m",
+                        "layer_height_std_m",    "empty_bin_fraction",   "excluded_detached_mass_kg"};
+
+  size_t needed = 0;
+  CHECK_STATUS(spreadsim_measure(result, NULL, 0, -1, out, 1, NULL, 0, &needed),
+               SPREADSIM_ERR_BUFFER_TOO_SMALL);
+  CHECK(needed > 100);
+  const size_t cap = needed + 4096; /* the overrides below lengthen the text (the scene is in it) */
+  char* json = (char*)malloc(cap);
+  const char* sources[] = {result, layer};
+  for (int k = 0; k < 2; ++k) {
+    CHECK_OK(spreadsim_measure(sources[k], NULL, 0, -1, out, 2, json, cap, NULL));
+    for (size_t i = 0; i < sizeof keys / sizeof keys[0]; ++i) {
+      const double a = json_number_of(json, keys[i]), b = json_number_of(summary, keys[i]);
+      CHECK(isfinite(a) && memcmp(&a, &b, sizeof a) == 0); /* bit for bit */
+    }
+  }
+  FILE* written = fopen(out_h5, "rb");
+  CHECK(written != NULL);
+  if (written) fclose(written);
+
+  const char* wider[] = {"packing.bin_size=250 um"};
+  CHECK_OK(spreadsim_measure(result, wider, 1, -1, out, 0, json, cap, NULL));
+  CHECK(json_number_of(json, "packing_fraction_std") != json_number_of(summary, "packing_fraction_std"));
+  CHECK(strstr(json, "\"overrides\":\"packing.bin_size=250 um\"") != NULL);
+
+  const char* physics[] = {"numerics.freeze=false"};
+  CHECK_STATUS(spreadsim_measure(result, physics, 1, -1, out, 0, json, cap, NULL), SPREADSIM_ERR_BAD_INPUT);
+  CHECK(strstr(spreadsim_last_error(), "numerics.freeze") != NULL);
+  CHECK_STATUS(spreadsim_measure(result, NULL, 0, 0, out, 0, json, cap, NULL), SPREADSIM_ERR_BAD_INPUT);
+  CHECK_STATUS(spreadsim_measure(result, NULL, 0, -2, out, 0, json, cap, NULL), SPREADSIM_ERR_BAD_INPUT);
+  CHECK_STATUS(spreadsim_measure(result, NULL, 0, -1, summary_path, 0, json, cap, NULL),
+               SPREADSIM_ERR_BAD_INPUT); /* never a file of the run */
+  CHECK_STATUS(spreadsim_measure(NULL, NULL, 0, -1, out, 0, json, cap, NULL), SPREADSIM_ERR_NULL);
+  CHECK_STATUS(spreadsim_measure(summary_path, NULL, 0, -1, out, 0, json, cap, NULL),
+               SPREADSIM_ERR_BAD_INPUT);
+  char* after = read_text(summary_path);
+  CHECK(after != NULL && strcmp(after, summary) == 0);
+  free(after);
+  free(json);
+  free(summary);
+  remove(out);
+  remove(out_h5);
+  remove(layer);
+  remove(summary_path);
+  remove(result);
+  rmdir(dir);
+}
+
 int main(void) {
   test_version();
   test_misuse();
@@ -724,6 +815,7 @@ int main(void) {
   test_resume_to_a_later_max_time();
   test_walltime_stop();
   test_checkpoint_cadence_and_status();
+  test_measure();
   if (failures) {
     fprintf(stderr, "test_capi: %d check(s) failed\n", failures);
     return 1;
