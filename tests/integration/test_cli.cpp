@@ -1,8 +1,8 @@
 // The spreadsim CLI end to end: the built binary is run as a child process (SPREADSIM_BIN, or `spreadsim`
 // next to this test executable) on tiny scenes in tests/integration/data. Checked: the files and markers a
-// run leaves, exit codes, "bad input writes nothing", sweep products, resumption and job-array cases, and
-// clean stops by walltime and by SIGTERM. The numbers asserted are analytic (fixed step counts, particle
-// mass, a resting layer).
+// run leaves, exit codes, "bad input writes nothing", sweep products, resumption and job-array cases,
+// clean stops by walltime and by SIGTERM, and `measure` of a finished run. The numbers asserted are analytic
+// (fixed step counts, particle mass, a resting layer).
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -217,6 +217,56 @@ TEST_F(CliTest, DefaultOutputDirectoryIsOutSceneName) {
       cli("run " + quote(data("tiny.toml")) + " --threads 1 --quiet --set stages.fixed_steps=10");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_TRUE(fs::exists(path("out/tiny/COMPLETE")));
+}
+
+// ---- measure ----
+
+// The line of OUTPUT that begins with PREFIX (after its indent), "" when none does.
+std::string line_starting(const std::string& output, const std::string& prefix) {
+  for (const std::string& l : lines_of(output))
+    if (l.find(prefix) != std::string::npos) return l;
+  return "";
+}
+
+TEST_F(CliTest, MeasurePrintsTheRunsLayerLinesAndWritesOnlyNewFiles) {
+  const Result run = cli("run " + quote(data("tiny.toml")) + " --out run --threads 1");
+  ASSERT_EQ(run.code, 0) << run.output;
+  ASSERT_TRUE(fs::exists(path("run/layer.h5")));
+  const std::string summary_before = slurp(path("run/summary.json"));
+  for (const char* file : {"run/result.h5", "run/layer.h5"}) {
+    const Result m = cli(std::string("measure ") + file + " --threads 1");
+    ASSERT_EQ(m.code, 0) << m.output;
+    for (const char* line : {"packing fraction: mean", "mean layer height:"}) {
+      EXPECT_FALSE(line_starting(run.output, line).empty()) << line;
+      EXPECT_EQ(line_starting(m.output, line), line_starting(run.output, line)) << file << "\n" << m.output;
+    }
+  }
+  EXPECT_TRUE(fs::exists(path("run/measure/final.json")));
+  EXPECT_TRUE(fs::exists(path("run/measure/final.h5")));
+  EXPECT_TRUE(fs::exists(path("run/measure/final.layer.json")));
+  const Json own = read_json_file(path("run/summary.json").string());
+  EXPECT_EQ(read_json_file(path("run/measure/final.json").string()).at("packing_fraction_mean"),
+            own.at("packing_fraction_mean"));
+
+  // another bin size, to a file of its choice
+  const Result wide = cli("measure run/result.h5 --set 'packing.bin_size=200 um' --out wide.json");
+  ASSERT_EQ(wide.code, 0) << wide.output;
+  const Json w = read_json_file(path("wide.json").string());
+  EXPECT_EQ(w.at("overrides"), "packing.bin_size=200 um");
+  EXPECT_NE(w.at("packing_fraction_std"), own.at("packing_fraction_std"));
+  EXPECT_TRUE(fs::exists(path("wide.h5")));
+
+  // bad input: exit 2 with the reason, nothing of the run touched
+  const Result physics = cli("measure run/result.h5 --set numerics.freeze=false");
+  EXPECT_EQ(physics.code, 2) << physics.output;
+  EXPECT_NE(physics.output.find("numerics.freeze"), std::string::npos) << physics.output;
+  const Result snap = cli("measure run/result.h5 --snapshot 0");
+  EXPECT_EQ(snap.code, 2) << snap.output;
+  EXPECT_NE(snap.output.find("no snapshots"), std::string::npos) << snap.output;
+  EXPECT_EQ(cli("measure run/nothing.h5").code, 2);
+  EXPECT_EQ(cli("measure run/summary.json").code, 2);
+  EXPECT_EQ(cli("measure run/result.h5 --out run/summary.json").code, 2);
+  EXPECT_EQ(slurp(path("run/summary.json")), summary_before);
 }
 
 // ---- sweep ----
