@@ -74,6 +74,9 @@ PackingOptions layer_packing_options(const SceneSpec& spec) {
   o.bin_size_m = spec.packing.bin_size_m;
   o.voxel_size_m = spec.packing.voxel_size_m;
   o.method = spec.packing.method == "exact" ? PackingOptions::Method::Exact : PackingOptions::Method::Voxel;
+  for (int k = 0; k < kBinHeightReadings; ++k)
+    if (spec.packing.bin_height == kBinHeightNames[k]) o.bin_height = static_cast<BinHeight>(k);
+  o.subbin_size_m = spec.packing.subbin_size_m;
   o.starved_min_length_m = spec.packing.starved_min_length_m;
   o.y0_m = 0.0;
   o.width_y_m = spec.geometry.width_y_m;
