@@ -102,6 +102,7 @@ TEST(Measure, AChangedPackingKeyGivesWhatARunWithThatKeyGives) {
        {std::vector<std::string>{"packing.bin_size=50 um"},
         {"packing.exclude=tool"},
         {"packing.exclude=none"},
+        {"packing.bin_height=subbin_max", "packing.subbin_size=20 um"},
         {"packing.method=exact", "packing.window_start=0.2 mm", "packing.window_length=0.3 mm"}}) {
     fs::remove_all(other);
     run_into(other, keys);
