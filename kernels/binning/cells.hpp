@@ -24,9 +24,4 @@ inline double wrap_periodic(double p, double lo, double length) {
   return lo + q;
 }
 
-// Minimum-image displacement along a periodic axis (|d| < length / 2 assumed after the correction).
-inline double minimum_image(double d, double length, double inv_length) {
-  return d - length * std::nearbyint(d * inv_length);
-}
-
 }  // namespace spreadsim

@@ -13,6 +13,7 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "kernels/walls/kinematics.hpp"
 #include "runtime/scene/key_reader.hpp"
 #include "runtime/scene/units.hpp"
 #include "runtime/setup/tool_registry.hpp"
@@ -665,7 +666,7 @@ struct SceneReader {
                "the oscillation is given both as frequency and as equivalent_rpm; give one",
                "frequency or equivalent_rpm");
       if (!f && !w) o.missing("frequency", "or equivalent_rpm: the oscillation needs one of them");
-      m.oscillation_frequency_hz = f ? *f : oscillation_frequency_hz(*w, m.oscillation_amplitude_rad);
+      m.oscillation_frequency_hz = f ? *f : walls::oscillation_frequency_hz(*w, m.oscillation_amplitude_rad);
       o.finish();
     }
     r.finish();

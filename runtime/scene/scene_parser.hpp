@@ -28,10 +28,4 @@ SceneSpec parse_scene_file(const std::string& path, const std::vector<std::strin
 SceneSpec parse_scene_string(std::string_view text, const std::string& source_name,
                              const std::vector<std::string>& overrides = {});
 
-// The oscillation frequency that gives an angular-velocity amplitude omega_eq at angle amplitude A:
-// alpha(t) = A sin(2 pi f t) has a peak rate 2 pi f A = omega_eq.
-inline double oscillation_frequency_hz(double equivalent_omega_rad_s, double amplitude_rad) {
-  return equivalent_omega_rad_s / (2.0 * 3.14159265358979323846 * amplitude_rad);
-}
-
 }  // namespace spreadsim
