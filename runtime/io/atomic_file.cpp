@@ -9,6 +9,8 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "runtime/io/write_faults.hpp"
+
 namespace spreadsim {
 namespace {
 
@@ -34,6 +36,7 @@ void rename_into_place(const std::string& tmp, const std::string& path) {
 void write_and_commit(const std::string& tmp, const std::string& path, std::string_view contents) {
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) fail(tmp, "cannot create " + tmp);
+  if (write_failure_injected(path)) point_descriptor_at_full_device(fd);
   std::size_t written = 0;
   while (written < contents.size()) {
     const ssize_t n = ::write(fd, contents.data() + written, contents.size() - written);
@@ -57,6 +60,29 @@ void write_and_commit(const std::string& tmp, const std::string& path, std::stri
 }
 
 }  // namespace
+
+AppendFile::AppendFile(std::string path) : path_(std::move(path)) {
+  fd_ = ::open(path_.c_str(), O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw std::runtime_error("cannot open " + path_ + " for appending: " + std::strerror(errno));
+}
+
+AppendFile::~AppendFile() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+void AppendFile::append(std::string_view text) {
+  if (fd_ < 0) throw std::logic_error("AppendFile " + path_ + ": not open");
+  if (write_failure_injected(path_)) point_descriptor_at_full_device(fd_);
+  std::size_t written = 0;
+  while (written < text.size()) {
+    const ssize_t n = ::write(fd_, text.data() + written, text.size() - written);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw std::runtime_error("cannot write " + path_ + ": " + std::strerror(errno));
+    }
+    written += static_cast<std::size_t>(n);
+  }
+}
 
 std::string atomic_temporary_path(const std::string& path, bool per_process) {
   return per_process ? path + ".tmp." + std::to_string(::getpid()) : path + ".tmp";

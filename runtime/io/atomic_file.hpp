@@ -25,4 +25,22 @@ void write_file_atomic(const std::string& path, std::string_view contents);
 // complete file.
 void write_file_atomic_shared(const std::string& path, std::string_view contents);
 
+// A file that lines are appended to (the status file's JSON lines, a job table): each append() is one
+// write(2) of O_APPEND, so the lines of concurrent writers do not interleave within a line. Throws
+// std::runtime_error naming PATH and errno's text when it cannot be opened or written (a full disk): a
+// failed append may leave part of its text, never a gap before it.
+class AppendFile {
+ public:
+  explicit AppendFile(std::string path);
+  ~AppendFile();
+  AppendFile(const AppendFile&) = delete;
+  AppendFile& operator=(const AppendFile&) = delete;
+  const std::string& path() const { return path_; }
+  void append(std::string_view text);
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+};
+
 }  // namespace spreadsim

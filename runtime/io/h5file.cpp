@@ -1,14 +1,20 @@
 #include "runtime/io/h5file.hpp"
 
 #include <hdf5.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <stdexcept>
 #include <type_traits>
 #include <utility>
+
+#include "runtime/io/write_faults.hpp"
 
 namespace spreadsim {
 namespace {
@@ -32,33 +38,96 @@ class ErrorSilencer {
   void* data_ = nullptr;
 };
 
-herr_t collect_error(unsigned n, const H5E_error2_t* err, void* client) {
-  auto* out = static_cast<std::string*>(client);
-  if (err->desc && *err->desc) {
-    if (!out->empty()) *out += "; ";
-    *out += err->desc;
+// What HDF5's error stack says: its messages (outermost first, the file driver's long one left out) and the
+// errno the file driver reported (0 if none), e.g. ENOSPC from a write to a full disk.
+struct StackReport {
+  std::string text;
+  int errno_value = 0;
+  int messages = 0;
+};
+
+herr_t collect_error(unsigned, const H5E_error2_t* err, void* client) {
+  auto* out = static_cast<StackReport*>(client);
+  if (err->desc == nullptr || *err->desc == '\0') return 0;
+  const std::string desc = err->desc;
+  if (const auto e = desc.find("errno = "); e != std::string::npos) {
+    out->errno_value = std::atoi(desc.c_str() + e + 8);
+    return 0;
   }
-  return n < 3 ? 0 : 1;  // the innermost few messages are enough
+  if (out->messages < 3) {  // the outermost few messages are enough
+    if (!out->text.empty()) out->text += "; ";
+    out->text += desc;
+  }
+  ++out->messages;
+  return 0;
 }
 
+// The file an H5File call works on, for the messages (set by H5File's guarded calls).
+thread_local const std::string* t_current_file = nullptr;
+
+// "hdf5: [FILE: ]WHAT[: CAUSE] (HDF5's messages)": CAUSE is errno's text when the driver reported one.
 [[noreturn]] void fail(const std::string& what) {
-  std::string detail;
-  H5Ewalk2(H5E_DEFAULT, H5E_WALK_DOWNWARD, collect_error, &detail);
+  StackReport report;
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_DOWNWARD, collect_error, &report);
   H5Eclear2(H5E_DEFAULT);
-  throw std::runtime_error("hdf5: " + what + (detail.empty() ? "" : " (" + detail + ")"));
+  std::string message = "hdf5: ";
+  if (t_current_file != nullptr) message += *t_current_file + ": ";
+  message += what;
+  if (report.errno_value != 0) message += std::string(": ") + std::strerror(report.errno_value);
+  if (!report.text.empty()) message += " (" + report.text + ")";
+  throw std::runtime_error(message);
 }
 
-// Closes an HDF5 handle of any kind at scope exit.
+// Names FILE in the messages of fail() for the scope.
+class ScopedFile {
+ public:
+  explicit ScopedFile(const std::string& file) : previous_(std::exchange(t_current_file, &file)) {}
+  ~ScopedFile() { t_current_file = previous_; }
+  ScopedFile(const ScopedFile&) = delete;
+  ScopedFile& operator=(const ScopedFile&) = delete;
+
+ private:
+  const std::string* previous_;
+};
+
+// Closes an HDF5 identifier by its kind's own close (H5Dclose, ...): unlike H5Idec_ref, which keeps an object
+// whose close failed (a dataset whose last data could not be written) as a half-freed zombie that crashes
+// the library's exit handler, these drop the identifier whatever happens.
+herr_t close_id(hid_t id) {
+  switch (H5Iget_type(id)) {
+    case H5I_DATASET:
+      return H5Dclose(id);
+    case H5I_GROUP:
+      return H5Gclose(id);
+    case H5I_ATTR:
+      return H5Aclose(id);
+    case H5I_DATATYPE:
+      return H5Tclose(id);
+    case H5I_DATASPACE:
+      return H5Sclose(id);
+    case H5I_GENPROP_LST:
+      return H5Pclose(id);
+    default:
+      return H5Idec_ref(id);
+  }
+}
+
+// Closes an HDF5 handle of any kind at scope exit. Where a close may write (a dataset, an attribute, a group
+// of a file being written), close() checks it: a close that fails (a full disk) is an error like any other.
 class Handle {
  public:
   explicit Handle(hid_t id = -1) : id_(id) {}
   ~Handle() {
-    if (id_ >= 0) H5Idec_ref(id_);
+    if (id_ >= 0) close_id(id_);
   }
   Handle(const Handle&) = delete;
   Handle& operator=(const Handle&) = delete;
   hid_t get() const { return id_; }
   operator hid_t() const { return id_; }
+  void close(const std::string& what) {
+    const hid_t id = std::exchange(id_, -1);
+    if (id >= 0 && close_id(id) < 0) fail(what);
+  }
 
  private:
   hid_t id_;
@@ -111,6 +180,7 @@ void make_groups(hid_t file, const std::string& group_path) {
     if (!path_exists(file, prefix)) {
       Handle g(checked(H5Gcreate2(file, prefix.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
                        "cannot create group " + prefix));
+      g.close("cannot write group " + prefix);
     }
   }
 }
@@ -177,6 +247,7 @@ void write_dataset_impl(hid_t file, const std::string& path, std::span<const T> 
   checked_status(H5Dwrite(dset, H5Types<T>::memory(), H5S_ALL, H5S_ALL, H5P_DEFAULT,
                           data.empty() ? &dummy : data.data()),
                  "cannot write dataset " + path);
+  dset.close("cannot write dataset " + path);
 }
 
 template <class T>
@@ -212,26 +283,78 @@ void write_scalar_attribute(hid_t file, const std::string& obj_path, const std::
   Handle attr(checked(H5Acreate2(obj, name.c_str(), file_type, space, H5P_DEFAULT, H5P_DEFAULT),
                       "cannot create attribute " + name + " on " + obj_path));
   checked_status(H5Awrite(attr, mem_type, value), "cannot write attribute " + name + " on " + obj_path);
+  attr.close("cannot write attribute " + name + " on " + obj_path);
+  obj.close("cannot write " + obj_path);
 }
 
 }  // namespace
 
 // ---- H5File ----
 
+namespace {
+
+// The sec2 driver's file descriptor of an open file (-1 if it cannot be had).
+int file_descriptor(hid_t file) {
+  void* handle = nullptr;
+  if (H5Fget_vfd_handle(file, H5P_DEFAULT, &handle) < 0 || handle == nullptr) {
+    H5Eclear2(H5E_DEFAULT);
+    return -1;
+  }
+  return *static_cast<int*>(handle);
+}
+
+// Points the file's descriptor at an anonymous in-memory copy of what it holds, so that whatever HDF5 still
+// writes while it closes the file succeeds and goes nowhere. HDF5 1.10 cannot close a file whose writes fail:
+// the failed H5Fclose leaves a freed file under a live identifier, and the next HDF5 call on it, or the
+// library's exit handler, crashes (a segmentation fault after "cannot flush ... checkpoint.h5.tmp" on a full
+// disk). The copy (the bytes written so far, in memory for the moment of the close) keeps what HDF5 may
+// read back while it closes; without the memory for it the copy is left sparse (zeros), which the closes
+// tried on a full tmpfs also survived. False when the descriptor cannot be replaced.
+bool detach_from_disk(hid_t file) {
+  const int fd = file_descriptor(file);
+  if (fd < 0) return false;
+  const int mem = ::memfd_create("spreadsim-discarded-h5", MFD_CLOEXEC);
+  if (mem < 0) return false;
+  char buf[1 << 16];
+  off_t offset = 0;
+  bool copied = true;
+  for (ssize_t n; (n = ::pread(fd, buf, sizeof buf, offset)) > 0; offset += n)
+    if (::write(mem, buf, static_cast<std::size_t>(n)) != n) {
+      copied = false;
+      break;
+    }
+  struct stat st {};
+  if (!copied && ::fstat(fd, &st) == 0) (void)::ftruncate(mem, st.st_size);
+  const bool ok = ::dup2(mem, fd) >= 0;
+  ::close(mem);
+  return ok;
+}
+
+}  // namespace
+
 H5File H5File::create(const std::string& path) {
   ErrorSilencer quiet;
   const std::string tmp = atomic_temporary_path(path);
+  const ScopedFile context(tmp);
   Handle fapl(checked(H5Pcreate(H5P_FILE_ACCESS), "file access properties"));
+  checked_status(H5Pset_fapl_sec2(fapl), "file driver");  // detach_from_disk needs its descriptor
   checked_status(H5Pset_fclose_degree(fapl, H5F_CLOSE_STRONG), "close degree");
   const hid_t id = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
-  if (id < 0) fail("cannot create " + tmp);
-  return H5File(path, id);
+  if (id < 0) fail("cannot create the file");
+  H5File f(path, id);
+  // The test seam (runtime/io/write_faults.hpp): this file's writes fail as on a full disk.
+  if (write_failure_injected(path)) {
+    const int fd = file_descriptor(id);
+    if (fd < 0 || !point_descriptor_at_full_device(fd)) throw std::logic_error("cannot inject into " + tmp);
+  }
+  return f;
 }
 
 H5File::H5File(H5File&& other) noexcept
     : path_(std::move(other.path_)),
       file_id_(std::exchange(other.file_id_, -1)),
-      committed_(other.committed_) {}
+      committed_(other.committed_),
+      failed_(other.failed_) {}
 
 H5File& H5File::operator=(H5File&& other) noexcept {
   if (this != &other) {
@@ -239,6 +362,7 @@ H5File& H5File::operator=(H5File&& other) noexcept {
     path_ = std::move(other.path_);
     file_id_ = std::exchange(other.file_id_, -1);
     committed_ = other.committed_;
+    failed_ = other.failed_;
   }
   return *this;
 }
@@ -249,6 +373,8 @@ void H5File::close_and_discard() noexcept {
   if (file_id_ < 0) return;
   {
     ErrorSilencer quiet;
+    // Nothing of a discarded file need reach the disk, and its close must not fail (see detach_from_disk).
+    detach_from_disk(file_id_);
     H5Fclose(file_id_);
     H5Eclear2(H5E_DEFAULT);
   }
@@ -258,14 +384,33 @@ void H5File::close_and_discard() noexcept {
 }
 
 std::int64_t H5File::require_open() const {
-  if (file_id_ < 0)
+  if (file_id_ < 0) {
+    if (failed_)
+      throw std::runtime_error("hdf5: " + temporary_path() + " was discarded after a failed write");
     throw std::logic_error("H5File " + path_ + ": " + (committed_ ? "already committed" : "not open"));
+  }
   return file_id_;
 }
 
+template <class Body>
+void H5File::guarded(Body&& body) {
+  const hid_t id = require_open();
+  const std::string tmp = temporary_path();
+  const ScopedFile context(tmp);
+  try {
+    ErrorSilencer quiet;
+    body(id);
+  } catch (...) {
+    // The first failure ends the file: nothing more is written into it (HDF5 does not recover from a failed
+    // write), it is closed and PATH.tmp removed; an existing PATH stays as it was.
+    failed_ = true;
+    close_and_discard();
+    throw;
+  }
+}
+
 void H5File::create_group(const std::string& group_path) {
-  ErrorSilencer quiet;
-  make_groups(require_open(), group_path);
+  guarded([&](hid_t id) { make_groups(id, group_path); });
 }
 
 bool H5File::exists(const std::string& object_path) const {
@@ -275,18 +420,15 @@ bool H5File::exists(const std::string& object_path) const {
 
 void H5File::write_dataset(const std::string& p, std::span<const double> data,
                            const std::vector<std::size_t>& shape, const H5WriteOptions& options) {
-  ErrorSilencer quiet;
-  write_dataset_impl(require_open(), p, data, shape, options);
+  guarded([&](hid_t id) { write_dataset_impl(id, p, data, shape, options); });
 }
 void H5File::write_dataset(const std::string& p, std::span<const std::int64_t> data,
                            const std::vector<std::size_t>& shape, const H5WriteOptions& options) {
-  ErrorSilencer quiet;
-  write_dataset_impl(require_open(), p, data, shape, options);
+  guarded([&](hid_t id) { write_dataset_impl(id, p, data, shape, options); });
 }
 void H5File::write_dataset(const std::string& p, std::span<const std::uint64_t> data,
                            const std::vector<std::size_t>& shape, const H5WriteOptions& options) {
-  ErrorSilencer quiet;
-  write_dataset_impl(require_open(), p, data, shape, options);
+  guarded([&](hid_t id) { write_dataset_impl(id, p, data, shape, options); });
 }
 
 void H5File::write_dataset_vec3(const std::string& p, std::span<const Vec3> data,
@@ -299,36 +441,39 @@ void H5File::write_dataset_vec3(const std::string& p, std::span<const Vec3> data
 }
 
 void H5File::write_attribute_double(const std::string& obj, const std::string& name, double value) {
-  ErrorSilencer quiet;
-  write_scalar_attribute(require_open(), obj, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &value);
+  guarded(
+      [&](hid_t id) { write_scalar_attribute(id, obj, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &value); });
 }
 
 void H5File::write_attribute_int64(const std::string& obj, const std::string& name, std::int64_t value) {
-  ErrorSilencer quiet;
-  write_scalar_attribute(require_open(), obj, name, H5T_STD_I64LE, H5T_NATIVE_INT64, &value);
+  guarded([&](hid_t id) { write_scalar_attribute(id, obj, name, H5T_STD_I64LE, H5T_NATIVE_INT64, &value); });
 }
 
 void H5File::write_attribute_string(const std::string& obj, const std::string& name,
                                     const std::string& value) {
-  ErrorSilencer quiet;
-  Handle type(checked(H5Tcopy(H5T_C_S1), "string type"));
-  checked_status(H5Tset_size(type, H5T_VARIABLE), "string size");
-  checked_status(H5Tset_cset(type, H5T_CSET_UTF8), "string charset");
-  const char* c = value.c_str();
-  write_scalar_attribute(require_open(), obj, name, type.get(), type.get(), &c);
+  guarded([&](hid_t id) {
+    Handle type(checked(H5Tcopy(H5T_C_S1), "string type"));
+    checked_status(H5Tset_size(type, H5T_VARIABLE), "string size");
+    checked_status(H5Tset_cset(type, H5T_CSET_UTF8), "string charset");
+    const char* c = value.c_str();
+    write_scalar_attribute(id, obj, name, type.get(), type.get(), &c);
+  });
 }
 
 void H5File::commit() {
-  const hid_t id = require_open();
+  // Everything is written to the disk before the close, so that the close itself has nothing left to write
+  // (a close that fails cannot be recovered from: detach_from_disk).
+  guarded([&](hid_t id) { checked_status(H5Fflush(id, H5F_SCOPE_GLOBAL), "cannot flush"); });
   const std::string tmp = temporary_path();
   {
     ErrorSilencer quiet;
-    checked_status(H5Fflush(id, H5F_SCOPE_GLOBAL), "cannot flush " + tmp);
-    file_id_ = -1;
+    const ScopedFile context(tmp);
+    const hid_t id = std::exchange(file_id_, -1);
     if (H5Fclose(id) < 0) {
+      failed_ = true;
       std::error_code ec;
       std::filesystem::remove(tmp, ec);
-      fail("cannot close " + tmp);
+      fail("cannot close");
     }
   }
   commit_file_atomic(tmp, path_);

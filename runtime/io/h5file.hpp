@@ -6,8 +6,10 @@
 // paths
 // ("/particles/final/radius"); groups on the way are created as needed. Arrays are row-major (C order) with
 // the shape given; an empty shape means 1D of the data's length. Errors throw std::runtime_error with the
-// HDF5 message. HDF5 is not thread-safe in Debian's serial build: use one H5File/H5Reader at a time, from one
-// thread.
+// HDF5 message, the file and the cause ("hdf5: DIR/result.h5.tmp: cannot write dataset /x: No space left on
+// device (...)"). The first failed write ends the file: it is closed and PATH.tmp removed at once (an
+// existing PATH stays as it was), and later calls on it throw; HDF5 never goes on with a broken file. HDF5 is
+// not thread-safe in Debian's serial build: use one H5File/H5Reader at a time, from one thread.
 #pragma once
 #include <cstddef>
 #include <cstdint>
@@ -71,11 +73,15 @@ class H5File {
   H5File(std::string path, std::int64_t file_id) : path_(std::move(path)), file_id_(file_id) {}
   void close_and_discard() noexcept;
   std::int64_t require_open() const;
+  // Runs body(file id); any exception discards the file (closed, PATH.tmp removed) and propagates.
+  template <class Body>
+  void guarded(Body&& body);
 
   std::string path_;
   // hid_t (int64 in HDF5 >= 1.10); kept as int64 so hdf5.h stays out of this header
   std::int64_t file_id_ = -1;
   bool committed_ = false;
+  bool failed_ = false;  // a write failed: the file was discarded
 };
 
 // Read-only access (tests, tools, restart).
