@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(spreadsim VERSION 0.1.2 LANGUAGES C CXX)
+project(spreadsim VERSION 0.1.3 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -112,7 +112,7 @@ if(SPREADSIM_BUILD_TESTS)
       gtest_discover_tests(${name} PROPERTIES LABELS ${tier} DISCOVERY_TIMEOUT 60)
     endif()
   endforeach()
-  foreach(cli_test test_cli test_checkpoint test_slurm_script test_slurm_cluster)
+  foreach(cli_test test_cli test_checkpoint test_reliability test_slurm_script test_slurm_cluster)
     if(TARGET ${cli_test} AND TARGET spreadsim)
       add_dependencies(${cli_test} spreadsim)  # these tests run the built binary
     endif()

@@ -44,6 +44,7 @@
 #include "runtime/io/atomic_file.hpp"
 #include "runtime/io/json.hpp"
 #include "runtime/run/checkpoint.hpp"
+#include "runtime/run/resource_estimate.hpp"
 #include "runtime/run/run_protocol.hpp"
 #include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
@@ -197,6 +198,8 @@ struct RunOptions {
   std::optional<std::size_t> case_index;  // set by sweep: tagged onto status lines and messages
   run::CheckpointCadence checkpoint_every;
   bool resumed = false;  // the simulation came from DIR/checkpoint.h5
+  bool overwrite =
+      false;  // `run --overwrite`: an earlier run's outputs in DIR are removed once the model is built
 };
 
 using RunOutcome = run::DirectoryRunOutcome;
@@ -311,6 +314,7 @@ RunOutcome run_case(SceneSpec spec, const std::string& dir, const RunOptions& op
     std::fprintf(stderr, "%s%s\n", tag.c_str(), error_line(e).c_str());
     return {exit_code(error_kind(e)), false, false, e.what()};
   }
+  if (opt.overwrite) run::claim_output_directory(dir, true);  // the input is good: the old outputs go
   return run_simulation(std::move(sim), dir, opt);
 }
 
@@ -322,6 +326,19 @@ RunOutcome run_simulation(std::unique_ptr<Simulation> sim, const std::string& di
                 sim->spec().name.c_str(), info.particles, info.dt_s, info.estimated_steps, dir.c_str());
     std::fflush(stdout);
   }
+  // The files against the free space of DIR: a warning now rather than a failed write at the end.
+  const RunEstimate need = estimate_run(sim->spec());
+  const bool checkpoints = opt.checkpoint_every.any() || sim->spec().output.checkpoint_interval_s > 0;
+  const double free_bytes = free_disk_bytes(dir);
+  if (free_bytes >= 0 && need.disk_bytes(checkpoints) > free_bytes)
+    std::fprintf(
+        stderr,
+        "%swarning: %s has %s free, but this run's %s need about %s: it may fail at a checkpoint or at "
+        "its end (a failed checkpoint is a warning; a failed result keeps the last checkpoint for "
+        "--resume)\n",
+        tag.c_str(), dir.c_str(), format_bytes(free_bytes).c_str(),
+        checkpoints ? "checkpoints (two while one replaces the other) and result" : "result",
+        format_bytes(need.disk_bytes(checkpoints)).c_str());
   ProgressPrinter printer(opt.quiet, tag);
   run::DirectoryRunOptions dro;
   dro.protocol = protocol_options(opt);
@@ -346,10 +363,21 @@ RunOutcome run_simulation(std::unique_ptr<Simulation> sim, const std::string& di
       std::fprintf(stderr, "%swarning: cannot write the checkpoint %s: %s\n", tag.c_str(),
                    checkpoint_path.c_str(), r.checkpoint_error.c_str());
   };
-  obs.result_not_written = [&](const std::string& error) {
+  obs.checkpoint_failed = [&](const std::string& path, const std::string& error) {
+    printer.finish();
+    std::fprintf(stderr,
+                 "%swarning: cannot write the checkpoint %s: %s; the run goes on (the previous checkpoint, "
+                 "if any, is kept as it was)\n",
+                 tag.c_str(), path.c_str(), error.c_str());
+  };
+  obs.result_not_written = [&](const std::string& error, const std::string& kept) {
     printer.finish();
     std::fprintf(stderr, "%serror: cannot write the result to %s: %s\n", tag.c_str(), dir.c_str(),
                  error.c_str());
+    std::fprintf(stderr, "%s%s\n", tag.c_str(),
+                 kept.empty() ? "nothing of the run could be kept (no checkpoint): run it again once there "
+                                "is space"
+                              : kept.c_str());
   };
   obs.result_written = [&](const Json& summary) {
     printer.finish();
@@ -402,8 +430,31 @@ struct CommonArgs {
   std::string walltime;
   bool quiet = false;
   std::string checkpoint_every;
-  std::string resume;  // run only: DIR
+  std::string resume;        // run only: DIR
+  bool overwrite = false;    // run only
+  std::string memory_limit;  // --memory-limit SIZE: assumed available instead of what the system says
+  bool ignore_memory_limit = false;
 };
+
+// The memory a scene's run needs against what is available (resource_estimate.hpp): false, with the
+// refusal printed, when it does not fit (unless --ignore-memory-limit). Before any particle is allocated.
+bool memory_fits(const SceneSpec& spec, const CommonArgs& a, const std::string& tag = "") {
+  const RunEstimate e = estimate_run(spec);
+  MemoryLimit limit;
+  if (!a.memory_limit.empty())
+    limit = {parse_byte_size(a.memory_limit), "--memory-limit"};  // checked by the option's validator
+  else
+    limit = available_memory();
+  if (limit.bytes <= 0 || e.peak_memory_bytes <= limit.bytes || a.ignore_memory_limit) return true;
+  std::fprintf(
+      stderr,
+      "%s%s: error: the run needs about %s of memory (estimated peak for %llu particles), more than the "
+      "%s available (%s); use fewer particles (powder.count), another machine, or "
+      "--ignore-memory-limit to try anyway\n",
+      tag.c_str(), spec.source_path.c_str(), format_bytes(e.peak_memory_bytes).c_str(),
+      static_cast<unsigned long long>(e.particles), format_bytes(limit.bytes).c_str(), limit.source.c_str());
+  return false;
+}
 
 // `run --resume DIR`: the simulation DIR/checkpoint.h5 holds (SCENE, if given, must be its scene).
 // --set may give a later stages.max_time only: a run stopped there goes on from its last checkpoint.
@@ -487,20 +538,40 @@ bool make_run_options(const CommonArgs& a, RunOptions& opt) {
 int cmd_run(const CommonArgs& a) {
   RunOptions opt;
   if (!make_run_options(a, opt)) return kExitBadInput;
-  if (!a.resume.empty()) return cmd_resume(a, opt);
+  if (!a.resume.empty()) {
+    if (a.overwrite) {
+      std::fprintf(stderr, "error: --overwrite starts a run afresh; it cannot go with --resume\n");
+      return kExitBadInput;
+    }
+    return cmd_resume(a, opt);
+  }
   if (a.scene.empty()) {
     std::fprintf(stderr, "error: run needs a SCENE file (or --resume DIR)\n");
     return kExitBadInput;
   }
   std::optional<SceneSpec> spec = load_scene(a.scene, a.sets);
   if (!spec) return kExitBadInput;
+  if (!memory_fits(*spec, a)) return kExitBadInput;
   const std::string dir = a.out.empty() ? default_out_dir(*spec) : a.out;
+  // A finished or interrupted run in DIR is not replaced without --overwrite (removed after the model is
+  // built, so that bad input leaves it as it was).
+  if (!a.overwrite) {
+    try {
+      run::claim_output_directory(dir, false);
+    } catch (const InputError& e) {
+      std::fprintf(stderr, "error: %s\n", e.what());
+      return kExitBadInput;
+    }
+  }
+  opt.overwrite = a.overwrite;
   return run_case(std::move(*spec), dir, opt).exit_code;
 }
 
 int cmd_check(const CommonArgs& a) {
   std::optional<SceneSpec> spec = load_scene(a.scene, a.sets);
   if (!spec) return kExitBadInput;
+  const RunEstimate estimate = estimate_run(*spec);
+  if (!memory_fits(*spec, a)) return kExitBadInput;
   std::unique_ptr<Simulation> sim;
   try {
     sim = std::make_unique<Simulation>(std::move(*spec), a.threads);
@@ -557,6 +628,14 @@ int cmd_check(const CommonArgs& a) {
       "  estimated run time: %s on %d thread%s (an estimate: particles x steps / (%.0e particle-steps/s "
       "per thread x threads), not a measurement)\n",
       fmt_seconds(est_s).c_str(), threads, threads == 1 ? "" : "s", kParticleStepsPerSecondPerThread);
+  const MemoryLimit limit = a.memory_limit.empty()
+                                ? available_memory()
+                                : MemoryLimit{parse_byte_size(a.memory_limit), "--memory-limit"};
+  std::printf("  estimated peak memory: %s (%s available: %s)\n",
+              format_bytes(estimate.peak_memory_bytes).c_str(),
+              limit.bytes > 0 ? format_bytes(limit.bytes).c_str() : "unknown", limit.source.c_str());
+  std::printf("  estimated files: checkpoint %s, result %s\n",
+              format_bytes(estimate.checkpoint_bytes).c_str(), format_bytes(estimate.result_bytes).c_str());
   return kExitOk;
 }
 
@@ -829,6 +908,7 @@ bool load_case_scenes(const CommonArgs& c, const std::vector<Grid>& grids, std::
     for (std::string& o : case_overrides(grids, k)) all.push_back(std::move(o));
     std::optional<SceneSpec> s = load_scene(c.scene, all, "case " + std::to_string(k) + ": ");
     if (!s) return false;
+    if (!memory_fits(*s, c, "case " + std::to_string(k) + ": ")) return false;
     specs.push_back(std::move(*s));
   }
   return true;
@@ -926,10 +1006,24 @@ const CLI::Validator& cadence_option() {
 // Threads: 0 (all cores) to 4096, as SLURM_CPUS_PER_TASK is read.
 const CLI::Validator kThreadCount = CLI::Range(0, 4096);
 
-// The scene and its overrides, and the threads (run, check, sweep).
+// Sizes: parse_byte_size's.
+const CLI::Validator& byte_size_option() {
+  static const CLI::Validator v =
+      protocol_validator([](const std::string& t) { (void)parse_byte_size(t); }, "SIZE");
+  return v;
+}
+
+// The scene and its overrides, the threads and the memory check (run, check, sweep).
 void add_scene_options(CLI::App* sub, CommonArgs& a, bool required = true) {
   CLI::Option* o = sub->add_option("scene", a.scene, "scene file (TOML, see scenes/README.md)");
   if (required) o->required();
+  sub->add_option(
+         "--memory-limit", a.memory_limit,
+         "the memory the run may use (8G, 512M; default: MemAvailable, or the cgroup's or Slurm's limit)")
+      ->check(byte_size_option())
+      ->type_name("SIZE");
+  sub->add_flag("--ignore-memory-limit", a.ignore_memory_limit,
+                "run even when the estimated peak memory exceeds the memory available");
   sub->add_option("--set", a.sets, "override KEY=VALUE (repeatable, applied in order)")
       ->allow_extra_args(false)
       ->type_name("KEY=VALUE");
@@ -961,6 +1055,10 @@ CLI::App* add_run_command(CLI::App& app, CommonArgs& a) {
   run->add_option("--resume", a.resume,
                   "continue the run from DIR/checkpoint.h5 (its scene; SCENE, if given, must match)")
       ->type_name("DIR");
+  run->add_flag(
+      "--overwrite", a.overwrite,
+      "replace what an earlier run left in DIR (result, markers, checkpoint); without it such a DIR "
+      "is refused");
   return run;
 }
 

@@ -50,8 +50,8 @@ extern "C" {
  */
 #define SPREADSIM_VERSION_MAJOR 0
 #define SPREADSIM_VERSION_MINOR 1
-#define SPREADSIM_VERSION_PATCH 2
-#define SPREADSIM_VERSION_STRING "0.1.2"
+#define SPREADSIM_VERSION_PATCH 3
+#define SPREADSIM_VERSION_STRING "0.1.3"
 #define SPREADSIM_VERSION_NUMBER \
   (SPREADSIM_VERSION_MAJOR * 10000 + SPREADSIM_VERSION_MINOR * 100 + SPREADSIM_VERSION_PATCH)
 
@@ -86,7 +86,7 @@ typedef struct spreadsim_sim spreadsim_sim;
 /* ---- Version and errors
  * ------------------------------------------------------------------------------------ */
 
-/* The library's version string ("0.1.2"); static storage, never freed. Thread-safe. */
+/* The library's version string ("0.1.3"); static storage, never freed. Thread-safe. */
 SPREADSIM_API const char* spreadsim_version(void);
 /* The library's version as MAJOR * 10000 + MINOR * 100 + PATCH (compare with SPREADSIM_VERSION_NUMBER). */
 SPREADSIM_API int spreadsim_version_number(void);
@@ -166,10 +166,13 @@ SPREADSIM_API spreadsim_status spreadsim_set_progress_callback(spreadsim_sim* si
 
 /* Events of a run reported to the status callback (since 0.1.1). */
 typedef enum spreadsim_event {
-  SPREADSIM_EVENT_PROGRESS = 0,   /* a progress report, as the progress callback gets it */
-  SPREADSIM_EVENT_CHECKPOINT = 1, /* a checkpoint was written (checkpoint_path) */
-  SPREADSIM_EVENT_STOPPED = 2,    /* the run stopped early (stop_reason: "walltime", "stopped") */
-  SPREADSIM_EVENT_FINISHED = 3    /* spreadsim_run returns (stop_reason: "complete", "walltime", ...) */
+  SPREADSIM_EVENT_PROGRESS = 0,         /* a progress report, as the progress callback gets it */
+  SPREADSIM_EVENT_CHECKPOINT = 1,       /* a checkpoint was written (checkpoint_path) */
+  SPREADSIM_EVENT_STOPPED = 2,          /* the run stopped early (stop_reason: "walltime", "stopped") */
+  SPREADSIM_EVENT_FINISHED = 3,         /* spreadsim_run returns (stop_reason: "complete", "walltime", ...) */
+  SPREADSIM_EVENT_CHECKPOINT_FAILED = 4 /* since 0.1.3: a checkpoint during the run could not be written (a
+                                           full disk; checkpoint_path, error): the run goes on, the previous
+                                           checkpoint file stays as it was */
 } spreadsim_event;
 
 typedef struct spreadsim_status_event {
@@ -178,6 +181,7 @@ typedef struct spreadsim_status_event {
   double wall_s;                      /* wall time since spreadsim_run began [s] */
   const char* checkpoint_path;        /* CHECKPOINT: the file written; else NULL */
   const char* stop_reason;            /* STOPPED, FINISHED: as spreadsim_get_stop_reason; else NULL */
+  const char* error;                  /* CHECKPOINT_FAILED: why (since 0.1.3); else NULL */
 } spreadsim_status_event;
 
 /* Called on the thread that called spreadsim_run; `event` and its strings are valid during the call only. It
@@ -312,9 +316,15 @@ SPREADSIM_API spreadsim_status spreadsim_tool_last_load(const spreadsim_sim* sim
 /* ---- Output
  * ------------------------------------------------------------------------------------------------- */
 
-/* Writes DIR/result.h5 and DIR/summary.json (atomically; creates DIR). I/O failures: SPREADSIM_ERR_INTERNAL.
- */
+/* Writes DIR/result.h5 and DIR/summary.json (atomically; creates DIR), replacing what DIR holds. I/O failures
+ * (a full disk): SPREADSIM_ERR_INTERNAL, with the file and the cause in the message; the files DIR held stay
+ * as they were (no partial file is left). */
 SPREADSIM_API spreadsim_status spreadsim_write_result(spreadsim_sim* sim, const char* directory);
+/* The same, under the CLI's rule for `run` (since 0.1.3): a DIR that holds a run's outputs (a result, a
+ * COMPLETE or INCOMPLETE marker, a checkpoint) is refused with SPREADSIM_ERR_BAD_INPUT (the message names DIR
+ * and what it holds) unless `overwrite` is non-zero; then those outputs are removed first. */
+SPREADSIM_API spreadsim_status spreadsim_write_result_checked(spreadsim_sim* sim, const char* directory,
+                                                              int overwrite);
 
 #ifdef __cplusplus
 }

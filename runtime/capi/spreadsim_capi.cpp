@@ -542,18 +542,19 @@ spreadsim_status spreadsim_run(spreadsim_sim* sim) {
     opt.progress_interval_s = h.progress_interval_s;
     opt.threads = h.threads;
     auto emit = [&](spreadsim_event kind, const spreadsim_progress& p, const char* checkpoint,
-                    const char* reason) {
+                    const char* reason, const char* error = nullptr) {
       if (!h.status_fn) return;
       const spreadsim_status_event e{
-          kind, &p, std::chrono::duration<double>(run::Clock::now() - opt.wall_origin).count(), checkpoint,
-          reason};
+          kind,       &p,     std::chrono::duration<double>(run::Clock::now() - opt.wall_origin).count(),
+          checkpoint, reason, error};
       h.status_fn(h.status_user, &e);
     };
-    auto emit_now = [&](spreadsim_event kind, const char* checkpoint, const char* reason) {
+    auto emit_now = [&](spreadsim_event kind, const char* checkpoint, const char* reason,
+                        const char* error = nullptr) {
       if (!h.status_fn) return;
       const spreadsim::Progress p = progress_now(*h.sim);
       const std::string note = p.eta_uncertain ? "no estimate outside a progress report" : "";
-      emit(kind, to_c(p, 0.0, note), checkpoint, reason);
+      emit(kind, to_c(p, 0.0, note), checkpoint, reason, error);
     };
     run::ProtocolObserver observer;
     if (h.progress_fn || h.status_fn)
@@ -562,10 +563,14 @@ spreadsim_status spreadsim_run(spreadsim_sim* sim) {
         emit(SPREADSIM_EVENT_PROGRESS, c, nullptr, nullptr);
         return !h.progress_fn || h.progress_fn(h.progress_user, &c) == 0;
       };
-    if (h.status_fn)
+    if (h.status_fn) {
       observer.checkpoint_written = [&](const std::string& path) {
         emit_now(SPREADSIM_EVENT_CHECKPOINT, path.c_str(), nullptr);
       };
+      observer.checkpoint_failed = [&](const std::string& path, const std::string& error) {
+        emit_now(SPREADSIM_EVENT_CHECKPOINT_FAILED, path.c_str(), nullptr, error.c_str());
+      };
+    }
     ++h.version;
     run::ProtocolOutcome out;
     try {
@@ -807,6 +812,15 @@ spreadsim_status spreadsim_tool_last_load(const spreadsim_sim* sim, size_t index
 spreadsim_status spreadsim_write_result(spreadsim_sim* sim, const char* directory) {
   return with_handle("spreadsim_write_result", sim, [&](Handle& h) {
     need(directory, "directory");
+    h.sim->write_result(directory);
+    return SPREADSIM_OK;
+  });
+}
+
+spreadsim_status spreadsim_write_result_checked(spreadsim_sim* sim, const char* directory, int overwrite) {
+  return with_handle("spreadsim_write_result_checked", sim, [&](Handle& h) {
+    need(directory, "directory");
+    spreadsim::run::claim_output_directory(directory, overwrite != 0);  // InputError: SPREADSIM_ERR_BAD_INPUT
     h.sim->write_result(directory);
     return SPREADSIM_OK;
   });

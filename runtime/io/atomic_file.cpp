@@ -56,6 +56,7 @@ void write_and_commit(const std::string& tmp, const std::string& path, std::stri
     fail(tmp, "cannot fsync " + tmp);
   }
   if (::close(fd) != 0) fail(tmp, "cannot close " + tmp);
+  pause_before_commit(path);  // a test seam (write_faults.hpp); nothing without SPREADSIM_PAUSE_WRITES
   rename_into_place(tmp, path);
 }
 

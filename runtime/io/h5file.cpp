@@ -315,16 +315,18 @@ bool detach_from_disk(hid_t file) {
   if (fd < 0) return false;
   const int mem = ::memfd_create("spreadsim-discarded-h5", MFD_CLOEXEC);
   if (mem < 0) return false;
-  char buf[1 << 16];
-  off_t offset = 0;
-  bool copied = true;
-  for (ssize_t n; (n = ::pread(fd, buf, sizeof buf, offset)) > 0; offset += n)
-    if (::write(mem, buf, static_cast<std::size_t>(n)) != n) {
-      copied = false;
-      break;
-    }
+  // At most the file's size (a descriptor the test seam pointed at /dev/full reads zeros without end).
   struct stat st {};
-  if (!copied && ::fstat(fd, &st) == 0) (void)::ftruncate(mem, st.st_size);
+  const off_t size = ::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) ? st.st_size : 0;
+  char buf[1 << 16];
+  bool copied = true;
+  for (off_t offset = 0; offset < size && copied;) {
+    const ssize_t n =
+        ::pread(fd, buf, static_cast<std::size_t>(std::min<off_t>(sizeof buf, size - offset)), offset);
+    copied = n > 0 && ::write(mem, buf, static_cast<std::size_t>(n)) == n;
+    offset += n > 0 ? n : 0;
+  }
+  if (!copied) (void)::ftruncate(mem, size);
   const bool ok = ::dup2(mem, fd) >= 0;
   ::close(mem);
   return ok;
@@ -464,6 +466,7 @@ void H5File::commit() {
   // Everything is written to the disk before the close, so that the close itself has nothing left to write
   // (a close that fails cannot be recovered from: detach_from_disk).
   guarded([&](hid_t id) { checked_status(H5Fflush(id, H5F_SCOPE_GLOBAL), "cannot flush"); });
+  pause_before_commit(path_);  // a test seam (write_faults.hpp); nothing without SPREADSIM_PAUSE_WRITES
   const std::string tmp = temporary_path();
   {
     ErrorSilencer quiet;

@@ -4,11 +4,15 @@
 #include <fnmatch.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdint>
 #include <cstdlib>
+#include <filesystem>
 #include <limits>
 #include <mutex>
 #include <stdexcept>
+#include <thread>
+#include <utility>
 #include <vector>
 
 namespace spreadsim {
@@ -88,13 +92,33 @@ bool write_failure_injected(const std::string& path) {
     const char* env = std::getenv("SPREADSIM_FAIL_WRITES");
     if (env != nullptr && *env != '\0') a.rules = parse_rules(env);  // a bad spec throws: a test's mistake
   }
+  if (a.rules.empty()) return false;
+  std::error_code ec;
+  const std::string absolute = std::filesystem::absolute(path, ec).lexically_normal().string();
   bool fail = false;
   for (Rule& r : a.rules) {
-    if (::fnmatch(r.glob.c_str(), path.c_str(), 0) != 0) continue;
+    if (::fnmatch(r.glob.c_str(), path.c_str(), 0) != 0 &&
+        ::fnmatch(r.glob.c_str(), absolute.c_str(), 0) != 0)
+      continue;
     ++r.seen;
     fail = fail || (r.seen >= r.first && r.seen <= r.last);
   }
   return fail;
+}
+
+void pause_before_commit(const std::string& path) {
+  static const std::pair<std::string, long> pause = [] {
+    const char* env = std::getenv("SPREADSIM_PAUSE_WRITES");
+    const std::string spec = env != nullptr ? env : "";
+    const std::size_t colon = spec.rfind(':');
+    if (colon == std::string::npos) return std::pair<std::string, long>{"", 0};
+    return std::pair<std::string, long>{spec.substr(0, colon), std::atol(spec.c_str() + colon + 1)};
+  }();
+  std::error_code ec;
+  if (pause.second > 0 &&
+      (::fnmatch(pause.first.c_str(), path.c_str(), 0) == 0 ||
+       ::fnmatch(pause.first.c_str(), std::filesystem::absolute(path, ec).c_str(), 0) == 0))
+    std::this_thread::sleep_for(std::chrono::milliseconds(pause.second));
 }
 
 bool point_descriptor_at_full_device(int fd) {

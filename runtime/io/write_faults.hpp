@@ -4,8 +4,9 @@
 //
 // Armed by the environment variable SPREADSIM_FAIL_WRITES (read once, at the first write) or by
 // arm_write_failures(): a comma-separated list of rules GLOB[@N|@N-|@N-M]. GLOB is matched (fnmatch, '*'
-// also across '/') against the final path of each write (DIR/checkpoint.h5, not its temporary file); @N
-// fails only the Nth write of a matching path (counted per rule, from 1), @N- the Nth and every later one,
+// also across '/') against the final path of each write, as given or made absolute (DIR/checkpoint.h5, not
+// its temporary file); @N fails only the Nth write of a matching path (counted per rule, from 1), @N- the Nth
+// and every later one,
 // @N-M the Nth to the Mth; without @ every matching write fails. A write is one replacement of a file
 // (write_file_atomic, one H5File) or one line appended (AppendFile).
 //
@@ -24,6 +25,11 @@ void arm_write_failures(std::string_view spec);
 
 // True when this write of PATH is to fail (counts it against every rule PATH matches).
 bool write_failure_injected(const std::string& path);
+
+// The other seam, for tests that kill a process inside a write: SPREADSIM_PAUSE_WRITES=GLOB:MS makes every
+// write of a matching path wait MS milliseconds with its temporary file written, just before it is renamed
+// into place (so that a test which sees PATH.tmp knows the writer is inside that write).
+void pause_before_commit(const std::string& path);
 
 // Points FD at /dev/full (dup2), so that its later writes fail with ENOSPC. False if that cannot be done.
 bool point_descriptor_at_full_device(int fd);

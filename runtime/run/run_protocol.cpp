@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <stdexcept>
 #include <thread>
 #include <vector>
@@ -130,12 +131,26 @@ ProtocolOutcome run_protocol(Simulation& sim, const ProtocolOptions& opt, const 
   double next_sim_s = sim.system().time_s() + every_sim_s;
   std::uint64_t next_step = sim.system().steps_done() + cad.steps;
   auto last_wall = Clock::now();
+  // A periodic checkpoint that cannot be written is a warning: the run goes on (the previous file is
+  // untouched) and the next interval tries again. A bug (std::logic_error) is not an I/O failure.
   auto checkpoint = [&] {
-    sim.write_checkpoint(opt.checkpoint_path);
+    bool written = false;
+    try {
+      sim.write_checkpoint(opt.checkpoint_path);
+      written = true;
+    } catch (const std::logic_error&) {
+      throw;
+    } catch (const std::exception& e) {
+      ++out.checkpoints_failed;
+      if (observer.checkpoint_failed) observer.checkpoint_failed(opt.checkpoint_path, e.what());
+    }
     next_sim_s = sim.system().time_s() + every_sim_s;
     next_step = sim.system().steps_done() + cad.steps;
     last_wall = Clock::now();
-    if (observer.checkpoint_written) observer.checkpoint_written(opt.checkpoint_path);
+    if (written) {
+      ++out.checkpoints_written;
+      if (observer.checkpoint_written) observer.checkpoint_written(opt.checkpoint_path);
+    }
   };
   // A run killed before its first interval can resume too.
   if (checkpointing && opt.checkpoint_at_start) checkpoint();
@@ -191,6 +206,7 @@ ProtocolOutcome run_protocol(Simulation& sim, const ProtocolOptions& opt, const 
     try {
       sim.write_checkpoint(opt.checkpoint_path);
       out.final_checkpoint_written = true;
+      ++out.checkpoints_written;
       if (observer.checkpoint_written) observer.checkpoint_written(opt.checkpoint_path);
     } catch (const std::exception& e) {
       out.checkpoint_error = e.what();
@@ -201,8 +217,32 @@ ProtocolOutcome run_protocol(Simulation& sim, const ProtocolOptions& opt, const 
 
 namespace {
 
+// The status file's lines (--status FILE), appended; a line that cannot be written (a full disk) is warned
+// about once and the lines stop there: the run goes on.
+class StatusLines {
+ public:
+  StatusLines(const std::string& path, const std::function<void(const std::string&)>& warn) : warn_(warn) {
+    if (!path.empty()) file_.emplace(path);  // cannot be opened: an error before the run starts
+  }
+  explicit operator bool() const { return file_.has_value() && !failed_; }
+  void append(const std::string& line) {
+    if (!*this) return;
+    try {
+      file_->append(line);
+    } catch (const std::exception& e) {
+      failed_ = true;
+      if (warn_) warn_(std::string(e.what()) + "; no more status lines");
+    }
+  }
+
+ private:
+  std::optional<AppendFile> file_;
+  bool failed_ = false;
+  std::function<void(const std::string&)> warn_;
+};
+
 // A --status "progress" line: {"event":"progress", "case" (a sweep's), the stage, time, ETA, rate...}.
-void write_progress_status_line(std::ostream& status, const ProgressReport& r,
+void write_progress_status_line(StatusLines& status, const ProgressReport& r,
                                 const std::optional<std::size_t>& case_index) {
   const Progress& p = r.progress;
   JsonObject line;
@@ -223,12 +263,12 @@ void write_progress_status_line(std::ostream& status, const ProgressReport& r,
   line.set("asleep", p.asleep);
   line.set("kinetic_energy_j", p.kinetic_energy_j);
   line.set("wall_s", r.wall_s);
-  status << line.str(false) << '\n' << std::flush;
+  status.append(line.str(false) + "\n");
 }
 
 // The --status "finished" line: {"event":"finished", ...the summary's values, copied as read: integers
 // exact, doubles round-trip}.
-void write_finished_status_line(std::ostream& status, const std::optional<std::size_t>& case_index, int code,
+void write_finished_status_line(StatusLines& status, const std::optional<std::size_t>& case_index, int code,
                                 const std::string& dir, bool have_summary, const Json& summary) {
   Json line = Json::object();
   line["event"] = "finished";
@@ -237,7 +277,7 @@ void write_finished_status_line(std::ostream& status, const std::optional<std::s
   line["result_dir"] = dir;
   if (!have_summary) line["complete"] = false;
   if (summary.is_object()) line.update(summary);
-  status << json_dump(line) << '\n' << std::flush;
+  status.append(json_dump(line) + "\n");
 }
 
 // DIR/COMPLETE when the run is complete and its result written, else DIR/INCOMPLETE with the reason.
@@ -266,11 +306,7 @@ DirectoryRunOutcome run_into_directory(Simulation& sim, const std::string& dir, 
   remove_quietly(complete_marker);
   write_file_atomic(incomplete_marker.string(), "running\n");
 
-  std::ofstream status;
-  if (!opt.status_file.empty()) {
-    status.open(opt.status_file, std::ios::app);
-    if (!status) throw std::runtime_error("cannot open the status file " + opt.status_file);
-  }
+  StatusLines status(opt.status_file, observer.warning);
 
   // Checkpoints: DIR/checkpoint.h5, replaced atomically, so a killed run always leaves a readable one. A
   // stopped run always writes one; with a cadence (or the scene's interval) also one at the start.
@@ -281,6 +317,7 @@ DirectoryRunOutcome run_into_directory(Simulation& sim, const std::string& dir, 
 
   ProtocolObserver proto_observer;
   proto_observer.checkpoint_written = observer.checkpoint_written;
+  proto_observer.checkpoint_failed = observer.checkpoint_failed;
   proto_observer.progress = [&](const ProgressReport& r) {
     if (observer.progress) observer.progress(r);
     if (status) write_progress_status_line(status, r, opt.case_index);
@@ -297,20 +334,38 @@ DirectoryRunOutcome run_into_directory(Simulation& sim, const std::string& dir, 
     if (observer.stopped) observer.stopped(run, sim.system().time_s(), checkpoint_path);
   }
 
-  bool written = true;
-  try {
-    sim.write_result(dir);
-  } catch (const std::exception& e) {
-    if (observer.result_not_written) observer.result_not_written(e.what());
-    written = false;
-  }
-
   const RunStatus& st = sim.status();
   DirectoryRunOutcome out;
   out.stop_requested = run.end == RunEnd::Stopped;
   out.error = run.failure;
-  out.complete = written && code == kExitOk && st.complete;
-  write_end_marker(complete_marker, incomplete_marker, out.complete, written, st);
+  bool written = true;
+  std::string write_error;
+  try {
+    sim.write_result(dir);
+    out.complete = code == kExitOk && st.complete;
+    write_end_marker(complete_marker, incomplete_marker, out.complete, true, st);
+  } catch (const std::logic_error&) {
+    throw;  // a bug, not a full disk
+  } catch (const std::exception& e) {
+    written = false;
+    out.complete = false;
+    write_error = e.what();
+  }
+  if (!written) {
+    // The last checkpoint stays as it was (a new one replaces it only once written whole): --resume runs
+    // from it to the end again and writes the result. (A checkpoint of the finished state is not written
+    // here: a finished run's checkpoint does not restore to its saved state hash, 2026-12-25.)
+    std::string kept;
+    std::error_code ec;
+    if (fs::is_regular_file(checkpoint_path, ec))
+      kept = "the last checkpoint " + checkpoint_path +
+             " is kept: free space and run `spreadsim run --resume " + dir + "` to finish";
+    if (observer.result_not_written) observer.result_not_written(write_error, kept);
+    try {
+      write_end_marker(complete_marker, incomplete_marker, false, false, st);
+    } catch (const std::exception&) {  // DIR/INCOMPLETE still says "running": also not complete
+    }
+  }
   if (code == kExitOk) code = !written ? kExitOther : out.complete ? kExitOk : kExitIncomplete;
   out.exit_code = code;
 
@@ -327,6 +382,51 @@ DirectoryRunOutcome run_into_directory(Simulation& sim, const std::string& dir, 
   }
   if (status) write_finished_status_line(status, opt.case_index, code, dir, have_summary, summary);
   return out;
+}
+
+namespace {
+
+// The files a run into DIR writes (the CLI's and the C API's), in the order run_outputs_in names them.
+const char* const kRunOutputs[] = {"COMPLETE",     "INCOMPLETE",     "FAILED",       "result.h5",
+                                   "summary.json", "particles.xdmf", "checkpoint.h5"};
+
+}  // namespace
+
+std::string run_outputs_in(const std::string& dir) {
+  std::error_code ec;
+  auto has = [&](const char* name) { return fs::exists(fs::path(dir) / name, ec); };
+  std::vector<std::string> parts;
+  if (has("COMPLETE")) {
+    parts.push_back("a complete result (COMPLETE" + std::string(has("result.h5") ? ", result.h5" : "") + ")");
+  } else if (has("INCOMPLETE")) {
+    std::string reason;
+    if (std::ifstream in(fs::path(dir) / "INCOMPLETE"); in) std::getline(in, reason);
+    const std::string why = reason == "running" ? "killed or still running" : reason;
+    parts.push_back("an incomplete result (INCOMPLETE: " + why + (has("result.h5") ? ", result.h5" : "") +
+                    ")");
+  } else if (has("result.h5")) {
+    parts.push_back("a result (result.h5)");
+  }
+  if (has("FAILED")) parts.push_back("a failed run (FAILED)");
+  if (has("checkpoint.h5")) parts.push_back("a checkpoint (checkpoint.h5)");
+  std::string out;
+  for (std::size_t k = 0; k < parts.size(); ++k) out += (k ? " and " : "") + parts[k];
+  return out;
+}
+
+void claim_output_directory(const std::string& dir, bool overwrite) {
+  const std::string held = run_outputs_in(dir);
+  if (held.empty()) return;
+  if (!overwrite)
+    throw InputError(dir + " holds " + held + ": continue that run with `spreadsim run --resume " + dir +
+                     "`, replace it with --overwrite, or give another --out");
+  for (const char* name : kRunOutputs) {
+    std::error_code ec;
+    fs::remove(fs::path(dir) / name, ec);
+    if (ec)
+      throw std::runtime_error("--overwrite: cannot remove " + (fs::path(dir) / name).string() + ": " +
+                               ec.message());
+  }
 }
 
 std::string checkpoint_path_in(const std::string& dir) { return (fs::path(dir) / "checkpoint.h5").string(); }

@@ -70,6 +70,9 @@ struct ProgressReport {
 struct ProtocolObserver {
   std::function<bool(const ProgressReport&)> progress;
   std::function<void(const std::string& path)> checkpoint_written;
+  // A checkpoint during the run could not be written (a full disk): the run goes on, and the previous
+  // checkpoint file, if any, is as it was (the new one is written beside it and only then renamed over it).
+  std::function<void(const std::string& path, const std::string& error)> checkpoint_failed;
 };
 
 // Finished: the stages ran out (complete, or "max_time reached": see Simulation::status()).
@@ -82,6 +85,8 @@ struct ProtocolOutcome {
   // Stopped with a checkpoint path: the final checkpoint, or why it could not be written.
   bool final_checkpoint_written = false;
   std::string checkpoint_error;
+  std::uint64_t checkpoints_written = 0;  // by this call, the final one included
+  std::uint64_t checkpoints_failed = 0;   // the periodic ones that could not be written (warned)
 };
 
 // The stop reason now: the stop request's, else "walltime" past the deadline, else "".
@@ -89,7 +94,8 @@ std::string pending_stop(const ProtocolOptions& opt);
 
 // Runs `sim` to its end or to a stop. A stop marks the run stopped with its reason and writes the final
 // checkpoint (when a path is given); a numerical failure marks it "numerical failure: ..." and is returned,
-// not thrown (the state stays readable). I/O errors of the periodic checkpoints propagate.
+// not thrown (the state stays readable). A periodic checkpoint that cannot be written (an I/O error, not a
+// bug) goes to observer.checkpoint_failed and the run goes on; the next one is tried at the next interval.
 ProtocolOutcome run_protocol(Simulation& sim, const ProtocolOptions& opt,
                              const ProtocolObserver& observer = {});
 
@@ -109,9 +115,12 @@ struct DirectoryRunOptions {
 struct DirectoryRunObserver {
   std::function<void(const ProgressReport&)> progress;
   std::function<void(const std::string& checkpoint_path)> checkpoint_written;
+  std::function<void(const std::string& checkpoint_path, const std::string& error)> checkpoint_failed;
   std::function<void(const ProtocolOutcome&, double time_s, const std::string& checkpoint_path)> stopped;
   std::function<void(const std::string& failure)> numerical_failure;
-  std::function<void(const std::string& error)> result_not_written;
+  // The result (or its marker) could not be written; `kept` says what DIR keeps to finish from (the last
+  // checkpoint, with the command that finishes it), "" when nothing.
+  std::function<void(const std::string& error, const std::string& kept)> result_not_written;
   std::function<void(const Json& summary)> result_written;  // summary.json as read back
   std::function<void(const std::string& warning)> warning;
 };
@@ -125,8 +134,20 @@ struct DirectoryRunOutcome {
 
 // Runs `sim` into DIR (created): INCOMPLETE ("running") while it runs and with the reason after an early
 // end; COMPLETE only once the result is written; checkpoints in DIR/checkpoint.h5; the status file's lines.
+// When the result cannot be written (a full disk: exit 1), the run's end state is written as
+// DIR/checkpoint.h5 if it can be, else the last checkpoint stays: `spreadsim run --resume DIR` finishes once
+// there is space. A status file that cannot be written is a warning (its lines stop; the run goes on).
 DirectoryRunOutcome run_into_directory(Simulation& sim, const std::string& dir, DirectoryRunOptions opt,
                                        const DirectoryRunObserver& observer = {});
+
+// What DIR holds of a run ("a complete result (COMPLETE, result.h5)", "a checkpoint (checkpoint.h5)", ...,
+// joined by " and "); "" when it holds none of a run's outputs (or does not exist).
+std::string run_outputs_in(const std::string& dir);
+
+// A fresh run into DIR must not replace what an earlier one left: throws InputError naming DIR, what it holds
+// (run_outputs_in) and the ways on (`spreadsim run --resume DIR`, --overwrite, another --out) when it holds
+// anything; with `overwrite`, removes those outputs instead (the files a run writes, nothing else).
+void claim_output_directory(const std::string& dir, bool overwrite);
 
 // DIR/checkpoint.h5: where a run into DIR keeps its checkpoint.
 std::string checkpoint_path_in(const std::string& dir);

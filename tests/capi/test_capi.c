@@ -712,7 +712,72 @@ static void test_checkpoint_cadence_and_status(void) {
   free(ref);
 }
 
+/* ---- A full disk (0.1.3): SPREADSIM_FAIL_WRITES (set in main) makes the writes into spreadsim_capi_full_*
+ * fail as on a full disk ---- */
+
+static void on_status_full(void* user, const spreadsim_status_event* e) {
+  if (e->event != SPREADSIM_EVENT_CHECKPOINT_FAILED) return;
+  ++*(int*)user;
+  CHECK(e->checkpoint_path != NULL && strstr(e->checkpoint_path, "checkpoint.h5") != NULL);
+  CHECK(e->error != NULL && strstr(e->error, "No space left on device") != NULL);
+}
+
+static int exists_in(const char* dir, const char* file) {
+  char path[512];
+  snprintf(path, sizeof path, "%s/%s", dir, file);
+  return access(path, F_OK) == 0;
+}
+
+static void test_full_disk(void) {
+  char dir[] = "/tmp/spreadsim_capi_full_XXXXXX";
+  CHECK(mkdtemp(dir) != NULL);
+  char path[512];
+  snprintf(path, sizeof path, "%s/checkpoint.h5", dir);
+  spreadsim_sim* sim = make(1);
+  if (!sim) return;
+  /* Checkpoints at 0 (written), 500 and 1000 (failing): events, and the run goes on to its end. */
+  int failed = 0;
+  CHECK_OK(spreadsim_set_checkpointing(sim, path, 500, 0, 0));
+  CHECK_OK(spreadsim_set_status_callback(sim, on_status_full, &failed));
+  CHECK_OK(spreadsim_run(sim));
+  CHECK(failed == 2);
+  int done = 0;
+  CHECK_OK(spreadsim_is_done(sim, &done));
+  CHECK(done == 1);
+  /* The writes fail with the file and the cause, and leave no file behind. */
+  CHECK_STATUS(spreadsim_write_result(sim, dir), SPREADSIM_ERR_INTERNAL);
+  CHECK(strstr(spreadsim_last_error(), "result.h5.tmp") != NULL);
+  CHECK(strstr(spreadsim_last_error(), "No space left on device") != NULL);
+  CHECK(!exists_in(dir, "result.h5") && !exists_in(dir, "result.h5.tmp") &&
+        !exists_in(dir, "checkpoint.h5.tmp"));
+  CHECK_STATUS(spreadsim_write_checkpoint(sim, path), SPREADSIM_ERR_INTERNAL);
+  /* The first checkpoint is intact. */
+  spreadsim_sim* again = NULL;
+  CHECK_OK(spreadsim_create_from_checkpoint(path, 1, &again));
+  if (again) CHECK_OK(spreadsim_destroy(again));
+  /* spreadsim_write_result_checked refuses a directory that holds a run, unless told to overwrite. */
+  CHECK_STATUS(spreadsim_write_result_checked(sim, dir, 0), SPREADSIM_ERR_BAD_INPUT);
+  CHECK(strstr(spreadsim_last_error(), "a checkpoint (checkpoint.h5)") != NULL);
+  CHECK(exists_in(dir, "checkpoint.h5"));
+  char fresh[] = "/tmp/spreadsim_capi_new_XXXXXX";
+  CHECK(mkdtemp(fresh) != NULL);
+  CHECK_OK(spreadsim_write_result_checked(sim, fresh, 0));
+  CHECK_STATUS(spreadsim_write_result_checked(sim, fresh, 0), SPREADSIM_ERR_BAD_INPUT);
+  CHECK(strstr(spreadsim_last_error(), "a result (result.h5)") != NULL);
+  CHECK_OK(spreadsim_write_result_checked(sim, fresh, 1));
+  CHECK(exists_in(fresh, "result.h5") && exists_in(fresh, "summary.json"));
+  CHECK_OK(spreadsim_destroy(sim));
+  remove_dir(dir, "checkpoint.h5");
+  char p2[512];
+  snprintf(p2, sizeof p2, "%s/summary.json", fresh);
+  remove(p2);
+  remove_dir(fresh, "result.h5");
+}
+
 int main(void) {
+  /* Read at the first write: only the files of test_full_disk match. */
+  setenv("SPREADSIM_FAIL_WRITES",
+         "*/spreadsim_capi_full_*/result.h5,*/spreadsim_capi_full_*/checkpoint.h5@2-", 1);
   test_version();
   test_misuse();
   test_free_fall();
@@ -724,6 +789,7 @@ int main(void) {
   test_resume_to_a_later_max_time();
   test_walltime_stop();
   test_checkpoint_cadence_and_status();
+  test_full_disk();
   if (failures) {
     fprintf(stderr, "test_capi: %d check(s) failed\n", failures);
     return 1;
