@@ -402,6 +402,8 @@ void H5File::guarded(Body&& body) {
   try {
     ErrorSilencer quiet;
     body(id);
+  } catch (const std::logic_error&) {
+    throw;  // a caller's bad argument (a relative path, a shape that does not fit), found before HDF5 writes
   } catch (...) {
     // The first failure ends the file: nothing more is written into it (HDF5 does not recover from a failed
     // write), it is closed and PATH.tmp removed; an existing PATH stays as it was.

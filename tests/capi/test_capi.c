@@ -613,6 +613,9 @@ static void on_status(void* user, const spreadsim_status_event* e) {
       ++ev->finished;
       snprintf(ev->last_reason, sizeof ev->last_reason, "%s", e->stop_reason ? e->stop_reason : "(null)");
       break;
+    case SPREADSIM_EVENT_CHECKPOINT_FAILED: /* none here: these runs write to a disk with space */
+      ev->bad_order = 1;
+      break;
   }
 }
 
