@@ -26,7 +26,7 @@ while read -r scene tmax seed; do
   else
     extra=()
     [ "$tmax" != full ] && extra=(--set "stages.max_time=$tmax s")
-    "$BIN" run "scenes/$scene.toml" --threads 1 "${seed_args[@]}" "${extra[@]}" --out "$out" --checkpoint-every wall:10m \
+    "$BIN" run "scenes/$scene.toml" --overwrite --threads 1 "${seed_args[@]}" "${extra[@]}" --out "$out" --checkpoint-every wall:10m \
       --status "$out.status" >"$out.log" 2>&1
   fi
   rc=$?
