@@ -10,8 +10,8 @@
 //   + the tool-load series (80 B per body and sample, output.tool_force_interval over the run's simulated
 //     time, with vector growth: x 1.5) and the snapshots kept for the result (64 B per particle each).
 // Measured (2026-12-25, this build's code): roller_tiny (2000 particles, whole run) 21.2 MB, model 22.9;
-// roller_oscillation_small (5000, whole run) 24.6 MB, model 27.1; the 105,000-particle thick layer (to 0.045 s,
-// benchmarks/README.md "Peak memory") 139 MB, model 141; the 42,000-particle headline runs (whole,
+// roller_oscillation_small (5000, whole run) 24.6 MB, model 27.1; the 105,000-particle thick layer (to 0.045
+// s, benchmarks/README.md "Peak memory") 139 MB, model 141; the 42,000-particle headline runs (whole,
 // summary.json peak_rss_bytes) 78-91 MB, model 79.
 #pragma once
 #include <cstdint>
