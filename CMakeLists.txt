@@ -131,7 +131,7 @@ if(SPREADSIM_BUILD_TESTS)
       set_tests_properties(sweep_file_${family} PROPERTIES LABELS integration FAIL_REGULAR_EXPRESSION "FAILED")
     endforeach()
   endif()
-  foreach(cli_test test_cli test_checkpoint test_slurm_script test_slurm_cluster)
+  foreach(cli_test test_cli test_checkpoint test_reliability test_slurm_script test_slurm_cluster)
     if(TARGET ${cli_test} AND TARGET spreadsim)
       add_dependencies(${cli_test} spreadsim)  # these tests run the built binary
     endif()
