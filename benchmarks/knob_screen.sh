@@ -7,6 +7,7 @@
 # usage: bash benchmarks/knob_screen.sh SCENE "SEEDS" THREADS OUT KNOBS_FILE [-- --set K=V ...]
 #   e.g. bash benchmarks/knob_screen.sh scenes/roller_small.toml "1 2 3" 2 /tmp/screen benchmarks/knobs_fidelity.txt
 # KNOBS_FILE: lines NAME<TAB>KEY=VALUE[;KEY=VALUE...] ('#' starts a comment). The settings after -- apply to all runs.
+# TABLE_ONLY=1: no runs, the table of what OUT holds (while a screen is still running).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SCENE=${1:?scene file}; SEEDS=${2:?seeds}; THREADS=${3:?threads}; OUT=${4:?output folder}; KNOBS=${5:?knobs file}
@@ -15,7 +16,7 @@ shift 5
 COMMON=("$@")
 BIN=${BIN:-./build/spreadsim}
 mkdir -p "$OUT"
-cp "$KNOBS" "$OUT/knobs.txt"
+[ -n "${TABLE_ONLY:-}" ] || cp "$KNOBS" "$OUT/knobs.txt"
 run_case() {  # DIR then --set arguments
   local dir=$1
   shift
@@ -24,6 +25,7 @@ run_case() {  # DIR then --set arguments
   "$BIN" run "$SCENE" --threads "$THREADS" --out "$dir" "${COMMON[@]}" "$@" -q || echo "run $dir: exit $?" >&2
 }
 for seed in $SEEDS; do
+  [ -n "${TABLE_ONLY:-}" ] && break
   run_case "$OUT/seed${seed}_base" --set "scene.seed=$seed"
   while IFS=$'\t' read -r name sets; do
     [[ -z "$name" || "$name" == \#* ]] && continue
