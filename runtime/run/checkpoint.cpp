@@ -381,11 +381,11 @@ void read_series(const H5Reader& r, std::vector<ToolSeries>& series) {
 }
 
 // /snapshots/<k>: the particle snapshots taken so far (the result's /snapshots, written at the end).
-void write_snapshots(H5File& f, const std::vector<SimulationState::Snapshot>& snapshots) {
+void write_snapshots(H5File& f, const std::vector<ParticleSnapshot>& snapshots) {
   f.create_group("/snapshots");
   f.write_attribute_int64("/snapshots", "count", static_cast<std::int64_t>(snapshots.size()));
   for (std::size_t k = 0; k < snapshots.size(); ++k) {
-    const SimulationState::Snapshot& n = snapshots[k];
+    const ParticleSnapshot& n = snapshots[k];
     const std::string g = "/snapshots/" + std::to_string(k);
     f.create_group(g);
     f.write_attribute_double(g, "time_s", n.time_s);
@@ -398,11 +398,11 @@ void write_snapshots(H5File& f, const std::vector<SimulationState::Snapshot>& sn
   }
 }
 
-void read_snapshots(const H5Reader& r, std::vector<SimulationState::Snapshot>& snapshots) {
+void read_snapshots(const H5Reader& r, std::vector<ParticleSnapshot>& snapshots) {
   const auto nsnap = static_cast<std::size_t>(r.read_attribute_int64("/snapshots", "count"));
   for (std::size_t k = 0; k < nsnap; ++k) {
     const std::string g = "/snapshots/" + std::to_string(k);
-    SimulationState::Snapshot n;
+    ParticleSnapshot n;
     n.time_s = r.read_attribute_double(g, "time_s");
     n.position = read_vec3(r, g + "/position");
     n.velocity = read_vec3(r, g + "/velocity");

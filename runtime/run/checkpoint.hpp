@@ -85,17 +85,7 @@ struct SimulationState {
   // [walls]: a flexible roller's FemSkin::save_state(), else empty
   std::vector<std::vector<double>> skin_states;
   std::vector<ToolSeries> series;
-  struct Snapshot {
-    double time_s = 0.0;
-    std::vector<Vec3> position, velocity;
-    std::vector<double> radius;
-    std::vector<std::int64_t> id;
-    // The layer's flags at the snapshot (rows' order) and what the rule tool_and_detached left out (the
-    // result's /snapshots/<k> flags); empty in a checkpoint of an older build (optional on read).
-    std::vector<std::uint8_t> on_tool, in_layer_tool_and_detached;
-    LayerExclusionTally excluded;
-  };
-  std::vector<Snapshot> snapshots;
+  std::vector<ParticleSnapshot> snapshots;
   // The run's timers so far (/timers; absent in a checkpoint of an older build: present = false).
   struct Timers {
     bool present = false;

@@ -7,6 +7,7 @@
 #include "runtime/io/h5file.hpp"
 #include "runtime/run/checkpoint.hpp"
 #include "runtime/run/layer_file.hpp"
+#include "runtime/run/result_file.hpp"
 #include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
 

@@ -78,6 +78,18 @@ struct ToolSeries {
   std::vector<Vec3> position_m;
 };
 
+// The particles at one output.snapshot_interval (the result's and the checkpoint's /snapshots/<k>), with the
+// layer at that time (rule tool_and_detached, whose on_tool is the rule tool's) in the rows' order and what
+// it left out.
+struct ParticleSnapshot {
+  double time_s = 0.0;
+  std::vector<Vec3> position, velocity;
+  std::vector<double> radius;
+  std::vector<std::int64_t> id;
+  std::vector<std::uint8_t> on_tool, in_layer_tool_and_detached;
+  LayerExclusionTally excluded;
+};
+
 struct RunStatus {
   bool complete = false;
   std::string stop_reason;  // "complete", "stopped", "walltime", "numerical failure: ..."
@@ -224,15 +236,5 @@ class Simulation {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
-
-class JsonObject;
-class H5File;
-
-// The summary's layer entries of a report (the packing field's means, what the rule left out, where the
-// layer thins or starves), under the same keys and in the same order as in summary.json.
-JsonObject layer_summary(const LayerReport& layer, const SceneSpec& spec);
-// The result's /field group of a report (as in result.h5).
-void write_layer_field(H5File& f, const PackingField& field, const PackingSpec& packing,
-                       double ejected_mass_kg, double mass_on_tool_kg);
 
 }  // namespace spreadsim
