@@ -669,6 +669,12 @@ void Simulation::import_state(SimulationState s) {
     }
   }
   const std::size_t saved_particles = s.particles.size();  // before the table moves into the system
+  // The freeze as the saved stage runs it, switched before the particles are replaced: switching it off
+  // wakes every sleeper, which must touch the old table only. (Switched after, it woke the restored
+  // sleepers of a run saved at its end, where the freeze keeps its flags for the output, whenever this
+  // simulation's own stage ran the freeze: tiny.toml's fixed steps. The other stages that have it off have
+  // no sleepers.)
+  m.sys->set_freeze_active(freeze_stage(s.run.stage));
   try {
     m.sys->import_state(std::move(s.particles), s.time_s, s.steps, s.removed, std::move(s.pair_history),
                         s.wall_history,
@@ -694,7 +700,6 @@ void Simulation::import_state(SimulationState s) {
     m.peak_rss_before_bytes = s.timers.peak_rss_bytes;
   }
   m.series = s.series;
-  m.sys->set_freeze_active(freeze_stage(m.stage));
   m.snapshots = std::move(s.snapshots);
   if (m.sys->state_hash() != s.state_hash)
     throw CheckpointError("checkpoint is inconsistent: the restored state's hash differs from the saved one");

@@ -756,3 +756,31 @@ TEST_F(CheckpointTest, AResumeKeepsTheFreezeItsRunHad) {
     EXPECT_NE(std::string(e.what()).find("numerics.freeze"), std::string::npos) << e.what();
   }
 }
+
+// A checkpoint written after the run has finished (the stage Done) loads and holds the same state: the
+// finished run's hash, its sleepers and its stop, and the loaded run's own checkpoint again. Both a spreading
+// run and tiny.toml (fixed steps, the freeze on to the end: its sleepers are still asleep at the end).
+TEST_F(CheckpointTest, AFinishedRunsCheckpointLoads) {
+  const SceneSpec tiny =
+      parse_scene_file(std::string(SPREADSIM_SOURCE_DIR) + "/tests/integration/data/tiny.toml");
+  for (const SceneSpec& spec : {scene(), tiny}) {
+    SCOPED_TRACE(spec.name);
+    Simulation sim(spec, 2);
+    sim.run();
+    ASSERT_TRUE(sim.done());
+    const std::uint64_t hash = sim.system().state_hash();
+    sim.write_checkpoint(path("end.h5"));
+    std::unique_ptr<Simulation> loaded;
+    try {
+      loaded = Simulation::from_checkpoint(path("end.h5"), 1);
+    } catch (const std::exception& e) {
+      FAIL() << e.what();
+    }
+    EXPECT_TRUE(loaded->done());
+    EXPECT_EQ(loaded->system().state_hash(), hash);
+    EXPECT_EQ(loaded->system().asleep_count(), sim.system().asleep_count());
+    EXPECT_EQ(loaded->status().stop_reason, sim.status().stop_reason);
+    loaded->write_checkpoint(path("again.h5"));
+    EXPECT_EQ(Simulation::from_checkpoint(path("again.h5"), 2)->system().state_hash(), hash);
+  }
+}
