@@ -4,8 +4,6 @@
 #include <cstdint>
 #include <cstring>
 #include <functional>
-#include <iterator>
-#include <string_view>
 #include <type_traits>
 
 #include "runtime/hash.hpp"
@@ -102,139 +100,14 @@ void split_scene_source(const std::string& source_text, std::string* text,
   }
 }
 
-// ---- the checkpoint's groups: each group's writer and reader side by side (same names, same order) ----
+// ---- the checkpoint's tables: each one's writer and reader side by side (same names, same order) ----
 
 namespace {
 
 const std::string kHeader = "/checkpoint";
-// The removal causes the first checkpoints held (bed_end, top, other); later ones are optional on reading.
-constexpr int kRemovalCausesInEveryCheckpoint = 3;
-
-// /checkpoint attributes: what the file is (magic, version) and which scene and state it holds.
-void write_identity(H5File& f, const SimulationState& s) {
-  const std::string& c = kHeader;
-  f.write_attribute_string(c, "magic", kCheckpointMagic);
-  f.write_attribute_int64(c, "format_version", kCheckpointVersion);
-  f.write_attribute_string(c, "spreadsim_version", SPREADSIM_VERSION);
-  f.write_attribute_string(c, "scene", s.scene_text);
-  f.write_attribute_string(c, "scene_source", s.scene_source);
-  f.write_attribute_int64(c, "scene_hash", as_i64(scene_text_hash(s.scene_text)));
-  f.write_attribute_int64(c, "state_hash", as_i64(s.state_hash));
-  f.write_attribute_string(c, "rng", "none");
-  if (s.freeze.has_value()) f.write_attribute_int64(c, "numerics_freeze", *s.freeze ? 1 : 0);
-}
-
-void read_identity(const H5Reader& r, SimulationState& s) {
-  const std::string& c = kHeader;
-  if (!r.is_group(c) || !r.has_attribute(c, "magic") ||
-      r.read_attribute_string(c, "magic") != kCheckpointMagic)
-    throw CheckpointError("not a spreadsim checkpoint (no '" + std::string(kCheckpointMagic) + "' magic)");
-  const std::int64_t version = r.read_attribute_int64(c, "format_version");
-  if (version != kCheckpointVersion)
-    throw CheckpointError("checkpoint format version " + std::to_string(version) +
-                          ", this build reads version " + std::to_string(kCheckpointVersion));
-  s.scene_text = r.read_attribute_string(c, "scene");
-  s.scene_source = r.read_attribute_string(c, "scene_source");
-  if (as_u64(r.read_attribute_int64(c, "scene_hash")) != scene_text_hash(s.scene_text))
-    throw CheckpointError("the stored scene text does not match its hash (corrupt checkpoint)");
-  s.state_hash = as_u64(r.read_attribute_int64(c, "state_hash"));
-  if (r.has_attribute(c, "numerics_freeze")) s.freeze = r.read_attribute_int64(c, "numerics_freeze") != 0;
-}
-
-// /checkpoint attributes: the step, the sizes of the tables below, and the removed particles by cause.
-struct TableSizes {
-  std::size_t particles = 0, walls = 0;
-};
-
-void write_step_scalars(H5File& f, const SimulationState& s, std::size_t particles) {
-  const std::string& c = kHeader;
-  f.write_attribute_double(c, "dt_s", s.dt_s);
-  f.write_attribute_int64(c, "particles_initial", as_i64(s.particles_initial));
-  f.write_attribute_int64(c, "particles", static_cast<std::int64_t>(particles));
-  f.write_attribute_int64(c, "wall_count", static_cast<std::int64_t>(s.wall_motion_start_s.size()));
-  f.write_attribute_double(c, "time_s", s.time_s);
-  f.write_attribute_int64(c, "steps", as_i64(s.steps));
-  for (int k = 0; k < kRemovalCauses; ++k) {
-    f.write_attribute_int64(c, std::string("removed_") + kRemovalCauseNames[k], as_i64(s.removed.count[k]));
-    f.write_attribute_double(c, std::string("removed_mass_") + kRemovalCauseNames[k] + "_kg",
-                             s.removed.mass_kg[k]);
-  }
-}
-
-TableSizes read_step_scalars(const H5Reader& r, SimulationState& s) {
-  const std::string& c = kHeader;
-  s.dt_s = r.read_attribute_double(c, "dt_s");
-  s.particles_initial = as_u64(r.read_attribute_int64(c, "particles_initial"));
-  TableSizes sizes;
-  sizes.particles = static_cast<std::size_t>(r.read_attribute_int64(c, "particles"));
-  sizes.walls = static_cast<std::size_t>(r.read_attribute_int64(c, "wall_count"));
-  s.time_s = r.read_attribute_double(c, "time_s");
-  s.steps = as_u64(r.read_attribute_int64(c, "steps"));
-  for (int k = 0; k < kRemovalCauses; ++k) {
-    const std::string count_name = std::string("removed_") + kRemovalCauseNames[k];
-    // A checkpoint older than a cause has none of it: its removals are counted under the causes it knew.
-    if (k >= kRemovalCausesInEveryCheckpoint && !r.has_attribute(c, count_name)) {
-      s.removed.count[k] = 0;
-      s.removed.mass_kg[k] = 0.0;
-      continue;
-    }
-    s.removed.count[k] = as_u64(r.read_attribute_int64(c, count_name));
-    s.removed.mass_kg[k] =
-        r.read_attribute_double(c, std::string("removed_mass_") + kRemovalCauseNames[k] + "_kg");
-  }
-  return sizes;
-}
-
-// /checkpoint attributes: the Simulation's run scalars (RunScalars, simulation.hpp).
-void write_run_scalars(H5File& f, const RunScalars& run) {
-  for_each_run_scalar(run, [&](const char* name, const auto& v) {
-    using T = std::decay_t<decltype(v)>;
-    if constexpr (std::is_same_v<T, double>)
-      f.write_attribute_double(kHeader, name, v);
-    else if constexpr (std::is_same_v<T, std::string>)
-      f.write_attribute_string(kHeader, name, v);
-    else if constexpr (std::is_same_v<T, std::uint64_t>)
-      f.write_attribute_int64(kHeader, name, as_i64(v));
-    else
-      f.write_attribute_int64(kHeader, name, static_cast<std::int64_t>(v));  // Stage, bool
-  });
-}
-
-void read_run_scalars(const H5Reader& r, RunScalars& run) {
-  bool older_checkpoint = false;  // one without the run scalars added later
-  for_each_run_scalar(run, [&](const char* name, auto& v) {
-    using T = std::decay_t<decltype(v)>;
-    if (!r.has_attribute(kHeader, name) &&
-        std::find_if(std::begin(kRunScalarsAddedLater), std::end(kRunScalarsAddedLater),
-                     [&](const char* later) { return std::string_view(later) == name; }) !=
-            std::end(kRunScalarsAddedLater)) {
-      older_checkpoint = true;
-      return;  // an older build's checkpoint: the default stays
-    }
-    if constexpr (std::is_same_v<T, double>) {
-      v = r.read_attribute_double(kHeader, name);
-    } else if constexpr (std::is_same_v<T, std::string>) {
-      v = r.read_attribute_string(kHeader, name);
-    } else if constexpr (std::is_same_v<T, std::uint64_t>) {
-      v = as_u64(r.read_attribute_int64(kHeader, name));
-    } else if constexpr (std::is_same_v<T, Stage>) {
-      const std::int64_t k = r.read_attribute_int64(kHeader, name);
-      if (k < 0 || k > static_cast<std::int64_t>(Stage::Done))
-        throw CheckpointError("unknown stage " + std::to_string(k));
-      v = static_cast<Stage>(k);
-    } else {
-      v = r.read_attribute_int64(kHeader, name) != 0;  // bool
-    }
-  });
-  // Past the settle, an older checkpoint cannot say how the settle ended.
-  if (older_checkpoint && run.stage != Stage::Settle && run.stage != Stage::Fill &&
-      run.stage != Stage::FixedSteps)
-    run.settle_ended_by = "unknown";
-}
 
 // /particles: every field of the particle table, in the table's order.
 void write_particles(H5File& f, const ParticleStore& particles) {
-  f.create_group("/particles");
   particles.for_each_field([&](const char* name, const auto& field) {
     using T = typename std::decay_t<decltype(field)>::value_type;
     const std::string p = std::string("/particles/") + name;
@@ -266,26 +139,18 @@ void read_particles(const H5Reader& r, std::size_t n, ParticleStore& particles) 
   });
 }
 
-// /walls: each body's motion start and enabled flag, and the FEM skin state of the flexible ones.
-void write_walls(H5File& f, const SimulationState& s) {
-  f.create_group("/walls");
-  f.write_dataset("/walls/motion_start_s", std::span<const double>(s.wall_motion_start_s));
-  std::vector<std::int64_t> en(s.wall_enabled.begin(), s.wall_enabled.end());
-  f.write_dataset("/walls/enabled", std::span<const std::int64_t>(en));
-  for (std::size_t b = 0; b < s.skin_states.size(); ++b)
-    if (!s.skin_states[b].empty())
-      f.write_dataset("/walls/skin_" + std::to_string(b), std::span<const double>(s.skin_states[b]));
+// /walls/skin_<b>: the FEM skin state of each flexible body (a rigid one has none).
+void write_skins(H5File& f, const std::vector<std::vector<double>>& skins) {
+  for (std::size_t b = 0; b < skins.size(); ++b)
+    if (!skins[b].empty())
+      f.write_dataset("/walls/skin_" + std::to_string(b), std::span<const double>(skins[b]));
 }
 
-void read_walls(const H5Reader& r, std::size_t nw, SimulationState& s) {
-  s.wall_motion_start_s = r.read_dataset_double("/walls/motion_start_s");
-  for (std::int64_t e : r.read_dataset_int64("/walls/enabled")) s.wall_enabled.push_back(e != 0);
-  if (s.wall_motion_start_s.size() != nw || s.wall_enabled.size() != nw)
-    throw CheckpointError("/walls: expected " + std::to_string(nw) + " bodies");
-  s.skin_states.assign(nw, {});
+void read_skins(const H5Reader& r, std::size_t nw, std::vector<std::vector<double>>& skins) {
+  skins.assign(nw, {});
   for (std::size_t b = 0; b < nw; ++b)
     if (r.exists("/walls/skin_" + std::to_string(b)))
-      s.skin_states[b] = r.read_dataset_double("/walls/skin_" + std::to_string(b));
+      skins[b] = r.read_dataset_double("/walls/skin_" + std::to_string(b));
 }
 
 // An integer column of N rows from VALUE(k), through one buffer.
@@ -312,7 +177,6 @@ void read_id_column(const H5Reader& r, const std::string& group, const std::stri
 
 // /history/pairs: the contact history of every particle pair, by stable ids.
 void write_pair_history(H5File& f, std::size_t n, const std::function<PairHistoryRecord(std::size_t)>& pair) {
-  f.create_group("/history/pairs");
   write_id_column(f, "/history/pairs/id_a", n, [&](std::size_t k) { return pair(k).id_a; });
   write_id_column(f, "/history/pairs/id_b", n, [&](std::size_t k) { return pair(k).id_b; });
   write_history_columns(f, "/history/pairs", n, [&](std::size_t k) { return pair(k).history; });
@@ -330,7 +194,6 @@ void read_pair_history(const H5Reader& r, std::vector<PairHistoryRecord>& pairs)
 // /history/walls: the contact history of every particle-wall contact (stable id, body index).
 void write_wall_history(H5File& f, const std::vector<WallHistoryRecord>& contacts) {
   const std::size_t n = contacts.size();
-  f.create_group("/history/walls");
   write_id_column(f, "/history/walls/id", n, [&](std::size_t k) { return contacts[k].id; });
   write_id_column(f, "/history/walls/body", n,
                   [&](std::size_t k) { return std::uint64_t{contacts[k].body}; });
@@ -349,7 +212,6 @@ void read_wall_history(const H5Reader& r, std::vector<WallHistoryRecord>& contac
 
 // /series/<b>: the force, torque and position series of every tool so far.
 void write_series(H5File& f, const std::vector<ToolSeries>& series) {
-  f.create_group("/series");
   f.write_attribute_int64("/series", "count", static_cast<std::int64_t>(series.size()));
   for (std::size_t b = 0; b < series.size(); ++b) {
     const ToolSeries& t = series[b];
@@ -365,6 +227,7 @@ void write_series(H5File& f, const std::vector<ToolSeries>& series) {
 
 void read_series(const H5Reader& r, std::vector<ToolSeries>& series) {
   const auto ns = static_cast<std::size_t>(r.read_attribute_int64("/series", "count"));
+  series.clear();
   for (std::size_t b = 0; b < ns; ++b) {
     const std::string g = "/series/" + std::to_string(b);
     ToolSeries t;
@@ -380,9 +243,9 @@ void read_series(const H5Reader& r, std::vector<ToolSeries>& series) {
   }
 }
 
-// /snapshots/<k>: the particle snapshots taken so far (the result's /snapshots, written at the end).
+// /snapshots/<k>: the particle snapshots taken so far with the layer's flags then (the result's /snapshots,
+// written at the end).
 void write_snapshots(H5File& f, const std::vector<ParticleSnapshot>& snapshots) {
-  f.create_group("/snapshots");
   f.write_attribute_int64("/snapshots", "count", static_cast<std::int64_t>(snapshots.size()));
   for (std::size_t k = 0; k < snapshots.size(); ++k) {
     const ParticleSnapshot& n = snapshots[k];
@@ -393,13 +256,13 @@ void write_snapshots(H5File& f, const std::vector<ParticleSnapshot>& snapshots) 
     f.write_dataset_vec3(g + "/velocity", n.velocity);
     f.write_dataset(g + "/radius", std::span<const double>(n.radius));
     f.write_dataset(g + "/id", std::span<const std::int64_t>(n.id));
-    if (n.on_tool.size() == n.id.size())
-      write_layer_flags(f, g, n.on_tool, n.in_layer_tool_and_detached, n.excluded);
+    write_layer_flags(f, g, n.on_tool, n.in_layer_tool_and_detached, n.excluded);
   }
 }
 
 void read_snapshots(const H5Reader& r, std::vector<ParticleSnapshot>& snapshots) {
   const auto nsnap = static_cast<std::size_t>(r.read_attribute_int64("/snapshots", "count"));
+  snapshots.clear();
   for (std::size_t k = 0; k < nsnap; ++k) {
     const std::string g = "/snapshots/" + std::to_string(k);
     ParticleSnapshot n;
@@ -408,58 +271,27 @@ void read_snapshots(const H5Reader& r, std::vector<ParticleSnapshot>& snapshots)
     n.velocity = read_vec3(r, g + "/velocity");
     n.radius = r.read_dataset_double(g + "/radius");
     n.id = r.read_dataset_int64(g + "/id");
-    // The layer's flags (optional: a checkpoint of an older build has none, its snapshots then have none).
     LayerSample flags;
     flags.id = n.id;
     try {
-      if (read_layer_flags(r, g, flags)) {
-        n.on_tool = std::move(flags.on_tool);
-        n.in_layer_tool_and_detached = std::move(flags.in_layer_tool_and_detached);
-        n.excluded = flags.tool_and_detached;
-      }
+      if (!read_layer_flags(r, g, flags)) throw CheckpointError("the layer's flags are missing");
     } catch (const InputError& e) {
       throw CheckpointError(g + ": " + e.what());
     }
+    n.on_tool = std::move(flags.on_tool);
+    n.in_layer_tool_and_detached = std::move(flags.in_layer_tool_and_detached);
+    n.excluded = flags.tool_and_detached;
     snapshots.push_back(std::move(n));
   }
 }
 
-// /neighbors: the pair list's reference (ListReference).
-void write_list_reference(H5File& f, const ListReference& list) {
-  f.create_group("/neighbors");
-  f.write_attribute_int64("/neighbors", "rebuild_pending", list.rebuild_pending ? 1 : 0);
-  f.write_dataset_vec3("/neighbors/x_at_rebuild", list.x_at_rebuild);
-  if (!list.half_skin.empty())
-    f.write_dataset("/neighbors/half_skin", std::span<const double>(list.half_skin));
-}
-
-void read_list_reference(const H5Reader& r, SimulationState& s) {
-  s.list_present = r.exists("/neighbors");
-  if (!s.list_present) return;
-  s.list.rebuild_pending = r.read_attribute_int64("/neighbors", "rebuild_pending") != 0;
-  s.list.x_at_rebuild = read_vec3(r, "/neighbors/x_at_rebuild");
-  if (r.exists("/neighbors/half_skin")) s.list.half_skin = r.read_dataset_double("/neighbors/half_skin");
-}
-
-// /timers: the run's wall-clock timers so far, so a resumed run's summary times cover the whole run.
-void write_timers(H5File& f, const SimulationState::Timers& t) {
+// /timers: the device's per-label kernel times (labels newline-separated, seconds, launches).
+void write_kernel_times(H5File& f, const std::vector<KernelTime>& kernels) {
   const std::string g = "/timers";
-  f.create_group(g);
-  f.write_attribute_int64(g, "cover_whole_run", t.cover_whole_run ? 1 : 0);
-  if (t.particle_steps_present) f.write_attribute_int64(g, "particle_steps", as_i64(t.particle_steps));
-  if (t.counts_present) {
-    f.write_attribute_int64(g, "counts_cover_whole_run", t.counts_cover_whole_run ? 1 : 0);
-    f.write_attribute_int64(g, "neighbor_rebuilds", as_i64(t.rebuilds));
-    f.write_attribute_int64(g, "removal_compactions", as_i64(t.removal_compactions));
-    f.write_attribute_int64(g, "listed_pairs_max", as_i64(t.listed_pairs_max));
-    f.write_attribute_int64(g, "peak_rss_bytes", as_i64(t.peak_rss_bytes));
-  }
-  KernelTimers::for_each(
-      t.parts, [&](const char* name, double s) { f.write_attribute_double(g, std::string(name) + "_s", s); });
   std::string labels;
   std::vector<double> seconds;
   std::vector<std::uint64_t> launches;
-  for (const KernelTime& k : t.kernels) {
+  for (const KernelTime& k : kernels) {
     if (k.label.find('\n') != std::string::npos) throw std::logic_error("kernel label with a newline");
     if (!labels.empty()) labels += '\n';
     labels += k.label;
@@ -471,27 +303,8 @@ void write_timers(H5File& f, const SimulationState::Timers& t) {
   f.write_dataset(g + "/kernel_launches", std::span<const std::uint64_t>(launches));
 }
 
-void read_timers(const H5Reader& r, SimulationState::Timers& t) {
+void read_kernel_times(const H5Reader& r, std::vector<KernelTime>& kernels) {
   const std::string g = "/timers";
-  t = {};
-  if (!r.is_group(g)) return;  // an older build's checkpoint
-  t.present = true;
-  t.cover_whole_run = r.read_attribute_int64(g, "cover_whole_run") != 0;
-  // 053fd98 wrote /timers without particle_steps: then it is estimated at the resume, as for older builds.
-  t.particle_steps_present = r.has_attribute(g, "particle_steps");
-  if (t.particle_steps_present) t.particle_steps = as_u64(r.read_attribute_int64(g, "particle_steps"));
-  // Checkpoints before the counts (b4b9a79 and older) restart them at the resume.
-  t.counts_present = r.has_attribute(g, "neighbor_rebuilds");
-  if (t.counts_present) {
-    t.counts_cover_whole_run = r.read_attribute_int64(g, "counts_cover_whole_run") != 0;
-    t.rebuilds = as_u64(r.read_attribute_int64(g, "neighbor_rebuilds"));
-    t.removal_compactions = as_u64(r.read_attribute_int64(g, "removal_compactions"));
-    t.listed_pairs_max = as_u64(r.read_attribute_int64(g, "listed_pairs_max"));
-    t.peak_rss_bytes = as_u64(r.read_attribute_int64(g, "peak_rss_bytes"));
-  }
-  KernelTimers::for_each(t.parts, [&](const char* name, double& s) {
-    s = r.read_attribute_double(g, std::string(name) + "_s");
-  });
   const std::string labels = r.read_attribute_string(g, "kernel_labels");
   const std::vector<double> seconds = r.read_dataset_double(g + "/kernel_seconds");
   const std::vector<std::uint64_t> launches = r.read_dataset_uint64(g + "/kernel_launches");
@@ -505,7 +318,209 @@ void read_timers(const H5Reader& r, SimulationState::Timers& t) {
   if (names.size() != seconds.size() || names.size() != launches.size())
     throw CheckpointError(g + ": " + std::to_string(names.size()) + " kernel labels, " +
                           std::to_string(seconds.size()) + " times");
-  for (std::size_t k = 0; k < names.size(); ++k) t.kernels.push_back({names[k], seconds[k], launches[k]});
+  kernels.clear();
+  for (std::size_t k = 0; k < names.size(); ++k) kernels.push_back({names[k], seconds[k], launches[k]});
+}
+
+// ---- the field table ----
+
+// Where a field lives: the attribute NAME of the group OBJECT, or (NAME empty) the dataset or group OBJECT.
+struct Place {
+  std::string object, name;
+};
+Place attribute(const std::string& object, const std::string& name) { return {object, name}; }
+Place at(const std::string& path) { return {path, {}}; }
+
+// Every field of a SimulationState with its place in the file, in the file's order; the writer and the
+// reader below both walk it, so a new field is one line here. Scalars are attributes (doubles as doubles,
+// strings as strings, the rest as int64: uint64 by its bits), vectors datasets; a table (the particles, the
+// histories, the series, the snapshots, the removal log, the kernel times, the skins) has its own writer
+// and reader above. The reader reads each table after the fields above it (the removal log after the counts,
+// the skins after the walls).
+template <class State, class F>
+void for_each_checkpoint_field(State& s, F&& f) {
+  const std::string& c = kHeader;
+  f(attribute(c, "scene"), s.scene_text);
+  f(attribute(c, "scene_source"), s.scene_source);
+  f(attribute(c, "state_hash"), s.state_hash);
+  f(attribute(c, "numerics_freeze"), s.freeze);
+  f(attribute(c, "dt_s"), s.dt_s);
+  f(attribute(c, "particles_initial"), s.particles_initial);
+  f(attribute(c, "time_s"), s.time_s);
+  f(attribute(c, "steps"), s.steps);
+  for (int k = 0; k < kRemovalCauses; ++k) {
+    f(attribute(c, std::string("removed_") + kRemovalCauseNames[k]), s.removed.count[k]);
+    f(attribute(c, std::string("removed_mass_") + kRemovalCauseNames[k] + "_kg"), s.removed.mass_kg[k]);
+  }
+  for_each_run_scalar(s.run, [&](const char* name, auto& v) { f(attribute(c, name), v); });
+  f(at("/particles"), s.particles);
+  f(at("/walls/motion_start_s"), s.wall_motion_start_s);
+  f(at("/walls/enabled"), s.wall_enabled);
+  f(at("/walls"), s.skin_states);
+  f(at("/history/pairs"), s.pair_history);
+  f(at("/history/walls"), s.wall_history);
+  f(attribute("/neighbors", "rebuild_pending"), s.list.rebuild_pending);
+  f(at("/neighbors/x_at_rebuild"), s.list.x_at_rebuild);
+  f(at("/neighbors/half_skin"), s.list.half_skin);
+  f(at("/series"), s.series);
+  f(at("/snapshots"), s.snapshots);
+  f(at("/removed"), s.removed);
+  f(attribute("/timers", "particle_steps"), s.timers.particle_steps);
+  f(attribute("/timers", "neighbor_rebuilds"), s.timers.rebuilds);
+  f(attribute("/timers", "removal_compactions"), s.timers.removal_compactions);
+  f(attribute("/timers", "listed_pairs_max"), s.timers.listed_pairs_max);
+  f(attribute("/timers", "peak_rss_bytes"), s.timers.peak_rss_bytes);
+  KernelTimers::for_each(s.timers.parts, [&](const char* name, auto& v) {
+    f(attribute("/timers", std::string(name) + "_s"), v);
+  });
+  f(at("/timers"), s.timers.kernels);
+}
+
+std::string parent_of(const std::string& path) { return path.substr(0, path.rfind('/')); }
+
+// Writes each field of the table; the particles and pair histories come from TABLES (the live system's).
+struct FieldWriter {
+  H5File& f;
+  const CheckpointTables& tables;
+
+  void group(const std::string& g) {
+    if (g.empty() || f.exists(g)) return;
+    group(parent_of(g));
+    f.create_group(g);
+  }
+  template <class T>
+  void operator()(const Place& p, const T& v) {
+    group(p.name.empty() && !is_table<T> ? parent_of(p.object) : p.object);
+    if constexpr (std::is_same_v<T, double>) {
+      f.write_attribute_double(p.object, p.name, v);
+    } else if constexpr (std::is_same_v<T, std::string>) {
+      f.write_attribute_string(p.object, p.name, v);
+    } else if constexpr (std::is_same_v<T, std::uint64_t>) {
+      f.write_attribute_int64(p.object, p.name, as_i64(v));
+    } else if constexpr (std::is_same_v<T, bool> || std::is_same_v<T, Stage>) {
+      f.write_attribute_int64(p.object, p.name, static_cast<std::int64_t>(v));
+    } else if constexpr (std::is_same_v<T, std::vector<double>>) {
+      f.write_dataset(p.object, std::span<const double>(v));
+    } else if constexpr (std::is_same_v<T, std::vector<Vec3>>) {
+      f.write_dataset_vec3(p.object, v);
+    } else if constexpr (std::is_same_v<T, std::vector<std::uint8_t>>) {
+      const std::vector<std::int64_t> wide(v.begin(), v.end());
+      f.write_dataset(p.object, std::span<const std::int64_t>(wide));
+    } else if constexpr (std::is_same_v<T, ParticleStore>) {
+      write_particles(f, *tables.particles);
+    } else if constexpr (std::is_same_v<T, std::vector<std::vector<double>>>) {
+      write_skins(f, v);
+    } else if constexpr (std::is_same_v<T, std::vector<PairHistoryRecord>>) {
+      write_pair_history(f, tables.pair_count, tables.pair);
+    } else if constexpr (std::is_same_v<T, std::vector<WallHistoryRecord>>) {
+      write_wall_history(f, v);
+    } else if constexpr (std::is_same_v<T, std::vector<ToolSeries>>) {
+      write_series(f, v);
+    } else if constexpr (std::is_same_v<T, std::vector<ParticleSnapshot>>) {
+      write_snapshots(f, v);
+    } else if constexpr (std::is_same_v<T, RemovalTally>) {
+      write_removal_log(f, p.object, v);
+    } else {
+      static_assert(std::is_same_v<T, std::vector<KernelTime>>, "a field type without a writer");
+      write_kernel_times(f, v);
+    }
+  }
+  // A table's writer makes its own group (write_removal_log) or writes into the one made here.
+  template <class T>
+  static constexpr bool is_table =
+      !std::is_arithmetic_v<T> && !std::is_enum_v<T> && !std::is_same_v<T, std::string> &&
+      !std::is_same_v<T, std::vector<double>> && !std::is_same_v<T, std::vector<Vec3>> &&
+      !std::is_same_v<T, std::vector<std::uint8_t>> && !std::is_same_v<T, RemovalTally>;
+};
+
+// Reads each field of the table (every one is required: a missing one is an HDF5 error, "incomplete").
+struct FieldReader {
+  const H5Reader& r;
+  std::size_t particles = 0;  // the header's row count
+
+  template <class T>
+  void operator()(const Place& p, T& v) const {
+    if constexpr (std::is_same_v<T, double>) {
+      v = r.read_attribute_double(p.object, p.name);
+    } else if constexpr (std::is_same_v<T, std::string>) {
+      v = r.read_attribute_string(p.object, p.name);
+    } else if constexpr (std::is_same_v<T, std::uint64_t>) {
+      v = as_u64(r.read_attribute_int64(p.object, p.name));
+    } else if constexpr (std::is_same_v<T, bool>) {
+      v = r.read_attribute_int64(p.object, p.name) != 0;
+    } else if constexpr (std::is_same_v<T, Stage>) {
+      const std::int64_t k = r.read_attribute_int64(p.object, p.name);
+      if (k < 0 || k > static_cast<std::int64_t>(Stage::Done))
+        throw CheckpointError("unknown stage " + std::to_string(k));
+      v = static_cast<Stage>(k);
+    } else if constexpr (std::is_same_v<T, std::vector<double>>) {
+      v = r.read_dataset_double(p.object);
+    } else if constexpr (std::is_same_v<T, std::vector<Vec3>>) {
+      v = read_vec3(r, p.object);
+    } else if constexpr (std::is_same_v<T, std::vector<std::uint8_t>>) {
+      v.clear();
+      for (std::int64_t e : r.read_dataset_int64(p.object)) v.push_back(e != 0 ? 1 : 0);
+    } else if constexpr (std::is_same_v<T, ParticleStore>) {
+      read_particles(r, particles, v);
+    } else if constexpr (std::is_same_v<T, std::vector<std::vector<double>>>) {
+      read_skins(r, static_cast<std::size_t>(r.read_attribute_int64(kHeader, "wall_count")), v);
+    } else if constexpr (std::is_same_v<T, std::vector<PairHistoryRecord>>) {
+      read_pair_history(r, v);
+    } else if constexpr (std::is_same_v<T, std::vector<WallHistoryRecord>>) {
+      read_wall_history(r, v);
+    } else if constexpr (std::is_same_v<T, std::vector<ToolSeries>>) {
+      read_series(r, v);
+    } else if constexpr (std::is_same_v<T, std::vector<ParticleSnapshot>>) {
+      read_snapshots(r, v);
+    } else if constexpr (std::is_same_v<T, RemovalTally>) {
+      if (!r.exists(p.object + "/id")) throw CheckpointError(p.object + ": the removal log is missing");
+      read_removal_log(r, p.object, v);
+    } else {
+      static_assert(std::is_same_v<T, std::vector<KernelTime>>, "a field type without a reader");
+      read_kernel_times(r, v);
+    }
+  }
+};
+
+// /checkpoint attributes that say what the file is (magic, version) and check it (the scene text's hash,
+// the table sizes); the state's own fields are the table's.
+void write_identity(H5File& f, const SimulationState& s, const CheckpointTables& tables) {
+  const std::string& c = kHeader;
+  f.create_group(c);
+  f.write_attribute_string(c, "magic", kCheckpointMagic);
+  f.write_attribute_int64(c, "format_version", kCheckpointVersion);
+  f.write_attribute_string(c, "spreadsim_version", SPREADSIM_VERSION);
+  f.write_attribute_int64(c, "scene_hash", as_i64(scene_text_hash(s.scene_text)));
+  f.write_attribute_string(c, "rng", "none");
+  f.write_attribute_int64(c, "particles", static_cast<std::int64_t>(tables.particles->size()));
+  f.write_attribute_int64(c, "wall_count", static_cast<std::int64_t>(s.wall_motion_start_s.size()));
+}
+
+// Refuses what is not a checkpoint of this format (first: nothing else is read from it); returns the
+// particle rows.
+std::size_t read_identity(const H5Reader& r) {
+  const std::string& c = kHeader;
+  if (!r.is_group(c) || !r.has_attribute(c, "magic") ||
+      r.read_attribute_string(c, "magic") != kCheckpointMagic)
+    throw CheckpointError("not a spreadsim checkpoint (no '" + std::string(kCheckpointMagic) + "' magic)");
+  const std::int64_t version = r.read_attribute_int64(c, "format_version");
+  if (version != kCheckpointVersion)
+    throw CheckpointError("checkpoint format version " + std::to_string(version) +
+                          ", this build (spreadsim " + SPREADSIM_VERSION + ") reads version " +
+                          std::to_string(kCheckpointVersion) +
+                          " only: resume it with the build that wrote it" +
+                          (r.has_attribute(c, "spreadsim_version")
+                               ? " (spreadsim " + r.read_attribute_string(c, "spreadsim_version") + ")"
+                               : std::string()));
+  return static_cast<std::size_t>(r.read_attribute_int64(c, "particles"));
+}
+
+void check_read_state(const H5Reader& r, const SimulationState& s) {
+  if (as_u64(r.read_attribute_int64(kHeader, "scene_hash")) != scene_text_hash(s.scene_text))
+    throw CheckpointError("the stored scene text does not match its hash (corrupt checkpoint)");
+  const auto nw = static_cast<std::size_t>(r.read_attribute_int64(kHeader, "wall_count"));
+  if (s.wall_motion_start_s.size() != nw || s.wall_enabled.size() != nw)
+    throw CheckpointError("/walls: expected " + std::to_string(nw) + " bodies");
 }
 
 }  // namespace
@@ -573,19 +588,9 @@ void write_checkpoint_file(const std::string& path, const SimulationState& s) {
 void write_checkpoint_file(const std::string& path, const SimulationState& s,
                            const CheckpointTables& tables) {
   H5File f = H5File::create(path);
-  f.create_group(kHeader);
-  write_identity(f, s);
-  write_step_scalars(f, s, tables.particles->size());
-  write_run_scalars(f, s.run);
-  write_particles(f, *tables.particles);
-  write_walls(f, s);
-  write_pair_history(f, tables.pair_count, tables.pair);
-  write_wall_history(f, s.wall_history);
-  if (s.list_present) write_list_reference(f, s.list);
-  write_series(f, s.series);
-  write_snapshots(f, s.snapshots);
-  write_removal_log(f, "/removed", s.removed);
-  if (s.timers.present) write_timers(f, s.timers);
+  write_identity(f, s, tables);
+  FieldWriter writer{f, tables};
+  for_each_checkpoint_field(s, writer);
   f.commit();
 }
 
@@ -593,18 +598,9 @@ SimulationState read_checkpoint_file(const std::string& path) {
   SimulationState s;
   try {
     const H5Reader r(path);
-    read_identity(r, s);  // first: what is not a checkpoint of this format is refused as such
-    const TableSizes sizes = read_step_scalars(r, s);
-    read_run_scalars(r, s.run);
-    read_particles(r, sizes.particles, s.particles);
-    read_walls(r, sizes.walls, s);
-    read_pair_history(r, s.pair_history);
-    read_wall_history(r, s.wall_history);
-    read_list_reference(r, s);
-    read_series(r, s.series);
-    read_snapshots(r, s.snapshots);
-    read_removal_log(r, "/removed", s.removed);  // after the counts (read_step_scalars)
-    read_timers(r, s.timers);
+    FieldReader reader{r, read_identity(r)};  // first: what is not a checkpoint of this format is refused
+    for_each_checkpoint_field(s, reader);
+    check_read_state(r, s);
   } catch (const CheckpointError& e) {
     throw CheckpointError("checkpoint " + path + ": " + e.what());
   } catch (const std::exception& e) {  // HDF5 errors: truncated, garbage, missing objects

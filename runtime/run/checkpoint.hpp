@@ -3,39 +3,37 @@
 // positions it was built from, so it lists the same pairs: with the freeze on, whose sleepers watch their
 // listed partners, the trajectory depends on that).
 //
-// File layout (format "spreadsim-checkpoint", version kCheckpointVersion):
-//   /checkpoint  attributes: magic, format_version, spreadsim_version, scene (the scene text as parsed,
-//   overrides
-//                appended as "# --set" lines), scene_source, scene_hash (FNV-1a of the scene text, as int64
-//                bits), state_hash (System::state_hash() at the save, checked after the load), dt_s,
-//                particles_initial, wall_count, time_s, steps, removed_<cause>, removed_mass_<cause>_kg
-//                (cause: bed_end, top, other, behind_reservoir), every run scalar (SPREADSIM_RUN_SCALARS in
-//                runtime/run/simulation.hpp: stage, stage_start_s, ..., settle_end_kinetic_energy_j; strings
-//                as strings, doubles as doubles, the rest as int64), rng = "none" (no random numbers are
-//                drawn after set-up: the powder comes from the seed), numerics_freeze (0 or 1: the freeze as
-//                the run had it; optional on read)
+// File layout (format "spreadsim-checkpoint", version kCheckpointVersion; every field required: the field
+// table, for_each_checkpoint_field in checkpoint.cpp, lists each with its place and is what the writer and
+// the reader both walk; a file of another version is refused, naming its version and this build's):
+//   /checkpoint  attributes: magic, format_version, spreadsim_version, scene_hash (FNV-1a of the scene text,
+//                as int64 bits), rng = "none" (no random numbers are drawn after set-up: the powder comes
+//                from the seed), particles, wall_count (the table sizes); then the state's: scene (the scene
+//                text as parsed, overrides appended as "# --set" lines), scene_source, state_hash
+//                (System::state_hash() at the save, checked after the load), numerics_freeze (0 or 1: the
+//                freeze as the run had it), dt_s, particles_initial, time_s, steps, removed_<cause>,
+//                removed_mass_<cause>_kg (cause: bed_end, top, other, behind_reservoir), every run scalar
+//                (SPREADSIM_RUN_SCALARS in runtime/run/simulation.hpp; strings as strings, doubles as
+//                doubles, the rest as int64)
 //   /particles/<field>  every ParticleStore field in memory order (Vec3: N x 3 double, integers: uint64)
-//   /walls/motion_start_s, /walls/enabled           [walls]
+//   /walls/motion_start_s, /walls/enabled, /walls/skin_<b> (a flexible body's FemSkin state)
 //   /history/pairs/{id_a,id_b,tangential_spring,tangential_stuck,rolling_spring,rolling_stuck}
 //   /history/walls/{id,body,tangential_spring,tangential_stuck,rolling_spring,rolling_stuck}
+//   /neighbors   attribute rebuild_pending; x_at_rebuild [N x 3], half_skin [N] (empty without
+//                per-particle skins): what the pair list was built from (ListReference), so the resumed run
+//                lists the same pairs
 //   /series/<body index>/{time_s,force_n,torque_nm,position_m}   (attribute name)
-//   /snapshots/<k>/{position,velocity,radius,id}                  (attribute time_s)
-//   /snapshots/<k>/{on_tool,in_layer_tool,in_layer_tool_and_detached}  the layer's flags then, with
-//                attributes excluded_* (write_layer_flags, runtime/run/layer_file.hpp; optional on read)
-//   /timers      attributes <part>_s (KernelTimers), cover_whole_run, particle_steps, kernel_labels
-//                (newline-separated);
-//                datasets kernel_seconds, kernel_launches: the run's timers so far (optional on read)
-//   /neighbors/x_at_rebuild [N x 3], /neighbors/half_skin [N] (per-particle skins only), attribute
-//                rebuild_pending: what the pair list was built from (ListReference), so the resumed run lists
-//                the same pairs (optional on read: without it the list is built from the positions, which
-//                changes the trajectory only with the freeze on)
-//   /removed/{id,time_s,position_m,velocity_m_s,radius_m,cause}   every removal so far (write_removal_log;
-//                optional on read: a checkpoint of an older build has none, the counts above still hold)
+//   /snapshots/<k>/{position,velocity,radius,id}                  (attribute time_s) and
+//                {on_tool,in_layer_tool,in_layer_tool_and_detached}, attributes excluded_* (the layer's flags
+//                then: write_layer_flags, runtime/run/layer_file.hpp)
+//   /removed/{id,time_s,position_m,velocity_m_s,radius_m,cause}   every removal so far (write_removal_log)
+//   /timers      attributes particle_steps, neighbor_rebuilds, removal_compactions, listed_pairs_max,
+//                peak_rss_bytes, <part>_s (KernelTimers), kernel_labels (newline-separated); datasets
+//                kernel_seconds, kernel_launches: the run's timers and counts so far
 // Doubles are stored as HDF5 native doubles, which round-trip every bit.
 #pragma once
 #include <cstdint>
 #include <functional>
-#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -48,8 +46,10 @@
 namespace spreadsim {
 
 inline constexpr const char* kCheckpointMagic = "spreadsim-checkpoint";
-// 2: removal by cause, the pile check, overlap maximum; 3: the freeze's fields (asleep, quiet_checks).
-inline constexpr std::int64_t kCheckpointVersion = 3;
+// 2: removal by cause, the pile check, overlap maximum; 3: the freeze's fields (asleep, quiet_checks);
+// 4 (2026-12-25): every field required (the settle's ending, the timers and counts, the list reference, the
+// removal log, the snapshots' layer flags, numerics_freeze); a checkpoint of another version is refused.
+inline constexpr std::int64_t kCheckpointVersion = 4;
 
 // A checkpoint that cannot be used: unreadable (truncated, garbage), foreign (other magic or version, another
 // scene) or inconsistent (state hash mismatch): bad input (runtime/errors.hpp), exit status 2.
@@ -58,13 +58,17 @@ class CheckpointError : public InputError {
   using InputError::InputError;
 };
 
-// The run state beyond the scene (what Simulation::export_state gives and import_state takes).
-struct SimulationState {
+// The whole state of a run beyond its scene (what Simulation::export_state gives and import_state takes):
+// the runner's own record (RunRecord: the value Simulation holds, copied whole), the System's state (through
+// its export and import) and the checks of the rebuilt model. Every field is in every checkpoint of this
+// format version (the field table in checkpoint.cpp lists them with their HDF5 places).
+struct SimulationState : RunRecord {
   std::string scene_text;    // SceneSpec::source_text
   std::string scene_source;  // SceneSpec::source_path
   double dt_s = 0.0;         // consistency checks of the rebuilt model
   std::uint64_t particles_initial = 0;
   std::uint64_t state_hash = 0;  // System::state_hash() of the saved state
+  bool freeze = true;            // numerics.freeze as the saved run had it (a default can change)
 
   ParticleStore particles;
   double time_s = 0.0;
@@ -72,32 +76,16 @@ struct SimulationState {
   RemovalTally removed;
   std::vector<PairHistoryRecord> pair_history;
   std::vector<WallHistoryRecord> wall_history;
-  // numerics.freeze as the saved run had it (a default can change between builds); absent from a checkpoint
-  // of a build before the freeze's default was on, whose runs had it off unless their scene set it.
-  std::optional<bool> freeze;
-  // What the pair list was built from (System::list_reference); absent from an older build's checkpoint.
-  ListReference list;
-  bool list_present = false;
-
-  RunScalars run;  // run.status.wall_time_s: the wall time so far
+  ListReference list;  // what the pair list was built from (System::list_reference)
   std::vector<double> wall_motion_start_s;
   std::vector<std::uint8_t> wall_enabled;
   // [walls]: a flexible roller's FemSkin::save_state(), else empty
   std::vector<std::vector<double>> skin_states;
-  std::vector<ToolSeries> series;
-  std::vector<ParticleSnapshot> snapshots;
-  // The run's timers so far (/timers; absent in a checkpoint of an older build: present = false).
+  // The System's timers and counts so far (they cover the whole run across resumes).
   struct Timers {
-    bool present = false;
-    bool cover_whole_run = true;  // false if they restarted at an earlier resume
     KernelTimers parts;
     std::vector<KernelTime> kernels;
     std::uint64_t particle_steps = 0;  // System::particle_steps()
-    bool particle_steps_present = true;
-    // The run's counts so far (absent before this build: counts_present = false, they restart at the resume);
-    // counts_cover_whole_run false if they restarted at an earlier resume.
-    bool counts_present = true;
-    bool counts_cover_whole_run = true;
     std::uint64_t rebuilds = 0, removal_compactions = 0, listed_pairs_max = 0;
     std::uint64_t peak_rss_bytes = 0;  // the largest peak resident set of the run's processes so far
   };

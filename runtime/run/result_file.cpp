@@ -85,8 +85,9 @@ void put_run_progress(SummaryEntries& e, const ResultInputs& in) {
   const System& sys = in.sys;
   const ParticleStore& p = sys.particles();
   // The particles integrated, summed over the steps (not today's count times the steps: powder leaves).
-  const double pss = in.wall_time_s > 0 ? static_cast<double>(sys.particle_steps()) / in.wall_time_s : 0.0;
-  e.put("wall_time_s", in.wall_time_s);
+  const double wall_time_s = in.run.status.wall_time_s;
+  const double pss = wall_time_s > 0 ? static_cast<double>(sys.particle_steps()) / wall_time_s : 0.0;
+  e.put("wall_time_s", wall_time_s);
   e.put("particle_steps", as_count(sys.particle_steps()));
   e.put("particle_steps_per_s", pss);
   e.put("time_step_s", in.info.dt_s);
@@ -161,9 +162,7 @@ void put_numerics(SummaryEntries& e, const ResultInputs& in) {
   e.put("particle_speed_median_final_m_s", median_speed(in.sys.particles().velocity));
   e.put("threads", as_count(static_cast<std::uint64_t>(in.device.threads())));
   e.put("seed", as_count(in.spec.seed));
-  // The counts and maxima cover the whole run across resumes (a checkpoint carries them); after a resume from
-  // an older build's checkpoint they are the segments' since then, and counts_cover_whole_run says so.
-  e.put("counts_cover_whole_run", in.counts_cover_whole_run);
+  // The counts and maxima cover the whole run across resumes (a checkpoint carries them).
   e.put("neighbor_rebuilds", as_count(in.sys.rebuilds()));
   // removals between rebuilds (no search: the survivors keep the list)
   e.put("removal_compactions", as_count(in.sys.removal_compactions()));
@@ -174,9 +173,7 @@ void put_numerics(SummaryEntries& e, const ResultInputs& in) {
 }
 
 void put_timings(SummaryEntries& e, const ResultInputs& in) {
-  // Wall-clock seconds per part of the step, over the whole run (a resumed run's checkpoint carries them; one
-  // of an older build did not: then they are the segments' since that resume, and the flag says so).
-  e.put("timers_cover_whole_run", in.timers_cover_whole_run);
+  // Wall-clock seconds per part of the step, over the whole run (a resumed run's checkpoint carries them).
   KernelTimers::for_each(in.sys.timers(), [&](const char* name, double s) {
     e.put((std::string("time_") + name + "_s").c_str(), s);
   });

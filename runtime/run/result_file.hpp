@@ -25,10 +25,7 @@ struct ResultInputs {
   const RunScalars& run;
   const System& sys;
   const Device& device;
-  double wall_time_s;
-  bool timers_cover_whole_run;
-  bool counts_cover_whole_run;
-  std::uint64_t peak_rss_bytes;  // the run's (all its segments' when the counts cover it)
+  std::uint64_t peak_rss_bytes;  // the run's, all its segments (run.status.wall_time_s: their wall time)
   const LayerReport& layer;
   double mass_on_tool_kg;  // particles touching or within the adhesion reach of a tool surface
   const OverlapStatistics& overlaps;

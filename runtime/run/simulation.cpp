@@ -55,28 +55,12 @@ struct Simulation::Impl {
   SceneInfo info;
   mutable Device device;  // evaluation runs parallel loops on a const simulation
   std::unique_ptr<System> sys;
-  // The checkpointed scalars live in one RunScalars (the table in simulation.hpp); the names below are
-  // aliases.
-  RunScalars run;
-  Stage& stage = run.stage;
-  double& stage_start_s = run.stage_start_s;
-  std::uint64_t& stage_start_step = run.stage_start_step;
-  double& next_sample_s = run.next_sample_s;
-  double& next_snapshot_s = run.next_snapshot_s;
-  RunStatus& status = run.status;  // status.wall_time_s is written at export (wall_time_s below runs)
-  PileCheck& pile = run.pile;
-  double& overlap_max_run = run.overlap_max_run;
-  std::string& settle_ended_by = run.settle_ended_by;
-  double& settle_end_kinetic_energy_j = run.settle_end_kinetic_energy_j;
-  double& settle_end_speed_rms_m_s = run.settle_end_speed_rms_m_s;
-  std::vector<ToolSeries> series;
+  // The run's record beyond the System (the stage clock, the status, the series, the snapshots): one value,
+  // which a checkpoint's SimulationState is (export and import copy it).
+  RunRecord record;
   std::vector<std::size_t> tool_bodies;  // indices of the tools among the walls
   std::vector<std::size_t> fill_bodies;  // containment walls used during the fill only
   std::size_t piston_body = SIZE_MAX;
-  std::vector<ParticleSnapshot> snapshots;
-  double wall_time_s = 0.0;
-  bool timers_cover_whole_run = true;       // false after a resume from a checkpoint without the timers
-  bool counts_cover_whole_run = true;       // false after a resume from a checkpoint without the counts
   std::uint64_t peak_rss_before_bytes = 0;  // the earlier segments' peak resident set (a resumed run)
   bool spreading_scene = false;
   double window_end_x = 0.0;
@@ -128,7 +112,7 @@ void Simulation::Impl::adopt_bodies(const SceneBodies& scene_bodies, SystemModel
   for (const WallBody& body : scene_bodies.bodies) {
     ToolSeries s;
     s.name = body.name;
-    series.push_back(s);
+    record.series.push_back(s);
     info.walls.push_back(body.name);
   }
 }
@@ -282,16 +266,16 @@ static bool freeze_stage(Stage s) {
 }
 
 void Simulation::Impl::enter(Stage s) {
-  stage = s;
-  stage_start_s = sys->time_s();
-  stage_start_step = sys->steps_done();
+  record.run.stage = s;
+  record.run.stage_start_s = sys->time_s();
+  record.run.stage_start_step = sys->steps_done();
   auto& bodies = sys->mutable_walls();
   if (s == Stage::Piston) {
     for (std::size_t b : fill_bodies) bodies[b].enabled = false;
-    if (piston_body != SIZE_MAX) bodies[piston_body].motion_start_s = stage_start_s;
+    if (piston_body != SIZE_MAX) bodies[piston_body].motion_start_s = record.run.stage_start_s;
   }
   if (s == Stage::Spread || s == Stage::FixedSteps)  // the stage that moves the tools
-    for (std::size_t b : tool_bodies) bodies[b].motion_start_s = stage_start_s;
+    for (std::size_t b : tool_bodies) bodies[b].motion_start_s = record.run.stage_start_s;
   if (s != Stage::Done)
     sys->set_freeze_active(freeze_stage(s));  // Done keeps the sleepers' flags for the output
   for (auto& b : bodies) b.update_pose(sys->time_s());
@@ -302,12 +286,12 @@ void Simulation::Impl::enter(Stage s) {
 // Whether the powder was at rest when the settle ended, or the stage ran out of time with it moving: a
 // pile that is still falling when the piston starts is not the scene's pile.
 void Simulation::Impl::record_settle_end() {
-  settle_end_kinetic_energy_j = sys->kinetic_energy_j();
-  settle_end_speed_rms_m_s = speed_rms(settle_end_kinetic_energy_j);
-  if (!settle_at_rest(sys->time_s() - stage_start_s))
-    settle_ended_by = "max_time";
+  record.run.settle_end_kinetic_energy_j = sys->kinetic_energy_j();
+  record.run.settle_end_speed_rms_m_s = speed_rms(record.run.settle_end_kinetic_energy_j);
+  if (!settle_at_rest(sys->time_s() - record.run.stage_start_s))
+    record.run.settle_ended_by = "max_time";
   else
-    settle_ended_by = spec.stages.settle_speed_rms_m_s ? "speed_rms" : "kinetic_energy";
+    record.run.settle_ended_by = spec.stages.settle_speed_rms_m_s ? "speed_rms" : "kinetic_energy";
 }
 
 // The powder's rms speed at kinetic energy KE: sqrt(2 KE / M) over the particles' masses.
@@ -328,10 +312,10 @@ bool Simulation::Impl::settle_at_rest(double stage_time_s) const {
 }
 
 bool Simulation::Impl::stage_finished() {
-  const double t = sys->time_s() - stage_start_s;
-  switch (stage) {
+  const double t = sys->time_s() - record.run.stage_start_s;
+  switch (record.run.stage) {
     case Stage::FixedSteps:
-      return static_cast<double>(sys->steps_done() - stage_start_step) >= *spec.stages.fixed_steps;
+      return static_cast<double>(sys->steps_done() - record.run.stage_start_step) >= *spec.stages.fixed_steps;
     case Stage::Settle:
     case Stage::Fill:
       return t >= spec.stages.settle_max_time_s || settle_at_rest(t);
@@ -355,18 +339,18 @@ bool Simulation::Impl::stage_finished() {
 
 void Simulation::Impl::sample() {
   const double t = sys->time_s();
-  if (t + 1e-15 >= next_sample_s) {
+  if (t + 1e-15 >= record.run.next_sample_s) {
     const auto& loads = sys->wall_loads();
     const auto& bodies = sys->walls();
     for (std::size_t b = 0; b < bodies.size(); ++b) {
-      series[b].time_s.push_back(t);
-      series[b].force_n.push_back(loads[b].force);
-      series[b].torque_nm.push_back(loads[b].torque);
-      series[b].position_m.push_back(bodies[b].centre);
+      record.series[b].time_s.push_back(t);
+      record.series[b].force_n.push_back(loads[b].force);
+      record.series[b].torque_nm.push_back(loads[b].torque);
+      record.series[b].position_m.push_back(bodies[b].centre);
     }
-    next_sample_s = t + spec.output.tool_force_interval_s;
+    record.run.next_sample_s = t + spec.output.tool_force_interval_s;
   }
-  if (spec.output.snapshot_interval_s > 0.0 && t + 1e-15 >= next_snapshot_s) {
+  if (spec.output.snapshot_interval_s > 0.0 && t + 1e-15 >= record.run.next_snapshot_s) {
     const ParticleStore& p = sys->particles();
     ParticleSnapshot s{t, p.position, p.velocity, p.radius, {}, {}, {}, {}};
     s.id.assign(p.id.begin(), p.id.end());
@@ -375,32 +359,33 @@ void Simulation::Impl::sample() {
     s.on_tool = std::move(lm.on_tool);
     s.in_layer_tool_and_detached = std::move(lm.in_layer);
     s.excluded = {lm.on_tool_count, lm.detached_count, lm.on_tool_mass_kg, lm.detached_mass_kg};
-    snapshots.push_back(std::move(s));
-    next_snapshot_s = t + spec.output.snapshot_interval_s;
+    record.snapshots.push_back(std::move(s));
+    record.run.next_snapshot_s = t + spec.output.snapshot_interval_s;
   }
 }
 
 void Simulation::Impl::step_once() {
   // The tool loads are summed only on the steps whose loads sample() takes: the time after the step is the
   // time the step will compute (time + dt, the same addition), tested as sample() tests it.
-  sys->set_record_loads(sys->time_s() + sys->model().dt_s + 1e-15 >= next_sample_s);
+  sys->set_record_loads(sys->time_s() + sys->model().dt_s + 1e-15 >= record.run.next_sample_s);
   sys->step();
   sample();
   // The pile must still exist when the tool's contact line passes the end of the quality window.
-  if (stage == Stage::Spread && !pile.checked && !tool_bodies.empty() &&
+  if (record.run.stage == Stage::Spread && !record.run.pile.checked && !tool_bodies.empty() &&
       sys->walls()[tool_bodies.front()].centre.x >= window_end_x)
     check_pile();
-  if ((sys->steps_done() - stage_start_step) % kCheckEvery == 0)
-    overlap_max_run = std::max(overlap_max_run, sys->max_overlap_fraction());
-  if ((sys->steps_done() - stage_start_step) % kCheckEvery == 0 || stage == Stage::FixedSteps ||
-      stage == Stage::Spread) {
+  if ((sys->steps_done() - record.run.stage_start_step) % kCheckEvery == 0)
+    record.run.overlap_max_run = std::max(record.run.overlap_max_run, sys->max_overlap_fraction());
+  if ((sys->steps_done() - record.run.stage_start_step) % kCheckEvery == 0 ||
+      record.run.stage == Stage::FixedSteps || record.run.stage == Stage::Spread) {
     if (sys->time_s() >= spec.stages.max_time_s) {
-      status.stop_reason = std::string("max_time reached in stage ") + stage_name(stage);  // where it stopped
-      stage = Stage::Done;
+      record.run.status.stop_reason =
+          std::string("max_time reached in stage ") + stage_name(record.run.stage);  // where it stopped
+      record.run.stage = Stage::Done;
       return;
     }
-    while (stage != Stage::Done && stage_finished()) {
-      switch (stage) {
+    while (record.run.stage != Stage::Done && stage_finished()) {
+      switch (record.run.stage) {
         case Stage::FixedSteps:
           enter(Stage::Done);
           break;
@@ -422,9 +407,9 @@ void Simulation::Impl::step_once() {
           break;
       }
     }
-    if (stage == Stage::Done && status.stop_reason.empty()) {
-      status.complete = true;
-      status.stop_reason = "complete";
+    if (record.run.stage == Stage::Done && record.run.status.stop_reason.empty()) {
+      record.run.status.complete = true;
+      record.run.status.stop_reason = "complete";
     }
   }
 }
@@ -440,18 +425,18 @@ void Simulation::Impl::check_pile() {
   std::vector<std::uint32_t> by_id(p.size());
   for (std::size_t i = 0; i < by_id.size(); ++i) by_id[i] = static_cast<std::uint32_t>(i);
   std::sort(by_id.begin(), by_id.end(), [&](auto a, auto b) { return p.id[a] < p.id[b]; });
-  pile = PileCheck{};
-  pile.checked = true;
-  pile.time_s = sys->time_s();
-  pile.contact_x_m = contact_x;
+  record.run.pile = PileCheck{};
+  record.run.pile.checked = true;
+  record.run.pile.time_s = sys->time_s();
+  record.run.pile.contact_x_m = contact_x;
   for (std::uint32_t i : by_id)
     if (lm.in_layer[i] && p.position[i].x > contact_x) {
-      ++pile.particles;
-      pile.solid_volume_m3 += 4.0 / 3.0 * kPi * p.radius[i] * p.radius[i] * p.radius[i];
+      ++record.run.pile.particles;
+      record.run.pile.solid_volume_m3 += 4.0 / 3.0 * kPi * p.radius[i] * p.radius[i] * p.radius[i];
     }
-  pile.needed_volume_m3 =
+  record.run.pile.needed_volume_m3 =
       spec.tools.front().gap_m * spec.geometry.width_y_m * spec.packing.pile_margin_length_m * 0.5;
-  status.pile_exhausted = pile.solid_volume_m3 < pile.needed_volume_m3;
+  record.run.status.pile_exhausted = record.run.pile.solid_volume_m3 < record.run.pile.needed_volume_m3;
 }
 
 LayerMembership Simulation::Impl::layer_membership(LayerExclusion mode) const {
@@ -465,52 +450,54 @@ Simulation::~Simulation() = default;
 
 const SceneSpec& Simulation::spec() const { return impl_->spec; }
 const SceneInfo& Simulation::info() const { return impl_->info; }
-Stage Simulation::stage() const { return impl_->stage; }
+Stage Simulation::stage() const { return impl_->record.run.stage; }
 const System& Simulation::system() const { return *impl_->sys; }
 void Simulation::set_simd_lanes(bool on) { impl_->sys->set_pair_lanes(on); }
 void Simulation::set_awake_lists(bool on) { impl_->sys->set_awake_lists(on); }
 void Simulation::set_deferred_kick(bool on) { impl_->sys->set_deferred_kick(on); }
-const std::vector<ToolSeries>& Simulation::tool_series() const { return impl_->series; }
-const RunStatus& Simulation::status() const { return impl_->status; }
+const std::vector<ToolSeries>& Simulation::tool_series() const { return impl_->record.series; }
+const RunStatus& Simulation::status() const { return impl_->record.run.status; }
 
 void Simulation::advance_steps(std::uint64_t steps) {
   const auto t0 = Clock::now();
   for (std::uint64_t s = 0; s < steps && !done(); ++s) impl_->step_once();
-  impl_->wall_time_s += std::chrono::duration<double>(Clock::now() - t0).count();
+  impl_->record.run.status.wall_time_s += std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
 void Simulation::advance_time(double seconds) {
   const double end = impl_->sys->time_s() + seconds;
   const auto t0 = Clock::now();
   while (!done() && impl_->sys->time_s() < end - 0.5 * impl_->info.dt_s) impl_->step_once();
-  impl_->wall_time_s += std::chrono::duration<double>(Clock::now() - t0).count();
+  impl_->record.run.status.wall_time_s += std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
 void Simulation::run(const ProgressFn& progress, double progress_interval_s) {
   Impl& m = *impl_;
-  if (!done() && !m.status.complete) m.status.stop_reason.clear();  // resuming after a stop
+  double& wall_s = m.record.run.status.wall_time_s;  // the run's, all its segments
+  if (!done() && !m.record.run.status.complete)
+    m.record.run.status.stop_reason.clear();  // resuming after a stop
   auto last = Clock::now();
   // The recent rate's reference: the previous report, or where this call began (a resumed run's average
   // includes the earlier segments, whose machine and load may have been other).
   std::uint64_t last_particle_steps = m.sys->particle_steps();
-  double last_wall_s = m.wall_time_s;
+  double last_wall_s = wall_s;
   const double total = std::max(m.info.estimated_simulated_time_s, m.info.dt_s);
   while (!done()) {
     const auto t0 = Clock::now();
     try {
       for (int k = 0; k < 50 && !done(); ++k) m.step_once();
     } catch (...) {
-      m.wall_time_s += std::chrono::duration<double>(Clock::now() - t0).count();
+      wall_s += std::chrono::duration<double>(Clock::now() - t0).count();
       throw;
     }
     const auto t1 = Clock::now();
-    m.wall_time_s += std::chrono::duration<double>(t1 - t0).count();
+    wall_s += std::chrono::duration<double>(t1 - t0).count();
     if (progress && (std::chrono::duration<double>(t1 - last).count() >= progress_interval_s || done())) {
       last = t1;
       Progress p;
-      p.stage = m.stage;
-      p.stage_start_time_s = m.stage_start_s;
-      p.stage_start_step = m.stage_start_step;
+      p.stage = m.record.run.stage;
+      p.stage_start_time_s = m.record.run.stage_start_s;
+      p.stage_start_step = m.record.run.stage_start_step;
       p.time_s = m.sys->time_s();
       p.steps = m.sys->steps_done();
       p.particles = m.sys->particles().size();
@@ -518,15 +505,14 @@ void Simulation::run(const ProgressFn& progress, double progress_interval_s) {
       p.asleep = m.sys->asleep_count();
       p.overall_fraction = std::min(1.0, p.time_s / total);
       const std::uint64_t particle_steps = m.sys->particle_steps();
-      p.particle_steps_per_s = m.wall_time_s > 0 ? static_cast<double>(particle_steps) / m.wall_time_s : 0.0;
-      const double recent_wall_s = m.wall_time_s - last_wall_s;
+      p.particle_steps_per_s = wall_s > 0 ? static_cast<double>(particle_steps) / wall_s : 0.0;
+      const double recent_wall_s = wall_s - last_wall_s;
       p.recent_particle_steps_per_s =
           recent_wall_s > 0 ? static_cast<double>(particle_steps - last_particle_steps) / recent_wall_s : 0.0;
       last_particle_steps = particle_steps;
-      last_wall_s = m.wall_time_s;
-      p.eta_s =
-          p.overall_fraction > 0 ? m.wall_time_s * (1.0 - p.overall_fraction) / p.overall_fraction : 0.0;
-      if (m.stage == Stage::Spread && !m.tool_bodies.empty()) {
+      last_wall_s = wall_s;
+      p.eta_s = p.overall_fraction > 0 ? wall_s * (1.0 - p.overall_fraction) / p.overall_fraction : 0.0;
+      if (m.record.run.stage == Stage::Spread && !m.tool_bodies.empty()) {
         const ToolSpec& ts = m.spec.tools.front();
         p.stage_fraction = std::clamp(
             (m.sys->walls()[m.tool_bodies.front()].centre.x - ts.start_x_m) / (ts.end_x_m - ts.start_x_m),
@@ -541,13 +527,13 @@ void Simulation::run(const ProgressFn& progress, double progress_interval_s) {
 }
 
 void Simulation::mark_stopped(const std::string& reason) {
-  impl_->status.complete = false;
-  impl_->status.stop_reason = reason;
+  impl_->record.run.status.complete = false;
+  impl_->record.run.status.stop_reason = reason;
 }
 
-const PileCheck& Simulation::pile_check() const { return impl_->pile; }
+const PileCheck& Simulation::pile_check() const { return impl_->record.run.pile; }
 double Simulation::overlap_max_run() const {
-  return std::max(impl_->overlap_max_run, impl_->sys->max_overlap_fraction());
+  return std::max(impl_->record.run.overlap_max_run, impl_->sys->max_overlap_fraction());
 }
 
 // One classification (the rule tool_and_detached) gives the flags of every rule: the rule tool marks the same
@@ -570,22 +556,13 @@ void Simulation::write_result(const std::string& dir) const {
   const System& sys = *m.sys;
   const double mass_on_tool = sample.tool.on_tool_mass_kg;  // classify_layer's, under the rule tool too
   const OverlapStatistics overlaps = sys.overlap_statistics();
-  const ResultInputs in{m.spec,
-                        m.info,
-                        m.run,
-                        sys,
-                        m.device,
-                        m.wall_time_s,
-                        m.timers_cover_whole_run,
-                        m.counts_cover_whole_run,
-                        std::max(m.peak_rss_before_bytes, peak_resident_bytes()),
-                        layer,
-                        mass_on_tool,
-                        overlaps};
-  write_result_files(dir, in, sample, m.series, m.snapshots);
+  const ResultInputs in{m.spec, m.info,       m.record.run,
+                        sys,    m.device,     std::max(m.peak_rss_before_bytes, peak_resident_bytes()),
+                        layer,  mass_on_tool, overlaps};
+  write_result_files(dir, in, sample, m.record.series, m.record.snapshots);
 }
 
-// ---- checkpoint support: the Impl state out and in (the file itself is runtime/run/checkpoint.cpp) ----
+// ---- checkpoint support: the state out and in (the file itself is runtime/run/checkpoint.cpp) ----
 
 SimulationState Simulation::export_state() const {
   SimulationState s = export_run_state();
@@ -594,42 +571,35 @@ SimulationState Simulation::export_state() const {
   return s;
 }
 
+// The run's record is copied whole; the System's state comes through its export interface.
 SimulationState Simulation::export_run_state() const {
   const Impl& m = *impl_;
   const System& sys = *m.sys;
   SimulationState s;
+  static_cast<RunRecord&>(s) = m.record;
   s.scene_text = m.spec.source_text;
   s.scene_source = m.spec.source_path;
   s.dt_s = m.info.dt_s;
   s.particles_initial = m.info.particles;
+  s.freeze = m.spec.numerics.freeze;
   s.state_hash = sys.state_hash();
   s.time_s = sys.time_s();
   s.steps = sys.steps_done();
   s.removed = sys.removed();
   s.wall_history = sys.export_wall_history();
   s.list = sys.list_reference();
-  s.list_present = true;
-  s.freeze = m.spec.numerics.freeze;
-  s.run = m.run;
-  s.run.status.wall_time_s = m.wall_time_s;
-  s.timers.present = true;
-  s.timers.cover_whole_run = m.timers_cover_whole_run;
-  s.timers.parts = sys.timers();
-  s.timers.kernels = m.device.kernel_times();
-  s.timers.particle_steps = sys.particle_steps();
-  s.timers.counts_present = true;
-  s.timers.counts_cover_whole_run = m.counts_cover_whole_run;
-  s.timers.rebuilds = sys.rebuilds();
-  s.timers.removal_compactions = sys.removal_compactions();
-  s.timers.listed_pairs_max = sys.pair_count_max();
-  s.timers.peak_rss_bytes = std::max(m.peak_rss_before_bytes, peak_resident_bytes());
   for (const WallBody& w : sys.walls()) {
     s.wall_motion_start_s.push_back(w.motion_start_s);
     s.wall_enabled.push_back(w.enabled ? 1 : 0);
     s.skin_states.push_back(w.skin ? w.skin->save_state() : std::vector<double>{});
   }
-  s.series = m.series;
-  s.snapshots = m.snapshots;
+  s.timers.parts = sys.timers();
+  s.timers.kernels = m.device.kernel_times();
+  s.timers.particle_steps = sys.particle_steps();
+  s.timers.rebuilds = sys.rebuilds();
+  s.timers.removal_compactions = sys.removal_compactions();
+  s.timers.listed_pairs_max = sys.pair_count_max();
+  s.timers.peak_rss_bytes = std::max(m.peak_rss_before_bytes, peak_resident_bytes());
   return s;
 }
 
@@ -642,12 +612,11 @@ void Simulation::import_state(SimulationState s) {
   if (s.dt_s != m.info.dt_s) refuse("the time step differs (the scene was changed after parsing?)");
   if (s.particles_initial != m.info.particles) refuse("the initial particle count differs");
   // (from_checkpoint gives the spec the run's freeze; a simulation built here from the scene may differ)
-  if (s.freeze.value_or(m.spec.numerics.freeze_set && m.spec.numerics.freeze) != m.spec.numerics.freeze)
-    refuse(std::string("its run had the freeze ") + (m.spec.numerics.freeze ? "off" : "on") +
-           " (numerics.freeze; its default changed in 2026-12), this simulation has it " +
-           (m.spec.numerics.freeze ? "on" : "off"));
+  if (s.freeze != m.spec.numerics.freeze)
+    refuse(std::string("its run had the freeze ") + (s.freeze ? "on" : "off") +
+           " (numerics.freeze), this simulation has it " + (m.spec.numerics.freeze ? "on" : "off"));
   if (s.wall_motion_start_s.size() != m.sys->walls().size() ||
-      s.wall_enabled.size() != m.sys->walls().size() || s.series.size() != m.series.size())
+      s.wall_enabled.size() != m.sys->walls().size() || s.series.size() != m.record.series.size())
     refuse("the number of wall bodies differs");
   if (s.run.stage < Stage::Fill || s.run.stage > Stage::Done) refuse("unknown stage");
   for (std::uint32_t mat : s.particles.material)
@@ -668,7 +637,6 @@ void Simulation::import_state(SimulationState s) {
       refuse("a skin state for a rigid body");
     }
   }
-  const std::size_t saved_particles = s.particles.size();  // before the table moves into the system
   // The freeze as the saved stage runs it, switched before the particles are replaced: switching it off
   // wakes every sleeper, which must touch the old table only. (Switched after, it woke the restored
   // sleepers of a run saved at its end, where the freeze keeps its flags for the output, whenever this
@@ -677,30 +645,16 @@ void Simulation::import_state(SimulationState s) {
   m.sys->set_freeze_active(freeze_stage(s.run.stage));
   try {
     m.sys->import_state(std::move(s.particles), s.time_s, s.steps, s.removed, std::move(s.pair_history),
-                        s.wall_history,
-                        s.list_present ? &s.list : nullptr);  // also updates the wall poses to time_s
+                        s.wall_history, &s.list);  // also updates the wall poses to time_s
   } catch (const std::invalid_argument& e) {
     refuse(e.what());
   }
-  m.run = s.run;
-  m.wall_time_s = s.run.status.wall_time_s;
-  m.timers_cover_whole_run = s.timers.present && s.timers.cover_whole_run;
-  if (s.timers.present) {
-    m.sys->restore_timers(s.timers.parts);
-    m.device.restore_kernel_times(s.timers.kernels);
-  }
-  // An older build's checkpoint has no particle-steps: the estimate is exact unless powder left before it.
-  m.sys->restore_particle_steps(s.timers.present && s.timers.particle_steps_present
-                                    ? s.timers.particle_steps
-                                    : s.steps * static_cast<std::uint64_t>(saved_particles));
-  const bool counts = s.timers.present && s.timers.counts_present;
-  m.counts_cover_whole_run = counts && s.timers.counts_cover_whole_run;
-  if (counts) {
-    m.sys->restore_counters(s.timers.rebuilds, s.timers.removal_compactions, s.timers.listed_pairs_max);
-    m.peak_rss_before_bytes = s.timers.peak_rss_bytes;
-  }
-  m.series = s.series;
-  m.snapshots = std::move(s.snapshots);
+  m.sys->restore_timers(s.timers.parts);
+  m.device.restore_kernel_times(s.timers.kernels);
+  m.sys->restore_particle_steps(s.timers.particle_steps);
+  m.sys->restore_counters(s.timers.rebuilds, s.timers.removal_compactions, s.timers.listed_pairs_max);
+  m.peak_rss_before_bytes = s.timers.peak_rss_bytes;
+  m.record = std::move(static_cast<RunRecord&>(s));
   if (m.sys->state_hash() != s.state_hash)
     throw CheckpointError("checkpoint is inconsistent: the restored state's hash differs from the saved one");
 }
@@ -762,9 +716,8 @@ std::unique_ptr<Simulation> Simulation::from_checkpoint(const std::string& path,
                        " (allowed: > " + keys::with_unit(s.time_s, dim::time) + ")");
     s.scene_text = spec.source_text;
   }
-  // A checkpoint continues the run it came from, the freeze as that run had it whatever this build's default
-  // (on since session 17, 2026-12-24; a checkpoint without the record comes from before, when it was off).
-  spec.numerics.freeze = s.freeze.value_or(spec.numerics.freeze_set && spec.numerics.freeze);
+  // A checkpoint continues the run it came from, the freeze as that run had it whatever this build's default.
+  spec.numerics.freeze = s.freeze;
   auto sim = std::make_unique<Simulation>(std::move(spec), threads);
   try {
     sim->import_state(std::move(s));

@@ -120,9 +120,8 @@ struct RunScalars {
   double overlap_max_run = 0.0;  // deepest contact (of the smaller radius) seen at the stage checks
   // How the settle stage ended: "kinetic_energy" or "speed_rms" (by its criterion,
   // stages.settle_kinetic_energy or stages.settle_speed_rms), "max_time" (at stages.settle_max_time, the
-  // criterion not met), "none" (not ended, or no settle stage), "unknown" (resumed from a checkpoint older
-  // than this record); with the kinetic energy it ended at. The rms speed sqrt(2 KE / M) says the same at any
-  // particle count (the energy is a total).
+  // criterion not met), "none" (not ended, or no settle stage); with the kinetic energy it ended at. The rms
+  // speed sqrt(2 KE / M) says the same at any particle count (the energy is a total).
   std::string settle_ended_by = "none";
   double settle_end_kinetic_energy_j = std::numeric_limits<double>::quiet_NaN();
   double settle_end_speed_rms_m_s = std::numeric_limits<double>::quiet_NaN();
@@ -150,11 +149,6 @@ struct RunScalars {
   X(settle_end_kinetic_energy_j, "settle_end_kinetic_energy_j") \
   X(settle_end_speed_rms_m_s, "settle_end_speed_rms_m_s")
 // clang-format on
-// Run scalars added after the first checkpoints: a checkpoint without them keeps the defaults
-// (read_run_scalars).
-inline constexpr const char* kRunScalarsAddedLater[] = {"settle_ended_by", "settle_end_kinetic_energy_j",
-                                                        "settle_end_speed_rms_m_s"};
-
 // Calls f(attribute name, member&) for every run scalar.
 template <class R, class F>
 void for_each_run_scalar(R& run, F&& f) {
@@ -162,6 +156,14 @@ void for_each_run_scalar(R& run, F&& f) {
   SPREADSIM_RUN_SCALARS(SPREADSIM_VISIT_RUN)
 #undef SPREADSIM_VISIT_RUN
 }
+
+// The runner's record of a run beyond the System, as one value: Simulation holds one, a checkpoint's
+// SimulationState is one (export and import copy it whole).
+struct RunRecord {
+  RunScalars run;                  // run.status.wall_time_s: the run's wall time so far, all its segments
+  std::vector<ToolSeries> series;  // one per wall body
+  std::vector<ParticleSnapshot> snapshots;
+};
 
 class Simulation {
  public:

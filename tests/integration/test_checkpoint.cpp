@@ -15,6 +15,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iomanip>
 #include <optional>
 #include <random>
@@ -249,8 +250,7 @@ TEST_F(CheckpointTest, RemovalLogAccountsForEveryRemovalAndSurvivesACheckpoint) 
   EXPECT_EQ(r.read_attribute_string("/removed", "cause_names"), "bed_end,top,other,behind_reservoir");
 }
 
-// The run's timers travel with the checkpoint, so a resumed run's summary times cover the whole run; a
-// checkpoint without them (an older build's) resumes with the flag timers_cover_whole_run = false.
+// The run's timers travel with the checkpoint, so a resumed run's summary times cover the whole run.
 TEST_F(CheckpointTest, TimersCoverTheWholeRunAcrossAResume) {
   Simulation sim(scene(), 1);
   sim.advance_steps(1500);
@@ -272,33 +272,15 @@ TEST_F(CheckpointTest, TimersCoverTheWholeRunAcrossAResume) {
   EXPECT_GE(launches_after, launches_before + 10);  // the same label, carried on
   resumed->write_result(path("resumed"));
   const Json summary = read_json_file(path("resumed/summary.json"));
-  EXPECT_TRUE(summary.at("timers_cover_whole_run").get<bool>());
+  EXPECT_FALSE(summary.contains("timers_cover_whole_run"));  // they always do
   EXPECT_GT(summary.at("time_pair_forces_s").get<double>(), before.pair_forces);
-
-  // 053fd98's checkpoints have the timers but not the particle-steps: they resume with an estimate.
-  SimulationState timers_only = sim.export_state();
-  timers_only.timers.particle_steps_present = false;
-  write_checkpoint_file(path("timers_only.h5"), timers_only);
-  auto from_timers_only = Simulation::from_checkpoint(path("timers_only.h5"), 1);
-  EXPECT_EQ(from_timers_only->system().timers().pair_forces, before.pair_forces);
-  EXPECT_EQ(from_timers_only->system().particle_steps(),
-            timers_only.steps * static_cast<std::uint64_t>(timers_only.particles.size()));
-
-  SimulationState old = sim.export_state();
-  old.timers = {};  // as an older build wrote it
-  write_checkpoint_file(path("old.h5"), old);
-  auto from_old = Simulation::from_checkpoint(path("old.h5"), 1);
-  for (const KernelTime& k : from_old->system().device().kernel_times()) {  // only its own set-up evaluations
-    if (k.label == "contacts.pairs") {
-      EXPECT_LT(k.launches, 10u);
-    }
-  }
-  from_old->write_result(path("from_old"));
-  EXPECT_FALSE(read_json_file(path("from_old/summary.json")).at("timers_cover_whole_run").get<bool>());
+  // the particle-steps too (the rate's numerator)
+  EXPECT_EQ(Simulation::from_checkpoint(path("mid.h5"), 1)->system().particle_steps(),
+            sim.system().particle_steps());
 }
 
 // The run's counts (rebuilds, removal compactions, the longest pair list, the peak resident set) travel with
-// the checkpoint too: the resume's own rebuild is not counted; an older build's checkpoint restarts them.
+// the checkpoint too: the resume's own rebuild is not counted.
 TEST_F(CheckpointTest, CountsCoverTheWholeRunAcrossAResume) {
   Simulation sim(scene(), 1);
   sim.advance_steps(1500);
@@ -317,7 +299,7 @@ TEST_F(CheckpointTest, CountsCoverTheWholeRunAcrossAResume) {
   EXPECT_GT(resumed->system().rebuilds(), rebuilds);
   resumed->write_result(path("counted"));
   const Json summary = read_json_file(path("counted/summary.json"));
-  EXPECT_TRUE(summary.at("counts_cover_whole_run").get<bool>());
+  EXPECT_FALSE(summary.contains("counts_cover_whole_run"));  // they always do
   EXPECT_EQ(summary.at("neighbor_rebuilds").get<std::uint64_t>(), resumed->system().rebuilds());
   EXPECT_GE(summary.at("peak_rss_bytes").get<std::uint64_t>(), state.timers.peak_rss_bytes);
 
@@ -325,14 +307,6 @@ TEST_F(CheckpointTest, CountsCoverTheWholeRunAcrossAResume) {
   resumed->write_checkpoint(path("second.h5"));
   auto again = Simulation::from_checkpoint(path("second.h5"), 1);
   EXPECT_EQ(again->system().rebuilds(), resumed->system().rebuilds());
-
-  SimulationState old = state;
-  old.timers.counts_present = false;  // as b4b9a79 and older wrote it
-  write_checkpoint_file(path("old_counts.h5"), old);
-  auto from_old = Simulation::from_checkpoint(path("old_counts.h5"), 1);
-  EXPECT_LE(from_old->system().rebuilds(), 2u);  // only the set-up's and the resume's: the counts restart
-  from_old->write_result(path("old_counts"));
-  EXPECT_FALSE(read_json_file(path("old_counts/summary.json")).at("counts_cover_whole_run").get<bool>());
 }
 
 TEST_F(CheckpointTest, CorruptAndForeignCheckpointsAreRefused) {
@@ -693,64 +667,83 @@ TEST_F(CheckpointTest, PairHistoriesRestoreInAnyOrderAndOnlyOnce) {
   }
 }
 
-// A checkpoint written before a record existed (the settle's ending, the removal cause behind_reservoir)
-// resumes: the record reads "unknown" or zero, and the run goes on to the same end. A required attribute that
-// is missing is still refused.
-TEST_F(CheckpointTest, CheckpointsOlderThanALaterRecordResume) {
+// Every field of a checkpoint is required: one with a field missing is refused, and so is a checkpoint of
+// another format version (an older build's), with a message that names its version and this build's.
+TEST_F(CheckpointTest, ACheckpointWithoutAFieldOrOfAnotherVersionIsRefused) {
   Simulation sim(scene(), 1);
   while (sim.stage() == Stage::Fill || sim.stage() == Stage::Settle) sim.advance_steps(50);
   ASSERT_NE(sim.export_state().run.settle_ended_by, "none");
   sim.write_checkpoint(path("now.h5"));
-  fs::copy_file(path("now.h5"), path("older.h5"));
-  fs::copy_file(path("now.h5"), path("broken.h5"));
-  auto drop_attributes = [](const std::string& file, std::initializer_list<const char*> names) {
-    const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
-    ASSERT_GE(f, 0);
-    for (const char* name : names)
-      EXPECT_GE(H5Adelete_by_name(f, "/checkpoint", name, H5P_DEFAULT), 0) << name;
+  auto edited = [&](const std::string& name, const std::function<void(hid_t)>& edit) {
+    fs::copy_file(path("now.h5"), path(name));
+    const hid_t f = H5Fopen(path(name).c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    EXPECT_GE(f, 0);
+    edit(f);
     H5Fclose(f);
+    return path(name);
   };
-  drop_attributes(path("older.h5"), {"settle_ended_by", "settle_end_kinetic_energy_j",
-                                     "removed_behind_reservoir", "removed_mass_behind_reservoir_kg"});
-  drop_attributes(path("broken.h5"), {"overlap_max_run"});
-  auto older = Simulation::from_checkpoint(path("older.h5"), 1);
-  EXPECT_EQ(older->export_state().run.settle_ended_by, "unknown");
-  EXPECT_EQ(older->system().removed().count[static_cast<int>(RemovalCause::BehindReservoir)], 0u);
-  auto now = Simulation::from_checkpoint(path("now.h5"), 1);
-  older->run();
-  now->run();
-  EXPECT_EQ(older->system().state_hash(), now->system().state_hash());
-  EXPECT_THROW(Simulation::from_checkpoint(path("broken.h5"), 1), CheckpointError);
+  for (const auto& [object, attribute] :
+       std::vector<std::pair<std::string, std::string>>{{"/checkpoint", "settle_ended_by"},
+                                                        {"/checkpoint", "removed_behind_reservoir"},
+                                                        {"/checkpoint", "overlap_max_run"},
+                                                        {"/checkpoint", "numerics_freeze"},
+                                                        {"/timers", "particle_steps"},
+                                                        {"/timers", "neighbor_rebuilds"},
+                                                        {"/neighbors", "rebuild_pending"}}) {
+    const std::string file = edited(attribute + ".h5", [&, &o = object, &a = attribute](hid_t f) {
+      EXPECT_GE(H5Adelete_by_name(f, o.c_str(), a.c_str(), H5P_DEFAULT), 0) << a;
+    });
+    EXPECT_THROW(Simulation::from_checkpoint(file, 1), CheckpointError) << attribute;
+  }
+  const std::string no_log =
+      edited("no_log.h5", [](hid_t f) { EXPECT_GE(H5Ldelete(f, "/removed", H5P_DEFAULT), 0); });
+  EXPECT_THROW(Simulation::from_checkpoint(no_log, 1), CheckpointError);
+  const std::string older = edited("older.h5", [](hid_t f) {
+    // (deleted and made anew: HDF5 1.10 cannot rewrite an attribute in dense storage in place)
+    EXPECT_GE(H5Adelete_by_name(f, "/checkpoint", "format_version", H5P_DEFAULT), 0);
+    const hid_t space = H5Screate(H5S_SCALAR);
+    const hid_t a = H5Acreate_by_name(f, "/checkpoint", "format_version", H5T_NATIVE_INT64, space,
+                                      H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    const std::int64_t v = kCheckpointVersion - 1;
+    EXPECT_GE(H5Awrite(a, H5T_NATIVE_INT64, &v), 0);
+    H5Aclose(a);
+    H5Sclose(space);
+  });
+  try {
+    Simulation::from_checkpoint(older, 1);
+    ADD_FAILURE() << "an older version was accepted";
+  } catch (const CheckpointError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("version " + std::to_string(kCheckpointVersion - 1)), std::string::npos) << m;
+    EXPECT_NE(m.find("reads version " + std::to_string(kCheckpointVersion)), std::string::npos) << m;
+  }
+  EXPECT_EQ(Simulation::from_checkpoint(path("now.h5"), 1)->system().state_hash(), sim.system().state_hash());
 }
 
-// A checkpoint continues its run's physics whatever the resuming build's defaults: the freeze became on by
-// default (2026-12-24), so a checkpoint records numerics.freeze, and one without the record (an older
-// build's, simulated here by clearing it) resumes with the freeze off unless its scene set it.
+// A checkpoint continues its run's physics whatever the resuming build's defaults: it records numerics.freeze
+// (on by default since 2026-12-24), from_checkpoint takes the recorded one, and a simulation whose freeze
+// differs refuses it.
 TEST_F(CheckpointTest, AResumeKeepsTheFreezeItsRunHad) {
   auto written = [&](const std::string& name, const std::vector<std::string>& overrides,
-                     std::optional<bool> record) {
+                     std::optional<bool> record = std::nullopt) {
     Simulation sim(scene(overrides), 1);
     while (!sim.done() && sim.stage() != Stage::Spread) sim.advance_steps(50);
     SimulationState s = sim.export_state();
-    EXPECT_EQ(s.freeze, std::optional<bool>(sim.spec().numerics.freeze));
-    s.freeze = record;
+    EXPECT_EQ(s.freeze, sim.spec().numerics.freeze);
+    if (record) s.freeze = *record;
     write_checkpoint_file(path(name), s);
     return path(name);
   };
-  // this build's own checkpoints: the recorded freeze, on (the default) or off
-  EXPECT_TRUE(Simulation::from_checkpoint(written("on.h5", {}, true), 1)->spec().numerics.freeze);
-  EXPECT_FALSE(Simulation::from_checkpoint(written("off.h5", {"numerics.freeze=false"}, false), 1)
-                   ->spec()
-                   .numerics.freeze);
-  // an older build's checkpoint (no record): off, as its run had it, unless the scene set it
-  EXPECT_FALSE(Simulation::from_checkpoint(written("old.h5", {}, std::nullopt), 1)->spec().numerics.freeze);
-  EXPECT_TRUE(Simulation::from_checkpoint(written("old_set.h5", {"numerics.freeze=true"}, std::nullopt), 1)
-                  ->spec()
-                  .numerics.freeze);
+  EXPECT_TRUE(Simulation::from_checkpoint(written("on.h5", {}), 1)->spec().numerics.freeze);
+  EXPECT_FALSE(
+      Simulation::from_checkpoint(written("off.h5", {"numerics.freeze=false"}), 1)->spec().numerics.freeze);
+  // the record, not the scene's default, decides (a run before the settle has no sleepers to tell)
+  const std::string recorded_off = written("recorded_off.h5", {}, false);
+  EXPECT_FALSE(Simulation::from_checkpoint(recorded_off, 1)->spec().numerics.freeze);
   // loaded into a simulation whose freeze differs: refused, with the reason
   Simulation other(scene(), 1);
   try {
-    other.load_checkpoint(path("old.h5"));
+    other.load_checkpoint(recorded_off);
     FAIL() << "accepted";
   } catch (const CheckpointError& e) {
     EXPECT_NE(std::string(e.what()).find("numerics.freeze"), std::string::npos) << e.what();
