@@ -522,6 +522,33 @@ static void test_checkpoint_resume(void) {
   free(ref);
 }
 
+/* A checkpoint written after the run has finished loads and holds the finished run's particles (before
+ * 2026-12-25 the load of a fixed-steps run's end woke its sleepers and the hash check refused the file). */
+static void test_finished_run_checkpoint(void) {
+  char dir[] = "/tmp/spreadsim_capi_end_XXXXXX";
+  CHECK(mkdtemp(dir) != NULL);
+  char path[512];
+  snprintf(path, sizeof path, "%s/checkpoint.h5", dir);
+  spreadsim_sim* sim = make(2);
+  if (!sim) return;
+  CHECK_OK(spreadsim_run(sim));
+  CHECK_OK(spreadsim_write_checkpoint(sim, path));
+  size_t n_end = 0;
+  double* end = positions_of(sim, &n_end);
+  CHECK_OK(spreadsim_destroy(sim));
+  spreadsim_sim* loaded = NULL;
+  CHECK_OK(spreadsim_create_from_checkpoint(path, 1, &loaded));
+  if (loaded) {
+    size_t n = 0;
+    double* again = positions_of(loaded, &n);
+    CHECK(n == n_end && memcmp(again, end, sizeof(double) * 3 * n) == 0);
+    free(again);
+    CHECK_OK(spreadsim_destroy(loaded));
+  }
+  free(end);
+  remove_dir(dir, "checkpoint.h5");
+}
+
 /* A run that stages.max_time stopped goes on from its checkpoint to a later stop (0.1.2): bitwise the run
  * given the later limit from the start (here: none before the scene's end, the uninterrupted run). */
 static void test_resume_to_a_later_max_time(void) {
@@ -880,6 +907,7 @@ int main(void) {
   test_numerical_failure();
   test_threads();
   test_checkpoint_resume();
+  test_finished_run_checkpoint();
   test_resume_to_a_later_max_time();
   test_walltime_stop();
   test_checkpoint_cadence_and_status();
