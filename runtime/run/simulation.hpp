@@ -78,6 +78,18 @@ struct ToolSeries {
   std::vector<Vec3> position_m;
 };
 
+// The particles at one output.snapshot_interval (the result's and the checkpoint's /snapshots/<k>), with the
+// layer at that time (rule tool_and_detached, whose on_tool is the rule tool's) in the rows' order and what
+// it left out.
+struct ParticleSnapshot {
+  double time_s = 0.0;
+  std::vector<Vec3> position, velocity;
+  std::vector<double> radius;
+  std::vector<std::int64_t> id;
+  std::vector<std::uint8_t> on_tool, in_layer_tool_and_detached;
+  LayerExclusionTally excluded;
+};
+
 struct RunStatus {
   bool complete = false;
   std::string stop_reason;  // "complete", "stopped", "walltime", "numerical failure: ..."
@@ -108,9 +120,8 @@ struct RunScalars {
   double overlap_max_run = 0.0;  // deepest contact (of the smaller radius) seen at the stage checks
   // How the settle stage ended: "kinetic_energy" or "speed_rms" (by its criterion,
   // stages.settle_kinetic_energy or stages.settle_speed_rms), "max_time" (at stages.settle_max_time, the
-  // criterion not met), "none" (not ended, or no settle stage), "unknown" (resumed from a checkpoint older
-  // than this record); with the kinetic energy it ended at. The rms speed sqrt(2 KE / M) says the same at any
-  // particle count (the energy is a total).
+  // criterion not met), "none" (not ended, or no settle stage); with the kinetic energy it ended at. The rms
+  // speed sqrt(2 KE / M) says the same at any particle count (the energy is a total).
   std::string settle_ended_by = "none";
   double settle_end_kinetic_energy_j = std::numeric_limits<double>::quiet_NaN();
   double settle_end_speed_rms_m_s = std::numeric_limits<double>::quiet_NaN();
@@ -138,11 +149,6 @@ struct RunScalars {
   X(settle_end_kinetic_energy_j, "settle_end_kinetic_energy_j") \
   X(settle_end_speed_rms_m_s, "settle_end_speed_rms_m_s")
 // clang-format on
-// Run scalars added after the first checkpoints: a checkpoint without them keeps the defaults
-// (read_run_scalars).
-inline constexpr const char* kRunScalarsAddedLater[] = {"settle_ended_by", "settle_end_kinetic_energy_j",
-                                                        "settle_end_speed_rms_m_s"};
-
 // Calls f(attribute name, member&) for every run scalar.
 template <class R, class F>
 void for_each_run_scalar(R& run, F&& f) {
@@ -150,6 +156,14 @@ void for_each_run_scalar(R& run, F&& f) {
   SPREADSIM_RUN_SCALARS(SPREADSIM_VISIT_RUN)
 #undef SPREADSIM_VISIT_RUN
 }
+
+// The runner's record of a run beyond the System, as one value: Simulation holds one, a checkpoint's
+// SimulationState is one (export and import copy it whole).
+struct RunRecord {
+  RunScalars run;                  // run.status.wall_time_s: the run's wall time so far, all its segments
+  std::vector<ToolSeries> series;  // one per wall body
+  std::vector<ParticleSnapshot> snapshots;
+};
 
 class Simulation {
  public:
@@ -224,15 +238,5 @@ class Simulation {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
-
-class JsonObject;
-class H5File;
-
-// The summary's layer entries of a report (the packing field's means, what the rule left out, where the
-// layer thins or starves), under the same keys and in the same order as in summary.json.
-JsonObject layer_summary(const LayerReport& layer, const SceneSpec& spec);
-// The result's /field group of a report (as in result.h5).
-void write_layer_field(H5File& f, const PackingField& field, const PackingSpec& packing,
-                       double ejected_mass_kg, double mass_on_tool_kg);
 
 }  // namespace spreadsim
