@@ -2,6 +2,7 @@
 // here (one door to threads); the implementation (oneTBB, a task_arena) lives in device.cpp, so nothing
 // outside runtime/ sees TBB. All primitives are deterministic: results never depend on the thread count.
 #pragma once
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -104,5 +105,13 @@ class Device {
   std::unique_ptr<Impl> impl_;
   int threads_;
 };
+
+// Faults found inside kernels: the smallest offending stable id goes to slot (deterministic whatever the
+// threads).
+inline void record_smallest_id(std::atomic<std::uint64_t>& slot, std::uint64_t id) {
+  std::uint64_t cur = slot.load(std::memory_order_relaxed);
+  while (id < cur && !slot.compare_exchange_weak(cur, id, std::memory_order_relaxed)) {
+  }
+}
 
 }  // namespace spreadsim

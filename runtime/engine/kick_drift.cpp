@@ -48,7 +48,7 @@ System::DriftOutcome System::kick_drift() {
   const std::uint8_t* asleep = p_.asleep.data();
   const Vec3* x0 = x_at_rebuild_.data();
   const double* skin2 = half_skin2_.data();
-  const bool freezing = freeze_active_;
+  const bool freezing = freeze_.active();
   std::atomic<bool> bad{false}, left{false};
   auto note = [&](KickDriftFlags f) {
     if (f.non_finite || f.too_fast) bad.store(true, std::memory_order_relaxed);
@@ -60,7 +60,7 @@ System::DriftOutcome System::kick_drift() {
                measure));
   };
   double max_d2 = 0.0;  // a max is exact: any chunking gives the same
-  if (freezing && !awake_lists_wanted_) {
+  if (freezing && !freeze_.lists()) {
     max_d2 = dev_.reduce(
         "integrate.kick_drift", n, 0.0,
         [&](std::size_t i) {
@@ -72,8 +72,8 @@ System::DriftOutcome System::kick_drift() {
   } else {
     const std::vector<std::pair<std::uint32_t, std::uint32_t>>* runs = &drift_runs_;
     if (freezing) {
-      if (awake_lists_stale_) refresh_awake_lists();
-      runs = &awake_runs_;
+      freeze_.refresh_lists_if_stale(p_, pairs_.list());
+      runs = &freeze_.awake_runs();
     } else if (drift_runs_.empty() || drift_runs_.back().first + drift_runs_.back().second != n) {
       drift_runs_.clear();
       for (std::size_t b = 0; b < n; b += kDriftRun)

@@ -77,4 +77,7 @@ struct ParticleInit {
 // Appends a particle; throws std::invalid_argument naming the particle and the bad value.
 void add_particle(ParticleStore& store, const ParticleInit& p);
 
+// An index that is not there: a particle or pair removed, an id with no old row.
+inline constexpr std::uint32_t kNoIndex = 0xffffffffu;
+
 }  // namespace spreadsim
