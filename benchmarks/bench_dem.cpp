@@ -66,7 +66,8 @@ int main(int argc, char** argv) {
       "base law run through the kernels compiled with the adhesion term (what specialisation saves)");
   bool scalar_pairs = false;
   app.add_flag("--scalar-pairs", scalar_pairs,
-               "the scalar pair loop instead of the SIMD lanes (the same trajectory; the lanes' gain)");
+               "the scalar pair loop instead of the SIMD lanes (the same trajectory; the lanes' gain): the "
+               "model gets a second material with the same parameters, which the lanes do not hold");
   CLI11_PARSE(app, argc, argv);
   if (steps <= 0) steps = scene == "settle" ? 20000 : 10000;
   const std::string file =
@@ -91,18 +92,21 @@ int main(int argc, char** argv) {
   model.box.periodic = {true, true, false};
   model.box.length = {2e-3, 1e-3, 0};
   model.pair_params = single_material_table(prm);
+  if (scalar_pairs) {  // two materials, every particle of the first: the same law through the scalar loop
+    model.material_count = 2;
+    model.pair_params.assign(4, prm);
+  }
   model.features = {true, true, coh || adhesion_code};
   model.adhesion_reach_m = coh ? g_cut : 0.0;
   if (adhesion_code) law += "+adhesion-code";
   WallBody floor;
   floor.name = "floor";
   floor.plane_z = 0.0;
-  floor.params = {prm};
+  floor.params.assign(static_cast<std::size_t>(model.material_count), prm);
   floor.adhesive = coh;
 
   Device dev(threads);
   System sys(dev, model, load_csv(file), {floor});
-  sys.set_pair_lanes(!scalar_pairs);
   const auto t0 = std::chrono::steady_clock::now();
   for (long s = 0; s < steps; ++s) {
     if (rebuild_every > 0 && s % rebuild_every == 0) sys.invalidate_neighbors();

@@ -50,10 +50,6 @@ int main(int argc, char** argv) {
   app.add_option("--skin-max-um", skin_max_um,
                  "with --skin-mode per_particle: largest skin, um (0: 4 x skin)")
       ->needs(skin_mode_opt);
-  std::string pair_kernel = "auto";
-  app.add_option("--pair-kernel", pair_kernel,
-                 "pair law: auto (SIMD lanes where the scene allows them) or scalar; the same trajectory")
-      ->check(CLI::IsMember({"auto", "scalar"}));
   CLI11_PARSE(app, argc, argv);
 
   using Clock = std::chrono::steady_clock;
@@ -81,7 +77,6 @@ int main(int argc, char** argv) {
   const System& sys = sim->system();
   // The System is the benchmark's own (non-const) object; Simulation only hands it out const.
   if (reorder_every >= 0) const_cast<System&>(sys).set_reorder_every(reorder_every);
-  sim->set_simd_lanes(pair_kernel == "auto");
   if (!skin_mode.empty()) {
     const double skin_m = sys.model().skin_m;
     const_cast<System&>(sys).set_skins(skin_mode == "per_particle", skin_target_steps,

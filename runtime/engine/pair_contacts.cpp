@@ -199,7 +199,7 @@ std::uint64_t PairContacts::forces_scalar(const PairPass& pass) {
   return overlap_id.load();
 }
 
-void PairContacts::dispatch(Features features, int material_count, bool lanes_wanted) {
+void PairContacts::dispatch(Features features, int material_count) {
   static constexpr auto scalar_table =
       dispatch_table([]<Features kF>() { return &PairContacts::forces_scalar<kF>; });
   static constexpr auto lanes_table = dispatch_table([]<Features kF>() {
@@ -210,7 +210,7 @@ void PairContacts::dispatch(Features features, int material_count, bool lanes_wa
   });
   const std::size_t code = feature_code(features);
   // The lanes hold one parameter set: a scene of one material.
-  lanes_on_ = lanes_wanted && material_count == 1 && scalar_table[code] != lanes_table[code];
+  lanes_on_ = material_count == 1 && scalar_table[code] != lanes_table[code];
   fn_ = lanes_on_ ? lanes_table[code] : scalar_table[code];
 }
 

@@ -52,9 +52,9 @@ class PairContacts {
 
   explicit PairContacts(Device& dev) : dev_(dev) {}
   // The kernel for the law set `features` (feature_code): SIMD lanes where the law allows them and the scene
-  // has one material (the lanes hold one parameter set) and lanes are wanted, else the scalar loop. Bitwise
-  // the same trajectory either way.
-  void dispatch(Features features, int material_count, bool lanes_wanted);
+  // has one material (the lanes hold one parameter set), else the scalar loop. Bitwise the same trajectory
+  // either way.
+  void dispatch(Features features, int material_count);
   bool lanes() const { return lanes_on_; }
   // Every listed pair's force: the owner's sum over its row (owner_sums), the non-owner's share in its
   // reverse slot (reverse_shares). Returns the smallest id of a pair overlapping beyond

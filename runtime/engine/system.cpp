@@ -87,7 +87,7 @@ System::System(Device& device, SystemModel model, ParticleStore particles, std::
   const std::size_t code = feature_code(model_.features);
   if (code >= kFeatureCodes) throw std::logic_error("System: unknown normal law");
   dispatched_ = features_of_code(code);
-  pairs_.dispatch(dispatched_, model_.material_count, pair_lanes_wanted_);
+  pairs_.dispatch(dispatched_, model_.material_count);
   wall_contacts_.reset(dispatched_, p_.size(), walls_);  // no candidates yet: the first rebuild finds them
   for (auto& w : walls_) {
     w.update_pose(time_);
@@ -164,7 +164,7 @@ void System::step() {
   // left out otherwise (their wall loads are still summed on the steps that record them).
   const bool check_step = freeze_.check_step(steps_);
   skip_sleepers_ = freeze_.active() && !check_step;
-  defer_this_kick_ = defer_kick_wanted_ && !check_step;
+  defer_this_kick_ = !check_step;
   compute_forces(true);
   skip_sleepers_ = false;
   defer_this_kick_ = false;
@@ -266,11 +266,6 @@ void System::compute_forces(bool update_history) {
     pairs_.restore_histories(std::move(saved_pairs));
     wall_contacts_.restore_histories(std::move(saved_walls));
   }
-}
-
-void System::set_pair_lanes(bool on) {
-  pair_lanes_wanted_ = on;
-  pairs_.dispatch(dispatched_, model_.material_count, pair_lanes_wanted_);
 }
 
 // The guard's message says what happened: the deepest contact of the particle, how fast it closed, and

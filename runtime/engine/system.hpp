@@ -133,27 +133,22 @@ class System {
     model_.gravity = g;
   }
   void set_reorder_every(int n) { model_.reorder_every = n; }
-  // The pair kernel: SIMD lanes (kernels/laws/contact_lanes.hpp) where the scene allows them (the linear law,
-  // one material), else the scalar loop. Bitwise the same trajectory either way; the switch is for tests and
-  // benchmarks.
-  void set_pair_lanes(bool on);
   // Whether the freeze's sleepers are left out by lists (the default: the drift and the walls pass visit the
   // awake particles, the pair loop skips the rows between sleepers alone) or each particle and pair is
   // visited and tested: the same trajectory, bit for bit (for the tests).
   void set_awake_lists(bool on) { freeze_.set_lists(on); }
-  // Whether a step's second half-kick waits for the next step's drift, which then kicks twice with the same
-  // force (the default: the walls pass neither reads nor writes the velocities), or is done at the step's
-  // end. The same trajectory and the same state for every reader, bit for bit (for the tests and benchmarks).
-  void set_deferred_kick(bool on) {
-    complete_kick();
-    defer_kick_wanted_ = on;
-  }
-  // Applies a deferred second half-kick now (every accessor of the state does): half_kick with the force the
-  // step ended with, as the step would have done it; the next drift then kicks once.
+  // A step's second half-kick waits for the next step's drift, which then kicks twice with the same force
+  // (the walls pass neither reads nor writes the velocities), except on a freeze check step. Applies a
+  // deferred second half-kick now (every accessor of the state does): half_kick with the force the step
+  // ended with, as the step would have done it; the next drift then kicks once. Called after every step, it
+  // gives the kick at the step's end, bit for bit (test_deferred_kick's reference).
   void complete_kick() const {
     if (kick_pending_) const_cast<System*>(this)->apply_deferred_kick();
   }
   bool kick_pending() const { return kick_pending_; }
+  // The pair kernel: SIMD lanes (kernels/laws/contact_lanes.hpp) where the scene allows them (the linear law,
+  // one material), else the scalar loop; bitwise the same trajectory (a scene with a second, unused material
+  // runs the scalar loop: the tests' and bench_dem's reference).
   bool pair_lanes() const { return pairs_.lanes(); }
   // Neighbour skins (SystemModel::per_particle_skins); for benchmarks, also mid-run (the trajectory does not
   // depend on them).
@@ -259,7 +254,7 @@ class System {
   bool skip_sleepers_ = false;
   // The last step's second half-kick is deferred: the velocities lack it until the next drift (which kicks
   // twice) or complete_kick(). Only on a step that is no freeze check (the check reads the velocities).
-  bool kick_pending_ = false, defer_kick_wanted_ = true;
+  bool kick_pending_ = false;
   bool defer_this_kick_ = false;  // this step's walls pass defers its kick (set by step())
   double time_ = 0.0;
   std::uint64_t steps_ = 0, rebuilds_ = 0, particle_steps_ = 0;
@@ -267,7 +262,6 @@ class System {
   bool need_rebuild_ = true;
   KernelTimers timers_;
   Features dispatched_{};  // the instantiation the pair and wall passes run
-  bool pair_lanes_wanted_ = true;
 };
 
 // Pair-parameter table of a single material.

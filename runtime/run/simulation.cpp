@@ -482,9 +482,7 @@ const SceneSpec& Simulation::spec() const { return impl_->spec; }
 const SceneInfo& Simulation::info() const { return impl_->info; }
 Stage Simulation::stage() const { return impl_->stage; }
 const System& Simulation::system() const { return *impl_->sys; }
-void Simulation::set_simd_lanes(bool on) { impl_->sys->set_pair_lanes(on); }
 void Simulation::set_awake_lists(bool on) { impl_->sys->set_awake_lists(on); }
-void Simulation::set_deferred_kick(bool on) { impl_->sys->set_deferred_kick(on); }
 const std::vector<ToolSeries>& Simulation::tool_series() const { return impl_->series; }
 const RunStatus& Simulation::status() const { return impl_->status; }
 

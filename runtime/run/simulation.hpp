@@ -165,15 +165,9 @@ class Simulation {
   Stage stage() const;
   bool done() const { return stage() == Stage::Done; }
   const System& system() const;
-  // The pair law in SIMD lanes (the default where the scene allows) or the scalar loop: the same
-  // trajectory bitwise, so a benchmark or test may switch.
-  void set_simd_lanes(bool on);
   // With the freeze: leave the sleepers out by lists (the default) or visit every particle and pair row and
   // skip them one by one; the same trajectory bitwise (System::set_awake_lists).
   void set_awake_lists(bool on);
-  // Whether a step's second half-kick waits for the next step's drift (the default) or ends the step; the
-  // same trajectory and the same state for every reader (System::set_deferred_kick).
-  void set_deferred_kick(bool on);
   const std::vector<ToolSeries>& tool_series() const;
   const RunStatus& status() const;
 

@@ -1,7 +1,7 @@
-// The deferred second half-kick (System::set_deferred_kick): a step's second half-kick waits for the next
-// step's drift, which kicks twice with the same force, and every accessor of the state applies it first. The
+// The deferred second half-kick (System::complete_kick): a step's second half-kick waits for the next step's
+// drift, which kicks twice with the same force, and every accessor of the state applies it first. The
 // trajectory and everything read between steps (snapshots, the kinetic energy, checkpoints) must be those of
-// the kick done at the step's end, bit for bit.
+// the kick done at the step's end, bit for bit: the reference completes the kick after every step.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -28,12 +28,21 @@ struct End {
   SimulationState state;                 // its snapshots: positions and velocities every 0.2 ms
 };
 
-End run(const std::string& text, bool deferred, int threads) {
+// deferred = false: the kick completed right after every step (the kick at the step's end); pending counts
+// the steps that had left it pending.
+End run(const std::string& text, bool deferred, int threads, std::size_t* pending = nullptr) {
   Simulation sim(parse_scene_string(text, "mini.toml"), threads);
-  sim.set_deferred_kick(deferred);
   End e;
   while (!sim.done()) {
-    sim.advance_steps(333);
+    if (deferred) {
+      sim.advance_steps(333);
+    } else {
+      for (int k = 0; k < 333 && !sim.done(); ++k) {
+        sim.advance_steps(1);
+        if (pending && sim.system().kick_pending()) ++*pending;
+        sim.system().complete_kick();
+      }
+    }
     e.kinetic_energy_j.push_back(sim.system().kinetic_energy_j());
   }
   e.hash = sim.system().state_hash();
@@ -47,7 +56,10 @@ TEST(DeferredKick, TheTrajectoryAndEveryReadBetweenStepsAreThoseOfTheKickAtTheSt
       std::string(spreadsim::testing::kMiniSpreadScene) +
       "\n[numerics]\nfreeze = true\nfreeze_quiet_time = \"0.2 ms\"\nfreeze_check_every = 7\n"
       "[output]\nsnapshot_interval = \"0.2 ms\"\n";
-  const End at_end = run(text, false, 2), deferred = run(text, true, 2), deferred_1 = run(text, true, 1);
+  std::size_t pending = 0;
+  const End at_end = run(text, false, 2, &pending), deferred = run(text, true, 2),
+            deferred_1 = run(text, true, 1);
+  EXPECT_GT(pending, 0u) << "the steps must defer their kicks";
   EXPECT_EQ(deferred.hash, at_end.hash);
   EXPECT_EQ(deferred_1.hash, at_end.hash);
   ASSERT_EQ(deferred.kinetic_energy_j.size(), at_end.kinetic_energy_j.size());
@@ -64,8 +76,7 @@ TEST(DeferredKick, TheTrajectoryAndEveryReadBetweenStepsAreThoseOfTheKickAtTheSt
 
 TEST(DeferredKick, ACheckpointTakenWithAKickPendingResumesBitwise) {
   const std::string text = spreadsim::testing::kMiniSpreadScene;
-  Simulation ref(parse_scene_string(text, "resume.toml"), 2);
-  ref.set_deferred_kick(false);
+  Simulation ref(parse_scene_string(text, "resume.toml"), 2);  // uninterrupted
   ref.run();
   const std::string ckpt = (std::filesystem::temp_directory_path() /
                             ("spreadsim_deferred_kick_" + std::to_string(::getpid()) + ".h5"))

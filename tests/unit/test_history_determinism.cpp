@@ -20,8 +20,9 @@ namespace {
 // A cohesive, frictional powder falling onto a floor in a periodic box: many contacts that open and close.
 // With a drain: particles in the half x > L / 2 that fall below z = 40 um are removed (a stream of removals,
 // a few at a time, as at a bed's end).
+// materials = 2: a second material with the same parameters that no particle has (the scalar pair loop).
 System make_bed(Device& dev, int reorder_every, double skin = 2e-6, bool drain = false,
-                bool per_particle = false) {
+                bool per_particle = false, int materials = 1) {
   LawSettings s;
   s.gamma = 0.64e-3;
   SystemModel model = make_model(s, 5e-7);
@@ -53,7 +54,13 @@ System make_bed(Device& dev, int reorder_every, double skin = 2e-6, bool drain =
         add_particle(p, sphere(id++, {(i + 0.5) * spacing, (j + 0.5) * spacing, (k + 0.6) * spacing}, r,
                                {0.4 * (rnd() - 0.5), 0.4 * (rnd() - 0.5), -0.2 * rnd()}));
       }
-  return System(dev, model, std::move(p), {floor_wall(s)});
+  WallBody floor = floor_wall(s);
+  if (materials == 2) {
+    model.material_count = 2;
+    model.pair_params.assign(4, model.pair_params.front());
+    floor.params.assign(2, floor.params.front());
+  }
+  return System(dev, model, std::move(p), {floor});
 }
 
 }  // namespace
@@ -220,12 +227,12 @@ TEST(Determinism, SpreadingSceneIsBitwiseIdenticalForOneAndTwoThreads) {
 }
 
 TEST(PairKernel, SimdLanesGiveTheScalarLoopsTrajectoryBitwise) {
-  // The cohesive bed (one material, the linear law): the lanes run by default; switched to the scalar loop
-  // the run must give the same state, bit for bit, at 1 and 2 threads (kernels/laws/contact_lanes.hpp).
+  // The cohesive bed (one material, the linear law): the lanes run; the same bed with a second material of
+  // the same parameters that no particle has runs the scalar loop (the lanes hold one parameter set), and
+  // must give the same state, bit for bit, at 1 and 2 threads (kernels/laws/contact_lanes.hpp).
   for (int threads : {1, 2}) {
     Device dev(threads);
-    System lanes = make_bed(dev, 1), scalar = make_bed(dev, 1);
-    scalar.set_pair_lanes(false);
+    System lanes = make_bed(dev, 1), scalar = make_bed(dev, 1, 2e-6, false, false, 2);
     ASSERT_TRUE(lanes.pair_lanes());
     ASSERT_FALSE(scalar.pair_lanes());
     lanes.run(1500);
@@ -236,7 +243,8 @@ TEST(PairKernel, SimdLanesGiveTheScalarLoopsTrajectoryBitwise) {
 }
 
 TEST(PairKernel, SimdLanesGiveTheScalarLoopsTrajectoryOnSpreadingScenes) {
-  // The whole runner with the pair law in lanes and with the scalar loop: the blade scene (a box
+  // The whole runner with the pair law in lanes and with the scalar loop (the scene with a second material of
+  // the same parameters that no particle has, which the lanes do not hold): the blade scene (a box
   // tool, the piston, removal at the bed's end) and the same with a counter-rotating roller and the freeze
   // (rotating walls, sleepers whose wall contacts give loads alone): bitwise the same state, field and loads.
   const std::string roller = spreadsim::testing::with_tool(spreadsim::testing::kMiniSpreadScene, R"([[tool]]
@@ -261,8 +269,8 @@ freeze_quiet_time = "0.05 ms"
     std::vector<double> phi[2], loads[2];
     std::size_t asleep = 0;
     for (int lanes = 0; lanes < 2; ++lanes) {
-      Simulation sim(parse_scene_string(scene, "mini"), 2);
-      sim.set_simd_lanes(lanes == 1);
+      const std::string spare = "\n[[material]]\nname = \"spare\"\nsurface_energy = \"0.64 mJ/m^2\"\n";
+      Simulation sim(parse_scene_string(lanes == 1 ? scene : scene + spare, "mini"), 2);
       ASSERT_EQ(sim.system().pair_lanes(), lanes == 1);
       sim.run();
       ASSERT_TRUE(sim.done());
