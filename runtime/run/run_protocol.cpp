@@ -387,8 +387,8 @@ DirectoryRunOutcome run_into_directory(Simulation& sim, const std::string& dir, 
 namespace {
 
 // The files a run into DIR writes (the CLI's and the C API's), in the order run_outputs_in names them.
-const char* const kRunOutputs[] = {"COMPLETE",     "INCOMPLETE",     "FAILED",       "result.h5",
-                                   "summary.json", "particles.xdmf", "checkpoint.h5"};
+const char* const kRunOutputs[] = {"COMPLETE", "INCOMPLETE",   "FAILED",         "result.h5",
+                                   "layer.h5", "summary.json", "particles.xdmf", "checkpoint.h5"};
 
 }  // namespace
 

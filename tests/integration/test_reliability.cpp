@@ -199,6 +199,13 @@ TEST_F(ReliabilityTest, ARunIntoADirectoryHoldingARunIsRefusedWithoutOverwrite) 
   ASSERT_EQ(over.code, 0) << over.output;
   EXPECT_EQ(read_json_file(path("run/summary.json").string()).at("steps"), 10);
   EXPECT_EQ(cli("run --resume run --overwrite").code, 2);
+  // --overwrite removes every file of the earlier run, layer.h5 too: a replacing run that cannot write its
+  // layer file leaves none, not the earlier run's beside its own result.
+  ASSERT_TRUE(fs::exists(path("run/layer.h5")));
+  const Result no_layer =
+      cli("run" + kTiny + " --out run --set stages.fixed_steps=20 --overwrite", "*/run/layer.h5");
+  EXPECT_EQ(no_layer.code, 1) << no_layer.output;
+  EXPECT_FALSE(fs::exists(path("run/layer.h5"))) << no_layer.output;
 
   // A run killed before its end (INCOMPLETE "running" and a checkpoint) is refused too, naming both.
   fs::create_directories(path("killed"));
