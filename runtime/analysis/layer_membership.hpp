@@ -1,4 +1,4 @@
-// Which particles are part of the spread layer (issue 11): the packing field must describe the layer the tool
+// Which particles are part of the spread layer: the packing field must describe the layer the tool
 // made, not powder stuck to the tool or a grain lying loose above the bed.
 //
 // Rules (scene key packing.exclude):

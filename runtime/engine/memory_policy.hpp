@@ -1,4 +1,4 @@
-// The process's allocation policy for long runs (issue 12: peak memory at 105,000 particles). glibc's malloc
+// The process's allocation policy for long runs (peak memory at 105,000 particles). glibc's malloc
 // raises its mmap threshold to the size of every large block freed (up to 32 MB), so once a kept buffer has
 // grown, the next large buffers come from the heap, whose holes are never returned to the system: a run's
 // resident set then exceeds its live heap by 20-25 MB. A fixed threshold keeps large buffers in their own

@@ -1,6 +1,6 @@
 // Replacing a file atomically: the new contents go to a temporary file beside PATH, which is fsynced and
 // renamed to PATH (and PATH's directory fsynced, best effort), so readers see either the old file or the
-// complete new one, never a half-written PATH (also if the process is killed). The one helper for every such
+// complete new one, never a half-written PATH (also if the process is killed). The one way for every such
 // write: text files (write_file_atomic), files shared by concurrent writers (write_file_atomic_shared) and
 // HDF5 files, which HDF5 writes to the temporary path itself (H5File: commit_file_atomic).
 #pragma once

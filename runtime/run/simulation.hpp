@@ -97,7 +97,7 @@ struct RunStatus {
   bool pile_exhausted = false;  // the powder ran out before the end of the quality window
 };
 
-// The free pile in front of the tool when its contact line passed the window's end (issue 11).
+// The free pile in front of the tool when its contact line passed the window's end.
 struct PileCheck {
   bool checked = false;
   double time_s = 0.0, contact_x_m = 0.0;

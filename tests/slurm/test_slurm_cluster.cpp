@@ -1,7 +1,7 @@
 // `spreadsim sweep --slurm submit` against a real Slurm: each test starts a private one-node cluster (munge,
 // slurmctld, slurmd; tests/slurm/local_slurm.sh, which needs root and the Debian packages slurmctld slurmd
 // slurm-client munge) and stops it by its pids at the end. Without root or the packages the tests FAIL with
-// the helper's message: they are never skipped.
+// local_slurm.sh's message: they are never skipped.
 //   - a two-case sweep of a tiny scene is submitted, runs, and is collected (two rows in sweep.csv);
 //   - a task stopped by `scancel --batch --signal=TERM` once a periodic checkpoint exists leaves INCOMPLETE
 //     "signal", the follow-up job resubmits it, and it ends COMPLETE with /particles/final bitwise equal to a
