@@ -1,7 +1,13 @@
 #include "runtime/setup/powder.hpp"
 
-#include <Eigen/Cholesky>
+// GCC 12 reports a false -Wmaybe-uninitialized inside Eigen's AVX-512 reduction (predux of a dynamic
+// matrix-vector product); silenced for Eigen's headers only.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <Eigen/Core>
+#include <unsupported/Eigen/NonLinearOptimization>
+#include <unsupported/Eigen/NumericalDiff>
+#pragma GCC diagnostic pop
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -170,66 +176,53 @@ LognormalFit fit_lognormal_to_d10_d50_d90(const std::array<double, 3>& target, d
   if (!(target[0] < target[1] && target[1] < target[2]))
     invalid("fit D10/D50/D90 must be strictly increasing");
 
-  // Parameters p = (ln r_med, ln sigma): sigma stays positive without constraints.
-  using Vec2 = Eigen::Vector2d;
-  using Vec3r = Eigen::Vector3d;
-  auto residuals = [&](const Vec2& p) -> Vec3r {
-    const auto d = lognormal_volume_d10_d50_d90(std::exp(p[0]), std::exp(p[1]), radius_min_m, radius_max_m,
-                                                resample_out_of_range);
-    return {d[0] / target[0] - 1.0, d[1] / target[1] - 1.0, d[2] / target[2] - 1.0};
+  // Parameters p = (ln r_med, ln sigma): sigma stays positive without constraints. Eigen's
+  // Levenberg-Marquardt (MINPACK's lmder) with a central-difference Jacobian (NumericalDiff).
+  struct Residuals {
+    using Scalar = double;
+    using InputType = Eigen::VectorXd;  // LevenbergMarquardt works on dynamic vectors
+    using ValueType = Eigen::VectorXd;
+    using JacobianType = Eigen::MatrixXd;
+    enum { InputsAtCompileTime = Eigen::Dynamic, ValuesAtCompileTime = Eigen::Dynamic };
+    const std::array<double, 3>* target;
+    double radius_min_m, radius_max_m;
+    bool resample_out_of_range;
+    int inputs() const { return 2; }
+    int values() const { return 3; }
+    int operator()(const Eigen::VectorXd& p, Eigen::VectorXd& r) const {
+      const auto d = lognormal_volume_d10_d50_d90(std::exp(p[0]), std::exp(p[1]), radius_min_m, radius_max_m,
+                                                  resample_out_of_range);
+      for (int k = 0; k < 3; ++k) r[k] = d[k] / (*target)[k] - 1.0;
+      return 0;
+    }
   };
+  using CentralDiff = Eigen::NumericalDiff<Residuals, Eigen::Central>;
+  // Difference steps of 1e-6 |p| (epsfcn = 1e-12): central differences are most accurate near eps^(1/3); the
+  // default sqrt(eps) |p| leaves the Jacobian's rounding error at about 1e-8, and the minimum off by as much.
+  CentralDiff functor(Residuals{&target, radius_min_m, radius_max_m, resample_out_of_range}, 1e-12);
+  Eigen::LevenbergMarquardt<CentralDiff> lm(functor);
+  lm.parameters.ftol = 1e-15;  // relative reductions: to rounding (a residual is reported, not forced to 0)
+  lm.parameters.xtol = 1e-15;
+  lm.parameters.maxfev = 2000;
 
   const double z90 = normal_quantile(0.9);
   const double sigma0 = std::max(std::log(target[2] / target[0]) / (2.0 * z90), 1e-3);
-  Vec2 p(std::log(0.5 * target[1]) - 3.0 * sigma0 * sigma0, std::log(sigma0));
-  Vec3r r = residuals(p);
-  double c = r.squaredNorm();
-  double lambda = 1e-3;
+  Eigen::VectorXd p(2);
+  p << std::log(0.5 * target[1]) - 3.0 * sigma0 * sigma0, std::log(sigma0);
+  const Eigen::LevenbergMarquardtSpace::Status status = lm.minimize(p);
   LognormalFit fit;
-  for (int it = 0; it < 200; ++it) {
-    fit.iterations = it + 1;
-    Eigen::Matrix<double, 3, 2> jac;  // central differences
-    for (int j = 0; j < 2; ++j) {
-      const double h = 1e-6;
-      const Vec2 dp = h * Vec2::Unit(j);
-      jac.col(j) = (residuals(p + dp) - residuals(p - dp)) / (2.0 * h);
-    }
-    const Eigen::Matrix2d jtj = jac.transpose() * jac;
-    const Vec2 jtr = jac.transpose() * r;
-    if (c < 1e-28 || jtr.norm() < 1e-14) {
-      fit.converged = true;  // exact fit, or a stationary point of the least-squares cost
-      break;
-    }
-    bool accepted = false;
-    double step_norm = 0.0;
-    for (int attempt = 0; attempt < 40 && !accepted; ++attempt) {
-      // Marquardt's scaling: (J^T J + lambda diag(J^T J)) dp = -J^T r (the tiny shift keeps it definite).
-      Eigen::Matrix2d a = jtj;
-      a.diagonal() = a.diagonal() * (1.0 + lambda) + Vec2::Constant(1e-30);
-      const Eigen::LDLT<Eigen::Matrix2d> ldlt(a);
-      const Vec2 dp = ldlt.solve(-jtr);
-      if (ldlt.info() == Eigen::Success && dp.allFinite()) {
-        const Vec2 trial = p + dp;
-        const Vec3r rt = residuals(trial);
-        const double ct = rt.squaredNorm();
-        if (std::isfinite(ct) && ct <= c) {
-          accepted = true;
-          step_norm = dp.norm();
-          p = trial;
-          r = rt;
-          c = ct;
-          lambda = std::max(lambda * 0.3, 1e-12);
-          break;
-        }
-      }
-      lambda *= 10.0;
-    }
-    // No downhill step at any damping, or a vanishing step: a (local) minimum.
-    if (!accepted || step_norm < 1e-13) {
-      fit.converged = true;
-      break;
-    }
-  }
+  fit.iterations = static_cast<int>(lm.iter);
+  // MINPACK's successful endings: the cost's reduction or the step below tolerance, the gradient orthogonal to
+  // the residuals (a stationary point), or no further reduction possible at rounding (the *TooSmall tolerance
+  // states); not the evaluation limit or an improper input.
+  using Eigen::LevenbergMarquardtSpace::Status;
+  fit.converged = status == Status::RelativeReductionTooSmall || status == Status::RelativeErrorTooSmall ||
+                  status == Status::RelativeErrorAndReductionTooSmall || status == Status::CosinusTooSmall ||
+                  status == Status::FtolTooSmall || status == Status::XtolTooSmall ||
+                  status == Status::GtolTooSmall;
+  Eigen::VectorXd r(3);
+  functor(p, r);
+  const double c = r.squaredNorm();
   fit.radius_median_m = std::exp(p[0]);
   fit.sigma_ln = std::exp(p[1]);
   fit.d10_d50_d90_m = lognormal_volume_d10_d50_d90(fit.radius_median_m, fit.sigma_ln, radius_min_m,

@@ -55,8 +55,8 @@ struct LognormalFit {
 };
 
 // Least squares on the three relative residuals D_model/D_target - 1 of the clamped (or truncated) model's
-// analytic volume-weighted quantiles, over (ln r_med, ln sigma), by Levenberg-Marquardt (Marquardt's diagonal
-// scaling, the damped normal equations solved by Eigen's LDLT) with a central-difference Jacobian, started
+// analytic volume-weighted quantiles, over (ln r_med, ln sigma), by Eigen's Levenberg-Marquardt
+// (unsupported/Eigen/NonLinearOptimization, MINPACK's algorithm) with a central-difference Jacobian, started
 // from the unbounded lognormal's closed form (sigma = ln(D90/D10)/(2 z_0.9), r_med = D50/2 exp(-3 sigma^2)).
 // Targets must be positive, increasing, finite, and bounds valid (InputError otherwise). Three quantiles and
 // two parameters: a residual is reported, not forced to 0.
