@@ -212,9 +212,9 @@ LognormalFit fit_lognormal_to_d10_d50_d90(const std::array<double, 3>& target, d
   const Eigen::LevenbergMarquardtSpace::Status status = lm.minimize(p);
   LognormalFit fit;
   fit.iterations = static_cast<int>(lm.iter);
-  // MINPACK's successful endings: the cost's reduction or the step below tolerance, the gradient orthogonal to
-  // the residuals (a stationary point), or no further reduction possible at rounding (the *TooSmall tolerance
-  // states); not the evaluation limit or an improper input.
+  // MINPACK's successful endings: the cost's reduction or the step below tolerance, the gradient orthogonal
+  // to the residuals (a stationary point), or no further reduction possible at rounding (the *TooSmall
+  // tolerance states); not the evaluation limit or an improper input.
   using Eigen::LevenbergMarquardtSpace::Status;
   fit.converged = status == Status::RelativeReductionTooSmall || status == Status::RelativeErrorTooSmall ||
                   status == Status::RelativeErrorAndReductionTooSmall || status == Status::CosinusTooSmall ||
