@@ -52,7 +52,7 @@ endif()
 add_library(spreadsim_kernels INTERFACE)
 target_include_directories(spreadsim_kernels INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 
-# runtime/: device, storage, cells, neighbours, history, scene, stages, I/O.
+# runtime/: device, storage, cells, neighbours, history, scene, stages, I/O, sweeps (runtime/sweep: grids, Slurm).
 file(GLOB_RECURSE SPREADSIM_RUNTIME_SOURCES CONFIGURE_DEPENDS runtime/*.cpp)
 list(FILTER SPREADSIM_RUNTIME_SOURCES EXCLUDE REGEX "runtime/capi/")
 add_library(spreadsim_runtime STATIC ${SPREADSIM_RUNTIME_SOURCES})
@@ -70,12 +70,8 @@ target_compile_definitions(spreadsim_runtime PUBLIC SPREADSIM_VERSION="${PROJECT
 
 # tools/: the CLI.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tools/spreadsim_cli.cpp)
-  # sweep --slurm (tools/cli_slurm.*): a library of its own, so the slurm tests can call its pieces directly.
-  add_library(spreadsim_cli_slurm STATIC tools/cli_slurm.cpp)
-  target_include_directories(spreadsim_cli_slurm PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_libraries(spreadsim_cli_slurm PUBLIC spreadsim_runtime)  # write_file_atomic_shared
   add_executable(spreadsim tools/spreadsim_cli.cpp)
-  target_link_libraries(spreadsim PRIVATE spreadsim_runtime spreadsim_cli_slurm CLI11::CLI11)
+  target_link_libraries(spreadsim PRIVATE spreadsim_runtime CLI11::CLI11)
 endif()
 
 # runtime/capi/: the C API, libspreadsim.so with its CMake package and pkg-config files.
@@ -106,7 +102,6 @@ if(SPREADSIM_BUILD_TESTS)
       # The slurm tier (tests/slurm, README "Running a study on a cluster"): its tests share the host's cores with
       # the jobs they submit, so they run one at a time. Not in the default run (-LE "validation|slurm"): the
       # real-Slurm tests need root and start daemons; .ci/run runs the tier on its own.
-      target_link_libraries(${name} PRIVATE spreadsim_cli_slurm)
       gtest_discover_tests(${name} PROPERTIES LABELS ${tier} RUN_SERIAL TRUE DISCOVERY_TIMEOUT 60)
     else()
       gtest_discover_tests(${name} PROPERTIES LABELS ${tier} DISCOVERY_TIMEOUT 60)

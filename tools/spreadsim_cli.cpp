@@ -10,10 +10,10 @@
 // from DIR/checkpoint.h5 with the scene stored in it and finishes with the same result as an uninterrupted
 // run (bitwise).
 //
-// Sweeps on a cluster: `sweep --slurm submit|script|status|collect` (tools/cli_slurm.hpp) writes and submits
-// Slurm job arrays whose tasks run `sweep --case K`; a sweep case resumes from DIR/case_K/checkpoint.h5 when
-// one exists, and one that cannot succeed on another attempt (bad input, numerical failure, internal error)
-// leaves DIR/case_K/FAILED.
+// Sweeps on a cluster: `sweep --slurm submit|script|status|collect` (runtime/sweep/slurm.hpp) writes and
+// submits Slurm job arrays whose tasks run `sweep --case K`; a sweep case resumes from
+// DIR/case_K/checkpoint.h5 when one exists, and one that cannot succeed on another attempt (bad input,
+// numerical failure, internal error) leaves DIR/case_K/FAILED.
 //
 // Exit codes (runtime/errors.hpp maps the errors): 0 success; 1 other error (I/O); 2 bad input (scene,
 // override, option, checkpoint); 3 numerical failure (the result is still written, marked incomplete); 4 the
@@ -51,12 +51,12 @@
 #include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
 #include "runtime/scene/units.hpp"
-#include "tools/cli_slurm.hpp"
-#include "tools/cli_sweep.hpp"
+#include "runtime/sweep/slurm.hpp"
+#include "runtime/sweep/sweep_grid.hpp"
 
 namespace fs = std::filesystem;
 using namespace spreadsim;
-using namespace spreadsim::cli;
+using namespace spreadsim::sweep;
 
 namespace {
 
@@ -873,7 +873,7 @@ RunOutcome run_sweep_case(SceneSpec spec, const fs::path& cdir, const RunOptions
 }
 
 // `sweep --slurm MODE`: the cases are parsed and good. collect is the sweep table; the others are
-// cli_slurm's.
+// runtime/sweep/slurm's.
 int cmd_sweep_slurm(const SweepArgs& a, const std::vector<Grid>& grids, const SceneSpec& base,
                     const fs::path& dir) {
   const CommonArgs& c = a.common;
@@ -1145,7 +1145,7 @@ CLI::App* add_check_command(CLI::App& app, CommonArgs& a) {
   return check;
 }
 
-// `sweep --slurm MODE` and the job arrays' settings (tools/cli_slurm.hpp).
+// `sweep --slurm MODE` and the job arrays' settings (runtime/sweep/slurm.hpp).
 void add_slurm_options(CLI::App* sweep, slurm::Options& so) {
   sweep
       ->add_option(

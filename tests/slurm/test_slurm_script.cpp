@@ -10,13 +10,13 @@
 #include <thread>
 
 #include "runtime/io/json.hpp"
+#include "runtime/sweep/slurm.hpp"
 #include "slurm_test_support.hpp"
-#include "tools/cli_slurm.hpp"
 
 namespace {
 
 using namespace spreadsim::slurm_test;
-namespace sl = spreadsim::cli::slurm;
+namespace sl = spreadsim::sweep::slurm;
 
 const std::string kTiny = source_path("tests/integration/data/tiny.toml");
 

@@ -1,6 +1,6 @@
-// Sweep helpers of the spreadsim CLI: --grid parsing, the Cartesian product of the grids, CSV cells, and the
-// concurrency-safe atomic file write (write_file_atomic_shared: job-array cases may finish at the same moment
-// and all write sweep.csv).
+// Sweeps (`spreadsim sweep`, runtime/sweep/slurm.hpp on a cluster): --grid parsing, the Cartesian product of
+// the grids, CSV cells, and the concurrency-safe atomic file write (write_file_atomic_shared: job-array cases
+// may finish at the same moment and all write sweep.csv).
 #pragma once
 #include <cstdio>
 #include <stdexcept>
@@ -10,7 +10,7 @@
 
 #include "runtime/io/atomic_file.hpp"
 
-namespace spreadsim::cli {
+namespace spreadsim::sweep {
 
 struct Grid {
   std::string key;
@@ -86,4 +86,4 @@ inline std::string csv_cell(const std::string& v) {
   return out + "\"";
 }
 
-}  // namespace spreadsim::cli
+}  // namespace spreadsim::sweep

@@ -21,7 +21,7 @@
 #include <string_view>
 #include <vector>
 
-namespace spreadsim::cli::slurm {
+namespace spreadsim::sweep::slurm {
 
 struct Options {
   std::string mode;              // submit, script, status, collect
@@ -88,4 +88,4 @@ std::string followup_script(const Sweep& s, const Options& o);
 
 std::string shell_quote(const std::string& s);
 
-}  // namespace spreadsim::cli::slurm
+}  // namespace spreadsim::sweep::slurm

@@ -1,5 +1,5 @@
-// `spreadsim sweep --slurm MODE` (see cli_slurm.hpp): job scripts, sbatch/squeue/scontrol calls, case states.
-#include "tools/cli_slurm.hpp"
+// `spreadsim sweep --slurm MODE` (see slurm.hpp): job scripts, sbatch/squeue/scontrol calls, case states.
+#include "runtime/sweep/slurm.hpp"
 
 #include <fcntl.h>
 #include <poll.h>
@@ -19,11 +19,11 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "tools/cli_sweep.hpp"
+#include "runtime/sweep/sweep_grid.hpp"
 
 namespace fs = std::filesystem;
 
-namespace spreadsim::cli::slurm {
+namespace spreadsim::sweep::slurm {
 namespace {
 
 constexpr std::size_t kDefaultMaxArraySize = 1001;  // Slurm's default MaxArraySize
@@ -714,4 +714,4 @@ int run(const Sweep& sweep, const Options& o) {
   throw std::logic_error("slurm::run: mode " + o.mode);
 }
 
-}  // namespace spreadsim::cli::slurm
+}  // namespace spreadsim::sweep::slurm
