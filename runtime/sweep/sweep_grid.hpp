@@ -24,7 +24,9 @@ inline std::string trim(std::string_view s) {
   return std::string(s.substr(b, e - b));
 }
 
-// "key=v1,v2,..." -> Grid. Throws std::invalid_argument on a missing '=', an empty key or an empty value.
+// "key=v1,v2,..." -> Grid. The values split at commas outside brackets and quotes, so a TOML array or a
+// quoted string holding a comma is one value ("numerics.gravity=[0, 0, -9.81],[0, 0, -4.9]"). Throws
+// std::invalid_argument on a missing '=', an empty key, an empty value or an unclosed bracket or quote.
 inline Grid parse_grid(std::string_view text) {
   const std::size_t eq = text.find('=');
   if (eq == std::string_view::npos)
@@ -32,15 +34,34 @@ inline Grid parse_grid(std::string_view text) {
   Grid g;
   g.key = trim(text.substr(0, eq));
   if (g.key.empty()) throw std::invalid_argument("--grid '" + std::string(text) + "': empty key");
-  std::string_view rest = text.substr(eq + 1);
-  for (;;) {
-    const std::size_t comma = rest.find(',');
-    std::string v = trim(rest.substr(0, comma));
+  const std::string_view rest = text.substr(eq + 1);
+  int depth = 0;
+  char quote = 0;
+  std::size_t begin = 0;
+  const auto take = [&](std::size_t end) {
+    std::string v = trim(rest.substr(begin, end - begin));
     if (v.empty()) throw std::invalid_argument("--grid '" + std::string(text) + "': empty value");
     g.values.push_back(std::move(v));
-    if (comma == std::string_view::npos) break;
-    rest = rest.substr(comma + 1);
+    begin = end + 1;
+  };
+  for (std::size_t i = 0; i < rest.size(); ++i) {
+    const char c = rest[i];
+    if (quote != 0) {
+      if (c == quote) quote = 0;
+    } else if (c == '"' || c == '\'') {
+      quote = c;
+    } else if (c == '[' || c == '{') {
+      ++depth;
+    } else if ((c == ']' || c == '}') && depth > 0) {
+      --depth;
+    } else if (c == ',' && depth == 0) {
+      take(i);
+    }
   }
+  if (quote != 0 || depth != 0)
+    throw std::invalid_argument("--grid '" + std::string(text) + "': unclosed " +
+                                (quote != 0 ? "quote" : "bracket"));
+  take(rest.size());
   return g;
 }
 
