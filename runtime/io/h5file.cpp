@@ -570,6 +570,13 @@ std::vector<std::uint64_t> H5Reader::read_dataset_uint64(const std::string& p) c
   ErrorSilencer quiet;
   return read_dataset_impl<std::uint64_t>(file_id_, p);
 }
+std::vector<Vec3> H5Reader::read_dataset_vec3(const std::string& p) const {
+  const std::vector<double> flat = read_dataset_double(p);
+  if (flat.size() % 3 != 0) throw std::runtime_error("hdf5: dataset " + p + ": not an N x 3 array");
+  std::vector<Vec3> out(flat.size() / 3);
+  for (std::size_t k = 0; k < out.size(); ++k) out[k] = {flat[3 * k], flat[3 * k + 1], flat[3 * k + 2]};
+  return out;
+}
 
 bool H5Reader::has_attribute(const std::string& obj, const std::string& name) const {
   ErrorSilencer quiet;

@@ -103,6 +103,8 @@ class H5Reader {
   std::vector<double> read_dataset_double(const std::string& dataset_path) const;
   std::vector<std::int64_t> read_dataset_int64(const std::string& dataset_path) const;
   std::vector<std::uint64_t> read_dataset_uint64(const std::string& dataset_path) const;
+  // An N x 3 dataset (write_dataset_vec3's) as points; std::runtime_error for any other length.
+  std::vector<Vec3> read_dataset_vec3(const std::string& dataset_path) const;
 
   bool has_attribute(const std::string& object_path, const std::string& name) const;
   double read_attribute_double(const std::string& object_path, const std::string& name) const;

@@ -46,14 +46,6 @@ void write_history_columns(H5File& f, const std::string& g, std::size_t n, const
   }
 }
 
-std::vector<Vec3> read_vec3(const H5Reader& r, const std::string& path) {
-  const std::vector<double> v = r.read_dataset_double(path);
-  if (v.size() % 3 != 0) throw CheckpointError(path + ": not an N x 3 array");
-  std::vector<Vec3> out(v.size() / 3);
-  for (std::size_t i = 0; i < out.size(); ++i) out[i] = {v[3 * i], v[3 * i + 1], v[3 * i + 2]};
-  return out;
-}
-
 // The four history columns of table G into RECORDS[k].history, one column at a time.
 template <class Record>
 void read_history_columns(const H5Reader& r, const std::string& g, std::vector<Record>& records) {
@@ -127,7 +119,7 @@ void read_particles(const H5Reader& r, std::size_t n, ParticleStore& particles) 
     using T = typename std::decay_t<decltype(field)>::value_type;
     const std::string p = std::string("/particles/") + name;
     if constexpr (std::is_same_v<T, Vec3>) {
-      field = read_vec3(r, p);
+      field = r.read_dataset_vec3(p);
     } else if constexpr (std::is_same_v<T, double>) {
       field = r.read_dataset_double(p);
     } else {
@@ -233,9 +225,9 @@ void read_series(const H5Reader& r, std::vector<ToolSeries>& series) {
     ToolSeries t;
     t.name = r.read_attribute_string(g, "name");
     t.time_s = r.read_dataset_double(g + "/time_s");
-    t.force_n = read_vec3(r, g + "/force_n");
-    t.torque_nm = read_vec3(r, g + "/torque_nm");
-    t.position_m = read_vec3(r, g + "/position_m");
+    t.force_n = r.read_dataset_vec3(g + "/force_n");
+    t.torque_nm = r.read_dataset_vec3(g + "/torque_nm");
+    t.position_m = r.read_dataset_vec3(g + "/position_m");
     if (t.force_n.size() != t.time_s.size() || t.torque_nm.size() != t.time_s.size() ||
         t.position_m.size() != t.time_s.size())
       throw CheckpointError(g + ": arrays of different lengths");
@@ -267,8 +259,8 @@ void read_snapshots(const H5Reader& r, std::vector<ParticleSnapshot>& snapshots)
     const std::string g = "/snapshots/" + std::to_string(k);
     ParticleSnapshot n;
     n.time_s = r.read_attribute_double(g, "time_s");
-    n.position = read_vec3(r, g + "/position");
-    n.velocity = read_vec3(r, g + "/velocity");
+    n.position = r.read_dataset_vec3(g + "/position");
+    n.velocity = r.read_dataset_vec3(g + "/velocity");
     n.radius = r.read_dataset_double(g + "/radius");
     n.id = r.read_dataset_int64(g + "/id");
     LayerSample flags;
@@ -456,7 +448,7 @@ struct FieldReader {
     } else if constexpr (std::is_same_v<T, std::vector<double>>) {
       v = r.read_dataset_double(p.object);
     } else if constexpr (std::is_same_v<T, std::vector<Vec3>>) {
-      v = read_vec3(r, p.object);
+      v = r.read_dataset_vec3(p.object);
     } else if constexpr (std::is_same_v<T, std::vector<std::uint8_t>>) {
       v.clear();
       for (std::int64_t e : r.read_dataset_int64(p.object)) v.push_back(e != 0 ? 1 : 0);
@@ -561,8 +553,8 @@ void read_removal_log(const H5Reader& r, const std::string& group, RemovalTally&
   const std::vector<std::uint64_t> id = r.read_dataset_uint64(group + "/id");
   const std::vector<double> time = r.read_dataset_double(group + "/time_s"),
                             radius = r.read_dataset_double(group + "/radius_m");
-  const std::vector<Vec3> position = read_vec3(r, group + "/position_m"),
-                          velocity = read_vec3(r, group + "/velocity_m_s");
+  const std::vector<Vec3> position = r.read_dataset_vec3(group + "/position_m"),
+                          velocity = r.read_dataset_vec3(group + "/velocity_m_s");
   const std::vector<std::int64_t> cause = r.read_dataset_int64(group + "/cause");
   const std::size_t n = id.size();
   if (time.size() != n || radius.size() != n || position.size() != n || velocity.size() != n ||

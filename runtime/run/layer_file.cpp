@@ -29,14 +29,6 @@ std::vector<std::uint8_t> read_flag(const H5Reader& r, const std::string& path, 
   return out;
 }
 
-std::vector<Vec3> read_vec3(const H5Reader& r, const std::string& path) {
-  const std::vector<double> flat = r.read_dataset_double(path);
-  if (flat.size() % 3 != 0) throw InputError(path + ": not N x 3");
-  std::vector<Vec3> out(flat.size() / 3);
-  for (std::size_t k = 0; k < out.size(); ++k) out[k] = {flat[3 * k], flat[3 * k + 1], flat[3 * k + 2]};
-  return out;
-}
-
 // The rows of SAMPLE (flags included) in ascending id.
 void sort_by_id(LayerSample& s) {
   std::vector<std::size_t> order(s.size());
@@ -58,7 +50,7 @@ void sort_by_id(LayerSample& s) {
 
 void read_rows(const H5Reader& r, const std::string& g, LayerSample& s) {
   s.id = r.read_dataset_int64(g + "/id");
-  s.position = read_vec3(r, g + "/position");
+  s.position = r.read_dataset_vec3(g + "/position");
   s.radius = r.read_dataset_double(g + "/radius");
   if (r.exists(g + "/material")) s.material = r.read_dataset_int64(g + "/material");
   if (s.position.size() != s.id.size() || s.radius.size() != s.id.size() ||
