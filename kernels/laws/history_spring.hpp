@@ -1,69 +1,71 @@
 // The history spring with a Coulomb limit shared by tangential friction and rolling resistance
 // (physics.md sections 2 and 3): project onto the tangent plane keeping the length, increment after a stick
-// step, trial force, Coulomb test, reset on slip.
+// step, trial force, Coulomb test, reset on slip. Written once over a control policy (control.hpp): branching
+// in the scalar loops, selecting in the SIMD lanes.
 #pragma once
-#include <cstdint>
+#include <cmath>
 
+#include "kernels/laws/control.hpp"
 #include "kernels/math/vec3.hpp"
 
 namespace spreadsim {
 
-// Per-contact history: spring vector and the stick flag of the previous step.
-struct SpringHistory {
+// Per-contact history: spring vector and the stick flag of the previous step. Flag: bool in the scalar loops
+// and the store, the lanes' double 1 or 0 in the SIMD lanes (control.hpp).
+template <class Flag>
+struct BasicSpringHistory {
   Vec3 spring{};
-  bool stuck = true;
+  Flag stuck = Flag(1);
 };
+using SpringHistory = BasicSpringHistory<bool>;
+template <class Flag>
+inline constexpr BasicSpringHistory<Flag> select(bool c, const BasicSpringHistory<Flag>& a,
+                                                 const BasicSpringHistory<Flag>& b) {
+  return {select(c, a.spring, b.spring), select(c, a.stuck, b.stuck)};
+}
 
 // Returns the force; `h` is updated. v_rel_t: the relative (tangential or rolling) velocity in the tangent
 // plane, k, d: stiffness and damping, limit: the Coulomb bound mu |F_n| (> 0).
-inline Vec3 history_spring_force(SpringHistory& h, Vec3 n, Vec3 v_rel_t, double dt, double k, double d,
-                                 double limit) {
+template <class C = Branching>
+inline Vec3 history_spring_force(BasicSpringHistory<typename C::Flag>& h, Vec3 n, Vec3 v_rel_t, double dt,
+                                 double k, double d, double limit) {
   // 1. Rotate the spring into the current tangent plane, keeping its length.
   const double len2_old = norm2(h.spring);
-  if (len2_old > 0.0) {
-    Vec3 s = h.spring - dot(h.spring, n) * n;
-    const double len2_new = norm2(s);
-    if (len2_old >= 1e-28 && len2_new > 0.0) s = std::sqrt(len2_old / len2_new) * s;
-    h.spring = s;
-  }
+  C::update(
+      len2_old > 0.0,
+      [&](Vec3& s) {
+        s = s - dot(s, n) * n;
+        const double len2_new = norm2(s);
+        C::update((len2_old >= 1e-28) & (len2_new > 0.0),
+                  [&](Vec3& t) { t = std::sqrt(len2_old / len2_new) * t; }, s);
+      },
+      h.spring);
   // 2. Increment only after a stick step.
-  if (h.stuck) h.spring += dt * v_rel_t;
-  // 3. Trial force, 4. Coulomb test.
+  C::update(
+      C::test(h.stuck), [&](Vec3& s) { s += dt * v_rel_t; }, h.spring);
+  // 3. Trial force, 4. Coulomb test: on a slip, the force at the bound and the spring that gives it.
   Vec3 f = -k * h.spring - d * v_rel_t;
   const double f2 = norm2(f);
-  if (f2 <= limit * limit) {
-    h.stuck = true;
-  } else {
-    f = (limit / std::sqrt(f2)) * f;
-    h.spring = (-1.0 / k) * (f + d * v_rel_t);
-    h.stuck = false;
-  }
+  const bool stick = f2 <= limit * limit;
+  C::update(
+      !stick,
+      [&](Vec3& force, Vec3& s) {
+        force = (limit / std::sqrt(f2)) * force;
+        s = (-1.0 / k) * (force + d * v_rel_t);
+      },
+      f, h.spring);
+  h.stuck = C::flag(stick);
   return f;
 }
 
-// The same operations as history_spring_force with every decision a select, for the SIMD lanes of
-// contact_lanes.hpp (a lane cannot branch); the stick flag is a double (1 or 0) like every lane quantity.
-// Bitwise history_spring_force's result (tests/unit/test_branch_free_laws.cpp): x * 1.0 == x and a select
-// keeps the untouched value, so computing both sides changes no bit. In a scalar loop it is slower than the
-// branching form (it computes both sides of each decision, and the branches are well predicted: +45 % on
-// the pair loop of roller_small, measured).
+// The selecting instantiation on its own, as the SIMD lanes run it (tests/unit/test_branch_free_laws.cpp
+// checks it against the branching one bit for bit).
 inline Vec3 history_spring_force_lane(Vec3& spring, double& stuck, Vec3 n, Vec3 v_rel_t, double dt, double k,
                                       double d, double limit) {
-  const Vec3 s_old = spring;
-  const double len2_old = norm2(s_old);
-  Vec3 s = s_old - dot(s_old, n) * n;
-  const double len2_new = norm2(s);
-  const double rescale = std::sqrt(len2_old / len2_new);
-  s = (((len2_old >= 1e-28) & (len2_new > 0.0)) ? rescale : 1.0) * s;
-  s = select(len2_old > 0.0, s, s_old);
-  s = select(stuck != 0.0, s + dt * v_rel_t, s);
-  Vec3 f = -k * s - d * v_rel_t;
-  const double f2 = norm2(f);
-  const bool stick = f2 <= limit * limit;
-  const double slip_scale = limit / std::sqrt(f2);
-  f = (stick ? 1.0 : slip_scale) * f;
-  spring = select(stick, s, (-1.0 / k) * (f + d * v_rel_t));
-  stuck = stick ? 1.0 : 0.0;
+  BasicSpringHistory<double> h{spring, stuck};
+  const Vec3 f = history_spring_force<Selecting>(h, n, v_rel_t, dt, k, d, limit);
+  spring = h.spring;
+  stuck = h.stuck;
   return f;
 }
 

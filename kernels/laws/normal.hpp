@@ -2,16 +2,19 @@
 // registry (kernels/laws/registry.hpp).
 #pragma once
 #include <algorithm>
+#include <limits>
 
 #include "kernels/laws/contact_params.hpp"
 #include "kernels/laws/law_contact.hpp"
 
 namespace spreadsim {
 
-// F_n = k_n g - d_n v_n (negative = repulsive); g < 0 in contact; v_n = v_rel . n (n from i to j).
+// F_n = k_n g - d_n v_n (negative = repulsive); g < 0 in contact; v_n = v_rel . n (n from i to j). The
+// tension cut-off as a cap (0, or none: +inf) rather than a choice between two results, so the SIMD lanes
+// see a select of values only (a parameter's bool choosing between results stops GCC's vectoriser).
 inline double normal_force(const ContactParams& p, double gap, double v_n, double d_n) {
   const double f = p.k_n * gap - d_n * v_n;
-  return p.tension_cutoff ? std::min(f, 0.0) : f;
+  return std::min(f, p.tension_cutoff ? 0.0 : std::numeric_limits<double>::infinity());
 }
 
 // Constant stiffnesses: k_t = k_r = kappa k_n, and one damping d_n for all three springs (physics.md 1-3).

@@ -31,8 +31,8 @@ inline constexpr Vec3 cross(Vec3 a, Vec3 b) {
 }
 inline double norm(Vec3 a) { return std::sqrt(dot(a, a)); }
 inline constexpr double norm2(Vec3 a) { return dot(a, a); }
-// c ? a : b per component. In a vectorised loop this is a blend; the branch-free lane code
-// (kernels/laws/contact_lanes.hpp) computes both sides and picks.
+// c ? a : b per component. In a vectorised loop this is a blend; the laws' selecting control policy
+// (kernels/laws/control.hpp, the SIMD lanes of kernels/laws/contact_lanes.hpp) computes both sides and picks.
 inline constexpr Vec3 select(bool c, Vec3 a, Vec3 b) { return {c ? a.x : b.x, c ? a.y : b.y, c ? a.z : b.z}; }
 inline bool is_finite(Vec3 a) { return std::isfinite(a.x) && std::isfinite(a.y) && std::isfinite(a.z); }
 

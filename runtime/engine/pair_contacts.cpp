@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -174,24 +173,18 @@ std::uint64_t PairContacts::forces_scalar(const PairPass& pass) {
         sweep.row_pairs(i, v, w, [&](std::uint32_t k, const Sweep::Separation& s, bool keep) {
           if (!keep) return;
           const std::uint32_t j = s.j;
-          const double rj = s.rj, dist2 = s.dist2;
-          Vec3 d = s.d;
-          double dist = std::sqrt(dist2);
-          if (dist2 == 0.0) {  // coincident centres: push apart along +z rather than divide by zero
-            d = {0.0, 0.0, std::numeric_limits<double>::min()};
-            dist = std::numeric_limits<double>::min();
-          }
+          const double rj = s.rj;
+          const PairSeparation sep = pair_separation(s.d, s.dist2);
           const ContactParams& prm = table[mat[i] * m + mat[j]];
-          const ContactKinematics c = pair_kinematics(d, dist, ri, rj, v[i], v[j], w[i], w[j], pconst[k]);
-          const ContactForces f = contact_forces<kF>(prm, c, hist[k], dt);
+          const ContactKinematics c =
+              pair_kinematics(sep.d, sep.dist, ri, rj, v[i], v[j], w[i], w[j], pconst[k]);
+          const PairLoads f = pair_loads(c, contact_forces<kF>(prm, c, hist[k], dt), rj);
           state[k] = kInteracting | (c.gap < 0.0 ? kInContact : 0);
           if (-c.gap > max_overlap * rj) record_smallest_id(overlap_id, std::min(ids[i], ids[j]));
-          const Vec3 force = f.contact + f.adhesion;
-          const double a_j = rj + 0.5 * c.gap;
-          F_own += force;
-          T_own += cross(c.lever_i, f.tangential) + f.rolling_moment;
+          F_own += f.force;
+          T_own += f.torque_i;
           // The non-owner's share goes to its slot in reverse-row order, so the gather reads it contiguously.
-          rev_out[rev_pos[k]] = {-force, cross(a_j * c.n, f.tangential) - f.rolling_moment};
+          rev_out[rev_pos[k]] = {-f.force, f.torque_j};
         });
         own[i] = {F_own, T_own};
       },
