@@ -15,8 +15,8 @@
 
 #include "kernels/walls/kinematics.hpp"
 #include "runtime/scene/key_reader.hpp"
+#include "runtime/scene/tool_kinds.hpp"
 #include "runtime/scene/units.hpp"
-#include "runtime/setup/tool_registry.hpp"
 
 namespace spreadsim {
 namespace {

@@ -1,6 +1,7 @@
 // Set-up of the wall bodies: the substrate (a plane for floor-only beds; a block that is also the reservoir's
 // front wall for spreading scenes), the reservoir's rear wall and piston, the fill's containment walls, and
-// one body per tool (its registry entry in runtime/setup/tool_registry.hpp).
+// one body per tool (its registry entry in runtime/scene/tool_kinds.hpp, built by
+// runtime/setup/tool_registry.hpp).
 #pragma once
 #include <cstddef>
 #include <cstdint>

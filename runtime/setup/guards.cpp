@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "runtime/setup/tool_registry.hpp"
+#include "runtime/scene/tool_kinds.hpp"
 
 namespace spreadsim {
 

@@ -1,7 +1,8 @@
-// The tool registry (runtime/setup/tool_registry.hpp): every kind has one entry; a kind's own keys are read
-// for it and refused for the others with the kinds that own them; each kind's body builder makes a body whose
-// extents are the entry's (behind, ahead, height, rim radius), so the parser's defaults, the domain bounds,
-// the window check and the speed guard describe the body that is simulated.
+// The tool registry (runtime/scene/tool_kinds.hpp, runtime/setup/tool_registry.hpp): every kind has one
+// entry; a kind's own keys are read for it and refused for the others with the kinds that own them; each
+// kind's body builder makes a body whose extents are the entry's (behind, ahead, height, rim radius), so the
+// parser's defaults, the domain bounds, the window check and the speed guard describe the body that is
+// simulated.
 #include <gtest/gtest.h>
 
 #include <algorithm>
