@@ -29,8 +29,17 @@ void build_body(const ToolSpec& t, const ToolBuildContext& c, WallBody& w) {
 }  // namespace
 
 extern const ToolKindEntry kBladeTool;
-const ToolKindEntry kBladeTool{ToolKind::Blade, "blade",   kKeys,        read_keys, thickness_m,
-                               nothing_ahead_m, height_m,  rim_radius_m, false,     start_behind_reservoir_m,
-                               end_past_bed_m,  build_body};
+const ToolKindEntry kBladeTool{.kind = ToolKind::Blade,
+                               .name = "blade",
+                               .keys = kKeys,
+                               .read_keys = read_keys,
+                               .behind_m = thickness_m,
+                               .ahead_m = nothing_ahead_m,
+                               .height_m = height_m,
+                               .rim_radius_m = rim_radius_m,
+                               .can_rotate = false,
+                               .default_start_x_m = start_behind_reservoir_m,
+                               .default_end_x_m = end_past_bed_m,
+                               .build_body = build_body};
 
 }  // namespace spreadsim

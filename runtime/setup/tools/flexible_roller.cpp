@@ -50,17 +50,17 @@ void build_body(const ToolSpec& t, const ToolBuildContext& c, WallBody& w) {
 }  // namespace
 
 extern const ToolKindEntry kFlexibleRollerTool;
-const ToolKindEntry kFlexibleRollerTool{ToolKind::FlexibleRoller,
-                                        "flexible_roller",
-                                        kKeys,
-                                        read_keys,
-                                        radius_m,
-                                        radius_m,
-                                        diameter_m,
-                                        radius_m,
-                                        true,
-                                        start_behind_reservoir_m,
-                                        end_past_bed_m,
-                                        build_body};
+const ToolKindEntry kFlexibleRollerTool{.kind = ToolKind::FlexibleRoller,
+                                        .name = "flexible_roller",
+                                        .keys = kKeys,
+                                        .read_keys = read_keys,
+                                        .behind_m = radius_m,
+                                        .ahead_m = radius_m,
+                                        .height_m = diameter_m,
+                                        .rim_radius_m = radius_m,
+                                        .can_rotate = true,
+                                        .default_start_x_m = start_behind_reservoir_m,
+                                        .default_end_x_m = end_past_bed_m,
+                                        .build_body = build_body};
 
 }  // namespace spreadsim
