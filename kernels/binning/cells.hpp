@@ -24,4 +24,12 @@ inline double wrap_periodic(double p, double lo, double length) {
   return lo + q;
 }
 
+// The minimum image of a separation d along a periodic axis of period `length`, for wrapped positions (both
+// in [lo, lo + length), so |d| < length and one correction suffices); a d that is exactly half the period
+// keeps its sign. Written as selects (no early return), so loops over it vectorise. 0.5 * length is exact, so
+// a caller may hold it precomputed: the same bits.
+inline double min_image_wrapped(double d, double length) {
+  return d > 0.5 * length ? d - length : (d < -0.5 * length ? d + length : d);
+}
+
 }  // namespace spreadsim

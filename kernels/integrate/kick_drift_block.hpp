@@ -11,6 +11,7 @@
 #include <cstddef>
 #include <limits>
 
+#include "kernels/binning/cells.hpp"
 #include "kernels/math/vec3.hpp"
 
 namespace spreadsim {
@@ -42,9 +43,6 @@ inline double wrap_periodic_select(double p, double lo, double length) {
   r = r >= length ? r - length : r;
   r = r < 0.0 ? 0.0 : r;
   return inside ? p : lo + r;
-}
-inline double min_image_select(double d, double length) {
-  return d > 0.5 * length ? d - length : (d < -0.5 * length ? d + length : d);
 }
 }  // namespace detail
 
@@ -94,9 +92,9 @@ inline KickDriftFlags kick_drift_block(std::size_t n, Vec3* __restrict x, Vec3* 
     const bool out = (!inside) | ((xx > bed_end_x) & (xz < drop_z));
     left += out;
     double dx = xx - x0[i].x, dy = xy - x0[i].y, dz = xz - x0[i].z;
-    dx = px ? detail::min_image_select(dx, Lx) : dx;
-    dy = py ? detail::min_image_select(dy, Ly) : dy;
-    dz = pz ? detail::min_image_select(dz, Lz) : dz;
+    dx = px ? min_image_wrapped(dx, Lx) : dx;
+    dy = py ? min_image_wrapped(dy, Ly) : dy;
+    dz = pz ? min_image_wrapped(dz, Lz) : dz;
     const double d2 = (dx * dx + dy * dy + dz * dz) - skin_weight * skin2[i];
     measure[i] = out ? minus_inf : d2;
     x[i] = {xx, xy, xz};

@@ -16,6 +16,7 @@
 #include <utility>
 #include <vector>
 
+#include "kernels/binning/cells.hpp"
 #include "kernels/math/vec3.hpp"
 #include "runtime/engine/device.hpp"
 
@@ -28,7 +29,7 @@ struct PeriodicBox {
   double min_image(double d, int axis) const {
     if (!periodic[axis]) return d;
     const double L = axis == 0 ? length.x : (axis == 1 ? length.y : length.z);
-    return d > 0.5 * L ? d - L : (d < -0.5 * L ? d + L : d);  // positions are wrapped: one image suffices
+    return min_image_wrapped(d, L);
   }
 };
 

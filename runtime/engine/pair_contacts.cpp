@@ -109,9 +109,9 @@ struct PairContacts::Sweep {
     }
     Vec3 d = x[j] - xi;
     // minimum image (positions are wrapped, so one correction suffices)
-    if (px) d.x = d.x > hLx ? d.x - Lx : (d.x < -hLx ? d.x + Lx : d.x);
-    if (py) d.y = d.y > hLy ? d.y - Ly : (d.y < -hLy ? d.y + Ly : d.y);
-    if (pz) d.z = d.z > hLz ? d.z - Lz : (d.z < -hLz ? d.z + Lz : d.z);
+    if (px) d.x = min_image_wrapped(d.x, Lx);
+    if (py) d.y = min_image_wrapped(d.y, Ly);
+    if (pz) d.z = min_image_wrapped(d.z, Lz);
     const double rj = r[j];
     const double cut = ri + rj + reach;
     const double dist2 = norm2(d);

@@ -10,6 +10,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "kernels/binning/cells.hpp"
 #include "kernels/random/rng.hpp"
 #include "runtime/errors.hpp"
 
@@ -380,7 +381,9 @@ std::vector<Vec3> allocate_random_sequential(std::uint64_t seed, std::span<const
             }
             for (std::uint32_t j : grid[static_cast<std::size_t>((qz * ny + qy) * nx + qx)]) {
               Vec3 d = at[j] - c;
-              if (periodic_y) d.y -= extent.y * std::round(d.y / extent.y);
+              // both centres lie in [box_min, box_max], so |d.y| <= extent.y: the wrapped minimum image
+              // gives d - L round(d / L) up to the sign at |d.y| = L / 2 exactly, and norm2 the same bits
+              if (periodic_y) d.y = min_image_wrapped(d.y, extent.y);
               const double reach = (r + radii[j]) * (1.0 + clearance_fraction);
               if (norm2(d) < reach * reach) {
                 clear = false;
