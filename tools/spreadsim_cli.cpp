@@ -486,7 +486,8 @@ int cmd_measure(const MeasureArgs& a) {
   const Json s = Json::parse(out.summary.str(false));
   std::printf("measure: %s (%s, t = %s; packing.exclude = %s%s%s)\n", a.path.c_str(),
               summary_cell(s, "state").c_str(), fmt_sim_time(summary_number(s, "state_time_s")).c_str(),
-              out.spec.packing.exclude.c_str(), a.sets.empty() ? "" : "; ", join(a.sets, ", ").c_str());
+              layer_exclusion_name(out.spec.packing.exclude), a.sets.empty() ? "" : "; ",
+              join(a.sets, ", ").c_str());
   print_layer_lines(s);
   std::printf("  left out of the layer: %s on the tool, %s detached\n",
               summary_cell(s, "excluded_on_tool").c_str(), summary_cell(s, "excluded_detached").c_str());

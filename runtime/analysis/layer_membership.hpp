@@ -18,10 +18,9 @@
 #include "runtime/engine/neighbors.hpp"
 #include "runtime/engine/particles.hpp"
 #include "runtime/engine/walls.hpp"
+#include "runtime/scene/packing_params.hpp"  // LayerExclusion
 
 namespace spreadsim {
-
-enum class LayerExclusion { None, Tool, ToolAndDetached };
 
 struct LayerMembership {
   std::vector<std::uint8_t> in_layer;  // [particles] 1: counted in the layer

@@ -8,25 +8,6 @@
 
 namespace spreadsim {
 
-LayerExclusion layer_exclusion_of(const std::string& name) {
-  if (name == "none") return LayerExclusion::None;
-  if (name == "tool") return LayerExclusion::Tool;
-  if (name == "tool_and_detached") return LayerExclusion::ToolAndDetached;
-  throw std::invalid_argument("unknown layer exclusion rule '" + name + "'");
-}
-
-const char* layer_exclusion_name(LayerExclusion rule) {
-  switch (rule) {
-    case LayerExclusion::None:
-      return "none";
-    case LayerExclusion::Tool:
-      return "tool";
-    case LayerExclusion::ToolAndDetached:
-      return "tool_and_detached";
-  }
-  return "?";
-}
-
 const LayerExclusionTally& LayerSample::tally(LayerExclusion rule) const {
   static const LayerExclusionTally kNothing{};
   switch (rule) {
@@ -71,13 +52,7 @@ LayerSample make_layer_sample(const ParticleStore& p, const LayerMembership& lm,
 
 PackingOptions layer_packing_options(const SceneSpec& spec) {
   PackingOptions o;
-  o.bin_size_m = spec.packing.bin_size_m;
-  o.voxel_size_m = spec.packing.voxel_size_m;
-  o.method = spec.packing.method == "exact" ? PackingOptions::Method::Exact : PackingOptions::Method::Voxel;
-  for (int k = 0; k < kBinHeightReadings; ++k)
-    if (spec.packing.bin_height == kBinHeightNames[k]) o.bin_height = static_cast<BinHeight>(k);
-  o.subbin_size_m = spec.packing.subbin_size_m;
-  o.starved_min_length_m = spec.packing.starved_min_length_m;
+  static_cast<PackingParams&>(o) = spec.packing;  // the shared parameters, as the parser checked them
   o.y0_m = 0.0;
   o.width_y_m = spec.geometry.width_y_m;
   o.substrate_z_m = spec.geometry.substrate_z_m;
@@ -93,7 +68,7 @@ PackingOptions layer_packing_options(const SceneSpec& spec) {
 }
 
 LayerReport evaluate_layer_sample(Device& device, const LayerSample& s, const SceneSpec& spec) {
-  const LayerExclusion rule = layer_exclusion_of(spec.packing.exclude);
+  const LayerExclusion rule = spec.packing.exclude;
   const std::vector<std::uint8_t>* keep = nullptr;
   if (rule != LayerExclusion::None) {
     if (!s.has_flags() && !s.id.empty())

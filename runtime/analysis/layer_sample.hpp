@@ -21,10 +21,6 @@
 
 namespace spreadsim {
 
-// "none" | "tool" | "tool_and_detached" (the parser has checked the name); std::invalid_argument otherwise.
-LayerExclusion layer_exclusion_of(const std::string& name);
-const char* layer_exclusion_name(LayerExclusion rule);
-
 // What one rule leaves out of the layer, over the whole state; masses summed in stable-id order.
 struct LayerExclusionTally {
   std::uint64_t on_tool = 0, detached = 0;

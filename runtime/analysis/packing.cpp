@@ -23,20 +23,21 @@ struct BinSphere {
 
 [[noreturn]] void fail(const std::string& what) { throw InputError("evaluate_packing: " + what); }
 
-// n such that n * unit == length to 1e-9 relative; throws otherwise.
+// n such that n * unit == length to 1e-9 relative (whole_multiple); throws otherwise.
 int integer_ratio(double length, double unit, const char* what) {
   const double q = length / unit;
-  const double n = std::round(q);
-  if (n < 1.0 || std::abs(q - n) > 1e-9 * std::max(1.0, q))
+  const double n = whole_multiple(length, unit);
+  if (n == 0.0)
     fail(std::string(what) + " (" + std::to_string(length) + " m / " + std::to_string(unit) +
          " m = " + std::to_string(q) + ")");
-  if (n > 1e7) fail(std::string(what) + ": too many divisions (" + std::to_string(q) + ")");
+  if (n > kMaxPackingDivisions) fail(std::string(what) + ": too many divisions (" + std::to_string(q) + ")");
   return static_cast<int>(n);
 }
 
 void validate(const PackingOptions& o) {
   auto finite = [](double v) { return std::isfinite(v); };
-  if (!(o.bin_size_m > 0.0) || !finite(o.bin_size_m)) fail("bin_size_m must be positive and finite");
+  if (const auto f = check_packing_params(o))
+    fail(f->key + ": " + f->message + " (allowed: " + f->allowed + ")");
   if (!(o.window_length_m > 0.0) || !finite(o.window_length_m)) fail("window_length_m must be positive");
   if (!(o.width_y_m > 0.0) || !finite(o.width_y_m)) fail("width_y_m must be positive");
   if (!finite(o.window_x0_m) || !finite(o.y0_m) || !finite(o.substrate_z_m))
@@ -44,16 +45,6 @@ void validate(const PackingOptions& o) {
   if (o.period_x_m && (!(*o.period_x_m > 0.0) || !finite(*o.period_x_m))) fail("period_x_m must be positive");
   if (o.max_height_m && (!(*o.max_height_m > 0.0) || std::isnan(*o.max_height_m)))
     fail("max_height_m must be positive");
-  if (!(o.starved_min_length_m >= 0.0) || !finite(o.starved_min_length_m))
-    fail("starved_min_length_m must be >= 0 and finite");
-  if (o.subbin_size_m && (!(*o.subbin_size_m > 0.0) || !finite(*o.subbin_size_m)))
-    fail("subbin_size_m must be positive and finite");
-  if (o.subbin_size_m && *o.subbin_size_m > o.bin_size_m * (1.0 + 1e-12))
-    fail("subbin_size_m is larger than bin_size_m");
-  if (o.method == PackingOptions::Method::Voxel) {
-    if (!(o.voxel_size_m > 0.0) || !finite(o.voxel_size_m)) fail("voxel_size_m must be positive and finite");
-    if (o.voxel_size_m > o.bin_size_m * (1.0 + 1e-12)) fail("voxel_size_m is larger than bin_size_m");
-  }
 }
 
 // Images k * period of an interval [lo, hi] that overlap [w0, w1): k in [k0, k1].
@@ -93,18 +84,15 @@ BinGrid bin_grid(const PackingOptions& o) {
   g.b = o.bin_size_m;
   g.nx = integer_ratio(o.window_length_m, g.b, "window_length_m is not an integer multiple of bin_size_m");
   g.ny = integer_ratio(o.width_y_m, g.b, "width_y_m is not an integer multiple of bin_size_m");
+  // the bin's voxels and sub-bins, whole numbers of them (check_packing_params, in validate)
   g.m = g.voxel ? integer_ratio(g.b, o.voxel_size_m, "bin_size_m is not an integer multiple of voxel_size_m")
                 : 0;
   g.dv = g.voxel ? g.b / g.m : 0.0;
-  if (o.subbin_size_m) {
+  if (o.subbin_size_m)
     g.nsub = integer_ratio(g.b, *o.subbin_size_m, "bin_size_m is not an integer multiple of subbin_size_m");
-    if (g.voxel)
-      integer_ratio(*o.subbin_size_m, o.voxel_size_m,
-                    "subbin_size_m is not an integer multiple of voxel_size_m");
-  }
   if (g.voxel) {
     g.nsub = std::min(g.nsub, g.m);
-  } else if (std::isfinite(o.voxel_size_m) && o.voxel_size_m > 0.0) {
+  } else {
     g.ms = std::max(1, static_cast<int>(std::lround(std::min(g.b / o.voxel_size_m, 4096.0))));
   }
   g.x0 = o.window_x0_m;

@@ -39,12 +39,13 @@
 //    particle's own volume in the bin: voxel count inside that sphere, or the exact sphere-box volume); NaN
 //    where the bin holds no solid.
 //  - Result is identical (bitwise) for any thread count of the Device.
-// Invalid options throw InputError with the reason: non-positive or non-finite bin, voxel, sub-bin, length
-// or width; voxel larger than the bin; (voxel method only: the exact method samples only its surface mean on
-// the voxel grid) bin not an integer multiple of the voxel, sub-bin not an integer multiple of the voxel;
-// bin not an integer multiple of the sub-bin; window length or width not an integer multiple of the bin (no
-// partial bins are made: choose the window to fit); non-positive period_x or max_height; span lengths that
-// differ; a non-positive or non-finite radius or coordinate.
+// Invalid options throw InputError with the reason: what check_packing_params
+// (runtime/scene/packing_params.hpp) refuses, with its scene key and allowed range (non-positive or
+// non-finite bin, voxel or sub-bin; voxel or sub-bin larger than the bin; bin not an integer multiple of the
+// sub-bin; voxel method only, as the exact method samples only its surface mean on the voxel grid: bin or
+// sub-bin not an integer multiple of the voxel); non-positive or non-finite length or width; window length or
+// width not an integer multiple of the bin (no partial bins are made: choose the window to fit); non-positive
+// period_x or max_height; span lengths that differ; a non-positive or non-finite radius or coordinate.
 #pragma once
 #include <array>
 #include <optional>
@@ -52,18 +53,14 @@
 #include <vector>
 
 #include "runtime/engine/device.hpp"
+#include "runtime/scene/packing_params.hpp"
 
 namespace spreadsim {
 
-enum class BinHeight { Max, SubbinMax, SurfaceMean, CentreMax };
-inline constexpr int kBinHeightReadings = 4;
-inline constexpr const char* kBinHeightNames[kBinHeightReadings] = {"max", "subbin_max", "surface_mean",
-                                                                    "centre_max"};
-
-struct PackingOptions {
-  enum class Method { Voxel, Exact };
-  double bin_size_m = 100e-6;
-  double voxel_size_m = 2.5e-6;
+// The parameters the scene's [packing] shares (bin, voxel and sub-bin sizes, method, bin height, starvation
+// length: PackingParams, checked by check_packing_params) and the evaluation's own window.
+struct PackingOptions : PackingParams {
+  using Method = PackingMethod;
   double window_x0_m = 0.0;
   double window_length_m = 0.0;
   double y0_m = 0.0;
@@ -71,14 +68,6 @@ struct PackingOptions {
   double substrate_z_m = 0.0;          // heights are measured from here
   std::optional<double> period_x_m;    // periodic images in x with this period (e.g. a periodic test bed)
   std::optional<double> max_height_m;  // ignore particles whose bottom is higher above the substrate
-  // Starvation needs the layer thin over at least this much of the window's end (a patchy layer's thin column
-  // is not a pile that ran out); 0: 10 % of the window, at least one bin.
-  double starved_min_length_m = 0.0;
-  Method method = Method::Voxel;
-  BinHeight bin_height = BinHeight::Max;
-  // SubbinMax's sub-bin edge: divides bin_size_m (voxel method: a multiple of the voxel); nullopt: half the
-  // bin.
-  std::optional<double> subbin_size_m;
 };
 
 // The window's layer under one bin-height reading.

@@ -110,8 +110,8 @@ void put_run_progress(SummaryEntries& e, const ResultInputs& in) {
 }
 
 // What the exclusion rule left out, and where the layer thins or starves (`measure` reports these too).
-void put_layer_exclusion(SummaryEntries& e, const LayerReport& layer, const std::string& exclude) {
-  e.put("layer_exclusion", exclude);
+void put_layer_exclusion(SummaryEntries& e, const LayerReport& layer, LayerExclusion exclude) {
+  e.put("layer_exclusion", std::string(layer_exclusion_name(exclude)));
   e.put("excluded_on_tool", as_count(layer.excluded_on_tool));
   e.put("excluded_on_tool_mass_kg", layer.excluded_on_tool_mass_kg);
   e.put("excluded_detached", as_count(layer.excluded_detached));
@@ -256,8 +256,8 @@ void write_field_group(H5File& f, const PackingField& field, const PackingSpec& 
   f.write_attribute_double("/field", "mass_on_tool_kg", mass_on_tool_kg);
   f.write_attribute_double("/field", "bin_size_m", packing.bin_size_m);
   f.write_attribute_double("/field", "voxel_size_m", packing.voxel_size_m);
-  f.write_attribute_string("/field", "method", packing.method);
-  f.write_attribute_string("/field", "bin_height", packing.bin_height);
+  f.write_attribute_string("/field", "method", packing_method_name(packing.method));
+  f.write_attribute_string("/field", "bin_height", bin_height_name(packing.bin_height));
   f.write_attribute_double("/field", "subbin_size_m", field.subbin_size_m);
 }
 

@@ -32,14 +32,14 @@ struct Range {
   bool lo_closed = true;
   bool hi_closed = true;
 
-  static Range any() { return {}; }
-  static Range positive() { return {0.0, kInf, false, true}; }
-  static Range nonnegative() { return {0.0, kInf, true, true}; }
-  static Range closed(double a, double b) { return {a, b, true, true}; }
-  static Range open(double a, double b) { return {a, b, false, false}; }
-  static Range left_open(double a, double b) { return {a, b, false, true}; }
+  static constexpr Range any() { return {}; }
+  static constexpr Range positive() { return {0.0, kInf, false, true}; }
+  static constexpr Range nonnegative() { return {0.0, kInf, true, true}; }
+  static constexpr Range closed(double a, double b) { return {a, b, true, true}; }
+  static constexpr Range open(double a, double b) { return {a, b, false, false}; }
+  static constexpr Range left_open(double a, double b) { return {a, b, false, true}; }
 
-  bool contains(double v) const {
+  constexpr bool contains(double v) const {
     const bool lo_ok = lo_closed ? v >= lo : v > lo;
     const bool hi_ok = hi_closed ? v <= hi : v < hi;
     return lo_ok && hi_ok;

@@ -15,6 +15,7 @@
 
 #include "kernels/walls/kinematics.hpp"
 #include "runtime/scene/key_reader.hpp"
+#include "runtime/scene/packing_params.hpp"
 #include "runtime/scene/tool_kinds.hpp"
 #include "runtime/scene/units.hpp"
 
@@ -247,6 +248,13 @@ class Reader final : public KeyReader {
     const std::string s = suggestion(*v, options);
     fail(get_node(k), k, "unknown value '" + *v + "'" + (s.empty() ? "" : ", did you mean '" + s + "'?"),
          join(options));
+  }
+  // One of an enum's scene names (`names`, indexed by the enum's value).
+  template <class Enum, std::size_t N>
+  Enum choice_of(std::string_view k, Enum def, const std::array<const char*, N>& names) {
+    const std::vector<std::string> options(names.begin(), names.end());
+    const std::string v = choice(k, options[static_cast<std::size_t>(def)], options);
+    return static_cast<Enum>(std::find(options.begin(), options.end(), v) - options.begin());
   }
   // Names that overrides can address: letters, digits, '_' and '-'.
   std::string name(std::string_view k, const std::string& def) {
@@ -558,7 +566,7 @@ struct SceneReader {
   void read_stages(Reader& root) {
     Reader r(ctx, root.subtable("stages"), "stages", root.where());
     StagesSpec& s = spec.stages;
-    s.fill_method = r.choice("fill", s.fill_method, {"random", "grid"});
+    s.fill_method = r.choice_of("fill", s.fill_method, kFillMethodNames);
     s.fill_volume_fraction =
         r.number("fill_volume_fraction", s.fill_volume_fraction, Range::closed(0.01, 0.3));
     s.settle_kinetic_energy_j =
@@ -744,29 +752,20 @@ struct SceneReader {
   void read_packing(Reader& root) {
     Reader r(ctx, root.subtable("packing"), "packing", root.where());
     PackingSpec& p = spec.packing;
-    p.bin_size_m = r.quantity("bin_size", dim::length, p.bin_size_m, Range::positive());
-    p.voxel_size_m = r.quantity("voxel_size", dim::length, p.voxel_size_m, Range::positive());
+    p.bin_size_m = r.quantity("bin_size", dim::length, p.bin_size_m, kPackingCellRange);
+    p.voxel_size_m = r.quantity("voxel_size", dim::length, p.voxel_size_m, kPackingCellRange);
     p.window_start_m = r.quantity("window_start", dim::length, p.window_start_m, Range::nonnegative());
     p.window_length_m = r.quantity("window_length", dim::length, p.window_length_m, Range::positive());
-    p.method = r.choice("method", p.method, {"voxel", "exact"});
-    p.bin_height = r.choice("bin_height", p.bin_height, {"max", "subbin_max", "surface_mean", "centre_max"});
-    p.subbin_size_m = r.quantity_or_auto("subbin_size", dim::length, Range::positive());
-    p.exclude = r.choice("exclude", p.exclude, {"tool_and_detached", "tool", "none"});
+    p.method = r.choice_of("method", p.method, kPackingMethodNames);
+    p.bin_height = r.choice_of("bin_height", p.bin_height, kBinHeightNames);
+    p.subbin_size_m = r.quantity_or_auto("subbin_size", dim::length, kPackingCellRange);
+    p.exclude = r.choice_of("exclude", p.exclude, kLayerExclusionNames);
     p.pile_margin_length_m =
         r.quantity("pile_margin_length", dim::length, p.pile_margin_length_m, Range::nonnegative());
     p.starved_min_length_m =
-        r.quantity("starved_min_length", dim::length, p.starved_min_length_m, Range::nonnegative());
+        r.quantity("starved_min_length", dim::length, p.starved_min_length_m, kStarvedMinLengthRange);
     r.finish();
-    if (p.voxel_size_m > p.bin_size_m)
-      ctx.fail_key("packing.voxel_size",
-                   "voxel_size " + with_unit(p.voxel_size_m, dim::length) + " is larger than bin_size " +
-                       with_unit(p.bin_size_m, dim::length),
-                   "<= bin_size");
-    if (p.subbin_size_m && *p.subbin_size_m > p.bin_size_m * (1 + 1e-12))
-      ctx.fail_key("packing.subbin_size",
-                   "subbin_size " + with_unit(*p.subbin_size_m, dim::length) + " is larger than bin_size " +
-                       with_unit(p.bin_size_m, dim::length),
-                   "<= bin_size");
+    if (const auto fault = check_packing_params(p)) ctx.fail_key(fault->key, fault->message, fault->allowed);
     if (!spec.geometry.floor_only &&
         p.window_start_m + p.window_length_m > spec.geometry.bed_length_m * (1 + 1e-12))
       ctx.fail_key("packing.window_length", "the window ends beyond the bed",
@@ -774,12 +773,12 @@ struct SceneReader {
                        with_unit(spec.geometry.bed_length_m, dim::length));
   }
 
-  // Whole bins only (the packing field makes no partial bins): refused before the run, not after it.
+  // Whole bins only (the packing field makes no partial bins): refused before the run, not after it. The
+  // bin's own voxels and sub-bins are check_packing_params's (read_packing).
   void check_whole_bins() {
     const PackingSpec& p = spec.packing;
     const auto whole_bins = [&](const char* key, double length_m) {
-      const double bins = length_m / p.bin_size_m;
-      if (bins < 1.0 - 1e-9 || std::abs(bins - std::round(bins)) > 1e-9 * std::max(1.0, bins))
+      if (whole_multiple(length_m, p.bin_size_m) == 0.0)
         ctx.fail_key(key,
                      with_unit(length_m, dim::length) + " is not a whole number (>= 1) of bins of " +
                          with_unit(p.bin_size_m, dim::length),
@@ -788,25 +787,6 @@ struct SceneReader {
     if (!spec.geometry.floor_only) whole_bins("packing.window_length", p.window_length_m);  // else: box_x
     whole_bins("geometry.width_y", spec.geometry.width_y_m);
     if (spec.geometry.floor_only) whole_bins("geometry.box_x", spec.geometry.box_x_m);
-    const auto whole = [](double a, double b) {
-      const double q = a / b;
-      return std::abs(q - std::round(q)) <= 1e-9 * q;
-    };
-    if (p.method == "voxel" && !whole(p.bin_size_m, p.voxel_size_m))
-      ctx.fail_key("packing.voxel_size",
-                   "bin_size " + with_unit(p.bin_size_m, dim::length) +
-                       " is not a whole number of voxels of " + with_unit(p.voxel_size_m, dim::length),
-                   "bin_size / voxel_size an integer");
-    if (p.subbin_size_m && !whole(p.bin_size_m, *p.subbin_size_m))
-      ctx.fail_key("packing.subbin_size",
-                   "bin_size " + with_unit(p.bin_size_m, dim::length) +
-                       " is not a whole number of sub-bins of " + with_unit(*p.subbin_size_m, dim::length),
-                   "bin_size / subbin_size an integer");
-    if (p.subbin_size_m && p.method == "voxel" && !whole(*p.subbin_size_m, p.voxel_size_m))
-      ctx.fail_key("packing.subbin_size",
-                   "subbin_size " + with_unit(*p.subbin_size_m, dim::length) +
-                       " is not a whole number of voxels of " + with_unit(p.voxel_size_m, dim::length),
-                   "subbin_size / voxel_size an integer");
   }
 
   void read_output(Reader& root) {

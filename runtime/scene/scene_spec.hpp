@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "kernels/laws/registry.hpp"
+#include "runtime/scene/packing_params.hpp"
 
 namespace spreadsim {
 
@@ -124,11 +125,15 @@ struct GeometrySpec {
   double box_x_m = 2e-3;  // periodic length in x for floor_only scenes
 };
 
+// stages.fill: the powder placed in the reservoir before it settles. "random": random sequential addition at
+// fill_volume_fraction (dense enough that large counts fit in the domain); "grid": one particle per cell of a
+// cubic grid sized by the largest particle (sparse: about 2 % solid).
+enum class FillMethod { Random, Grid };
+inline constexpr std::array<const char*, 2> kFillMethodNames = {"random", "grid"};
+inline const char* fill_method_name(FillMethod m) { return enum_name(kFillMethodNames, m); }
+
 struct StagesSpec {
-  // The fill: the powder placed in the reservoir before it settles. "random": random sequential addition at
-  // fill_volume_fraction (dense enough that large counts fit in the domain); "grid": one particle per cell of
-  // a cubic grid sized by the largest particle (sparse: about 2 % solid).
-  std::string fill_method = "random";
+  FillMethod fill_method = FillMethod::Random;
   double fill_volume_fraction = 0.2;
   // The settle ends at rest: the kinetic energy below settle_kinetic_energy_j (a total: stricter per particle
   // the more particles a scene has), or, where a scene gives settle_speed_rms, the rms speed sqrt(2 KE / M)
@@ -182,26 +187,15 @@ struct ContactSpec {
   NormalLaw normal_law = NormalLaw::Linear;
 };
 
-struct PackingSpec {
-  double bin_size_m = 100e-6;
-  double voxel_size_m = 2.5e-6;
+// [packing]: the parameters the evaluation shares (bin, voxel and sub-bin sizes, method, bin height, the
+// starvation length: PackingParams, runtime/scene/packing_params.hpp) and the scene's own.
+struct PackingSpec : PackingParams {
   double window_start_m = 3e-3;  // after the start of the bed
   double window_length_m = 5e-3;
-  std::string method = "voxel";  // "voxel" or "exact"
-  // How one bin's layer height is read (docs/physics.md section 8; every result reports all four):
-  // "max" (the highest solid voxel), "subbin_max" (the mean of the sub-bins' highest), "surface_mean" (the
-  // mean column top), "centre_max" (the highest top of the particles centred in the bin).
-  std::string bin_height = "max";
-  std::optional<double> subbin_size_m;  // the sub-bin edge of "subbin_max"; nullopt: half the bin
-  // Particles left out of the layer: "tool_and_detached" (in contact with or adhering to a tool, and clusters
-  // not connected to the substrate through contacts), "tool" (only the former), "none".
-  std::string exclude = "tool_and_detached";
+  LayerExclusion exclude = LayerExclusion::ToolAndDetached;  // the particles left out of the layer
   // Pile check when the tool's contact line passes the window's end: the pile is exhausted when its free
   // solid volume could not lay pile_margin_length more of layer (gap x width x length x 0.5).
   double pile_margin_length_m = 0.5e-3;
-  // The layer is starved when its columns stay below half the window's mean over at least this length at the
-  // window's end; 0: 10 % of the window, at least one bin.
-  double starved_min_length_m = 0.0;
 };
 
 struct OutputSpec {

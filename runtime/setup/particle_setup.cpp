@@ -35,7 +35,7 @@ std::vector<Vec3> fill_positions(SceneSpec& spec, const std::vector<double>& rad
   }
   const double piston_top = geo.substrate_z_m - geo.reservoir_depth_m;
   const double length = geo.reservoir_length_m, width = geo.width_y_m;
-  const bool random = spec.stages.fill_method == "random";
+  const bool random = spec.stages.fill_method == FillMethod::Random;
   double top = 0.0;
   if (random) {
     top = piston_top + std::max(volume / (length * width * spec.stages.fill_volume_fraction), 2.5 * r_max);
@@ -47,7 +47,7 @@ std::vector<Vec3> fill_positions(SceneSpec& spec, const std::vector<double>& rad
   if (geo.domain_top_auto) geo.domain_top_z_m = std::max(geo.domain_top_z_m, top + 1e-3);
   if (top > geo.domain_top_z_m) {
     std::ostringstream os;
-    os << "geometry: the fill (" << spec.stages.fill_method << ", " << radii.size()
+    os << "geometry: the fill (" << fill_method_name(spec.stages.fill_method) << ", " << radii.size()
        << " particles) needs a column of " << top - piston_top << " m above the piston, up to z = " << top
        << " m, above geometry.domain_top_z = " << geo.domain_top_z_m
        << " m, where particles are removed; raise domain_top_z (or leave it \"auto\"), "

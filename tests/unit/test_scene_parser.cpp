@@ -160,8 +160,8 @@ TEST(SceneParser, FullSceneInSi) {
   expect_rel(b.motion.velocity_m_s[0], 0.05);
   expect_rel(b.start_x_m, -3.5e-3);  // the blade's front face
   expect_rel(b.end_x_m, 14e-3);
-  EXPECT_EQ(s.packing.method, "exact");
-  EXPECT_EQ(s.packing.bin_height, "subbin_max");
+  EXPECT_EQ(s.packing.method, PackingMethod::Exact);
+  EXPECT_EQ(s.packing.bin_height, BinHeight::SubbinMax);
   ASSERT_TRUE(s.packing.subbin_size_m.has_value());
   expect_rel(*s.packing.subbin_size_m, 25e-6);
   expect_rel(s.output.snapshot_interval_s, 1e-3);
