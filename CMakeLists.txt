@@ -131,6 +131,9 @@ if(SPREADSIM_BUILD_TESTS)
       set_tests_properties(sweep_file_${family} PROPERTIES LABELS integration FAIL_REGULAR_EXPRESSION "FAILED")
     endforeach()
   endif()
+  # The folders include each other without a cycle (ARCHITECTURE.md, "Layers").
+  add_test(NAME folder_includes COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_folder_includes.sh)
+  set_tests_properties(folder_includes PROPERTIES LABELS unit)
   foreach(cli_test test_cli test_checkpoint test_reliability test_slurm_script test_slurm_cluster)
     if(TARGET ${cli_test} AND TARGET spreadsim)
       add_dependencies(${cli_test} spreadsim)  # these tests run the built binary
