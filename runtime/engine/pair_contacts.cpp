@@ -46,7 +46,7 @@ std::size_t row_holding(const std::vector<std::uint32_t>& start, std::size_t lim
 // sleeper skip, the minimum image and the range test. A pair that has just left the range gets its history
 // and reverse slot reset; every pair goes to the caller with whether it is to be evaluated (row_pairs).
 struct PairContacts::Sweep {
-  const double Lx, Ly, Lz, hLx, hLy, hLz;
+  const double Lx, Ly, Lz;
   const bool px, py, pz;
   const double reach;
   const Vec3* __restrict x;
@@ -66,9 +66,6 @@ struct PairContacts::Sweep {
       : Lx(pass.model.box.length.x),
         Ly(pass.model.box.length.y),
         Lz(pass.model.box.length.z),
-        hLx(0.5 * Lx),
-        hLy(0.5 * Ly),
-        hLz(0.5 * Lz),
         px(pass.model.box.periodic[0]),
         py(pass.model.box.periodic[1]),
         pz(pass.model.box.periodic[2]),
