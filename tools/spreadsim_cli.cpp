@@ -258,6 +258,14 @@ void print_layer_readings(const Json& s) {
     std::printf(" (phi over the nominal gap of %s: %.4f)", fmt_length(num("nominal_gap_m")).c_str(),
                 num("packing_fraction_nominal_gap"));
   std::printf("\n");
+  // The column profile's trend over the window: a change across it larger than about twice its standard
+  // error is a trend, not noise.
+  const double slope = num("column_packing_fraction_slope_per_m"),
+               se = num("column_packing_fraction_slope_se_per_m");
+  if (std::isfinite(slope))
+    std::printf("  column trend along x: phi %+.4f +- %.4f per mm, powder laid %+.2f +- %.2f um per mm\n",
+                slope * 1e-3, se * 1e-3, num("column_effective_depth_slope") * 1e3,
+                num("column_effective_depth_slope_se") * 1e3);
 }
 
 // The layer's lines of a summary (run's or measure's: the same keys).

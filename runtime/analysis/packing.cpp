@@ -401,6 +401,8 @@ void column_profiles(double b, double min_length_m, PackingField& f) {
     f.column_layer_height_m[ix] *= inv_ny;
     f.column_effective_depth_m[ix] *= inv_ny;
   }
+  f.column_packing_fraction_trend = least_squares_line(f.column_x_centre_m, f.column_packing_fraction);
+  f.column_effective_depth_trend = least_squares_line(f.column_x_centre_m, f.column_effective_depth_m);
   const auto thin = [&](std::size_t ix) {
     return f.column_effective_depth_m[ix] < 0.5 * f.mean_effective_depth_m;
   };

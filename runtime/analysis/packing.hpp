@@ -52,6 +52,7 @@
 #include <span>
 #include <vector>
 
+#include "kernels/metrics/linear_trend.hpp"
 #include "runtime/engine/device.hpp"
 #include "runtime/scene/packing_params.hpp"
 
@@ -94,6 +95,9 @@ struct PackingField {
   // Per x-column (nx entries): bin-centre x and the means over the column's ny bins.
   std::vector<double> column_x_centre_m, column_packing_fraction, column_layer_height_m,
       column_effective_depth_m;
+  // The columns' straight-line trends along x (kernels/metrics/linear_trend.hpp): phi per metre, and the
+  // powder laid per area (effective depth) per metre of window; a pile running out shows as a falling trend.
+  LinearTrend column_packing_fraction_trend, column_effective_depth_trend;
   // Where the layer first falls below half its window mean (solid volume per area, columns from the window's
   // start): the column's left edge; NaN when it never does. A patchy layer shows this too.
   double thin_from_x_m = 0.0;

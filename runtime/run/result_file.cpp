@@ -76,6 +76,12 @@ void put_layer_quality(SummaryEntries& e, const PackingField& field, const Scene
   }
   const double gap_m =
       spec.tools.empty() ? std::numeric_limits<double>::quiet_NaN() : spec.tools.front().gap_m;
+  // The column profile's trend along x with its standard error (is the layer's density steady along the
+  // window, or does it fall as the pile runs out?).
+  e.put("column_packing_fraction_slope_per_m", field.column_packing_fraction_trend.slope);
+  e.put("column_packing_fraction_slope_se_per_m", field.column_packing_fraction_trend.slope_se);
+  e.put("column_effective_depth_slope", field.column_effective_depth_trend.slope);
+  e.put("column_effective_depth_slope_se", field.column_effective_depth_trend.slope_se);
   e.put("powder_laid_per_area_m", field.mean_effective_depth_m);
   e.put("nominal_gap_m", gap_m);
   e.put("packing_fraction_nominal_gap", field.mean_effective_depth_m / gap_m);

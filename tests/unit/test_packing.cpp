@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "kernels/metrics/bin_heights.hpp"
+#include "kernels/metrics/linear_trend.hpp"
 #include "kernels/metrics/sphere_box_volume.hpp"
 #include "kernels/metrics/voxel_column.hpp"
 #include "runtime/analysis/packing.hpp"
@@ -627,6 +628,43 @@ TEST(BinHeights, SphereAcrossThePeriodicEdge) {
       EXPECT_NEAR(reading_h(f, BinHeight::CentreMax), R, 1e-12);
     }
   }
+}
+
+// The least-squares line: worked by hand for four points, exact for points on a line, NaN where undefined.
+TEST(LinearTrend, HandWorkedAndEdgeCases) {
+  const std::vector<double> x = {0, 1, 2, 3}, y = {0, 1, 1, 3};
+  const LinearTrend t = least_squares_line(x, y);
+  EXPECT_NEAR(t.slope, 0.9, 1e-15);  // Sxy / Sxx = 4.5 / 5
+  EXPECT_NEAR(t.intercept, -0.1, 1e-15);
+  EXPECT_NEAR(t.slope_se, std::sqrt(0.07), 1e-15);  // residuals 0.1, 0.2, -0.7, 0.4: sqrt(0.7 / 2 / 5)
+  const std::vector<double> on_line = {2.0, 1.5, 1.0, 0.5};
+  const LinearTrend l = least_squares_line(x, on_line);
+  EXPECT_NEAR(l.slope, -0.5, 1e-15);
+  EXPECT_NEAR(l.slope_se, 0.0, 1e-15);
+  const std::vector<double> two = {1, 2};
+  EXPECT_TRUE(std::isnan(least_squares_line(two, two).slope_se));
+  EXPECT_NEAR(least_squares_line(two, two).slope, 1.0, 1e-15);
+  const std::vector<double> same_x = {1, 1, 1};
+  EXPECT_TRUE(std::isnan(least_squares_line(same_x, std::vector<double>{1, 2, 3}).slope));
+}
+
+// A wedge: column ix holds ix + 1 simple-cubic layers of spheres that fill its bins edge to edge, so the
+// powder laid per area rises by one layer's pi a / 6 per bin: the column trend is that slope, with no
+// scatter.
+TEST(LinearTrend, TheColumnsOfAWedgeRiseByOneLayerPerBin) {
+  const double R = 12.5 * um, a = 2 * R, bin = 100 * um;
+  Particles p;
+  for (int col = 0; col < 4; ++col)
+    for (int k = 0; k <= col; ++k)
+      for (int j = 0; j < 4; ++j)
+        for (int i = 0; i < 4; ++i) p.add(col * bin + (i + 0.5) * a, (j + 0.5) * a, R + k * a, R);
+  const PackingField f = run(p, window(4 * bin, bin, PackingOptions::Method::Exact));
+  const double layer = kPi * a / 6.0;  // one layer's solid volume per area
+  EXPECT_NEAR(f.column_effective_depth_trend.slope, layer / bin, 1e-9 * layer / bin);
+  EXPECT_NEAR(f.column_effective_depth_trend.slope_se, 0.0, 1e-9 * layer / bin);
+  EXPECT_GT(f.column_packing_fraction_trend.slope, 0.0);  // H is the window's mean, so phi rises too
+  const LinearTrend direct = least_squares_line(f.column_x_centre_m, f.column_packing_fraction);
+  EXPECT_EQ(f.column_packing_fraction_trend.slope, direct.slope);
 }
 
 TEST(PackingEdge, InvalidOptions) {
