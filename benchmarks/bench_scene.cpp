@@ -2,6 +2,9 @@
 //   bench_scene SCENE --make-checkpoint CK.h5 [--spread-steps K]   run until the spread starts (+ K steps),
 //   save bench_scene SCENE --checkpoint CK.h5 --steps N --threads T     N steps from that checkpoint, the
 //   breakdown bench_scene SCENE --steps N --threads T                        N steps from the scene's start
+// --freeze on|off with --checkpoint: the run from the checkpoint with the freeze switched (the checkpoint's
+// scene is otherwise kept; from_checkpoint alone keeps the freeze its run had). Refused where particles are
+// asleep, so it is for checkpoints made with numerics.freeze=false or before the freeze's stages.
 // Prints the wall time, particle-steps/s, neighbour rebuilds and the steps per rebuild in the window, the
 // System's coarse timers and the device's per-label launch times (benchmarks/headline_breakdown.sh).
 #include <CLI/CLI.hpp>
@@ -10,6 +13,7 @@
 #include <cstdio>
 
 #include "runtime/engine/memory_policy.hpp"
+#include "runtime/run/checkpoint.hpp"
 #include "runtime/run/simulation.hpp"
 #include "runtime/scene/scene_parser.hpp"
 
@@ -50,7 +54,24 @@ int main(int argc, char** argv) {
   app.add_option("--skin-max-um", skin_max_um,
                  "with --skin-mode per_particle: largest skin, um (0: 4 x skin)")
       ->needs(skin_mode_opt);
+  std::string freeze;
+  app.add_option(
+         "--freeze", freeze,
+         "with --checkpoint: switch numerics.freeze for the run from it (checkpoints with no sleepers)")
+      ->check(CLI::IsMember({"on", "off"}));
   CLI11_PARSE(app, argc, argv);
+  if (!sets.empty() && !checkpoint.empty()) {
+    // (a checkpoint carries its scene: an override would be ignored, so it is refused)
+    std::fprintf(stderr,
+                 "error: --set with --checkpoint: the scene comes from the checkpoint (make the "
+                 "checkpoint with the override; --freeze switches the freeze)\n");
+    return 2;
+  }
+  if (!freeze.empty() && checkpoint.empty()) {
+    std::fprintf(stderr,
+                 "error: --freeze needs --checkpoint (from a scene, use --set numerics.freeze=...)\n");
+    return 2;
+  }
 
   using Clock = std::chrono::steady_clock;
   if (!make_checkpoint.empty()) {
@@ -71,9 +92,36 @@ int main(int argc, char** argv) {
                 sim.system().particles().size(), wall);
     return 0;
   }
-  std::unique_ptr<Simulation> sim = checkpoint.empty()
-                                        ? std::make_unique<Simulation>(parse_scene_file(scene, sets), threads)
-                                        : Simulation::from_checkpoint(checkpoint, threads);
+  std::unique_ptr<Simulation> sim;
+  if (checkpoint.empty()) {
+    sim = std::make_unique<Simulation>(parse_scene_file(scene, sets), threads);
+  } else if (freeze.empty()) {
+    sim = Simulation::from_checkpoint(checkpoint, threads);
+  } else {
+    // The checkpoint's scene as from_checkpoint rebuilds it, with the freeze switched in the spec and the
+    // state.
+    try {
+      SimulationState s = read_checkpoint_file(checkpoint);
+      for (std::uint8_t a : s.particles.asleep)
+        if (a != 0) {
+          std::fprintf(stderr,
+                       "error: --freeze: checkpoint %s has sleeping particles (make it with "
+                       "numerics.freeze=false)\n",
+                       checkpoint.c_str());
+          return 2;
+        }
+      std::string text;
+      std::vector<std::string> overrides;
+      split_scene_source(s.scene_text, &text, &overrides);
+      SceneSpec spec = parse_scene_string(text, s.scene_source, overrides);
+      spec.numerics.freeze = s.freeze = freeze == "on";
+      sim = std::make_unique<Simulation>(std::move(spec), threads);
+      sim->import_state(std::move(s));
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "error: %s\n", e.what());
+      return 2;
+    }
+  }
   const System& sys = sim->system();
   // The System is the benchmark's own (non-const) object; Simulation only hands it out const.
   if (reorder_every >= 0) const_cast<System&>(sys).set_reorder_every(reorder_every);
@@ -91,15 +139,26 @@ int main(int argc, char** argv) {
   const KernelTimers& t1 = sys.timers();
   const std::uint64_t done = sys.steps_done() - steps0, rebuilds = sys.rebuilds() - rebuilds0;
   const double n = static_cast<double>(sys.particles().size());
-  std::printf("scene %s, %d thread(s), stage %s, %llu steps, %.0f particles, %zu pairs\n",
+  std::printf("scene %s, %d thread(s), stage %s, freeze %s, %llu steps, %.0f particles, %zu pairs\n",
               sim->spec().name.c_str(), threads, stage_name(sim->stage()),
-              static_cast<unsigned long long>(done), n, sys.pair_count());
+              sim->spec().numerics.freeze ? "on" : "off", static_cast<unsigned long long>(done), n,
+              sys.pair_count());
   std::printf("wall %.3f s, %.4g particle-steps/s (%.4g per thread), %.1f us/step\n", wall,
               n * static_cast<double>(done) / wall, n * static_cast<double>(done) / wall / threads,
               1e6 * wall / std::max<double>(1.0, static_cast<double>(done)));
   std::printf("pair kernel: %s\n", sys.pair_lanes() ? "SIMD lanes" : "scalar");
   std::printf("rebuilds %llu, one every %.1f steps\n", static_cast<unsigned long long>(rebuilds),
               rebuilds ? static_cast<double>(done) / static_cast<double>(rebuilds) : 0.0);
+  // The state after the window, to compare with another code's run of the same start (peers_spreading.sh):
+  // kinetic energy, overlapping pairs, and each tool's last recorded load and position.
+  std::printf("kinetic energy %.6g J, %zu contacts, %zu asleep\n", sys.kinetic_energy_j(),
+              sys.contact_count(), sys.asleep_count());
+  for (const ToolSeries& ts : sim->tool_series())
+    if (!ts.time_s.empty() && std::any_of(sim->spec().tools.begin(), sim->spec().tools.end(),
+                                          [&](const ToolSpec& t) { return t.name == ts.name; }))
+      std::printf("tool %s at t = %.6g s: x = %.6g m, force on it (%.4g, %.4g, %.4g) N\n", ts.name.c_str(),
+                  ts.time_s.back(), ts.position_m.back().x, ts.force_n.back().x, ts.force_n.back().y,
+                  ts.force_n.back().z);
   // The state after the window: two builds that claim the same physics must print the same hash.
   std::printf("state hash %016llx\n", static_cast<unsigned long long>(sys.state_hash()));
   std::printf("%-34s %10s %7s\n", "stage (System timers)", "s", "share");
