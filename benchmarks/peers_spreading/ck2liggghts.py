@@ -9,8 +9,9 @@ Writes into OUTDIR:
   blade.stl    the blade at the checkpoint's time: its cross-section rectangle (thickness x height, front face
                at x_front, bottom at substrate + gap) extruded over y in [0, width_y], in triangles of at most
                FACET_M a side (LIGGGHTS' periodic meshes fail an assertion with elements as long as the box)
-  setup.in     LIGGGHTS variables and material properties (include it): box, dt, skin, the blade's velocity,
-               E, nu, e, mu, mu_r per type and the SJKR cohesion energy densities
+  vars.in      the variables both inputs include: dt, skin, the blade's pose and velocity, the laws' numbers
+               (E, nu, e, mu, mu_r, gamma; LAMMPS' k_roll and x_gamma_t)
+  lig_props.in LIGGGHTS' material properties per type, with the SJKR cohesion energy densities
   start.json   what was converted: the pose, the laws and the conversions (k_c), for the record
 
 The walls at that moment: the substrate, the piston top (risen level with it) and the reservoir's rear wall top
@@ -272,14 +273,23 @@ def main():
                             s.write(f"      vertex {vtx[0]:.12e} {vtx[1]:.12e} {vtx[2]:.12e}\n")
                         s.write("    endloop\n  endfacet\n")
         s.write("endsolid blade\n")
-    beta_note = "LIGGGHTS hertz damping: gamma_n = -2 sqrt(5/6) beta sqrt(S_n m*), beta from e (as spreadsim)"
-    with open(os.path.join(out, "setup.in"), "w") as s:
+    g_star = E / (4.0 * (2.0 - nu) * (1.0 + nu))  # both bodies of this material
+    # LAMMPS' rolling sds spring is a constant k_roll: spreadsim's k_r = S_t = 8 G* sqrt(R* delta) of a median
+    # pair at an overlap of 1 % of R* (its value varies as sqrt(delta); LIGGGHTS' epsd2 follows the overlap).
+    k_roll = 8.0 * g_star * math.sqrt(0.5 * r50 * 0.01 * 0.5 * r50)
+    x_gamma_t = math.sqrt(8.0 * g_star / (2.0 * e_star))  # d_t / d_n = sqrt(S_t / S_n), as spreadsim's
+    with open(os.path.join(out, "vars.in"), "w") as s:
         s.write(f"# written by ck2liggghts.py from {os.path.basename(ck)} (t = {t:.9g} s, stage spread)\n")
-        s.write(f"variable dt equal {dt:.12e}\nvariable skin equal {skin:.6e}\n")
-        s.write(f"variable vblade equal {v:.9e}\nvariable zsub equal {z_sub:.9e}\n")
-        s.write(f"variable xfront equal {x_front:.12e}\nvariable natoms equal {n}\n")
-        s.write("# type 1 = powder, type 2 = walls (substrate plane, blade mesh); same material, "
-                "the walls' own surface energy\n")
+        for name, val in (("dt", dt), ("skin", skin), ("vblade", v), ("zsub", z_sub), ("xfront", x_front),
+                          ("xrear", x_front - thick), ("zbot", z_sub + gap), ("ztop", z_sub + gap + height),
+                          ("E", E), ("nu", nu), ("rest", rest), ("mu", mu), ("mur", mu_r), ("gamma", gamma),
+                          ("gammawall", gamma_wall["substrate"]), ("kroll", k_roll), ("xgt", x_gamma_t)):
+            s.write(f"variable {name} equal {val:.12e}\n")
+        s.write(f"variable natoms equal {n}\n")
+    with open(os.path.join(out, "lig_props.in"), "w") as s:
+        s.write("# LIGGGHTS properties: type 1 = powder, type 2 = walls (substrate plane, blade mesh); one material,\n"
+                "# the walls with their own surface energy (k_c for 1-2). LIGGGHTS hertz damps with\n"
+                "# gamma_n = -2 sqrt(5/6) beta sqrt(S_n m*), beta from e, as spreadsim's Hertz-Mindlin\n")
         s.write(f"fix m1 all property/global youngsModulus peratomtype {E:.9e} {E:.9e}\n")
         s.write(f"fix m2 all property/global poissonsRatio peratomtype {nu} {nu}\n")
         s.write(f"fix m3 all property/global coefficientRestitution peratomtypepair 2 {rest} {rest} {rest} "
@@ -289,7 +299,6 @@ def main():
                 f"{mu_r} {mu_r}\n")
         s.write(f"fix m6 all property/global cohesionEnergyDensity peratomtypepair 2 {kc_pp:.6e} "
                 f"{kc_pw:.6e} {kc_pw:.6e} 0.0\n")
-        s.write(f"# {beta_note}\n")
     info = {"checkpoint": os.path.abspath(ck), "time_s": t, "dt_s": dt, "particles": n,
             "stage": stage, "skin_m": skin, "blade": {"x_front_m": x_front, "bottom_z_m": z_sub + gap,
                                                      "thickness_m": thick, "height_m": height,
@@ -299,7 +308,8 @@ def main():
                          "rolling_friction": mu_r, "surface_energy_j_m2": gamma,
                          "wall_surface_energy_j_m2": gamma_wall["substrate"],
                          "density_kg_m3": [float(rho.min()), float(rho.max())]},
-            "e_star_pa": e_star, "r50_m": r50,
+            "e_star_pa": e_star, "g_star_pa": g_star, "r50_m": r50,
+            "lammps": {"k_roll_n_m": k_roll, "x_gamma_t": x_gamma_t},
             "sjkr": {"kc_pair_j_m3": kc_pp, "kc_wall_j_m3": kc_pw,
                      "pull_off_pair_n": 4 * math.pi * gamma * 0.5 * r50,
                      "pull_off_wall_n": 4 * math.pi * gamma_wall["substrate"] * r50},
