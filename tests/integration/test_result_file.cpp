@@ -1,4 +1,4 @@
-// result.h5 holds what the README promises (issue 4): /summary attributes equal to summary.json's, the field
+// result.h5 holds what the README promises: /summary attributes equal to summary.json's, the field
 // maps with 1D bin-centre axes of matching lengths, every particle field, the tool series, snapshots with
 // XDMF.
 #include <gtest/gtest.h>
