@@ -6,11 +6,11 @@
 
 The run needs snapshots (`--set output.snapshot_interval=20 ms` before it starts): /snapshots/<k> of result.h5
 hold each particle's position, velocity, radius and id at time_s. A slab of the periodic width (--slab-um,
-centred on the width) is drawn, each particle as a disc of its radius coloured by its speed. The snapshots carry
-no tool or wall pose: the tools and the piston are placed at their /tools/<name>/position_m sample interpolated
-at the snapshot's time (every output.tool_force_interval), their shapes taken from the scene text of /summary
-(with its --set overrides): the roller as its outer circle (the rotation angle is not recorded; a flexible
-roller as its undeformed core and outer circles: the rubber's deformation is not recorded either), the blade as
+centred on the width) is drawn, each particle as a disc of its radius coloured by its speed. The tools and the
+piston are placed at the pose each snapshot stores (/snapshots/<k>/bodies/<name>/centre_m; a result of an older
+build has none, and then their /tools/<name>/position_m sample interpolated at the snapshot's time), their shapes
+taken from the scene text of /summary (with its --set overrides): the roller as its outer circle (a flexible
+roller as its undeformed core and outer circles: the rubber's deformation is not recorded), the blade as
 its rectangle, the substrate, the reservoir's rear wall and the piston as boxes; the fill's side walls while the
 piston has not yet moved.
 
@@ -131,8 +131,13 @@ class Run:
         self.geo = geometry(self.scene)
         self.tools = tools(self.scene)
 
-    def body_position(self, name, t):
-        """The body's reference point at time t, interpolated in its /tools series (None: not recorded)."""
+    def body_position(self, name, t, k=None):
+        """The body's reference point at time t: snapshot k's stored pose where it has one (results since
+        2026-12-25), else interpolated in its /tools series (None: not recorded)."""
+        if k is not None:
+            stored = self.f.get(f"snapshots/{k}/bodies/{name}/centre_m")
+            if stored is not None:
+                return np.asarray(stored[()], dtype=float)
         g = self.f.get(f"tools/{name}")
         if g is None or len(g["time_s"]) == 0:
             return None
@@ -181,13 +186,13 @@ def draw(ax, run, k, t, slab_m, vmax, xlim, zlim):
     bottom = geo["z_sub"] - geo["depth"] - WALL_THICKNESS_M
     box(geo["x1"], bottom - WALL_THICKNESS_M, geo["bed"], geo["z_sub"])  # substrate (and reservoir front)
     box(geo["x0"] - WALL_THICKNESS_M, bottom - WALL_THICKNESS_M, geo["x0"], geo["z_rim"])  # rear wall
-    piston = run.body_position("piston", t)
+    piston = run.body_position("piston", t, k)
     if piston is not None:
         top = piston[2] + 0.5 * WALL_THICKNESS_M
         box(geo["x0"], top - WALL_THICKNESS_M, geo["x1"], top, facecolor="0.55")
     if t < run.piston_start_time():
         for name in ("fill_rear", "fill_front"):
-            p = run.body_position(name, t)
+            p = run.body_position(name, t, k)
             if p is not None:
                 box(p[0] - 0.5 * WALL_THICKNESS_M, geo["z_rim"], p[0] + 0.5 * WALL_THICKNESS_M, zlim[1],
                     facecolor="0.9", ls="--", lw=0.5)
@@ -208,7 +213,7 @@ def draw(ax, run, k, t, slab_m, vmax, xlim, zlim):
     ax.add_collection(discs)
 
     for tool in run.tools:
-        p = run.body_position(tool["name"], t)
+        p = run.body_position(tool["name"], t, k)
         if p is None:
             continue
         style = dict(facecolor="tab:red", edgecolor="darkred", alpha=0.35, lw=1.0, zorder=3)

@@ -249,6 +249,7 @@ void write_snapshots(H5File& f, const std::vector<ParticleSnapshot>& snapshots) 
     f.write_dataset(g + "/radius", std::span<const double>(n.radius));
     f.write_dataset(g + "/id", std::span<const std::int64_t>(n.id));
     write_layer_flags(f, g, n.on_tool, n.in_layer_tool_and_detached, n.excluded);
+    write_body_poses(f, g, n.bodies);
   }
 }
 
@@ -273,6 +274,7 @@ void read_snapshots(const H5Reader& r, std::vector<ParticleSnapshot>& snapshots)
     n.on_tool = std::move(flags.on_tool);
     n.in_layer_tool_and_detached = std::move(flags.in_layer_tool_and_detached);
     n.excluded = flags.tool_and_detached;
+    n.bodies = read_body_poses(r, g);
     snapshots.push_back(std::move(n));
   }
 }

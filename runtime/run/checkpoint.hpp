@@ -25,7 +25,8 @@
 //   /series/<body index>/{time_s,force_n,torque_nm,position_m}   (attribute name)
 //   /snapshots/<k>/{position,velocity,radius,id}                  (attribute time_s) and
 //                {on_tool,in_layer_tool,in_layer_tool_and_detached}, attributes excluded_* (the layer's flags
-//                then: write_layer_flags, runtime/run/layer_file.hpp)
+//                then: write_layer_flags, runtime/run/layer_file.hpp) and bodies/<name>/{centre_m,angle_rad}
+//                (every wall body's pose then: runtime/run/body_poses.hpp)
 //   /removed/{id,time_s,position_m,velocity_m_s,radius_m,cause}   every removal so far (write_removal_log)
 //   /timers      attributes particle_steps, neighbor_rebuilds, removal_compactions, listed_pairs_max,
 //                peak_rss_bytes, <part>_s (KernelTimers), kernel_labels (newline-separated); datasets
@@ -48,8 +49,9 @@ namespace spreadsim {
 inline constexpr const char* kCheckpointMagic = "spreadsim-checkpoint";
 // 2: removal by cause, the pile check, overlap maximum; 3: the freeze's fields (asleep, quiet_checks);
 // 4 (2026-12-25): every field required (the settle's ending, the timers and counts, the list reference, the
-// removal log, the snapshots' layer flags, numerics_freeze); a checkpoint of another version is refused.
-inline constexpr std::int64_t kCheckpointVersion = 4;
+// removal log, the snapshots' layer flags, numerics_freeze); 5 (2026-12-25): the snapshots' body poses. A
+// checkpoint of another version is refused.
+inline constexpr std::int64_t kCheckpointVersion = 5;
 
 // A checkpoint that cannot be used: unreadable (truncated, garbage), foreign (other magic or version, another
 // scene) or inconsistent (state hash mismatch): bad input (runtime/errors.hpp), exit status 2.

@@ -333,13 +333,14 @@ void write_result_files(const std::string& dir, const ResultInputs& in, const La
   write_tools_group(f, series);
   write_removal_log(f, "/removed", sys.removed());
   // /snapshots/<k>: the particles every output.snapshot_interval, with particles.xdmf to open them in
-  // ParaView, and the layer's flags at that time.
+  // ParaView, the layer's flags and the bodies' poses at that time.
   for (std::size_t k = 0; k < snapshots.size(); ++k) {
     const ParticleSnapshot& s = snapshots[k];
     const std::string g = "/snapshots/" + std::to_string(k);
     write_particle_snapshot(f, g, s.time_s, s.position, s.radius, s.velocity, s.id);
     if (s.on_tool.size() == s.id.size())
       write_layer_flags(f, g, s.on_tool, s.in_layer_tool_and_detached, s.excluded);
+    write_body_poses(f, g, s.bodies);
   }
   f.commit();
   if (!snapshots.empty()) write_particle_series_xdmf_for(dir + "/particles.xdmf", dir + "/result.h5");

@@ -352,13 +352,14 @@ void Simulation::Impl::sample() {
   }
   if (spec.output.snapshot_interval_s > 0.0 && t + 1e-15 >= record.run.next_snapshot_s) {
     const ParticleStore& p = sys->particles();
-    ParticleSnapshot s{t, p.position, p.velocity, p.radius, {}, {}, {}, {}};
+    ParticleSnapshot s{t, p.position, p.velocity, p.radius, {}, {}, {}, {}, {}};
     s.id.assign(p.id.begin(), p.id.end());
     // classified now, so that `spreadsim measure --snapshot K` can apply every exclusion rule later
     LayerMembership lm = layer_membership(LayerExclusion::ToolAndDetached);
     s.on_tool = std::move(lm.on_tool);
     s.in_layer_tool_and_detached = std::move(lm.in_layer);
     s.excluded = {lm.on_tool_count, lm.detached_count, lm.on_tool_mass_kg, lm.detached_mass_kg};
+    for (const WallBody& b : sys->walls()) s.bodies.push_back({b.name, b.centre, b.angle});
     record.snapshots.push_back(std::move(s));
     record.run.next_snapshot_s = t + spec.output.snapshot_interval_s;
   }

@@ -12,6 +12,7 @@
 #include "runtime/analysis/layer_sample.hpp"
 #include "runtime/analysis/packing.hpp"
 #include "runtime/engine/system.hpp"
+#include "runtime/run/body_poses.hpp"
 #include "runtime/scene/scene_spec.hpp"
 
 namespace spreadsim {
@@ -88,6 +89,7 @@ struct ParticleSnapshot {
   std::vector<std::int64_t> id;
   std::vector<std::uint8_t> on_tool, in_layer_tool_and_detached;
   LayerExclusionTally excluded;
+  std::vector<BodyPose> bodies;  // every wall body's pose then (the walls' order)
 };
 
 struct RunStatus {

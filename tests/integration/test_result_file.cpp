@@ -66,6 +66,26 @@ TEST(ResultFile, HoldsSummaryFieldParticlesToolsAndSnapshots) {
   EXPECT_TRUE(h5.exists("/tools/substrate/torque_nm"));
   EXPECT_GT(h5.dataset_shape("/tools/blade/time_s")[0], 10u);
   EXPECT_TRUE(h5.exists("/snapshots/0/position"));
+  // each snapshot places the bodies: the blade's x at the last snapshot lies between the tool series' samples
+  // around that time, and it moved since the first
+  const std::vector<std::string> snaps = h5.list_group("/snapshots");
+  ASSERT_GE(snaps.size(), 2u);
+  const auto blade_x = [&](const std::string& k) {
+    const auto c = h5.read_dataset_double("/snapshots/" + k + "/bodies/blade/centre_m");
+    EXPECT_EQ(c.size(), 3u);
+    return c.empty() ? 0.0 : c[0];
+  };
+  EXPECT_TRUE(h5.exists("/snapshots/0/bodies/substrate/angle_rad"));
+  const std::string last = std::to_string(snaps.size() - 1);
+  const double t_last = h5.read_attribute_double("/snapshots/" + last, "time_s");
+  const auto series_t = h5.read_dataset_double("/tools/blade/time_s");
+  const auto series_x = h5.read_dataset_double("/tools/blade/position_m");
+  std::size_t after = 0;
+  while (after < series_t.size() && series_t[after] < t_last) ++after;
+  ASSERT_TRUE(after > 0 && after < series_t.size()) << t_last;
+  EXPECT_GE(blade_x(last), series_x[3 * (after - 1)]);
+  EXPECT_LE(blade_x(last), series_x[3 * after]);
+  EXPECT_GT(blade_x(last), blade_x("0"));
   EXPECT_TRUE(fs::exists(dir / "particles.xdmf"));
   fs::remove_all(dir);
 }
