@@ -133,7 +133,7 @@ inline constexpr std::array<const char*, 2> kFillMethodNames = {"random", "grid"
 inline const char* fill_method_name(FillMethod m) { return enum_name(kFillMethodNames, m); }
 
 struct StagesSpec {
-  FillMethod fill_method = FillMethod::Random;
+  FillMethod fill_method = FillMethod::Grid;  // the study's "randomly allocates particles on a grid"
   double fill_volume_fraction = 0.2;
   // The settle ends at rest: the kinetic energy below settle_kinetic_energy_j (a total: stricter per particle
   // the more particles a scene has), or, where a scene gives settle_speed_rms, the rms speed sqrt(2 KE / M)

@@ -30,6 +30,9 @@ bed_length = "0.6 mm"
 domain_top_z = "2 mm"
 
 [stages]
+# a short settle: the random fill's short column (the study's scenes use the default grid fill, whose tall
+# column needs about 74 ms to fall)
+fill = "random"
 spread_velocity = "0.1 m/s"
 settle_max_time = "2 ms"
 piston_speed = "0.1 m/s"

@@ -249,7 +249,8 @@ TEST(LayerIntegrity, EveryParticleOfEveryShippedScenesFillIsPresent) {
       EXPECT_EQ(sim.system().removed_count(), 0u) << file << " seed " << seed;
       double top = -1e300;
       for (const Vec3& x : sim.system().particles().position) top = std::max(top, x.z);
-      EXPECT_LT(top, spec.geometry.domain_top_z_m) << file;
+      // the removal box the run uses: an "auto" top rises above the fill's column (the grid fill's is tall)
+      EXPECT_LT(top, sim.spec().geometry.domain_top_z_m) << file << " seed " << seed;
     }
 }
 
