@@ -14,8 +14,8 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
-// The fill: positions for the powder's radii. Spreading scenes: in the reservoir above the piston, by random
-// sequential addition at stages.fill_volume_fraction (default) or on the sparse grid; a column that would
+// The fill: positions for the powder's radii. Spreading scenes: in the reservoir above the piston, on the
+// sparse grid (default) or by random sequential addition at stages.fill_volume_fraction; a column that would
 // rise out of the removal box is refused with the height it needs (no particle is ever placed where it would
 // be removed). Floor-only scenes: the grid over the periodic box (the benchmark beds). An "auto" domain top
 // rises above the fill's column (by 1 mm) instead.
