@@ -45,9 +45,11 @@ struct Range {
     return lo_ok && hi_ok;
   }
   std::string text(Dimension d) const {
-    const std::string u = si_unit(d).empty() ? "" : " " + si_unit(d);
-    if (hi == kInf) return (lo_closed ? ">= " : "> ") + keys::fmt(lo) + u;
-    if (lo == -kInf) return (hi_closed ? "<= " : "< ") + keys::fmt(hi) + u;
+    // (strings appended, not a C string prefixed to a temporary: GCC 12 warns falsely of -Wrestrict there)
+    std::string u = si_unit(d);
+    if (!u.empty()) u.insert(0, 1, ' ');
+    if (hi == kInf) return std::string(lo_closed ? ">= " : "> ") + keys::fmt(lo) + u;
+    if (lo == -kInf) return std::string(hi_closed ? "<= " : "< ") + keys::fmt(hi) + u;
     return std::string(lo_closed ? "[" : "(") + keys::fmt(lo) + ", " + keys::fmt(hi) +
            (hi_closed ? "]" : ")") + u;
   }
