@@ -140,7 +140,8 @@ struct StagesSpec {
   // below that (the same per particle at any count). Either way at settle_max_time at the latest.
   double settle_kinetic_energy_j = 1e-12;
   std::optional<double> settle_speed_rms_m_s;
-  double settle_max_time_s = 0.1;
+  // A cap: the grid fill's 18 mm column of 47,000 particles is still at 6e-12 J at 0.1 s.
+  double settle_max_time_s = 0.2;
   double piston_speed_m_s = 0.02;
   double piston_stroke_m = -1.0;      // < 0: until the piston top is level with the substrate
   double spread_velocity_m_s = 0.05;  // tool traverse velocity v (also motion.velocity_m_s[0] of the tool)
