@@ -38,7 +38,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_STOPPED = 0, 1, 2, 4
-TIERS = (1, 2, "budget")
+TIERS = (1, 2, "budget", "fidelity")
 
 
 class BadInput(Exception):
@@ -65,7 +65,7 @@ def load_cases(path):
         if unknown:
             raise BadInput(f"{where}: unknown key(s) {', '.join(sorted(unknown))}")
         if c["tier"] not in TIERS:
-            raise BadInput(f"{where}: tier {c['tier']!r} (allowed: 1, 2, \"budget\")")
+            raise BadInput(f"{where}: tier {c['tier']!r} (allowed: 1, 2, \"budget\", \"fidelity\")")
         for key in ("family", "name"):
             v = c[key]
             if not isinstance(v, str) or not v or "/" in v or v.startswith(".") or " " in v:
@@ -446,7 +446,7 @@ def main(argv=None):
     ap.add_argument("--checkpoint-every", default="wall:10m", help="spreadsim --checkpoint-every (default wall:10m)")
     ap.add_argument("--python", default="/usr/bin/python3" if Path("/usr/bin/python3").is_file() else sys.executable,
                     help="python with h5py for tools/field_csv.py (default /usr/bin/python3, as the tools use)")
-    ap.add_argument("--tier", action="append", type=parse_tier, help="1, 2 or budget (repeatable)")
+    ap.add_argument("--tier", action="append", type=parse_tier, help="1, 2, budget or fidelity (repeatable)")
     ap.add_argument("--case", action="append", help="FAMILY/NAME, or NAME when unique (repeatable)")
     ap.add_argument("--seed", action="append", type=int, help="seed K only (repeatable); a seed the list does not "
                     "give a case runs only for a case --case names")
@@ -460,7 +460,7 @@ def main(argv=None):
             raise BadInput(f"--threads {args.threads}: at least 1")
         for t in args.tier or []:
             if t not in TIERS:
-                raise BadInput(f"--tier {t}: allowed 1, 2, budget")
+                raise BadInput(f"--tier {t}: allowed 1, 2, budget, fidelity")
         cases = load_cases(args.cases or str(Path(args.results) / "campaign.toml"))
         pairs = select(cases, args.tier, args.case, args.seed)
         if not pairs:

@@ -18,6 +18,9 @@ TIER2 = ["cohesion/roller_0rpm_16g0", "cohesion/blade_16g0", "counter_rotation/m
          "substrate_adhesion/a1deg_477hz", "flexible/m500rpm", "flexible/a1deg_477hz", "diameter/d5_m500rpm",
          "diameter/d5_a1deg_477hz", "diameter/d20_m500rpm", "diameter/d20_a1deg_477hz", "thick_layer/m500rpm",
          "thick_layer/a1deg_477hz"]
+BUDGET = ["budget/dt_x0.5", "budget/dt_x1.5", "budget/freeze_off", "budget/skin_uniform"]
+FIDELITY = ["fidelity/fill_random", "fidelity/stiffness_0.13", "fidelity/rolling_relative",
+            "fidelity/substrate_as_roller", "fidelity/final_settle_x2"]
 
 
 def campaign(*args):
@@ -33,6 +36,8 @@ class CampaignCases(unittest.TestCase):
         ids = lambda tier: [f"{c['family']}/{c['name']}" for c in cases if c["tier"] == tier]  # noqa: E731
         self.assertEqual(ids(1), TIER1)
         self.assertEqual(ids(2), TIER2)
+        self.assertEqual(ids("budget"), BUDGET)
+        self.assertEqual(ids("fidelity"), FIDELITY)
         for c in cases:
             self.assertEqual(c["seeds"], [1, 2, 3] if c["tier"] in (1, "budget") else [1], c["name"])
 
@@ -41,7 +46,7 @@ class CampaignCases(unittest.TestCase):
         self.assertEqual(rc, 0, out)
         self.assertNotIn("FAILED", out)
         n = out.count("\nok ") + out.startswith("ok ")
-        self.assertEqual(n, 4 * 3 + 18 + 5 * 3, out)
+        self.assertEqual(n, 4 * 3 + 18 + 4 * 3 + 5, out)
 
     def test_a_bad_override_is_named(self):
         with tempfile.TemporaryDirectory() as tmp:
