@@ -253,7 +253,7 @@ void write_snapshots(H5File& f, const std::vector<ParticleSnapshot>& snapshots) 
   }
 }
 
-void read_snapshots(const H5Reader& r, std::vector<ParticleSnapshot>& snapshots) {
+void read_snapshots(const H5Reader& r, std::vector<ParticleSnapshot>& snapshots, std::int64_t version) {
   const auto nsnap = static_cast<std::size_t>(r.read_attribute_int64("/snapshots", "count"));
   snapshots.clear();
   for (std::size_t k = 0; k < nsnap; ++k) {
@@ -274,7 +274,7 @@ void read_snapshots(const H5Reader& r, std::vector<ParticleSnapshot>& snapshots)
     n.on_tool = std::move(flags.on_tool);
     n.in_layer_tool_and_detached = std::move(flags.in_layer_tool_and_detached);
     n.excluded = flags.tool_and_detached;
-    n.bodies = read_body_poses(r, g);
+    if (version >= 5) n.bodies = read_body_poses(r, g);  // (version 4 recorded none)
     snapshots.push_back(std::move(n));
   }
 }
@@ -431,6 +431,7 @@ struct FieldWriter {
 struct FieldReader {
   const H5Reader& r;
   std::size_t particles = 0;  // the header's row count
+  std::int64_t version = kCheckpointVersion;
 
   template <class T>
   void operator()(const Place& p, T& v) const {
@@ -465,7 +466,7 @@ struct FieldReader {
     } else if constexpr (std::is_same_v<T, std::vector<ToolSeries>>) {
       read_series(r, v);
     } else if constexpr (std::is_same_v<T, std::vector<ParticleSnapshot>>) {
-      read_snapshots(r, v);
+      read_snapshots(r, v, version);
     } else if constexpr (std::is_same_v<T, RemovalTally>) {
       if (!r.exists(p.object + "/id")) throw CheckpointError(p.object + ": the removal log is missing");
       read_removal_log(r, p.object, v);
@@ -490,23 +491,27 @@ void write_identity(H5File& f, const SimulationState& s, const CheckpointTables&
   f.write_attribute_int64(c, "wall_count", static_cast<std::int64_t>(s.wall_motion_start_s.size()));
 }
 
-// Refuses what is not a checkpoint of this format (first: nothing else is read from it); returns the
-// particle rows.
-std::size_t read_identity(const H5Reader& r) {
+// Refuses what is not a checkpoint of a format this build reads (first: nothing else is read from it);
+// returns the particle rows and the format version.
+struct CheckpointIdentity {
+  std::size_t particles;
+  std::int64_t version;
+};
+CheckpointIdentity read_identity(const H5Reader& r) {
   const std::string& c = kHeader;
   if (!r.is_group(c) || !r.has_attribute(c, "magic") ||
       r.read_attribute_string(c, "magic") != kCheckpointMagic)
     throw CheckpointError("not a spreadsim checkpoint (no '" + std::string(kCheckpointMagic) + "' magic)");
   const std::int64_t version = r.read_attribute_int64(c, "format_version");
-  if (version != kCheckpointVersion)
+  if (version < kOldestReadableCheckpointVersion || version > kCheckpointVersion)
     throw CheckpointError("checkpoint format version " + std::to_string(version) +
-                          ", this build (spreadsim " + SPREADSIM_VERSION + ") reads version " +
-                          std::to_string(kCheckpointVersion) +
-                          " only: resume it with the build that wrote it" +
+                          ", this build (spreadsim " + SPREADSIM_VERSION + ") reads versions " +
+                          std::to_string(kOldestReadableCheckpointVersion) + " to " +
+                          std::to_string(kCheckpointVersion) + ": resume it with the build that wrote it" +
                           (r.has_attribute(c, "spreadsim_version")
                                ? " (spreadsim " + r.read_attribute_string(c, "spreadsim_version") + ")"
                                : std::string()));
-  return static_cast<std::size_t>(r.read_attribute_int64(c, "particles"));
+  return {static_cast<std::size_t>(r.read_attribute_int64(c, "particles")), version};
 }
 
 void check_read_state(const H5Reader& r, const SimulationState& s) {
@@ -592,7 +597,8 @@ SimulationState read_checkpoint_file(const std::string& path) {
   SimulationState s;
   try {
     const H5Reader r(path);
-    FieldReader reader{r, read_identity(r)};  // first: what is not a checkpoint of this format is refused
+    const CheckpointIdentity id = read_identity(r);  // first: what is not a checkpoint it reads is refused
+    FieldReader reader{r, id.particles, id.version};
     for_each_checkpoint_field(s, reader);
     check_read_state(r, s);
   } catch (const CheckpointError& e) {

@@ -5,7 +5,8 @@
 //
 // File layout (format "spreadsim-checkpoint", version kCheckpointVersion; every field required: the field
 // table, for_each_checkpoint_field in checkpoint.cpp, lists each with its place and is what the writer and
-// the reader both walk; a file of another version is refused, naming its version and this build's):
+// the reader both walk; a file of a version this build does not read is refused, naming its version and
+// the versions this build reads):
 //   /checkpoint  attributes: magic, format_version, spreadsim_version, scene_hash (FNV-1a of the scene text,
 //                as int64 bits), rng = "none" (no random numbers are drawn after set-up: the powder comes
 //                from the seed), particles, wall_count (the table sizes); then the state's: scene (the scene
@@ -49,9 +50,10 @@ namespace spreadsim {
 inline constexpr const char* kCheckpointMagic = "spreadsim-checkpoint";
 // 2: removal by cause, the pile check, overlap maximum; 3: the freeze's fields (asleep, quiet_checks);
 // 4 (2026-12-25): every field required (the settle's ending, the timers and counts, the list reference, the
-// removal log, the snapshots' layer flags, numerics_freeze); 5 (2026-12-25): the snapshots' body poses. A
-// checkpoint of another version is refused.
+// removal log, the snapshots' layer flags, numerics_freeze); 5 (2026-12-25): the snapshots' body poses.
+// Version 4 is read too (its snapshots get no poses: what a version-4 run recorded); any other is refused.
 inline constexpr std::int64_t kCheckpointVersion = 5;
+inline constexpr std::int64_t kOldestReadableCheckpointVersion = 4;
 
 // A checkpoint that cannot be used: unreadable (truncated, garbage), foreign (other magic or version, another
 // scene) or inconsistent (state hash mismatch): bad input (runtime/errors.hpp), exit status 2.

@@ -668,12 +668,16 @@ TEST_F(CheckpointTest, PairHistoriesRestoreInAnyOrderAndOnlyOnce) {
 }
 
 // Every field of a checkpoint is required: one with a field missing is refused, and so is a checkpoint of
-// another format version (an older build's), with a message that names its version and this build's.
+// a format version this build does not read (an older build's), with a message that names its version and
+// the versions this build reads. A version-4 checkpoint (the same fields less the snapshots' body poses) is
+// read, its snapshots without poses, and continues the same state.
 TEST_F(CheckpointTest, ACheckpointWithoutAFieldOrOfAnotherVersionIsRefused) {
-  Simulation sim(scene(), 1);
+  Simulation sim(scene({"output.snapshot_interval=0.2 ms"}), 1);
   while (sim.stage() == Stage::Fill || sim.stage() == Stage::Settle) sim.advance_steps(50);
   ASSERT_NE(sim.export_state().run.settle_ended_by, "none");
   sim.write_checkpoint(path("now.h5"));
+  ASSERT_FALSE(sim.export_state().snapshots.empty());
+  ASSERT_FALSE(sim.export_state().snapshots.front().bodies.empty());
   auto edited = [&](const std::string& name, const std::function<void(hid_t)>& edit) {
     fs::copy_file(path("now.h5"), path(name));
     const hid_t f = H5Fopen(path(name).c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
@@ -698,25 +702,44 @@ TEST_F(CheckpointTest, ACheckpointWithoutAFieldOrOfAnotherVersionIsRefused) {
   const std::string no_log =
       edited("no_log.h5", [](hid_t f) { EXPECT_GE(H5Ldelete(f, "/removed", H5P_DEFAULT), 0); });
   EXPECT_THROW(Simulation::from_checkpoint(no_log, 1), CheckpointError);
-  const std::string older = edited("older.h5", [](hid_t f) {
+  auto set_version = [](hid_t f, std::int64_t v) {
     // (deleted and made anew: HDF5 1.10 cannot rewrite an attribute in dense storage in place)
     EXPECT_GE(H5Adelete_by_name(f, "/checkpoint", "format_version", H5P_DEFAULT), 0);
     const hid_t space = H5Screate(H5S_SCALAR);
     const hid_t a = H5Acreate_by_name(f, "/checkpoint", "format_version", H5T_NATIVE_INT64, space,
                                       H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
-    const std::int64_t v = kCheckpointVersion - 1;
     EXPECT_GE(H5Awrite(a, H5T_NATIVE_INT64, &v), 0);
     H5Aclose(a);
     H5Sclose(space);
-  });
+  };
+  const std::string older =
+      edited("older.h5", [&](hid_t f) { set_version(f, kOldestReadableCheckpointVersion - 1); });
   try {
     Simulation::from_checkpoint(older, 1);
     ADD_FAILURE() << "an older version was accepted";
   } catch (const CheckpointError& e) {
     const std::string m = e.what();
-    EXPECT_NE(m.find("version " + std::to_string(kCheckpointVersion - 1)), std::string::npos) << m;
-    EXPECT_NE(m.find("reads version " + std::to_string(kCheckpointVersion)), std::string::npos) << m;
+    EXPECT_NE(m.find("version " + std::to_string(kOldestReadableCheckpointVersion - 1)), std::string::npos)
+        << m;
+    EXPECT_NE(m.find("reads versions " + std::to_string(kOldestReadableCheckpointVersion) + " to " +
+                     std::to_string(kCheckpointVersion)),
+              std::string::npos)
+        << m;
   }
+  const std::string newer = edited("newer.h5", [&](hid_t f) { set_version(f, kCheckpointVersion + 1); });
+  EXPECT_THROW(Simulation::from_checkpoint(newer, 1), CheckpointError);
+  // Version 4: the snapshots' bodies groups did not exist.
+  const std::string v4 = edited("v4.h5", [&](hid_t f) {
+    set_version(f, 4);
+    const std::size_t n = sim.export_state().snapshots.size();
+    for (std::size_t k = 0; k < n; ++k)
+      EXPECT_GE(H5Ldelete(f, ("/snapshots/" + std::to_string(k) + "/bodies").c_str(), H5P_DEFAULT), 0) << k;
+  });
+  const std::unique_ptr<Simulation> from_v4 = Simulation::from_checkpoint(v4, 1);
+  EXPECT_EQ(from_v4->system().state_hash(), sim.system().state_hash());
+  const SimulationState read_v4 = from_v4->export_state();
+  ASSERT_EQ(read_v4.snapshots.size(), sim.export_state().snapshots.size());
+  for (const ParticleSnapshot& snap : read_v4.snapshots) EXPECT_TRUE(snap.bodies.empty());
   EXPECT_EQ(Simulation::from_checkpoint(path("now.h5"), 1)->system().state_hash(), sim.system().state_hash());
 }
 
