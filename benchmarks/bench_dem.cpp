@@ -10,6 +10,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "benchmarks/pair_passes.hpp"
 #include "runtime/engine/memory_policy.hpp"
 #include "runtime/engine/system.hpp"
 
@@ -68,6 +69,13 @@ int main(int argc, char** argv) {
   app.add_flag("--scalar-pairs", scalar_pairs,
                "the scalar pair loop instead of the SIMD lanes (the same trajectory; the lanes' gain): the "
                "model gets a second material with the same parameters, which the lanes do not hold");
+  int pair_pass_rounds = 0;
+  double clock_ghz = 0.0;
+  app.add_option(
+      "--pair-passes", pair_pass_rounds,
+      "after the steps: R rounds of the pair loop stopped after each pass, and the gather (stderr)");
+  app.add_option("--clock-ghz", clock_ghz,
+                 "with --pair-passes: the clock for cycles (default: /proc/cpuinfo)");
   CLI11_PARSE(app, argc, argv);
   if (steps <= 0) steps = scene == "settle" ? 20000 : 10000;
   const std::string file =
@@ -126,5 +134,6 @@ int main(int argc, char** argv) {
               scene.c_str(), law.c_str(), n, threads, steps, wall, ps, ps / threads, sys.pair_count(),
               sys.contact_count(), static_cast<unsigned long long>(sys.rebuilds()), t.integrate, t.binning,
               t.sort_reorder, t.neighbor_build, t.history_merge, t.pair_forces, t.wall_forces_gather);
+  if (pair_pass_rounds > 0) print_pair_passes(sys, threads, pair_pass_rounds, clock_ghz, stderr);
   return 0;
 }

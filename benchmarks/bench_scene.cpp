@@ -7,11 +7,16 @@
 // asleep, so it is for checkpoints made with numerics.freeze=false or before the freeze's stages.
 // Prints the wall time, particle-steps/s, neighbour rebuilds and the steps per rebuild in the window, the
 // System's coarse timers and the device's per-label launch times (benchmarks/headline_breakdown.sh).
+// --pair-passes R: then the cost of each pass of the pair loop at the window's end, by difference (the loop
+// stopped after the row walk, the packing, the law, and in full; R rounds, the four interleaved in each, the
+// state left as it was), and of the gather of the pair forces: ns and cycles (at --clock-ghz, default the
+// first "cpu MHz" of /proc/cpuinfo) per listed pair, per pair in range and per contact.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 
+#include "benchmarks/pair_passes.hpp"
 #include "runtime/engine/memory_policy.hpp"
 #include "runtime/run/checkpoint.hpp"
 #include "runtime/run/simulation.hpp"
@@ -59,6 +64,14 @@ int main(int argc, char** argv) {
          "--freeze", freeze,
          "with --checkpoint: switch numerics.freeze for the run from it (checkpoints with no sleepers)")
       ->check(CLI::IsMember({"on", "off"}));
+  int pair_pass_rounds = 0;
+  app.add_option(
+      "--pair-passes", pair_pass_rounds,
+      "after the window: R rounds of the pair loop stopped after each pass (walk, pack, law, full) "
+      "and of the gather: each pass's cost per listed pair");
+  double clock_ghz = 0.0;
+  app.add_option("--clock-ghz", clock_ghz,
+                 "with --pair-passes: the clock for cycles (default: /proc/cpuinfo)");
   CLI11_PARSE(app, argc, argv);
   if (!sets.empty() && !checkpoint.empty()) {
     // (a checkpoint carries its scene: an override would be ignored, so it is refused)
@@ -185,5 +198,7 @@ int main(int argc, char** argv) {
                 1e6 * k.seconds / std::max<double>(1.0, static_cast<double>(done)));
   }
   std::printf("%-34s %10.3f %6.1f%%\n", "(outside launches)", wall - sum, 100.0 * (wall - sum) / wall);
+  if (pair_pass_rounds > 0)
+    print_pair_passes(const_cast<System&>(sys), threads, pair_pass_rounds, clock_ghz, stdout);
   return 0;
 }

@@ -227,6 +227,8 @@ std::uint64_t PairContacts::forces_lanes(const PairPass& pass) {
   const double max_overlap = model.max_overlap_fraction;
   std::atomic<std::uint64_t> overlap_id{UINT64_MAX};
   const std::uint32_t* __restrict rows = pass.rows;
+  const bool pack = pass.stop >= PairLoopStop::Pack, law = pass.stop >= PairLoopStop::Law,
+             write_back = pass.stop == PairLoopStop::Full;  // all true in a step (benchmarks stop earlier)
   dev_.launch_blocks(
       "contacts.pairs", rows ? pass.row_count : p.size(),
       [&](std::size_t begin, std::size_t end) {
@@ -234,6 +236,7 @@ std::uint64_t PairContacts::forces_lanes(const PairPass& pass) {
         std::uint32_t lane_pair[kContactLanes], lane_owner[kContactLanes], lane_other[kContactLanes];
         int count = 0;
         auto run_batch = [&] {
+          if (!pack) count = 0;
           for (int l = 0; l < count; ++l) {  // the rest of each contact's inputs
             const std::uint32_t k = lane_pair[l], i = lane_owner[l], j = lane_other[l];
             const Vec3 vi = v[i], wi = w[i], vj = v[j], wj = w[j];
@@ -249,7 +252,8 @@ std::uint64_t PairContacts::forces_lanes(const PairPass& pass) {
             b.rx[l] = h.rolling.spring.x, b.ry[l] = h.rolling.spring.y;
             b.rz[l] = h.rolling.spring.z, b.r_stuck[l] = h.rolling.stuck ? 1.0 : 0.0;
           }
-          contact_lanes<kF>(prm, dt, count, b);
+          if (law) contact_lanes<kF>(prm, dt, count, b);
+          if (!write_back) count = 0;
           for (int l = 0; l < count; ++l) {
             const std::uint32_t k = lane_pair[l], i = lane_owner[l];
             hist[k] = {{{b.tx[l], b.ty[l], b.tz[l]}, b.t_stuck[l] != 0.0},
@@ -507,6 +511,12 @@ std::vector<PairHistorySlot> PairContacts::history_order(const ParticleStore& p)
 std::size_t PairContacts::contact_count() const {
   std::size_t c = 0;
   for (auto a : active_) c += (a & kInContact) != 0;
+  return c;
+}
+
+std::size_t PairContacts::interacting_count() const {
+  std::size_t c = 0;
+  for (auto a : active_) c += (a & kInteracting) != 0;
   return c;
 }
 

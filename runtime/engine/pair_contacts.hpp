@@ -28,6 +28,13 @@ struct PairHistorySlot {
   std::uint32_t row = 0, slot = 0;
 };
 
+// Where the lanes' pair loop stops (benchmarks: the cost of each pass, by difference). walk: the row walk
+// and range test with the separations stored in the lanes; pack: also the rest of each contact's inputs
+// gathered into the lanes; law: also the law; full: also the results written back (a step's pair loop).
+// Stopped early, the loop changes nothing but the flags and slots of pairs just out of range (as a full pass
+// would); the scalar loop always runs in full.
+enum class PairLoopStop : std::uint8_t { Walk, Pack, Law, Full };
+
 // What one pair pass reads beside the room's own state: the rows it walks (null: every row, in order) and
 // whether it leaves out the pairs between two sleepers.
 struct PairPass {
@@ -36,6 +43,7 @@ struct PairPass {
   const std::uint32_t* rows;
   std::size_t row_count;
   bool skip_sleepers;
+  PairLoopStop stop = PairLoopStop::Full;
 };
 
 class PairContacts {
@@ -81,7 +89,8 @@ class PairContacts {
 
   const PairList& list() const { return list_; }
   std::size_t pairs() const { return list_.pairs(); }
-  std::size_t contact_count() const;  // overlapping pairs
+  std::size_t contact_count() const;      // overlapping pairs
+  std::size_t interacting_count() const;  // pairs within interaction range at the last evaluation
   const std::vector<Reverse>& reverse_shares() const { return rev_out_; }
   const std::vector<OwnerSum>& owner_sums() const { return owner_sum_; }
   const std::vector<std::uint32_t>& owners() const { return owner_; }  // [pairs] with_owners only

@@ -268,6 +268,43 @@ void System::compute_forces(bool update_history) {
   }
 }
 
+double System::probe_pair_loop(PairLoopStop stop) {
+  complete_kick();
+  std::vector<ContactHistory> saved = pairs_.histories();
+  if (skip_sleepers_ && freeze_.lists()) freeze_.refresh_lists_if_stale(p_, pairs_.list());
+  const std::uint32_t* rows = freeze_.walked_rows(skip_sleepers_);
+  PairPass pass{model_, p_, rows, rows ? freeze_.walked_row_count() : p_.size(), skip_sleepers_};
+  pass.stop = stop;
+  const auto t0 = Clock::now();
+  pairs_.forces(pass);
+  const double seconds = seconds_since(t0);
+  pairs_.restore_histories(std::move(saved));
+  return seconds;
+}
+
+double System::probe_pair_gather() const {
+  const PairContacts::Reverse* rev = pairs_.reverse_shares().data();
+  const PairContacts::OwnerSum* own = pairs_.owner_sums().data();
+  const std::uint32_t* rev_row = pairs_.list().rev_start.data();
+  const std::size_t n = p_.size();
+  std::vector<double> sums(n);
+  dev_.launch(
+      "probe.pair_gather", n,
+      [&](std::size_t i) {
+        if (skip_sleepers_ && p_.asleep[i]) return;
+        Vec3 F = own[i].force, T = own[i].torque;
+        for (std::uint32_t q = rev_row[i]; q < rev_row[i + 1]; ++q) {
+          F += rev[q].force;
+          T += rev[q].torque;
+        }
+        sums[i] = F.x + F.y + F.z + T.x + T.y + T.z;
+      },
+      1024);
+  double total = 0.0;
+  for (double v : sums) total += v;
+  return total;
+}
+
 // The guard's message says what happened: the deepest contact of the particle, how fast it closed, and
 // whether that was a slow squeeze by a body (a jam the contact stiffness cannot hold) or a fast, unphysical
 // approach.

@@ -112,6 +112,7 @@ class System {
     pair_count_max_ = std::max(pair_count_max_, pair_count_max);
   }
   std::size_t contact_count() const { return pairs_.contact_count(); }  // overlapping particle pairs
+  std::size_t interacting_pair_count() const { return pairs_.interacting_count(); }
   std::uint64_t removed_count() const { return removal_.tally().total_count(); }
   double removed_mass_kg() const { return removal_.tally().total_mass_kg(); }
   const RemovalTally& removed() const { return removal_.tally(); }
@@ -150,6 +151,14 @@ class System {
   // one material), else the scalar loop; bitwise the same trajectory (a scene with a second, unused material
   // runs the scalar loop: the tests' and bench_dem's reference).
   bool pair_lanes() const { return pairs_.lanes(); }
+  const PairContacts& pair_contacts() const { return pairs_; }
+  // Benchmarks: the step's pair loop stopped after a pass (PairLoopStop), on a copy of the contact
+  // histories, so the state is left as it was (the owners' sums and the reverse shares are a full pass's
+  // again only after a Full one); and the gather of the pair forces alone (each awake particle's owner sum
+  // plus its reverse row), returning a checksum of the sums so that the loop is not optimised away. The pair
+  // loop's probe returns the seconds of the loop alone.
+  double probe_pair_loop(PairLoopStop stop);
+  double probe_pair_gather() const;
   // Neighbour skins (SystemModel::per_particle_skins); for benchmarks, also mid-run (the trajectory does not
   // depend on them).
   void set_skins(bool per_particle, double target_steps, double skin_max_m);
