@@ -31,11 +31,13 @@ struct ContactLanes {
   alignas(64) Lane<double> fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, gap;
 };
 
-// Whether the lanes compute what contact_forces<kF> computes for these parameters: the linear law (the
-// Hertz law's square roots of the overlap would be NaN in the lanes of open contacts; it stays scalar).
+// Whether the lanes compute what contact_forces<kF> computes for these parameters: every law of the
+// registry (the Hertz law's overlap is taken as at least zero, so its open lanes stay finite; a contact's
+// value is the scalar law's). A law whose selecting form could not give the scalar bits would be left out
+// here.
 template <Features kF>
 constexpr bool contact_lanes_supported() {
-  return kF.normal_law == NormalLaw::Linear;
+  return kF.normal_law == NormalLaw::Linear || kF.normal_law == NormalLaw::HertzMindlin;
 }
 
 // The law for lanes [0, count) of `b`, all with the parameters `params` (a scene of one material).

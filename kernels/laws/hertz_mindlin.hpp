@@ -9,6 +9,7 @@
 #pragma once
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "kernels/laws/contact_params.hpp"
 #include "kernels/laws/law_contact.hpp"
@@ -17,16 +18,21 @@ namespace spreadsim {
 
 struct HertzMindlin {
   static constexpr const char* kSceneName = "hertz_mindlin";
-  // gap < 0 (called for contacts only); r_eff = R*; sqrt_m_eff = sqrt(m*).
+  // gap < 0 (called for contacts only); r_eff = R*; sqrt_m_eff = sqrt(m*). The overlap is taken as at least
+  // zero: a contact's value is unchanged, and an open lane of the SIMD pair loop (contact_lanes.hpp, which
+  // evaluates every lane and keeps the contacts' results) computes finite numbers, not the square root of a
+  // negative.
   static LawContact evaluate(const ContactParams& p, double gap, double v_n, double r_eff,
                              double sqrt_m_eff) {
-    const double sqrt_r_overlap = std::sqrt(-gap * r_eff);
+    const double sqrt_r_overlap = std::sqrt(std::max(-gap * r_eff, 0.0));
     const double s_n = 2.0 * p.effective_young_pa * sqrt_r_overlap;
     const double s_t = 8.0 * p.effective_shear_pa * sqrt_r_overlap;
     const double d_n = p.hertz_damping * std::sqrt(s_n) * sqrt_m_eff;
     const double d_t = p.hertz_damping * std::sqrt(s_t) * sqrt_m_eff;
     const double f = (2.0 / 3.0) * s_n * gap - d_n * v_n;
-    return {p.tension_cutoff ? std::min(f, 0.0) : f, s_t, d_t, s_t, d_t};
+    // (the cut-off as a cap, as normal_force has it: a select of values the SIMD lanes vectorise)
+    return {std::min(f, p.tension_cutoff ? 0.0 : std::numeric_limits<double>::infinity()), s_t, d_t, s_t,
+            d_t};
   }
   // S_n at the deepest overlap of the scene's harshest impact (ImpactScale).
   static double time_step_stiffness(const ContactParams& p, const ImpactScale& s) {

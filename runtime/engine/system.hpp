@@ -147,8 +147,8 @@ class System {
     if (kick_pending_) const_cast<System*>(this)->apply_deferred_kick();
   }
   bool kick_pending() const { return kick_pending_; }
-  // The pair kernel: SIMD lanes (kernels/laws/contact_lanes.hpp) where the scene allows them (the linear law,
-  // one material), else the scalar loop; bitwise the same trajectory (a scene with a second, unused material
+  // The pair kernel: SIMD lanes (kernels/laws/contact_lanes.hpp) where the scene allows them (one
+  // material), else the scalar loop; bitwise the same trajectory (a scene with a second, unused material
   // runs the scalar loop: the tests' and bench_dem's reference).
   bool pair_lanes() const { return pairs_.lanes(); }
   const PairContacts& pair_contacts() const { return pairs_; }

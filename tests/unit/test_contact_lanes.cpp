@@ -1,6 +1,6 @@
 // The pair law in SIMD lanes (kernels/laws/contact_lanes.hpp) against the scalar law it transcribes
 // (pair_kinematics + contact_forces<kF>, kernels/laws/contact.hpp): bitwise the same histories, forces and
-// torques for every feature code of the linear law and every regime of a contact.
+// torques for every feature code of the linear and the Hertz-Mindlin laws and every regime of a contact.
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -129,12 +129,12 @@ int compare_lanes_with_scalar(const ContactParams& p, std::mt19937_64& rng, int 
   return touching;
 }
 
-template <std::size_t... I>
-void compare_every_linear_code(const ContactParams& p, std::mt19937_64& rng, std::index_sequence<I...>) {
+template <std::size_t kFirst, std::size_t... I>
+void compare_every_code_of_law(const ContactParams& p, std::mt19937_64& rng, std::index_sequence<I...>) {
   (
       [&] {
-        constexpr Features kF = features_of_code(I);
-        static_assert(kF.normal_law == NormalLaw::Linear);
+        constexpr Features kF = features_of_code(kFirst + I);
+        static_assert(contact_lanes_supported<kF>());
         SCOPED_TRACE(::testing::Message() << "feature code " << I);
         const int touching = compare_lanes_with_scalar<kF>(p, rng, 400);
         EXPECT_GT(touching, 1000);  // most of the 400 batches' contacts overlap
@@ -157,6 +157,27 @@ TEST(ContactLanes, BitwiseTheScalarLawForEveryLinearFeatureCode) {
     SCOPED_TRACE(::testing::Message() << "mu " << s.mu << ", mu_r " << s.mu_r << ", gamma " << s.gamma
                                       << ", tension cut-off " << s.tension_cutoff);
     const ContactParams p = make_params(s);
-    compare_every_linear_code(p, rng, std::make_index_sequence<8>{});
+    compare_every_code_of_law<0>(p, rng, std::make_index_sequence<8>{});
+  }
+}
+
+// The Hertz-Mindlin law (the peers' spreading scene's): E = 0.2 MPa as there, the same regimes.
+TEST(ContactLanes, BitwiseTheScalarLawForEveryHertzMindlinFeatureCode) {
+  std::mt19937_64 rng(2027);
+  LawSettings cohesive;
+  cohesive.normal_law = NormalLaw::HertzMindlin;
+  cohesive.young_modulus_pa = 0.2e6;
+  cohesive.gamma = 0.64e-3;
+  LawSettings frictionless = cohesive, no_rolling = cohesive, tension = cohesive, dry = cohesive;
+  frictionless.mu = 0.0;
+  no_rolling.mu_r = 0.0;
+  tension.tension_cutoff = false;
+  dry.gamma = 0.0;
+  for (const LawSettings& s : {cohesive, frictionless, no_rolling, tension, dry}) {
+    SCOPED_TRACE(::testing::Message() << "mu " << s.mu << ", mu_r " << s.mu_r << ", gamma " << s.gamma
+                                      << ", tension cut-off " << s.tension_cutoff);
+    const ContactParams p = make_params(s);
+    constexpr std::size_t kHertz = static_cast<std::size_t>(NormalLaw::HertzMindlin) << kOptionalTerms;
+    compare_every_code_of_law<kHertz>(p, rng, std::make_index_sequence<8>{});
   }
 }

@@ -240,7 +240,7 @@ fixed_steps = 1
   Simulation hertz(parse_scene_string(scene, "s.toml", {"contact.normal_law=\"hertz_mindlin\""}), 1);
   EXPECT_EQ(hertz.system().dispatched_features().normal_law, NormalLaw::HertzMindlin);
   EXPECT_EQ(hertz.info().terms.front(), "normal (hertz_mindlin)");
-  EXPECT_FALSE(hertz.system().pair_lanes());  // the Hertz law keeps the scalar loop
+  EXPECT_TRUE(hertz.system().pair_lanes());  // one material: the Hertz law in SIMD lanes too
   // The Hertz time step: 0.75 x 0.22 x sqrt(m_min / S_n(delta_max)) for the lightest particle hitting a wall
   // (E* of the material against a wall of its own constants, R* = r_min, m* = m_min) at the scene's speed.
   const SceneInfo& in = hertz.info();

@@ -245,8 +245,9 @@ TEST(PairKernel, SimdLanesGiveTheScalarLoopsTrajectoryBitwise) {
 TEST(PairKernel, SimdLanesGiveTheScalarLoopsTrajectoryOnSpreadingScenes) {
   // The whole runner with the pair law in lanes and with the scalar loop (the scene with a second material of
   // the same parameters that no particle has, which the lanes do not hold): the blade scene (a box
-  // tool, the piston, removal at the bed's end) and the same with a counter-rotating roller and the freeze
-  // (rotating walls, sleepers whose wall contacts give loads alone): bitwise the same state, field and loads.
+  // tool, the piston, removal at the bed's end), the same with a counter-rotating roller and the freeze
+  // (rotating walls, sleepers whose wall contacts give loads alone), and the blade scene with the
+  // Hertz-Mindlin law (the peers' spreading comparison's): bitwise the same state, field and loads.
   const std::string roller = spreadsim::testing::with_tool(spreadsim::testing::kMiniSpreadScene, R"([[tool]]
 kind = "roller"
 name = "roller"
@@ -264,13 +265,20 @@ rolling_spin = "relative"
 freeze_quiet_time = "0.05 ms"
 
 )");
-  for (const std::string& scene : {std::string(spreadsim::testing::kMiniSpreadScene), roller}) {
+  const std::vector<std::string> hertz = {"contact.normal_law=\"hertz_mindlin\"",
+                                          "material.ti64.young_modulus=\"0.2 MPa\""};
+  const std::vector<std::pair<std::string, std::vector<std::string>>> cases = {
+      {spreadsim::testing::kMiniSpreadScene, {}},
+      {roller, {}},
+      {spreadsim::testing::kMiniSpreadScene, hertz}};
+  for (const auto& [scene, overrides] : cases) {
     std::uint64_t hash[2] = {0, 0};
     std::vector<double> phi[2], loads[2];
     std::size_t asleep = 0;
     for (int lanes = 0; lanes < 2; ++lanes) {
-      const std::string spare = "\n[[material]]\nname = \"spare\"\nsurface_energy = \"0.64 mJ/m^2\"\n";
-      Simulation sim(parse_scene_string(lanes == 1 ? scene : scene + spare, "mini"), 2);
+      const std::string spare = "\n[[material]]\nname = \"spare\"\nsurface_energy = \"0.64 mJ/m^2\"\n" +
+                                std::string(overrides.empty() ? "" : "young_modulus = \"0.2 MPa\"\n");
+      Simulation sim(parse_scene_string(lanes == 1 ? scene : scene + spare, "mini", overrides), 2);
       ASSERT_EQ(sim.system().pair_lanes(), lanes == 1);
       sim.run();
       ASSERT_TRUE(sim.done());
@@ -285,6 +293,8 @@ freeze_quiet_time = "0.05 ms"
     EXPECT_EQ(phi[0], phi[1]);
     EXPECT_EQ(loads[0], loads[1]);  // the bodies' loads (the fixed-point sums of the wall reactions)
     EXPECT_TRUE(std::any_of(loads[1].begin(), loads[1].end(), [](double f) { return f != 0.0; }));
-    EXPECT_GT(asleep, 0u) << "the freeze must have sleepers at the end (their loads-only wall contacts)";
+    if (overrides.empty()) {  // (the soft Hertz bed is not quiet by the end of this short run)
+      EXPECT_GT(asleep, 0u) << "the freeze must have sleepers at the end (their loads-only wall contacts)";
+    }
   }
 }
