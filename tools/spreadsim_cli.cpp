@@ -432,6 +432,19 @@ RunOutcome run_simulation(std::unique_ptr<Simulation> sim, const std::string& di
   obs.warning = [&](const std::string& w) {
     std::fprintf(stderr, "%swarning: %s\n", tag.c_str(), w.c_str());
   };
+  obs.pile_checked = [&](const PileCheck& pile, bool exhausted) {
+    if (opt.quiet) return;
+    printer.finish();
+    const double ratio = pile.needed_volume_m3 > 0.0 ? pile.solid_volume_m3 / pile.needed_volume_m3 : 0.0;
+    std::fprintf(
+        stderr,
+        "%spile at the window's end (t = %s, the tool's contact line at x = %.3f mm): %llu particles, "
+        "%.4g mm^3 of solid, %.2fx the %.4g mm^3 the margin needs%s\n",
+        tag.c_str(), fmt_sim_time(pile.time_s).c_str(), 1e3 * pile.contact_x_m,
+        static_cast<unsigned long long>(pile.particles), 1e9 * pile.solid_volume_m3, ratio,
+        1e9 * pile.needed_volume_m3,
+        exhausted ? " (exhausted: the powder ran out before the window's end)" : "");
+  };
   const RunOutcome out = run::run_into_directory(*sim, dir, std::move(dro), obs);
   printer.finish();
   return out;

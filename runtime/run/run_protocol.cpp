@@ -266,6 +266,22 @@ void write_progress_status_line(StatusLines& status, const ProgressReport& r,
   status.append(line.str(false) + "\n");
 }
 
+// A --status "pile_check" line, once: the free pile when the tool's contact line passed the window's end
+// (the summary's pile_* keys, as they will be).
+void write_pile_status_line(StatusLines& status, const PileCheck& pile, bool exhausted,
+                            const std::optional<std::size_t>& case_index) {
+  JsonObject line;
+  line.set("event", "pile_check");
+  if (case_index) line.set("case", *case_index);
+  line.set("pile_check_time_s", pile.time_s);
+  line.set("pile_contact_x_m", pile.contact_x_m);
+  line.set("pile_particles", pile.particles);
+  line.set("pile_solid_volume_m3", pile.solid_volume_m3);
+  line.set("pile_needed_volume_m3", pile.needed_volume_m3);
+  line.set("pile_exhausted", exhausted);
+  status.append(line.str(false) + "\n");
+}
+
 // The --status "finished" line: {"event":"finished", ...the summary's values, copied as read: integers
 // exact, doubles round-trip}.
 void write_finished_status_line(StatusLines& status, const std::optional<std::size_t>& case_index, int code,
@@ -318,13 +334,23 @@ DirectoryRunOutcome run_into_directory(Simulation& sim, const std::string& dir, 
   ProtocolObserver proto_observer;
   proto_observer.checkpoint_written = observer.checkpoint_written;
   proto_observer.checkpoint_failed = observer.checkpoint_failed;
+  bool pile_announced = false;
+  auto announce_pile = [&] {
+    if (pile_announced || !sim.pile_check().checked) return;
+    pile_announced = true;
+    const bool exhausted = sim.status().pile_exhausted;
+    if (status) write_pile_status_line(status, sim.pile_check(), exhausted, opt.case_index);
+    if (observer.pile_checked) observer.pile_checked(sim.pile_check(), exhausted);
+  };
   proto_observer.progress = [&](const ProgressReport& r) {
     if (observer.progress) observer.progress(r);
     if (status) write_progress_status_line(status, r, opt.case_index);
+    announce_pile();
     return true;
   };
 
   const ProtocolOutcome run = run_protocol(sim, po, proto_observer);
+  announce_pile();  // (a check made after the last progress report)
 
   int code = kExitOk;
   if (run.end == RunEnd::NumericalFailure) {

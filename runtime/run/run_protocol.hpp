@@ -122,6 +122,10 @@ struct DirectoryRunObserver {
   // checkpoint, with the command that finishes it), "" when nothing.
   std::function<void(const std::string& error, const std::string& kept)> result_not_written;
   std::function<void(const Json& summary)> result_written;  // summary.json as read back
+  // The pile check has been made (the tool's contact line passed the window's end), announced once, at the
+  // first progress report after it or at the run's end, whichever comes first (a resumed run past it: at its
+  // first report).
+  std::function<void(const PileCheck& pile, bool exhausted)> pile_checked;
   std::function<void(const std::string& warning)> warning;
 };
 

@@ -9,10 +9,12 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <regex>
 #include <string>
 #include <vector>
 
+#include "../support/mini_spread_scene.hpp"
 #include "../support/process.hpp"
 #include "runtime/io/json.hpp"
 
@@ -368,6 +370,28 @@ void expect_incomplete(const fs::path& dir, const std::string& reason) {
   EXPECT_EQ(s.at("stop_reason"), reason);
   EXPECT_GT(s.at("steps").get<double>(), 0);
   EXPECT_LT(s.at("steps").get<double>(), 1e9);
+}
+
+// The pile check is announced when it is made: one "pile_check" status line with the summary's pile values,
+// and a line of the CLI's output.
+TEST_F(CliTest, ThePileCheckIsAnnouncedOnceWithTheSummarysValues) {
+  { std::ofstream(path("mini.toml")) << spreadsim::testing::kMiniSpreadScene; }
+  const Result r = cli("run mini.toml --out run --threads 1 --status st.jsonl");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const Json s = read_json_file(path("run/summary.json").string());
+  ASSERT_EQ(s.at("pile_checked"), true);
+  int announced = 0;
+  for (const std::string& line : lines_of(slurp(path("st.jsonl")))) {
+    const Json j = Json::parse(line);
+    if (j.at("event") != "pile_check") continue;
+    ++announced;
+    for (const char* k : {"pile_check_time_s", "pile_contact_x_m", "pile_particles", "pile_solid_volume_m3",
+                          "pile_needed_volume_m3", "pile_exhausted"})
+      EXPECT_EQ(j.at(k), s.at(k)) << k;
+  }
+  EXPECT_EQ(announced, 1);
+  EXPECT_NE(r.output.find("pile at the window's end (t = "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("the margin needs"), std::string::npos) << r.output;
 }
 
 TEST_F(CliTest, WalltimeStopsCleanlyAndMarksIncomplete) {
