@@ -142,12 +142,12 @@ void compare_every_code_of_law(const ContactParams& p, std::mt19937_64& rng, std
       ...);
 }
 
-}  // namespace
-
-TEST(ContactLanes, BitwiseTheScalarLawForEveryLinearFeatureCode) {
-  std::mt19937_64 rng(2026);
-  LawSettings cohesive;
-  cohesive.gamma = 0.64e-3;
+// Every code of `law` in every parameter regime: cohesive, frictionless, without rolling resistance,
+// without the tension cut-off, dry (the law's own settings from `cohesive`).
+template <NormalLaw kLaw>
+void compare_every_regime(LawSettings cohesive, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  cohesive.normal_law = kLaw;
   LawSettings frictionless = cohesive, no_rolling = cohesive, tension = cohesive, dry = cohesive;
   frictionless.mu = 0.0;
   no_rolling.mu_r = 0.0;
@@ -156,28 +156,23 @@ TEST(ContactLanes, BitwiseTheScalarLawForEveryLinearFeatureCode) {
   for (const LawSettings& s : {cohesive, frictionless, no_rolling, tension, dry}) {
     SCOPED_TRACE(::testing::Message() << "mu " << s.mu << ", mu_r " << s.mu_r << ", gamma " << s.gamma
                                       << ", tension cut-off " << s.tension_cutoff);
-    const ContactParams p = make_params(s);
-    compare_every_code_of_law<0>(p, rng, std::make_index_sequence<8>{});
+    constexpr std::size_t kFirst = static_cast<std::size_t>(kLaw) << kOptionalTerms;
+    compare_every_code_of_law<kFirst>(make_params(s), rng, std::make_index_sequence<8>{});
   }
+}
+
+}  // namespace
+
+TEST(ContactLanes, BitwiseTheScalarLawForEveryLinearFeatureCode) {
+  LawSettings cohesive;
+  cohesive.gamma = 0.64e-3;
+  compare_every_regime<NormalLaw::Linear>(cohesive, 2026);
 }
 
 // The Hertz-Mindlin law (the peers' spreading scene's): E = 0.2 MPa as there, the same regimes.
 TEST(ContactLanes, BitwiseTheScalarLawForEveryHertzMindlinFeatureCode) {
-  std::mt19937_64 rng(2027);
   LawSettings cohesive;
-  cohesive.normal_law = NormalLaw::HertzMindlin;
   cohesive.young_modulus_pa = 0.2e6;
   cohesive.gamma = 0.64e-3;
-  LawSettings frictionless = cohesive, no_rolling = cohesive, tension = cohesive, dry = cohesive;
-  frictionless.mu = 0.0;
-  no_rolling.mu_r = 0.0;
-  tension.tension_cutoff = false;
-  dry.gamma = 0.0;
-  for (const LawSettings& s : {cohesive, frictionless, no_rolling, tension, dry}) {
-    SCOPED_TRACE(::testing::Message() << "mu " << s.mu << ", mu_r " << s.mu_r << ", gamma " << s.gamma
-                                      << ", tension cut-off " << s.tension_cutoff);
-    const ContactParams p = make_params(s);
-    constexpr std::size_t kHertz = static_cast<std::size_t>(NormalLaw::HertzMindlin) << kOptionalTerms;
-    compare_every_code_of_law<kHertz>(p, rng, std::make_index_sequence<8>{});
-  }
+  compare_every_regime<NormalLaw::HertzMindlin>(cohesive, 2027);
 }
