@@ -32,7 +32,7 @@ struct PairHistorySlot {
 // and range test with the separations stored in the lanes; pack: also the rest of each contact's inputs
 // gathered into the lanes; law: also the law; full: also the results written back (a step's pair loop).
 // Stopped early, the loop changes nothing but the flags and slots of pairs just out of range (as a full pass
-// would); the scalar loop always runs in full.
+// would) and the owners' sums (left zero); the scalar loop always runs in full.
 enum class PairLoopStop : std::uint8_t { Walk, Pack, Law, Full };
 
 // What one pair pass reads beside the room's own state: the rows it walks (null: every row, in order) and
