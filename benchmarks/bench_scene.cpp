@@ -8,7 +8,7 @@
 // Prints the wall time, particle-steps/s, neighbour rebuilds and the steps per rebuild in the window, the
 // System's coarse timers and the device's per-label launch times (benchmarks/headline_breakdown.sh).
 // --pair-passes R: then the cost of each pass of the pair loop at the window's end, by difference (the loop
-// stopped after the row walk, the packing, the law, and in full; R rounds, the four interleaved in each, the
+// stopped after the row walk, the packing, the law, and in full; R rounds, the four in turn in each, the
 // state left as it was), and of the gather of the pair forces: ns and cycles (at --clock-ghz, default the
 // first "cpu MHz" of /proc/cpuinfo) per listed pair, per pair in range and per contact.
 #include <CLI/CLI.hpp>

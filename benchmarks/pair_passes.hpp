@@ -1,6 +1,6 @@
 // The pair loop's cost by pass, for bench_scene and bench_dem (--pair-passes R): the loop stopped after
-// the row walk, the packing, the law and in full (System::probe_pair_loop), R rounds with the four
-// interleaved, and the gather of the pair forces; each pass's cost by difference, in ns and cycles per
+// the row walk, the packing, the law and in full (System::probe_pair_passes), R rounds with the four
+// in turn in each, and the gather of the pair forces; each pass's cost by difference, in ns and cycles per
 // listed pair, per pair in range and per contact.
 #pragma once
 #include <algorithm>
@@ -33,13 +33,12 @@ inline void print_pair_passes(System& sys, int threads, int rounds, double clock
     return;
   }
   if (clock_ghz <= 0.0) clock_ghz = cpuinfo_clock_ghz();
-  constexpr PairLoopStop stops[] = {PairLoopStop::Walk, PairLoopStop::Pack, PairLoopStop::Law,
-                                    PairLoopStop::Full};
   double seconds[5] = {};
   double checksum = 0.0;
-  sys.probe_pair_loop(PairLoopStop::Full);  // warm: the caches and the sums as a step leaves them
   for (int r = 0; r < rounds; ++r) {
-    for (int s = 0; s < 4; ++s) seconds[s] += sys.probe_pair_loop(stops[s]);
+    double round[4];
+    sys.probe_pair_passes(round);
+    for (int s = 0; s < 4; ++s) seconds[s] += round[s];
     const auto t0 = Clock::now();  // after a Full pass: the sums are the step's
     checksum += sys.probe_pair_gather();
     seconds[4] += std::chrono::duration<double>(Clock::now() - t0).count();

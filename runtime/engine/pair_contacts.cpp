@@ -165,6 +165,7 @@ std::uint64_t PairContacts::forces_scalar(const PairPass& pass) {
       "contacts.pairs", rows ? pass.row_count : p.size(),
       [&](std::size_t row_index) {
         const std::size_t i = rows ? rows[row_index] : row_index;
+        if (sweep.row[i] == sweep.row[i + 1]) return;  // no listed pair: its sum is not written (zero)
         const double ri = p.radius[i];
         Vec3 F_own{}, T_own{};  // the owner's sum, in row (partner-id) order
         sweep.row_pairs(i, v, w, [&](std::uint32_t k, const Sweep::Separation& s, bool keep) {
@@ -271,6 +272,7 @@ std::uint64_t PairContacts::forces_lanes(const PairPass& pass) {
         };
         for (std::size_t row_index = begin; row_index < end; ++row_index) {
           const std::size_t i = rows ? rows[row_index] : row_index;
+          if (sweep.row[i] == sweep.row[i + 1]) continue;  // no listed pair: its sum is not written (zero)
           own[i] = {};  // the owner's sum, in row (partner-id) order, as the batches come back
           sweep.row_pairs(i, v, w, [&](std::uint32_t k, const Sweep::Separation& s, bool keep) {
             b.dx[count] = s.d.x, b.dy[count] = s.d.y, b.dz[count] = s.d.z, b.dist2[count] = s.dist2;

@@ -92,6 +92,8 @@ class PairContacts {
   std::size_t contact_count() const;      // overlapping pairs
   std::size_t interacting_count() const;  // pairs within interaction range at the last evaluation
   const std::vector<Reverse>& reverse_shares() const { return rev_out_; }
+  // Each owner's sum; valid only where its row holds a listed pair (list().row_start[i] < row_start[i + 1]),
+  // zero elsewhere.
   const std::vector<OwnerSum>& owner_sums() const { return owner_sum_; }
   const std::vector<std::uint32_t>& owners() const { return owner_; }  // [pairs] with_owners only
   // The first evaluation (at set-up) must not advance the springs: it runs on a copy of the histories.
@@ -133,9 +135,11 @@ class PairContacts {
   // prepare(), it holds the old contacts' springs instead
   std::vector<Reverse> rev_out_;
   std::vector<std::uint32_t> rev_pos_;  // [pairs] pair -> its position in the reverse rows
-  std::vector<OwnerSum> owner_sum_;     // [N] each owner's sum over its row
-  std::vector<PairConstants> const_;    // [pairs] sqrt(m_eff), R_eff of each pair
-  std::vector<std::uint32_t> owner_;    // [pairs] the owner i of each pair (only with the freeze)
+  // [N] each owner's sum over its row; not written for an empty row (the early-fall settle has few pairs
+  // among tens of thousands of particles): its sum is zero, as readers take it from the row's bounds
+  std::vector<OwnerSum> owner_sum_;
+  std::vector<PairConstants> const_;  // [pairs] sqrt(m_eff), R_eff of each pair
+  std::vector<std::uint32_t> owner_;  // [pairs] the owner i of each pair (only with the freeze)
   // The old contacts while a rebuild carries them over (remember to carry), in rows by owner in the
   // partners' id order: the rows' starts (old owner index), an owner id's old index, each contact's partner
   // id and stick flags (bit 0 tangential, 1 rolling); the springs lie in rev_out_ (dead until prepare()

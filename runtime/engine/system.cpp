@@ -268,31 +268,40 @@ void System::compute_forces(bool update_history) {
   }
 }
 
-double System::probe_pair_loop(PairLoopStop stop) {
+void System::probe_pair_passes(double seconds[4]) {
   complete_kick();
-  std::vector<ContactHistory> saved = pairs_.histories();
   if (skip_sleepers_ && freeze_.lists()) freeze_.refresh_lists_if_stale(p_, pairs_.list());
   const std::uint32_t* rows = freeze_.walked_rows(skip_sleepers_);
   PairPass pass{model_, p_, rows, rows ? freeze_.walked_row_count() : p_.size(), skip_sleepers_};
-  pass.stop = stop;
-  const auto t0 = Clock::now();
+  // Only the full pass writes the springs: one copy a round, made before the untimed walk that warms the
+  // caches again, so every timed pass finds them as the one before it left them.
+  std::vector<ContactHistory> saved = pairs_.histories();
+  pass.stop = PairLoopStop::Walk;
   pairs_.forces(pass);
-  const double seconds = seconds_since(t0);
+  constexpr PairLoopStop stops[] = {PairLoopStop::Walk, PairLoopStop::Pack, PairLoopStop::Law,
+                                    PairLoopStop::Full};
+  for (int s = 0; s < 4; ++s) {
+    pass.stop = stops[s];
+    const auto t0 = Clock::now();
+    pairs_.forces(pass);
+    seconds[s] = seconds_since(t0);
+  }
   pairs_.restore_histories(std::move(saved));
-  return seconds;
 }
 
 double System::probe_pair_gather() const {
   const PairContacts::Reverse* rev = pairs_.reverse_shares().data();
   const PairContacts::OwnerSum* own = pairs_.owner_sums().data();
   const std::uint32_t* rev_row = pairs_.list().rev_start.data();
+  const std::uint32_t* pair_row = pairs_.list().row_start.data();
   const std::size_t n = p_.size();
   std::vector<double> sums(n);
   dev_.launch(
       "probe.pair_gather", n,
       [&](std::size_t i) {
         if (skip_sleepers_ && p_.asleep[i]) return;
-        Vec3 F = own[i].force, T = own[i].torque;
+        Vec3 F{}, T{};
+        if (pair_row[i] != pair_row[i + 1]) F = own[i].force, T = own[i].torque;
         for (std::uint32_t q = rev_row[i]; q < rev_row[i + 1]; ++q) {
           F += rev[q].force;
           T += rev[q].torque;

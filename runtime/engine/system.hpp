@@ -152,12 +152,12 @@ class System {
   // runs the scalar loop: the tests' and bench_dem's reference).
   bool pair_lanes() const { return pairs_.lanes(); }
   const PairContacts& pair_contacts() const { return pairs_; }
-  // Benchmarks: the step's pair loop stopped after a pass (PairLoopStop), on a copy of the contact
-  // histories, so the state is left as it was (the owners' sums and the reverse shares are a full pass's
-  // again only after a Full one); and the gather of the pair forces alone (each awake particle's owner sum
-  // plus its reverse row), returning a checksum of the sums so that the loop is not optimised away. The pair
-  // loop's probe returns the seconds of the loop alone.
-  double probe_pair_loop(PairLoopStop stop);
+  // Benchmarks: one round of the step's pair loop stopped after each pass in turn (walk, pack, law, full:
+  // PairLoopStop; `seconds` gets each one's time), on a copy of the contact springs, so the state is left as
+  // it was and the owners' sums are the full pass's; and the gather of the pair forces alone (each awake
+  // particle's owner sum plus its reverse row), returning a checksum of the sums so that the loop is not
+  // optimised away.
+  void probe_pair_passes(double seconds[4]);
   double probe_pair_gather() const;
   // Neighbour skins (SystemModel::per_particle_skins); for benchmarks, also mid-run (the trajectory does not
   // depend on them).

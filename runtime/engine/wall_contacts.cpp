@@ -48,6 +48,7 @@ std::uint64_t WallContacts::forces_and_gather(const WallPass& pass) {
   const PairContacts::Reverse* __restrict rev_out = pass.pairs.reverse_shares().data();
   const PairContacts::OwnerSum* __restrict own = pass.pairs.owner_sums().data();
   const std::uint32_t* __restrict rev_row = pass.pairs.list().rev_start.data();
+  const std::uint32_t* __restrict pair_row = pass.pairs.list().row_start.data();
   const std::uint8_t* __restrict asleep = p.asleep.data();
   const bool skip_sleepers = pass.skip_sleepers, kick_sleepers = pass.kick_sleepers;
   const bool second_kick = pass.second_kick, defer_kick = pass.defer_kick;
@@ -67,7 +68,7 @@ std::uint64_t WallContacts::forces_and_gather(const WallPass& pass) {
           // (a held sleeper's sums are not used: its row may not have been walked)
           Vec3 F{}, T{};
           if (!held) {
-            F = own[i].force, T = own[i].torque;
+            if (pair_row[i] != pair_row[i + 1]) F = own[i].force, T = own[i].torque;  // (else zero)
             for (std::uint32_t q = rev_row[i], qe = rev_row[i + 1]; q < qe; ++q) {
               F += rev_out[q].force;
               T += rev_out[q].torque;
