@@ -160,11 +160,6 @@ def measured(res, binary, seeds, name, sets):
     return out
 
 
-def layer_of(base):
-    """The runs' own layer evaluated as `measure` reports it (the same keys), for pairing with measured rows."""
-    return {k: (v[0], None) for k, v in base.items()}
-
-
 def budget_table(res, binary):
     base = res.seeds(HEADLINE)
     rows = ["| change | case | phi mean change | phi std change | cost ratio |", "|---|---|---|---|---|"]
@@ -178,15 +173,15 @@ def budget_table(res, binary):
                     f"{change_text(ms, ses, sh) if m is not None else ''} | {cost_ratio(base, other)} |")
     for name, what, sets in MEASURED:
         other = measured(res, binary, sorted(base), name, sets)
-        m, se, sh = paired(layer_of(base), other, "packing_fraction_mean")
-        ms, ses, _ = paired(layer_of(base), other, "packing_fraction_std")
+        # (measure's JSON has the summary's keys: the runs' own layers pair with it as they are)
+        m, se, sh = paired(base, other, "packing_fraction_mean")
+        ms, ses, _ = paired(base, other, "packing_fraction_std")
         rows.append(f"| {what} | `measure` on the {HEADLINE} layers | {change_text(m, se, sh)} | "
                     f"{change_text(ms, ses, sh) if m is not None else ''} | (no run) |")
     for r in READINGS:
-        m, se, sh = paired({k: (v[0], None) for k, v in base.items()},
-                           {k: ({"packing_fraction_mean": v[0].get(f"packing_fraction_mean_{r}"),
-                                 "packing_fraction_std": v[0].get(f"packing_fraction_std_{r}")}, None)
-                            for k, v in base.items()}, "packing_fraction_mean")
+        reading = {k: ({"packing_fraction_mean": v[0].get(f"packing_fraction_mean_{r}")}, None)
+                   for k, v in base.items()}
+        m, se, sh = paired(base, reading, "packing_fraction_mean")
         rows.append(f"| bin-height reading {r} instead of max | the {HEADLINE} runs' own readings | "
                     f"{change_text(m, se, sh)} | | (no run) |")
     return "\n".join(rows)
