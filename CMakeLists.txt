@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(spreadsim VERSION 0.1.3 LANGUAGES C CXX)
+project(spreadsim VERSION 0.1.4 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

@@ -50,8 +50,8 @@ extern "C" {
  */
 #define SPREADSIM_VERSION_MAJOR 0
 #define SPREADSIM_VERSION_MINOR 1
-#define SPREADSIM_VERSION_PATCH 3
-#define SPREADSIM_VERSION_STRING "0.1.3"
+#define SPREADSIM_VERSION_PATCH 4
+#define SPREADSIM_VERSION_STRING "0.1.4"
 #define SPREADSIM_VERSION_NUMBER \
   (SPREADSIM_VERSION_MAJOR * 10000 + SPREADSIM_VERSION_MINOR * 100 + SPREADSIM_VERSION_PATCH)
 
@@ -86,7 +86,7 @@ typedef struct spreadsim_sim spreadsim_sim;
 /* ---- Version and errors
  * ------------------------------------------------------------------------------------ */
 
-/* The library's version string ("0.1.3"); static storage, never freed. Thread-safe. */
+/* The library's version string ("0.1.4"); static storage, never freed. Thread-safe. */
 SPREADSIM_API const char* spreadsim_version(void);
 /* The library's version as MAJOR * 10000 + MINOR * 100 + PATCH (compare with SPREADSIM_VERSION_NUMBER). */
 SPREADSIM_API int spreadsim_version_number(void);
@@ -166,14 +166,29 @@ SPREADSIM_API spreadsim_status spreadsim_set_progress_callback(spreadsim_sim* si
 
 /* Events of a run reported to the status callback (since 0.1.1). */
 typedef enum spreadsim_event {
-  SPREADSIM_EVENT_PROGRESS = 0,         /* a progress report, as the progress callback gets it */
-  SPREADSIM_EVENT_CHECKPOINT = 1,       /* a checkpoint was written (checkpoint_path) */
-  SPREADSIM_EVENT_STOPPED = 2,          /* the run stopped early (stop_reason: "walltime", "stopped") */
-  SPREADSIM_EVENT_FINISHED = 3,         /* spreadsim_run returns (stop_reason: "complete", "walltime", ...) */
-  SPREADSIM_EVENT_CHECKPOINT_FAILED = 4 /* since 0.1.3: a checkpoint during the run could not be written (a
-                                           full disk; checkpoint_path, error): the run goes on, the previous
-                                           checkpoint file stays as it was */
+  SPREADSIM_EVENT_PROGRESS = 0,   /* a progress report, as the progress callback gets it */
+  SPREADSIM_EVENT_CHECKPOINT = 1, /* a checkpoint was written (checkpoint_path) */
+  SPREADSIM_EVENT_STOPPED = 2,    /* the run stopped early (stop_reason: "walltime", "stopped") */
+  SPREADSIM_EVENT_FINISHED = 3,   /* spreadsim_run returns (stop_reason: "complete", "walltime", ...) */
+  SPREADSIM_EVENT_CHECKPOINT_FAILED = 4, /* since 0.1.3: a checkpoint during the run could not be written (a
+                                            full disk; checkpoint_path, error): the run goes on, the previous
+                                            checkpoint file stays as it was */
+  SPREADSIM_EVENT_PILE_CHECK = 5 /* since 0.1.4: the pile check was made (pile): once a handle, at the first
+                                    progress report after the tool's contact line passed the window's end or
+                                    at the call's end, whichever comes first (a handle made from a checkpoint
+                                    past it: at its first report) */
 } spreadsim_event;
+
+/* The free pile ahead of the tool when its contact line passed the window's end: what the summary's pile_*
+ * keys hold (docs/output.md). Since 0.1.4. */
+typedef struct spreadsim_pile_check {
+  double time_s;           /* when the check was made [s] */
+  double contact_x_m;      /* the tool's contact line then [m] */
+  uint64_t particles;      /* particles in the free pile */
+  double solid_volume_m3;  /* their solid volume [m^3] */
+  double needed_volume_m3; /* what the rest of the window needs (summary key pile_needed_volume_m3) [m^3] */
+  int exhausted;           /* 1: less than needed (the run's end reports the pile exhausted) */
+} spreadsim_pile_check;
 
 typedef struct spreadsim_status_event {
   spreadsim_event event;
@@ -182,6 +197,7 @@ typedef struct spreadsim_status_event {
   const char* checkpoint_path;        /* CHECKPOINT: the file written; else NULL */
   const char* stop_reason;            /* STOPPED, FINISHED: as spreadsim_get_stop_reason; else NULL */
   const char* error;                  /* CHECKPOINT_FAILED: why (since 0.1.3); else NULL */
+  const spreadsim_pile_check* pile;   /* PILE_CHECK: the pile (since 0.1.4); else NULL */
 } spreadsim_status_event;
 
 /* Called on the thread that called spreadsim_run; `event` and its strings are valid during the call only. It

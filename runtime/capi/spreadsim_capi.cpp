@@ -66,6 +66,7 @@ struct Handle {
   std::string checkpoint_path;  // "": no checkpoints
   spreadsim::run::CheckpointCadence checkpoint_every;
   bool from_checkpoint = false;  // made by spreadsim_create_from_checkpoint: no scene text to rebuild from
+  bool pile_announced = false;   // SPREADSIM_EVENT_PILE_CHECK was sent (once a handle)
 
   // Caches of derived data, valid while `version` is unchanged (bumped by every mutation).
   std::uint64_t version = 0;
@@ -543,19 +544,21 @@ spreadsim_status spreadsim_run(spreadsim_sim* sim) {
     opt.progress_interval_s = h.progress_interval_s;
     opt.threads = h.threads;
     auto emit = [&](spreadsim_event kind, const spreadsim_progress& p, const char* checkpoint,
-                    const char* reason, const char* error = nullptr) {
+                    const char* reason, const char* error = nullptr,
+                    const spreadsim_pile_check* pile = nullptr) {
       if (!h.status_fn) return;
       const spreadsim_status_event e{
           kind,       &p,     std::chrono::duration<double>(run::Clock::now() - opt.wall_origin).count(),
-          checkpoint, reason, error};
+          checkpoint, reason, error,
+          pile};
       h.status_fn(h.status_user, &e);
     };
     auto emit_now = [&](spreadsim_event kind, const char* checkpoint, const char* reason,
-                        const char* error = nullptr) {
+                        const char* error = nullptr, const spreadsim_pile_check* pile = nullptr) {
       if (!h.status_fn) return;
       const spreadsim::Progress p = progress_now(*h.sim);
       const std::string note = p.eta_uncertain ? "no estimate outside a progress report" : "";
-      emit(kind, to_c(p, 0.0, note), checkpoint, reason, error);
+      emit(kind, to_c(p, 0.0, note), checkpoint, reason, error, pile);
     };
     run::ProtocolObserver observer;
     if (h.progress_fn || h.status_fn)
@@ -571,7 +574,14 @@ spreadsim_status spreadsim_run(spreadsim_sim* sim) {
       observer.checkpoint_failed = [&](const std::string& path, const std::string& error) {
         emit_now(SPREADSIM_EVENT_CHECKPOINT_FAILED, path.c_str(), nullptr, error.c_str());
       };
+      observer.pile_checked = [&](const spreadsim::PileCheck& pile, bool exhausted) {
+        const spreadsim_pile_check c{pile.time_s,          pile.contact_x_m,      pile.particles,
+                                     pile.solid_volume_m3, pile.needed_volume_m3, exhausted ? 1 : 0};
+        emit_now(SPREADSIM_EVENT_PILE_CHECK, nullptr, nullptr, nullptr, &c);
+      };
     }
+    // Without a status callback the check is not announced, and a later callback still gets it once.
+    opt.pile_announced = h.pile_announced || !h.status_fn;
     ++h.version;
     run::ProtocolOutcome out;
     try {
@@ -581,6 +591,7 @@ spreadsim_status spreadsim_run(spreadsim_sim* sim) {
       throw;
     }
     ++h.version;
+    if (h.status_fn) h.pile_announced = out.pile_announced;
     if (out.end == run::RunEnd::NumericalFailure) {
       h.failed = true;  // the protocol has marked the run stopped with the failure
       emit_now(SPREADSIM_EVENT_FINISHED, nullptr, h.sim->status().stop_reason.c_str());

@@ -155,6 +155,13 @@ ProtocolOutcome run_protocol(Simulation& sim, const ProtocolOptions& opt, const 
   // A run killed before its first interval can resume too.
   if (checkpointing && opt.checkpoint_at_start) checkpoint();
 
+  out.pile_announced = opt.pile_announced;
+  auto announce_pile = [&] {
+    if (out.pile_announced || !sim.pile_check().checked) return;
+    out.pile_announced = true;
+    if (observer.pile_checked) observer.pile_checked(sim.pile_check(), sim.status().pile_exhausted);
+  };
+
   EtaEstimator eta = make_eta_estimator(sim, opt.threads);
   std::string stop_reason;
   auto last_progress = Clock::now() - std::chrono::hours(1);
@@ -180,7 +187,9 @@ ProtocolOutcome run_protocol(Simulation& sim, const ProtocolOptions& opt, const 
     r.eta = eta.update({p.stage, p.time_s, p.stage_start_time_s, p.steps, p.stage_fraction, r.wall_s});
     r.progress.eta_s = r.eta.eta_s;
     r.progress.eta_uncertain = r.eta.uncertain;
-    if (observer.progress && !observer.progress(r) && !sim.done()) {
+    const bool keep_going = !observer.progress || observer.progress(r);
+    announce_pile();
+    if (!keep_going && !sim.done()) {
       stop_reason = "stopped";
       return false;
     }
@@ -195,9 +204,11 @@ ProtocolOutcome run_protocol(Simulation& sim, const ProtocolOptions& opt, const 
       out.end = RunEnd::NumericalFailure;
       out.failure = e.what();
       sim.mark_stopped("numerical failure: " + out.failure);
+      announce_pile();
       return out;
     }
   }
+  announce_pile();  // (a check made after the last progress report)
   if (stop_reason.empty() && sim.done()) return out;
   out.end = RunEnd::Stopped;
   out.stop_reason = stop_reason.empty() ? "stopped" : stop_reason;
@@ -334,23 +345,17 @@ DirectoryRunOutcome run_into_directory(Simulation& sim, const std::string& dir, 
   ProtocolObserver proto_observer;
   proto_observer.checkpoint_written = observer.checkpoint_written;
   proto_observer.checkpoint_failed = observer.checkpoint_failed;
-  bool pile_announced = false;
-  auto announce_pile = [&] {
-    if (pile_announced || !sim.pile_check().checked) return;
-    pile_announced = true;
-    const bool exhausted = sim.status().pile_exhausted;
-    if (status) write_pile_status_line(status, sim.pile_check(), exhausted, opt.case_index);
-    if (observer.pile_checked) observer.pile_checked(sim.pile_check(), exhausted);
+  proto_observer.pile_checked = [&](const PileCheck& pile, bool exhausted) {
+    if (status) write_pile_status_line(status, pile, exhausted, opt.case_index);
+    if (observer.pile_checked) observer.pile_checked(pile, exhausted);
   };
   proto_observer.progress = [&](const ProgressReport& r) {
     if (observer.progress) observer.progress(r);
     if (status) write_progress_status_line(status, r, opt.case_index);
-    announce_pile();
     return true;
   };
 
   const ProtocolOutcome run = run_protocol(sim, po, proto_observer);
-  announce_pile();  // (a check made after the last progress report)
 
   int code = kExitOk;
   if (run.end == RunEnd::NumericalFailure) {

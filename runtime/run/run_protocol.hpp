@@ -58,6 +58,8 @@ struct ProtocolOptions {
   double progress_interval_s = 1.0;  // wall time between progress reports (0: at every check, 50 steps)
   int threads = 0;                   // the run's threads (0: all cores), for the ETA's a priori rate
   Clock::time_point wall_origin = Clock::now();  // ProgressReport::wall_s counts from here
+  // The pile check was announced by an earlier call on this run (a handle run again after a stop).
+  bool pile_announced = false;
 };
 
 struct ProgressReport {
@@ -73,6 +75,10 @@ struct ProtocolObserver {
   // A checkpoint during the run could not be written (a full disk): the run goes on, and the previous
   // checkpoint file, if any, is as it was (the new one is written beside it and only then renamed over it).
   std::function<void(const std::string& path, const std::string& error)> checkpoint_failed;
+  // The pile check has been made (the tool's contact line passed the window's end): called once, at the first
+  // progress report after it or at the call's end, whichever comes first (a run resumed past it: at its first
+  // report), unless ProtocolOptions::pile_announced.
+  std::function<void(const PileCheck& pile, bool exhausted)> pile_checked;
 };
 
 // Finished: the stages ran out (complete, or "max_time reached": see Simulation::status()).
@@ -87,6 +93,7 @@ struct ProtocolOutcome {
   std::string checkpoint_error;
   std::uint64_t checkpoints_written = 0;  // by this call, the final one included
   std::uint64_t checkpoints_failed = 0;   // the periodic ones that could not be written (warned)
+  bool pile_announced = false;            // by this call or an earlier one (ProtocolOptions::pile_announced)
 };
 
 // The stop reason now: the stop request's, else "walltime" past the deadline, else "".

@@ -8,8 +8,10 @@
  * walltime stops cleanly with a checkpoint that resumes to the same bits, checkpoints come at their step
  * cadence, and the status callback sees the run's events; measure (0.1.3): a finished run's layer
  * evaluated again from result.h5 and layer.h5 gives the summary's values bit for bit, another bin size
- * another field, and keys outside packing.* are refused.
+ * another field, and keys outside packing.* are refused; the pile check (0.1.4): one PILE_CHECK event a
+ * handle, across a stop and a second spreadsim_run, with the summary's pile_* values.
  */
+#include <dirent.h>
 #include <math.h>
 #include <pthread.h>
 #include <spreadsim/spreadsim.h>
@@ -68,6 +70,21 @@ static const char* kScene =
     "velocity = 0\n";
 
 static const double kRadiusMin = 10e-6, kRadiusMax = 20e-6, kGravity = 9.81;
+
+/* A test's temporary directory (made by mkdtemp) and every file in it, whatever the run wrote there. */
+static void remove_tree(const char* dir) {
+  DIR* d = opendir(dir);
+  if (d) {
+    for (struct dirent* e = readdir(d); e; e = readdir(d)) {
+      if (strcmp(e->d_name, ".") == 0 || strcmp(e->d_name, "..") == 0) continue;
+      char path[1024];
+      snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
+      remove(path);
+    }
+    closedir(d);
+  }
+  CHECK(rmdir(dir) == 0);
+}
 
 static spreadsim_sim* make(int threads) {
   spreadsim_sim* sim = NULL;
@@ -233,12 +250,7 @@ static void test_run_and_read_back(void) {
     CHECK(fread(magic, 1, 8, file) == 8 && memcmp(magic, "\211HDF\r\n\032\n", 8) == 0);
     fclose(file);
   }
-  remove(path);
-  snprintf(path, sizeof path, "%s/summary.json", dir);
-  remove(path);
-  snprintf(path, sizeof path, "%s/layer.h5", dir);
-  remove(path);
-  rmdir(dir);
+  remove_tree(dir);
 
   free(x);
   free(v);
@@ -476,13 +488,6 @@ static void expect_resumes_to(const char* path, const double* ref, size_t n_ref)
   CHECK_OK(spreadsim_destroy(sim));
 }
 
-static void remove_dir(const char* dir, const char* file) {
-  char path[512];
-  snprintf(path, sizeof path, "%s/%s", dir, file);
-  remove(path);
-  rmdir(dir);
-}
-
 static void test_checkpoint_resume(void) {
   size_t n_ref = 0;
   double* ref = uninterrupted_positions(&n_ref);
@@ -518,7 +523,7 @@ static void test_checkpoint_resume(void) {
   CHECK(bad == NULL && strlen(spreadsim_last_error()) > 0);
   CHECK_STATUS(spreadsim_create_from_checkpoint(path, -1, &bad), SPREADSIM_ERR_BAD_INPUT);
   CHECK_STATUS(spreadsim_create_from_checkpoint(NULL, 1, &bad), SPREADSIM_ERR_NULL);
-  remove_dir(dir, "checkpoint.h5");
+  remove_tree(dir);
   free(ref);
 }
 
@@ -546,7 +551,7 @@ static void test_finished_run_checkpoint(void) {
     CHECK_OK(spreadsim_destroy(loaded));
   }
   free(end);
-  remove_dir(dir, "checkpoint.h5");
+  remove_tree(dir);
 }
 
 /* A run that stages.max_time stopped goes on from its checkpoint to a later stop (0.1.2): bitwise the run
@@ -604,8 +609,7 @@ static void test_resume_to_a_later_max_time(void) {
   CHECK_STATUS(spreadsim_create_from_checkpoint_until(path, 1, -1.0, &bad), SPREADSIM_ERR_BAD_INPUT);
   CHECK_STATUS(spreadsim_create_from_checkpoint_until(at_stop, 1, 10.0, &bad), SPREADSIM_ERR_BAD_INPUT);
   CHECK_STATUS(spreadsim_create_from_checkpoint_until(NULL, 1, 10.0, &bad), SPREADSIM_ERR_NULL);
-  remove_dir(dir, "at_stop.h5");
-  remove_dir(dir, "checkpoint.h5");
+  remove_tree(dir);
   free(ref);
 }
 
@@ -645,6 +649,7 @@ static void on_status(void* user, const spreadsim_status_event* e) {
       snprintf(ev->last_reason, sizeof ev->last_reason, "%s", e->stop_reason ? e->stop_reason : "(null)");
       break;
     case SPREADSIM_EVENT_CHECKPOINT_FAILED: /* none here: these runs write to a disk with space */
+    case SPREADSIM_EVENT_PILE_CHECK:        /* none: the floor scene has no spread */
       ev->bad_order = 1;
       break;
   }
@@ -708,7 +713,7 @@ static void test_walltime_stop(void) {
   CHECK(n == n_ref && memcmp(x, ref, sizeof(double) * 3 * n) == 0);
   free(x);
   CHECK_OK(spreadsim_destroy(sim));
-  remove_dir(dir, "checkpoint.h5");
+  remove_tree(dir);
   free(ref);
 }
 
@@ -742,7 +747,7 @@ static void test_checkpoint_cadence_and_status(void) {
   CHECK_OK(spreadsim_set_checkpointing(sim, NULL, 0, 0, 0));
   CHECK_OK(spreadsim_destroy(sim));
   expect_resumes_to(path, ref, n_ref); /* the one at step 1000 */
-  remove_dir(dir, "checkpoint.h5");
+  remove_tree(dir);
   free(ref);
 }
 
@@ -825,12 +830,7 @@ static void test_measure(void) {
   free(after);
   free(json);
   free(summary);
-  remove(out);
-  remove(out_h5);
-  remove(layer);
-  remove(summary_path);
-  remove(result);
-  rmdir(dir);
+  remove_tree(dir);
 }
 
 /* ---- A full disk (0.1.3): SPREADSIM_FAIL_WRITES (set in main) makes the writes into spreadsim_capi_full_*
@@ -847,6 +847,90 @@ static int exists_in(const char* dir, const char* file) {
   char path[512];
   snprintf(path, sizeof path, "%s/%s", dir, file);
   return access(path, F_OK) == 0;
+}
+
+/* ---- The pile check (0.1.4): a blade spreads 300 particles (the shared mini spreading scene). */
+static const char* kSpreadScene =
+    "[scene]\nname = \"capi_spread\"\nseed = 3\n"
+    "[[material]]\nname = \"ti64\"\nsurface_energy = \"0.64 mJ/m^2\"\n"
+    "[powder]\ncount = 300\nradius_median = \"30 um\"\nsigma_ln = 0.1\nradius_min = \"25 um\"\n"
+    "radius_max = \"35 um\"\n"
+    "[geometry]\nwidth_y = \"0.3 mm\"\nreservoir_length = \"0.4 mm\"\nreservoir_depth = \"0.3 mm\"\n"
+    "bed_length = \"0.6 mm\"\ndomain_top_z = \"2 mm\"\n"
+    "[stages]\nfill = \"random\"\nspread_velocity = \"0.1 m/s\"\nsettle_max_time = \"2 ms\"\n"
+    "piston_speed = \"0.1 m/s\"\nfinal_settle_time = \"1 ms\"\n"
+    "[[tool]]\nkind = \"blade\"\nname = \"blade\"\nthickness = \"0.2 mm\"\nheight = \"0.5 mm\"\n"
+    "gap = \"80 um\"\nstart_x = \"-0.5 mm\"\nend_x = \"0.9 mm\"\n"
+    "[packing]\nwindow_start = \"0.1 mm\"\nwindow_length = \"0.4 mm\"\nbin_size = \"100 um\"\n"
+    "voxel_size = \"5 um\"\n";
+
+typedef struct {
+  int pile_events, pile_null_elsewhere, after_finished, finished, stop_after_pile;
+  spreadsim_pile_check pile;
+} pile_events;
+
+static void on_pile_status(void* user, const spreadsim_status_event* e) {
+  pile_events* ev = (pile_events*)user;
+  if (e->event == SPREADSIM_EVENT_FINISHED) ++ev->finished;
+  if (e->event != SPREADSIM_EVENT_PILE_CHECK) {
+    if (e->pile != NULL) ev->pile_null_elsewhere = 0;
+    return;
+  }
+  if (ev->finished) ev->after_finished = 1;
+  ++ev->pile_events;
+  if (e->pile) ev->pile = *e->pile;
+}
+
+/* Stops the run at the first report after the pile check (the status callback has seen it by then). */
+static int stop_after_pile(void* user, const spreadsim_progress* p) {
+  (void)p;
+  const pile_events* ev = (const pile_events*)user;
+  return ev->stop_after_pile && ev->pile_events > 0;
+}
+
+static void test_pile_check_event(void) {
+  spreadsim_sim* sim = NULL;
+  CHECK_OK(spreadsim_create_from_string(kSpreadScene, "capi_spread", NULL, 0, 1, &sim));
+  if (!sim) return;
+  pile_events ev;
+  memset(&ev, 0, sizeof ev);
+  ev.pile_null_elsewhere = 1;
+  ev.stop_after_pile = 1;
+  CHECK_OK(spreadsim_set_status_callback(sim, on_pile_status, &ev));
+  CHECK_OK(spreadsim_set_progress_callback(sim, stop_after_pile, &ev, 0.0));
+  CHECK_OK(spreadsim_run(sim)); /* stops just after the check */
+  int done = 1;
+  CHECK_OK(spreadsim_is_done(sim, &done));
+  CHECK(done == 0 && ev.pile_events == 1);
+  ev.stop_after_pile = 0;
+  ev.finished = 0;
+  CHECK_OK(spreadsim_run(sim)); /* on to the end: no second announcement */
+  CHECK_OK(spreadsim_is_done(sim, &done));
+  CHECK(done == 1 && ev.pile_events == 1 && ev.finished == 1 && ev.after_finished == 0);
+  CHECK(ev.pile_null_elsewhere);
+  char dir[] = "/tmp/spreadsim_capi_pile_XXXXXX";
+  CHECK(mkdtemp(dir) != NULL);
+  CHECK_OK(spreadsim_write_result(sim, dir));
+  CHECK_OK(spreadsim_destroy(sim));
+  char summary_path[512];
+  snprintf(summary_path, sizeof summary_path, "%s/summary.json", dir);
+  char* summary = read_text(summary_path);
+  CHECK(summary != NULL);
+  if (summary) {
+    const double values[] = {ev.pile.time_s, ev.pile.contact_x_m, (double)ev.pile.particles,
+                             ev.pile.solid_volume_m3, ev.pile.needed_volume_m3};
+    const char* keys[] = {"pile_check_time_s", "pile_contact_x_m", "pile_particles", "pile_solid_volume_m3",
+                          "pile_needed_volume_m3"};
+    for (size_t i = 0; i < sizeof keys / sizeof keys[0]; ++i) {
+      const double b = json_number_of(summary, keys[i]);
+      CHECK(isfinite(values[i]) && memcmp(&values[i], &b, sizeof b) == 0); /* bit for bit */
+    }
+    CHECK(ev.pile.particles > 0 && ev.pile.solid_volume_m3 > 0 && ev.pile.needed_volume_m3 > 0);
+    CHECK(ev.pile.exhausted == (strstr(summary, "\"pile_exhausted\": true") != NULL ||
+                                strstr(summary, "\"pile_exhausted\":true") != NULL));
+    free(summary);
+  }
+  remove_tree(dir);
 }
 
 static void test_full_disk(void) {
@@ -888,11 +972,8 @@ static void test_full_disk(void) {
   CHECK_OK(spreadsim_write_result_checked(sim, fresh, 1));
   CHECK(exists_in(fresh, "result.h5") && exists_in(fresh, "summary.json"));
   CHECK_OK(spreadsim_destroy(sim));
-  remove_dir(dir, "checkpoint.h5");
-  char p2[512];
-  snprintf(p2, sizeof p2, "%s/summary.json", fresh);
-  remove(p2);
-  remove_dir(fresh, "result.h5");
+  remove_tree(dir);
+  remove_tree(fresh);
 }
 
 int main(void) {
@@ -912,6 +993,7 @@ int main(void) {
   test_walltime_stop();
   test_checkpoint_cadence_and_status();
   test_measure();
+  test_pile_check_event();
   test_full_disk();
   if (failures) {
     fprintf(stderr, "test_capi: %d check(s) failed\n", failures);
