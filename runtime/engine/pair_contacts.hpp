@@ -57,6 +57,19 @@ class PairContacts {
   struct OwnerSum {
     Vec3 force, torque;
   };
+  // Particle i's pair force and torque after forces(), into F and T (zero on entry): its owner's sum (none
+  // where its row is empty: the pair loop does not write it) plus its reverse shares in reverse-row order,
+  // the order the trajectory's bits depend on. Raw pointers, so a caller's restrict-qualified copies are what
+  // the loop reads.
+  static void gather(std::size_t i, const std::uint32_t* __restrict row_start,
+                     const std::uint32_t* __restrict rev_start, const OwnerSum* __restrict own,
+                     const Reverse* __restrict rev, Vec3& F, Vec3& T) {
+    if (row_start[i] != row_start[i + 1]) F = own[i].force, T = own[i].torque;
+    for (std::uint32_t q = rev_start[i], qe = rev_start[i + 1]; q < qe; ++q) {
+      F += rev[q].force;
+      T += rev[q].torque;
+    }
+  }
 
   explicit PairContacts(Device& dev) : dev_(dev) {}
   // The kernel for the law set `features` (feature_code): SIMD lanes where the law allows them and the scene

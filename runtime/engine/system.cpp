@@ -301,11 +301,7 @@ double System::probe_pair_gather() const {
       [&](std::size_t i) {
         if (skip_sleepers_ && p_.asleep[i]) return;
         Vec3 F{}, T{};
-        if (pair_row[i] != pair_row[i + 1]) F = own[i].force, T = own[i].torque;
-        for (std::uint32_t q = rev_row[i]; q < rev_row[i + 1]; ++q) {
-          F += rev[q].force;
-          T += rev[q].torque;
-        }
+        PairContacts::gather(i, pair_row, rev_row, own, rev, F, T);
         sums[i] = F.x + F.y + F.z + T.x + T.y + T.z;
       },
       1024);

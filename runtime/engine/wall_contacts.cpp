@@ -67,13 +67,7 @@ std::uint64_t WallContacts::forces_and_gather(const WallPass& pass) {
           if (held && !loads_on) continue;
           // (a held sleeper's sums are not used: its row may not have been walked)
           Vec3 F{}, T{};
-          if (!held) {
-            if (pair_row[i] != pair_row[i + 1]) F = own[i].force, T = own[i].torque;  // (else zero)
-            for (std::uint32_t q = rev_row[i], qe = rev_row[i + 1]; q < qe; ++q) {
-              F += rev_out[q].force;
-              T += rev_out[q].torque;
-            }
-          }
+          if (!held) PairContacts::gather(i, pair_row, rev_row, own, rev_out, F, T);
           const Vec3 xi = p.position[i];
           const double ri = p.radius[i];
           std::uint32_t slot = row_[i];
