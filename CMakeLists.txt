@@ -109,16 +109,19 @@ if(SPREADSIM_BUILD_TESTS)
   endforeach()
   # The campaign's tools (tests/tools/*.py, Python with h5py and matplotlib as tools/ uses): the case list
   # checked case by case, the queue's protocol, the pictures from a micro campaign, the tables from a
-  # hand-made results tree, the checkpoint converter of the A/B against older builds; and each study family's
-  # sweep file (results/sweeps/) parsed case by case and `spreadsim check`ed value by value.
+  # hand-made results tree, the pile's history from a hand-made result, the checkpoint converter of the A/B
+  # against older builds; and each study family's sweep file (results/sweeps/) parsed case by case and
+  # `spreadsim check`ed value by value.
   if(TARGET spreadsim)
     add_test(NAME campaign_runner COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/tools/test_campaign_runner.py)
-    add_test(NAME study_tables COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/tools/test_study_tables.py)
+    foreach(py_test study_tables pile_history)
+      add_test(NAME ${py_test} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/tools/test_${py_test}.py)
+    endforeach()
     foreach(py_test campaign_cases study_plots checkpoint_as_v3)
       add_test(NAME ${py_test}
                COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/tools/test_${py_test}.py $<TARGET_FILE:spreadsim>)
     endforeach()
-    set_tests_properties(campaign_runner campaign_cases study_plots study_tables checkpoint_as_v3 PROPERTIES LABELS integration)
+    set_tests_properties(campaign_runner campaign_cases study_plots study_tables pile_history checkpoint_as_v3 PROPERTIES LABELS integration)
     file(GLOB SPREADSIM_SWEEP_FILES CONFIGURE_DEPENDS results/sweeps/family*.sh)
     foreach(sweep_file ${SPREADSIM_SWEEP_FILES})
       get_filename_component(family ${sweep_file} NAME_WE)
