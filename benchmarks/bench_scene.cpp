@@ -43,6 +43,11 @@ int main(int argc, char** argv) {
   long max_make_steps = 0;
   app.add_option("--max-steps", max_make_steps,
                  "with --make-checkpoint: a step budget (0: none); the checkpoint is written where it ends");
+  std::string pair_precision;
+  app.add_option("--pair-precision", pair_precision,
+                 "the pair lanes' precision, double or mixed (default: the scene's numerics.pair_precision; "
+                 "switches a checkpoint's run too)")
+      ->check(CLI::IsMember({"double", "mixed"}));
   int reorder_every = -1;
   app.add_option(
       "--reorder-every", reorder_every,
@@ -138,6 +143,7 @@ int main(int argc, char** argv) {
   const System& sys = sim->system();
   // The System is the benchmark's own (non-const) object; Simulation only hands it out const.
   if (reorder_every >= 0) const_cast<System&>(sys).set_reorder_every(reorder_every);
+  if (!pair_precision.empty()) const_cast<System&>(sys).set_pair_precision(pair_precision == "mixed");
   if (!skin_mode.empty()) {
     const double skin_m = sys.model().skin_m;
     const_cast<System&>(sys).set_skins(skin_mode == "per_particle", skin_target_steps,
@@ -159,7 +165,9 @@ int main(int argc, char** argv) {
   std::printf("wall %.3f s, %.4g particle-steps/s (%.4g per thread), %.1f us/step\n", wall,
               n * static_cast<double>(done) / wall, n * static_cast<double>(done) / wall / threads,
               1e6 * wall / std::max<double>(1.0, static_cast<double>(done)));
-  std::printf("pair kernel: %s\n", sys.pair_lanes() ? "SIMD lanes" : "scalar");
+  std::printf("pair kernel: %s\n", sys.pair_lanes_mixed() ? "SIMD lanes, mixed precision"
+                                   : sys.pair_lanes()     ? "SIMD lanes"
+                                                          : "scalar");
   std::printf("rebuilds %llu, one every %.1f steps\n", static_cast<unsigned long long>(rebuilds),
               rebuilds ? static_cast<double>(done) / static_cast<double>(rebuilds) : 0.0);
   // The state after the window, to compare with another code's run of the same start (peers_spreading.sh):

@@ -7,10 +7,10 @@
 namespace spreadsim {
 
 // R: effective radius (r_i r_j/(r_i + r_j), or r_i against a wall). Returns F_a >= 0 (pulls i towards j).
-template <class C = Branching>
-inline double adhesion_force(const ContactParams& p, double gap, double R) {
+template <class C = Branching, class Real = typename C::Real>
+inline Real adhesion_force(const BasicContactParams<Real>& p, Real gap, Real R) {
   return C::when(
-      gap >= p.g_cut, [] { return 0.0; },
+      gap >= p.g_cut, [] { return Real(0); },
       [&] {
         return C::when(
             gap <= p.g0, [&] { return p.pulloff_per_radius * R; },

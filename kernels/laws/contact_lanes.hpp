@@ -20,16 +20,19 @@ inline constexpr int kContactLanes = 32;  // contacts a batch holds (a few vecto
 
 // One batch. In: d = x_j - x_i (minimum image), |d|^2, the radii, velocities and angular velocities, the
 // pair constants, the histories (springs; stuck flags 1 or 0). Out: the histories, the force on i (contact
-// + adhesion), the torques on i and on j, the gap.
-struct ContactLanes {
-  template <class T>
-  using Lane = T[kContactLanes];
-  alignas(64) Lane<double> dx, dy, dz, dist2, ri, rj;
-  alignas(64) Lane<double> vix, viy, viz, vjx, vjy, vjz, wix, wiy, wiz, wjx, wjy, wjz;
-  alignas(64) Lane<double> sqrt_m_eff, r_eff;
-  alignas(64) Lane<double> tx, ty, tz, t_stuck, rx, ry, rz, r_stuck;
-  alignas(64) Lane<double> fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, gap;
+// + adhesion), the torques on i and on j, the gap. R: double (bitwise the scalar law) or float (the mixed
+// lanes, numerics.pair_precision = "mixed": 16 lanes a register instead of 8, every value rounded to float on
+// the way in and computed in float; the caller keeps positions, sums and stored springs in double).
+template <class R>
+struct BasicContactLanes {
+  using Lane = R[kContactLanes];
+  alignas(64) Lane dx, dy, dz, dist2, ri, rj;
+  alignas(64) Lane vix, viy, viz, vjx, vjy, vjz, wix, wiy, wiz, wjx, wjy, wjz;
+  alignas(64) Lane sqrt_m_eff, r_eff;
+  alignas(64) Lane tx, ty, tz, t_stuck, rx, ry, rz, r_stuck;
+  alignas(64) Lane fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, gap;
 };
+using ContactLanes = BasicContactLanes<double>;
 
 // Whether the lanes compute what contact_forces<kF> computes for these parameters: every law of the
 // registry (the Hertz law's overlap is taken as at least zero, so its open lanes stay finite; a contact's
@@ -44,21 +47,23 @@ constexpr bool contact_lanes_supported() {
 // flatten: every call (the laws, the policy's lambdas) is inlined before GCC's scalar replacement of
 // aggregates, so their copies live in registers and the loop touches no memory but the batch's arrays;
 // without it the loops with a spring are not vectorised.
-template <Features kF>
-[[gnu::flatten]] inline void contact_lanes(const ContactParams& params, double dt, int count,
-                                           ContactLanes& b) {
+template <Features kF, class R>
+[[gnu::flatten]] inline void contact_lanes(const BasicContactParams<R>& params, R dt, int count,
+                                           BasicContactLanes<R>& b) {
   static_assert(contact_lanes_supported<kF>());
-  const ContactParams p = params;  // a copy: the batch's stores cannot change it, so it stays in registers
+  using C = SelectingIn<R>;
+  const BasicContactParams<R> p =
+      params;  // a copy: the batch's stores cannot change it, so it stays in registers
 #pragma GCC ivdep
   for (int l = 0; l < count; ++l) {
-    const PairSeparation s = pair_separation<Selecting>({b.dx[l], b.dy[l], b.dz[l]}, b.dist2[l]);
-    const ContactKinematics c =
-        pair_kinematics(s.d, s.dist, b.ri[l], b.rj[l], {b.vix[l], b.viy[l], b.viz[l]},
-                        {b.vjx[l], b.vjy[l], b.vjz[l]}, {b.wix[l], b.wiy[l], b.wiz[l]},
-                        {b.wjx[l], b.wjy[l], b.wjz[l]}, PairConstants{b.sqrt_m_eff[l], b.r_eff[l]});
-    BasicContactHistory<Selecting::Flag> h{{{b.tx[l], b.ty[l], b.tz[l]}, b.t_stuck[l]},
-                                           {{b.rx[l], b.ry[l], b.rz[l]}, b.r_stuck[l]}};
-    const PairLoads out = pair_loads(c, contact_forces<kF, Selecting>(p, c, h, dt), b.rj[l]);
+    const BasicPairSeparation<R> s = pair_separation<C>(BasicVec3<R>{b.dx[l], b.dy[l], b.dz[l]}, b.dist2[l]);
+    const BasicContactKinematics<R> c = pair_kinematics(
+        s.d, s.dist, b.ri[l], b.rj[l], BasicVec3<R>{b.vix[l], b.viy[l], b.viz[l]},
+        BasicVec3<R>{b.vjx[l], b.vjy[l], b.vjz[l]}, BasicVec3<R>{b.wix[l], b.wiy[l], b.wiz[l]},
+        BasicVec3<R>{b.wjx[l], b.wjy[l], b.wjz[l]}, BasicPairConstants<R>{b.sqrt_m_eff[l], b.r_eff[l]});
+    BasicContactHistory<typename C::Flag> h{{{b.tx[l], b.ty[l], b.tz[l]}, b.t_stuck[l]},
+                                            {{b.rx[l], b.ry[l], b.rz[l]}, b.r_stuck[l]}};
+    const BasicPairLoads<R> out = pair_loads(c, contact_forces<kF, C>(p, c, h, dt), b.rj[l]);
 
     b.tx[l] = h.tangential.spring.x, b.ty[l] = h.tangential.spring.y, b.tz[l] = h.tangential.spring.z;
     b.t_stuck[l] = h.tangential.stuck;

@@ -7,27 +7,50 @@
 
 namespace spreadsim {
 
-struct ContactParams {
+// R: double (every loop), float (the mixed lanes' copy, contact_params_as).
+template <class R>
+struct BasicContactParams {
   // Linear spring-dashpot (kernels/laws/normal.hpp).
-  double k_n = 0.0;  // normal stiffness [N/m]
-  double k_t = 0.0;  // tangential stiffness kappa k_n [N/m]
-  double k_r = 0.0;  // rolling stiffness kappa k_n [N/m]
+  R k_n = R(0);  // normal stiffness [N/m]
+  R k_t = R(0);  // tangential stiffness kappa k_n [N/m]
+  R k_r = R(0);  // rolling stiffness kappa k_n [N/m]
   // d_n = damping_sqrt_kn sqrt(m_eff): 2|ln e| sqrt(k_n/(ln^2 e + pi^2)) [sqrt(N/m)]
-  double damping_sqrt_kn = 0.0;
-  double mu = 0.0;                  // Coulomb friction (<= 0: no tangential force)
-  double mu_r = 0.0;                // rolling friction (<= 0: no rolling resistance)
-  double pulloff_per_radius = 0.0;  // 4 pi gamma [N/m]: F_po = pulloff_per_radius R
-  double hamaker_over_6 = 0.0;      // A/6 [J]
-  double g0 = 0.0;                  // gap where A R/(6 g^2) = F_po [m]
-  double g_cut = 0.0;               // adhesion cut-off gap [m] (0: no adhesion)
-  bool tension_cutoff = true;       // the spring-dashpot never pulls
+  R damping_sqrt_kn = R(0);
+  R mu = R(0);                  // Coulomb friction (<= 0: no tangential force)
+  R mu_r = R(0);                // rolling friction (<= 0: no rolling resistance)
+  R pulloff_per_radius = R(0);  // 4 pi gamma [N/m]: F_po = pulloff_per_radius R
+  R hamaker_over_6 = R(0);      // A/6 [J]
+  R g0 = R(0);                  // gap where A R/(6 g^2) = F_po [m]
+  R g_cut = R(0);               // adhesion cut-off gap [m] (0: no adhesion)
+  bool tension_cutoff = true;   // the spring-dashpot never pulls
   // Hertz-Mindlin (kernels/laws/hertz_mindlin.hpp); 0 when the pair has no elastic constants.
-  double effective_young_pa = 0.0;  // E* = 1/((1 - nu_1^2)/E_1 + (1 - nu_2^2)/E_2)
-  double effective_shear_pa = 0.0;  // G* = 1/(2(2 - nu_1)(1 + nu_1)/E_1 + 2(2 - nu_2)(1 + nu_2)/E_2)
+  R effective_young_pa = R(0);  // E* = 1/((1 - nu_1^2)/E_1 + (1 - nu_2^2)/E_2)
+  R effective_shear_pa = R(0);  // G* = 1/(2(2 - nu_1)(1 + nu_1)/E_1 + 2(2 - nu_2)(1 + nu_2)/E_2)
   // gamma = hertz_damping sqrt(S m_eff) for S = S_n, S_t: 2 sqrt(5/6) |ln e|/sqrt(ln^2 e + pi^2)
-  double hertz_damping = 0.0;
-  bool adhesive() const { return pulloff_per_radius > 0.0 && g_cut > 0.0; }
+  R hertz_damping = R(0);
+  bool adhesive() const { return pulloff_per_radius > R(0) && g_cut > R(0); }
 };
+using ContactParams = BasicContactParams<double>;
+
+// The same parameters in another precision, each value rounded once.
+template <class To, class From>
+inline BasicContactParams<To> contact_params_as(const BasicContactParams<From>& p) {
+  auto c = [](From v) { return static_cast<To>(v); };
+  return {c(p.k_n),
+          c(p.k_t),
+          c(p.k_r),
+          c(p.damping_sqrt_kn),
+          c(p.mu),
+          c(p.mu_r),
+          c(p.pulloff_per_radius),
+          c(p.hamaker_over_6),
+          c(p.g0),
+          c(p.g_cut),
+          p.tension_cutoff,
+          c(p.effective_young_pa),
+          c(p.effective_shear_pa),
+          c(p.hertz_damping)};
+}
 
 // What one material pair (or a material against a wall) is made of, by name: the input of
 // make_contact_params (runtime/setup/contact_table fills it by the mixing rules). The defaults are a contact

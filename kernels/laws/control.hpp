@@ -13,6 +13,8 @@
 // A side of `when` returns a value and writes nothing; the body of `update` writes only its parameters
 // (in the selecting form they are copies, picked back afterwards).
 #pragma once
+#include <type_traits>
+
 #include "kernels/math/vec3.hpp"
 
 namespace spreadsim {
@@ -20,10 +22,17 @@ namespace spreadsim {
 // c ? a : b, the lanes' select for the scalar types (Vec3's is in vec3.hpp; a law's own state types have
 // theirs beside them).
 inline constexpr double select(bool c, double a, double b) { return c ? a : b; }
+inline constexpr float select(bool c, float a, float b) { return c ? a : b; }
 inline constexpr bool select(bool c, bool a, bool b) { return c ? a : b; }
 
+// The real type a history's spring has, from its flag type: double for the scalar loops' bool and the double
+// lanes, float for the mixed lanes (control.hpp's SelectingIn<float>).
+template <class Flag>
+using RealOfFlag = std::conditional_t<std::is_same_v<Flag, float>, float, double>;
+
 struct Branching {
-  using Flag = bool;  // how a history holds a yes/no (the stick flag)
+  using Real = double;  // the arithmetic of the law (the scalar loops compute in double)
+  using Flag = bool;    // how a history holds a yes/no (the stick flag)
   static constexpr bool test(bool f) { return f; }
   static constexpr bool flag(bool b) { return b; }
   template <class Then, class Else>
@@ -37,12 +46,16 @@ struct Branching {
   }
 };
 
-struct Selecting {
-  // A lane's yes/no is a double, 1 or 0, like every other lane quantity (a bool would be a byte among
-  // doubles, which the vectoriser does not take).
-  using Flag = double;
-  static constexpr bool test(double f) { return f != 0.0; }
-  static constexpr double flag(bool b) { return b ? 1.0 : 0.0; }
+// R: the lanes' arithmetic, double (Selecting: bitwise the scalar law) or float (SelectingFloat: the mixed
+// lanes, numerics.pair_precision = "mixed").
+template <class R>
+struct SelectingIn {
+  using Real = R;
+  // A lane's yes/no is a real, 1 or 0, like every other lane quantity (a bool would be a byte among reals,
+  // which the vectoriser does not take).
+  using Flag = R;
+  static constexpr bool test(R f) { return f != R(0); }
+  static constexpr R flag(bool b) { return b ? R(1) : R(0); }
   template <class Then, class Else>
   static auto when(bool c, Then then, Else otherwise) {
     const auto a = then();
@@ -57,5 +70,7 @@ struct Selecting {
     }(x...);
   }
 };
+using Selecting = SelectingIn<double>;
+using SelectingFloat = SelectingIn<float>;
 
 }  // namespace spreadsim

@@ -22,17 +22,16 @@ struct HertzMindlin {
   // zero: a contact's value is unchanged, and an open lane of the SIMD pair loop (contact_lanes.hpp, which
   // evaluates every lane and keeps the contacts' results) computes finite numbers, not the square root of a
   // negative.
-  static LawContact evaluate(const ContactParams& p, double gap, double v_n, double r_eff,
-                             double sqrt_m_eff) {
-    const double sqrt_r_overlap = std::sqrt(std::max(-gap * r_eff, 0.0));
-    const double s_n = 2.0 * p.effective_young_pa * sqrt_r_overlap;
-    const double s_t = 8.0 * p.effective_shear_pa * sqrt_r_overlap;
-    const double d_n = p.hertz_damping * std::sqrt(s_n) * sqrt_m_eff;
-    const double d_t = p.hertz_damping * std::sqrt(s_t) * sqrt_m_eff;
-    const double f = (2.0 / 3.0) * s_n * gap - d_n * v_n;
+  template <class R>
+  static BasicLawContact<R> evaluate(const BasicContactParams<R>& p, R gap, R v_n, R r_eff, R sqrt_m_eff) {
+    const R sqrt_r_overlap = std::sqrt(std::max(-gap * r_eff, R(0)));
+    const R s_n = R(2) * p.effective_young_pa * sqrt_r_overlap;
+    const R s_t = R(8) * p.effective_shear_pa * sqrt_r_overlap;
+    const R d_n = p.hertz_damping * std::sqrt(s_n) * sqrt_m_eff;
+    const R d_t = p.hertz_damping * std::sqrt(s_t) * sqrt_m_eff;
+    const R f = R(2.0 / 3.0) * s_n * gap - d_n * v_n;
     // (the cut-off as a cap, as normal_force has it: a select of values the SIMD lanes vectorise)
-    return {std::min(f, p.tension_cutoff ? 0.0 : std::numeric_limits<double>::infinity()), s_t, d_t, s_t,
-            d_t};
+    return {std::min(f, p.tension_cutoff ? R(0) : std::numeric_limits<R>::infinity()), s_t, d_t, s_t, d_t};
   }
   // S_n at the deepest overlap of the scene's harshest impact (ImpactScale).
   static double time_step_stiffness(const ContactParams& p, const ImpactScale& s) {

@@ -14,7 +14,7 @@ namespace spreadsim {
 // and the store, the lanes' double 1 or 0 in the SIMD lanes (control.hpp).
 template <class Flag>
 struct BasicSpringHistory {
-  Vec3 spring{};
+  BasicVec3<RealOfFlag<Flag>> spring{};
   Flag stuck = Flag(1);
 };
 using SpringHistory = BasicSpringHistory<bool>;
@@ -26,32 +26,33 @@ inline constexpr BasicSpringHistory<Flag> select(bool c, const BasicSpringHistor
 
 // Returns the force; `h` is updated. v_rel_t: the relative (tangential or rolling) velocity in the tangent
 // plane, k, d: stiffness and damping, limit: the Coulomb bound mu |F_n| (> 0).
-template <class C = Branching>
-inline Vec3 history_spring_force(BasicSpringHistory<typename C::Flag>& h, Vec3 n, Vec3 v_rel_t, double dt,
-                                 double k, double d, double limit) {
+template <class C = Branching, class R = typename C::Real>
+inline BasicVec3<R> history_spring_force(BasicSpringHistory<typename C::Flag>& h, BasicVec3<R> n,
+                                         BasicVec3<R> v_rel_t, R dt, R k, R d, R limit) {
+  using V = BasicVec3<R>;
   // 1. Rotate the spring into the current tangent plane, keeping its length.
-  const double len2_old = norm2(h.spring);
+  const R len2_old = norm2(h.spring);
   C::update(
-      len2_old > 0.0,
-      [&](Vec3& s) {
+      len2_old > R(0),
+      [&](V& s) {
         s = s - dot(s, n) * n;
-        const double len2_new = norm2(s);
-        C::update((len2_old >= 1e-28) & (len2_new > 0.0),
-                  [&](Vec3& t) { t = std::sqrt(len2_old / len2_new) * t; }, s);
+        const R len2_new = norm2(s);
+        C::update((len2_old >= R(1e-28)) & (len2_new > R(0)),
+                  [&](V& t) { t = std::sqrt(len2_old / len2_new) * t; }, s);
       },
       h.spring);
   // 2. Increment only after a stick step.
   C::update(
-      C::test(h.stuck), [&](Vec3& s) { s += dt * v_rel_t; }, h.spring);
+      C::test(h.stuck), [&](V& s) { s += dt * v_rel_t; }, h.spring);
   // 3. Trial force, 4. Coulomb test: on a slip, the force at the bound and the spring that gives it.
-  Vec3 f = -k * h.spring - d * v_rel_t;
-  const double f2 = norm2(f);
+  V f = -k * h.spring - d * v_rel_t;
+  const R f2 = norm2(f);
   const bool stick = f2 <= limit * limit;
   C::update(
       !stick,
-      [&](Vec3& force, Vec3& s) {
+      [&](V& force, V& s) {
         force = (limit / std::sqrt(f2)) * force;
-        s = (-1.0 / k) * (force + d * v_rel_t);
+        s = (R(-1) / k) * (force + d * v_rel_t);
       },
       f, h.spring);
   h.stuck = C::flag(stick);

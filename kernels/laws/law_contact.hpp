@@ -4,11 +4,13 @@
 
 namespace spreadsim {
 
-struct LawContact {
-  double normal_force;  // F_n (<= 0 with tension cut-off)
-  double k_t, d_t;      // tangential spring [N/m] and damper [N s/m]
-  double k_r, d_r;      // rolling spring and damper
+template <class R>
+struct BasicLawContact {
+  R normal_force;  // F_n (<= 0 with tension cut-off)
+  R k_t, d_t;      // tangential spring [N/m] and damper [N s/m]
+  R k_r, d_r;      // rolling spring and damper
 };
+using LawContact = BasicLawContact<double>;
 
 // The harshest contact a scene expects, for the time step: the lightest particle (mass and radius) hitting a
 // wall (R* = r, m* = m: the largest overlap it can reach) at the fastest approach speed.

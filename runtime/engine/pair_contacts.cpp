@@ -190,31 +190,41 @@ std::uint64_t PairContacts::forces_scalar(const PairPass& pass) {
   return overlap_id.load();
 }
 
-void PairContacts::dispatch(Features features, int material_count) {
+void PairContacts::dispatch(Features features, int material_count, bool mixed) {
   static constexpr auto scalar_table =
       dispatch_table([]<Features kF>() { return &PairContacts::forces_scalar<kF>; });
   static constexpr auto lanes_table = dispatch_table([]<Features kF>() {
     if constexpr (contact_lanes_supported<kF>())
-      return &PairContacts::forces_lanes<kF>;
+      return &PairContacts::forces_lanes<kF, double>;
+    else
+      return &PairContacts::forces_scalar<kF>;
+  });
+  static constexpr auto mixed_table = dispatch_table([]<Features kF>() {
+    if constexpr (contact_lanes_supported<kF>())
+      return &PairContacts::forces_lanes<kF, float>;
     else
       return &PairContacts::forces_scalar<kF>;
   });
   const std::size_t code = feature_code(features);
   // The lanes hold one parameter set: a scene of one material.
   lanes_on_ = material_count == 1 && scalar_table[code] != lanes_table[code];
-  fn_ = lanes_on_ ? lanes_table[code] : scalar_table[code];
+  mixed_on_ = mixed;
+  fn_ = !lanes_on_ ? scalar_table[code] : mixed ? mixed_table[code] : lanes_table[code];
 }
 
 // forces_scalar with the law in SIMD lanes: the range test and the packing per pair as in forces_scalar, the
 // law for a batch of kContactLanes contacts at once (contact_lanes), then the results written back in pair
-// order. The owner's sums take the same additions in the same order, so every bit is forces_scalar's.
-template <Features kF>
+// order. The owner's sums take the same additions in the same order, so with R = double every bit is
+// forces_scalar's. R = float (numerics.pair_precision = "mixed"): each input rounded to float on the way in
+// (d = x_j - x_i is taken in double first), the law in float, the results back in double; the sums, the
+// stored springs and the range test stay double, so the run is still the same bits at any thread count.
+template <Features kF, class R>
 std::uint64_t PairContacts::forces_lanes(const PairPass& pass) {
   const SystemModel& model = pass.model;
   const ParticleStore& p = pass.p;
-  const double dt = model.dt_s;
+  const R dt = static_cast<R>(model.dt_s);
   const Sweep sweep(*this, pass, kF.adhesion ? model.adhesion_reach_m : 0.0);
-  const ContactParams prm = model.pair_params.front();
+  const BasicContactParams<R> prm = contact_params_as<R>(model.pair_params.front());
   const Vec3* __restrict v = p.velocity.data();
   const Vec3* __restrict w = p.angular_velocity.data();
   const PairConstants* __restrict pconst = const_.data();
@@ -233,7 +243,8 @@ std::uint64_t PairContacts::forces_lanes(const PairPass& pass) {
   dev_.launch_blocks(
       "contacts.pairs", rows ? pass.row_count : p.size(),
       [&](std::size_t begin, std::size_t end) {
-        ContactLanes b;
+        BasicContactLanes<R> b;
+        const auto in = [](double v) { return static_cast<R>(v); };
         std::uint32_t lane_pair[kContactLanes], lane_owner[kContactLanes], lane_other[kContactLanes];
         int count = 0;
         auto run_batch = [&] {
@@ -242,26 +253,26 @@ std::uint64_t PairContacts::forces_lanes(const PairPass& pass) {
             const std::uint32_t k = lane_pair[l], i = lane_owner[l], j = lane_other[l];
             const Vec3 vi = v[i], wi = w[i], vj = v[j], wj = w[j];
             const ContactHistory& h = hist[k];
-            b.ri[l] = r[i];
-            b.vix[l] = vi.x, b.viy[l] = vi.y, b.viz[l] = vi.z;
-            b.vjx[l] = vj.x, b.vjy[l] = vj.y, b.vjz[l] = vj.z;
-            b.wix[l] = wi.x, b.wiy[l] = wi.y, b.wiz[l] = wi.z;
-            b.wjx[l] = wj.x, b.wjy[l] = wj.y, b.wjz[l] = wj.z;
-            b.sqrt_m_eff[l] = pconst[k].sqrt_m_eff, b.r_eff[l] = pconst[k].r_eff;
-            b.tx[l] = h.tangential.spring.x, b.ty[l] = h.tangential.spring.y;
-            b.tz[l] = h.tangential.spring.z, b.t_stuck[l] = h.tangential.stuck ? 1.0 : 0.0;
-            b.rx[l] = h.rolling.spring.x, b.ry[l] = h.rolling.spring.y;
-            b.rz[l] = h.rolling.spring.z, b.r_stuck[l] = h.rolling.stuck ? 1.0 : 0.0;
+            b.ri[l] = in(r[i]);
+            b.vix[l] = in(vi.x), b.viy[l] = in(vi.y), b.viz[l] = in(vi.z);
+            b.vjx[l] = in(vj.x), b.vjy[l] = in(vj.y), b.vjz[l] = in(vj.z);
+            b.wix[l] = in(wi.x), b.wiy[l] = in(wi.y), b.wiz[l] = in(wi.z);
+            b.wjx[l] = in(wj.x), b.wjy[l] = in(wj.y), b.wjz[l] = in(wj.z);
+            b.sqrt_m_eff[l] = in(pconst[k].sqrt_m_eff), b.r_eff[l] = in(pconst[k].r_eff);
+            b.tx[l] = in(h.tangential.spring.x), b.ty[l] = in(h.tangential.spring.y);
+            b.tz[l] = in(h.tangential.spring.z), b.t_stuck[l] = h.tangential.stuck ? R(1) : R(0);
+            b.rx[l] = in(h.rolling.spring.x), b.ry[l] = in(h.rolling.spring.y);
+            b.rz[l] = in(h.rolling.spring.z), b.r_stuck[l] = h.rolling.stuck ? R(1) : R(0);
           }
           if (law) contact_lanes<kF>(prm, dt, count, b);
           if (!write_back) count = 0;
           for (int l = 0; l < count; ++l) {
             const std::uint32_t k = lane_pair[l], i = lane_owner[l];
-            hist[k] = {{{b.tx[l], b.ty[l], b.tz[l]}, b.t_stuck[l] != 0.0},
-                       {{b.rx[l], b.ry[l], b.rz[l]}, b.r_stuck[l] != 0.0}};
+            hist[k] = {{{b.tx[l], b.ty[l], b.tz[l]}, b.t_stuck[l] != R(0)},
+                       {{b.rx[l], b.ry[l], b.rz[l]}, b.r_stuck[l] != R(0)}};
             const double gap = b.gap[l];
             state[k] = kInteracting | (gap < 0.0 ? kInContact : 0);
-            if (-gap > max_overlap * b.rj[l])
+            if (-gap > max_overlap * static_cast<double>(b.rj[l]))
               record_smallest_id(overlap_id, std::min(ids[i], ids[lane_other[l]]));
             const Vec3 force{b.fx[l], b.fy[l], b.fz[l]};
             own[i].force += force;
@@ -275,8 +286,9 @@ std::uint64_t PairContacts::forces_lanes(const PairPass& pass) {
           if (sweep.row[i] == sweep.row[i + 1]) continue;  // no listed pair: its sum is not written (zero)
           own[i] = {};  // the owner's sum, in row (partner-id) order, as the batches come back
           sweep.row_pairs(i, v, w, [&](std::uint32_t k, const Sweep::Separation& s, bool keep) {
-            b.dx[count] = s.d.x, b.dy[count] = s.d.y, b.dz[count] = s.d.z, b.dist2[count] = s.dist2;
-            b.rj[count] = s.rj;
+            b.dx[count] = in(s.d.x), b.dy[count] = in(s.d.y), b.dz[count] = in(s.d.z);
+            b.dist2[count] = in(s.dist2);
+            b.rj[count] = in(s.rj);
             lane_pair[count] = k;
             lane_owner[count] = static_cast<std::uint32_t>(i);
             lane_other[count] = s.j;

@@ -75,8 +75,11 @@ class PairContacts {
   // The kernel for the law set `features` (feature_code): SIMD lanes where the law allows them and the scene
   // has one material (the lanes hold one parameter set), else the scalar loop. Bitwise the same trajectory
   // either way.
-  void dispatch(Features features, int material_count);
+  // mixed: the lanes in float (numerics.pair_precision = "mixed"); without lanes the scalar loop stays
+  // double.
+  void dispatch(Features features, int material_count, bool mixed = false);
   bool lanes() const { return lanes_on_; }
+  bool mixed_lanes() const { return lanes_on_ && mixed_on_; }
   // Every listed pair's force: the owner's sum over its row (owner_sums), the non-owner's share in its
   // reverse slot (reverse_shares). Returns the smallest id of a pair overlapping beyond
   // model.max_overlap_fraction (UINT64_MAX: none).
@@ -136,7 +139,7 @@ class PairContacts {
  private:
   template <Features kF>
   std::uint64_t forces_scalar(const PairPass& pass);
-  template <Features kF>
+  template <Features kF, class R>
   std::uint64_t forces_lanes(const PairPass& pass);
   struct Sweep;  // the row walk and range test both pair loops share
 
@@ -162,6 +165,7 @@ class PairContacts {
   using Fn = std::uint64_t (PairContacts::*)(const PairPass&);
   Fn fn_ = nullptr;
   bool lanes_on_ = false;
+  bool mixed_on_ = false;
 };
 
 }  // namespace spreadsim

@@ -87,7 +87,7 @@ System::System(Device& device, SystemModel model, ParticleStore particles, std::
   const std::size_t code = feature_code(model_.features);
   if (code >= kFeatureCodes) throw std::logic_error("System: unknown normal law");
   dispatched_ = features_of_code(code);
-  pairs_.dispatch(dispatched_, model_.material_count);
+  pairs_.dispatch(dispatched_, model_.material_count, model_.mixed_pair_lanes);
   wall_contacts_.reset(dispatched_, p_.size(), walls_);  // no candidates yet: the first rebuild finds them
   for (auto& w : walls_) {
     w.update_pose(time_);

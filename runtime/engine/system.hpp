@@ -134,6 +134,11 @@ class System {
     model_.gravity = g;
   }
   void set_reorder_every(int n) { model_.reorder_every = n; }
+  // The pair lanes' precision (numerics.pair_precision), switched for a benchmark from a checkpoint.
+  void set_pair_precision(bool mixed) {
+    model_.mixed_pair_lanes = mixed;
+    pairs_.dispatch(dispatched_, model_.material_count, mixed);
+  }
   // Whether the freeze's sleepers are left out by lists (the default: the drift and the walls pass visit the
   // awake particles, the pair loop skips the rows between sleepers alone) or each particle and pair is
   // visited and tested: the same trajectory, bit for bit (for the tests).
@@ -151,6 +156,9 @@ class System {
   // material), else the scalar loop; bitwise the same trajectory (a scene with a second, unused material
   // runs the scalar loop: the tests' and bench_dem's reference).
   bool pair_lanes() const { return pairs_.lanes(); }
+  bool pair_lanes_mixed() const {
+    return pairs_.mixed_lanes();
+  }  // numerics.pair_precision = "mixed" in effect
   const PairContacts& pair_contacts() const { return pairs_; }
   // Benchmarks: one round of the step's pair loop stopped after each pass in turn (walk, pack, law, full:
   // PairLoopStop; `seconds` gets each one's time), on a copy of the contact springs, so the state is left as

@@ -23,6 +23,10 @@ struct SystemModel {
   double skin_max_m = 4.0 * 8.1e-6;
   int reorder_every = 1;  // reorder particles into cell order every N rebuilds (0: never)
   int material_count = 1;
+  // numerics.pair_precision = "mixed": the pair law's SIMD lanes compute in float (16 lanes instead of 8);
+  // positions, velocities, the per-particle sums and the stored springs stay double. Off: bitwise the scalar
+  // law.
+  bool mixed_pair_lanes = false;
   std::vector<ContactParams> pair_params;  // [material_count^2], symmetric
   Features features;              // normal law and optional terms compiled into the pair and wall loops
   double adhesion_reach_m = 0.0;  // largest adhesion cut-off gap of any pair or wall (0 without adhesion)

@@ -101,7 +101,9 @@ void put_run_progress(SummaryEntries& e, const ResultInputs& in) {
   e.put("normal_law", std::string(normal_law_name(in.info.features.normal_law)));
   // Which pair loop ran (the same trajectory either way): the SIMD lanes, or the scalar loop that the Hertz
   // law and scenes of several materials keep.
-  e.put("pair_kernel", std::string(sys.pair_lanes() ? "simd_lanes" : "scalar"));
+  e.put("pair_kernel", std::string(sys.pair_lanes_mixed() ? "simd_lanes_mixed"
+                                   : sys.pair_lanes()     ? "simd_lanes"
+                                                          : "scalar"));
   e.put("steps", as_count(sys.steps_done()));
   e.put("simulated_time_s", sys.time_s());
   e.put("particles", as_count(p.size()));

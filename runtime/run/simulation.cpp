@@ -218,6 +218,7 @@ void Simulation::Impl::build() {
   model.skin_target_steps = num.skin_target_steps;
   model.skin_max_m = num.skin_max_m.value_or(4.0 * num.skin_m);
   model.reorder_every = num.reorder_every;
+  model.mixed_pair_lanes = num.mixed_pair_precision;
   model.max_overlap_fraction = num.max_overlap_fraction;
   // Speed guard (numerics.max_speed_factor x the fastest body, free fall and initial speed) and the freeze.
   set_speed_guard(spec, speeds, model);

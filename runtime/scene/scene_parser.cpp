@@ -611,6 +611,9 @@ struct SceneReader {
     n.skin_target_steps = r.number("skin_target_steps", n.skin_target_steps, Range::closed(1.0, 1e6));
     n.skin_max_m = r.quantity_or_auto("skin_max", dim::length, Range::closed(n.skin_m, kInf));
     n.reorder_every = static_cast<int>(r.integer("reorder_every", n.reorder_every, 0, 1000000));
+    n.mixed_pair_precision =
+        r.choice("pair_precision", std::string(n.mixed_pair_precision ? "mixed" : "double"),
+                 {"double", "mixed"}) == "mixed";
     n.tension_cutoff = r.boolean("tension_cutoff", n.tension_cutoff);
     n.adhesion_cutoff_gap_m = r.quantity_or_auto("adhesion_cutoff_gap", dim::length, Range::positive());
     n.gravity_m_s2 = r.vec3("gravity", dim::acceleration, n.gravity_m_s2);

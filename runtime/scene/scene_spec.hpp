@@ -162,6 +162,9 @@ struct NumericsSpec {
   double skin_target_steps = 50.0;
   std::optional<double> skin_max_m;
   int reorder_every = 1;  // reorder particles every N neighbour rebuilds (0: never)
+  // "double" or "mixed": the pair law's SIMD lanes in float (SystemModel::mixed_pair_lanes); changes the
+  // trajectory, so off by default (benchmarks/README.md, "Mixed precision in the pair lanes").
+  bool mixed_pair_precision = false;
   bool tension_cutoff = true;
   std::optional<double> adhesion_cutoff_gap_m;  // default 0.01 x median radius
   std::array<double, 3> gravity_m_s2{0.0, 0.0, -kDefaultGravity_m_s2};

@@ -3,6 +3,8 @@
 // torques for every feature code of the linear and the Hertz-Mindlin laws and every regime of a contact.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <cstring>
 #include <random>
 #include <utility>
@@ -175,4 +177,97 @@ TEST(ContactLanes, BitwiseTheScalarLawForEveryHertzMindlinFeatureCode) {
   cohesive.young_modulus_pa = 0.2e6;
   cohesive.gamma = 0.64e-3;
   compare_every_regime<NormalLaw::HertzMindlin>(cohesive, 2027);
+}
+
+// The mixed lanes (numerics.pair_precision = "mixed": the law in float) against the double scalar law on the
+// same random contacts: each result within a small fraction of the contact's force scale (its force, or at
+// least its pull-off force 4 pi gamma R*, or k_n x 1 nm without adhesion). Float keeps 24 bits: the gap
+// dist - r_i - r_j loses about 3e-12 m to the rounding of a 50 um distance, a 1e-3 share of a 3 nm overlap;
+// the tolerance below (2e-2) is 10x the largest error seen over these cases (1.9e-3, Hertz-Mindlin), far
+// below what an error in the law would give (of order 1).
+namespace {
+
+template <Features kF>
+double worst_mixed_error(const ContactParams& p, std::mt19937_64& rng, int batches, int* flag_changes,
+                         int* contacts) {
+  const double dt = 1.2e-6;
+  const BasicContactParams<float> pf = contact_params_as<float>(p);
+  double worst = 0.0;
+  for (int batch = 0; batch < batches; ++batch) {
+    const int count = 1 + static_cast<int>(rng() % kContactLanes);
+    BasicContactLanes<float> b;
+    Case cs[kContactLanes];
+    auto f = [](double v) { return static_cast<float>(v); };
+    for (int l = 0; l < count; ++l) {
+      const Case& c = cs[l] = random_case(rng, p.g_cut > 0.0 ? p.g_cut : 0.1e-6);
+      b.dx[l] = f(c.d.x), b.dy[l] = f(c.d.y), b.dz[l] = f(c.d.z), b.dist2[l] = f(norm2(c.d));
+      b.ri[l] = f(c.ri), b.rj[l] = f(c.rj);
+      b.vix[l] = f(c.vi.x), b.viy[l] = f(c.vi.y), b.viz[l] = f(c.vi.z);
+      b.vjx[l] = f(c.vj.x), b.vjy[l] = f(c.vj.y), b.vjz[l] = f(c.vj.z);
+      b.wix[l] = f(c.wi.x), b.wiy[l] = f(c.wi.y), b.wiz[l] = f(c.wi.z);
+      b.wjx[l] = f(c.wj.x), b.wjy[l] = f(c.wj.y), b.wjz[l] = f(c.wj.z);
+      b.sqrt_m_eff[l] = f(c.k.sqrt_m_eff), b.r_eff[l] = f(c.k.r_eff);
+      b.tx[l] = f(c.h.tangential.spring.x), b.ty[l] = f(c.h.tangential.spring.y);
+      b.tz[l] = f(c.h.tangential.spring.z), b.t_stuck[l] = c.h.tangential.stuck ? 1.0f : 0.0f;
+      b.rx[l] = f(c.h.rolling.spring.x), b.ry[l] = f(c.h.rolling.spring.y);
+      b.rz[l] = f(c.h.rolling.spring.z), b.r_stuck[l] = c.h.rolling.stuck ? 1.0f : 0.0f;
+    }
+    contact_lanes<kF>(pf, static_cast<float>(dt), count, b);
+    for (int l = 0; l < count; ++l) {
+      Case c = cs[l];
+      if (norm2(c.d) == 0.0) continue;  // coincident centres: a guard's direction, not a contact to compare
+      const double dist = std::sqrt(norm2(c.d));
+      const ContactKinematics kin = pair_kinematics(c.d, dist, c.ri, c.rj, c.vi, c.vj, c.wi, c.wj, c.k);
+      ContactHistory h = c.h;
+      const ContactForces fd = contact_forces<kF>(p, kin, h, dt);
+      const Vec3 force = fd.contact + fd.adhesion;
+      const Vec3 torque_i = cross(kin.lever_i, fd.tangential) + fd.rolling_moment;
+      const double floor_n = p.g_cut > 0.0 ? p.pulloff_per_radius * c.k.r_eff : p.k_n * 1e-9;
+      const double scale = std::max(norm(force), floor_n);
+      const Vec3 df = Vec3{b.fx[l], b.fy[l], b.fz[l]} - force;
+      const Vec3 dt_i = Vec3{b.tix[l], b.tiy[l], b.tiz[l]} - torque_i;
+      worst = std::max({worst, norm(df) / scale, norm(dt_i) / (scale * (c.ri + c.rj))});
+      *flag_changes += (b.t_stuck[l] != 0.0f) != h.tangential.stuck;
+      *contacts += kin.gap < 0.0;
+    }
+  }
+  return worst;
+}
+
+template <std::size_t kFirst, std::size_t... I>
+double worst_over_codes(const ContactParams& p, std::mt19937_64& rng, int* flag_changes, int* contacts,
+                        std::index_sequence<I...>) {
+  double worst = 0.0;
+  ((worst = std::max(worst,
+                     worst_mixed_error<features_of_code(kFirst + I)>(p, rng, 200, flag_changes, contacts))),
+   ...);
+  return worst;
+}
+
+template <NormalLaw kLaw>
+void expect_mixed_close(LawSettings s, std::uint64_t seed, double tolerance) {
+  std::mt19937_64 rng(seed);
+  s.normal_law = kLaw;
+  int flag_changes = 0, contacts = 0;
+  constexpr std::size_t kFirst = static_cast<std::size_t>(kLaw) << kOptionalTerms;
+  const double worst =
+      worst_over_codes<kFirst>(make_params(s), rng, &flag_changes, &contacts, std::make_index_sequence<8>{});
+  std::printf("mixed lanes: worst error %.3g of the force scale over %d contacts, %d stick flags flipped\n",
+              worst, contacts, flag_changes);
+  EXPECT_GT(contacts, 5000);
+  EXPECT_LT(worst, tolerance);
+  EXPECT_LT(flag_changes, contacts / 1000 + 1);  // only contacts at the Coulomb bound may flip
+}
+
+}  // namespace
+
+TEST(ContactLanes, MixedLanesStayCloseToTheDoubleLaw) {
+  LawSettings cohesive;
+  cohesive.gamma = 0.64e-3;
+  expect_mixed_close<NormalLaw::Linear>(cohesive, 2028, 2e-2);
+  LawSettings dry;
+  expect_mixed_close<NormalLaw::Linear>(dry, 2029, 2e-2);
+  LawSettings hertz = cohesive;
+  hertz.young_modulus_pa = 0.2e6;
+  expect_mixed_close<NormalLaw::HertzMindlin>(hertz, 2030, 2e-2);
 }

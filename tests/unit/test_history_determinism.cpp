@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cstring>
+#include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -297,4 +299,49 @@ freeze_quiet_time = "0.05 ms"
       EXPECT_GT(asleep, 0u) << "the freeze must have sleepers at the end (their loads-only wall contacts)";
     }
   }
+}
+
+// numerics.pair_precision = "mixed" (the pair law's lanes in float): still the same bits at 1 and 2 threads
+// (the sums, their order and the stored springs stay double), a trajectory of its own (the law's results are
+// rounded), and over the first 500 steps (the fill's first contacts) positions within 1e-5 of the smallest
+// radius of the double run's (measured: 7e-12 m, 3e-7 of it); by 1000 steps the impacts have parted the two
+// runs by 3 um, by 1500 by 0.3 mm, as any two trajectories of a granular flow part (the measured effect on
+// the study's layers: benchmarks/README.md, "Mixed precision in the pair lanes").
+TEST(PairKernel, MixedPrecisionLanesAreDeterministicAndCloseToDouble) {
+  auto make = [](bool mixed, int threads) {
+    return std::make_unique<Simulation>(parse_scene_string(spreadsim::testing::kMiniSpreadScene, "mini",
+                                                           {mixed ? "numerics.pair_precision=\"mixed\""
+                                                                  : "numerics.pair_precision=\"double\""}),
+                                        threads);
+  };
+  std::unique_ptr<Simulation> sim[2] = {make(false, 2), make(true, 2)};
+  ASSERT_FALSE(sim[0]->system().pair_lanes_mixed());
+  ASSERT_TRUE(sim[1]->system().pair_lanes_mixed());
+  for (auto& s : sim) s->advance_steps(500);
+  const ParticleStore& a = sim[0]->system().particles();
+  const ParticleStore& b = sim[1]->system().particles();
+  ASSERT_EQ(a.size(), b.size());
+  std::map<std::uint64_t, std::size_t> row_of_id;  // (the runs reorder their particles by position)
+  for (std::size_t k = 0; k < b.size(); ++k) row_of_id[b.id[k]] = k;
+  double worst = 0.0, r_min = 1.0;
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(row_of_id.count(a.id[i]), 1u);
+    const std::size_t k = row_of_id[a.id[i]];
+    worst = std::max(worst, norm(a.position[i] - b.position[k]));
+    differ += a.position[i].x != b.position[k].x;
+    r_min = std::min(r_min, a.radius[i]);
+  }
+  EXPECT_GT(differ, 0u);  // the law's rounding shows
+  EXPECT_LT(worst, 1e-5 * r_min);
+  std::uint64_t hash[2] = {0, 0};
+  for (int threads = 1; threads <= 2; ++threads) {
+    std::unique_ptr<Simulation> run = make(true, threads);
+    run->run();
+    ASSERT_TRUE(run->done());
+    hash[threads - 1] = run->system().state_hash();
+  }
+  EXPECT_EQ(hash[0], hash[1]);
+  sim[0]->run();
+  EXPECT_NE(sim[0]->system().state_hash(), hash[0]);
 }
