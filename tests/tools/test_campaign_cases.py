@@ -18,7 +18,7 @@ TIER2 = ["cohesion/roller_0rpm_16g0", "cohesion/blade_16g0", "counter_rotation/m
          "substrate_adhesion/a1deg_477hz", "flexible/m500rpm", "flexible/a1deg_477hz", "diameter/d5_m500rpm",
          "diameter/d5_a1deg_477hz", "diameter/d20_m500rpm", "diameter/d20_a1deg_477hz", "thick_layer/m500rpm",
          "thick_layer/a1deg_477hz"]
-BUDGET = ["budget/dt_x0.5", "budget/dt_x1.5", "budget/freeze_off", "budget/skin_uniform"]
+BUDGET = ["budget/dt_x0.5", "budget/dt_x1.5", "budget/freeze_off", "budget/skin_uniform", "budget/pair_mixed"]
 FIDELITY = ["fidelity/fill_random", "fidelity/stiffness_0.13", "fidelity/rolling_relative",
             "fidelity/substrate_as_roller", "fidelity/final_settle_x2"]
 
@@ -46,7 +46,7 @@ class CampaignCases(unittest.TestCase):
         self.assertEqual(rc, 0, out)
         self.assertNotIn("FAILED", out)
         n = out.count("\nok ") + out.startswith("ok ")
-        self.assertEqual(n, 4 * 3 + 18 + 4 * 3 + 5, out)
+        self.assertEqual(n, 4 * 3 + 18 + 5 * 3 + 5, out)  # tier 1, tier 2, the budget, the knobs
 
     def test_a_bad_override_is_named(self):
         with tempfile.TemporaryDirectory() as tmp:
