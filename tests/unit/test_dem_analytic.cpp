@@ -29,7 +29,7 @@ struct ImpactResult {
 };
 
 // Two spheres (or a sphere and the floor) approaching head-on at relative speed v0; measures the rebound.
-ImpactResult head_on(bool wall, double e, bool tension_cutoff, double dt_fraction) {
+ImpactResult head_on(bool wall, double e, bool tension_cutoff, double dt_fraction, bool mixed = false) {
   LawSettings s;
   s.restitution = e;
   s.mu = 0.0;
@@ -39,6 +39,7 @@ ImpactResult head_on(bool wall, double e, bool tension_cutoff, double dt_fractio
   const double m_eff = wall ? m : 0.5 * m;
   const double t_c = kPi * std::sqrt(m_eff / s.k_n);
   SystemModel model = make_model(s, t_c * dt_fraction);
+  model.mixed_pair_lanes = mixed;
   ParticleStore p;
   const double v0 = 0.01;
   std::vector<WallBody> walls;
@@ -138,13 +139,15 @@ TEST(FreeFlight, ExactParabola) {
 
 namespace {
 // A periodic gas of elastic frictionless spheres, many impacts.
-System make_gas(Device& dev, double e, double mu, double mu_r, int n_side, double dt_fraction) {
+System make_gas(Device& dev, double e, double mu, double mu_r, int n_side, double dt_fraction,
+                bool mixed = false) {
   LawSettings s;
   s.restitution = e;
   s.mu = mu;
   s.mu_r = mu_r;
   const double m = sphere_mass(kR);
   SystemModel model = make_model(s, kPi * std::sqrt(0.5 * m / s.k_n) * dt_fraction);
+  model.mixed_pair_lanes = mixed;
   const double L = n_side * 3.0 * kR;
   model.box.periodic = {true, true, true};
   model.box.length = {L, L, L};
@@ -412,4 +415,44 @@ TEST(InvalidInput, RefusedWithClearErrors) {
   add_particle(p, sphere(1, {0, 0, 0}, 20e-6));
   Device dev(1);
   EXPECT_THROW(System(dev, model, p, {}), InputError);
+}
+
+// numerics.pair_precision = "mixed" (the pair law's lanes in float) on the analytic cases of the particle
+// pairs, to the same tolerances as double: the restitution and the contact time of a head-on impact, momentum
+// conserved to rounding (the pair's two forces stay exact negatives of each other, summed in double), and the
+// energy of elastic collisions.
+TEST(MixedPrecision, ThePairCasesMeetTheirTolerances) {
+  const double m_eff = 0.5 * sphere_mass(kR);
+  LawSettings s;
+  const Oscillator osc{m_eff, s.k_n, make_params(s).damping_sqrt_kn * std::sqrt(m_eff)};
+  const ImpactResult r = head_on(false, 0.4, false, 1.0 / 400, true);
+  EXPECT_NEAR(r.restitution, 0.4, 0.004);
+  EXPECT_NEAR(r.contact_time, osc.contact_time(), 0.01 * osc.contact_time());
+  const ImpactResult d = head_on(false, 0.4, false, 1.0 / 400, false);
+  EXPECT_NE(r.restitution, d.restitution);  // the float law ran
+
+  Device dev(2);
+  System gas = make_gas(dev, 0.4, 0.4, 0.07, 5, 1.0 / 100, true);
+  ASSERT_TRUE(gas.pair_lanes_mixed());
+  const Vec3 P0 = momentum(gas);
+  gas.run(5000);
+  const Vec3 P1 = momentum(gas);
+  const double scale = 1e-12 * sphere_mass(kR) * 125 * 0.05;
+  EXPECT_NEAR(P1.x, P0.x, scale);
+  EXPECT_NEAR(P1.y, P0.y, scale);
+  EXPECT_NEAR(P1.z, P0.z, scale);
+
+  System elastic = make_gas(dev, 1.0, 0.0, 0.0, 5, 1.0 / 400, true);
+  const double e0 = elastic.kinetic_energy_j();
+  std::size_t impacts = 0;
+  for (int i = 0; i < 20000; ++i) {
+    elastic.step();
+    if (i % 50 == 0) impacts += elastic.contact_count();
+  }
+  for (int i = 0; i < 5000 && elastic.contact_count() > 0; ++i) elastic.step();
+  ASSERT_EQ(elastic.contact_count(), 0u);
+  EXPECT_GT(impacts, 100u);
+  std::printf("mixed: elastic energy ratio - 1 = %.3g over %zu impact samples\n",
+              elastic.kinetic_energy_j() / e0 - 1.0, impacts);
+  EXPECT_NEAR(elastic.kinetic_energy_j() / e0, 1.0, 1e-6);
 }
