@@ -6,7 +6,9 @@
 // scalar law's order, the build rounds every product (-ffp-contract=off), and IEEE division and square root
 // are exact in a lane as in a scalar register: the results are bitwise those of the scalar law
 // (tests/unit/test_contact_lanes.cpp), so the kernel changes the speed, never a trajectory. A law or term
-// added to contact.hpp runs here as it is.
+// added to contact.hpp runs here as it is. The same source in float (SelectingIn<float>, 16 lanes a register)
+// is the option numerics.pair_precision = "mixed": another trajectory, each contact within about 2e-3 of its
+// force scale (the test's second part).
 //
 // Why it pays: a contact of the scalar law is a long chain of dependent square roots and divisions, and the
 // core overlaps little of one contact's chain with the next one's; in lanes, 8 chains run side by side

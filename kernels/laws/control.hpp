@@ -26,7 +26,7 @@ inline constexpr float select(bool c, float a, float b) { return c ? a : b; }
 inline constexpr bool select(bool c, bool a, bool b) { return c ? a : b; }
 
 // The real type a history's spring has, from its flag type: double for the scalar loops' bool and the double
-// lanes, float for the mixed lanes (control.hpp's SelectingIn<float>).
+// lanes, float for the mixed lanes (SelectingIn<float> below).
 template <class Flag>
 using RealOfFlag = std::conditional_t<std::is_same_v<Flag, float>, float, double>;
 
