@@ -175,22 +175,29 @@ Vec3 momentum(const System& s) {
   for (std::size_t i = 0; i < p.size(); ++i) P += (1.0 / p.inv_mass[i]) * p.velocity[i];
   return P;
 }
+
+// The elastic gas's kinetic energy after 20,000 steps over its start, measured at a moment without contacts
+// (so the energy is all kinetic); `impacts` counts the contacts sampled every 50 steps.
+double elastic_energy_ratio(System& sys, std::size_t& impacts) {
+  const double e0 = sys.kinetic_energy_j();
+  impacts = 0;
+  for (int i = 0; i < 20000; ++i) {
+    sys.step();
+    if (i % 50 == 0) impacts += sys.contact_count();
+  }
+  for (int i = 0; i < 5000 && sys.contact_count() > 0; ++i) sys.step();
+  EXPECT_EQ(sys.contact_count(), 0u);
+  return sys.kinetic_energy_j() / e0;
+}
 }  // namespace
 
 TEST(Conservation, ElasticCollisionsConserveEnergy) {
   Device dev(2);
   System sys = make_gas(dev, 1.0, 0.0, 0.0, 5, 1.0 / 400);
-  const double e0 = sys.kinetic_energy_j();
   std::size_t impacts = 0;
-  for (int i = 0; i < 20000; ++i) {
-    sys.step();
-    if (i % 50 == 0) impacts += sys.contact_count();
-  }
-  // measured at a moment without contacts, so the energy is all kinetic
-  for (int i = 0; i < 5000 && sys.contact_count() > 0; ++i) sys.step();
-  ASSERT_EQ(sys.contact_count(), 0u);
+  const double ratio = elastic_energy_ratio(sys, impacts);
   EXPECT_GT(impacts, 100u) << "too few impacts to test anything";
-  EXPECT_NEAR(sys.kinetic_energy_j() / e0, 1.0, 1e-6);
+  EXPECT_NEAR(ratio, 1.0, 1e-6);
 }
 
 TEST(Conservation, LinearMomentumInAPeriodicGasWithFrictionAndRolling) {
@@ -443,16 +450,9 @@ TEST(MixedPrecision, ThePairCasesMeetTheirTolerances) {
   EXPECT_NEAR(P1.z, P0.z, scale);
 
   System elastic = make_gas(dev, 1.0, 0.0, 0.0, 5, 1.0 / 400, true);
-  const double e0 = elastic.kinetic_energy_j();
   std::size_t impacts = 0;
-  for (int i = 0; i < 20000; ++i) {
-    elastic.step();
-    if (i % 50 == 0) impacts += elastic.contact_count();
-  }
-  for (int i = 0; i < 5000 && elastic.contact_count() > 0; ++i) elastic.step();
-  ASSERT_EQ(elastic.contact_count(), 0u);
+  const double ratio = elastic_energy_ratio(elastic, impacts);
   EXPECT_GT(impacts, 100u);
-  std::printf("mixed: elastic energy ratio - 1 = %.3g over %zu impact samples\n",
-              elastic.kinetic_energy_j() / e0 - 1.0, impacts);
-  EXPECT_NEAR(elastic.kinetic_energy_j() / e0, 1.0, 1e-6);
+  std::printf("mixed: elastic energy ratio - 1 = %.3g over %zu impact samples\n", ratio - 1.0, impacts);
+  EXPECT_NEAR(ratio, 1.0, 1e-6);
 }
